@@ -1,0 +1,103 @@
+"""TableState: what lies on each cell (``*``, ``P``, ``T``, ``PT``), parsed and encoded."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from enum import IntEnum
+
+from lvibra.errors import CellSpecError
+
+
+class Content(IntEnum):
+    """What a cell holds. The integer is the cell's digit in the base-4 state encoding."""
+
+    EMPTY = 0
+    """``*``: nothing."""
+    PIECE = 1
+    """``P``: a clean piece, ready to pack."""
+    TRASH = 2
+    """``T``: trash (unwanted objects, loose edges)."""
+    PIECE_TRASH = 3
+    """``PT``: a piece that must be cleaned before packing."""
+
+    @property
+    def symbol(self) -> str:
+        """The paper's symbol for this content."""
+        return _SYMBOLS[self]
+
+
+_SYMBOLS = {Content.EMPTY: "*", Content.PIECE: "P", Content.TRASH: "T", Content.PIECE_TRASH: "PT"}
+_BY_SYMBOL = {s: c for c, s in _SYMBOLS.items()}
+N_CONTENTS = len(Content)
+"""C, the number of configurations of one cell."""
+
+
+@dataclass(frozen=True)
+class TableState:
+    """The content of every cell, row-major."""
+
+    rows: int
+    cols: int
+    cells: tuple[Content, ...]
+
+    def __post_init__(self) -> None:
+        if len(self.cells) != self.rows * self.cols:
+            raise CellSpecError(
+                f"a {self.rows}x{self.cols} table has {self.rows * self.cols} cells, "
+                f"got {len(self.cells)}"
+            )
+
+    @classmethod
+    def parse(cls, text: str, rows: int | None = None, cols: int | None = None) -> TableState:
+        """Parse ``"P,T;PT,*"``: rows separated by ``;``, cells by ``,``.
+
+        ``rows``/``cols``, when given, are the grid the table must match.
+        """
+        lines = [line.strip() for line in text.strip().split(";")]
+        grid = [[cell.strip().upper() for cell in line.split(",")] for line in lines]
+        widths = {len(r) for r in grid}
+        if len(widths) != 1:
+            raise CellSpecError(
+                f"table {text!r} has rows of different lengths {sorted(widths)}; every row "
+                "needs the same number of cells"
+            )
+        for r, line in enumerate(grid):
+            for c, symbol in enumerate(line):
+                if symbol not in _BY_SYMBOL:
+                    raise CellSpecError(
+                        f"table {text!r}: cell ({r}, {c}) is {symbol!r}; allowed: *, P, T, PT"
+                    )
+        if (rows is not None and len(grid) != rows) or (cols is not None and widths != {cols}):
+            raise CellSpecError(
+                f"table {text!r} is {len(grid)}x{widths.pop()} but the grid is {rows}x{cols}; "
+                "give one row per grid row (';') and one cell per column (',')"
+            )
+        return cls(len(grid), len(grid[0]), tuple(_BY_SYMBOL[s] for line in grid for s in line))
+
+    def __str__(self) -> str:
+        return ";".join(
+            ",".join(self.cells[r * self.cols + c].symbol for c in range(self.cols))
+            for r in range(self.rows)
+        )
+
+    @property
+    def done(self) -> bool:
+        """True when no cell holds a piece (trash may remain)."""
+        return all(c in (Content.EMPTY, Content.TRASH) for c in self.cells)
+
+    def encode(self) -> int:
+        """Base-4 index of this configuration, cell 0 the least significant digit."""
+        return sum(int(c) * N_CONTENTS**i for i, c in enumerate(self.cells))
+
+    @classmethod
+    def decode(cls, index: int, rows: int, cols: int) -> TableState:
+        """Inverse of :meth:`encode`."""
+        n = rows * cols
+        if not 0 <= index < N_CONTENTS**n:
+            raise CellSpecError(f"table index {index} is outside [0, {N_CONTENTS**n})")
+        return cls(rows, cols, tuple(Content((index // N_CONTENTS**i) % N_CONTENTS) for i in range(n)))
+
+
+def q_table_size(n_cells: int, n_locations: int, n_actions: int) -> int:
+    """Entries of a tabular Q-function: locations x C^N x actions (paper section 6)."""
+    return n_locations * N_CONTENTS**n_cells * n_actions

@@ -1,0 +1,293 @@
+"""CollisionWorld: the robot's collision model and the cell's fixtures as python-fcl objects.
+
+The robot's shapes come from the URDF collision model Pinocchio loaded: spheres, cylinders,
+capsules and boxes become the matching fcl primitives, meshes become ``fcl.BVHModel``. A
+cylinder capped at both ends by spheres of its own radius (how panda_collision.urdf writes a
+capsule) becomes one ``fcl.Capsule``: the same solid, one shape instead of three.
+
+The environment is the table, the pack bin and one box per grid cell for the part that may lie
+there. Self-collision is checked between links that are neither rigidly attached, adjacent in
+the kinematic tree, nor listed as disabled in the SRDF.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import dataclass
+
+import coal
+import fcl
+import numpy as np
+import pinocchio as pin
+
+from lvibra.cell.grid import Grid, cell_name
+from lvibra.cell.spec import CellSpec
+from lvibra.errors import CellSpecError, RobotModelError
+from lvibra.kinematics.robot import Robot
+
+
+@dataclass
+class RobotShape:
+    """One fcl shape of the robot, placed by one Pinocchio geometry object."""
+
+    name: str
+    link: str
+    joint: int
+    """Pinocchio joint the shape moves with (0: fixed to the world)."""
+    geometry_index: int
+    """Index into the Pinocchio geometry model whose placement moves this shape."""
+    obj: fcl.CollisionObject
+    radius: float
+    """Bounding radius about the placement origin [m]."""
+
+
+@dataclass(frozen=True)
+class Contact:
+    """The first colliding pair found at a configuration."""
+
+    a: str
+    b: str
+
+    @property
+    def pair(self) -> tuple[str, str]:
+        """(robot shape's link, other object)"""
+        return (self.a, self.b)
+
+
+def _to_fcl(geometry: object) -> tuple[fcl.CollisionGeometry, float]:
+    """An fcl copy of a Pinocchio (coal) geometry and its bounding radius [m]."""
+    if isinstance(geometry, coal.Sphere):
+        return fcl.Sphere(geometry.radius), geometry.radius
+    if isinstance(geometry, coal.Capsule):
+        h = geometry.halfLength
+        return fcl.Capsule(geometry.radius, 2 * h), geometry.radius + h
+    if isinstance(geometry, coal.Cylinder):
+        h = geometry.halfLength
+        return fcl.Cylinder(geometry.radius, 2 * h), float(np.hypot(geometry.radius, h))
+    if isinstance(geometry, coal.Box):
+        half = np.asarray(geometry.halfSide)
+        return fcl.Box(*(2 * half)), float(np.linalg.norm(half))
+    if isinstance(geometry, coal.BVHModelBase):
+        vertices = np.asarray(geometry.vertices(), dtype=float)
+        triangles = np.array(
+            [[t[0], t[1], t[2]] for t in (geometry.tri_indices(i) for i in range(geometry.num_tris))],
+            dtype=np.int64,
+        )
+        mesh = fcl.BVHModel()
+        mesh.beginModel(len(vertices), len(triangles))
+        mesh.addSubModel(vertices, triangles)
+        mesh.endModel()
+        return mesh, float(np.max(np.linalg.norm(vertices, axis=1)))
+    raise RobotModelError(f"collision geometry {type(geometry).__name__} is not supported")
+
+
+def _capsule_caps(model: pin.GeometryModel) -> dict[int, list[int]]:
+    """Cylinders whose two end caps are spheres of the same radius: cylinder -> [spheres]."""
+    objects = model.geometryObjects
+    merged: dict[int, list[int]] = {}
+    used: set[int] = set()
+    for i, cyl in enumerate(objects):
+        if not isinstance(cyl.geometry, coal.Cylinder):
+            continue
+        axis = cyl.placement.rotation[:, 2]
+        ends = [cyl.placement.translation + s * cyl.geometry.halfLength * axis for s in (1, -1)]
+        caps = []
+        for end in ends:
+            for j, sph in enumerate(objects):
+                if (
+                    j not in used
+                    and isinstance(sph.geometry, coal.Sphere)
+                    and sph.parentFrame == cyl.parentFrame
+                    and abs(sph.geometry.radius - cyl.geometry.radius) < 1e-9
+                    and np.linalg.norm(sph.placement.translation - end) < 1e-9
+                ):
+                    caps.append(j)
+                    break
+        if len(caps) == 2:
+            merged[i] = caps
+            used.update(caps)
+    return merged
+
+
+def _box_object(size: Iterable[float], center: Iterable[float]) -> fcl.CollisionObject:
+    return fcl.CollisionObject(fcl.Box(*size), fcl.Transform(np.asarray(center, dtype=float)))
+
+
+class CollisionWorld:
+    """The robot and the cell as fcl objects, with collision and distance queries."""
+
+    def __init__(self, robot: Robot, spec: CellSpec | None = None) -> None:
+        spec = spec or robot.spec
+        self.robot = robot
+        self.shapes = self._robot_shapes(robot)
+        self.moving = [s for s in self.shapes if s.joint != 0]
+        self._placement_index = np.array([s.geometry_index for s in self.moving])
+        self.self_pairs = self._self_pairs(robot)
+
+        grid = Grid.from_spec(spec)
+        t, g, p = spec.table, spec.grid, spec.pack
+        self.environment: dict[str, fcl.CollisionObject] = {
+            "table": _box_object(
+                (*t.size, t.thickness), (*t.center, t.height - t.thickness / 2)
+            ),
+            "pack bin": _box_object(
+                p.bin_size, (p.position[0], p.position[1], t.height + p.bin_size[2] / 2)
+            ),
+        }
+        for i, center in enumerate(grid.centers):
+            self.environment[f"part {cell_name(i)}"] = _box_object(
+                g.part_size, center + np.array([0.0, 0.0, g.part_size[2] / 2])
+            )
+        self._env_names = {id(o): n for n, o in self.environment.items()}
+        self._shape_names = {id(s.obj): s for s in self.moving}
+        self._env_manager = fcl.DynamicAABBTreeCollisionManager()
+        self._env_manager.registerObjects(list(self.environment.values()))
+        self._env_manager.setup()
+        self._robot_manager = fcl.DynamicAABBTreeCollisionManager()
+        self._robot_manager.registerObjects([s.obj for s in self.moving])
+        self._robot_manager.setup()
+        self._request = fcl.CollisionRequest()
+        self.checks = 0
+        """Configurations checked so far (for benchmarks)."""
+        self._check_fixed_shapes()
+
+    # --- construction ---------------------------------------------------------------------
+
+    @staticmethod
+    def _robot_shapes(robot: Robot) -> list[RobotShape]:
+        model = robot.collision_model
+        caps = _capsule_caps(model)
+        skip = {j for pair in caps.values() for j in pair}
+        shapes = []
+        for i, obj in enumerate(model.geometryObjects):
+            if i in skip:
+                continue
+            geometry = obj.geometry
+            if i in caps:
+                geometry = coal.Capsule(geometry.radius, 2 * geometry.halfLength)
+            shape, radius = _to_fcl(geometry)
+            link = robot.model.frames[obj.parentFrame].name
+            shapes.append(
+                RobotShape(obj.name, link, int(obj.parentJoint), i, fcl.CollisionObject(shape), radius)
+            )
+        if not shapes:
+            raise RobotModelError(f"{robot.urdf} has no collision geometry")
+        return shapes
+
+    def _self_pairs(self, robot: Robot) -> list[tuple[RobotShape, RobotShape]]:
+        parents = robot.model.parents
+        disabled = robot.disabled_link_pairs
+        pairs = []
+        for i, a in enumerate(self.shapes):
+            for b in self.shapes[i + 1 :]:
+                if a.joint == b.joint or a.link == b.link:
+                    continue  # rigidly attached
+                if parents[a.joint] == b.joint or parents[b.joint] == a.joint:
+                    continue  # adjacent links touch at their joint by construction
+                if frozenset((a.link, b.link)) in disabled:
+                    continue
+                pairs.append((a, b))
+        return pairs
+
+    def _check_fixed_shapes(self) -> None:
+        """The shapes fixed to the world (the base) must not touch the fixtures."""
+        placements = self.robot.geometry_placements(self.robot.home)
+        for shape in self.shapes:
+            if shape.joint != 0:
+                continue
+            m = placements[shape.geometry_index]
+            shape.obj.setTransform(fcl.Transform(m.rotation, m.translation))
+            for name, obj in self.environment.items():
+                if fcl.collide(shape.obj, obj, self._request, fcl.CollisionResult()):
+                    raise CellSpecError(
+                        f"the robot base ({shape.link}) overlaps the {name}: move robot.base_pose "
+                        "or the table (table.center, table.size)",
+                        field="robot.base_pose",
+                        source=self.robot.spec.source or None,
+                    )
+
+    # --- queries --------------------------------------------------------------------------
+
+    def place(self, q: np.ndarray) -> np.ndarray:
+        """Move the robot's shapes to configuration ``q``; returns their centres, (M, 3) [m]."""
+        placements = self.robot.geometry_placements(q)
+        centers = np.empty((len(self.moving), 3))
+        for k, shape in enumerate(self.moving):
+            m = placements[shape.geometry_index]
+            shape.obj.setTransform(fcl.Transform(m.rotation, m.translation))
+            centers[k] = m.translation
+        self._robot_manager.update()
+        return centers
+
+    def collision(self, q: np.ndarray, exempt: frozenset[str] = frozenset()) -> Contact | None:
+        """The first collision at ``q`` (with a fixture or the robot itself), or None.
+
+        ``exempt`` names environment objects contact with which is allowed (the part being
+        grasped or wiped).
+        """
+        self.place(q)
+        return self._collision_at_placement(exempt)
+
+    def _collision_at_placement(self, exempt: frozenset[str]) -> Contact | None:
+        self.checks += 1
+        found: list[Contact] = []
+
+        def callback(o1: fcl.CollisionObject, o2: fcl.CollisionObject, _data: object) -> bool:
+            env = self._env_names.get(id(o1)) or self._env_names.get(id(o2))
+            shape = self._shape_names.get(id(o1)) or self._shape_names.get(id(o2))
+            if env is None or shape is None or env in exempt:
+                return False
+            if fcl.collide(o1, o2, self._request, fcl.CollisionResult()):
+                found.append(Contact(shape.link, env))
+                return True
+            return False
+
+        self._robot_manager.collide(self._env_manager, None, callback)
+        if found:
+            return found[0]
+        for a, b in self.self_pairs:
+            if fcl.collide(a.obj, b.obj, self._request, fcl.CollisionResult()):
+                return Contact(a.link, b.link)
+        return None
+
+    def distance_to(
+        self, q: np.ndarray, obj: fcl.CollisionObject
+    ) -> tuple[float, str]:
+        """Smallest distance [m] from the robot at ``q`` to ``obj``, and the nearest link.
+
+        Negative or zero when they touch.
+        """
+        self.place(q)
+        best, link = np.inf, ""
+        request = fcl.DistanceRequest()
+        for shape in self.moving:
+            result = fcl.DistanceResult()
+            d = fcl.distance(shape.obj, obj, request, result)
+            if d < best:
+                best, link = d, shape.link
+        return float(best), link
+
+    def min_distance(self, q: np.ndarray, exempt: frozenset[str] = frozenset()) -> tuple[float, str, str]:
+        """Smallest distance [m] between the robot at ``q`` and any fixture: (d, link, fixture)."""
+        best = (np.inf, "", "")
+        for name, obj in self.environment.items():
+            if name in exempt:
+                continue
+            d, link = self.distance_to(q, obj)
+            if d < best[0]:
+                best = (d, link, name)
+        return best
+
+    def add_obstacle(self, name: str, obj: fcl.CollisionObject) -> None:
+        """Add a fixed obstacle (e.g. a fixture the cell file does not know)."""
+        self.environment[name] = obj
+        self._env_names[id(obj)] = name
+        self._env_manager.registerObject(obj)
+        self._env_manager.setup()
+
+    def remove_obstacle(self, name: str) -> None:
+        """Remove an obstacle added with :meth:`add_obstacle`."""
+        obj = self.environment.pop(name)
+        del self._env_names[id(obj)]
+        self._env_manager.unregisterObject(obj)
+        self._env_manager.setup()

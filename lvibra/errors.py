@@ -1,0 +1,104 @@
+"""lvibra's exceptions: one root, one subclass per concept.
+
+Every message names the offending value, the allowed set or bound, and the unit, so that the
+CLI can print it as the one line a user reads.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+
+class LvibraError(Exception):
+    """Root of every error lvibra raises on purpose."""
+
+
+class CellSpecError(LvibraError):
+    """A cell file (or a grid override) is invalid.
+
+    Attributes:
+        field: dotted path of the offending field, e.g. ``"grid.pitch"`` ("" for the file).
+        source: the file it came from, when there is one.
+    """
+
+    def __init__(self, message: str, field: str = "", source: str | None = None) -> None:
+        self.field = field
+        self.source = source
+        self.detail = message
+        where = f"{source}: " if source else ""
+        super().__init__(f"{where}{message}")
+
+    def with_source(self, source: str) -> CellSpecError:
+        """The same error, attributed to the file ``source``."""
+        return CellSpecError(self.detail, field=self.field, source=source)
+
+
+class RobotModelError(LvibraError):
+    """The robot description (URDF, SRDF, frames, joints) cannot be loaded as configured."""
+
+
+class UnreachablePoseError(LvibraError):
+    """Inverse kinematics found no joint configuration for a location's pose.
+
+    Attributes:
+        location: the location name ("c3", "pack", "via ...").
+        position_error_m: best residual position error [m].
+        rotation_error_rad: best residual orientation error [rad].
+        iterations: iterations spent over all seeds.
+        field: the cell-file field that placed this pose, when one did.
+    """
+
+    def __init__(
+        self,
+        location: str,
+        position_error_m: float,
+        rotation_error_rad: float,
+        iterations: int,
+        seeds: int,
+        field: str = "",
+        target_xyz: Any = None,
+    ) -> None:
+        self.location = location
+        self.position_error_m = position_error_m
+        self.rotation_error_rad = rotation_error_rad
+        self.iterations = iterations
+        self.field = field
+        where = f" (set by {field})" if field else ""
+        at = ""
+        if target_xyz is not None:
+            at = " at [" + ", ".join(f"{v:.3f}" for v in target_xyz) + "] m"
+        super().__init__(
+            f"location {location!r}{where}{at} is unreachable: best residual "
+            f"{position_error_m * 1000:.1f} mm and {rotation_error_rad:.3f} rad after "
+            f"{iterations} iterations from {seeds} seeds (need <= 1 mm and 0.01 rad)"
+        )
+
+
+class MotionError(LvibraError):
+    """Ruckig could not compute a trajectory (invalid input or no solution)."""
+
+
+class CollisionError(LvibraError):
+    """A motion collides and no via-pose alternative is collision-free.
+
+    Attributes:
+        primitive: the motion's label, e.g. ``"move c0->c3"``.
+        pair: the two colliding objects' names.
+    """
+
+    def __init__(self, primitive: str, pair: tuple[str, str], detail: str = "") -> None:
+        self.primitive = primitive
+        self.pair = pair
+        extra = f"; {detail}" if detail else ""
+        super().__init__(
+            f"{primitive}: {pair[0]} collides with {pair[1]} and no via pose "
+            f"(lift, transfer, descend) avoids it{extra}"
+        )
+
+
+class CacheError(LvibraError):
+    """A cached motion model or a trajectory file cannot be read."""
+
+
+class TrajectoryFormatError(LvibraError):
+    """A trajectory file does not follow lvibra's trajectory JSON/CSV format."""
