@@ -1,1 +1,81 @@
+"""lvibra: the L-VIBRA assembly cell with real kinematics.
+
+A society of agents runs a robot assembly cell; every action is executed in a kinematic model
+of a real manipulator (Pinocchio IK, Ruckig jerk-limited trajectories, python-fcl collision
+checks), and the task time that results is what the L-VIBRA control agent minimises.
+
+The public API::
+
+    import lvibra
+    spec = lvibra.load_cell("panda", rows=3, cols=3)
+    model = lvibra.build_motion_model(spec)        # cached on disk
+    model.move_s, model.assemble_s, model.clean_s  # durations [s]
+    trajectory = model.trajectory([model.move("home", "c4")])
+"""
+
 __version__ = "0.1.0"
+
+from lvibra.cell.grid import HOME, PACK, Grid
+from lvibra.cell.spec import CellSpec, available_cells, load_cell
+from lvibra.cell.table import Content, TableState, q_table_size
+from lvibra.collision.sweep import PathCheck, check_line
+from lvibra.collision.world import CollisionWorld
+from lvibra.errors import (
+    CacheError,
+    CellSpecError,
+    CollisionError,
+    LvibraError,
+    MotionError,
+    RobotModelError,
+    TrajectoryFormatError,
+    UnreachablePoseError,
+)
+from lvibra.export import read_trajectory, write_trajectory
+from lvibra.kinematics.ik import IKOptions, IKResult, solve_ik
+from lvibra.kinematics.robot import JointLimits, Robot, tool_down_rotation
+from lvibra.motion.model import MotionModel, build_motion_model
+from lvibra.motion.planner import BuildStats
+from lvibra.motion.ruckig_adapter import RuckigLimits, plan_brake, plan_segment
+from lvibra.motion.trajectory import Primitive, SegmentSpan, Step, Trajectory
+
+__all__ = [
+    "HOME",
+    "PACK",
+    "BuildStats",
+    "CacheError",
+    "CellSpec",
+    "CellSpecError",
+    "CollisionError",
+    "CollisionWorld",
+    "Content",
+    "Grid",
+    "IKOptions",
+    "IKResult",
+    "JointLimits",
+    "LvibraError",
+    "MotionError",
+    "MotionModel",
+    "PathCheck",
+    "Primitive",
+    "Robot",
+    "RobotModelError",
+    "RuckigLimits",
+    "SegmentSpan",
+    "Step",
+    "TableState",
+    "Trajectory",
+    "TrajectoryFormatError",
+    "UnreachablePoseError",
+    "__version__",
+    "available_cells",
+    "build_motion_model",
+    "check_line",
+    "load_cell",
+    "plan_brake",
+    "plan_segment",
+    "q_table_size",
+    "read_trajectory",
+    "solve_ik",
+    "tool_down_rotation",
+    "write_trajectory",
+]

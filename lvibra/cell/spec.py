@@ -255,16 +255,12 @@ class CellSpec:
 
     def with_grid(self, rows: int | None = None, cols: int | None = None) -> CellSpec:
         """The same cell with another grid size (the ``--rows/--cols`` overrides)."""
-        grid = self.grid
-        try:
-            grid = dataclasses.replace(
-                grid,
-                rows=grid.rows if rows is None else _count(1, 8)("--rows", rows),
-                cols=grid.cols if cols is None else _count(1, 8)("--cols", cols),
-            )
-            return dataclasses.replace(self, grid=grid)
-        except CellSpecError as exc:
-            raise exc.with_source(self.source) if self.source else exc
+        grid = dataclasses.replace(
+            self.grid,
+            rows=self.grid.rows if rows is None else _count(1, 8)("--rows", rows),
+            cols=self.grid.cols if cols is None else _count(1, 8)("--cols", cols),
+        )
+        return dataclasses.replace(self, grid=grid)
 
     @property
     def n_cells(self) -> int:

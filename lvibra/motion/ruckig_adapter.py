@@ -35,29 +35,44 @@ class RuckigLimits:
 
 
 class Segment:
-    """One Ruckig trajectory, evaluated at any time in [0, duration]."""
+    """One Ruckig trajectory, evaluated at any time in [0, duration].
 
-    def __init__(self, trajectory: ruckig.Trajectory, duration: float) -> None:
+    With ``line = (q0, d)`` the Ruckig trajectory is the 1-DoF path parameter s(t) in [0, 1]
+    and the joint state is ``q0 + s d`` (with ``s' d`` and ``s'' d``); otherwise it is the
+    joint trajectory itself.
+    """
+
+    def __init__(
+        self,
+        trajectory: ruckig.Trajectory,
+        duration: float,
+        line: tuple[np.ndarray, np.ndarray] | None = None,
+    ) -> None:
         self._trajectory = trajectory
+        self._line = line
         self.duration = duration
         """Length [s], a whole number of sampling periods."""
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position [rad], velocity [rad/s] and acceleration [rad/s^2] at time ``t`` [s]."""
-        q, qd, qdd = self._trajectory.at_time(min(max(t, 0.0), self.duration))
-        return np.asarray(q), np.asarray(qd), np.asarray(qdd)
+        p, v, a = self._trajectory.at_time(min(max(t, 0.0), self._trajectory.duration))
+        if self._line is None:
+            return np.asarray(p), np.asarray(v), np.asarray(a)
+        q0, d = self._line
+        return q0 + p[0] * d, v[0] * d, a[0] * d
 
     def sample(self, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(K+1, n) samples at t = 0, period, ..., duration."""
         steps = round(self.duration / period)
-        n = self._trajectory.degrees_of_freedom
-        q = np.empty((steps + 1, n))
-        qd = np.empty_like(q)
-        qdd = np.empty_like(q)
-        at_time = self._trajectory.at_time
-        for k in range(steps + 1):
-            q[k], qd[k], qdd[k] = at_time(k * period)
-        return q, qd, qdd
+        end = self._trajectory.duration
+        states = np.array(
+            [np.concatenate(self._trajectory.at_time(min(k * period, end))) for k in range(steps + 1)]
+        )
+        if self._line is None:
+            n = self._trajectory.degrees_of_freedom
+            return states[:, :n].copy(), states[:, n : 2 * n].copy(), states[:, 2 * n :].copy()
+        q0, d = self._line
+        return q0 + np.outer(states[:, 0], d), np.outer(states[:, 1], d), np.outer(states[:, 2], d)
 
 
 def _calculate(inp: ruckig.InputParameter, period: float, what: str) -> Segment:
@@ -70,11 +85,22 @@ def _calculate(inp: ruckig.InputParameter, period: float, what: str) -> Segment:
         raise MotionError(f"{what}: Ruckig rejected the input: {str(exc).strip()}") from None
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
         raise MotionError(f"{what}: Ruckig found no trajectory ({result.name})")
-    duration = trajectory.duration
-    steps = round(duration / period)
-    if not math.isclose(steps * period, duration, rel_tol=0, abs_tol=1e-9):
-        raise MotionError(f"{what}: duration {duration} s is not a multiple of {period} s")
+    # Discrete durations are whole periods already; a brake (no synchronisation) is padded to
+    # the next whole period, holding still at its end.
+    steps = math.ceil(trajectory.duration / period - 1e-6)
     return Segment(trajectory, steps * period)
+
+
+def _check_limits(limits: RuckigLimits, what: str) -> None:
+    for name, values, unit in (
+        ("velocity", limits.velocity, "rad/s"),
+        ("acceleration", limits.acceleration, "rad/s^2"),
+        ("jerk", limits.jerk, "rad/s^3"),
+    ):
+        bad = np.flatnonzero(~(np.isfinite(values) & (values > 0)))
+        if bad.size:
+            j = int(bad[0])
+            raise MotionError(f"{what}: {name} limit of joint {j} is {values[j]} {unit}; it must be > 0 and finite")
 
 
 def _input(q0: np.ndarray, limits: RuckigLimits) -> ruckig.InputParameter:
@@ -90,23 +116,34 @@ def _input(q0: np.ndarray, limits: RuckigLimits) -> ruckig.InputParameter:
 def plan_segment(
     q0: np.ndarray, q1: np.ndarray, limits: RuckigLimits, period: float, what: str = "segment"
 ) -> Segment:
-    """Time-optimal rest-to-rest trajectory from ``q0`` to ``q1`` [rad].
+    """Time-optimal rest-to-rest trajectory along the straight joint line ``q0`` -> ``q1``.
 
-    Phase synchronisation makes every joint follow the same normalised profile, so the path is
-    the straight joint-space line from ``q0`` to ``q1``: checking that line for collisions
-    checks the trajectory, in either direction.
+    Ruckig times the path parameter s from 0 to 1 under the tightest of the joints' limits
+    divided by their share of the move (|s'| |d_i| <= v_i, and so on for acceleration and
+    jerk), so every joint stays inside its own limits and the path is exactly the line. This
+    is what Ruckig's phase synchronisation gives where it is feasible; where it is not, Ruckig
+    falls back to time synchronisation and leaves the line, and the swept collision check of
+    the line would no longer be a check of the trajectory.
     """
+    _check_limits(limits, what)
     q0 = np.asarray(q0, dtype=float)
-    q1 = np.asarray(q1, dtype=float)
-    inp = _input(q0, limits)
-    inp.current_position = q0.tolist()
-    inp.current_velocity = [0.0] * len(q0)
-    inp.current_acceleration = [0.0] * len(q0)
-    inp.target_position = q1.tolist()
-    inp.target_velocity = [0.0] * len(q0)
-    inp.target_acceleration = [0.0] * len(q0)
-    inp.synchronization = ruckig.Synchronization.Phase
-    return _calculate(inp, period, what)
+    d = np.asarray(q1, dtype=float) - q0
+    span = np.abs(d)
+    moving = span > 0
+    if not moving.any():
+        raise MotionError(f"{what}: start and end are the same configuration")
+    path_limits = RuckigLimits(
+        np.array([np.min(limits.velocity[moving] / span[moving])]),
+        np.array([np.min(limits.acceleration[moving] / span[moving])]),
+        np.array([np.min(limits.jerk[moving] / span[moving])]),
+    )
+    if not np.all(np.isfinite(np.concatenate([q0, d]))):
+        raise MotionError(f"{what}: configurations must be finite, got {q0} -> {q0 + d} rad")
+    inp = _input(np.zeros(1), path_limits)
+    inp.current_position = [0.0]
+    inp.target_position = [1.0]
+    segment = _calculate(inp, period, what)
+    return Segment(segment._trajectory, segment.duration, (q0, d))
 
 
 def plan_brake(
@@ -114,6 +151,7 @@ def plan_brake(
 ) -> Segment:
     """Fastest jerk-limited stop from state (``q``, ``qd``, ``qdd``) to zero velocity and
     acceleration, within the velocity, acceleration and jerk limits."""
+    _check_limits(limits, "brake")
     inp = _input(np.asarray(q, dtype=float), limits)
     inp.control_interface = ruckig.ControlInterface.Velocity
     inp.current_position = np.asarray(q, dtype=float).tolist()

@@ -1,0 +1,39 @@
+"""Independent limit checks of sampled trajectories, by finite differences of the samples."""
+
+from __future__ import annotations
+
+import numpy as np
+
+# Relative slack for floating-point noise in the differences (not for real violations).
+SLACK = 1e-6
+
+
+def finite_difference_violations(q: np.ndarray, dt: float, vmax, amax, jmax) -> dict[str, float]:
+    """Worst ratio |derivative| / limit of velocity, acceleration and jerk estimated from the
+    positions alone (forward differences of q). Each must be <= 1."""
+    v = np.diff(q, axis=0) / dt
+    a = np.diff(v, axis=0) / dt
+    j = np.diff(a, axis=0) / dt
+    return {
+        "velocity": float(np.max(np.abs(v) / vmax, initial=0.0)),
+        "acceleration": float(np.max(np.abs(a) / amax, initial=0.0)),
+        "jerk": float(np.max(np.abs(j) / jmax, initial=0.0)),
+    }
+
+
+def assert_within_limits(trajectory, limits, lower, upper) -> None:
+    """Positions inside [lower, upper]; velocity, acceleration, jerk inside their limits, both
+    from the reported qd/qdd and from finite differences of q."""
+    q, dt = trajectory.q, trajectory.dt
+    assert np.all(q >= lower - 1e-9) and np.all(q <= upper + 1e-9), "position limit"
+    assert np.all(np.abs(trajectory.qd) <= limits.velocity * (1 + SLACK)), "reported velocity"
+    assert np.all(np.abs(trajectory.qdd) <= limits.acceleration * (1 + SLACK)), "reported acceleration"
+    worst = finite_difference_violations(q, dt, limits.velocity, limits.acceleration, limits.jerk)
+    # A forward difference of q averages the true derivative over one period, so it can only be
+    # smaller than the true maximum; 1e-6 covers round-off of the differences of q.
+    for name, ratio in worst.items():
+        assert ratio <= 1 + 1e-5, f"{name} {ratio:.6f} x limit"
+    # qd and qdd are consistent with q: the differences agree with the reported derivatives.
+    v_fd = np.diff(q, axis=0) / dt
+    v_mid = 0.5 * (trajectory.qd[1:] + trajectory.qd[:-1])
+    assert np.allclose(v_fd, v_mid, atol=limits.acceleration.max() * dt), "qd matches q"

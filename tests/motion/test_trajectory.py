@@ -1,0 +1,111 @@
+"""Every primitive's trajectory stays inside the limits and ends where its pose says."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from lvibra.errors import MotionError, TrajectoryFormatError
+from lvibra.export import read_trajectory, trajectory_csv, write_trajectory
+from lvibra.motion.ruckig_adapter import RuckigLimits, plan_brake, plan_segment
+from lvibra.motion.trajectory import Trajectory
+from tests.conftest import model_for, robot_for
+from tests.limits import assert_within_limits, finite_difference_violations
+
+
+@pytest.mark.parametrize("cell", ["panda", "ur5"])
+def test_every_primitive_within_all_four_limits(cell):
+    model = model_for(cell, 2, 2)
+    lower, upper = model.position_limits
+    for primitive in model.primitives():
+        trajectory = model.trajectory([primitive])
+        assert trajectory.duration == pytest.approx(primitive.duration, abs=1e-9), primitive.label
+        assert_within_limits(trajectory, model.limits, lower, upper)
+        assert np.all(trajectory.qd[-1] == 0) or np.allclose(trajectory.qd[-1], 0, atol=1e-9)
+
+
+@pytest.mark.parametrize("cell", ["panda", "ur5"])
+def test_every_primitive_ends_at_its_location(cell):
+    model = model_for(cell, 2, 2)
+    robot = robot_for(cell, 2, 2)
+    for primitive in model.primitives():
+        q_end = model.trajectory([primitive]).q[-1]
+        xyz = model.location_xyz[model.location_index(primitive.end)]
+        assert np.linalg.norm(robot.tool_pose(q_end).translation - xyz) <= 1e-3, primitive.label
+
+
+def test_moves_follow_the_straight_joint_line(panda_model):
+    # Phase synchronisation: the swept check of the joint line is a check of the trajectory.
+    for primitive in panda_model.primitives():
+        for step in primitive.steps:
+            if step.dwell or np.array_equal(step.q0, step.q1):
+                continue
+            segment = plan_segment(step.q0, step.q1, panda_model.limits, panda_model.period)
+            q, _, _ = segment.sample(panda_model.period)
+            d = step.q1 - step.q0
+            s = (q - step.q0) @ d / (d @ d)
+            assert np.all(s >= -1e-9) and np.all(s <= 1 + 1e-9)
+            assert np.max(np.abs(q - step.q0 - np.outer(s, d))) < 1e-9
+
+
+def test_brake_from_moving_states_stops_within_limits(panda_model):
+    rng = np.random.default_rng(3)
+    limits = panda_model.limits
+    tour = panda_model.trajectory(panda_model.tour()[:12])
+    moving = np.flatnonzero(np.linalg.norm(tour.qd, axis=1) > 0.3)
+    for k in rng.choice(moving, size=25, replace=False):
+        brake = plan_brake(tour.q[k], tour.qd[k], tour.qdd[k], limits, tour.dt)
+        q, qd, qdd = brake.sample(tour.dt)
+        assert np.allclose(qd[-1], 0, atol=1e-9) and np.allclose(qdd[-1], 0, atol=1e-9)
+        assert np.allclose(q[0], tour.q[k]) and np.allclose(qd[0], tour.qd[k])
+        # Prepend the two samples before the brake so the differences see the hand-over.
+        joined = np.vstack([tour.q[k - 2 : k], q])
+        worst = finite_difference_violations(joined, tour.dt, limits.velocity, limits.acceleration, limits.jerk)
+        assert max(worst.values()) <= 1 + 1e-5, worst
+        assert brake.duration < 1.0
+
+
+def test_ruckig_failures_become_motion_errors(panda_model):
+    limits = panda_model.limits
+    bad = RuckigLimits(-limits.velocity, limits.acceleration, limits.jerk)
+    with pytest.raises(MotionError, match=r"segment: velocity limit of joint 0 is -2\.175 rad/s; it must be > 0"):
+        plan_segment(np.zeros(7), np.ones(7), bad, 0.001)
+    with pytest.raises(MotionError, match=r"brake: velocity limit of joint 0 is -2\.175 rad/s"):
+        plan_brake(np.zeros(7), np.ones(7), np.zeros(7), bad, 0.001)
+    with pytest.raises(MotionError, match=r"brake: Ruckig rejected the input"):
+        plan_brake(np.zeros(7), np.full(7, np.nan), np.zeros(7), limits, 0.001)
+
+
+def test_trajectory_json_and_csv_round_trip(tmp_path, panda_model):
+    trajectory = panda_model.trajectory([panda_model.move("home", "c3"), panda_model.assembles[3]])
+    path = tmp_path / "t.json"
+    write_trajectory(path, trajectory)
+    data = json.loads(path.read_text())
+    assert set(data) == {"joint_names", "dt", "t", "q", "qd", "qdd", "segments"}
+    assert data["segments"][0] == {
+        "label": "move home->c3", "action": "move", "from": "home", "to": "c3",
+        "t0": 0.0, "t1": pytest.approx(panda_model.move_s[0][3]),
+    }
+    # Segments are back to back and cover the samples.
+    spans = data["segments"]
+    assert all(a["t1"] == pytest.approx(b["t0"]) for a, b in zip(spans, spans[1:]))
+    assert spans[-1]["t1"] == pytest.approx(data["t"][-1])
+    back = read_trajectory(path)
+    assert np.array_equal(back.q, trajectory.q) and back.segments == trajectory.segments
+    rows = trajectory_csv(trajectory).splitlines()
+    header = rows[0].split(",")
+    assert header[:3] == ["t", "segment", "q_panda_joint1"] and header[-1] == "qdd_panda_joint7"
+    assert len(rows) == len(trajectory.t) + 1
+    assert rows[1].split(",")[1] == "move home->c3"
+    assert rows[-1].split(",")[1].startswith("assemble c3")
+
+
+def test_reading_a_bad_trajectory_file_says_what_is_expected(tmp_path):
+    path = tmp_path / "bad.json"
+    path.write_text('{"joint_names": ["a"], "dt": 0.001}')
+    with pytest.raises(TrajectoryFormatError, match=r"not an lvibra trajectory: 't'; expected keys joint_names, dt, t, q"):
+        read_trajectory(path)
+    with pytest.raises(TrajectoryFormatError):
+        Trajectory.from_dict({"joint_names": ["a"], "dt": 0.001, "t": [0, 1], "q": [[0]], "qd": [], "qdd": [], "segments": []})
