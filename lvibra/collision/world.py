@@ -22,7 +22,7 @@ import pinocchio as pin
 
 from lvibra.cell.grid import Grid, cell_name
 from lvibra.cell.spec import CellSpec
-from lvibra.errors import CellSpecError, RobotModelError
+from lvibra.errors import CellSpecError, LvibraError, RobotModelError
 from lvibra.kinematics.robot import Robot
 
 
@@ -36,6 +36,7 @@ class RobotShape:
     """Pinocchio joint the shape moves with (0: fixed to the world)."""
     geometry_index: int
     """Index into the Pinocchio geometry model whose placement moves this shape."""
+    geometry: fcl.CollisionGeometry
     obj: fcl.CollisionObject
     radius: float
     """Bounding radius about the placement origin [m]."""
@@ -109,8 +110,13 @@ def _capsule_caps(model: pin.GeometryModel) -> dict[int, list[int]]:
     return merged
 
 
-def _box_object(size: Iterable[float], center: Iterable[float]) -> fcl.CollisionObject:
-    return fcl.CollisionObject(fcl.Box(*size), fcl.Transform(np.asarray(center, dtype=float)))
+_MAX_CONTACTS = 64
+"""Contacts the broadphase collects before it stops (mesh pairs report one per triangle)."""
+
+
+def _box(size: Iterable[float], center: Iterable[float]) -> tuple[fcl.Box, fcl.CollisionObject]:
+    geometry = fcl.Box(*size)
+    return geometry, fcl.CollisionObject(geometry, fcl.Transform(np.asarray(center, dtype=float)))
 
 
 class CollisionWorld:
@@ -126,20 +132,20 @@ class CollisionWorld:
 
         grid = Grid.from_spec(spec)
         t, g, p = spec.table, spec.grid, spec.pack
-        self.environment: dict[str, fcl.CollisionObject] = {
-            "table": _box_object(
-                (*t.size, t.thickness), (*t.center, t.height - t.thickness / 2)
-            ),
-            "pack bin": _box_object(
+        boxes = {
+            "table": _box((*t.size, t.thickness), (*t.center, t.height - t.thickness / 2)),
+            "pack bin": _box(
                 p.bin_size, (p.position[0], p.position[1], t.height + p.bin_size[2] / 2)
             ),
         }
         for i, center in enumerate(grid.centers):
-            self.environment[f"part {cell_name(i)}"] = _box_object(
+            boxes[f"part {cell_name(i)}"] = _box(
                 g.part_size, center + np.array([0.0, 0.0, g.part_size[2] / 2])
             )
-        self._env_names = {id(o): n for n, o in self.environment.items()}
-        self._shape_names = {id(s.obj): s for s in self.moving}
+        self._env_geometry = {name: geometry for name, (geometry, _) in boxes.items()}
+        self.environment: dict[str, fcl.CollisionObject] = {n: o for n, (_, o) in boxes.items()}
+        self._geometry_owner: dict[int, RobotShape | str] = {id(s.geometry): s for s in self.moving}
+        self._geometry_owner.update({id(self._env_geometry[n]): n for n in self.environment})
         self._env_manager = fcl.DynamicAABBTreeCollisionManager()
         self._env_manager.registerObjects(list(self.environment.values()))
         self._env_manager.setup()
@@ -147,6 +153,7 @@ class CollisionWorld:
         self._robot_manager.registerObjects([s.obj for s in self.moving])
         self._robot_manager.setup()
         self._request = fcl.CollisionRequest()
+        self._broad_request = fcl.CollisionRequest(num_max_contacts=_MAX_CONTACTS)
         self.checks = 0
         """Configurations checked so far (for benchmarks)."""
         self._check_fixed_shapes()
@@ -168,7 +175,7 @@ class CollisionWorld:
             shape, radius = _to_fcl(geometry)
             link = robot.model.frames[obj.parentFrame].name
             shapes.append(
-                RobotShape(obj.name, link, int(obj.parentJoint), i, fcl.CollisionObject(shape), radius)
+                RobotShape(obj.name, link, int(obj.parentJoint), i, shape, fcl.CollisionObject(shape), radius)
             )
         if not shapes:
             raise RobotModelError(f"{robot.urdf} has no collision geometry")
@@ -230,21 +237,25 @@ class CollisionWorld:
 
     def _collision_at_placement(self, exempt: frozenset[str]) -> Contact | None:
         self.checks += 1
-        found: list[Contact] = []
-
-        def callback(o1: fcl.CollisionObject, o2: fcl.CollisionObject, _data: object) -> bool:
-            env = self._env_names.get(id(o1)) or self._env_names.get(id(o2))
-            shape = self._shape_names.get(id(o1)) or self._shape_names.get(id(o2))
-            if env is None or shape is None or env in exempt:
-                return False
-            if fcl.collide(o1, o2, self._request, fcl.CollisionResult()):
-                found.append(Contact(shape.link, env))
-                return True
-            return False
-
-        self._robot_manager.collide(self._env_manager, None, callback)
-        if found:
-            return found[0]
+        # python-fcl hands broadphase callbacks fresh wrappers, so objects are told apart by
+        # the identity of their geometries in the contacts of the default callback.
+        data = fcl.CollisionData(request=self._broad_request)
+        self._robot_manager.collide(self._env_manager, data, fcl.defaultCollisionCallback)
+        contacts = data.result.contacts
+        for contact in contacts:
+            pair = [self._geometry_owner.get(id(contact.o1)), self._geometry_owner.get(id(contact.o2))]
+            shape = next((p for p in pair if isinstance(p, RobotShape)), None)
+            env = next((p for p in pair if isinstance(p, str)), None)
+            if shape is not None and env is not None and env not in exempt:
+                return Contact(shape.link, env)
+        if len(contacts) >= _MAX_CONTACTS:
+            # Every contact reported was an exempt one, and more may exist: check pairwise.
+            for name, obj in self.environment.items():
+                if name in exempt:
+                    continue
+                for shape in self.moving:
+                    if fcl.collide(shape.obj, obj, self._request, fcl.CollisionResult()):
+                        return Contact(shape.link, name)
         for a, b in self.self_pairs:
             if fcl.collide(a.obj, b.obj, self._request, fcl.CollisionResult()):
                 return Contact(a.link, b.link)
@@ -278,16 +289,22 @@ class CollisionWorld:
                 best = (d, link, name)
         return best
 
-    def add_obstacle(self, name: str, obj: fcl.CollisionObject) -> None:
-        """Add a fixed obstacle (e.g. a fixture the cell file does not know)."""
+    def add_obstacle(self, name: str, geometry: fcl.CollisionGeometry, world_T_obstacle: fcl.Transform) -> None:
+        """Add a fixed obstacle (a fixture the cell file does not know) at a world pose."""
+        if name in self.environment:
+            raise LvibraError(f"obstacle {name!r} already exists; names in use: {', '.join(self.environment)}")
+        obj = fcl.CollisionObject(geometry, world_T_obstacle)
         self.environment[name] = obj
-        self._env_names[id(obj)] = name
+        self._env_geometry[name] = geometry
+        self._geometry_owner[id(geometry)] = name
         self._env_manager.registerObject(obj)
         self._env_manager.setup()
 
     def remove_obstacle(self, name: str) -> None:
         """Remove an obstacle added with :meth:`add_obstacle`."""
+        if name not in self.environment:
+            raise LvibraError(f"no obstacle {name!r}; obstacles: {', '.join(self.environment)}")
         obj = self.environment.pop(name)
-        del self._env_names[id(obj)]
+        del self._geometry_owner[id(self._env_geometry.pop(name))]
         self._env_manager.unregisterObject(obj)
         self._env_manager.setup()
