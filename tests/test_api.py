@@ -1,0 +1,28 @@
+"""The public API: every exported name resolves; the README's library example runs."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import lvibra
+
+
+def test_every_name_in_all_resolves():
+    assert len(set(lvibra.__all__)) == len(lvibra.__all__)
+    for name in lvibra.__all__:
+        assert getattr(lvibra, name) is not None, name
+
+
+def test_package_is_typed():
+    assert (Path(lvibra.__file__).parent / "py.typed").is_file()
+
+
+def test_readme_library_example_runs(capsys):
+    readme = Path(__file__).resolve().parent.parent / "README.md"
+    text = readme.read_text()
+    section = text.split("## Library example", 1)[1]
+    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    exec(compile(code, "README.md", "exec"), {})
+    out = capsys.readouterr().out
+    assert "moveTo(c4) from home" in out
