@@ -82,7 +82,10 @@ def _calculate(inp: ruckig.InputParameter, period: float, what: str) -> Segment:
     try:
         result = otg.calculate(inp, trajectory)
     except ruckig.RuckigError as exc:
-        raise MotionError(f"{what}: Ruckig rejected the input: {str(exc).strip()}") from None
+        # Ruckig's text is the reason on its first line, then a dump of the whole input.
+        lines = str(exc).strip().splitlines() or ["(no reason given)"]
+        reason = lines[0].strip().removeprefix("[ruckig] ").removesuffix("input:").strip()
+        raise MotionError(f"{what}: Ruckig rejected the input: {reason}") from None
     if result not in (ruckig.Result.Working, ruckig.Result.Finished):
         raise MotionError(f"{what}: Ruckig found no trajectory ({result.name})")
     # Discrete durations are whole periods already; a brake (no synchronisation) is padded to

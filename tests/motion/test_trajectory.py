@@ -15,9 +15,9 @@ from tests.conftest import model_for, robot_for
 from tests.limits import assert_within_limits, finite_difference_violations
 
 
-@pytest.mark.parametrize("cell", ["panda", "ur5"])
-def test_every_primitive_within_all_four_limits(cell):
-    model = model_for(cell, 2, 2)
+@pytest.mark.parametrize(("cell", "size"), [("panda", 2), ("panda", 3), ("ur5", 2)])
+def test_every_primitive_within_all_four_limits(cell, size):
+    model = model_for(cell, size, size)
     lower, upper = model.position_limits
     for primitive in model.primitives():
         trajectory = model.trajectory([primitive])
@@ -76,6 +76,27 @@ def test_ruckig_failures_become_motion_errors(panda_model):
         plan_brake(np.zeros(7), np.ones(7), np.zeros(7), bad, 0.001)
     with pytest.raises(MotionError, match=r"brake: Ruckig rejected the input"):
         plan_brake(np.zeros(7), np.full(7, np.nan), np.zeros(7), limits, 0.001)
+
+
+def test_ruckig_exceptions_and_result_codes_become_one_line_motion_errors(monkeypatch):
+    import ruckig
+
+    from lvibra.motion import ruckig_adapter
+
+    tiny = RuckigLimits(np.full(1, 1e-300), np.full(1, 1e-300), np.full(1, 1e-300))
+    with pytest.raises(MotionError, match=r"^far: Ruckig rejected the input: error in step 1, dof: 0$"):
+        plan_segment(np.zeros(1), np.ones(1), tiny, 0.001, what="far")
+
+    class NoSolution:
+        def __init__(self, *args):
+            pass
+
+        def calculate(self, inp, trajectory):
+            return ruckig.Result.ErrorExecutionTimeCalculation
+
+    monkeypatch.setattr(ruckig_adapter.ruckig, "Ruckig", NoSolution)
+    with pytest.raises(MotionError, match=r"move: Ruckig found no trajectory \(ErrorExecutionTimeCalculation\)"):
+        plan_segment(np.zeros(2), np.ones(2), RuckigLimits(np.ones(2), np.ones(2), np.ones(2)), 0.001, what="move")
 
 
 def test_trajectory_json_and_csv_round_trip(tmp_path, panda_model):
