@@ -34,7 +34,7 @@ from lvibra.export import read_trajectory, write_trajectory
 from lvibra.kinematics.ik import IKOptions, IKResult, solve_ik
 from lvibra.kinematics.robot import JointLimits, Robot, tool_down_rotation
 from lvibra.motion.model import MotionModel, build_motion_model
-from lvibra.motion.planner import BuildStats
+from lvibra.motion.stats import BuildStats
 from lvibra.motion.ruckig_adapter import RuckigLimits, plan_brake, plan_segment
 from lvibra.motion.trajectory import Primitive, SegmentSpan, Step, Trajectory
 

@@ -95,7 +95,7 @@ def cell_show(
         ("clean", model.clean_s),
     ):
         _echo(f"{label:<18} {values.min():7.3f}  {values.mean():7.3f}  {values.max():7.3f}")
-    source = "cache" if model.from_cache else f"built in {model.stats.total_s:.2f} s"
+    source = "cache" if model.stats is None else f"built in {model.stats.total_s:.2f} s"
     _echo(f"motion model: {len(model.primitives())} primitives, {source}")
     _echo("")
     n_actions = n + 2

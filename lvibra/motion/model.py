@@ -23,6 +23,7 @@ from lvibra.cell.grid import HOME, PACK, Grid
 from lvibra.cell.spec import CellSpec
 from lvibra.errors import CacheError, LvibraError
 from lvibra.motion.ruckig_adapter import RuckigLimits
+from lvibra.motion.stats import BuildStats
 from lvibra.motion.trajectory import Primitive, Step, Trajectory, sample_primitives
 
 ACTIONS = ("move", "assemble", "assemble_fail", "clean")
@@ -56,7 +57,7 @@ class MotionModel:
     cleans: tuple[Primitive, ...] = field(repr=False)
     key: str = ""
     """Cache key this model was built or loaded under."""
-    stats: object = field(default=None, compare=False, repr=False)
+    stats: BuildStats | None = field(default=None, compare=False, repr=False)
     """BuildStats of the build, or None when loaded from the cache."""
 
     @property

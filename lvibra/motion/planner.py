@@ -10,8 +10,6 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
-
 import numpy as np
 import pinocchio as pin
 
@@ -23,27 +21,10 @@ from lvibra.errors import CollisionError
 from lvibra.kinematics.ik import solve_ik
 from lvibra.kinematics.robot import Robot, tool_down_rotation
 from lvibra.motion.ruckig_adapter import RuckigLimits, plan_segment
+from lvibra.motion.stats import BuildStats
 from lvibra.motion.trajectory import Primitive, Step
 
 Z = np.array([0.0, 0.0, 1.0])
-
-
-@dataclass
-class BuildStats:
-    """Where the time of a motion-model build went."""
-
-    ik_s: float = 0.0
-    """Wall time in inverse kinematics [s]."""
-    ik_calls: int = 0
-    ruckig_s: float = 0.0
-    """Wall time in Ruckig [s]."""
-    ruckig_calls: int = 0
-    collision_s: float = 0.0
-    """Wall time in swept collision checks [s]."""
-    collision_checks: int = 0
-    """Configurations checked."""
-    total_s: float = 0.0
-    """Wall time of the whole build [s]."""
 
 
 class MotionPlanner:

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 
@@ -137,19 +138,21 @@ class Trajectory:
         }
 
     @classmethod
-    def from_dict(cls, data: dict[str, object]) -> Trajectory:
+    def from_dict(cls, data: dict[str, Any]) -> Trajectory:
         """Read the trajectory JSON format; raises TrajectoryFormatError when it is not one."""
         try:
-            names = tuple(str(n) for n in data["joint_names"])  # type: ignore[union-attr]
-            dt = float(data["dt"])  # type: ignore[arg-type]
+            names = tuple(str(n) for n in data["joint_names"])
+            dt = float(data["dt"])
             t = np.asarray(data["t"], dtype=float)
-            arrays = [np.asarray(data[k], dtype=float).reshape(len(t), len(names)) for k in ("q", "qd", "qdd")]
+            q, qd, qdd = (
+                np.asarray(data[k], dtype=float).reshape(len(t), len(names)) for k in ("q", "qd", "qdd")
+            )
             segments = tuple(
                 SegmentSpan(
                     str(s["label"]), str(s["action"]), str(s["from"]), str(s["to"]),
                     float(s["t0"]), float(s["t1"]),
                 )
-                for s in data["segments"]  # type: ignore[union-attr]
+                for s in data["segments"]
             )
         except (KeyError, TypeError, ValueError) as exc:
             raise TrajectoryFormatError(
@@ -158,7 +161,7 @@ class Trajectory:
             ) from None
         if dt <= 0:
             raise TrajectoryFormatError(f"trajectory dt = {dt} s must be > 0")
-        return cls(names, dt, t, *arrays, segments)
+        return cls(names, dt, t, q, qd, qdd, segments)
 
 
 def sample_primitives(

@@ -102,3 +102,12 @@ def test_location_q_puts_the_tool_at_location_xyz(panda_model):
     robot = robot_for("panda", 2, 2)
     for q, xyz in zip(panda_model.location_q, panda_model.location_xyz, strict=True):
         assert np.linalg.norm(robot.tool_pose(q).translation - xyz) <= 1e-3
+
+
+def test_same_inputs_build_the_same_model_bit_for_bit(panda_model):
+    again = build_motion_model(load_cell("panda"), cache=False)
+    assert np.array_equal(again.location_q, panda_model.location_q)
+    assert np.array_equal(again.move_s, panda_model.move_s)
+    a = again.trajectory(again.tour()[:6])
+    b = panda_model.trajectory(panda_model.tour()[:6])
+    assert np.array_equal(a.q, b.q) and np.array_equal(a.qdd, b.qdd)
