@@ -1,0 +1,103 @@
+"""Table 1 of the paper: Q-learning on the two-cell abstract grid of section 6.
+
+The paper gives the learned Q-values of four actions in three states, the arm over the first
+cell, but not the discount factor. It follows from two entries that every reading of the
+shaping agrees on: assemble at P earns +1 and ends the task, so Q([P,T], assemble) = 1.00; clean
+at PT earns +1 and leads to [P,T] with the arm still over the first cell, so
+Q([PT,T], clean) = 1 + gamma * 1.00 = 1.90, hence gamma = 0.90.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from lvibra.cell.table import TableState
+from lvibra.learning.exact import value_iteration
+from lvibra.learning.mdp import paper_mdp
+from lvibra.learning.qlearning import QConfig, TrainState, run_reference
+
+ACTIONS = ("assemble", "clean", "move_to_first", "move_to_last")
+ACTION_INDEX = {"move_to_first": 0, "move_to_last": 1, "assemble": 2, "clean": 3}
+PAPER_TABLE1 = {
+    "P,T": {"assemble": 1.00, "clean": 0.89, "move_to_first": -0.10, "move_to_last": 0.81},
+    "PT,T": {"assemble": 0.70, "clean": 1.90, "move_to_first": 0.69, "move_to_last": 1.49},
+    "T,P": {"assemble": 0.78, "clean": 0.79, "move_to_first": 0.79, "move_to_last": 0.90},
+}
+"""Table 1 of the paper: Q-values with the manipulator over the first cell."""
+PAPER_BEST = {"P,T": "assemble", "PT,T": "clean", "T,P": "move_to_last"}
+
+
+def inferred_gamma() -> float:
+    """gamma from Table 1: Q([PT,T], clean) = 1 + gamma * Q([P,T], assemble)."""
+    return (PAPER_TABLE1["PT,T"]["clean"] - 1.0) / PAPER_TABLE1["P,T"]["assemble"]
+
+
+@dataclass(frozen=True)
+class Table1Result:
+    """Learned and exact Q-values of Table 1's states beside the paper's."""
+
+    gamma: float
+    shaping: str
+    episodes: int
+    updates: int
+    """Q-updates (the paper's iterations) of the whole run."""
+    iterations: int
+    """Updates until the greedy policy last changed, over all states."""
+    greedy_optimal: bool
+    """The final greedy policy takes an optimal action in every non-terminal state."""
+    states: dict[str, dict[str, dict[str, float]]]
+    """state -> action -> {"learned", "exact", "paper"}."""
+
+    def to_dict(self) -> dict[str, object]:
+        """The ``paper table1 --json`` output."""
+        return {
+            "gamma": self.gamma,
+            "shaping": self.shaping,
+            "episodes": self.episodes,
+            "updates": self.updates,
+            "iterations": self.iterations,
+            "greedy_optimal": self.greedy_optimal,
+            "states": self.states,
+        }
+
+
+def reproduce_table1(
+    episodes: int = 20_000, seed: int = 0, shaping: str = "table1", decay_every: int = 100
+) -> Table1Result:
+    """Train per section 6 and compare with the exact Q* and the paper."""
+    gamma = round(inferred_gamma(), 6)
+    mdp = paper_mdp(2, shaping)
+    config = QConfig(
+        episodes=episodes, gamma=gamma, alpha=0.0, epsilon=0.2, epsilon_decay=0.99,
+        epsilon_decay_every=decay_every, seed=seed, random_location=True,
+    )
+    state = TrainState.fresh(mdp, config)
+    greedy = np.argmax(state.q, axis=1)
+    last_change = [0]
+
+    def watch(st: TrainState, s: int, a: int) -> None:
+        best = int(np.argmax(st.q[s]))
+        if best != greedy[s]:
+            greedy[s] = best
+            last_change[0] = st.updates
+
+    run_reference(mdp, config, state, on_update=watch)
+    exact = value_iteration(mdp, gamma=gamma, tolerance=1e-13)
+    live = ~mdp.terminal
+    best_exact = exact.q.max(axis=1)
+    chosen = exact.q[np.arange(mdp.n_states), greedy]
+    optimal = bool(np.all(np.abs(chosen - best_exact)[live] < 1e-9))
+    states = {}
+    for name in PAPER_TABLE1:
+        s = mdp.state(0, TableState.parse(name, 1, 2))
+        states[name] = {
+            action: {
+                "learned": float(state.q[s, ACTION_INDEX[action]]),
+                "exact": float(exact.q[s, ACTION_INDEX[action]]),
+                "paper": PAPER_TABLE1[name][action],
+            }
+            for action in ACTIONS
+        }
+    return Table1Result(gamma, shaping, episodes, state.updates, last_change[0], optimal, states)

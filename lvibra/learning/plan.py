@@ -1,0 +1,101 @@
+"""Plans: an action sequence executed on the kinematic cell, with its real durations."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+from lvibra.cell.table import TableState
+from lvibra.errors import LvibraError
+from lvibra.learning.baselines import Controller
+from lvibra.learning.mdp import step
+from lvibra.motion.trajectory import Primitive, Trajectory
+
+
+@dataclass(frozen=True)
+class PlanStep:
+    """One executed action."""
+
+    action: str
+    """``"move"``, ``"assemble"`` or ``"clean"``."""
+    cell: str
+    """The target cell of a move, or the cell acted on."""
+    duration_s: float
+    """Real duration from the motion model [s]."""
+    primitive: Primitive
+    """The motion that executes it."""
+    table_after: TableState
+
+    def to_dict(self) -> dict[str, object]:
+        """``{"action", "cell", "duration_s"}`` (the ``plan --json`` form)."""
+        return {"action": self.action, "cell": self.cell, "duration_s": self.duration_s}
+
+
+@dataclass(frozen=True)
+class Plan:
+    """A whole task from a start table, the arm starting at home."""
+
+    start: TableState
+    steps: tuple[PlanStep, ...]
+    done: bool
+    """True when no piece is left at the end."""
+    solver: str
+
+    @property
+    def total_s(self) -> float:
+        """Task execution time [s]."""
+        return float(sum(s.duration_s for s in self.steps))
+
+    def to_dict(self) -> dict[str, object]:
+        """The ``plan --json`` output."""
+        return {
+            "done": self.done,
+            "total_s": self.total_s,
+            "actions": [s.to_dict() for s in self.steps],
+        }
+
+    def trajectory(self, model) -> Trajectory:
+        """The whole executed joint trajectory."""
+        return model.trajectory([s.primitive for s in self.steps])
+
+
+def execute(model, table: TableState, actions, solver: str) -> Plan:
+    """Run ``actions`` (indices: moveTo c_j for j < N, assemble N, clean N+1) from home."""
+    n = model.n_cells
+    location, current = 0, table
+    steps = []
+    for a in actions:
+        cell = a if a < n else location - 1
+        if a >= n and not 0 <= cell < n:
+            raise LvibraError(f"{solver}: action {a} at {model.locations[location]} has no cell to act on")
+        name = model.cell_names[cell]
+        before = current
+        new_location, current, seconds, valid = step(model, location, current, a)
+        if not valid:
+            raise LvibraError(f"{solver}: action {a} does nothing at {model.locations[location]}")
+        if a < n:
+            primitive = model.move(model.locations[location], name)
+            kind = "move"
+        elif a == n:
+            kind = "assemble"
+            success = before.cells[cell] != current.cells[cell]
+            primitive = model.assembles[cell] if success else model.assemble_fails[cell]
+        else:
+            kind = "clean"
+            primitive = model.cleans[cell]
+        steps.append(PlanStep(kind, name, seconds, primitive, current))
+        location = new_location
+    return Plan(table, tuple(steps), current.done, solver)
+
+
+def run_controller(model, table: TableState, controller: Controller, solver: str, max_steps: int = 0) -> Plan:
+    """Let ``controller(location, table) -> action`` act from home until no piece is left."""
+    limit = max_steps or 10 * model.n_cells + 10
+    location, current = 0, table
+    actions = []
+    while not current.done and len(actions) < limit:
+        a = controller(location, current)
+        actions.append(a)
+        location, current, _, valid = step(model, location, current, a)
+        if not valid:
+            raise LvibraError(f"{solver} chose an action that does nothing ({a}) at location {location}")
+    return execute(model, table, actions, solver)
