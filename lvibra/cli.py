@@ -147,13 +147,165 @@ def cell_export_model(
         )
 
 
+paper_app = typer.Typer(help="Reproduce the paper's results.", no_args_is_help=True)
+app.add_typer(paper_app, name="paper")
+
+
+@paper_app.command("table1")
+def paper_table1(
+    json_output: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
+    episodes: Annotated[int, typer.Option("--episodes", help="Training episodes.")] = 500_000,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the run.")] = 0,
+    shaping: Annotated[
+        str, typer.Option("--shaping", help="table1 (what Table 1 was produced with) or text (the prose).")
+    ] = "table1",
+) -> None:
+    """Train per section 6 and print Table 1: learned, exact and the paper's Q-values."""
+    import json
+
+    from lvibra.learning.mdp import SHAPINGS
+    from lvibra.learning.paper import PAPER_BEST, reproduce_table1
+
+    if shaping not in SHAPINGS:
+        raise LvibraError(f"--shaping {shaping!r} is unknown; use one of: {', '.join(SHAPINGS)}")
+    if episodes < 1:
+        raise LvibraError(f"--episodes {episodes} must be >= 1")
+    result = reproduce_table1(episodes=episodes, seed=seed, shaping=shaping)
+    if json_output:
+        _echo(json.dumps(result.to_dict()))
+        return
+    _echo(f"Table 1, two-cell grid, {shaping} shaping, gamma = {result.gamma:g} (inferred from the table)")
+    _echo(f"{episodes} episodes, {result.updates} Q-updates; greedy policy last changed at iteration "
+          f"{result.iterations} ({'under' if result.iterations < 20000 else 'NOT under'} the paper's 20000); "
+          f"final greedy policy {'optimal' if result.greedy_optimal else 'NOT optimal'}")
+    for name, actions in result.states.items():
+        _echo(f"\nstate [{name}], arm over the first cell   learned    exact    paper")
+        for action, v in actions.items():
+            mark = " <- paper's best" if action == PAPER_BEST[name] else ""
+            _echo(f"  {action:<34} {v['learned']:8.3f} {v['exact']:8.3f} {v['paper']:8.2f}{mark}")
+
+
+@app.command("train")
+def train_command(
+    output: Annotated[Path, typer.Option("-o", "--output", help="Policy file (.npz) to write.")],
+    cell: CellOption = "panda",
+    rows: RowsOption = None,
+    cols: ColsOption = None,
+    reward: Annotated[str, typer.Option("--reward", help="time (task time from the motion model) or paper (+-1 shaping).")] = "time",
+    episodes: Annotated[Optional[int], typer.Option("--episodes", help="Training episodes (default: 20000 x cells).")] = None,
+    envs: Annotated[int, typer.Option("--envs", help="Parallel episodes sharing the Q-table (1: the plain reference loop).")] = 256,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of start tables and exploration.")] = 0,
+    alpha: Annotated[Optional[float], typer.Option("--alpha", help="Learning rate; 0 is the paper's 1/(1 + visits).")] = None,
+    gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount factor (time: 1.0, paper: 0.9).")] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue the interrupted run from its checkpoint.")] = False,
+    curve: Annotated[Optional[Path], typer.Option("--curve", help="Write the learning curve to this PNG.")] = None,
+    cache: CacheOption = True,
+) -> None:
+    """Learn with Q-learning in which order the agents should act; write the policy file."""
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from lvibra.cell.spec import load_cell
+    from lvibra.learning.curve import plot_curve
+    from lvibra.learning.train import config_for, target_for, train_policy
+    from lvibra.motion.model import build_motion_model
+
+    for path in (output, curve):
+        if path is not None and not (path.parent if str(path.parent) else Path(".")).is_dir():
+            raise LvibraError(f"cannot write {path}: folder {path.parent} does not exist")
+    if curve is not None and curve.suffix.lower() != ".png":
+        raise LvibraError(f"--curve {curve}: use a .png name")
+    spec = load_cell(cell, rows, cols)
+    model = build_motion_model(spec, cache=cache)
+    target = target_for(spec, model, reward)
+    config = config_for(
+        reward, episodes=episodes or 20_000 * spec.n_cells, envs=envs, seed=seed, alpha=alpha, gamma=gamma
+    )
+    measure = "task" if reward == "time" else "return"
+    with Progress(
+        TextColumn("training"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),
+        TextColumn("eps {task.fields[eps]:.4f}"), TextColumn(f"mean {measure} {{task.fields[mean]}}"),
+        TimeElapsedColumn(), transient=False,
+    ) as bar:
+        task = bar.add_task("train", total=config.episodes, eps=config.epsilon, mean="-")
+
+        def progress(state) -> None:
+            _, ret, _ = state.curve()
+            recent = ret[-1000:]
+            mean = f"{(-recent.mean() if reward == 'time' else recent.mean()):.3f}" + (" s" if reward == "time" else "") if len(recent) else "-"
+            eps = config.epsilon * config.epsilon_decay ** (state.started // config.epsilon_decay_every)
+            bar.update(task, completed=state.finished, eps=eps, mean=mean)
+
+        policy, state = train_policy(target, config, output, resume=resume, progress=progress)
+        progress(state)
+    _, ret, done = state.curve()
+    tail = ret[-1000:]
+    _echo(f"wrote {output}: {policy.meta.n_states:,} states x {policy.meta.n_actions} actions, "
+          f"{state.updates:,} Q-updates; last 1000 episodes: {done[-1000:].mean():.1%} finished, "
+          + (f"mean task time {-tail.mean():.3f} s" if reward == "time" else f"mean return {tail.mean():.3f}"))
+    if curve is not None:
+        optimal_v = None
+        if reward == "time" and target.mdp.n_states * target.mdp.n_actions <= 40_000_000:
+            from lvibra.learning.exact import value_iteration
+
+            optimal_v = value_iteration(target.mdp).v
+        plot_curve(curve, state, config, reward, optimal_v)
+        _echo(f"wrote {curve}")
+
+
+@app.command("plan")
+def plan_command(
+    table: Annotated[str, typer.Option("--table", help='Start table, rows ";" cells ",": e.g. "PT,T;P,*".')],
+    cell: CellOption = "panda",
+    rows: RowsOption = None,
+    cols: ColsOption = None,
+    solver: Annotated[str, typer.Option("--solver", help="exact, greedy, fixed or policy.")] = "exact",
+    policy: Annotated[Optional[Path], typer.Option("--policy", help="Policy file for --solver policy.")] = None,
+    export: Annotated[Optional[Path], typer.Option("--export", help="Write the executed trajectory (.json or .csv).")] = None,
+    json_output: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    cache: CacheOption = True,
+) -> None:
+    """Plan the task for a start table and print the actions with their real durations."""
+    import json
+
+    from lvibra.cell.spec import load_cell
+    from lvibra.cell.table import TableState
+    from lvibra.export import write_trajectory
+    from lvibra.learning.solve import plan_table
+    from lvibra.motion.model import build_motion_model
+
+    if export is not None:
+        if export.suffix.lower() not in (".json", ".csv"):
+            raise LvibraError(f"--export {export}: use a .json or .csv name")
+        if not (export.parent if str(export.parent) else Path(".")).is_dir():
+            raise LvibraError(f"cannot write {export}: folder {export.parent} does not exist")
+    spec = load_cell(cell, rows, cols)
+    start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
+    model = build_motion_model(spec, cache=cache)
+    plan = plan_table(spec, model, start, solver, policy)
+    if export is not None:
+        write_trajectory(export, plan.trajectory(model))
+    if json_output:
+        _echo(json.dumps(plan.to_dict()))
+        return
+    _echo(f"plan for [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, solver {solver}, arm starting at home")
+    t = 0.0
+    for k, step in enumerate(plan.steps, 1):
+        t += step.duration_s
+        _echo(f"{k:3d}. {step.action:<8} {step.cell:<4} {step.duration_s:7.3f} s   (t = {t:7.3f} s)   table after: {step.table_after}")
+    _echo(f"{'done' if plan.done else 'NOT done'}: total {plan.total_s:.3f} s")
+    if export is not None:
+        _echo(f"wrote {export}")
+
+
 def main(argv: list[str] | None = None) -> None:
     """Run the CLI and exit: 0 on success, 2 on a usage or input error, 130 on Ctrl-C."""
     try:
         app(args=argv, prog_name="lvibra")  # exits itself (usage errors exit 2)
     except LvibraError as exc:
-        typer.echo(f"lvibra: error: {exc}", err=True)
-        sys.exit(2)
+        from lvibra.learning.train import TrainingInterrupted
+
+        typer.echo(f"lvibra: {'stopped' if isinstance(exc, TrainingInterrupted) else 'error'}: {exc}", err=True)
+        sys.exit(130 if isinstance(exc, TrainingInterrupted) else 2)
     except KeyboardInterrupt:
         typer.echo("lvibra: interrupted", err=True)
         sys.exit(130)

@@ -111,10 +111,12 @@ class TrainState:
     env_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     env_return: np.ndarray = field(default_factory=lambda: np.zeros(0))
     env_episode: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
+    env_start: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     # Learning curve: per finished episode, its id, return and whether it finished the task.
     curve_episode: list[np.ndarray] = field(default_factory=list)
     curve_return: list[np.ndarray] = field(default_factory=list)
     curve_done: list[np.ndarray] = field(default_factory=list)
+    curve_start: list[np.ndarray] = field(default_factory=list)
 
     @classmethod
     def fresh(cls, mdp: CellMDP, config: QConfig) -> TrainState:
@@ -132,22 +134,29 @@ class TrainState:
 
     def curve(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(episode id, return, done) of every finished episode, ordered by episode id."""
+        e, r, d, _ = self.curve_with_starts()
+        return e, r, d
+
+    def curve_with_starts(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """(episode id, return, done, start state) of every finished episode, by episode id."""
         if not self.curve_episode:
-            return np.zeros(0, dtype=np.int64), np.zeros(0), np.zeros(0, dtype=bool)
+            z = np.zeros(0, dtype=np.int64)
+            return z, np.zeros(0), np.zeros(0, dtype=bool), z
         e = np.concatenate(self.curve_episode)
         order = np.argsort(e, kind="stable")
-        return e[order], np.concatenate(self.curve_return)[order], np.concatenate(self.curve_done)[order]
+        return (e[order], np.concatenate(self.curve_return)[order],
+                np.concatenate(self.curve_done)[order], np.concatenate(self.curve_start)[order])
 
     def arrays(self) -> dict[str, np.ndarray]:
         """The state as named arrays (for a checkpoint file)."""
-        e, r, d = self.curve()
+        e, r, d, st = self.curve_with_starts()
         return {
             "q": self.q, "visits": self.visits,
             "rng": np.array(json.dumps(self.rng.bit_generator.state)),
             "counters": np.array([self.started, self.updates], dtype=np.int64),
             "env_state": self.env_state, "env_steps": self.env_steps,
-            "env_return": self.env_return, "env_episode": self.env_episode,
-            "curve_episode": e, "curve_return": r, "curve_done": d,
+            "env_return": self.env_return, "env_episode": self.env_episode, "env_start": self.env_start,
+            "curve_episode": e, "curve_return": r, "curve_done": d, "curve_start": st,
         }
 
     @classmethod
@@ -156,11 +165,13 @@ class TrainState:
         rng = np.random.default_rng()
         rng.bit_generator.state = json.loads(str(a["rng"]))
         state = cls(a["q"].copy(), a["visits"].copy(), rng, int(a["counters"][0]), int(a["counters"][1]),
-                    a["env_state"].copy(), a["env_steps"].copy(), a["env_return"].copy(), a["env_episode"].copy())
+                    a["env_state"].copy(), a["env_steps"].copy(), a["env_return"].copy(), a["env_episode"].copy(),
+                    a["env_start"].copy())
         if len(a["curve_episode"]):
             state.curve_episode = [a["curve_episode"].copy()]
             state.curve_return = [a["curve_return"].copy()]
             state.curve_done = [a["curve_done"].copy()]
+            state.curve_start = [a["curve_start"].copy()]
         return state
 
 
@@ -224,13 +235,26 @@ def run_reference(
     sampler = StartSampler(mdp, config)
     limit = config.steps_limit(mdp.n_cells)
     gamma = config.gamma
+
+    def update(s: int, a: int) -> None:
+        """The Q-learning rule of section 4 for one step from state s with action a."""
+        s_next = int(mdp.next_state[s, a])
+        r = float(mdp.reward[s, a])
+        target = r if mdp.terminal[s_next] else r + gamma * float(np.max(q[s_next]))
+        visits[s, a] += 1
+        alpha = config.alpha or 1.0 / (1 + visits[s, a])
+        q[s, a] += alpha * (target - q[s, a])
+        state.updates += 1
+        if on_update is not None:
+            on_update(state, s, a)
+
     while state.started < config.episodes:
         if should_stop():
             raise Stop
         episode = state.started
         state.started += 1
         epsilon = config.epsilon * config.epsilon_decay ** (episode // config.epsilon_decay_every)
-        s = int(sampler.draw(rng, np.array([episode]))[0])
+        s = start = int(sampler.draw(rng, np.array([episode]))[0])
         total = 0.0
         for _ in range(limit):
             # Choose: explore with probability epsilon among the valid actions, else greedy.
@@ -239,16 +263,10 @@ def run_reference(
                 a = int(choices[int(rng.random() * len(choices))])
             else:
                 a = int(np.argmax(q[s]))
-            # Act, then update with alpha = 1/(1 + visits), visits counting this one.
+            # Act and learn from the step.
             s_next = int(mdp.next_state[s, a])
             r = float(mdp.reward[s, a])
-            target = r if mdp.terminal[s_next] else r + gamma * float(np.max(q[s_next]))
-            visits[s, a] += 1
-            alpha = config.alpha or 1.0 / (1 + visits[s, a])
-            q[s, a] += alpha * (target - q[s, a])
-            state.updates += 1
-            if on_update is not None:
-                on_update(state, s, a)
+            update(s, a)
             total += r
             s = s_next
             if mdp.terminal[s]:
@@ -256,6 +274,7 @@ def run_reference(
         state.curve_episode.append(np.array([episode]))
         state.curve_return.append(np.array([total]))
         state.curve_done.append(np.array([bool(mdp.terminal[s])]))
+        state.curve_start.append(np.array([start]))
         if progress is not None and state.started % 100 == 0:
             progress(state)
     _compact(state)
@@ -277,10 +296,28 @@ def run_batched(
     A = mdp.n_actions
     q_flat, visits_flat = q.reshape(-1), visits.reshape(-1)
     valid_count = mdp.valid.sum(axis=1)
-    valid_cumsum = np.cumsum(mdp.valid, axis=1)
+    valid_cumsum = np.cumsum(mdp.valid, axis=1, dtype=np.int8)
+
+    def update(s: np.ndarray, a: np.ndarray) -> None:
+        """The rule of section 4 for a batch of steps; the steps that share an (s, a) share
+        its target and are applied as that many sequential updates."""
+        s_next = mdp.next_state[s, a]
+        target = mdp.reward[s, a] + gamma * np.where(mdp.terminal[s_next], 0.0, np.max(q[s_next], axis=1))
+        unique, first, counts = np.unique(s * A + a, return_index=True, return_counts=True)
+        t = target[first]
+        v0 = visits_flat[unique]
+        if config.alpha:
+            keep = (1.0 - config.alpha) ** counts
+        else:
+            keep = (v0 + 1) / (v0 + counts + 1)
+        q_flat[unique] = t - (t - q_flat[unique]) * keep
+        visits_flat[unique] = v0 + counts
+        state.updates += len(s)
+
     if len(state.env_state) == 0:  # fresh: start the first batch of episodes
         n = min(config.envs, config.episodes)
         state.env_state = sampler.draw(rng, np.arange(n))
+        state.env_start = state.env_state.copy()
         state.env_steps = np.zeros(n, dtype=np.int64)
         state.env_return = np.zeros(n)
         state.env_episode = np.arange(n, dtype=np.int64)
@@ -305,18 +342,7 @@ def run_batched(
         s_next = mdp.next_state[s, a]
         r = mdp.reward[s, a]
         done = mdp.terminal[s_next]
-        target = r + gamma * np.where(done, 0.0, np.max(q[s_next], axis=1))
-        flat = s * A + a
-        unique, first, counts = np.unique(flat, return_index=True, return_counts=True)
-        t = target[first]
-        v0 = visits_flat[unique]
-        if config.alpha:
-            keep = (1.0 - config.alpha) ** counts
-        else:
-            keep = (v0 + 1) / (v0 + counts + 1)
-        q_flat[unique] = t - (t - q_flat[unique]) * keep
-        visits_flat[unique] = v0 + counts
-        state.updates += len(live)
+        update(s, a)
 
         state.env_state[live] = s_next
         state.env_steps[live] += 1
@@ -327,6 +353,7 @@ def run_batched(
             state.curve_episode.append(state.env_episode[idx].copy())
             state.curve_return.append(state.env_return[idx].copy())
             state.curve_done.append(done[ended].copy())
+            state.curve_start.append(state.env_start[idx].copy())
             remaining = config.episodes - state.started
             restart = idx[:remaining]
             stop = idx[remaining:]
@@ -334,6 +361,7 @@ def run_batched(
             if len(restart):
                 ids = np.arange(state.started, state.started + len(restart))
                 state.env_state[restart] = sampler.draw(rng, ids)
+                state.env_start[restart] = state.env_state[restart]
                 state.env_steps[restart] = 0
                 state.env_return[restart] = 0.0
                 state.env_episode[restart] = ids
@@ -351,6 +379,7 @@ def _compact(state: TrainState) -> None:
         state.curve_episode = [np.concatenate(state.curve_episode)]
         state.curve_return = [np.concatenate(state.curve_return)]
         state.curve_done = [np.concatenate(state.curve_done)]
+        state.curve_start = [np.concatenate(state.curve_start)]
 
 
 def greedy_policy(q: np.ndarray) -> np.ndarray:

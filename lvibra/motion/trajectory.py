@@ -58,8 +58,8 @@ class Primitive:
 
     @property
     def duration(self) -> float:
-        """Total time [s]."""
-        return float(sum(s.duration for s in self.steps))
+        """Total time [s] (whole sampling periods; rounded to 1 ns against summation noise)."""
+        return round(float(sum(s.duration for s in self.steps)), 9)
 
     @property
     def q_start(self) -> np.ndarray:
