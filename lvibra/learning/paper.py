@@ -64,7 +64,7 @@ class Table1Result:
 
 
 def reproduce_table1(
-    episodes: int = 20_000, seed: int = 0, shaping: str = "table1", decay_every: int = 100
+    episodes: int = 500_000, seed: int = 0, shaping: str = "table1", decay_every: int = 10_000
 ) -> Table1Result:
     """Train per section 6 and compare with the exact Q* and the paper."""
     gamma = round(inferred_gamma(), 6)

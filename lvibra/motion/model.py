@@ -295,8 +295,20 @@ _LIBRARIES = ("pin", "ruckig", "python-fcl", "example-robot-data", "numpy")
 CACHE_FORMAT = 1
 
 
+def _code_fingerprint() -> str:
+    """SHA-256 of the sources that compute a motion model, so a changed lvibra rebuilds."""
+    root = Path(__file__).resolve().parent.parent
+    digest = hashlib.sha256()
+    for folder in ("cell", "kinematics", "motion", "collision"):
+        for source in sorted((root / folder).glob("*.py")):
+            digest.update(source.name.encode())
+            digest.update(source.read_bytes())
+    return digest.hexdigest()
+
+
 def cache_key(spec: CellSpec) -> str:
-    """SHA-256 over the cell's values (grid included), lvibra's and its libraries' versions."""
+    """SHA-256 over the cell's values (grid included), lvibra's version and sources, and the
+    versions of the libraries that compute the model."""
     from lvibra import __version__
 
     versions = {}
@@ -306,7 +318,8 @@ def cache_key(spec: CellSpec) -> str:
         except metadata.PackageNotFoundError:
             versions[name] = "?"
     text = json.dumps(
-        {"cell": spec.digest(), "lvibra": __version__, "libs": versions, "format": CACHE_FORMAT},
+        {"cell": spec.digest(), "lvibra": __version__, "code": _code_fingerprint(), "libs": versions,
+         "format": CACHE_FORMAT},
         sort_keys=True,
     )
     return hashlib.sha256(text.encode()).hexdigest()

@@ -1,0 +1,33 @@
+"""VIBRA's fixed authority and the greedy baseline."""
+
+from __future__ import annotations
+
+from lvibra.cell.table import TableState
+from lvibra.learning.baselines import fixed_controller, greedy_controller
+from lvibra.learning.exact import solve_table
+from lvibra.learning.plan import run_controller
+
+
+def test_fixed_cleans_every_trash_before_any_assemble(panda_model):
+    for code in range(4**4):
+        table = TableState.decode(code, 2, 2)
+        if table.done:
+            continue
+        plan = run_controller(panda_model, table, fixed_controller(panda_model), "fixed")
+        assert plan.done
+        kinds = [s.action for s in plan.steps if s.action != "move"]
+        dirty = sum(c in (2, 3) for c in table.cells)
+        assert kinds[:dirty] == ["clean"] * dirty and "clean" not in kinds[dirty:]
+        assert plan.steps[-1].table_after.cells.count(2) == 0  # no trash left
+
+
+def test_greedy_leaves_lone_trash_and_never_beats_the_optimum(panda_model):
+    for code in range(4**4):
+        table = TableState.decode(code, 2, 2)
+        if table.done:
+            continue
+        plan = run_controller(panda_model, table, greedy_controller(panda_model), "greedy")
+        assert plan.done
+        cleaned = [s.cell for s in plan.steps if s.action == "clean"]
+        assert all(table.cells[int(c[1:])] == 3 for c in cleaned)  # only PT cells
+        assert plan.total_s >= solve_table(panda_model, table).total_s - 1e-9
