@@ -221,6 +221,10 @@ def train_command(
         reward, episodes=episodes or 20_000 * spec.n_cells, envs=envs, seed=seed, alpha=alpha, gamma=gamma
     )
     measure = "task" if reward == "time" else "return"
+    _echo(
+        f"training {config.episodes:,} episodes ({config.envs} in parallel) on {target.mdp.n_states:,} "
+        f"states x {target.mdp.n_actions} actions; checkpoints go to {output}.checkpoint.npz"
+    )
     with Progress(
         TextColumn("training"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),
         TextColumn("eps {task.fields[eps]:.4f}"), TextColumn(f"mean {measure} {{task.fields[mean]}}"),

@@ -303,7 +303,15 @@ def run_batched(
         its target and are applied as that many sequential updates."""
         s_next = mdp.next_state[s, a]
         target = mdp.reward[s, a] + gamma * np.where(mdp.terminal[s_next], 0.0, np.max(q[s_next], axis=1))
-        unique, first, counts = np.unique(s * A + a, return_index=True, return_counts=True)
+        flat = s * A + a
+        state.updates += len(s)
+        if config.alpha == 1.0:
+            # Every update of a pair sets it to its (shared) target: no need to group them.
+            # Visits then count one per batch step, a statistic only.
+            q_flat[flat] = target
+            visits_flat[flat] += 1
+            return
+        unique, first, counts = np.unique(flat, return_index=True, return_counts=True)
         t = target[first]
         v0 = visits_flat[unique]
         if config.alpha:
@@ -312,7 +320,6 @@ def run_batched(
             keep = (v0 + 1) / (v0 + counts + 1)
         q_flat[unique] = t - (t - q_flat[unique]) * keep
         visits_flat[unique] = v0 + counts
-        state.updates += len(s)
 
     if len(state.env_state) == 0:  # fresh: start the first batch of episodes
         n = min(config.envs, config.episodes)
@@ -323,16 +330,18 @@ def run_batched(
         state.env_episode = np.arange(n, dtype=np.int64)
         state.started = n
     iteration = 0
-    while np.any(state.env_episode >= 0):
+    everyone = np.arange(len(state.env_state))
+    all_live = bool(np.all(state.env_episode >= 0))
+    while all_live or np.any(state.env_episode >= 0):
         iteration += 1
         if iteration % 256 == 0:
             if progress is not None:
                 progress(state)
             if should_stop():
                 raise Stop
-        live = np.flatnonzero(state.env_episode >= 0)
+        live = everyone if all_live else np.flatnonzero(state.env_episode >= 0)
         s = state.env_state[live]
-        epsilon = config.epsilon * config.epsilon_decay ** (state.env_episode[live] // config.epsilon_decay_every).astype(float)
+        epsilon = config.epsilon * config.epsilon_decay ** (state.env_episode[live] // config.epsilon_decay_every)
         explore = rng.random(len(live)) < epsilon
         a = np.argmax(q[s], axis=1)
         if explore.any():
@@ -358,6 +367,7 @@ def run_batched(
             restart = idx[:remaining]
             stop = idx[remaining:]
             state.env_episode[stop] = -1
+            all_live = all_live and len(stop) == 0
             if len(restart):
                 ids = np.arange(state.started, state.started + len(restart))
                 state.env_state[restart] = sampler.draw(rng, ids)

@@ -1,0 +1,110 @@
+"""The learning commands: train, plan, paper table1; interruption and --resume."""
+
+from __future__ import annotations
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from tests.test_cli import run
+
+
+def test_plan_json_and_export(tmp_path):
+    out = tmp_path / "plan.csv"
+    result = run("plan", "--table", "PT,T;P,*", "--json", "--export", str(out))
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert set(data) == {"done", "total_s", "actions"} and data["done"]
+    assert [a["action"] for a in data["actions"]] == ["move", "clean", "assemble", "move", "assemble"]
+    assert [a["cell"] for a in data["actions"]] == ["c0", "c0", "c0", "c2", "c2"]
+    assert data["total_s"] == pytest.approx(sum(a["duration_s"] for a in data["actions"]))
+    rows = out.read_text().splitlines()
+    assert rows[0].startswith("t,segment,q_panda_joint1")
+    assert float(rows[-1].split(",")[0]) == pytest.approx(data["total_s"], abs=1e-9)
+
+
+def test_fixed_cleans_trash_that_exact_leaves():
+    exact = json.loads(run("plan", "--table", "P,T;*,*", "--json").stdout)
+    fixed = json.loads(run("plan", "--table", "P,T;*,*", "--json", "--solver", "fixed").stdout)
+    assert [a["action"] for a in exact["actions"]] == ["move", "assemble"]
+    assert "clean" in [a["action"] for a in fixed["actions"]]
+    assert fixed["total_s"] > exact["total_s"]
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("plan", "--table", "P,X;*,*"), r"cell \(0, 1\) is 'X'; allowed: \*, P, T, PT"),
+        (("plan", "--table", "P,T,*;*,*,*"), r"is 2x3 but the grid is 2x2"),
+        (("plan", "--table", "P,T;*,*", "--solver", "magic"), r"--solver 'magic' is unknown; use one of: exact, greedy, fixed, policy"),
+        (("plan", "--table", "P,T;*,*", "--solver", "policy"), r"--solver policy needs --policy FILE"),
+        (("plan", "--table", "P,T;*,*", "--solver", "policy", "--policy", "nope.npz"), r"policy file 'nope\.npz' does not exist"),
+        (("train", "-o", "p.npz", "--reward", "money"), r"--reward 'money' is unknown; use time or paper"),
+        (("train", "-o", "p.npz", "--resume"), r"--resume: no checkpoint at p\.npz\.checkpoint\.npz; run without --resume"),
+        (("train", "-o", "p.npz", "--curve", "c.jpg"), r"--curve c\.jpg: use a \.png name"),
+        (("paper", "table1", "--shaping", "mine"), r"--shaping 'mine' is unknown; use one of: text, table1"),
+    ],
+)
+def test_bad_learning_input_exits_2_with_one_line(tmp_path, args, message):
+    import re
+
+    result = run(*args, cwd=tmp_path)
+    assert result.returncode == 2, result.stdout + result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and "Traceback" not in result.stderr
+    assert re.search(message, lines[0]), lines[0]
+
+
+def test_train_then_plan_with_the_policy(tmp_path):
+    policy = tmp_path / "p.npz"
+    curve = tmp_path / "curve.png"
+    result = run("train", "--episodes", "40000", "--seed", "3", "-o", str(policy), "--curve", str(curve))
+    assert result.returncode == 0, result.stderr
+    assert policy.is_file() and curve.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    learned = json.loads(run("plan", "--table", "PT,T;P,PT", "--solver", "policy", "--policy", str(policy), "--json").stdout)
+    exact = json.loads(run("plan", "--table", "PT,T;P,PT", "--json").stdout)
+    assert learned["total_s"] == pytest.approx(exact["total_s"], abs=1e-9)
+    mismatch = run("plan", "--rows", "3", "--cols", "3", "--table", "P,*,*;*,*,*;*,*,*", "--solver", "policy", "--policy", str(policy))
+    assert mismatch.returncode == 2 and "learned on a 2x2 grid, not 3x3" in mismatch.stderr
+
+
+def test_sigterm_keeps_a_checkpoint_and_resume_gives_the_same_policy(tmp_path):
+    args = ["train", "--episodes", "400000", "--envs", "64", "--seed", "5"]
+    whole = tmp_path / "whole.npz"
+    assert run(*args, "-o", str(whole)).returncode == 0
+    cut = tmp_path / "cut.npz"
+    process = subprocess.Popen(
+        [sys.executable, "-m", "lvibra.cli", *args, "-o", str(cut)],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )
+    checkpoint = tmp_path / "cut.npz.checkpoint.npz"
+    assert process.stdout.readline().startswith("training 400,000 episodes")
+    time.sleep(1.0)  # into training
+    process.send_signal(signal.SIGTERM)
+    _, err = process.communicate(timeout=120)
+    if process.returncode == 0:
+        pytest.fail("training finished before the signal; give it more episodes")
+    assert process.returncode == 130, err
+    assert "checkpoint saved to" in err and "--resume" in err and "Traceback" not in err
+    assert checkpoint.is_file() and not cut.exists()
+    resumed = run(*args, "-o", str(cut), "--resume")
+    assert resumed.returncode == 0, resumed.stderr
+    assert cut.read_bytes() == whole.read_bytes()
+    assert not checkpoint.exists()
+
+
+def test_paper_table1_json(tmp_path):
+    result = run("paper", "table1", "--json", "--episodes", "20000")
+    assert result.returncode == 0, result.stderr
+    data = json.loads(result.stdout)
+    assert data["gamma"] == pytest.approx(0.9)
+    assert isinstance(data["iterations"], int)
+    assert set(data["states"]) == {"P,T", "PT,T", "T,P"}
+    for values in data["states"].values():
+        assert set(values) == {"assemble", "clean", "move_to_first", "move_to_last"}
+        for v in values.values():
+            assert set(v) == {"learned", "exact", "paper"}
