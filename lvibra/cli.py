@@ -175,9 +175,13 @@ def paper_table1(
         _echo(json.dumps(result.to_dict()))
         return
     _echo(f"Table 1, two-cell grid, {shaping} shaping, gamma = {result.gamma:g} (inferred from the table)")
-    _echo(f"{episodes} episodes, {result.updates} Q-updates; greedy policy last changed at iteration "
-          f"{result.iterations} ({'under' if result.iterations < 20000 else 'NOT under'} the paper's 20000); "
-          f"final greedy policy {'optimal' if result.greedy_optimal else 'NOT optimal'}")
+    if result.greedy_optimal:
+        claim = "under" if result.iterations < 20000 else "NOT under"
+        converged = (f"the greedy policy is optimal in every state from iteration {result.iterations} "
+                     f"(episode {result.episodes_to_converge}) on: {claim} the paper's 20000")
+    else:
+        converged = "the final greedy policy is NOT optimal in every state"
+    _echo(f"{episodes} episodes, {result.updates} Q-updates; {converged}")
     for name, actions in result.states.items():
         _echo(f"\nstate [{name}], arm over the first cell   learned    exact    paper")
         for action, v in actions.items():
@@ -192,8 +196,8 @@ def train_command(
     rows: RowsOption = None,
     cols: ColsOption = None,
     reward: Annotated[str, typer.Option("--reward", help="time (task time from the motion model) or paper (+-1 shaping).")] = "time",
-    episodes: Annotated[Optional[int], typer.Option("--episodes", help="Training episodes (default: 20000 x cells).")] = None,
-    envs: Annotated[int, typer.Option("--envs", help="Parallel episodes sharing the Q-table (1: the plain reference loop).")] = 256,
+    episodes: Annotated[Optional[int], typer.Option("--episodes", help="Training episodes (default: 15 per state, at least 50000).")] = None,
+    envs: Annotated[Optional[int], typer.Option("--envs", help="Parallel episodes sharing the Q-table (1: the plain reference loop; default 256, 4096 above 100000 states).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of start tables and exploration.")] = 0,
     alpha: Annotated[Optional[float], typer.Option("--alpha", help="Learning rate; 0 is the paper's 1/(1 + visits).")] = None,
     gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount factor (time: 1.0, paper: 0.9).")] = None,
@@ -217,8 +221,10 @@ def train_command(
     spec = load_cell(cell, rows, cols)
     model = build_motion_model(spec, cache=cache)
     target = target_for(spec, model, reward)
+    states = target.mdp.n_states
     config = config_for(
-        reward, episodes=episodes or 20_000 * spec.n_cells, envs=envs, seed=seed, alpha=alpha, gamma=gamma
+        reward, episodes=episodes or max(50_000, 15 * states), envs=envs or (4096 if states > 100_000 else 256),
+        seed=seed, alpha=alpha, gamma=gamma,
     )
     measure = "task" if reward == "time" else "return"
     _echo(

@@ -44,7 +44,11 @@ class Table1Result:
     updates: int
     """Q-updates (the paper's iterations) of the whole run."""
     iterations: int
-    """Updates until the greedy policy last changed, over all states."""
+    """Q-updates until the greedy policy became optimal in every state for good (-1: never)."""
+    episodes_to_converge: int
+    """Episodes started by then (-1: never)."""
+    last_change: int
+    """Q-update of the last change of any greedy action (ties between optimal actions too)."""
     greedy_optimal: bool
     """The final greedy policy takes an optimal action in every non-terminal state."""
     states: dict[str, dict[str, dict[str, float]]]
@@ -58,6 +62,8 @@ class Table1Result:
             "episodes": self.episodes,
             "updates": self.updates,
             "iterations": self.iterations,
+            "episodes_to_converge": self.episodes_to_converge,
+            "last_change": self.last_change,
             "greedy_optimal": self.greedy_optimal,
             "states": self.states,
         }
@@ -73,22 +79,32 @@ def reproduce_table1(
         episodes=episodes, gamma=gamma, alpha=0.0, epsilon=0.2, epsilon_decay=0.99,
         epsilon_decay_every=decay_every, seed=seed, random_location=True,
     )
+    exact = value_iteration(mdp, gamma=gamma, tolerance=1e-13)
+    live = ~mdp.terminal
+    # A state's greedy action is "optimal" when it is one of the exactly optimal ones; changes
+    # among tied optimal actions are not changes of the policy's value.
+    optimal_set = np.isclose(exact.q, exact.q.max(axis=1, keepdims=True), rtol=0, atol=1e-9)
     state = TrainState.fresh(mdp, config)
     greedy = np.argmax(state.q, axis=1)
-    last_change = [0]
+    wrong = live & ~optimal_set[np.arange(mdp.n_states), greedy]
+    track = {"wrong": int(wrong.sum()), "since": 0 if not wrong.any() else -1, "episodes": 0, "last": 0}
 
     def watch(st: TrainState, s: int, a: int) -> None:
         best = int(np.argmax(st.q[s]))
-        if best != greedy[s]:
-            greedy[s] = best
-            last_change[0] = st.updates
+        if best == greedy[s]:
+            return
+        greedy[s] = best
+        track["last"] = st.updates
+        now_wrong = bool(live[s] and not optimal_set[s, best])
+        track["wrong"] += int(now_wrong) - int(wrong[s])
+        wrong[s] = now_wrong
+        if track["wrong"] == 0 and track["since"] < 0:
+            track["since"], track["episodes"] = st.updates, st.started
+        elif track["wrong"] > 0:
+            track["since"] = -1
 
     run_reference(mdp, config, state, on_update=watch)
-    exact = value_iteration(mdp, gamma=gamma, tolerance=1e-13)
-    live = ~mdp.terminal
-    best_exact = exact.q.max(axis=1)
-    chosen = exact.q[np.arange(mdp.n_states), greedy]
-    optimal = bool(np.all(np.abs(chosen - best_exact)[live] < 1e-9))
+    optimal = track["wrong"] == 0
     states = {}
     for name in PAPER_TABLE1:
         s = mdp.state(0, TableState.parse(name, 1, 2))
@@ -100,4 +116,7 @@ def reproduce_table1(
             }
             for action in ACTIONS
         }
-    return Table1Result(gamma, shaping, episodes, state.updates, last_change[0], optimal, states)
+    return Table1Result(
+        gamma, shaping, episodes, state.updates, max(track["since"], 0) if optimal else -1,
+        track["episodes"] if optimal else -1, track["last"], optimal, states,
+    )

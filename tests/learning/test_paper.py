@@ -48,3 +48,4 @@ def test_exact_q_star_is_within_0_05_of_the_paper_with_the_table1_shaping(result
 def test_the_paper_claim_of_less_than_20000_iterations(result):
     assert result.greedy_optimal
     assert 0 < result.iterations < 20_000
+    assert 0 < result.episodes_to_converge <= result.iterations

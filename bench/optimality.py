@@ -1,0 +1,102 @@
+"""Task time of the learned policy, the greedy baseline and VIBRA's fixed authority, as ratios
+to the exact optimum, on seeded random start tables (Panda, 2x2 and 3x3), and L-VIBRA's saving
+over VIBRA. Trains the policies unless given (train a 3x3 one with `lvibra train --rows 3
+--cols 3 -o p3.npz` and pass `--policy3 p3.npz`).
+
+    python bench/optimality.py [--tables 1000] [--episodes3 60000000] [--policy3 FILE]
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from lvibra.cell.spec import load_cell
+from lvibra.learning.baselines import fixed_controller, greedy_controller
+from lvibra.learning.exact import value_iteration
+from lvibra.learning.mdp import time_mdp
+from lvibra.learning.policy import load_policy
+from lvibra.learning.qlearning import rollout
+from lvibra.learning.train import config_for, target_for, train_policy
+from lvibra.motion.model import build_motion_model
+
+AIM_GAP_3X3 = 0.01
+
+
+def controller_policy(mdp, controller) -> np.ndarray:
+    """A rule-based controller tabulated over every state that holds a piece."""
+    policy = np.zeros(mdp.n_states, dtype=np.int64)
+    for s in np.flatnonzero(~mdp.terminal):
+        location, table = mdp.decode(s)
+        policy[s] = controller(location, table)
+    return policy
+
+
+def grid(size: int, tables: int, episodes: int | None, policy_file: str | None) -> None:
+    spec = load_cell("panda", size, size)
+    model = build_motion_model(spec)
+    mdp = time_mdp(model)
+    t0 = time.perf_counter()
+    optimum = value_iteration(mdp)
+    solve_s = time.perf_counter() - t0
+    rng = np.random.default_rng(2026)
+    codes = mdp.non_terminal_configs
+    starts = mdp.start_states(codes[rng.integers(len(codes), size=tables)])
+    best = -optimum.v[starts]
+
+    if policy_file:
+        policy = load_policy(policy_file)
+        policy.check_matches(spec.name, spec.digest(), size, size, "time")
+        learned, train_note = policy.greedy, f"policy {policy_file} ({policy.meta.episodes:,} episodes)"
+    else:
+        config = config_for("time", episodes=episodes or max(50_000, 15 * mdp.n_states),
+                            envs=4096 if mdp.n_states > 100_000 else 256, seed=0)
+        with tempfile.TemporaryDirectory() as tmp:
+            t0 = time.perf_counter()
+            policy, state = train_policy(target_for(spec, model, "time"), config, Path(tmp) / "p.npz")
+            seconds = time.perf_counter() - t0
+        learned = policy.greedy
+        train_note = (f"trained {config.episodes:,} episodes x {config.envs} parallel, "
+                      f"{state.updates:,} Q-updates in {seconds:.1f} s")
+
+    print(f"Panda {size}x{size}: {mdp.n_states:,} states; exact optimum by value iteration in {solve_s:.1f} s; "
+          f"{tables} seeded random start tables with a piece; {train_note}")
+    results = {}
+    for name, policy_table in (
+        ("learned (L-VIBRA)", learned),
+        ("greedy", controller_policy(mdp, greedy_controller(model))),
+        ("fixed (VIBRA)", controller_policy(mdp, fixed_controller(model))),
+    ):
+        times, done = rollout(mdp, policy_table, starts, 10 * model.n_cells + 10)
+        ratio = np.where(done, times / best, np.inf)
+        results[name] = times
+        finite = ratio[np.isfinite(ratio)]
+        print(f"  {name:<18} task time / optimum: mean {np.mean(ratio):.4f}  worst {np.max(ratio):.4f}  "
+              f"optimal on {np.mean(np.isclose(times, best, atol=1e-9)):6.1%}  finished {np.mean(done):6.1%}"
+              + (f"  (mean over finished {np.mean(finite):.4f})" if not done.all() else ""))
+    saving = 1 - results["learned (L-VIBRA)"].sum() / results["fixed (VIBRA)"].sum()
+    print(f"  L-VIBRA's saving over VIBRA: {saving:.1%} of the total task time "
+          f"({results['fixed (VIBRA)'].mean():.3f} s -> {results['learned (L-VIBRA)'].mean():.3f} s per table); "
+          f"exact optimum mean {best.mean():.3f} s")
+    if size == 3:
+        gap = np.mean(results["learned (L-VIBRA)"] / best) - 1
+        print(f"  aim 3x3: mean gap <= {AIM_GAP_3X3:.0%}: {'met' if gap <= AIM_GAP_3X3 else 'MISSED'} ({gap:.2%})")
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--tables", type=int, default=1000)
+    parser.add_argument("--episodes3", type=int, default=None, help="3x3 training episodes")
+    parser.add_argument("--policy3", type=str, default=None, help="a trained 3x3 policy file")
+    parser.add_argument("--sizes", type=int, nargs="+", default=[2, 3])
+    args = parser.parse_args()
+    for size in args.sizes:
+        grid(size, args.tables, args.episodes3 if size == 3 else None, args.policy3 if size == 3 else None)
+
+
+if __name__ == "__main__":
+    main()
