@@ -11,6 +11,7 @@ The public API::
     model = lvibra.build_motion_model(spec)        # cached on disk
     model.move_s, model.assemble_s, model.clean_s  # durations [s]
     trajectory = model.trajectory([model.move("home", "c4")])
+    plan = lvibra.plan_table(spec, model, lvibra.TableState.parse("PT,T,*;P,*,*;*,*,PT"), "exact")
 """
 
 __version__ = "0.1.0"
@@ -33,6 +34,11 @@ from lvibra.errors import (
 from lvibra.export import read_trajectory, write_trajectory
 from lvibra.kinematics.ik import IKOptions, IKResult, solve_ik
 from lvibra.kinematics.robot import JointLimits, Robot, tool_down_rotation
+from lvibra.learning.exact import solve_table, value_iteration
+from lvibra.learning.mdp import CellMDP, paper_mdp, time_mdp
+from lvibra.learning.policy import Policy, load_policy
+from lvibra.learning.qlearning import QConfig, train
+from lvibra.learning.solve import plan_table
 from lvibra.motion.model import MotionModel, build_motion_model
 from lvibra.motion.stats import BuildStats
 from lvibra.motion.ruckig_adapter import RuckigLimits, plan_brake, plan_segment
@@ -43,6 +49,7 @@ __all__ = [
     "PACK",
     "BuildStats",
     "CacheError",
+    "CellMDP",
     "CellSpec",
     "CellSpecError",
     "CollisionError",
@@ -56,7 +63,9 @@ __all__ = [
     "MotionError",
     "MotionModel",
     "PathCheck",
+    "Policy",
     "Primitive",
+    "QConfig",
     "Robot",
     "RobotModelError",
     "RuckigLimits",
@@ -71,11 +80,18 @@ __all__ = [
     "build_motion_model",
     "check_line",
     "load_cell",
+    "load_policy",
+    "paper_mdp",
     "plan_brake",
     "plan_segment",
+    "plan_table",
     "q_table_size",
     "read_trajectory",
     "solve_ik",
+    "solve_table",
+    "time_mdp",
     "tool_down_rotation",
+    "train",
+    "value_iteration",
     "write_trajectory",
 ]

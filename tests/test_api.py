@@ -26,3 +26,5 @@ def test_readme_library_example_runs(capsys):
     exec(compile(code, "README.md", "exec"), {})
     out = capsys.readouterr().out
     assert "moveTo(c4) from home" in out
+    optimal, vibra = (float(x) for x in re.search(r"optimal ([\d.]+) s .* VIBRA ([\d.]+) s", out).groups())
+    assert optimal < vibra

@@ -251,7 +251,7 @@ class CellSpec:
         try:
             return _build(cls, data, source)
         except CellSpecError as exc:
-            raise exc.with_source(source) if source else exc
+            raise (exc.with_source(source) if source else exc) from None
 
     def with_grid(self, rows: int | None = None, cols: int | None = None) -> CellSpec:
         """The same cell with another grid size (the ``--rows/--cols`` overrides)."""

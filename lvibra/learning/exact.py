@@ -92,7 +92,9 @@ def follow(solution: Solution, start: int, max_steps: int = 10_000) -> OptimalPl
     """The greedy (optimal) action sequence of ``solution`` from state ``start``."""
     mdp = solution.mdp
     greedy = solution.greedy()
-    state, actions, states = start, [], [start]
+    state = start
+    actions: list[int] = []
+    states = [start]
     total = 0.0
     while not mdp.terminal[state]:
         if len(actions) >= max_steps:

@@ -91,7 +91,7 @@ def run_controller(model, table: TableState, controller: Controller, solver: str
     """Let ``controller(location, table) -> action`` act from home until no piece is left."""
     limit = max_steps or 10 * model.n_cells + 10
     location, current = 0, table
-    actions = []
+    actions: list[int] = []
     while not current.done and len(actions) < limit:
         a = controller(location, current)
         actions.append(a)

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 import numpy as np
 import pinocchio as pin
 
-from lvibra.cell.grid import HOME, PACK, Grid
+from lvibra.cell.grid import PACK, Grid
 from lvibra.cell.spec import CellSpec
 from lvibra.collision.sweep import PathCheck, check_line
 from lvibra.collision.world import CollisionWorld, Contact
@@ -22,7 +22,7 @@ from lvibra.kinematics.ik import solve_ik
 from lvibra.kinematics.robot import Robot, tool_down_rotation
 from lvibra.motion.ruckig_adapter import RuckigLimits, plan_segment
 from lvibra.motion.stats import BuildStats
-from lvibra.motion.trajectory import Primitive, Step
+from lvibra.motion.trajectory import Step
 
 Z = np.array([0.0, 0.0, 1.0])
 
