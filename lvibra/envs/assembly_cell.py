@@ -19,7 +19,7 @@ from gymnasium import spaces
 
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
-from lvibra.learning.mdp import step
+from lvibra.learning.mdp import invalid_cost, step
 
 
 class AssemblyCellEnv(gym.Env):
@@ -50,7 +50,7 @@ class AssemblyCellEnv(gym.Env):
         self.n_cells = n
         self.max_steps = max_steps or 10 * n + 10
         self.fixed_table = TableState.parse(table, model.rows, model.cols) if table else None
-        self.invalid_cost_s = float(max(model.move_s.max(), model.assemble_s.max(), model.clean_s.max()))
+        self.invalid_cost_s = invalid_cost(model.move_s, model.assemble_s, model.clean_s)
         self.observation_space = spaces.MultiDiscrete([n + 2] + [4] * n)
         self.action_space = spaces.Discrete(n + 2)
         self._location = 0

@@ -201,7 +201,7 @@ class CellMDP:
             )
 
         if mode == "time":
-            self.invalid_cost_s = float(max(np.max(move_s), np.max(assemble_s), np.max(clean_s)))  # type: ignore[arg-type]
+            self.invalid_cost_s = invalid_cost(move_s, assemble_s, clean_s)  # type: ignore[arg-type]
             # An invalid action does nothing and costs the longest action of the cell.
             next_loc = np.where(valid, next_loc, loc[:, :, None])
             next_code = np.where(valid, next_code, code[:, :, None])
@@ -294,6 +294,12 @@ class CellMDP:
     def non_terminal_configs(self) -> np.ndarray:
         """Codes of the configurations that still hold a piece."""
         return self.configs[~self.terminal[: self.n_configs]]
+
+
+def invalid_cost(move_s: np.ndarray, assemble_s: np.ndarray, clean_s: np.ndarray) -> float:
+    """What an action that does nothing costs, where a caller takes one: the cell's longest
+    action [s], so that it is never worth taking."""
+    return float(max(np.max(move_s), np.max(assemble_s), np.max(clean_s)))
 
 
 def time_mdp(model, configs: np.ndarray | None = None) -> CellMDP:

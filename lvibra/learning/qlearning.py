@@ -112,7 +112,8 @@ class TrainState:
     env_return: np.ndarray = field(default_factory=lambda: np.zeros(0))
     env_episode: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
     env_start: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
-    # Learning curve: per finished episode, its id, return and whether it finished the task.
+    # Learning curve: per recorded episode (every k-th, see curve_stride), its id, return,
+    # whether it finished the task, and its start state.
     curve_episode: list[np.ndarray] = field(default_factory=list)
     curve_return: list[np.ndarray] = field(default_factory=list)
     curve_done: list[np.ndarray] = field(default_factory=list)
@@ -125,12 +126,14 @@ class TrainState:
         if config.q_init == "bound":
             start = -mdp.remaining_bound()
         q = np.where(mdp.valid, start[:, None], -np.inf)
-        return cls(q, np.zeros(q.shape, dtype=np.int64), np.random.default_rng(config.seed))
+        return cls(q, np.zeros(q.shape, dtype=np.int32), np.random.default_rng(config.seed))
 
     @property
     def finished(self) -> int:
         """Episodes finished so far."""
-        return int(sum(len(e) for e in self.curve_episode))
+        idle = int(np.sum(self.env_episode < 0)) if len(self.env_episode) else 0
+        running = len(self.env_episode) - idle
+        return self.started - running
 
     def curve(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(episode id, return, done) of every finished episode, ordered by episode id."""
@@ -236,6 +239,8 @@ def run_reference(
     limit = config.steps_limit(mdp.n_cells)
     gamma = config.gamma
 
+    every = curve_stride(config)
+
     def update(s: int, a: int) -> None:
         """The Q-learning rule of section 4 for one step from state s with action a."""
         s_next = int(mdp.next_state[s, a])
@@ -271,10 +276,11 @@ def run_reference(
             s = s_next
             if mdp.terminal[s]:
                 break
-        state.curve_episode.append(np.array([episode]))
-        state.curve_return.append(np.array([total]))
-        state.curve_done.append(np.array([bool(mdp.terminal[s])]))
-        state.curve_start.append(np.array([start]))
+        if episode % every == 0:
+            state.curve_episode.append(np.array([episode]))
+            state.curve_return.append(np.array([total]))
+            state.curve_done.append(np.array([bool(mdp.terminal[s])]))
+            state.curve_start.append(np.array([start]))
         if progress is not None and state.started % 100 == 0:
             progress(state)
     _compact(state)
@@ -295,6 +301,7 @@ def run_batched(
     gamma = config.gamma
     A = mdp.n_actions
     q_flat, visits_flat = q.reshape(-1), visits.reshape(-1)
+    every = curve_stride(config)
     valid_count = mdp.valid.sum(axis=1)
     valid_cumsum = np.cumsum(mdp.valid, axis=1, dtype=np.int8)
 
@@ -359,10 +366,11 @@ def run_batched(
         ended = done | (state.env_steps[live] >= limit)
         if ended.any():
             idx = live[ended]
-            state.curve_episode.append(state.env_episode[idx].copy())
-            state.curve_return.append(state.env_return[idx].copy())
-            state.curve_done.append(done[ended].copy())
-            state.curve_start.append(state.env_start[idx].copy())
+            keep = state.env_episode[idx] % every == 0
+            state.curve_episode.append(state.env_episode[idx][keep])
+            state.curve_return.append(state.env_return[idx][keep])
+            state.curve_done.append(done[ended][keep])
+            state.curve_start.append(state.env_start[idx][keep])
             remaining = config.episodes - state.started
             restart = idx[:remaining]
             stop = idx[remaining:]
@@ -382,6 +390,15 @@ def run_batched(
     if progress is not None:
         progress(state)
     return state
+
+
+CURVE_POINTS = 200_000
+"""The learning curve keeps at most about this many episodes (every k-th by episode id)."""
+
+
+def curve_stride(config: QConfig) -> int:
+    """k: the learning curve records the episodes whose id is a multiple of k."""
+    return max(1, config.episodes // CURVE_POINTS)
 
 
 def _compact(state: TrainState) -> None:
@@ -436,16 +453,19 @@ def train(
     when ``should_stop`` becomes true (then :class:`Stop` is raised after the checkpoint).
     """
     state = state or TrainState.fresh(mdp, config)
-    last = [time.monotonic()]
+    last = [time.monotonic(), 0.0]  # when the last checkpoint ended, how long it took
 
     def stop_now() -> bool:
         if should_stop():
             if checkpoint is not None:
                 checkpoint(state)
             return True
-        if checkpoint is not None and time.monotonic() - last[0] >= config.checkpoint_every:
+        # At most every checkpoint_every seconds, and never more than a tenth of the time.
+        wait = max(config.checkpoint_every, 10 * last[1])
+        if checkpoint is not None and time.monotonic() - last[0] >= wait:
+            t0 = time.monotonic()
             checkpoint(state)
-            last[0] = time.monotonic()
+            last[:] = [time.monotonic(), time.monotonic() - t0]
         return False
 
     runner = run_reference if config.envs == 1 else run_batched
