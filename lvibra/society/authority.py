@@ -1,0 +1,51 @@
+"""The authority structure: the priority of every agent on every resource.
+
+In the assembly domain the collision-avoidance agent always has the highest priority on the
+manipulator. VIBRA's fixed structure ranks cleaning above assembly; L-VIBRA's dynamic one lets
+the control agent decide, per decision, which of the two outranks the other.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from lvibra.errors import LvibraError
+
+MANIPULATOR = "manipulator"
+CAMERA = "camera"
+
+
+@dataclass
+class AuthorityStructure:
+    """resource -> agent -> priority (higher wins). Agents absent from a resource have none."""
+
+    levels: dict[str, dict[str, int]] = field(default_factory=dict)
+
+    def priority(self, resource: str, agent: str) -> int:
+        """The priority of ``agent`` on ``resource``; -1 when it has no authority there."""
+        return self.levels.get(resource, {}).get(agent, -1)
+
+    def set(self, resource: str, agent: str, priority: int) -> None:
+        """Give ``agent`` priority ``priority`` (>= 0) on ``resource``."""
+        if priority < 0:
+            raise LvibraError(f"priority {priority} of {agent} on {resource} must be >= 0")
+        self.levels.setdefault(resource, {})[agent] = priority
+
+    def outranks(self, resource: str, a: str, b: str) -> bool:
+        """True when ``a`` has strictly higher authority than ``b`` on ``resource``."""
+        return self.priority(resource, a) > self.priority(resource, b)
+
+    def ranking(self, resource: str) -> list[str]:
+        """Agents on ``resource``, highest authority first (ties by name)."""
+        table = self.levels.get(resource, {})
+        return sorted(table, key=lambda a: (-table[a], a))
+
+
+def fixed_authority() -> AuthorityStructure:
+    """VIBRA: collision > cleaning > assembly on the manipulator; every agent on the camera."""
+    s = AuthorityStructure()
+    for agent, level in (("collision", 3), ("cleaning", 2), ("assembly", 1)):
+        s.set(MANIPULATOR, agent, level)
+    for agent in ("collision", "cleaning", "assembly", "camera", "control"):
+        s.set(CAMERA, agent, 0)
+    return s
