@@ -310,11 +310,15 @@ def time_mdp(model, configs: np.ndarray | None = None) -> CellMDP:
     )
 
 
-def paper_mdp(n_cells: int = 2, shaping: str = "table1") -> CellMDP:
-    """The paper's abstract grid of ``n_cells`` cells in a row, with a named shaping."""
+def paper_mdp(n_cells: int = 2, shaping: str = "table1", rows: int = 1, cols: int | None = None) -> CellMDP:
+    """The paper's abstract grid of ``n_cells`` cells (one row unless ``rows``/``cols`` say
+    otherwise), with a named shaping."""
     if shaping not in SHAPINGS:
         raise LvibraError(f"shaping {shaping!r} is unknown; use one of {', '.join(SHAPINGS)}")
-    return CellMDP(n_cells, "paper", shaping=SHAPINGS[shaping], rows=1, cols=n_cells)
+    cols = n_cells // rows if cols is None else cols
+    if rows * cols != n_cells:
+        raise LvibraError(f"a {rows}x{cols} grid does not have {n_cells} cells")
+    return CellMDP(n_cells, "paper", shaping=SHAPINGS[shaping], rows=rows, cols=cols)
 
 
 def reachable_configs(table: TableState) -> np.ndarray:

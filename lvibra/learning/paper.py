@@ -16,7 +16,8 @@ import numpy as np
 from lvibra.cell.table import TableState
 from lvibra.learning.exact import value_iteration
 from lvibra.learning.mdp import paper_mdp
-from lvibra.learning.qlearning import QConfig, TrainState, run_reference
+from lvibra.learning.qlearning import TrainState, run_reference
+from lvibra.learning.train import config_for
 
 ACTIONS = ("assemble", "clean", "move_to_first", "move_to_last")
 ACTION_INDEX = {"move_to_first": 0, "move_to_last": 1, "assemble": 2, "clean": 3}
@@ -75,10 +76,7 @@ def reproduce_table1(
     """Train per section 6 and compare with the exact Q* and the paper."""
     gamma = round(inferred_gamma(), 6)
     mdp = paper_mdp(2, shaping)
-    config = QConfig(
-        episodes=episodes, gamma=gamma, alpha=0.0, epsilon=0.2, epsilon_decay=0.99,
-        epsilon_decay_every=decay_every, seed=seed, random_location=True,
-    )
+    config = config_for("paper", episodes=episodes, gamma=gamma, epsilon_decay_every=decay_every, seed=seed)
     exact = value_iteration(mdp, gamma=gamma, tolerance=1e-13)
     live = ~mdp.terminal
     # A state's greedy action is "optimal" when it is one of the exactly optimal ones; changes

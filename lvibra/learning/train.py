@@ -27,8 +27,12 @@ TIME_DEFAULTS = dict(alpha=1.0, gamma=1.0, q_init="bound", curriculum=0.5)
 """Q-learning options for the time reward (see README, "Learning"): the exact update of a
 deterministic MDP, no discount (the return is minus the task time), values started at an
 optimistic lower bound of the remaining time, and a curriculum over the number of pieces."""
-PAPER_DEFAULTS = dict(alpha=0.0, gamma=0.9, q_init="zero", random_location=True)
-"""Q-learning options for the paper reward: section 4's alpha = 1/(1 + visits), gamma 0.9."""
+PAPER_DEFAULTS = dict(
+    alpha=0.0, gamma=0.9, q_init="zero", random_location=True, epsilon=0.2, epsilon_decay=0.99,
+    epsilon_decay_every=10_000,
+)
+"""Q-learning options for the paper reward: section 4's alpha = 1/(1 + visits), gamma 0.9 (see
+lvibra.learning.paper), exploration 20% decayed by 0.99 every 10 000 episodes."""
 
 
 class TrainingInterrupted(LvibraError):
@@ -60,7 +64,7 @@ def target_for(spec, model, reward: str, shaping: str = "table1") -> TrainTarget
     if reward == "time":
         mdp = time_mdp(model)
     elif reward == "paper":
-        mdp = paper_mdp(spec.n_cells, shaping)
+        mdp = paper_mdp(spec.n_cells, shaping, spec.grid.rows, spec.grid.cols)
     else:
         raise LvibraError(f"--reward {reward!r} is unknown; use time or paper")
     return TrainTarget(mdp, spec.name, spec.digest(), spec.grid.rows, spec.grid.cols, reward,
