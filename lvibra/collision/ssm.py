@@ -1,0 +1,72 @@
+"""Speed-and-separation monitoring (ISO/TS 15066:2016, clause 5.5.4).
+
+The protective separation distance
+
+    S_p = v_h (T_r + T_s) + v_r T_r + S_s + C + Z_d + Z_r
+
+is how close a human may come before the robot must be stopping: v_h the human's speed, v_r
+the robot's, T_r the reaction and T_s the stopping time, S_s the robot's stopping distance, C
+the intrusion distance, Z_d and Z_r the position uncertainties of human and robot.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+
+from lvibra.cell.spec import SafetySpec
+from lvibra.kinematics.robot import Robot
+from lvibra.motion.ruckig_adapter import RuckigLimits, plan_brake
+
+
+def protective_separation_distance(safety: SafetySpec, robot_speed: float, stopping_distance: float) -> float:
+    """S_p [m] for a robot moving at ``robot_speed`` [m/s] that stops within
+    ``stopping_distance`` [m]."""
+    return (
+        safety.human_speed * (safety.reaction_time + safety.stopping_time)
+        + robot_speed * safety.reaction_time
+        + stopping_distance
+        + safety.intrusion_distance
+        + safety.human_position_uncertainty
+        + safety.robot_position_uncertainty
+    )
+
+
+def point_speeds(robot: Robot, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
+    """Linear speed [m/s] of every joint frame and of the tool, from the joint velocities
+    through the Jacobians."""
+    model, data = robot.model, robot.data
+    pin.computeJointJacobians(model, data, q)
+    pin.updateFramePlacements(model, data)
+    speeds = []
+    for joint in range(1, model.njoints):
+        jac = pin.getJointJacobian(model, data, joint, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+        speeds.append(np.linalg.norm(jac[:3] @ qd))
+    jac = pin.getFrameJacobian(model, data, robot.tool_frame_id, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED)
+    speeds.append(np.linalg.norm(jac[:3] @ qd))
+    return np.array(speeds)
+
+
+def robot_speed(robot: Robot, q: np.ndarray, qd: np.ndarray) -> float:
+    """v_r: the fastest point among the joint frames and the tool [m/s]."""
+    return float(np.max(point_speeds(robot, q, qd)))
+
+
+def stopping_distance(
+    robot: Robot, q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, limits: RuckigLimits, period: float
+) -> float:
+    """S_s: the longest path [m] a joint frame or the tool travels while the arm brakes from
+    (q, qd, qdd) to standstill with Ruckig's fastest jerk-limited stop."""
+    if not np.any(qd) and not np.any(qdd):
+        return 0.0
+    brake = plan_brake(q, qd, qdd, limits, period)
+    qs, _, _ = brake.sample(period)
+    model, data = robot.model, robot.data
+    points = []
+    for sample in qs:
+        pin.forwardKinematics(model, data, sample)
+        pin.updateFramePlacement(model, data, robot.tool_frame_id)
+        points.append(np.vstack([*(data.oMi[j].translation for j in range(1, model.njoints)),
+                                 data.oMf[robot.tool_frame_id].translation]))
+    path = np.sum(np.linalg.norm(np.diff(np.array(points), axis=0), axis=2), axis=0)
+    return float(np.max(path))

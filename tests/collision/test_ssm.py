@@ -1,0 +1,49 @@
+"""Speed-and-separation monitoring: the ISO/TS 15066 formula, robot speed and stopping distance."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lvibra.cell.spec import load_cell
+from lvibra.collision.ssm import point_speeds, protective_separation_distance, robot_speed, stopping_distance
+from lvibra.motion.ruckig_adapter import RuckigLimits
+from tests.conftest import robot_for
+
+
+def test_protective_separation_distance_formula():
+    s = load_cell("panda").safety
+    # 1.6 (0.1 + 0.3) + 0.5 * 0.1 + 0.2 + 0.1 + 0.05 + 0.01, by hand
+    assert protective_separation_distance(s, robot_speed=0.5, stopping_distance=0.2) == pytest.approx(1.05)
+
+
+def test_robot_speed_matches_finite_differences_of_forward_kinematics():
+    robot = robot_for("panda", 2, 2)
+    rng = np.random.default_rng(1)
+    h = 1e-6
+    for _ in range(10):
+        q = robot.home + rng.normal(0, 0.3, robot.dof)
+        qd = rng.normal(0, 1.0, robot.dof)
+        speeds = point_speeds(robot, q, qd)
+        tool_fd = np.linalg.norm(robot.tool_pose(q + h * qd).translation - robot.tool_pose(q - h * qd).translation) / (2 * h)
+        assert speeds[-1] == pytest.approx(tool_fd, rel=1e-5)
+        assert robot_speed(robot, q, qd) == pytest.approx(speeds.max())
+
+
+def test_stopping_distance_is_zero_at_rest_and_grows_with_speed():
+    robot = robot_for("panda", 2, 2)
+    limits = RuckigLimits(robot.limits.velocity, robot.limits.acceleration, robot.limits.jerk)
+    q = robot.home
+    assert stopping_distance(robot, q, np.zeros(7), np.zeros(7), limits, 0.001) == 0.0
+    direction = np.array([1.0, 0.5, 0.0, 0.3, 0.0, 0.2, 0.0])
+    slow = stopping_distance(robot, q, 0.2 * direction, np.zeros(7), limits, 0.001)
+    fast = stopping_distance(robot, q, 1.0 * direction, np.zeros(7), limits, 0.001)
+    assert 0 < slow < fast
+    # Joint 1 alone: the tool circles the base axis at radius rho, and a jerk-limited stop from
+    # v with zero acceleration turns v^2 / (2 a) + v a / (2 j) (when v > a^2 / j).
+    v, a, j = 1.0, robot.limits.acceleration[0], robot.limits.jerk[0]
+    qd = np.zeros(7)
+    qd[0] = v
+    rho = np.linalg.norm(robot.tool_pose(q).translation[:2])
+    expected = rho * (v**2 / (2 * a) + v * a / (2 * j))
+    assert stopping_distance(robot, q, qd, np.zeros(7), limits, 0.001) == pytest.approx(expected, rel=0.01)
