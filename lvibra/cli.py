@@ -38,6 +38,17 @@ def _echo(text: str = "") -> None:
     typer.echo(text)
 
 
+def _check_output(path: Path | None, option: str, suffixes: tuple[str, ...] = ()) -> None:
+    """Fail before any work when ``path`` could not be written: wrong suffix, no such folder."""
+    if path is None:
+        return
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise LvibraError(f"{option} {path}: use a {' or '.join(suffixes)} name")
+    folder = path.parent if str(path.parent) else Path(".")
+    if not folder.is_dir():
+        raise LvibraError(f"cannot write {path}: folder {folder} does not exist")
+
+
 @app.command()
 def robots() -> None:
     """List the shipped cell files with robot, degrees of freedom and default grid."""
@@ -130,11 +141,8 @@ def cell_export_model(
     from lvibra.export import write_json, write_trajectory
     from lvibra.motion.model import build_motion_model
 
-    for path in (output, trajectories):
-        if path is not None and not (path.parent if str(path.parent) else Path(".")).is_dir():
-            raise LvibraError(f"cannot write {path}: folder {path.parent} does not exist")
-    if trajectories is not None and trajectories.suffix.lower() not in (".json", ".csv"):
-        raise LvibraError(f"--trajectories {trajectories}: use a .json or .csv name")
+    _check_output(output, "-o")
+    _check_output(trajectories, "--trajectories", (".json", ".csv"))
     model = build_motion_model(load_cell(cell, rows, cols), cache=cache)
     write_json(output, model.to_export_dict())
     _echo(f"wrote {output}")
@@ -213,11 +221,8 @@ def train_command(
     from lvibra.learning.train import config_for, target_for, train_policy
     from lvibra.motion.model import build_motion_model
 
-    for path in (output, curve):
-        if path is not None and not (path.parent if str(path.parent) else Path(".")).is_dir():
-            raise LvibraError(f"cannot write {path}: folder {path.parent} does not exist")
-    if curve is not None and curve.suffix.lower() != ".png":
-        raise LvibraError(f"--curve {curve}: use a .png name")
+    _check_output(output, "-o")
+    _check_output(curve, "--curve", (".png",))
     spec = load_cell(cell, rows, cols)
     model = build_motion_model(spec, cache=cache)
     target = target_for(spec, model, reward)
@@ -283,11 +288,7 @@ def plan_command(
     from lvibra.learning.solve import plan_table
     from lvibra.motion.model import build_motion_model
 
-    if export is not None:
-        if export.suffix.lower() not in (".json", ".csv"):
-            raise LvibraError(f"--export {export}: use a .json or .csv name")
-        if not (export.parent if str(export.parent) else Path(".")).is_dir():
-            raise LvibraError(f"cannot write {export}: folder {export.parent} does not exist")
+    _check_output(export, "--export", (".json", ".csv"))
     spec = load_cell(cell, rows, cols)
     start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
     model = build_motion_model(spec, cache=cache)
