@@ -90,6 +90,8 @@ def test_sigterm_keeps_a_checkpoint_and_resume_gives_the_same_policy(tmp_path):
         pytest.fail("training finished before the signal; give it more episodes")
     assert process.returncode == 130, err
     assert "checkpoint saved to" in err and "--resume" in err and "Traceback" not in err
+    started = int(err.split("interrupted after ")[1].split(" of ")[0])
+    assert 0 < started < 400_000
     assert checkpoint.is_file() and not cut.exists()
     resumed = run(*args, "-o", str(cut), "--resume")
     assert resumed.returncode == 0, resumed.stderr

@@ -222,7 +222,11 @@ Progress = Callable[[TrainState], None]
 
 
 class Stop(Exception):
-    """Raised inside a run when ``should_stop`` says so; the state is at a clean boundary."""
+    """Raised inside a run when ``should_stop`` says so; the state is at a clean boundary.
+
+    :func:`train` attaches that state as ``state``."""
+
+    state: TrainState | None = None
 
 
 def run_reference(
@@ -469,4 +473,8 @@ def train(
         return False
 
     runner = run_reference if config.envs == 1 else run_batched
-    return runner(mdp, config, state, progress, stop_now)
+    try:
+        return runner(mdp, config, state, progress, stop_now)
+    except Stop as stop:
+        stop.state = state
+        raise

@@ -145,8 +145,8 @@ def train_policy(
             target.mdp, config, state, progress, should_stop=lambda: stop["now"],
             checkpoint=lambda st: save_checkpoint(ckpt, target, config, st),
         )
-    except Stop:
-        started = state.started if state is not None else 0
+    except Stop as stop:
+        started = stop.state.started if stop.state is not None else 0
         raise TrainingInterrupted(ckpt, started, config.episodes) from None
     finally:
         for sig, handler in previous.items():
