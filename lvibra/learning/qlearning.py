@@ -7,9 +7,10 @@
   applied as the exact sequential result of k updates: ``T - (T - Q) (v + 1) / (v + k + 1)``
   with ``alpha = 1/(1 + visits)``, ``T - (T - Q) (1 - alpha)^k`` with a constant alpha.
 
-Both: ``alpha = 1/(1 + visits(s, a))`` counting the current visit; epsilon-greedy with
-epsilon = 0.2 at episode 0, multiplied by 0.99 per episode; bootstrap only on non-terminal next
-states; invalid actions are never chosen; argmax ties go to the lowest action index. Training
+Both: the paper's ``alpha = 1/(1 + visits(s, a))`` counting the current visit (or a constant
+alpha); epsilon-greedy with epsilon = 0.2 at episode 0, multiplied by 0.99 every
+``epsilon_decay_every`` episodes; bootstrap only on non-terminal next states; invalid actions
+are never chosen; argmax ties go to the lowest action index. Training
 state (Q, visits, generator, episodes in flight, the learning curve) is a :class:`TrainState`
 that checkpoints atomically and resumes to the same result as an uninterrupted run.
 """
@@ -35,14 +36,14 @@ class QConfig:
     """Training episodes."""
     alpha: float = 0.0
     """Learning rate: 0 means the paper's alpha = 1/(1 + visits(s, a)); a value in (0, 1] is a
-    constant rate (1 is the exact update of a deterministic MDP, Mitchell 1997, eq. 13.7)."""
+    constant rate (1 is the deterministic Q-learning rule of Mitchell 1997, ch. 13)."""
     gamma: float = 1.0
     """Discount factor: 1.0 makes the return minus the task time (time reward); the paper's
     Table 1 implies 0.9."""
     q_init: str = "zero"
     """Initial Q-values: "zero", or "bound" (time reward): minus a lower bound of the time
-    still needed, the sum of the assemble (and clean, for PT) durations of the pieces left.
-    Both are optimistic, so the greedy choice keeps trying what it has not yet tried."""
+    still needed (CellMDP.remaining_bound). Both are optimistic, so the greedy choice keeps
+    trying what it has not yet tried."""
     epsilon: float = 0.2
     """Exploration rate at the first episode (the paper: 20% of actions)."""
     epsilon_decay: float = 0.99
