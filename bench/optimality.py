@@ -65,7 +65,7 @@ def grid(size: int, tables: int, episodes: int | None, policy_file: str | None) 
 
     print(f"Panda {size}x{size}: {mdp.n_states:,} states; exact optimum by value iteration in {solve_s:.1f} s; "
           f"{tables} seeded random start tables with a piece; {train_note}")
-    results = {}
+    results, finished = {}, {}
     for name, policy_table in (
         ("learned (L-VIBRA)", learned),
         ("greedy", controller_policy(mdp, greedy_controller(model))),
@@ -73,18 +73,22 @@ def grid(size: int, tables: int, episodes: int | None, policy_file: str | None) 
     ):
         times, done = rollout(mdp, policy_table, starts, 10 * model.n_cells + 10)
         ratio = np.where(done, times / best, np.inf)
-        results[name] = times
+        results[name], finished[name] = times, done
         finite = ratio[np.isfinite(ratio)]
         print(f"  {name:<18} task time / optimum: mean {np.mean(ratio):.4f}  worst {np.max(ratio):.4f}  "
               f"optimal on {np.mean(np.isclose(times, best, atol=1e-9)):6.1%}  finished {np.mean(done):6.1%}"
               + (f"  (mean over finished {np.mean(finite):.4f})" if not done.all() else ""))
-    saving = 1 - results["learned (L-VIBRA)"].sum() / results["fixed (VIBRA)"].sum()
-    print(f"  L-VIBRA's saving over VIBRA: {saving:.1%} of the total task time "
-          f"({results['fixed (VIBRA)'].mean():.3f} s -> {results['learned (L-VIBRA)'].mean():.3f} s per table); "
-          f"exact optimum mean {best.mean():.3f} s")
+    both = finished["learned (L-VIBRA)"] & finished["fixed (VIBRA)"]
+    learned, fixed = results["learned (L-VIBRA)"][both], results["fixed (VIBRA)"][both]
+    print(f"  L-VIBRA's saving over VIBRA: {1 - learned.sum() / fixed.sum():.1%} of the total task time "
+          f"({fixed.mean():.3f} s -> {learned.mean():.3f} s per table, over the {both.sum()} tables both finish); "
+          f"exact optimum mean {best[both].mean():.3f} s")
     if size == 3:
-        gap = np.mean(results["learned (L-VIBRA)"] / best) - 1
-        print(f"  aim 3x3: mean gap <= {AIM_GAP_3X3:.0%}: {'met' if gap <= AIM_GAP_3X3 else 'MISSED'} ({gap:.2%})")
+        done = finished["learned (L-VIBRA)"]
+        gap = np.mean(results["learned (L-VIBRA)"][done] / best[done]) - 1
+        verdict = "met" if done.all() and gap <= AIM_GAP_3X3 else "MISSED"
+        print(f"  aim 3x3: mean gap <= {AIM_GAP_3X3:.0%} on every table: {verdict} (gap {gap:.2%} over the "
+              f"{done.sum()} finished tables; {np.sum(~done)} not finished)")
 
 
 def main() -> None:
