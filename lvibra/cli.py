@@ -303,7 +303,7 @@ def plan_command(
     for k, step in enumerate(plan.steps, 1):
         t += step.duration_s
         _echo(f"{k:3d}. {step.action:<8} {step.cell:<4} {step.duration_s:7.3f} s   (t = {t:7.3f} s)   table after: {step.table_after}")
-    _echo(f"{'done' if plan.done else 'NOT done'}: total {plan.total_s:.3f} s")
+    _echo(f"{'done' if plan.done else 'NOT done'}: total {plan.total_s:.3f} s" + (f"; {plan.reason}" if plan.reason else ""))
     if export is not None:
         _echo(f"wrote {export}")
 

@@ -39,6 +39,8 @@ class Plan:
     done: bool
     """True when no piece is left at the end."""
     solver: str
+    reason: str = ""
+    """Why the plan stops before the task is done ("" when it is done)."""
 
     @property
     def total_s(self) -> float:
@@ -47,11 +49,14 @@ class Plan:
 
     def to_dict(self) -> dict[str, object]:
         """The ``plan --json`` output."""
-        return {
+        out: dict[str, object] = {
             "done": self.done,
             "total_s": self.total_s,
             "actions": [s.to_dict() for s in self.steps],
         }
+        if self.reason:
+            out["reason"] = self.reason
+        return out
 
     def trajectory(self, model) -> Trajectory:
         """The whole executed joint trajectory."""
@@ -88,14 +93,29 @@ def execute(model, table: TableState, actions, solver: str) -> Plan:
 
 
 def run_controller(model, table: TableState, controller: Controller, solver: str, max_steps: int = 0) -> Plan:
-    """Let ``controller(location, table) -> action`` act from home until no piece is left."""
+    """Let ``controller(location, table) -> action`` act from home until no piece is left.
+
+    The controller is deterministic and so is the cell: coming back to a state it was in means
+    it would go round forever, so the plan stops there and says so.
+    """
     limit = max_steps or 10 * model.n_cells + 10
     location, current = 0, table
     actions: list[int] = []
-    while not current.done and len(actions) < limit:
+    seen = {(location, current)}
+    reason = ""
+    while not current.done:
+        if len(actions) >= limit:
+            reason = f"{solver} did not finish in {limit} actions"
+            break
         a = controller(location, current)
         actions.append(a)
         location, current, _, valid = step(model, location, current, a)
         if not valid:
             raise LvibraError(f"{solver} chose an action that does nothing ({a}) at location {location}")
-    return execute(model, table, actions, solver)
+        if (location, current) in seen:
+            reason = (f"{solver} goes round in a loop: after {len(actions)} actions it is back at "
+                      f"{model.locations[location]} over [{current}]")
+            break
+        seen.add((location, current))
+    plan = execute(model, table, actions, solver)
+    return Plan(plan.start, plan.steps, plan.done, solver, reason)

@@ -31,3 +31,12 @@ def test_greedy_leaves_lone_trash_and_never_beats_the_optimum(panda_model):
         cleaned = [s.cell for s in plan.steps if s.action == "clean"]
         assert all(table.cells[int(c[1:])] == 3 for c in cleaned)  # only PT cells
         assert plan.total_s >= solve_table(panda_model, table).total_s - 1e-9
+
+
+def test_a_controller_that_loops_is_stopped_and_says_so(panda_model):
+    table = TableState.parse("P,*;*,*")
+    shuttle = lambda location, t: 1 if location != 2 else 0  # c1, c0, c1, ... never assembles
+    plan = run_controller(panda_model, table, shuttle, "shuttle")
+    assert not plan.done and len(plan.steps) == 3  # home -> c1 -> c0 -> c1
+    assert plan.reason == "shuttle goes round in a loop: after 3 actions it is back at c1 over [P,*;*,*]"
+    assert plan.to_dict()["reason"] == plan.reason
