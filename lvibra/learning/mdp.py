@@ -218,7 +218,8 @@ class CellMDP:
                 raise LvibraError("the configurations given are not closed under the actions")
         S = L * M
         self.n_states = S
-        self.next_state = (next_loc * M + next_m).reshape(S, A)
+        index = np.int32 if S < 2**31 else np.int64
+        self.next_state = (next_loc * M + next_m).reshape(S, A).astype(index)
         self.reward = reward.reshape(S, A)
         self.duration = duration.reshape(S, A)
         self.valid = valid.reshape(S, A)

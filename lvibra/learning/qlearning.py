@@ -309,12 +309,15 @@ def run_batched(
     every = curve_stride(config)
     valid_count = mdp.valid.sum(axis=1)
     valid_cumsum = np.cumsum(mdp.valid, axis=1, dtype=np.int8)
+    # max_a Q(s, a) of every state, kept in step with Q: a target reads one number instead of
+    # a row of the table (on a large table the random row reads are what costs).
+    v = np.max(q, axis=1)
 
     def update(s: np.ndarray, a: np.ndarray) -> None:
         """The rule of section 4 for a batch of steps; the steps that share an (s, a) share
         its target and are applied as that many sequential updates."""
         s_next = mdp.next_state[s, a]
-        target = mdp.reward[s, a] + gamma * np.where(mdp.terminal[s_next], 0.0, np.max(q[s_next], axis=1))
+        target = mdp.reward[s, a] + gamma * np.where(mdp.terminal[s_next], 0.0, v[s_next])
         flat = s * A + a
         state.updates += len(s)
         if config.alpha == 1.0:
@@ -322,6 +325,7 @@ def run_batched(
             # Visits then count one per batch step, a statistic only.
             q_flat[flat] = target
             visits_flat[flat] += 1
+            v[s] = np.max(q[s], axis=1)
             return
         unique, first, counts = np.unique(flat, return_index=True, return_counts=True)
         t = target[first]
@@ -332,6 +336,7 @@ def run_batched(
             keep = (v0 + 1) / (v0 + counts + 1)
         q_flat[unique] = t - (t - q_flat[unique]) * keep
         visits_flat[unique] = v0 + counts
+        v[s] = np.max(q[s], axis=1)
 
     if len(state.env_state) == 0:  # fresh: start the first batch of episodes
         n = min(config.envs, config.episodes)
