@@ -102,6 +102,8 @@ class TrainState:
 
     q: np.ndarray
     visits: np.ndarray
+    """Visits of each (s, a): counted by the reference loop, and by the batched trainer for the
+    paper's alpha, the only rule that reads them."""
     rng: np.random.Generator
     started: int = 0
     """Episodes started so far."""
@@ -322,9 +324,8 @@ def run_batched(
         state.updates += len(s)
         if config.alpha == 1.0:
             # Every update of a pair sets it to its (shared) target: no need to group them.
-            # Visits then count one per batch step, a statistic only.
+            # A constant alpha needs no visit counts, so none are kept.
             q_flat[flat] = target
-            visits_flat[flat] += 1
             v[s] = np.max(q[s], axis=1)
             return
         unique, first, counts = np.unique(flat, return_index=True, return_counts=True)
