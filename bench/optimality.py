@@ -53,7 +53,7 @@ def grid(size: int, tables: int, episodes: int | None, policy_file: str | None) 
         policy.check_matches(spec.name, spec.digest(), size, size, "time")
         learned, train_note = policy.greedy, f"policy {policy_file} ({policy.meta.episodes:,} episodes)"
     else:
-        config = config_for("time", episodes=episodes or max(50_000, 15 * mdp.n_states),
+        config = config_for("time", episodes=episodes or max(50_000, 20 * mdp.n_states),
                             envs=4096 if mdp.n_states > 100_000 else 256, seed=0)
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()

@@ -204,7 +204,7 @@ def train_command(
     rows: RowsOption = None,
     cols: ColsOption = None,
     reward: Annotated[str, typer.Option("--reward", help="time (task time from the motion model) or paper (+-1 shaping).")] = "time",
-    episodes: Annotated[Optional[int], typer.Option("--episodes", help="Training episodes (default: 15 per state, at least 50000).")] = None,
+    episodes: Annotated[Optional[int], typer.Option("--episodes", help="Training episodes (default: 20 per state, at least 50000).")] = None,
     envs: Annotated[Optional[int], typer.Option("--envs", help="Parallel episodes sharing the Q-table (1: the plain reference loop; default 256, 4096 above 100000 states).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of start tables and exploration.")] = 0,
     alpha: Annotated[Optional[float], typer.Option("--alpha", help="Learning rate; 0 is the paper's 1/(1 + visits).")] = None,
@@ -228,7 +228,7 @@ def train_command(
     target = target_for(spec, model, reward)
     states = target.mdp.n_states
     config = config_for(
-        reward, episodes=episodes or max(50_000, 15 * states), envs=envs or (4096 if states > 100_000 else 256),
+        reward, episodes=episodes or max(50_000, 20 * states), envs=envs or (4096 if states > 100_000 else 256),
         seed=seed, alpha=alpha, gamma=gamma,
     )
     measure = "task" if reward == "time" else "return"
