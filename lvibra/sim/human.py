@@ -80,7 +80,7 @@ class Human:
         direction = reach / max(np.linalg.norm(reach), 1e-9)
         wrist = fingertip - HAND * direction
         d_vec = wrist - self.shoulder
-        d = np.linalg.norm(d_vec)
+        d = float(np.linalg.norm(d_vec))
         if d > UPPER_ARM + FOREARM - 1e-6:
             raise LvibraError(
                 f"a human cannot reach {np.round(fingertip, 3).tolist()}: "

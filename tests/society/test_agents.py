@@ -1,0 +1,52 @@
+"""The society runs a task: VIBRA's fixed authority cleans every trash first; L-VIBRA's dynamic
+authority with the greedy policy leaves trash that blocks nothing; both finish every piece."""
+
+from __future__ import annotations
+
+import pytest
+
+from lvibra.cell.table import TableState
+from lvibra.learning.baselines import greedy_controller
+from lvibra.learning.solve import plan_table
+from lvibra.society.agents import run_task
+
+
+def first_work_indices(result):
+    kinds = [a["action"] for a in result.actions if a["action"] != "move"]
+    return kinds
+
+
+@pytest.mark.parametrize("text", ["P,T;PT,*", "T,P;T,PT", "PT,PT;T,P"])
+def test_fixed_authority_cleans_all_trash_before_assembling(panda_model, text):
+    table = TableState.parse(text)
+    result = run_task(panda_model, table, "fixed")
+    assert result.done and result.table.done
+    kinds = first_work_indices(result)
+    dirty = sum(c in (2, 3) for c in table.cells)
+    assert kinds[:dirty] == ["clean"] * dirty and "clean" not in kinds[dirty:]
+    assert not any(c == 2 for c in result.table.cells)  # no trash left
+    # The arm only ever moved under one holder at a time: holdings do not overlap.
+    holdings = result.timeline.holdings()
+    assert all(a[2] <= b[1] + 1e-9 for a, b in zip(holdings, holdings[1:]))
+
+
+@pytest.mark.parametrize("text", ["P,T;PT,*", "T,P;T,PT", "PT,PT;T,P"])
+def test_dynamic_authority_with_greedy_leaves_lone_trash_and_matches_the_greedy_plan(panda_model, text):
+    table = TableState.parse(text)
+    result = run_task(panda_model, table, "dynamic", greedy_controller(panda_model))
+    assert result.done
+    cleaned = [a["cell"] for a in result.actions if a["action"] == "clean"]
+    assert all(table.cells[int(c[1:])] == 3 for c in cleaned)  # only pieces that needed it
+    from lvibra.cell.spec import load_cell
+
+    greedy = plan_table(load_cell("panda"), panda_model, table, "greedy")
+    assert result.total_s == pytest.approx(greedy.total_s, abs=1e-9)
+    fixed = run_task(panda_model, table, "fixed")
+    assert result.total_s <= fixed.total_s + 1e-9
+
+
+def test_same_inputs_same_timeline(panda_model):
+    table = TableState.parse("PT,T;P,PT")
+    a = run_task(panda_model, table, "fixed").timeline.to_dict()
+    b = run_task(panda_model, table, "fixed").timeline.to_dict()
+    assert a == b
