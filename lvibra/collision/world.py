@@ -38,8 +38,6 @@ class RobotShape:
     """Index into the Pinocchio geometry model whose placement moves this shape."""
     geometry: fcl.CollisionGeometry
     obj: fcl.CollisionObject
-    radius: float
-    """Bounding radius about the placement origin [m]."""
 
 
 @dataclass(frozen=True)
@@ -55,19 +53,16 @@ class Contact:
         return (self.a, self.b)
 
 
-def _to_fcl(geometry: object) -> tuple[fcl.CollisionGeometry, float]:
-    """An fcl copy of a Pinocchio (coal) geometry and its bounding radius [m]."""
+def _to_fcl(geometry: object) -> fcl.CollisionGeometry:
+    """An fcl copy of a Pinocchio (coal) geometry."""
     if isinstance(geometry, coal.Sphere):
-        return fcl.Sphere(geometry.radius), geometry.radius
+        return fcl.Sphere(geometry.radius)
     if isinstance(geometry, coal.Capsule):
-        h = geometry.halfLength
-        return fcl.Capsule(geometry.radius, 2 * h), geometry.radius + h
+        return fcl.Capsule(geometry.radius, 2 * geometry.halfLength)
     if isinstance(geometry, coal.Cylinder):
-        h = geometry.halfLength
-        return fcl.Cylinder(geometry.radius, 2 * h), float(np.hypot(geometry.radius, h))
+        return fcl.Cylinder(geometry.radius, 2 * geometry.halfLength)
     if isinstance(geometry, coal.Box):
-        half = np.asarray(geometry.halfSide)
-        return fcl.Box(*(2 * half)), float(np.linalg.norm(half))
+        return fcl.Box(*(2 * np.asarray(geometry.halfSide)))
     if isinstance(geometry, coal.BVHModelBase):
         vertices = np.asarray(geometry.vertices(), dtype=float)
         triangles = np.array(
@@ -78,7 +73,7 @@ def _to_fcl(geometry: object) -> tuple[fcl.CollisionGeometry, float]:
         mesh.beginModel(len(vertices), len(triangles))
         mesh.addSubModel(vertices, triangles)
         mesh.endModel()
-        return mesh, float(np.max(np.linalg.norm(vertices, axis=1)))
+        return mesh
     raise RobotModelError(f"collision geometry {type(geometry).__name__} is not supported")
 
 
@@ -127,7 +122,6 @@ class CollisionWorld:
         self.robot = robot
         self.shapes = self._robot_shapes(robot)
         self.moving = [s for s in self.shapes if s.joint != 0]
-        self._placement_index = np.array([s.geometry_index for s in self.moving])
         self.self_pairs = self._self_pairs(robot)
 
         grid = Grid.from_spec(spec)
@@ -172,11 +166,9 @@ class CollisionWorld:
             geometry = obj.geometry
             if i in caps:
                 geometry = coal.Capsule(geometry.radius, 2 * geometry.halfLength)
-            shape, radius = _to_fcl(geometry)
+            shape = _to_fcl(geometry)
             link = robot.model.frames[obj.parentFrame].name
-            shapes.append(
-                RobotShape(obj.name, link, int(obj.parentJoint), i, shape, fcl.CollisionObject(shape), radius)
-            )
+            shapes.append(RobotShape(obj.name, link, int(obj.parentJoint), i, shape, fcl.CollisionObject(shape)))
         if not shapes:
             raise RobotModelError(f"{robot.urdf} has no collision geometry")
         return shapes

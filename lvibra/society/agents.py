@@ -19,11 +19,11 @@ simulated time, which advances by the durations of the executed motions.
 
 from __future__ import annotations
 
-from collections.abc import Callable
 from dataclasses import dataclass
 
 from lvibra.cell.table import Content, TableState
 from lvibra.errors import LvibraError
+from lvibra.learning.baselines import Controller
 from lvibra.learning.mdp import step
 from lvibra.sim.timeline import Timeline
 from lvibra.society.agent import AutonomousAgent
@@ -31,8 +31,6 @@ from lvibra.society.authority import CAMERA, MANIPULATOR, AuthorityStructure, fi
 from lvibra.society.messages import Kind, Message
 from lvibra.society.society import SpecialAgent
 
-Policy = Callable[[int, TableState], int]
-"""state (arm location, table) -> action: moveTo(c_j) for j < N, N assemble, N+1 clean."""
 
 
 @dataclass
@@ -129,11 +127,10 @@ class CameraAgent(AutonomousAgent):
 class ControlAgent(AutonomousAgent):
     """L-VIBRA's control agent: a policy decides who acts next, the authority follows."""
 
-    def __init__(self, cell: CellState, policy: Policy, workers: dict[str, WorkerAgent]) -> None:
+    def __init__(self, cell: CellState, policy: Controller) -> None:
         super().__init__("control")
         self.cell = cell
         self.policy = policy
-        self.workers = workers
 
     def decide(self) -> str | None:
         """Pick the next work action from the policy (skipping moves: the worker moves
@@ -169,7 +166,7 @@ class TaskResult:
     actions: list[dict[str, object]]
 
 
-def run_task(model, table: TableState, authority: str = "fixed", policy: Policy | None = None, max_actions: int = 0) -> TaskResult:
+def run_task(model, table: TableState, authority: str = "fixed", policy: Controller | None = None, max_actions: int = 0) -> TaskResult:
     """Run the society on ``table`` from home until no piece is left."""
     if authority not in ("fixed", "dynamic"):
         raise LvibraError(f"--authority {authority!r} is unknown; use fixed or dynamic")
@@ -189,7 +186,7 @@ def run_task(model, table: TableState, authority: str = "fixed", policy: Policy 
         special.add(agent)
     control = None
     if dynamic:
-        control = ControlAgent(cell, policy, workers)  # type: ignore[arg-type]
+        control = ControlAgent(cell, policy)  # type: ignore[arg-type]
         special.add(control)
     society = special.society
     assert society is not None
