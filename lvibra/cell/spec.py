@@ -48,6 +48,13 @@ def _positive(unit: str) -> Callable[[str, Any], float]:
     return check
 
 
+def _probability(name: str, value: Any) -> float:
+    v = _number(name, value)
+    if not 0.0 <= v <= 1.0:
+        raise _fail(name, value, "a probability in [0, 1]")
+    return v
+
+
 def _nonnegative(unit: str) -> Callable[[str, Any], float]:
     def check(name: str, value: Any) -> float:
         v = _number(name, value)
@@ -224,6 +231,33 @@ class SafetySpec:
     """Z_d, position uncertainty of the human sensing [m]."""
     robot_position_uncertainty: float
     """Z_r, position uncertainty of the robot [m]."""
+    control_tick: float = 0.01
+    """Period at which the collision-avoidance agent checks the separation [s]."""
+
+
+@dataclass(frozen=True)
+class HumansSpec:
+    """People who step up to the table, reach into a cell, change what lies there and leave."""
+
+    rate_per_min: float = 0.0
+    """Mean arrivals per minute (a Poisson process; one person at a time)."""
+    approach_distance: float = 2.0
+    """How far beyond the table edge a person starts and ends their walk [m]."""
+    dwell: float = 1.0
+    """Time the hand stays at the cell [s]."""
+    place_P: float = 0.4
+    """Probability that the person puts down a piece."""
+    place_T: float = 0.3
+    """... trash."""
+    place_PT: float = 0.1
+    """... a piece with trash on it."""
+    remove: float = 0.2
+    """... takes away whatever lies on the cell."""
+
+    @property
+    def deeds(self) -> dict[str, float]:
+        """What a person may do at a cell -> its probability."""
+        return {"P": self.place_P, "T": self.place_T, "PT": self.place_PT, "remove": self.remove}
 
 
 @dataclass(frozen=True)
@@ -239,6 +273,7 @@ class CellSpec:
     pack: PackSpec
     clean: CleanSpec
     safety: SafetySpec
+    humans: HumansSpec = field(default_factory=HumansSpec)
     source: str = field(default="", compare=False)
     """The file it was read from ("" when built in code)."""
 
@@ -357,9 +392,24 @@ _SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]
             "intrusion_distance": (_nonnegative("m"), True),
             "human_position_uncertainty": (_nonnegative("m"), True),
             "robot_position_uncertainty": (_nonnegative("m"), True),
+            "control_tick": (_positive("s"), False),
+        },
+    ),
+    "humans": (
+        HumansSpec,
+        {
+            "rate_per_min": (_nonnegative("1/min"), False),
+            "approach_distance": (_positive("m"), False),
+            "dwell": (_nonnegative("s"), False),
+            "place_P": (_probability, False),
+            "place_T": (_probability, False),
+            "place_PT": (_probability, False),
+            "remove": (_probability, False),
         },
     ),
 }
+_OPTIONAL_SECTIONS = frozenset({"humans"})
+"""Sections whose every field has a default; a cell file may leave them out."""
 
 
 def _build(cls: type[CellSpec], data: Mapping[str, Any], source: str) -> CellSpec:
@@ -375,6 +425,8 @@ def _build(cls: type[CellSpec], data: Mapping[str, Any], source: str) -> CellSpe
     kwargs: dict[str, Any] = {"name": _string("name", data.get("name", "")), "source": source}
     for section, (section_cls, fields) in _SCHEMA.items():
         raw = data.get(section)
+        if raw is None and section in _OPTIONAL_SECTIONS:
+            raw = {}
         if not isinstance(raw, Mapping):
             raise CellSpecError(f"missing section [{section}] (a TOML table)", field=section)
         unknown = [k for k in raw if k not in fields]
@@ -456,6 +508,26 @@ def _check_consistency(spec: CellSpec) -> None:
             f"pack.position z - pack.place_depth = {place_z:.3f} m must be above the bin top "
             f"({bin_top:.3f} m = table.height + pack.bin_size z)",
             field="pack.place_depth",
+        )
+    tick = spec.safety.control_tick
+    if abs(tick / m.period - round(tick / m.period)) > 1e-6 or tick < m.period:
+        raise CellSpecError(
+            f"safety.control_tick = {tick} s must be a whole multiple of motion.period = "
+            f"{m.period} s (default 0.01 s)",
+            field="safety.control_tick",
+        )
+    if tick > spec.safety.reaction_time:
+        raise CellSpecError(
+            f"safety.control_tick = {tick} s is longer than safety.reaction_time = "
+            f"{spec.safety.reaction_time} s: the collision agent could not react in time",
+            field="safety.control_tick",
+        )
+    deeds = spec.humans.deeds
+    if abs(sum(deeds.values()) - 1.0) > 1e-9:
+        raise CellSpecError(
+            "humans.place_P + place_T + place_PT + remove = "
+            f"{sum(deeds.values()):g}; the probabilities must add up to 1",
+            field="humans.remove",
         )
     if m.period > 0.1:
         raise CellSpecError(

@@ -47,11 +47,26 @@ class Segment:
         trajectory: ruckig.Trajectory,
         duration: float,
         line: tuple[np.ndarray, np.ndarray] | None = None,
+        path_limits: RuckigLimits | None = None,
     ) -> None:
         self._trajectory = trajectory
         self._line = line
+        self.path_limits = path_limits
+        """The limits of the path parameter s of a line segment (None for a joint one)."""
         self.duration = duration
         """Length [s], a whole number of sampling periods."""
+
+    @property
+    def line(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """(q0, d) of a line segment: the joint state is ``q0 + s d``; None for a joint one."""
+        return self._line
+
+    def path_state(self, t: float) -> tuple[float, float, float]:
+        """s, s' and s'' of a line segment at time ``t`` [s]."""
+        if self._line is None:
+            raise MotionError("path_state: this segment is not a straight joint line")
+        p, v, a = self._trajectory.at_time(min(max(t, 0.0), self._trajectory.duration))
+        return float(p[0]), float(v[0]), float(a[0])
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position [rad], velocity [rad/s] and acceleration [rad/s^2] at time ``t`` [s]."""
@@ -146,7 +161,32 @@ def plan_segment(
     inp.current_position = [0.0]
     inp.target_position = [1.0]
     segment = _calculate(inp, period, what)
-    return Segment(segment._trajectory, segment.duration, (q0, d))
+    return Segment(segment._trajectory, segment.duration, (q0, d), path_limits)
+
+
+def plan_path_brake(segment: Segment, t: float, period: float) -> Segment:
+    """The fastest jerk-limited stop of a line segment from its state at time ``t`` [s],
+    staying on its line: Ruckig's velocity interface brings s' and s'' to zero under the
+    segment's path limits, so every joint keeps within its own limits and the arm stops on
+    the path that was checked for collisions. The returned segment's s is absolute (it starts
+    at the s of time ``t``)."""
+    if segment.line is None or segment.path_limits is None:
+        raise MotionError("brake: only a straight joint-line segment can be braked on its path")
+    s, sd, sdd = segment.path_state(t)
+    limits = segment.path_limits
+    inp = _input(np.zeros(1), limits)
+    inp.control_interface = ruckig.ControlInterface.Velocity
+    inp.current_position = [s]
+    inp.current_velocity = [sd]
+    inp.current_acceleration = [sdd]
+    inp.target_velocity = [0.0]
+    inp.target_acceleration = [0.0]
+    inp.duration_discretization = ruckig.DurationDiscretization.Continuous
+    try:
+        brake = _calculate(inp, period, "brake")
+    except MotionError as exc:
+        raise MotionError(f"{exc} (path state s = {s!r}, s' = {sd!r}, s'' = {sdd!r})") from None
+    return Segment(brake._trajectory, brake.duration, segment.line, limits)
 
 
 def plan_brake(
@@ -163,4 +203,7 @@ def plan_brake(
     inp.target_velocity = [0.0] * len(q)
     inp.target_acceleration = [0.0] * len(q)
     inp.synchronization = ruckig.Synchronization.No
+    # Discrete durations are for segments that join on the sample grid; a brake is padded to
+    # it instead (Ruckig's discrete step search can fail on unsynchronised stops).
+    inp.duration_discretization = ruckig.DurationDiscretization.Continuous
     return _calculate(inp, period, "brake")

@@ -5,11 +5,12 @@ cell they reach for, and leans over the edge (the shoulder above it). One intrus
 hand moves from its rest pose beside the body to just above a cell centre along a minimum-jerk
 path, dwells there (adding or removing a part), and withdraws the same way. The arm is solved
 in closed form at every instant: the shoulder is fixed, the wrist follows the hand, and the
-elbow lies in the vertical plane through shoulder and wrist, bent downwards.
+elbow bends towards a fixed pole (outwards and down).
 """
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import fcl
@@ -24,6 +25,8 @@ FOREARM = 0.28
 """Elbow to wrist [m]."""
 HAND = 0.10
 """Wrist to fingertips [m]."""
+ELBOW_POLE = np.array([0.3, -1.0, -0.4]) / np.linalg.norm([0.3, -1.0, -0.4])
+"""The direction the elbow of the right arm points to (world frame, the person facing -x)."""
 CAPSULES = (("torso", 0.16), ("upper_arm", 0.05), ("forearm", 0.045), ("hand", 0.05))
 """Names and radii [m] of the capsules."""
 
@@ -36,21 +39,50 @@ def min_jerk(s: np.ndarray | float) -> np.ndarray | float:
 
 @dataclass(frozen=True)
 class Intrusion:
-    """One reach into the cell."""
+    """One visit: walk up to the table edge, reach into a cell, dwell, withdraw, walk away.
+
+    Phases, from ``t0``: walk in (``walk_s``), reach (``reach_s``), dwell (``dwell_s``; the
+    deed happens at its end), withdraw (``reach_s``), walk away (``walk_s``).
+    """
 
     t0: float
-    """When the hand starts to move [s]."""
+    """When the person starts walking in, ``approach`` metres beyond the table edge [s]."""
     target: np.ndarray
     """Where the fingertips go, world frame [m]."""
     reach_s: float = 0.8
     """Duration of the reach, and of the withdrawal [s]."""
     dwell_s: float = 1.0
     """Time spent at the target [s]."""
+    walk_s: float = 0.0
+    """Duration of the walk in, and of the walk away [s]."""
+    approach: float = 0.0
+    """Walking distance [m]."""
+    cell: int = 0
+    """The cell reached into."""
+    deed: str = "P"
+    """What the person does there: put down ``"P"``, ``"T"`` or ``"PT"``, or ``"remove"``."""
+    reaches: bool = True
+    """False when the person saw the robot at the cell and kept the hand back."""
+
+    @property
+    def t_arrive(self) -> float:
+        """At the table edge; the reach starts [s]."""
+        return self.t0 + self.walk_s
+
+    @property
+    def t_deed(self) -> float:
+        """End of the dwell: the part is put down or taken [s]."""
+        return self.t_arrive + self.reach_s + self.dwell_s
+
+    @property
+    def t_withdrawn(self) -> float:
+        """The hand is back at rest; the walk away starts [s]."""
+        return self.t_deed + self.reach_s
 
     @property
     def t1(self) -> float:
-        """When the hand is back at rest [s]."""
-        return self.t0 + 2 * self.reach_s + self.dwell_s
+        """When the person has gone [s]."""
+        return self.t_withdrawn + self.walk_s
 
 
 class Human:
@@ -67,16 +99,32 @@ class Human:
         self.rest = np.array([edge + 0.15, y - 0.22, t.height - 0.05])  # fingertips beside the body
 
     def hand_position(self, intrusion: Intrusion, t: float) -> np.ndarray:
-        """Fingertip position at time ``t`` [s]."""
-        out = min_jerk((t - intrusion.t0) / intrusion.reach_s)
-        back = min_jerk((t - intrusion.t0 - intrusion.reach_s - intrusion.dwell_s) / intrusion.reach_s)
+        """Fingertip position at time ``t`` [s], relative to a person standing at the edge."""
+        if not intrusion.reaches:
+            return self.rest
+        out = min_jerk((t - intrusion.t_arrive) / intrusion.reach_s)
+        back = min_jerk((t - intrusion.t_arrive - intrusion.reach_s - intrusion.dwell_s) / intrusion.reach_s)
         weight = out - back
         return self.rest + weight * (intrusion.target - self.rest)
+
+    @staticmethod
+    def walk_offset(intrusion: Intrusion, t: float) -> float:
+        """How far beyond the table edge the person stands at time ``t`` [m] (+x)."""
+        if intrusion.walk_s <= 0:
+            return 0.0
+        come = min_jerk((t - intrusion.t0) / intrusion.walk_s)
+        go = min_jerk((t - intrusion.t_withdrawn) / intrusion.walk_s)
+        return intrusion.approach * (1.0 - come + go)
+
+    def posture(self, intrusion: Intrusion, t: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Capsule end points at time ``t`` [s]: walking, reaching or at rest."""
+        segments = self.segments(self.hand_position(intrusion, t))
+        shift = np.array([self.walk_offset(intrusion, t), 0.0, 0.0])
+        return {name: (a + shift, b + shift) for name, (a, b) in segments.items()}
 
     def segments(self, fingertip: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Capsule end points of the posture whose fingertips are at ``fingertip``."""
         reach = fingertip - self.shoulder
-        horizontal = np.array([reach[0], reach[1], 0.0])
         direction = reach / max(np.linalg.norm(reach), 1e-9)
         wrist = fingertip - HAND * direction
         d_vec = wrist - self.shoulder
@@ -86,14 +134,13 @@ class Human:
                 f"a human cannot reach {np.round(fingertip, 3).tolist()}: "
                 f"{d + HAND:.3f} m from the shoulder, arm length {UPPER_ARM + FOREARM + HAND:.2f} m"
             )
-        # Elbow on the circle of intersection, in the vertical plane, below the chord.
+        # Elbow on the circle of intersection, on the side of a fixed pole (out to the right,
+        # a little down and back), so the elbow moves smoothly wherever the hand goes.
         along = (UPPER_ARM**2 - FOREARM**2 + d * d) / (2 * d)
         height = np.sqrt(max(UPPER_ARM**2 - along**2, 0.0))
         unit = d_vec / d
-        side = np.cross(unit, [0.0, 0.0, 1.0]) if np.linalg.norm(horizontal) > 1e-9 else np.array([0.0, 1.0, 0.0])
-        down = np.cross(side / max(np.linalg.norm(side), 1e-9), unit)
-        if down[2] > 0:
-            down = -down
+        down = ELBOW_POLE - (ELBOW_POLE @ unit) * unit
+        down /= np.linalg.norm(down)
         elbow = self.shoulder + along * unit + height * down
         return {
             "torso": (self.hip, self.neck),
@@ -117,26 +164,61 @@ class Human:
         return out
 
 
+def _cross(a: np.ndarray, b: np.ndarray | list[float]) -> np.ndarray:
+    """a x b for 3-vectors (numpy's cross costs microseconds of argument handling)."""
+    return np.array([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
 def _rotation_to(z: np.ndarray) -> np.ndarray:
     """A rotation whose third column is the unit vector ``z`` (fcl capsules lie along z)."""
     helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
+    x = _cross(helper, z)
     x /= np.linalg.norm(x)
-    return np.column_stack([x, np.cross(z, x), z])
+    return np.column_stack([x, _cross(z, x), z])
 
 
-def intrusion_schedule(rate_per_min: float, horizon_s: float, targets: np.ndarray, rng: np.random.Generator) -> list[Intrusion]:
-    """Seeded Poisson arrivals at ``rate_per_min`` over ``horizon_s``, each at a random cell
-    (``targets``: (N, 3) fingertip targets), one person at a time."""
+def intrusion_schedule(
+    spec: CellSpec, rate_per_min: float, horizon_s: float, targets: np.ndarray, rng: np.random.Generator,
+    tick: float | None = None,
+) -> list[Intrusion]:
+    """Seeded Poisson arrivals at ``rate_per_min`` over ``horizon_s``, one person at a time,
+    each at a random cell (``targets``: (N, 3) fingertip targets) with a random deed drawn
+    from the cell file's probabilities. Walks and reaches are timed so that no point of the
+    person moves faster than the cell's human speed v_h (a minimum-jerk move of length D
+    lasting T peaks at 1.875 D / T); times are whole control ticks."""
     if rate_per_min < 0:
         raise LvibraError(f"human rate {rate_per_min} per minute must be >= 0")
+    tick = tick or spec.safety.control_tick
+    humans = spec.humans
+    v_h = spec.safety.human_speed
+    deeds = list(humans.deeds)
+    weights = np.array([humans.deeds[d] for d in deeds])
+
+    def ticks(seconds: float) -> float:
+        return math.ceil(seconds / tick - 1e-9) * tick
+
+    walk_s = ticks(1.875 * humans.approach_distance / (SPEED_SHARE * v_h))
     out: list[Intrusion] = []
     t = 0.0
     while rate_per_min > 0:
         t += float(rng.exponential(60.0 / rate_per_min))
         if t >= horizon_s:
             break
-        intrusion = Intrusion(t, targets[int(rng.integers(len(targets)))])
+        cell = int(rng.integers(len(targets)))
+        deed = deeds[int(rng.choice(len(deeds), p=weights / weights.sum()))]
+        target = targets[cell]
+        human = Human(spec, y=float(target[1]))
+        reach = float(np.linalg.norm(target - human.rest))
+        intrusion = Intrusion(
+            ticks(t), target, reach_s=ticks(max(0.5, 1.875 * reach / (SPEED_SHARE * v_h))),
+            dwell_s=ticks(humans.dwell), walk_s=walk_s, approach=humans.approach_distance,
+            cell=cell, deed=deed,
+        )
         out.append(intrusion)
         t = intrusion.t1  # the next person comes after this one has left
     return out
+
+
+SPEED_SHARE = 0.9
+"""Peak hand (and walking) speed as a share of v_h: the elbow and the forearm of the reaching
+arm swing faster than the hand at times, and no point of the body may exceed v_h."""

@@ -1,7 +1,7 @@
 """The VIBRA society (paper section 3): agents, messages, authority, the resource protocol."""
 
 from lvibra.society.agent import RULES, AutonomousAgent, Communicator, WorldModel
-from lvibra.society.agents import CameraAgent, ControlAgent, TaskResult, WorkerAgent, run_task
+from lvibra.society.agents import CameraAgent, CellState, CollisionAgent, ControlAgent, Job, WorkerAgent
 from lvibra.society.authority import CAMERA, MANIPULATOR, AuthorityStructure, fixed_authority
 from lvibra.society.messages import Kind, Message
 from lvibra.society.resources import ResourceManager
@@ -14,16 +14,17 @@ __all__ = [
     "AuthorityStructure",
     "AutonomousAgent",
     "CameraAgent",
+    "CellState",
+    "CollisionAgent",
     "ControlAgent",
+    "Job",
     "Communicator",
     "Kind",
     "Message",
     "ResourceManager",
     "Society",
     "SpecialAgent",
-    "TaskResult",
     "WorkerAgent",
     "WorldModel",
     "fixed_authority",
-    "run_task",
 ]

@@ -1,11 +1,14 @@
-"""The agents of the assembly cell and a society that runs a task with them (no humans yet).
+"""The agents of the assembly cell.
 
 * The camera agent reads the table into everyone's world model (INFORM "table").
 * The cleaning and the assembly agents each want the manipulator whenever they have work: the
   cleaning agent while a cell holds trash (T or PT), the assembly agent while a cell holds a
-  clean piece. Holding it, an agent moves to its nearest such cell, acts, informs the new
-  table and releases. Who gets the arm is decided only by the resource protocol and the
-  authority structure.
+  clean piece. Holding it, an agent plans its jobs (move to its nearest such cell, act there),
+  the arm executes them, and the agent informs the new table and releases. Who gets the arm is
+  decided only by the resource protocol and the authority structure.
+* The collision-avoidance agent watches the separation between the arm and any person and
+  takes the manipulator (rule 2: it outranks everyone) when it drops to the protective
+  separation distance; it gives it back when the person has gone.
 * ``fixed`` authority (VIBRA): cleaning outranks assembly, so trash is cleaned wherever it is
   before assembly proceeds.
 * ``dynamic`` authority (L-VIBRA): the control agent asks its policy (state -> action, the
@@ -13,47 +16,79 @@
   above the other one on the manipulator, then sends it the GOAL. Trash that blocks nothing is
   left alone when the policy says so.
 
-Every grant, release, action start and end and world update goes into the timeline with the
-simulated time, which advances by the durations of the executed motions.
+The cell simulation (:mod:`lvibra.sim.cell`) runs these agents against the physical cell.
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
+
+import numpy as np
 
 from lvibra.cell.table import Content, TableState
 from lvibra.errors import LvibraError
 from lvibra.learning.baselines import Controller
-from lvibra.learning.mdp import step
+from lvibra.motion.trajectory import Step
 from lvibra.sim.timeline import Timeline
 from lvibra.society.agent import AutonomousAgent
-from lvibra.society.authority import CAMERA, MANIPULATOR, AuthorityStructure, fixed_authority
+from lvibra.society.authority import CAMERA, MANIPULATOR
 from lvibra.society.messages import Kind, Message
-from lvibra.society.society import SpecialAgent
 
+WORK = {
+    "cleaning": (Content.TRASH, Content.PIECE_TRASH),
+    "assembly": (Content.PIECE,),
+}
+"""What each worker looks for on the table."""
 
 
 @dataclass
 class CellState:
-    """The physical cell: where the arm is and what lies on the table; the clock."""
+    """The physical cell: the arm's configuration and location, the table, the clock."""
 
     model: object
     location: int
     table: TableState
+    q: np.ndarray
     now: float = 0.0
+    packed: int = 0
+    """Pieces placed in the pack bin so far."""
+
+
+@dataclass
+class Job:
+    """One action of a worker as the arm executes it: its steps, from the arm's state."""
+
+    agent: str
+    action: str
+    """``"move"``, ``"assemble"`` or ``"clean"``."""
+    cell: int
+    steps: list[Step]
+    start: str
+    end: str
+    """Location names it starts and ends at."""
+    end_location: int
+    failed: bool = False
+    """True once an assemble found no piece (the rest of its steps are dropped)."""
+    replans: int = 0
+    """Times it was replanned after a preemption."""
+    extra: dict[str, object] = field(default_factory=dict)
+
+    @property
+    def label(self) -> str:
+        """``"move home->c0"``, ``"assemble c0"``, ..."""
+        return f"move {self.start}->{self.end}" if self.action == "move" else f"{self.action} c{self.cell}"
 
 
 class WorkerAgent(AutonomousAgent):
     """Cleaning or assembly: requests the arm while it has work, acts on the nearest cell."""
 
     def __init__(
-        self, name: str, cell: CellState, timeline: Timeline, wants: tuple[Content, ...], action: int,
-        on_goals_only: bool = False,
+        self, name: str, cell: CellState, timeline: Timeline, action: int, on_goals_only: bool = False,
     ) -> None:
-        super().__init__(name, primitives={"act": self.act})
+        super().__init__(name, primitives={"plan": self.plan_jobs, "replan": self.replan})
         self.cell = cell
         self.timeline = timeline
-        self.wants = wants
+        self.wants = WORK[name]
         self.action = action
         self.on_goals_only = on_goals_only
         """Under dynamic authority a worker acts only on the control agent's goals."""
@@ -67,6 +102,12 @@ class WorkerAgent(AutonomousAgent):
         if table is None or self.on_goals_only:
             return []
         return [i for i, c in enumerate(table.cells) if c in self.wants]
+
+    def still_wanted(self, cell: int) -> bool:
+        """True while the world model still shows this agent's work at ``cell`` (a clean at a
+        piece with trash on it, an assemble at a clean piece)."""
+        table = self.world.facts.get("table")
+        return table is not None and table.cells[cell] in self.wants
 
     def on_message(self, message: Message) -> None:
         super().on_message(message)
@@ -82,27 +123,57 @@ class WorkerAgent(AutonomousAgent):
         if self.work() and MANIPULATOR not in self.held:
             self.request(MANIPULATOR)
 
-    def act(self) -> None:
-        """Holding the arm: move to the nearest work cell, act there, tell everyone, release."""
+    def plan_jobs(self) -> list[Job]:
+        """Holding the arm: move to the nearest work cell (unless there already), then act."""
         cell, model = self.cell, self.cell.model
         todo = self.work()
         self.goal = None
-        if todo:
-            move_s = model.move_s  # type: ignore[attr-defined]
-            target = min(todo, key=lambda i: (0.0 if cell.location == i + 1 else move_s[cell.location][i], i))
-            moves = [target] if cell.location != target + 1 else []
-            for action in moves + [self.action]:
-                kind = "move" if action < model.n_cells else ("assemble" if action == model.n_cells else "clean")  # type: ignore[attr-defined]
-                self.timeline.add(cell.now, "action_start", self.name, action=kind, cell=f"c{target}")
-                location, table, seconds, valid = step(model, cell.location, cell.table, action)
-                if not valid:
-                    raise LvibraError(f"{self.name}: {kind} at location {cell.location} does nothing")
-                cell.now += seconds
-                cell.location, cell.table = location, table
-                self.timeline.add(cell.now, "action_end", self.name, action=kind, cell=f"c{target}", duration_s=seconds)
-            self.timeline.add(cell.now, "world_update", self.name, table=str(cell.table))
-            self.world.update({"table": cell.table})
-            self.communicator.send(Kind.INFORM, "*", table=cell.table)
+        if not todo:
+            return []
+        move_s = model.move_s  # type: ignore[attr-defined]
+        target = min(todo, key=lambda i: (0.0 if cell.location == i + 1 else move_s[cell.location][i], i))
+        names = model.locations  # type: ignore[attr-defined]
+        jobs = []
+        if cell.location != target + 1:
+            move = model.moves[cell.location][target]  # type: ignore[attr-defined]
+            jobs.append(Job(self.name, "move", target, list(move.steps), move.start, move.end, target + 1))
+        if self.name == "assembly":
+            primitive = model.assembles[target]  # type: ignore[attr-defined]
+            end = len(names) - 1
+        else:
+            primitive = model.cleans[target]  # type: ignore[attr-defined]
+            end = target + 1
+        jobs.append(Job(self.name, primitive.action, target, list(primitive.steps), primitive.start, primitive.end, end))
+        return jobs
+
+    def replan(self, job: Job, index: int, q_stop: np.ndarray, rest: list[Step]) -> list[Step]:
+        """The steps that finish (or abandon) ``job`` from ``q_stop``, where the arm stopped
+        during step ``index``; ``rest`` finishes the interrupted step from ``q_stop`` and
+        goes on with the remaining ones. An assemble that has not yet grasped, or a clean that
+        has not yet left its descent, is abandoned when the world model no longer shows this
+        agent's work at its cell: the arm goes straight back up the path it came down."""
+        job.replans += 1
+        step = job.steps[index]
+        if job.action == "move" or self.still_wanted(job.cell):
+            return rest
+        labels = [s.label for s in job.steps[: index + 1]]
+        if job.action == "assemble" and "lift" not in labels[:-1] and step.label in ("descend", "grasp"):
+            approach = job.steps[0].q0
+            job.failed = True
+            job.end, job.end_location = f"c{job.cell}", job.cell + 1
+            return [] if np.array_equal(q_stop, approach) else [Step("lift", q_stop, approach, 0.0)]
+        if job.action == "clean" and index == 0:
+            approach = job.steps[0].q0
+            job.extra["abandoned"] = True
+            return [] if np.array_equal(q_stop, approach) else [Step("rise", q_stop, approach, 0.0)]
+        return rest
+
+    def report(self) -> None:
+        """After its jobs: tell everyone the table as the arm left it, give the arm back."""
+        cell = self.cell
+        self.timeline.add(cell.now, "world_update", self.name, table=str(cell.table))
+        self.world.update({"table": cell.table})
+        self.communicator.send(Kind.INFORM, "*", table=cell.table)
         self.release(MANIPULATOR)
         self.timeline.add(cell.now, "release", self.name, resource=MANIPULATOR)
 
@@ -122,6 +193,34 @@ class CameraAgent(AutonomousAgent):
         self.timeline.add(self.cell.now, "world_update", self.name, table=str(table))
         self.communicator.send(Kind.INFORM, "*", table=table)
         self.release(CAMERA)
+
+
+class CollisionAgent(AutonomousAgent):
+    """Watches the separation between the arm and people; takes the manipulator when it
+    drops to the protective separation distance, gives it back when they have gone.
+
+    Its primitive agent ``separation`` is the simulator's sensing: (distance, S_p) [m]."""
+
+    def __init__(self, cell: CellState, timeline: Timeline) -> None:
+        super().__init__("collision")
+        self.cell = cell
+        self.timeline = timeline
+
+    def on_message(self, message: Message) -> None:
+        super().on_message(message)
+        if message.kind is Kind.GRANT and message.resource == MANIPULATOR:
+            self.timeline.add(self.cell.now, "grant", self.name, resource=MANIPULATOR)
+
+    def stop(self, distance: float, protective: float) -> None:
+        """A person is at ``distance`` <= S_p = ``protective`` [m]: take the arm (rule 2)."""
+        self.world.update({"human_near": True, "separation_m": distance})
+        self.request(MANIPULATOR)
+
+    def clear(self) -> None:
+        """The person has gone: give the arm back."""
+        self.world.update({"human_near": False})
+        self.release(MANIPULATOR)
+        self.timeline.add(self.cell.now, "release", self.name, resource=MANIPULATOR)
 
 
 class ControlAgent(AutonomousAgent):
@@ -153,67 +252,3 @@ class ControlAgent(AutonomousAgent):
             self.communicator.send(Kind.GOAL, worker, cell=here)
             return worker
         raise LvibraError("control: the policy keeps moving without acting")
-
-
-@dataclass(frozen=True)
-class TaskResult:
-    """How a society finished a task."""
-
-    done: bool
-    total_s: float
-    table: TableState
-    timeline: Timeline
-    actions: list[dict[str, object]]
-
-
-def run_task(model, table: TableState, authority: str = "fixed", policy: Controller | None = None, max_actions: int = 0) -> TaskResult:
-    """Run the society on ``table`` from home until no piece is left."""
-    if authority not in ("fixed", "dynamic"):
-        raise LvibraError(f"--authority {authority!r} is unknown; use fixed or dynamic")
-    if authority == "dynamic" and policy is None:
-        raise LvibraError("dynamic authority needs a policy (state -> action)")
-    structure: AuthorityStructure = fixed_authority()
-    special = SpecialAgent(structure, {MANIPULATOR: True, CAMERA: False})
-    cell = CellState(model, 0, table)
-    timeline = Timeline()
-    n = model.n_cells
-    dynamic = authority == "dynamic"
-    cleaning = WorkerAgent("cleaning", cell, timeline, (Content.TRASH, Content.PIECE_TRASH), n + 1, dynamic)
-    assembly = WorkerAgent("assembly", cell, timeline, (Content.PIECE,), n, dynamic)
-    workers = {"cleaning": cleaning, "assembly": assembly}
-    camera = CameraAgent(cell, timeline)
-    for agent in (cleaning, assembly, camera):
-        special.add(agent)
-    control = None
-    if dynamic:
-        control = ControlAgent(cell, policy)  # type: ignore[arg-type]
-        special.add(control)
-    society = special.society
-    assert society is not None
-    camera.look()
-    society.deliver()
-    limit = max_actions or 10 * n + 10
-    rounds = 0
-    while not cell.table.done and rounds < limit:
-        rounds += 1
-        society.now = cell.now
-        if control is not None:
-            control.decide()
-            society.deliver()
-        # Everyone with work asks at the same instant; the protocol settles who holds the arm.
-        for worker in (assembly, cleaning):
-            worker.want_arm()
-        society.deliver()
-        holder = society.protocol.holder(MANIPULATOR)
-        if holder is None:
-            break  # nobody has work left that it can do
-        workers[holder].act()
-        society.now = cell.now
-        society.deliver()
-    actions = [
-        {"agent": e.agent, "action": e.detail["action"], "cell": e.detail["cell"],
-         "t0": round(e.t - e.detail["duration_s"], 9), "t1": e.t}
-        for e in timeline.events if e.kind == "action_end"
-    ]
-    special.destroy()
-    return TaskResult(cell.table.done, cell.now, cell.table, timeline, actions)

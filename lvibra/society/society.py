@@ -10,6 +10,7 @@ takes part from the next message on. Every delivered message is kept in ``log``.
 from __future__ import annotations
 
 from collections import deque
+from collections.abc import Callable
 
 from lvibra.errors import LvibraError
 from lvibra.society.agent import AutonomousAgent
@@ -30,6 +31,8 @@ class Society:
         self.log: list[Message] = []
         self.now = 0.0
         """Simulation time [s], set by whoever runs the society."""
+        self.on_deliver: Callable[[Message], None] | None = None
+        """Called with every message as it is delivered (the simulation's timeline)."""
 
     def post(self, message: Message) -> None:
         """Queue a message for delivery."""
@@ -42,6 +45,8 @@ class Society:
             message = self.queue.popleft()
             count += 1
             self.log.append(message)
+            if self.on_deliver is not None:
+                self.on_deliver(message)
             if message.receiver == PROTOCOL:
                 if message.kind is Kind.REQUEST:
                     self.queue.extend(self.protocol.request(message.sender, message.resource, self.now))

@@ -31,6 +31,24 @@ def test_reach_arrives_dwells_and_withdraws_smoothly(setting):
     assert speed.max() < 3.0 and np.all(np.linalg.norm(np.diff(speed)) < 1.0)  # no jumps
 
 
+@pytest.mark.parametrize("size", [2, 3])
+def test_no_point_of_a_person_moves_faster_than_the_human_speed(size):
+    """Walk in, reach, withdraw, walk away: every capsule end point, by finite differences at
+    1 ms, stays below v_h, and the person starts and ends the approach distance away."""
+    spec = load_cell("panda", size, size)
+    targets = Grid.from_spec(spec).centers + np.array([0.0, 0.0, 0.06])
+    for intrusion in intrusion_schedule(spec, 30.0, 120.0, targets, np.random.default_rng(size))[:12]:
+        human = Human(spec, y=float(intrusion.target[1]))
+        ts = np.arange(intrusion.t0, intrusion.t1 + 1e-9, 0.001)
+        points = np.array([[p for ab in human.posture(intrusion, t).values() for p in ab] for t in ts])
+        speed = np.linalg.norm(np.diff(points, axis=0), axis=2) / 0.001
+        assert speed.max() <= spec.safety.human_speed
+        assert human.walk_offset(intrusion, intrusion.t0) == pytest.approx(spec.humans.approach_distance)
+        assert human.walk_offset(intrusion, intrusion.t1) == pytest.approx(spec.humans.approach_distance)
+        assert human.walk_offset(intrusion, intrusion.t_deed) == 0.0
+        assert np.allclose(human.posture(intrusion, intrusion.t_deed)["hand"][1], intrusion.target)
+
+
 @pytest.mark.parametrize("size", [2, 3, 4])
 def test_limbs_keep_their_lengths_at_every_cell(size):
     spec = load_cell("panda", size, size)
@@ -57,8 +75,14 @@ def test_capsules_are_where_the_segments_are(setting):
 
 def test_schedule_is_seeded_and_one_person_at_a_time(setting):
     spec, human, targets = setting
-    a = intrusion_schedule(6.0, 300.0, targets, np.random.default_rng(4))
-    b = intrusion_schedule(6.0, 300.0, targets, np.random.default_rng(4))
-    assert [x.t0 for x in a] == [x.t0 for x in b] and len(a) > 10
+    a = intrusion_schedule(spec, 6.0, 300.0, targets, np.random.default_rng(4))
+    b = intrusion_schedule(spec, 6.0, 300.0, targets, np.random.default_rng(4))
+    assert [(x.t0, x.cell, x.deed) for x in a] == [(x.t0, x.cell, x.deed) for x in b] and len(a) > 10
     assert all(x.t1 <= y.t0 for x, y in zip(a, a[1:]))
-    assert intrusion_schedule(0.0, 300.0, targets, np.random.default_rng(4)) == []
+    assert intrusion_schedule(spec, 0.0, 300.0, targets, np.random.default_rng(4)) == []
+    # The deeds follow the cell file's probabilities (P 0.4, T 0.3, PT 0.1, remove 0.2).
+    many = intrusion_schedule(spec, 600.0, 3600.0, targets, np.random.default_rng(5))
+    share = {d: sum(x.deed == d for x in many) / len(many) for d in spec.humans.deeds}
+    assert len(many) > 400
+    for deed, p in spec.humans.deeds.items():
+        assert abs(share[deed] - p) < 4 * np.sqrt(p * (1 - p) / len(many))

@@ -5,10 +5,21 @@ from __future__ import annotations
 
 import pytest
 
+from lvibra.cell.spec import load_cell
 from lvibra.cell.table import TableState
 from lvibra.learning.baselines import greedy_controller
 from lvibra.learning.solve import plan_table
-from lvibra.society.agents import run_task
+from lvibra.sim.cell import CellSimulator
+
+
+@pytest.fixture(scope="module")
+def simulator(panda_model):
+    return CellSimulator(load_cell("panda"), panda_model)
+
+
+def run_task(sim, table, authority, policy=None):
+    """The society alone: no people come in."""
+    return sim.run(table, authority, policy, humans_per_min=0.0)
 
 
 def first_work_indices(result):
@@ -17,9 +28,9 @@ def first_work_indices(result):
 
 
 @pytest.mark.parametrize("text", ["P,T;PT,*", "T,P;T,PT", "PT,PT;T,P"])
-def test_fixed_authority_cleans_all_trash_before_assembling(panda_model, text):
+def test_fixed_authority_cleans_all_trash_before_assembling(simulator, text):
     table = TableState.parse(text)
-    result = run_task(panda_model, table, "fixed")
+    result = run_task(simulator, table, "fixed")
     assert result.done and result.table.done
     kinds = first_work_indices(result)
     dirty = sum(c in (2, 3) for c in table.cells)
@@ -31,22 +42,21 @@ def test_fixed_authority_cleans_all_trash_before_assembling(panda_model, text):
 
 
 @pytest.mark.parametrize("text", ["P,T;PT,*", "T,P;T,PT", "PT,PT;T,P"])
-def test_dynamic_authority_with_greedy_leaves_lone_trash_and_matches_the_greedy_plan(panda_model, text):
+def test_dynamic_authority_with_greedy_leaves_lone_trash_and_matches_the_greedy_plan(simulator, panda_model, text):
     table = TableState.parse(text)
-    result = run_task(panda_model, table, "dynamic", greedy_controller(panda_model))
+    result = run_task(simulator, table, "dynamic", greedy_controller(panda_model))
     assert result.done
     cleaned = [a["cell"] for a in result.actions if a["action"] == "clean"]
     assert all(table.cells[int(c[1:])] == 3 for c in cleaned)  # only pieces that needed it
-    from lvibra.cell.spec import load_cell
-
     greedy = plan_table(load_cell("panda"), panda_model, table, "greedy")
     assert result.total_s == pytest.approx(greedy.total_s, abs=1e-9)
-    fixed = run_task(panda_model, table, "fixed")
+    fixed = run_task(simulator, table, "fixed")
     assert result.total_s <= fixed.total_s + 1e-9
 
 
-def test_same_inputs_same_timeline(panda_model):
+def test_fixed_authority_matches_the_fixed_plan(simulator, panda_model):
     table = TableState.parse("PT,T;P,PT")
-    a = run_task(panda_model, table, "fixed").timeline.to_dict()
-    b = run_task(panda_model, table, "fixed").timeline.to_dict()
-    assert a == b
+    result = run_task(simulator, table, "fixed")
+    fixed = plan_table(load_cell("panda"), panda_model, table, "fixed")
+    assert result.total_s == pytest.approx(fixed.total_s, abs=1e-9)
+    assert result.packed == 3 and result.preemptions == 0
