@@ -308,6 +308,80 @@ def plan_command(
         _echo(f"wrote {export}")
 
 
+@app.command("simulate")
+def simulate_command(
+    table: Annotated[str, typer.Option("--table", help='Start table, rows ";" cells ",": e.g. "P,T;PT,*".')],
+    cell: CellOption = "panda",
+    rows: RowsOption = None,
+    cols: ColsOption = None,
+    authority: Annotated[str, typer.Option("--authority", help="fixed (VIBRA) or dynamic (L-VIBRA).")] = "fixed",
+    policy: Annotated[str, typer.Option("--policy", help="For dynamic authority: greedy, or a policy file from lvibra train.")] = "greedy",
+    humans: Annotated[Optional[float], typer.Option("--humans", help="People per minute (default: the cell file's humans.rate_per_min).")] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the people's arrivals, cells and deeds.")] = 0,
+    time_limit: Annotated[float, typer.Option("--time-limit", help="Stop after this many simulated seconds.")] = 600.0,
+    timeline: Annotated[Optional[Path], typer.Option("--timeline", help="Write the timeline JSON.")] = None,
+    gantt: Annotated[Optional[Path], typer.Option("--gantt", help="Write the Gantt chart PNG.")] = None,
+    export: Annotated[Optional[Path], typer.Option("--export", help="Write the executed trajectory (.json or .csv).")] = None,
+    json_output: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    cache: CacheOption = True,
+) -> None:
+    """Run the agent society on a start table in the simulated cell, people coming in."""
+    import json
+
+    from lvibra.cell.spec import load_cell
+    from lvibra.cell.table import TableState
+    from lvibra.export import write_trajectory
+    from lvibra.learning.baselines import greedy_controller
+    from lvibra.learning.solve import policy_controller
+    from lvibra.motion.model import build_motion_model
+    from lvibra.sim.cell import CellSimulator
+
+    _check_output(export, "--export", (".json", ".csv"))
+    _check_output(timeline, "--timeline", (".json",))
+    _check_output(gantt, "--gantt", (".png",))
+    if authority not in ("fixed", "dynamic"):
+        raise LvibraError(f"--authority {authority!r} is unknown; use fixed or dynamic")
+    if humans is not None and not humans >= 0:
+        raise LvibraError(f"--humans {humans} must be a rate >= 0 per minute")
+    if not time_limit > 0:
+        raise LvibraError(f"--time-limit {time_limit} must be > 0 s")
+    spec = load_cell(cell, rows, cols)
+    start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
+    model = build_motion_model(spec, cache=cache)
+    controller = None
+    if authority == "dynamic":
+        controller = greedy_controller(model) if policy == "greedy" else policy_controller(spec, model, policy)
+    elif policy != "greedy":
+        raise LvibraError("--policy is only used with --authority dynamic")
+    result = CellSimulator(spec, model).run(start, authority, controller, humans, seed, time_limit)
+    written = []
+    if timeline is not None:
+        result.timeline.write_json(timeline)
+        written.append(timeline)
+    if gantt is not None:
+        result.timeline.write_gantt(gantt, f"{spec.name} {spec.grid.rows}x{spec.grid.cols} [{start}], {authority} authority, seed {seed}")
+        written.append(gantt)
+    if export is not None:
+        write_trajectory(export, result.trajectory())
+        written.append(export)
+    if json_output:
+        _echo(json.dumps(result.to_json()))
+        return
+    rate = spec.humans.rate_per_min if humans is None else humans
+    _echo(f"simulated [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, {authority} authority, "
+          f"{rate:g} people per minute, seed {seed}")
+    for k, a in enumerate(result.actions, 1):
+        _echo(f"{k:3d}. {a['agent']:<9} {a['action']:<13} {a['cell']:<4} {a['t0']:8.3f} -> {a['t1']:8.3f} s")
+    s = result.separation
+    _echo(f"{'done' if result.done else 'NOT done'} ({result.reason}) at {result.total_s:.3f} s: "
+          f"{result.packed} pieces packed, table [{result.table}]; {result.human_events} people came in, "
+          f"{result.preemptions} preemptions")
+    if s.distance is not None:
+        _echo(f"closest a person came to the arm in motion: {s.distance:.3f} m (S_p there {s.protective:.3f} m)")
+    for path in written:
+        _echo(f"wrote {path}")
+
+
 def main(argv: list[str] | None = None) -> None:
     """Run the CLI and exit: 0 on success, 2 on a usage or input error, 130 on Ctrl-C."""
     try:

@@ -40,7 +40,7 @@ from lvibra.kinematics.robot import Robot
 from lvibra.learning.baselines import Controller
 from lvibra.motion.ruckig_adapter import Segment, plan_path_brake, plan_segment
 from lvibra.motion.trajectory import SegmentSpan, Step, Trajectory
-from lvibra.sim.human import CAPSULES, Human, Intrusion, intrusion_schedule
+from lvibra.sim.human import CAPSULES, Human, Intrusion, intrusion_schedule, make_intrusion
 from lvibra.sim.timeline import HumanTrack, Timeline
 from lvibra.society.agents import CameraAgent, CellState, CollisionAgent, ControlAgent, Job, WorkerAgent
 from lvibra.society.authority import CAMERA, MANIPULATOR, fixed_authority
@@ -203,8 +203,12 @@ class CellSimulator:
         humans_per_min: float | None = None,
         seed: int = 0,
         time_limit_s: float = 600.0,
+        intrusions: list[Intrusion] | None = None,
     ) -> SimResult:
-        """Run the society on ``table`` from home until no piece is left or ``time_limit_s``."""
+        """Run the society on ``table`` from home until no piece is left or ``time_limit_s``.
+
+        People come at ``humans_per_min`` (default: the cell file's rate), seeded by
+        ``seed``; or exactly the visits in ``intrusions`` (see :meth:`visit`)."""
         if authority not in ("fixed", "dynamic"):
             raise LvibraError(f"--authority {authority!r} is unknown; use fixed or dynamic")
         if authority == "dynamic" and policy is None:
@@ -217,22 +221,31 @@ class CellSimulator:
         if time_limit_s <= 0:
             raise LvibraError(f"time limit {time_limit_s} s must be > 0")
         rate = self.spec.humans.rate_per_min if humans_per_min is None else humans_per_min
-        episode = _Episode(self, table, authority, policy, rate, seed, time_limit_s)
-        return episode.run()
+        if intrusions is None:
+            intrusions = intrusion_schedule(self.spec, rate, time_limit_s, self.targets, np.random.default_rng(seed))
+        elif any(b.t0 < a.t1 for a, b in zip(intrusions, intrusions[1:])):
+            raise LvibraError("visits must come one after another: each starts after the previous one has left")
+        return _Episode(self, table, authority, policy, list(intrusions), time_limit_s).run()
+
+    def visit(self, t0: float, cell: int, deed: str) -> Intrusion:
+        """A person who starts walking in at ``t0`` [s] to ``cell`` and does ``deed`` there
+        (``"P"``, ``"T"``, ``"PT"`` or ``"remove"``)."""
+        if not 0 <= cell < self.grid.n_cells:
+            raise LvibraError(f"cell {cell} is not on the {self.grid.rows}x{self.grid.cols} grid")
+        return make_intrusion(self.spec, t0, cell, self.targets[cell], deed)
 
 
 class _Episode:
     """The state of one simulated task."""
 
-    def __init__(self, sim: CellSimulator, table: TableState, authority: str, policy, rate: float, seed: int,
+    def __init__(self, sim: CellSimulator, table: TableState, authority: str, policy, intrusions: list[Intrusion],
                  time_limit_s: float) -> None:
         self.sim = sim
         self.period = sim.period
         self.tick_k = sim.tick_k
         self.limit_k = round(time_limit_s / self.period)
         model = sim.model
-        rng = np.random.default_rng(seed)
-        self.intrusions = intrusion_schedule(sim.spec, rate, time_limit_s, sim.targets, rng)
+        self.intrusions = intrusions
         self.k = 0
         self.timeline = Timeline()
         self.cell = CellState(model, 0, table, model.location_q[0].copy())
@@ -394,7 +407,7 @@ class _Episode:
                 piece.n = kt - k0
                 if piece.n:
                     self.pieces.append(piece)
-                return self._stop(piece, t)
+                return self._stop(piece, t, job)
         self.cell.q = step.q1
         self.pieces.append(piece)
         self._set_time(k0 + n)
@@ -468,13 +481,14 @@ class _Episode:
         self.timeline.add(self.cell.now, "brake", "collision", separation_m=d, protective_m=sp, moving=moving)
         return True
 
-    def _stop(self, piece: Piece, t: float) -> np.ndarray:
+    def _stop(self, piece: Piece, t: float, job: Job) -> np.ndarray:
         """Brake the arm on its path from local time ``t`` of ``piece``, hold until the person
         has gone, hand the arm back. Returns the configuration it stopped at."""
         q, qd, qdd = piece.state(t)
         if piece.segment is not None and (np.any(qd) or np.any(qdd)):
             brake = self._brake(piece, t)
-            rest = Piece(self.k, round(brake.duration / self.period), "collision", "brake", "brake", "", "", brake, q)  # type: ignore[arg-type]
+            rest = Piece(self.k, round(brake.duration / self.period), "collision", "brake", f"brake: {job.label}",
+                         job.start, job.end, brake, q)  # type: ignore[arg-type]
             k_end = self.k + rest.n
             for kt in range(self.k + self.tick_k - (self.k % self.tick_k), k_end, self.tick_k):
                 self._set_time(kt)
@@ -494,7 +508,8 @@ class _Episode:
             self._set_time(k_next)
             self._people(k_next)
         if self.k > k_hold:
-            self.pieces.append(Piece(k_hold, self.k - k_hold, "collision", "hold", "hold", "", "", None, q))
+            self.pieces.append(Piece(k_hold, self.k - k_hold, "collision", "hold", f"hold: {job.label}",
+                                     job.start, job.end, None, q))
         self.timeline.add(self.cell.now, "resume", "collision")
         self.collision.clear()
         self.society.deliver()

@@ -31,10 +31,14 @@ CAPSULES = (("torso", 0.16), ("upper_arm", 0.05), ("forearm", 0.045), ("hand", 0
 """Names and radii [m] of the capsules."""
 
 
-def min_jerk(s: np.ndarray | float) -> np.ndarray | float:
-    """The minimum-jerk profile 10 s^3 - 15 s^4 + 6 s^5 on [0, 1] (Flash and Hogan 1985)."""
-    s = np.clip(s, 0.0, 1.0)
-    return s**3 * (10 - 15 * s + 6 * s * s)
+def min_jerk(s: float) -> float:
+    """The minimum-jerk profile 10 s^3 - 15 s^4 + 6 s^5 on [0, 1] (Flash and Hogan 1985),
+    0 before and 1 after."""
+    if s <= 0.0:
+        return 0.0
+    if s >= 1.0:
+        return 1.0
+    return s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
 
 
 @dataclass(frozen=True)
@@ -177,27 +181,43 @@ def _rotation_to(z: np.ndarray) -> np.ndarray:
     return np.column_stack([x, _cross(z, x), z])
 
 
+def make_intrusion(
+    spec: CellSpec, t0: float, cell: int, target: np.ndarray, deed: str, tick: float | None = None
+) -> Intrusion:
+    """One visit starting at ``t0`` [s] to ``cell`` (fingertips to ``target``), timed so that
+    no point of the person moves faster than the cell's human speed v_h (a minimum-jerk move
+    of length D lasting T peaks at 1.875 D / T); times are whole control ticks."""
+    if deed not in spec.humans.deeds:
+        raise LvibraError(f"a person's deed {deed!r} is unknown; use one of {', '.join(spec.humans.deeds)}")
+    tick = tick or spec.safety.control_tick
+    v_h = spec.safety.human_speed
+
+    def ticks(seconds: float) -> float:
+        return math.ceil(seconds / tick - 1e-9) * tick
+
+    human = Human(spec, y=float(target[1]))
+    reach = float(np.linalg.norm(np.asarray(target) - human.rest))
+    return Intrusion(
+        ticks(t0), np.asarray(target, dtype=float),
+        reach_s=ticks(max(0.5, 1.875 * reach / (SPEED_SHARE * v_h))),
+        dwell_s=ticks(spec.humans.dwell),
+        walk_s=ticks(1.875 * spec.humans.approach_distance / (SPEED_SHARE * v_h)),
+        approach=spec.humans.approach_distance, cell=cell, deed=deed,
+    )
+
+
 def intrusion_schedule(
     spec: CellSpec, rate_per_min: float, horizon_s: float, targets: np.ndarray, rng: np.random.Generator,
     tick: float | None = None,
 ) -> list[Intrusion]:
     """Seeded Poisson arrivals at ``rate_per_min`` over ``horizon_s``, one person at a time,
     each at a random cell (``targets``: (N, 3) fingertip targets) with a random deed drawn
-    from the cell file's probabilities. Walks and reaches are timed so that no point of the
-    person moves faster than the cell's human speed v_h (a minimum-jerk move of length D
-    lasting T peaks at 1.875 D / T); times are whole control ticks."""
+    from the cell file's probabilities, timed by :func:`make_intrusion`."""
     if rate_per_min < 0:
         raise LvibraError(f"human rate {rate_per_min} per minute must be >= 0")
-    tick = tick or spec.safety.control_tick
-    humans = spec.humans
-    v_h = spec.safety.human_speed
-    deeds = list(humans.deeds)
-    weights = np.array([humans.deeds[d] for d in deeds])
+    deeds = list(spec.humans.deeds)
+    weights = np.array([spec.humans.deeds[d] for d in deeds])
 
-    def ticks(seconds: float) -> float:
-        return math.ceil(seconds / tick - 1e-9) * tick
-
-    walk_s = ticks(1.875 * humans.approach_distance / (SPEED_SHARE * v_h))
     out: list[Intrusion] = []
     t = 0.0
     while rate_per_min > 0:
@@ -206,14 +226,7 @@ def intrusion_schedule(
             break
         cell = int(rng.integers(len(targets)))
         deed = deeds[int(rng.choice(len(deeds), p=weights / weights.sum()))]
-        target = targets[cell]
-        human = Human(spec, y=float(target[1]))
-        reach = float(np.linalg.norm(target - human.rest))
-        intrusion = Intrusion(
-            ticks(t), target, reach_s=ticks(max(0.5, 1.875 * reach / (SPEED_SHARE * v_h))),
-            dwell_s=ticks(humans.dwell), walk_s=walk_s, approach=humans.approach_distance,
-            cell=cell, deed=deed,
-        )
+        intrusion = make_intrusion(spec, t, cell, targets[cell], deed, tick)
         out.append(intrusion)
         t = intrusion.t1  # the next person comes after this one has left
     return out

@@ -124,7 +124,7 @@ class Timeline:
 
         holdings = self.holdings()
         agents = sorted({a for a, _, _ in holdings}) or ["(none)"]
-        fig, ax = plt.subplots(figsize=(10, 1.2 + 0.5 * len(agents)), dpi=110)
+        fig, ax = plt.subplots(figsize=(10, 1.9 + 0.5 * len(agents)), dpi=110)
         colours = plt.get_cmap("tab10")
         for row, agent in enumerate(agents):
             bars = [(t0, t1 - t0) for a, t0, t1 in holdings if a == agent]
@@ -136,7 +136,7 @@ class Timeline:
         ax.set_yticks(range(len(agents)), agents)
         ax.set_xlabel("time [s]")
         ax.set_title(title or "who held the manipulator")
-        ax.legend(loc="upper right", fontsize=7, ncol=3)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.22), fontsize=7, ncol=6, frameon=False)
         fig.tight_layout()
         buffer = io.BytesIO()
         fig.savefig(buffer, format="png")

@@ -12,7 +12,10 @@ from __future__ import annotations
 import fcl
 import numpy as np
 
-from lvibra.collision.ssm import protective_separation_distance, robot_speed, stopping_distance
+import pinocchio as pin
+import ruckig
+
+from lvibra.collision.ssm import protective_separation_distance, robot_speed
 
 
 def segment_distances(p1, q1, p2, q2) -> np.ndarray:
@@ -69,42 +72,122 @@ def separation(world, q, posture, radii) -> float:
     return float(d.min())
 
 
-def audit(sim, result, contact_stride: int = 10) -> dict[str, float]:
+def separations(world, qs, postures, radii) -> np.ndarray:
+    """:func:`separation` for many samples at once, (K,)."""
+    cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    ra, rb = [], []
+    for q in qs:
+        key = q.tobytes()
+        if key not in cache:
+            cache[key] = robot_capsules(world, q)
+        a, b, rr = cache[key]
+        ra.append(a)
+        rb.append(b)
+    ra, rb = np.array(ra)[:, :, None], np.array(rb)[:, :, None]
+    ha = np.array([[p[n][0] for n in radii] for p in postures])[:, None]
+    hb = np.array([[p[n][1] for n in radii] for p in postures])[:, None]
+    hr = np.array(list(radii.values()))
+    d = segment_distances(ra, rb, ha, hb) - rr[None, :, None] - hr[None, None, :]
+    return d.min(axis=(1, 2))
+
+
+def path_stopping_distance(robot, limits, q, qd, qdd, future: np.ndarray) -> float:
+    """S_s [m] of an arm that brakes on its straight joint path, rebuilt from one sample: the
+    path direction is qd's, the path speed |qd|, the path acceleration qdd along it; Ruckig
+    stops that 1-DoF motion under the tightest joint limits, and the longest polyline path of
+    a joint frame or the tool over 12 configurations of the stop is the distance. Where Ruckig
+    finds no stop (at the very end of a segment, decelerating at the limit) the arm runs out
+    its planned segment: ``future``, the samples until it rests."""
+    speed = float(np.linalg.norm(qd))
+    u = qd / speed
+    span = np.abs(u)
+    m = span > 1e-12
+    inp = ruckig.InputParameter(1)
+    inp.control_interface = ruckig.ControlInterface.Velocity
+    inp.current_position, inp.current_velocity, inp.current_acceleration = [0.0], [speed], [float(qdd @ u)]
+    inp.target_velocity, inp.target_acceleration = [0.0], [0.0]
+    inp.max_velocity = [float(np.min(limits.velocity[m] / span[m]))]
+    inp.max_acceleration = [float(np.min(limits.acceleration[m] / span[m]))]
+    inp.max_jerk = [float(np.min(limits.jerk[m] / span[m]))]
+    trajectory = ruckig.Trajectory(1)
+    try:
+        result = ruckig.Ruckig(1).calculate(inp, trajectory)
+        ok = result in (ruckig.Result.Working, ruckig.Result.Finished)
+    except ruckig.RuckigError:
+        ok = False
+    if ok:
+        sigma = trajectory.at_time(trajectory.duration)[0][0]
+        configurations = [q + x * u for x in np.linspace(0.0, sigma, 12)]
+    else:
+        configurations = list(future)
+    model, data = robot.model, robot.data
+    points = []
+    for c in configurations:
+        pin.forwardKinematics(model, data, c)
+        pin.updateFramePlacement(model, data, robot.tool_frame_id)
+        points.append([*(data.oMi[j].translation.copy() for j in range(1, model.njoints)),
+                       data.oMf[robot.tool_frame_id].translation.copy()])
+    points = np.array(points)
+    return float(np.max(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=2), axis=0), initial=0.0))
+
+
+def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, float]:
     """Check the episode sample by sample (every motion period, 1 ms).
 
     Returns the smallest d - S_p over the samples at which the arm moves in a task motion
     (not braking, not holding) while a person is in the cell [m], which must be >= 0; the
     smallest d at any time a person is in the cell, checked every ``contact_stride`` samples
-    [m], which must be > 0; and how many samples were checked against S_p. S_p uses the
-    per-joint Ruckig stop (``stopping_distance``), not the simulator's stop along the path.
+    [m], which must be > 0; and how many samples were checked against S_p.
     """
-    trajectory = result.trajectory()
+    trajectory = trajectory if trajectory is not None else result.trajectory()
     robot, world = sim.robot, sim.world
     safety = sim.spec.safety
     index = trajectory.segment_index()
     kinds = np.array([s.action for s in trajectory.segments])[index]
     moving = np.any(trajectory.qd != 0.0, axis=1) & ~np.isin(kinds, ["brake", "hold"])
+    at_rest = ~np.any(trajectory.qd != 0.0, axis=1)
     worst_margin, worst_distance, checked = np.inf, np.inf, 0
     period = result.period
+    s_p_rest = protective_separation_distance(safety, 0.0, 0.0)
     for intrusion in result.intrusions:
         human = sim.humans[intrusion.cell]
         k0 = round(intrusion.t0 / period)
         k1 = min(round(intrusion.t1 / period), len(trajectory.t) - 1)
-        for k in range(k0, k1 + 1):
-            if not moving[k] and (k - k0) % contact_stride:
-                continue
-            t = float(trajectory.t[k])
+        if k1 < k0:
+            continue
+
+        def distances(ks: list[int]) -> np.ndarray:
+            postures = [human.posture(intrusion, float(trajectory.t[k])) for k in ks]
+            return separations(world, trajectory.q[ks], postures, sim.radii)
+
+        # Every contact_stride-th sample first; 1 ms samples of task motion wherever a strided
+        # neighbour is close enough that S_p might be reached in between (robot and person
+        # together close in at under CLOSING_SPEED).
+        coarse = list(range(k0, k1 + 1, contact_stride)) + [k1]
+        d_coarse = distances(coarse)
+        worst_distance = min(worst_distance, float(d_coarse.min()))
+        reach = MAX_STOPPING_DISTANCE + s_p_rest + CLOSING_SPEED * contact_stride * period
+        near = d_coarse <= MAX_STOPPING_DISTANCE + MAX_SPEED * safety.reaction_time + s_p_rest \
+            + CLOSING_SPEED * contact_stride * period
+        fine = [
+            k for k in range(k0, k1 + 1)
+            if moving[k] and (near[min((k - k0) // contact_stride, len(coarse) - 1)]
+                              or near[min(-(-(k - k0) // contact_stride), len(coarse) - 1)])
+        ]
+        if not fine:
+            continue
+        d_fine = distances(fine)
+        worst_distance = min(worst_distance, float(d_fine.min()))
+        for k, dk in zip(fine, d_fine):
+            if dk - s_p_rest > MAX_STOPPING_DISTANCE + MAX_SPEED * safety.reaction_time:
+                continue  # d - S_p > 0 for any speed and stop
             q, qd, qdd = trajectory.q[k], trajectory.qd[k], trajectory.qdd[k]
-            d = separation(world, q, human.posture(intrusion, t), sim.radii)
-            worst_distance = min(worst_distance, d)
-            if not moving[k]:
-                continue
-            v_r = robot_speed(robot, q, qd)
-            s_p0 = protective_separation_distance(safety, v_r, 0.0)
-            if d - s_p0 > MAX_STOPPING_DISTANCE:
+            s_p0 = protective_separation_distance(safety, robot_speed(robot, q, qd), 0.0)
+            if dk - s_p0 > MAX_STOPPING_DISTANCE:
                 continue  # d - S_p > 0 whatever the stop
-            s_s = stopping_distance(robot, q, qd, qdd, sim.model.limits, 0.01)
-            worst_margin = min(worst_margin, d - (s_p0 + s_s))
+            rest = k + int(np.argmax(at_rest[k:]))
+            s_s = path_stopping_distance(robot, sim.model.limits, q, qd, qdd, trajectory.q[k : rest + 1])
+            worst_margin = min(worst_margin, float(dk) - (s_p0 + s_s))
             checked += 1
     return {"margin": float(worst_margin), "distance": float(worst_distance), "checked": checked}
 
@@ -112,3 +195,7 @@ def audit(sim, result, contact_stride: int = 10) -> dict[str, float]:
 MAX_STOPPING_DISTANCE = 0.6
 """More than any point of the arm travels while it stops from any state inside its limits [m]
 (measured: about 0.3 m from full speed)."""
+MAX_SPEED = 5.0
+"""More than any point of the arm moves at [m/s]."""
+CLOSING_SPEED = 7.0
+"""More than a point of the arm and of a person can approach each other at [m/s]."""

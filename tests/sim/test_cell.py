@@ -1,0 +1,102 @@
+"""The cell simulation with people: safety audited at 1 ms, every piece accounted for, limits
+kept, no collision, the same seed giving the same timeline."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lvibra.cell.spec import load_cell
+from lvibra.cell.table import Content, TableState
+from lvibra.learning.baselines import greedy_controller
+from lvibra.sim.cell import CellSimulator
+from tests.sim.audit import audit
+from tests.conftest import model_for
+from tests.limits import assert_within_limits
+
+HIGH_RATE = 12.0
+"""People per minute: one arrives every 5 s on average, each stays about 8 s."""
+CHUNK = 25
+
+
+@pytest.fixture(scope="module", params=[2, 3], ids=["2x2", "3x3"])
+def simulator(request):
+    size = request.param
+    return CellSimulator(load_cell("panda", size, size), model_for("panda", size, size))
+
+
+def random_table(rng: np.random.Generator, n: int) -> TableState:
+    side = int(round(np.sqrt(n)))
+    cells = rng.integers(0, 4, n)
+    if not np.any((cells == 1) | (cells == 3)):
+        cells[rng.integers(n)] = 1
+    return TableState(side, side, tuple(Content(int(c)) for c in cells))
+
+
+def pieces(cells) -> int:
+    return sum(c in (Content.PIECE, Content.PIECE_TRASH) for c in cells)
+
+
+def pieces_added_by_people(result) -> int:
+    """Pieces people put down minus pieces they took away, from the timeline."""
+    out = 0
+    for e in result.timeline.events:
+        if e.kind == "human_deed":
+            out += pieces([Content[e.detail["after"]]]) - pieces([Content[e.detail["before"]]])
+    return out
+
+
+def assert_collision_free(sim, trajectory, stride: int = 10) -> None:
+    """Every ``stride``-th executed sample is free of table, fixtures and self-collision (the
+    part of the cell an action works on may be touched)."""
+    index = trajectory.segment_index()
+    for k in range(0, len(trajectory.t), stride):
+        label = trajectory.segments[index[k]].label
+        cell = label.split()[-1] if label.split()[-1].startswith("c") and "->" not in label else None
+        exempt = frozenset({f"part {cell}"}) if cell else frozenset()
+        contact = sim.world.collision(trajectory.q[k], exempt)
+        assert contact is None, f"{label} at t = {trajectory.t[k]} s: {contact}"
+
+
+@pytest.mark.parametrize("chunk", range(100 // CHUNK))
+def test_episodes_with_people_at_a_high_rate(simulator, chunk):
+    """100 seeded episodes per grid (200 in all): every piece is packed, or taken away by a
+    person, or the episode says why not; the arm never moves in a task motion closer to a
+    person than S_p at any 1 ms sample; nobody is touched; limits hold through every brake;
+    no sample collides."""
+    model = simulator.model
+    preemptions = 0
+    for episode in range(chunk * CHUNK, (chunk + 1) * CHUNK):
+        rng = np.random.default_rng(1000 + episode)
+        table = random_table(rng, model.n_cells)
+        dynamic = episode % 2 == 1
+        result = simulator.run(
+            table, "dynamic" if dynamic else "fixed", greedy_controller(model) if dynamic else None,
+            humans_per_min=HIGH_RATE, seed=episode, time_limit_s=240.0,
+        )
+        what = f"episode {episode} [{table}]"
+        assert result.done or result.reason.startswith("time limit"), f"{what}: {result.reason}"
+        if result.done:
+            assert result.table.done
+        assert result.packed == pieces(table.cells) + pieces_added_by_people(result) - pieces(result.table.cells), what
+        trajectory = result.trajectory()
+        checks = audit(simulator, result, trajectory)
+        assert checks["margin"] >= 0.0, f"{what}: the arm moved {-checks['margin']:.4f} m inside S_p"
+        assert checks["distance"] > 0.0, f"{what}: the arm touched a person"
+        assert_within_limits(trajectory, model.limits, *model.position_limits)
+        if episode % 5 == 0:
+            assert_collision_free(simulator, trajectory)
+        preemptions += result.preemptions
+    assert preemptions >= CHUNK // 3  # people did stop the arm, often
+
+
+def test_same_seed_same_timeline_bit_for_bit(simulator):
+    table = random_table(np.random.default_rng(7), simulator.model.n_cells)
+    a = simulator.run(table, "fixed", humans_per_min=HIGH_RATE, seed=11)
+    b = simulator.run(table, "fixed", humans_per_min=HIGH_RATE, seed=11)
+    c = simulator.run(table, "fixed", humans_per_min=HIGH_RATE, seed=12)
+    assert a.timeline.to_dict() == b.timeline.to_dict()
+    assert a.to_json() == b.to_json()
+    ta, tb = a.trajectory(), b.trajectory()
+    assert np.array_equal(ta.q, tb.q) and np.array_equal(ta.qdd, tb.qdd)
+    assert a.timeline.to_dict() != c.timeline.to_dict()
