@@ -214,7 +214,13 @@ def train_command(
     cache: CacheOption = True,
 ) -> None:
     """Learn with Q-learning in which order the agents should act; write the policy file."""
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import (
+        BarColumn,
+        MofNCompleteColumn,
+        Progress,
+        TextColumn,
+        TimeElapsedColumn,
+    )
 
     from lvibra.cell.spec import load_cell
     from lvibra.learning.curve import plot_curve

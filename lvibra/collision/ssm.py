@@ -19,11 +19,14 @@ from lvibra.kinematics.robot import Robot
 from lvibra.motion.ruckig_adapter import RuckigLimits, plan_brake
 
 
-def protective_separation_distance(safety: SafetySpec, robot_speed: float, stopping_distance: float) -> float:
+def protective_separation_distance(
+    safety: SafetySpec, robot_speed: float, stopping_distance: float, stopping_time: float | None = None
+) -> float:
     """S_p [m] for a robot moving at ``robot_speed`` [m/s] that stops within
-    ``stopping_distance`` [m]."""
+    ``stopping_distance`` [m], in ``stopping_time`` [s] (default: the cell file's T_s)."""
+    t_s = safety.stopping_time if stopping_time is None else stopping_time
     return (
-        safety.human_speed * (safety.reaction_time + safety.stopping_time)
+        safety.human_speed * (safety.reaction_time + t_s)
         + robot_speed * safety.reaction_time
         + stopping_distance
         + safety.intrusion_distance

@@ -270,6 +270,14 @@ class CollisionWorld:
                 best, link = d, shape.link
         return float(best), link
 
+    def distance_to_group(self, q: np.ndarray, group: fcl.DynamicAABBTreeCollisionManager) -> float:
+        """Smallest distance [m] from the robot's moving links at ``q`` to the objects of a
+        set-up broadphase ``group`` (one C++ query for all pairs); <= 0 when they touch."""
+        self.place(q)
+        data = fcl.DistanceData(request=fcl.DistanceRequest())
+        self._robot_manager.distance(group, data, fcl.defaultDistanceCallback)
+        return float(data.result.min_distance)
+
     def min_distance(self, q: np.ndarray, exempt: frozenset[str] = frozenset()) -> tuple[float, str, str]:
         """Smallest distance [m] between the robot at ``q`` and any fixture: (d, link, fixture)."""
         best = (np.inf, "", "")

@@ -40,9 +40,22 @@ from lvibra.kinematics.robot import Robot
 from lvibra.learning.baselines import Controller
 from lvibra.motion.ruckig_adapter import Segment, plan_path_brake, plan_segment
 from lvibra.motion.trajectory import SegmentSpan, Step, Trajectory
-from lvibra.sim.human import CAPSULES, Human, Intrusion, intrusion_schedule, make_intrusion
+from lvibra.sim.human import (
+    CAPSULES,
+    Human,
+    Intrusion,
+    intrusion_schedule,
+    make_intrusion,
+)
 from lvibra.sim.timeline import HumanTrack, Timeline
-from lvibra.society.agents import CameraAgent, CellState, CollisionAgent, ControlAgent, Job, WorkerAgent
+from lvibra.society.agents import (
+    CameraAgent,
+    CellState,
+    CollisionAgent,
+    ControlAgent,
+    Job,
+    WorkerAgent,
+)
 from lvibra.society.authority import CAMERA, MANIPULATOR, fixed_authority
 from lvibra.society.messages import Message
 from lvibra.society.society import SpecialAgent
@@ -77,6 +90,8 @@ class Piece:
     segment: Segment | None
     q: np.ndarray
     """The configuration held when ``segment`` is None [rad]."""
+    protective: dict[int, tuple[float, float]] = field(default_factory=dict, repr=False)
+    """(S_p, fastest point speed) at local time steps where the collision agent needed them."""
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, qd, qdd) at local time ``t`` [s]."""
@@ -148,7 +163,10 @@ class SimResult:
     def trajectory(self) -> Trajectory:
         """The executed joint trajectory, sampled every motion period, with a span for every
         job stretch, brake and hold."""
-        qs, qds, qdds, spans = [], [], [], []
+        qs: list[np.ndarray] = []
+        qds: list[np.ndarray] = []
+        qdds: list[np.ndarray] = []
+        spans: list[SegmentSpan] = []
         for piece in self.pieces:
             if piece.segment is None:
                 q = np.repeat(piece.q[None, :], piece.n + 1, axis=0)
@@ -223,7 +241,7 @@ class CellSimulator:
         rate = self.spec.humans.rate_per_min if humans_per_min is None else humans_per_min
         if intrusions is None:
             intrusions = intrusion_schedule(self.spec, rate, time_limit_s, self.targets, np.random.default_rng(seed))
-        elif any(b.t0 < a.t1 for a, b in zip(intrusions, intrusions[1:])):
+        elif any(b.t0 < a.t1 for a, b in zip(intrusions, intrusions[1:], strict=False)):
             raise LvibraError("visits must come one after another: each starts after the previous one has left")
         return _Episode(self, table, authority, policy, list(intrusions), time_limit_s).run()
 
@@ -275,7 +293,7 @@ class _Episode:
         self.next_intrusion = 0
         self.active: Intrusion | None = None
         self.active_phase = 0
-        self._sp_cache: tuple[int, float] | None = None
+        self._postures: dict[tuple[float, int], dict[str, tuple[np.ndarray, np.ndarray]]] = {}
 
     # --- bookkeeping ------------------------------------------------------------------------
 
@@ -379,7 +397,7 @@ class _Episode:
                 job.failed = True  # the gripper closed on nothing (or on a dirty piece)
         elif job.action == "assemble" and step.label == "release" and not job.failed:
             self.cell.packed += 1
-        elif job.action == "clean" and step is job.steps[-1] and not job.extra.get("abandoned"):
+        elif job.action == "clean" and step is job.steps[-1]:
             cells[c] = Content(int(cells[c]) & ~int(Content.TRASH))
         self.cell.table = replace(self.cell.table, cells=tuple(cells))
 
@@ -413,28 +431,32 @@ class _Episode:
         self._set_time(k0 + n)
         return None
 
-    def _human_objects(self, k: int) -> dict[str, fcl.CollisionObject] | None:
+    def _human_body(self, k: int) -> fcl.DynamicAABBTreeCollisionManager | None:
+        """The person in the cell at time step ``k`` as a broadphase group, or None."""
         if self.active is None:
             return None
-        return Human.collision_objects(self._posture(self.active, k))
+        return self.sim.humans[self.active.cell].body(self._posture(self.active, k))
 
     def _posture(self, intrusion: Intrusion, k: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
-        return self.sim.humans[intrusion.cell].posture(intrusion, k * self.period)
+        key = (intrusion.t0, k)
+        if key not in self._postures:
+            self._postures[key] = self.sim.humans[intrusion.cell].posture(intrusion, k * self.period)
+        return self._postures[key]
 
-    def _distance(self, q: np.ndarray, objects: dict[str, fcl.CollisionObject]) -> float:
+    def _distance(self, q: np.ndarray, body: fcl.DynamicAABBTreeCollisionManager) -> float:
         """FCL distance [m] between the robot's links at ``q`` and the person's capsules."""
-        world = self.sim.world
-        world.place(q)
-        request = fcl.DistanceRequest()
-        best = math.inf
-        for shape in world.moving:
-            for obj in objects.values():
-                best = min(best, fcl.distance(shape.obj, obj, request, fcl.DistanceResult()))
         self.separation.checks += 1
-        return best
+        return self.sim.world.distance_to_group(q, body)
 
     def _protective(self, piece: Piece, t: float) -> tuple[float, float]:
-        """(S_p, fastest point speed) of the arm in ``piece`` at local time ``t`` [s]."""
+        """(S_p, fastest point speed) of the arm in ``piece`` at local time ``t`` [s]; the
+        look-ahead of one tick is the value of the next, so each is computed once."""
+        k = round(t / self.period)
+        if k not in piece.protective:
+            piece.protective[k] = self._protective_at(piece, t)
+        return piece.protective[k]
+
+    def _protective_at(self, piece: Piece, t: float) -> tuple[float, float]:
         q, qd, qdd = piece.state(t)
         safety = self.sim.spec.safety
         if piece.segment is None or not np.any(qd) and not np.any(qdd):
@@ -445,15 +467,16 @@ class _Episode:
         s_end = brake.path_state(brake.duration)[0]
         q0, d = piece.segment.line  # type: ignore[misc]
         stopping = _path_length(self.sim.robot, q0, d, np.linspace(s_now, s_end, 5))
-        return protective_separation_distance(safety, float(speeds.max()), stopping), float(speeds.max())
+        # T_s is the cell file's stopping time, or this stop's own when it takes longer.
+        t_s = max(safety.stopping_time, brake.duration)
+        return protective_separation_distance(safety, float(speeds.max()), stopping, t_s), float(speeds.max())
 
     def _stop_needed(self, piece: Piece, t: float) -> bool:
         """The collision agent at a control tick: must the arm stop now?"""
-        objects = self._human_objects(self.k)
-        if objects is None:
+        body = self._human_body(self.k)
+        if body is None:
             return False
-        q, qd, _ = piece.state(t)
-        d = self._distance(q, objects)
+        d = self._distance(piece.state(t)[0], body)
         moving = piece.segment is not None and 0.0 < t < piece.segment.duration
         sp, v = self._protective(piece, t)
         tick = self.tick_k * self.period
@@ -493,10 +516,10 @@ class _Episode:
             for kt in range(self.k + self.tick_k - (self.k % self.tick_k), k_end, self.tick_k):
                 self._set_time(kt)
                 self._people(kt)
-                objects = self._human_objects(kt)
-                if objects is not None:
+                body = self._human_body(kt)
+                if body is not None:
                     qb, _, _ = rest.state((kt - rest.k0) * self.period)
-                    self.separation.braking = min(self.separation.braking, self._distance(qb, objects))
+                    self.separation.braking = min(self.separation.braking, self._distance(qb, body))
             self.pieces.append(rest)
             q = rest.state(rest.n * self.period)[0]
             self._set_time(k_end)
@@ -578,8 +601,7 @@ class _Episode:
             return False
         human = self.sim.humans[h.cell]
         for t in np.linspace(h.t_arrive, h.t_arrive + h.reach_s, REACH_SAMPLES):
-            objects = Human.collision_objects(human.posture(h, float(t)))
-            if self._distance(self.cell.q, objects) < REACH_CLEARANCE:
+            if self._distance(self.cell.q, human.body(human.posture(h, float(t)))) < REACH_CLEARANCE:
                 return False
         return True
 

@@ -101,6 +101,8 @@ class Human:
         self.hip = np.array([edge + 0.25, y, t.height - 0.30])
         self.neck = np.array([edge + 0.05, y, t.height + 0.50])
         self.rest = np.array([edge + 0.15, y - 0.22, t.height - 0.05])  # fingertips beside the body
+        self._body: fcl.DynamicAABBTreeCollisionManager | None = None
+        self._objects: dict[str, fcl.CollisionObject] = {}
 
     def hand_position(self, intrusion: Intrusion, t: float) -> np.ndarray:
         """Fingertip position at time ``t`` [s], relative to a person standing at the edge."""
@@ -152,6 +154,23 @@ class Human:
             "forearm": (elbow, wrist),
             "hand": (wrist, fingertip),
         }
+
+    def body(self, segments: dict[str, tuple[np.ndarray, np.ndarray]]) -> fcl.DynamicAABBTreeCollisionManager:
+        """This person's capsules placed along ``segments``, as a broadphase group. The
+        capsules are built once (the limbs keep their lengths); later calls move them."""
+        if self._body is None:
+            self._objects = self.collision_objects(segments)
+            self._body = fcl.DynamicAABBTreeCollisionManager()
+            self._body.registerObjects(list(self._objects.values()))
+            self._body.setup()
+            return self._body
+        for name, obj in self._objects.items():
+            a, b = segments[name]
+            axis = b - a
+            length = math.sqrt(float(axis @ axis))
+            obj.setTransform(fcl.Transform(_rotation_to(axis / length), 0.5 * (a + b)))
+        self._body.update()
+        return self._body
 
     @staticmethod
     def collision_objects(segments: dict[str, tuple[np.ndarray, np.ndarray]]) -> dict[str, fcl.CollisionObject]:

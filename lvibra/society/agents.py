@@ -21,7 +21,7 @@ The cell simulation (:mod:`lvibra.sim.cell`) runs these agents against the physi
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 
 import numpy as np
 
@@ -71,7 +71,6 @@ class Job:
     """True once an assemble found no piece (the rest of its steps are dropped)."""
     replans: int = 0
     """Times it was replanned after a preemption."""
-    extra: dict[str, object] = field(default_factory=dict)
 
     @property
     def label(self) -> str:
@@ -147,25 +146,13 @@ class WorkerAgent(AutonomousAgent):
         return jobs
 
     def replan(self, job: Job, index: int, q_stop: np.ndarray, rest: list[Step]) -> list[Step]:
-        """The steps that finish (or abandon) ``job`` from ``q_stop``, where the arm stopped
-        during step ``index``; ``rest`` finishes the interrupted step from ``q_stop`` and
-        goes on with the remaining ones. An assemble that has not yet grasped, or a clean that
-        has not yet left its descent, is abandoned when the world model no longer shows this
-        agent's work at its cell: the arm goes straight back up the path it came down."""
+        """The steps that finish ``job`` from ``q_stop``, where the arm stopped during step
+        ``index``: ``rest`` (the interrupted step from ``q_stop``, timed anew from rest, then
+        the remaining ones). A person never reaches into the cell the arm works at, so the
+        job's own cell cannot have changed; what it finds there is checked when it acts (the
+        gripper closes on nothing when the piece is gone), and after a move the agent looks
+        at its world model again before it acts."""
         job.replans += 1
-        step = job.steps[index]
-        if job.action == "move" or self.still_wanted(job.cell):
-            return rest
-        labels = [s.label for s in job.steps[: index + 1]]
-        if job.action == "assemble" and "lift" not in labels[:-1] and step.label in ("descend", "grasp"):
-            approach = job.steps[0].q0
-            job.failed = True
-            job.end, job.end_location = f"c{job.cell}", job.cell + 1
-            return [] if np.array_equal(q_stop, approach) else [Step("lift", q_stop, approach, 0.0)]
-        if job.action == "clean" and index == 0:
-            approach = job.steps[0].q0
-            job.extra["abandoned"] = True
-            return [] if np.array_equal(q_stop, approach) else [Step("rise", q_stop, approach, 0.0)]
         return rest
 
     def report(self) -> None:

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import fcl
 import numpy as np
-
 import pinocchio as pin
 import ruckig
 
@@ -156,7 +155,7 @@ def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, f
         if k1 < k0:
             continue
 
-        def distances(ks: list[int]) -> np.ndarray:
+        def distances(ks: list[int], human=human, intrusion=intrusion) -> np.ndarray:
             postures = [human.posture(intrusion, float(trajectory.t[k])) for k in ks]
             return separations(world, trajectory.q[ks], postures, sim.radii)
 
@@ -166,7 +165,6 @@ def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, f
         coarse = list(range(k0, k1 + 1, contact_stride)) + [k1]
         d_coarse = distances(coarse)
         worst_distance = min(worst_distance, float(d_coarse.min()))
-        reach = MAX_STOPPING_DISTANCE + s_p_rest + CLOSING_SPEED * contact_stride * period
         near = d_coarse <= MAX_STOPPING_DISTANCE + MAX_SPEED * safety.reaction_time + s_p_rest \
             + CLOSING_SPEED * contact_stride * period
         fine = [
@@ -178,7 +176,7 @@ def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, f
             continue
         d_fine = distances(fine)
         worst_distance = min(worst_distance, float(d_fine.min()))
-        for k, dk in zip(fine, d_fine):
+        for k, dk in zip(fine, d_fine, strict=True):
             if dk - s_p_rest > MAX_STOPPING_DISTANCE + MAX_SPEED * safety.reaction_time:
                 continue  # d - S_p > 0 for any speed and stop
             q, qd, qdd = trajectory.q[k], trajectory.qd[k], trajectory.qdd[k]

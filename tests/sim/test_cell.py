@@ -10,9 +10,9 @@ from lvibra.cell.spec import load_cell
 from lvibra.cell.table import Content, TableState
 from lvibra.learning.baselines import greedy_controller
 from lvibra.sim.cell import CellSimulator
-from tests.sim.audit import audit
 from tests.conftest import model_for
 from tests.limits import assert_within_limits
+from tests.sim.audit import audit
 
 HIGH_RATE = 12.0
 """People per minute: one arrives every 5 s on average, each stays about 8 s."""
@@ -84,6 +84,9 @@ def test_episodes_with_people_at_a_high_rate(simulator, chunk):
         assert checks["margin"] >= 0.0, f"{what}: the arm moved {-checks['margin']:.4f} m inside S_p"
         assert checks["distance"] > 0.0, f"{what}: the arm touched a person"
         assert_within_limits(trajectory, model.limits, *model.position_limits)
+        # Every stop takes no longer than the cell file's stopping time T_s.
+        brakes = [p.n * result.period for p in result.pieces if p.action == "brake"]
+        assert max(brakes, default=0.0) <= simulator.spec.safety.stopping_time, what
         if episode % 5 == 0:
             assert_collision_free(simulator, trajectory)
         preemptions += result.preemptions

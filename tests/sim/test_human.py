@@ -8,7 +8,14 @@ import pytest
 
 from lvibra.cell.grid import Grid
 from lvibra.cell.spec import load_cell
-from lvibra.sim.human import FOREARM, HAND, UPPER_ARM, Human, Intrusion, intrusion_schedule
+from lvibra.sim.human import (
+    FOREARM,
+    HAND,
+    UPPER_ARM,
+    Human,
+    Intrusion,
+    intrusion_schedule,
+)
 
 
 @pytest.fixture()
@@ -86,3 +93,21 @@ def test_schedule_is_seeded_and_one_person_at_a_time(setting):
     assert len(many) > 400
     for deed, p in spec.humans.deeds.items():
         assert abs(share[deed] - p) < 4 * np.sqrt(p * (1 - p) / len(many))
+
+
+def test_body_group_distance_is_the_smallest_pairwise_fcl_distance(setting):
+    """One broadphase query against the moved capsules gives what 4 x links pairwise queries
+    give, at several postures of a reach (the capsules are built once and moved)."""
+    from lvibra.collision.world import CollisionWorld
+    from lvibra.kinematics.robot import Robot
+
+    spec, _, targets = setting
+    world = CollisionWorld(Robot(spec), spec)
+    human = Human(spec, y=float(targets[3][1]))
+    reach = Intrusion(0.0, targets[3], walk_s=1.0, approach=0.5)
+    q = world.robot.home
+    for t in np.linspace(0.0, reach.t1, 9):
+        segments = human.posture(reach, float(t))
+        fresh = Human.collision_objects(segments)
+        pairwise = min(world.distance_to(q, obj)[0] for obj in fresh.values())
+        assert world.distance_to_group(q, human.body(segments)) == pytest.approx(pairwise, abs=1e-9)

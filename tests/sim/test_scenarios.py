@@ -1,0 +1,65 @@
+"""Scripted visits: what the society does when a person changes the cell it is working on."""
+
+from __future__ import annotations
+
+import pytest
+
+from lvibra.cell.spec import load_cell
+from lvibra.cell.table import TableState
+from lvibra.errors import LvibraError
+from lvibra.sim.cell import CellSimulator
+from tests.conftest import model_for
+
+
+@pytest.fixture(scope="module")
+def sim():
+    return CellSimulator(load_cell("panda"), model_for("panda", 2, 2))
+
+
+def kinds(result, kind):
+    return [e for e in result.timeline.events if e.kind == kind]
+
+
+def test_a_piece_taken_while_the_arm_moves_to_it_is_not_assembled(sim):
+    result = sim.run(TableState.parse("T,*;*,P"), "fixed", intrusions=[sim.visit(0.8, 3, "remove")])
+    # The person stopped the arm on its way to c3, took the piece, and left; the assembly agent
+    # finished its move from where the arm stopped, saw the empty cell and did not grasp.
+    assert [e.detail["job"] for e in kinds(result, "replan")] == ["move c0->c3"]
+    assert [e.detail["deed"] for e in kinds(result, "human_deed")] == ["remove"]
+    assert [(a["agent"], a["action"], a["cell"]) for a in result.actions] == [
+        ("cleaning", "move", "c0"), ("cleaning", "clean", "c0"), ("assembly", "move", "c3")]
+    assert result.done and result.packed == 0 and str(result.table) == "*,*;*,*"
+    # At the start cleaning preempted assembly (it outranks it); later the collision agent
+    # preempted the assembly agent's move.
+    preempts = [(e.agent, e.detail["by"]) for e in kinds(result, "preempt")]
+    assert preempts == [("assembly", "cleaning"), ("assembly", "collision")]
+    preempt = kinds(result, "preempt")[1]
+    brake, resume = kinds(result, "brake")[0], kinds(result, "resume")[0]
+    assert brake.t == preempt.t and resume.t == kinds(result, "human_leave")[0].t
+    # The camera told everyone about the empty cell before the arm was handed back.
+    update = [e for e in kinds(result, "world_update") if e.agent == "camera" and e.t <= resume.t][-1]
+    assert update.detail["table"] == "*,*;*,*"
+
+
+def test_a_dirty_piece_put_down_where_the_arm_took_one_is_cleaned_and_packed(sim):
+    result = sim.run(TableState.parse("*,*;P,*"), "fixed", intrusions=[sim.visit(0.7, 2, "PT")])
+    assert [e.detail["after"] for e in kinds(result, "human_deed")] == ["PIECE_TRASH"]
+    assert [(a["agent"], a["action"]) for a in result.actions][-3:] == [
+        ("cleaning", "move"), ("cleaning", "clean"), ("assembly", "assemble")]
+    assert result.done and result.packed == 2
+
+
+def test_a_person_does_not_reach_into_the_cell_under_the_arm(sim):
+    result = sim.run(TableState.parse("*,*;*,P"), "fixed", intrusions=[sim.visit(0.0, 3, "remove")])
+    assert kinds(result, "human_reach")[0].detail["reaches"] is False
+    assert not kinds(result, "human_deed") and result.packed == 1
+
+
+def test_visits_must_not_overlap_and_must_name_a_cell_and_deed(sim):
+    a, b = sim.visit(0.0, 0, "P"), sim.visit(1.0, 1, "T")
+    with pytest.raises(LvibraError, match="one after another"):
+        sim.run(TableState.parse("P,*;*,*"), "fixed", intrusions=[a, b])
+    with pytest.raises(LvibraError, match="not on the 2x2 grid"):
+        sim.visit(0.0, 4, "P")
+    with pytest.raises(LvibraError, match="deed 'X' is unknown"):
+        sim.visit(0.0, 0, "X")
