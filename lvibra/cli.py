@@ -49,6 +49,10 @@ def _check_output(path: Path | None, option: str, suffixes: tuple[str, ...] = ()
         raise LvibraError(f"cannot write {path}: folder {folder} does not exist")
 
 
+def _count(n: int, one: str, many: str = "") -> str:
+    return f"{n} {one if n == 1 else many or one + 's'}"
+
+
 @app.command()
 def robots() -> None:
     """List the shipped cell files with robot, degrees of freedom and default grid."""
@@ -380,8 +384,8 @@ def simulate_command(
         _echo(f"{k:3d}. {a['agent']:<9} {a['action']:<13} {a['cell']:<4} {a['t0']:8.3f} -> {a['t1']:8.3f} s")
     s = result.separation
     _echo(f"{'done' if result.done else 'NOT done'} ({result.reason}) at {result.total_s:.3f} s: "
-          f"{result.packed} pieces packed, table [{result.table}]; {result.human_events} people came in, "
-          f"{result.preemptions} preemptions")
+          f"{_count(result.packed, 'piece')} packed, table [{result.table}]; "
+          f"{_count(result.human_events, 'person', 'people')} came in, {_count(result.preemptions, 'preemption')}")
     if s.distance is not None:
         _echo(f"closest a person came to the arm in motion: {s.distance:.3f} m (S_p there {s.protective:.3f} m)")
     for path in written:

@@ -122,7 +122,8 @@ class Timeline:
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
-        holdings = self.holdings()
+        # An agent granted the arm and preempted at the same instant never used it: no bar.
+        holdings = [h for h in self.holdings() if h[2] > h[1]]
         agents = sorted({a for a, _, _ in holdings}) or ["(none)"]
         fig, ax = plt.subplots(figsize=(10, 1.9 + 0.5 * len(agents)), dpi=110)
         colours = plt.get_cmap("tab10")
