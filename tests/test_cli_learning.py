@@ -68,6 +68,14 @@ def test_train_then_plan_with_the_policy(tmp_path):
     learned = json.loads(run("plan", "--table", "PT,T;P,PT", "--solver", "policy", "--policy", str(policy), "--json").stdout)
     exact = json.loads(run("plan", "--table", "PT,T;P,PT", "--json").stdout)
     assert learned["total_s"] == pytest.approx(exact["total_s"], abs=1e-9)
+    # The society under dynamic authority with the learned policy: the optimum's time without
+    # people; with people it still finishes.
+    society = json.loads(run("simulate", "--table", "PT,T;P,PT", "--authority", "dynamic", "--policy", str(policy),
+                             "--humans", "0", "--json").stdout)
+    assert society["done"] and society["total_s"] == pytest.approx(exact["total_s"], abs=1e-9)
+    crowded = json.loads(run("simulate", "--table", "PT,T;P,PT", "--authority", "dynamic", "--policy", str(policy),
+                             "--humans", "30", "--seed", "2", "--json").stdout)
+    assert crowded["done"] and crowded["human_events"] >= 2 and crowded["preemptions"] >= 2
     mismatch = run("plan", "--rows", "3", "--cols", "3", "--table", "P,*,*;*,*,*;*,*,*", "--solver", "policy", "--policy", str(policy))
     assert mismatch.returncode == 2 and "learned on a 2x2 grid, not 3x3" in mismatch.stderr
 
