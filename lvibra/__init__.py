@@ -12,6 +12,8 @@ The public API::
     model.move_s, model.assemble_s, model.clean_s  # durations [s]
     trajectory = model.trajectory([model.move("home", "c4")])
     plan = lvibra.plan_table(spec, model, lvibra.TableState.parse("PT,T,*;P,*,*;*,*,PT"), "exact")
+    run = lvibra.CellSimulator(spec, model).run(lvibra.TableState.parse("P,T,*;*,PT,*;*,*,P"),
+                                                "fixed", humans_per_min=12, seed=1)
 """
 
 __version__ = "0.1.0"
@@ -41,8 +43,9 @@ from lvibra.learning.qlearning import QConfig, train
 from lvibra.learning.solve import plan_table
 from lvibra.motion.model import MotionModel, build_motion_model
 from lvibra.motion.stats import BuildStats
-from lvibra.motion.ruckig_adapter import RuckigLimits, plan_brake, plan_segment
+from lvibra.motion.ruckig_adapter import RuckigLimits, plan_brake, plan_path_brake, plan_segment
 from lvibra.motion.trajectory import Primitive, SegmentSpan, Step, Trajectory
+from lvibra.sim.cell import CellSimulator, SimResult
 
 __all__ = [
     "HOME",
@@ -50,6 +53,7 @@ __all__ = [
     "BuildStats",
     "CacheError",
     "CellMDP",
+    "CellSimulator",
     "CellSpec",
     "CellSpecError",
     "CollisionError",
@@ -70,6 +74,7 @@ __all__ = [
     "RobotModelError",
     "RuckigLimits",
     "SegmentSpan",
+    "SimResult",
     "Step",
     "TableState",
     "Trajectory",
@@ -83,6 +88,7 @@ __all__ = [
     "load_policy",
     "paper_mdp",
     "plan_brake",
+    "plan_path_brake",
     "plan_segment",
     "plan_table",
     "q_table_size",

@@ -18,7 +18,8 @@ def test_package_is_typed():
     assert (Path(lvibra.__file__).parent / "py.typed").is_file()
 
 
-def test_readme_library_example_runs(capsys):
+def test_readme_library_example_runs(capsys, tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
     readme = Path(__file__).resolve().parent.parent / "README.md"
     text = readme.read_text()
     section = text.split("## Library example", 1)[1]
@@ -28,3 +29,4 @@ def test_readme_library_example_runs(capsys):
     assert "moveTo(c4) from home" in out
     optimal, vibra = (float(x) for x in re.search(r"optimal ([\d.]+) s .* VIBRA ([\d.]+) s", out).groups())
     assert optimal < vibra
+    assert "society: no piece left" in out and (tmp_path / "timeline.json").is_file()

@@ -64,12 +64,18 @@ def stopping_distance(
         return 0.0
     brake = plan_brake(q, qd, qdd, limits, period)
     qs, _, _ = brake.sample(period)
+    return path_length(robot, qs)
+
+
+def path_length(robot: Robot, configurations) -> float:
+    """The longest polyline path [m] of a joint frame or the tool through ``configurations``."""
     model, data = robot.model, robot.data
     points = []
-    for sample in qs:
+    for sample in configurations:
         pin.forwardKinematics(model, data, sample)
         pin.updateFramePlacement(model, data, robot.tool_frame_id)
         points.append(np.vstack([*(data.oMi[j].translation for j in range(1, model.njoints)),
                                  data.oMf[robot.tool_frame_id].translation]))
-    path = np.sum(np.linalg.norm(np.diff(np.array(points), axis=0), axis=2), axis=0)
-    return float(np.max(path))
+    if len(points) < 2:
+        return 0.0
+    return float(np.max(np.sum(np.linalg.norm(np.diff(np.array(points), axis=0), axis=2), axis=0)))

@@ -28,12 +28,15 @@ from typing import Any
 
 import fcl
 import numpy as np
-import pinocchio as pin
 
 from lvibra.cell.grid import Grid
 from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import Content, TableState
-from lvibra.collision.ssm import protective_separation_distance
+from lvibra.collision.ssm import (
+    path_length,
+    point_speeds,
+    protective_separation_distance,
+)
 from lvibra.collision.world import CollisionWorld
 from lvibra.errors import LvibraError, MotionError
 from lvibra.kinematics.robot import Robot
@@ -209,7 +212,6 @@ class CellSimulator:
         self.targets = np.column_stack([self.grid.centers[:, :2], np.full(self.grid.n_cells, top)])
         self.humans = [Human(spec, y=float(y)) for y in self.targets[:, 1]]
         self.radii = dict(CAPSULES)
-        self._points_frames = list(range(1, self.robot.model.njoints))
 
     # --- one episode ------------------------------------------------------------------------
 
@@ -461,12 +463,12 @@ class _Episode:
         safety = self.sim.spec.safety
         if piece.segment is None or not np.any(qd) and not np.any(qdd):
             return protective_separation_distance(safety, 0.0, 0.0), 0.0
-        speeds = _point_speeds(self.sim.robot, q, qd)
+        speeds = point_speeds(self.sim.robot, q, qd)
         brake = self._brake(piece, t)
         s_now = piece.segment.path_state(t)[0]
         s_end = brake.path_state(brake.duration)[0]
         q0, d = piece.segment.line  # type: ignore[misc]
-        stopping = _path_length(self.sim.robot, q0, d, np.linspace(s_now, s_end, 5))
+        stopping = path_length(self.sim.robot, [q0 + s * d for s in np.linspace(s_now, s_end, 5)])
         # T_s is the cell file's stopping time, or this stop's own when it takes longer.
         t_s = max(safety.stopping_time, brake.duration)
         return protective_separation_distance(safety, float(speeds.max()), stopping, t_s), float(speeds.max())
@@ -647,42 +649,3 @@ class _Shifted:
         steps = round(self.duration / period)
         states = [self.at(k * period) for k in range(steps + 1)]
         return tuple(np.array([s[i] for s in states]) for i in range(3))  # type: ignore[return-value]
-
-
-def _point_speeds(robot: Robot, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
-    """Linear speed [m/s] of every joint frame and the tool (Jacobians times qd)."""
-    model, data = robot.model, robot.data
-    pin.computeJointJacobians(model, data, q)
-    out = np.empty(model.njoints)
-    for joint in range(1, model.njoints):
-        out[joint - 1] = np.linalg.norm(pin.getJointJacobian(model, data, joint, pin.LOCAL_WORLD_ALIGNED)[:3] @ qd)
-    pin.updateFramePlacements(model, data)
-    jac = pin.getFrameJacobian(model, data, robot.tool_frame_id, pin.LOCAL_WORLD_ALIGNED)
-    out[-1] = np.linalg.norm(jac[:3] @ qd)
-    return out
-
-
-def _path_length(robot: Robot, q0: np.ndarray, d: np.ndarray, s: np.ndarray) -> float:
-    """Longest polyline path [m] of a joint frame or the tool over the line q0 + s d."""
-    model, data = robot.model, robot.data
-    points = []
-    for value in s:
-        pin.forwardKinematics(model, data, q0 + value * d)
-        pin.updateFramePlacement(model, data, robot.tool_frame_id)
-        points.append(np.vstack([*(data.oMi[j].translation for j in range(1, model.njoints)),
-                                 data.oMf[robot.tool_frame_id].translation]))
-    return float(np.max(np.sum(np.linalg.norm(np.diff(np.array(points), axis=0), axis=2), axis=0)))
-
-
-def simulate(
-    spec: CellSpec,
-    model,
-    table: TableState,
-    authority: str = "fixed",
-    policy: Controller | None = None,
-    humans_per_min: float | None = None,
-    seed: int = 0,
-    time_limit_s: float = 600.0,
-) -> SimResult:
-    """Run one task in a new :class:`CellSimulator` (build one and call ``run`` for many)."""
-    return CellSimulator(spec, model).run(table, authority, policy, humans_per_min, seed, time_limit_s)

@@ -22,6 +22,7 @@ The cell simulation (:mod:`lvibra.sim.cell`) runs these agents against the physi
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -29,10 +30,12 @@ from lvibra.cell.table import Content, TableState
 from lvibra.errors import LvibraError
 from lvibra.learning.baselines import Controller
 from lvibra.motion.trajectory import Step
-from lvibra.sim.timeline import Timeline
 from lvibra.society.agent import AutonomousAgent
 from lvibra.society.authority import CAMERA, MANIPULATOR
 from lvibra.society.messages import Kind, Message
+
+if TYPE_CHECKING:
+    from lvibra.sim.timeline import Timeline
 
 WORK = {
     "cleaning": (Content.TRASH, Content.PIECE_TRASH),
