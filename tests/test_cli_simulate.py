@@ -157,3 +157,11 @@ def test_bad_input_exits_2_with_one_line(tmp_path, args, message):
 def test_bad_table_exits_2():
     result = run("simulate", "--table", "P,X;*,*")
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
+
+
+def test_ur5_cell_simulates_with_people():
+    result = run("simulate", "--cell", "ur5", "--table", "P,T;PT,*", "--humans", "12", "--seed", "2", "--json")
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["done"] and summary["preemptions"] >= 1
+    assert summary["min_separation_moving_m"] >= summary["protective_distance_m"]
