@@ -337,8 +337,10 @@ class _Episode:
                 reason = "no agent has work it can do, yet pieces are left"
                 break
             worker = self.workers[holder]
+            seen = worker.world.facts.get("table")
             for job in worker.plan_jobs():
-                if job.action != "move" and not worker.still_wanted(job.cell):
+                if job.action != "move" and worker.world.facts.get("table") != seen \
+                        and not worker.still_wanted(job.cell):
                     break  # the camera showed the cell changed during the move: decide again
                 self._execute(job, worker)
             worker.report()

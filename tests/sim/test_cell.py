@@ -46,6 +46,31 @@ def pieces_added_by_people(result) -> int:
     return out
 
 
+def model_lines(model) -> np.ndarray:
+    """(S, 2, n) end configurations of every motion step of the motion model: the lines its
+    build swept for collisions."""
+    steps = [s for p in model.primitives() for s in p.steps if not np.array_equal(s.q0, s.q1)]
+    return np.array([(s.q0, s.q1) for s in steps])
+
+
+def assert_on_swept_lines(result, lines: np.ndarray) -> None:
+    """Every executed motion, brakes included, runs along a stretch of a line the motion model
+    swept: its start and end lie on one such line."""
+    a, b = lines[:, 0], lines[:, 1]
+    ab = b - a
+    for piece in result.pieces:
+        if piece.segment is None:
+            continue
+        q0, d = piece.segment.line
+        ends = [q0 + piece.segment.path_state(0.0)[0] * d, q0 + piece.segment.path_state(piece.n * result.period)[0] * d]
+        ok = np.ones(len(lines), dtype=bool)
+        for q in ends:
+            s = np.einsum("ij,ij->i", q - a, ab) / np.einsum("ij,ij->i", ab, ab)
+            off = np.linalg.norm(a + s[:, None] * ab - q, axis=1)
+            ok &= (s > -1e-9) & (s < 1 + 1e-9) & (off < 1e-9)
+        assert ok.any(), f"{piece.label} at {piece.k0 * result.period} s leaves the swept lines"
+
+
 def assert_collision_free(sim, trajectory, stride: int = 10) -> None:
     """Every ``stride``-th executed sample is free of table, fixtures and self-collision (the
     part of the cell an action works on may be touched)."""
@@ -65,6 +90,7 @@ def test_episodes_with_people_at_a_high_rate(simulator, chunk):
     person than S_p at any 1 ms sample; nobody is touched; limits hold through every brake;
     no sample collides."""
     model = simulator.model
+    lines = model_lines(model)
     preemptions = 0
     for episode in range(chunk * CHUNK, (chunk + 1) * CHUNK):
         rng = np.random.default_rng(1000 + episode)
@@ -87,6 +113,7 @@ def test_episodes_with_people_at_a_high_rate(simulator, chunk):
         # Every stop takes no longer than the cell file's stopping time T_s.
         brakes = [p.n * result.period for p in result.pieces if p.action == "brake"]
         assert max(brakes, default=0.0) <= simulator.spec.safety.stopping_time, what
+        assert_on_swept_lines(result, lines)
         if episode % 5 == 0:
             assert_collision_free(simulator, trajectory)
         preemptions += result.preemptions

@@ -63,3 +63,18 @@ def test_visits_must_not_overlap_and_must_name_a_cell_and_deed(sim):
         sim.visit(0.0, 4, "P")
     with pytest.raises(LvibraError, match="deed 'X' is unknown"):
         sim.visit(0.0, 0, "X")
+
+
+def test_a_policy_that_never_gets_anywhere_ends_at_the_time_limit(sim):
+    """Dynamic authority follows the policy as the MDP does: assembling a dirty piece is a
+    failed attempt that costs its time, so a policy stuck on it runs into the time limit."""
+    n = sim.model.n_cells
+
+    def stubborn(location, table):
+        return 0 if location != 1 else n  # go to c0, then assemble there, always
+
+    result = sim.run(TableState.parse("PT,*;*,*"), "dynamic", stubborn, humans_per_min=0.0, time_limit_s=20.0)
+    assert not result.done and result.reason.startswith("time limit 20 s")
+    fails = [a for a in result.actions if a["action"] == "assemble_fail"]
+    assert len(fails) >= 5 and result.packed == 0
+    assert all(a["t1"] - a["t0"] == pytest.approx(sim.model.assemble_fail_s[0], abs=1e-9) for a in fails)
