@@ -13,7 +13,7 @@ the kinematic tree, nor listed as disabled in the SRDF.
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import coal
 import fcl
@@ -38,6 +38,11 @@ class RobotShape:
     """Index into the Pinocchio geometry model whose placement moves this shape."""
     geometry: fcl.CollisionGeometry
     obj: fcl.CollisionObject
+    axis: np.ndarray = field(default_factory=lambda: np.zeros((2, 3)))
+    """Two points in the frame of ``joint`` whose segment, swept by a sphere of ``radius``,
+    holds the whole shape (a capsule's or cylinder's axis; a sphere's or box's centre twice)."""
+    radius: float = 0.0
+    """[m]"""
 
 
 @dataclass(frozen=True)
@@ -75,6 +80,20 @@ def _to_fcl(geometry: object) -> fcl.CollisionGeometry:
         mesh.endModel()
         return mesh
     raise RobotModelError(f"collision geometry {type(geometry).__name__} is not supported")
+
+
+def _swept_sphere(shape: fcl.CollisionGeometry, geometry: object) -> tuple[np.ndarray, float]:
+    """A segment (two points, shape frame) and a radius whose swept sphere holds ``shape``."""
+    if isinstance(shape, fcl.Capsule | fcl.Cylinder):
+        half = np.array([0.0, 0.0, shape.lz / 2])
+        return np.array([-half, half]), float(shape.radius)
+    if isinstance(shape, fcl.Sphere):
+        return np.zeros((2, 3)), float(shape.radius)
+    if isinstance(shape, fcl.Box):
+        return np.zeros((2, 3)), float(np.linalg.norm(shape.side) / 2)
+    geometry.computeLocalAABB()  # a mesh: Pinocchio's (coal's) bounding sphere of it
+    center = np.asarray(geometry.aabb_center, dtype=float)
+    return np.array([center, center]), float(geometry.aabb_radius)
 
 
 def _capsule_caps(model: pin.GeometryModel) -> dict[int, list[int]]:
@@ -122,6 +141,14 @@ class CollisionWorld:
         self.robot = robot
         self.shapes = self._robot_shapes(robot)
         self.moving = [s for s in self.shapes if s.joint != 0]
+        self.moving_joints = sorted({s.joint for s in self.moving})
+        """The joints that carry moving shapes."""
+        self.moving_rows = np.array([self.moving_joints.index(s.joint) for s in self.moving])
+        """Each moving shape's row in :attr:`moving_joints`."""
+        self.moving_axes = np.array([s.axis for s in self.moving])
+        """(M, 2, 3) the moving shapes' segments in their joints' frames [m]."""
+        self.moving_radii = np.array([s.radius for s in self.moving])
+        """(M,) their radii [m]."""
         self.self_pairs = self._self_pairs(robot)
 
         grid = Grid.from_spec(spec)
@@ -168,7 +195,9 @@ class CollisionWorld:
                 geometry = coal.Capsule(geometry.radius, 2 * geometry.halfLength)
             shape = _to_fcl(geometry)
             link = robot.model.frames[obj.parentFrame].name
-            shapes.append(RobotShape(obj.name, link, int(obj.parentJoint), i, shape, fcl.CollisionObject(shape)))
+            axis, radius = _swept_sphere(shape, geometry)
+            axis = axis @ obj.placement.rotation.T + obj.placement.translation  # in the joint frame
+            shapes.append(RobotShape(obj.name, link, int(obj.parentJoint), i, shape, fcl.CollisionObject(shape), axis, radius))
         if not shapes:
             raise RobotModelError(f"{robot.urdf} has no collision geometry")
         return shapes

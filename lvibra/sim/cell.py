@@ -32,11 +32,7 @@ import numpy as np
 from lvibra.cell.grid import Grid
 from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import Content, TableState
-from lvibra.collision.ssm import (
-    path_length,
-    point_speeds,
-    protective_separation_distance,
-)
+from lvibra.collision.ssm import protective_separation_distance, surface_path_length, surface_speed
 from lvibra.collision.world import CollisionWorld
 from lvibra.errors import LvibraError, MotionError
 from lvibra.kinematics.robot import Robot
@@ -465,15 +461,15 @@ class _Episode:
         safety = self.sim.spec.safety
         if piece.segment is None or not np.any(qd) and not np.any(qdd):
             return protective_separation_distance(safety, 0.0, 0.0), 0.0
-        speeds = point_speeds(self.sim.robot, q, qd)
+        v_r = surface_speed(self.sim.world, q, qd)
         brake = self._brake(piece, t)
         s_now = piece.segment.path_state(t)[0]
         s_end = brake.path_state(brake.duration)[0]
         q0, d = piece.segment.line  # type: ignore[misc]
-        stopping = path_length(self.sim.robot, [q0 + s * d for s in np.linspace(s_now, s_end, 5)])
+        stopping = surface_path_length(self.sim.world, [q0 + s * d for s in np.linspace(s_now, s_end, 5)])
         # T_s is the cell file's stopping time, or this stop's own when it takes longer.
         t_s = max(safety.stopping_time, brake.duration)
-        return protective_separation_distance(safety, float(speeds.max()), stopping, t_s), float(speeds.max())
+        return protective_separation_distance(safety, v_r, stopping, t_s), v_r
 
     def _stop_needed(self, piece: Piece, t: float) -> bool:
         """The collision agent at a control tick: must the arm stop now?"""

@@ -3,8 +3,10 @@
 The distance between robot and person is computed here from scratch: the robot's capsules and
 spheres are taken from Pinocchio's geometry placements, the person's capsules from the human
 model, and their distance is the closest distance between two line segments minus the radii
-(Ericson, Real-Time Collision Detection, 2005, section 5.1.9), vectorised with numpy. Nothing
-of python-fcl or of the simulator's collision agent is used.
+(Ericson, Real-Time Collision Detection, 2005, section 5.1.9), vectorised with numpy. The
+robot speed v_r comes from central differences of the executed samples (the fastest point of
+any shape), the stopping distance S_s from a separate Ruckig stop rebuilt from one sample.
+Nothing of python-fcl or of the simulator's collision agent is used.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 import ruckig
 
-from lvibra.collision.ssm import protective_separation_distance, robot_speed
+from lvibra.collision.ssm import protective_separation_distance
 
 
 def segment_distances(p1, q1, p2, q2) -> np.ndarray:
@@ -40,25 +42,58 @@ def segment_distances(p1, q1, p2, q2) -> np.ndarray:
     return np.linalg.norm(c1 - c2, axis=-1)
 
 
+_STATIC: dict[int, tuple[list[int], np.ndarray, np.ndarray]] = {}
+
+
+def _static(world) -> tuple[list[int], np.ndarray, np.ndarray]:
+    """Geometry indices, half lengths and radii of the moving shapes (a sphere: no length; a
+    cylinder becomes the capsule around it, which can only make the audit stricter)."""
+    if id(world) not in _STATIC:
+        half, radius = [], []
+        for shape in world.moving:
+            g = shape.geometry
+            if isinstance(g, fcl.Capsule | fcl.Cylinder):
+                half.append(0.5 * g.lz)
+            elif isinstance(g, fcl.Sphere):
+                half.append(0.0)
+            else:
+                raise TypeError(f"the audit handles capsules and spheres, not {type(g).__name__}")
+            radius.append(g.radius)
+        _STATIC[id(world)] = ([s.geometry_index for s in world.moving], np.array(half), np.array(radius))
+    return _STATIC[id(world)]
+
+
+def shape_poses(world, q) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """(a, b, radius, rotation) of every moving robot shape at ``q``: the segment a-b swept
+    by a sphere of the radius is the shape."""
+    index, half, radius = _static(world)
+    robot = world.robot
+    pin.updateGeometryPlacements(robot.model, robot.data, robot.collision_model, robot.geometry_data, q)
+    placements = robot.geometry_data.oMg
+    rotation = np.array([placements[i].rotation for i in index])
+    center = np.array([placements[i].translation for i in index])
+    offset = half[:, None] * rotation[:, :, 2]
+    return center - offset, center + offset, radius, rotation
+
+
 def robot_capsules(world, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(a, b, radius) of every moving robot shape at ``q`` (spheres have a == b; a cylinder
-    is replaced by the capsule around it, which can only make the audit stricter)."""
-    placements = world.robot.geometry_placements(q)
-    a, b, radius = [], [], []
-    for shape in world.moving:
-        m = placements[shape.geometry_index]
-        g = shape.geometry
-        if isinstance(g, fcl.Capsule | fcl.Cylinder):  # a cylinder inside its capsule: stricter
-            half = 0.5 * g.lz * m.rotation[:, 2]
-            a.append(m.translation - half)
-            b.append(m.translation + half)
-        elif isinstance(g, fcl.Sphere):
-            a.append(m.translation)
-            b.append(m.translation)
-        else:
-            raise TypeError(f"the audit handles capsules and spheres, not {type(g).__name__}")
-        radius.append(g.radius)
-    return np.array(a), np.array(b), np.array(radius)
+    """(a, b, radius) of every moving robot shape at ``q``."""
+    return shape_poses(world, q)[:3]
+
+
+def angle_between(r0: np.ndarray, r1: np.ndarray) -> np.ndarray:
+    """Rotation angles [rad] of r1 r0^T, (M,)."""
+    trace = np.einsum("mij,mij->m", r1, r0)
+    return np.arccos(np.clip((trace - 1.0) / 2.0, -1.0, 1.0))
+
+
+def surface_speed_fd(world, q_before, q_after, dt: float) -> float:
+    """Fastest speed [m/s] of any point of the robot's shapes between two samples 2 dt apart:
+    central differences of the segment ends, plus the rotation rate times the radius."""
+    a0, b0, r, rot0 = shape_poses(world, q_before)
+    a1, b1, _, rot1 = shape_poses(world, q_after)
+    ends = np.maximum(np.linalg.norm(a1 - a0, axis=1), np.linalg.norm(b1 - b0, axis=1))
+    return float(np.max((ends + angle_between(rot0, rot1) * r) / (2 * dt)))
 
 
 def separation(world, q, posture, radii) -> float:
@@ -90,13 +125,14 @@ def separations(world, qs, postures, radii) -> np.ndarray:
     return d.min(axis=(1, 2))
 
 
-def path_stopping_distance(robot, limits, q, qd, qdd, future: np.ndarray) -> float:
+def path_stopping_distance(world, limits, q, qd, qdd, future: np.ndarray) -> float:
     """S_s [m] of an arm that brakes on its straight joint path, rebuilt from one sample: the
     path direction is qd's, the path speed |qd|, the path acceleration qdd along it; Ruckig
-    stops that 1-DoF motion under the tightest joint limits, and the longest polyline path of
-    a joint frame or the tool over 12 configurations of the stop is the distance. Where Ruckig
-    finds no stop (at the very end of a segment, decelerating at the limit) the arm runs out
-    its planned segment: ``future``, the samples until it rests."""
+    stops that 1-DoF motion under the tightest joint limits, and the longest path of any
+    point of the robot's shapes over 6 configurations of the stop is the distance (segment
+    ends by chords, plus rotation angle times radius). Where Ruckig finds no stop (at the very
+    end of a segment, decelerating at the limit) the arm runs out its planned segment:
+    ``future``, the samples until it rests."""
     speed = float(np.linalg.norm(qd))
     u = qd / speed
     span = np.abs(u)
@@ -116,18 +152,15 @@ def path_stopping_distance(robot, limits, q, qd, qdd, future: np.ndarray) -> flo
         ok = False
     if ok:
         sigma = trajectory.at_time(trajectory.duration)[0][0]
-        configurations = [q + x * u for x in np.linspace(0.0, sigma, 12)]
+        configurations = [q + x * u for x in np.linspace(0.0, sigma, 6)]
     else:
         configurations = list(future)
-    model, data = robot.model, robot.data
-    points = []
-    for c in configurations:
-        pin.forwardKinematics(model, data, c)
-        pin.updateFramePlacement(model, data, robot.tool_frame_id)
-        points.append([*(data.oMi[j].translation.copy() for j in range(1, model.njoints)),
-                       data.oMf[robot.tool_frame_id].translation.copy()])
-    points = np.array(points)
-    return float(np.max(np.sum(np.linalg.norm(np.diff(points, axis=0), axis=2), axis=0), initial=0.0))
+    poses = [shape_poses(world, c) for c in configurations]
+    travelled = np.zeros(len(world.moving))
+    for (a0, b0, r, rot0), (a1, b1, _, rot1) in zip(poses, poses[1:], strict=False):
+        travelled += np.maximum(np.linalg.norm(a1 - a0, axis=1), np.linalg.norm(b1 - b0, axis=1))
+        travelled += angle_between(rot0, rot1) * r
+    return float(travelled.max(initial=0.0))
 
 
 def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, float]:
@@ -180,11 +213,13 @@ def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, f
             if dk - s_p_rest > MAX_STOPPING_DISTANCE + MAX_SPEED * safety.reaction_time:
                 continue  # d - S_p > 0 for any speed and stop
             q, qd, qdd = trajectory.q[k], trajectory.qd[k], trajectory.qdd[k]
-            s_p0 = protective_separation_distance(safety, robot_speed(robot, q, qd), 0.0)
+            before, after = max(k - 1, 0), min(k + 1, len(trajectory.t) - 1)
+            v_r = surface_speed_fd(world, trajectory.q[before], trajectory.q[after], period * (after - before) / 2)
+            s_p0 = protective_separation_distance(safety, v_r, 0.0)
             if dk - s_p0 > MAX_STOPPING_DISTANCE:
                 continue  # d - S_p > 0 whatever the stop
             rest = k + int(np.argmax(at_rest[k:]))
-            s_s = path_stopping_distance(robot, sim.model.limits, q, qd, qdd, trajectory.q[k : rest + 1])
+            s_s = path_stopping_distance(world, sim.model.limits, q, qd, qdd, trajectory.q[k : rest + 1])
             worst_margin = min(worst_margin, float(dk) - (s_p0 + s_s))
             checked += 1
     return {"margin": float(worst_margin), "distance": float(worst_distance), "checked": checked}
