@@ -68,6 +68,9 @@ REACH_SAMPLES = 12
 SLACK = 0.002
 """Added to the collision agent's look-ahead [m]: the chord of a point's path between two
 ticks is shorter than its arc by far less than this."""
+STOP_SAMPLES = 3
+"""Configurations along a brake whose chords measure S_s (the stops are short and nearly
+straight: the chords fall short of the arcs by far less than SLACK)."""
 SPEED_MARGIN = 1.1
 """Bound on how much faster a robot point can move inside a tick than at either end of it."""
 
@@ -466,7 +469,7 @@ class _Episode:
         s_now = piece.segment.path_state(t)[0]
         s_end = brake.path_state(brake.duration)[0]
         q0, d = piece.segment.line  # type: ignore[misc]
-        stopping = surface_path_length(self.sim.world, [q0 + s * d for s in np.linspace(s_now, s_end, 5)])
+        stopping = surface_path_length(self.sim.world, [q0 + s * d for s in np.linspace(s_now, s_end, STOP_SAMPLES)])
         # T_s is the cell file's stopping time, or this stop's own when it takes longer.
         t_s = max(safety.stopping_time, brake.duration)
         return protective_separation_distance(safety, v_r, stopping, t_s), v_r
