@@ -63,9 +63,22 @@ def _static(world) -> tuple[list[int], np.ndarray, np.ndarray]:
     return _STATIC[id(world)]
 
 
+_POSES: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+"""Shape poses of recent configurations (neighbouring samples share them)."""
+
+
 def shape_poses(world, q) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     """(a, b, radius, rotation) of every moving robot shape at ``q``: the segment a-b swept
     by a sphere of the radius is the shape."""
+    key = q.tobytes() + id(world).to_bytes(8, "little")
+    if key not in _POSES:
+        if len(_POSES) > 50_000:
+            _POSES.clear()
+        _POSES[key] = _shape_poses(world, q)
+    return _POSES[key]
+
+
+def _shape_poses(world, q) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
     index, half, radius = _static(world)
     robot = world.robot
     pin.updateGeometryPlacements(robot.model, robot.data, robot.collision_model, robot.geometry_data, q)
