@@ -165,3 +165,10 @@ def test_ur5_cell_simulates_with_people():
     summary = json.loads(result.stdout)
     assert summary["done"] and summary["preemptions"] >= 1
     assert summary["min_separation_moving_m"] >= summary["protective_distance_m"]
+
+
+def test_same_seed_same_timeline_file_across_processes(tmp_path):
+    a, b = tmp_path / "a.json", tmp_path / "b.json"
+    for path in (a, b):
+        assert run(*ARGS, "--timeline", str(path)).returncode == 0
+    assert a.read_bytes() == b.read_bytes()

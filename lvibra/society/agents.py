@@ -214,12 +214,20 @@ class CollisionAgent(AutonomousAgent):
 
 
 class ControlAgent(AutonomousAgent):
-    """L-VIBRA's control agent: a policy decides who acts next, the authority follows."""
+    """L-VIBRA's control agent: a policy decides who acts next, the authority follows.
 
-    def __init__(self, cell: CellState, policy: Controller) -> None:
+    The policy maps the state (arm location index, table) to an MDP action index: a callable
+    (``lvibra.learning`` controllers), or any object with an ``act(location, table)`` method."""
+
+    def __init__(self, cell: CellState, policy: Controller | object) -> None:
         super().__init__("control")
         self.cell = cell
-        self.policy = policy
+        act = policy if callable(policy) else getattr(policy, "act", None)
+        if not callable(act):
+            raise LvibraError(
+                f"a policy must be callable or have an act(location, table) method; got {type(policy).__name__}"
+            )
+        self.policy: Controller = act
 
     def decide(self) -> str | None:
         """Pick the next work action from the policy (skipping moves: the worker moves

@@ -78,3 +78,24 @@ def test_a_policy_that_never_gets_anywhere_ends_at_the_time_limit(sim):
     fails = [a for a in result.actions if a["action"] == "assemble_fail"]
     assert len(fails) >= 5 and result.packed == 0
     assert all(a["t1"] - a["t0"] == pytest.approx(sim.model.assemble_fail_s[0], abs=1e-9) for a in fails)
+
+
+def test_any_object_with_an_act_method_is_a_policy(sim):
+    from lvibra.learning.baselines import greedy_controller
+
+    class Greedy:
+        def __init__(self, model):
+            self.inner = greedy_controller(model)
+            self.calls = 0
+
+        def act(self, location, table):
+            self.calls += 1
+            return self.inner(location, table)
+
+    policy = Greedy(sim.model)
+    table = TableState.parse("PT,T;P,*")
+    as_object = sim.run(table, "dynamic", policy, humans_per_min=0.0)
+    as_function = sim.run(table, "dynamic", greedy_controller(sim.model), humans_per_min=0.0)
+    assert policy.calls > 0 and as_object.total_s == as_function.total_s
+    with pytest.raises(LvibraError, match="act\\(location, table\\)"):
+        sim.run(table, "dynamic", object(), humans_per_min=0.0)
