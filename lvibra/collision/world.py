@@ -14,6 +14,7 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from typing import Any
 
 import coal
 import fcl
@@ -82,7 +83,7 @@ def _to_fcl(geometry: object) -> fcl.CollisionGeometry:
     raise RobotModelError(f"collision geometry {type(geometry).__name__} is not supported")
 
 
-def _swept_sphere(shape: fcl.CollisionGeometry, geometry: object) -> tuple[np.ndarray, float]:
+def _swept_sphere(shape: fcl.CollisionGeometry, geometry: Any) -> tuple[np.ndarray, float]:
     """A segment (two points, shape frame) and a radius whose swept sphere holds ``shape``."""
     if isinstance(shape, fcl.Capsule | fcl.Cylinder):
         half = np.array([0.0, 0.0, shape.lz / 2])
@@ -92,7 +93,7 @@ def _swept_sphere(shape: fcl.CollisionGeometry, geometry: object) -> tuple[np.nd
     if isinstance(shape, fcl.Box):
         return np.zeros((2, 3)), float(np.linalg.norm(shape.side) / 2)
     geometry.computeLocalAABB()  # a mesh: Pinocchio's (coal's) bounding sphere of it
-    center = np.asarray(geometry.aabb_center, dtype=float)
+    center = np.array(geometry.aabb_center, dtype=np.float64)
     return np.array([center, center]), float(geometry.aabb_radius)
 
 

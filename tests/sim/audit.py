@@ -185,7 +185,7 @@ def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, f
     [m], which must be > 0; and how many samples were checked against S_p.
     """
     trajectory = trajectory if trajectory is not None else result.trajectory()
-    robot, world = sim.robot, sim.world
+    world = sim.world
     safety = sim.spec.safety
     index = trajectory.segment_index()
     kinds = np.array([s.action for s in trajectory.segments])[index]
