@@ -310,9 +310,11 @@ class CellSpec:
         return data
 
     def digest(self) -> str:
-        """SHA-256 of the spec's canonical JSON without ``[humans]``: changes whenever a value
-        changes that motion models and policies depend on (people only enter simulations)."""
+        """SHA-256 of the spec's canonical JSON without ``[safety]`` and ``[humans]``: changes
+        whenever a value changes that motion models and policies depend on (separation
+        monitoring and people only enter simulations)."""
         data = self.to_dict()
+        data.pop("safety")
         data.pop("humans")
         text = json.dumps(data, sort_keys=True, separators=(",", ":"))
         return hashlib.sha256(text.encode()).hexdigest()

@@ -65,6 +65,12 @@ def bad(mutate) -> dict:
         (lambda d: d["clean"].update(amplitude=0.1), r"clean\.amplitude = 0\.1 m must be at most half of grid\.pitch"),
         (lambda d: d["pack"].update(place_depth=0.2), r"pack\.position z - pack\.place_depth = 0\.050 m must be above the bin top"),
         (lambda d: d["safety"].update(human_speed=True), r"safety\.human_speed = True is invalid: expected a finite number"),
+        (lambda d: d["safety"].update(control_tick=0.0105), r"safety\.control_tick = 0\.0105 s must be a whole multiple of motion\.period"),
+        (lambda d: d["safety"].update(control_tick=0.2), r"safety\.control_tick = 0\.2 s is longer than safety\.reaction_time = 0\.1 s"),
+        (lambda d: d["humans"].update(remove=0.5), r"humans\.place_P \+ place_T \+ place_PT \+ remove = 1\.3; the probabilities must add up to 1"),
+        (lambda d: d["humans"].update(place_T=1.5), r"humans\.place_T = 1\.5 is invalid: expected a probability in \[0, 1\]"),
+        (lambda d: d["humans"].update(rate_per_min=-2), r"humans\.rate_per_min = -2 is invalid: expected a number >= 0"),
+        (lambda d: d["humans"].update(crowd=3), r"unknown key humans\.crowd"),
     ],
 )
 def test_bad_field_is_named_with_value_and_what_is_allowed(mutate, message):
@@ -113,3 +119,22 @@ def test_unreachable_pack_pose_names_location_field_and_residual(tmp_path):
     ) as info:
         build_motion_model(spec, cache_dir=tmp_path)
     assert info.value.position_error_m > 0.5  # the Panda reaches about 0.855 m
+
+
+def test_digest_follows_motion_values_not_simulation_ones():
+    base = CellSpec.from_dict(raw()).digest()
+    for section, key, value in (("humans", "rate_per_min", 9.0), ("safety", "control_tick", 0.02),
+                                ("safety", "human_speed", 2.0)):
+        data = copy.deepcopy(raw())
+        data[section][key] = value
+        assert CellSpec.from_dict(data).digest() == base, (section, key)
+    data = copy.deepcopy(raw())
+    data["motion"]["grasp_dwell"] = 0.31
+    assert CellSpec.from_dict(data).digest() != base
+
+
+def test_humans_section_is_optional():
+    data = copy.deepcopy(raw())
+    data.pop("humans")
+    spec = CellSpec.from_dict(data)
+    assert spec.humans.rate_per_min == 0.0 and sum(spec.humans.deeds.values()) == pytest.approx(1.0)
