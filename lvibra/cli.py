@@ -344,13 +344,12 @@ def simulate_command(
     from lvibra.learning.baselines import greedy_controller
     from lvibra.learning.solve import policy_controller
     from lvibra.motion.model import build_motion_model
-    from lvibra.sim.cell import CellSimulator
+    from lvibra.sim.cell import CellSimulator, check_authority
 
     _check_output(export, "--export", (".json", ".csv"))
     _check_output(timeline, "--timeline", (".json",))
     _check_output(gantt, "--gantt", (".png",))
-    if authority not in ("fixed", "dynamic"):
-        raise LvibraError(f"--authority {authority!r} is unknown; use fixed or dynamic")
+    check_authority(authority)
     if humans is not None and not humans >= 0:
         raise LvibraError(f"--humans {humans} must be a rate >= 0 per minute")
     if not time_limit > 0:

@@ -32,7 +32,11 @@ import numpy as np
 from lvibra.cell.grid import Grid
 from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import Content, TableState
-from lvibra.collision.ssm import protective_separation_distance, surface_path_length, surface_speed
+from lvibra.collision.ssm import (
+    protective_separation_distance,
+    surface_path_length,
+    surface_speed,
+)
 from lvibra.collision.world import CollisionWorld
 from lvibra.errors import LvibraError, MotionError
 from lvibra.kinematics.robot import Robot
@@ -92,8 +96,9 @@ class Piece:
     segment: Segment | None
     q: np.ndarray
     """The configuration held when ``segment`` is None [rad]."""
-    protective: dict[int, tuple[float, float]] = field(default_factory=dict, repr=False)
-    """(S_p, fastest point speed) at local time steps where the collision agent needed them."""
+    protective: dict[int, tuple[float, float, Segment | _Shifted | None]] = field(default_factory=dict, repr=False)
+    """(S_p, fastest point speed, the stop from there) at local time steps where the collision
+    agent needed them (no stop while the arm is at rest)."""
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, qd, qdd) at local time ``t`` [s]."""
@@ -115,8 +120,6 @@ class Separation:
     """S_p at that tick [m]."""
     braking: float = math.inf
     """Smallest d over ticks with the arm braking [m]."""
-    checks: int = 0
-    """Distance queries made."""
 
 
 @dataclass(frozen=True)
@@ -191,6 +194,16 @@ class SimResult:
         return Trajectory(self.joint_names, self.period, t, q, qd, qdd, tuple(spans))
 
 
+AUTHORITIES = ("fixed", "dynamic")
+"""VIBRA's fixed authority structure, L-VIBRA's dynamic one."""
+
+
+def check_authority(authority: str) -> None:
+    """Raise LvibraError unless ``authority`` is one of :data:`AUTHORITIES`."""
+    if authority not in AUTHORITIES:
+        raise LvibraError(f"--authority {authority!r} is unknown; use {' or '.join(AUTHORITIES)}")
+
+
 class CellSimulator:
     """Runs tasks in one cell: build it once, then :meth:`run` as many episodes as needed."""
 
@@ -228,8 +241,7 @@ class CellSimulator:
 
         People come at ``humans_per_min`` (default: the cell file's rate), seeded by
         ``seed``; or exactly the visits in ``intrusions`` (see :meth:`visit`)."""
-        if authority not in ("fixed", "dynamic"):
-            raise LvibraError(f"--authority {authority!r} is unknown; use fixed or dynamic")
+        check_authority(authority)
         if authority == "dynamic" and policy is None:
             raise LvibraError("dynamic authority needs a policy (state -> action)")
         if len(table.cells) != self.model.n_cells:
@@ -270,11 +282,10 @@ class _Episode:
         self.cell = CellState(model, 0, table, model.location_q[0].copy())
         special = SpecialAgent(fixed_authority(), {MANIPULATOR: True, CAMERA: False})
         self.special = special
-        n = model.n_cells
         dynamic = authority == "dynamic"
         self.workers = {
-            "cleaning": WorkerAgent("cleaning", self.cell, self.timeline, n + 1, dynamic),
-            "assembly": WorkerAgent("assembly", self.cell, self.timeline, n, dynamic),
+            "cleaning": WorkerAgent("cleaning", self.cell, self.timeline, dynamic),
+            "assembly": WorkerAgent("assembly", self.cell, self.timeline, dynamic),
         }
         self.camera = CameraAgent(self.cell, self.timeline)
         self.collision = CollisionAgent(self.cell, self.timeline)
@@ -372,11 +383,15 @@ class _Episode:
         while i < len(job.steps):
             step = job.steps[i]
             q_stop = self._play(step, job)
-            if q_stop is not None:  # preempted: the worker replans from where the arm stopped
+            if q_stop is not None:
+                # Preempted: the rest of the step from where the arm stopped (timed anew from
+                # rest; a dwell starts over), then the remaining steps. A person never reaches
+                # into the cell the arm works at, so the job's own cell has not changed; what the
+                # gripper finds there is checked when it closes.
                 rest = [] if np.allclose(q_stop, step.q1, atol=1e-12) else [Step(step.label, q_stop, step.q1, 0.0, step.dwell)]
                 if step.dwell:
-                    rest = [step]  # a dwell starts over
-                job.steps[i:] = worker.replan(job, i, q_stop, rest + job.steps[i + 1:])
+                    rest = [step]
+                job.steps[i:] = rest + job.steps[i + 1:]
                 self.timeline.add(self.cell.now, "replan", worker.name, job=job.label, steps=len(job.steps) - i)
                 continue
             self._effect(job, step)
@@ -418,8 +433,7 @@ class _Episode:
         k0 = self.k
         piece = Piece(k0, n, job.agent, job.action, job.label, job.start, job.end, segment, step.q0)
         # The tick at the start (the arm at rest) and every tick inside the step.
-        first = -(-(k0 + 1) // self.tick_k) * self.tick_k
-        for kt in [k0, *range(first, k0 + n, self.tick_k)]:
+        for kt in [k0, *range(self._next_tick(k0), k0 + n, self.tick_k)]:
             self._set_time(kt)
             self._people(kt)
             t = (kt - k0) * self.period
@@ -448,22 +462,22 @@ class _Episode:
 
     def _distance(self, q: np.ndarray, body: fcl.DynamicAABBTreeCollisionManager) -> float:
         """FCL distance [m] between the robot's links at ``q`` and the person's capsules."""
-        self.separation.checks += 1
         return self.sim.world.distance_to_group(q, body)
 
-    def _protective(self, piece: Piece, t: float) -> tuple[float, float]:
-        """(S_p, fastest point speed) of the arm in ``piece`` at local time ``t`` [s]; the
-        look-ahead of one tick is the value of the next, so each is computed once."""
+    def _protective(self, piece: Piece, t: float) -> tuple[float, float, Segment | _Shifted | None]:
+        """(S_p, fastest point speed, the stop) of the arm in ``piece`` at local time ``t``
+        [s]; the look-ahead of one tick is the value of the next, and the stop is the brake the
+        arm makes if stopped there, so each is computed once."""
         k = round(t / self.period)
         if k not in piece.protective:
             piece.protective[k] = self._protective_at(piece, t)
         return piece.protective[k]
 
-    def _protective_at(self, piece: Piece, t: float) -> tuple[float, float]:
+    def _protective_at(self, piece: Piece, t: float) -> tuple[float, float, Segment | _Shifted | None]:
         q, qd, qdd = piece.state(t)
         safety = self.sim.spec.safety
         if piece.segment is None or not np.any(qd) and not np.any(qdd):
-            return protective_separation_distance(safety, 0.0, 0.0), 0.0
+            return protective_separation_distance(safety, 0.0, 0.0), 0.0, None
         v_r = surface_speed(self.sim.world, q, qd)
         brake = self._brake(piece, t)
         s_now = piece.segment.path_state(t)[0]
@@ -472,7 +486,7 @@ class _Episode:
         stopping = surface_path_length(self.sim.world, [q0 + s * d for s in np.linspace(s_now, s_end, STOP_SAMPLES)])
         # T_s is the cell file's stopping time, or this stop's own when it takes longer.
         t_s = max(safety.stopping_time, brake.duration)
-        return protective_separation_distance(safety, v_r, stopping, t_s), v_r
+        return protective_separation_distance(safety, v_r, stopping, t_s), v_r, brake
 
     def _stop_needed(self, piece: Piece, t: float) -> bool:
         """The collision agent at a control tick: must the arm stop now?"""
@@ -481,24 +495,18 @@ class _Episode:
             return False
         d = self._distance(piece.state(t)[0], body)
         moving = piece.segment is not None and 0.0 < t < piece.segment.duration
-        sp, v = self._protective(piece, t)
+        sp, v, _ = self._protective(piece, t)
         tick = self.tick_k * self.period
-        if moving:
-            t_next = min(t + tick, piece.segment.duration)  # type: ignore[union-attr]
-            sp_next, v_next = self._protective(piece, t_next)
-            look = (self.sim.spec.safety.human_speed + SPEED_MARGIN * max(v, v_next)) * tick + SLACK
-            threshold = max(sp, sp_next) + look
-            if d - sp < self.separation.margin:
-                self.separation.margin, self.separation.distance, self.separation.protective = d - sp, d, sp
+        # S_p and the robot speed over the coming tick: a dwell stays as it is; a segment (also
+        # one about to start from rest) is looked up where it will be at the next tick.
+        if piece.segment is None:
+            sp_next, v_next = sp, v
         else:
-            # At rest: the arm may only start (or go on dwelling) while even a full-speed start
-            # keeps it outside S_p until the next tick.
-            start = piece.segment is not None and t == 0.0
-            if start:
-                sp_next, v_next = self._protective(piece, min(tick, piece.segment.duration))  # type: ignore[union-attr]
-            else:
-                sp_next, v_next = sp, 0.0
-            threshold = max(sp, sp_next) + (self.sim.spec.safety.human_speed + SPEED_MARGIN * v_next) * tick + SLACK
+            sp_next, v_next, _ = self._protective(piece, min(t + tick, piece.segment.duration))
+        look = (self.sim.spec.safety.human_speed + SPEED_MARGIN * max(v, v_next)) * tick + SLACK
+        threshold = max(sp, sp_next) + look
+        if moving and d - sp < self.separation.margin:
+            self.separation.margin, self.separation.distance, self.separation.protective = d - sp, d, sp
         if d > threshold:
             return False
         self.collision.stop(d, sp)
@@ -510,13 +518,13 @@ class _Episode:
     def _stop(self, piece: Piece, t: float, job: Job) -> np.ndarray:
         """Brake the arm on its path from local time ``t`` of ``piece``, hold until the person
         has gone, hand the arm back. Returns the configuration it stopped at."""
-        q, qd, qdd = piece.state(t)
-        if piece.segment is not None and (np.any(qd) or np.any(qdd)):
-            brake = self._brake(piece, t)
+        q = piece.state(t)[0]
+        brake = self._protective(piece, t)[2]
+        if brake is not None:
             rest = Piece(self.k, round(brake.duration / self.period), "collision", "brake", f"brake: {job.label}",
                          job.start, job.end, brake, q)  # type: ignore[arg-type]
             k_end = self.k + rest.n
-            for kt in range(self.k + self.tick_k - (self.k % self.tick_k), k_end, self.tick_k):
+            for kt in range(self._next_tick(self.k), k_end, self.tick_k):
                 self._set_time(kt)
                 self._people(kt)
                 body = self._human_body(kt)
@@ -530,7 +538,7 @@ class _Episode:
         # Hold until the person has gone.
         k_hold = self.k
         while self.active is not None:
-            k_next = self.k + self.tick_k - (self.k % self.tick_k)
+            k_next = self._next_tick(self.k)
             self._set_time(k_next)
             self._people(k_next)
         if self.k > k_hold:
@@ -554,6 +562,10 @@ class _Episode:
         if brake.path_state(brake.duration)[0] > 1.0:
             return _Shifted(piece.segment, t)
         return brake
+
+    def _next_tick(self, k: int) -> int:
+        """The first control tick after time step ``k``."""
+        return (k // self.tick_k + 1) * self.tick_k
 
     def _arriving(self, k: int) -> bool:
         nxt = self.next_intrusion

@@ -26,8 +26,9 @@ class Event:
 
     t: float
     kind: str
-    """"message", "grant", "preempt", "release", "action_start", "action_end", "human_enter",
-    "human_leave", "world_update", "brake", "hold", ..."""
+    """"message", "grant", "preempt", "release", "action_start", "action_end", "brake",
+    "resume", "replan", "world_update", "human_enter", "human_reach", "human_deed",
+    "human_leave"."""
     agent: str = ""
     detail: dict[str, Any] = field(default_factory=dict)
 

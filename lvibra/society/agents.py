@@ -72,8 +72,6 @@ class Job:
     end_location: int
     failed: bool = False
     """True once an assemble found no piece (the rest of its steps are dropped)."""
-    replans: int = 0
-    """Times it was replanned after a preemption."""
 
     @property
     def label(self) -> str:
@@ -85,13 +83,12 @@ class WorkerAgent(AutonomousAgent):
     """Cleaning or assembly: requests the arm while it has work, acts on the nearest cell."""
 
     def __init__(
-        self, name: str, cell: CellState, timeline: Timeline, action: int, on_goals_only: bool = False,
+        self, name: str, cell: CellState, timeline: Timeline, on_goals_only: bool = False,
     ) -> None:
-        super().__init__(name, primitives={"plan": self.plan_jobs, "replan": self.replan})
+        super().__init__(name, primitives={"plan": self.plan_jobs})
         self.cell = cell
         self.timeline = timeline
         self.wants = WORK[name]
-        self.action = action
         self.on_goals_only = on_goals_only
         """Under dynamic authority a worker acts only on the control agent's goals."""
         self.goal: int | None = None
@@ -148,16 +145,6 @@ class WorkerAgent(AutonomousAgent):
         jobs.append(Job(self.name, primitive.action, target, list(primitive.steps), primitive.start, primitive.end, end))
         return jobs
 
-    def replan(self, job: Job, index: int, q_stop: np.ndarray, rest: list[Step]) -> list[Step]:
-        """The steps that finish ``job`` from ``q_stop``, where the arm stopped during step
-        ``index``: ``rest`` (the interrupted step from ``q_stop``, timed anew from rest, then
-        the remaining ones). A person never reaches into the cell the arm works at, so the
-        job's own cell cannot have changed; what it finds there is checked when it acts (the
-        gripper closes on nothing when the piece is gone), and after a move the agent looks
-        at its world model again before it acts."""
-        job.replans += 1
-        return rest
-
     def report(self) -> None:
         """After its jobs: tell everyone the table as the arm left it, give the arm back."""
         cell = self.cell
@@ -187,9 +174,8 @@ class CameraAgent(AutonomousAgent):
 
 class CollisionAgent(AutonomousAgent):
     """Watches the separation between the arm and people; takes the manipulator when it
-    drops to the protective separation distance, gives it back when they have gone.
-
-    Its primitive agent ``separation`` is the simulator's sensing: (distance, S_p) [m]."""
+    drops to the protective separation distance, gives it back when they have gone. The
+    simulator does its sensing (FCL distance and S_p at every control tick)."""
 
     def __init__(self, cell: CellState, timeline: Timeline) -> None:
         super().__init__("collision")
