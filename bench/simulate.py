@@ -21,7 +21,7 @@ from collections import defaultdict
 import numpy as np
 
 from lvibra.cell.spec import load_cell
-from lvibra.cell.table import Content, TableState
+from lvibra.cell.table import TableState
 from lvibra.motion import ruckig_adapter
 from lvibra.motion.model import build_motion_model
 from lvibra.sim import cell as sim_cell
@@ -32,15 +32,8 @@ from lvibra.society import agents, society
 AIM = 100.0
 
 
-def tables(n_cells: int, side: int, episodes: int) -> list[TableState]:
-    out = []
-    for episode in range(episodes):
-        rng = np.random.default_rng(1000 + episode)
-        cells = rng.integers(0, 4, n_cells)
-        if not np.any((cells == 1) | (cells == 3)):
-            cells[0] = 1
-        out.append(TableState(side, side, tuple(Content(int(c)) for c in cells)))
-    return out
+def tables(rows: int, cols: int, episodes: int) -> list[TableState]:
+    return [TableState.random(rows, cols, np.random.default_rng(1000 + episode)) for episode in range(episodes)]
 
 
 def run(sim: CellSimulator, starts: list[TableState], humans: float) -> tuple[float, float, int, int]:
@@ -112,7 +105,7 @@ def main() -> None:
     args = parser.parse_args()
     spec = load_cell("panda", args.rows, args.cols)
     sim = CellSimulator(spec, build_motion_model(spec))
-    starts = tables(sim.model.n_cells, args.rows, args.episodes)
+    starts = tables(args.rows, args.cols, args.episodes)
     print(f"Panda {args.rows}x{args.cols}, {args.episodes} random tables, fixed authority, control tick "
           f"{spec.safety.control_tick * 1000:.0f} ms")
 

@@ -5,6 +5,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from enum import IntEnum
 
+import numpy as np
+
 from lvibra.errors import CellSpecError
 
 
@@ -96,6 +98,15 @@ class TableState:
         if not 0 <= index < N_CONTENTS**n:
             raise CellSpecError(f"table index {index} is outside [0, {N_CONTENTS**n})")
         return cls(rows, cols, tuple(Content((index // N_CONTENTS**i) % N_CONTENTS) for i in range(n)))
+
+    @classmethod
+    def random(cls, rows: int, cols: int, rng: np.random.Generator) -> TableState:
+        """A uniformly drawn table with at least one piece (a clean piece is put on a random
+        cell when the draw has none)."""
+        cells = rng.integers(0, N_CONTENTS, rows * cols)
+        if not np.any((cells == Content.PIECE) | (cells == Content.PIECE_TRASH)):
+            cells[rng.integers(rows * cols)] = Content.PIECE
+        return cls(rows, cols, tuple(Content(int(c)) for c in cells))
 
 
 def q_table_size(n_cells: int, n_locations: int, n_actions: int) -> int:

@@ -27,10 +27,7 @@ def simulator(request):
 
 def random_table(rng: np.random.Generator, n: int) -> TableState:
     side = int(round(np.sqrt(n)))
-    cells = rng.integers(0, 4, n)
-    if not np.any((cells == 1) | (cells == 3)):
-        cells[rng.integers(n)] = 1
-    return TableState(side, side, tuple(Content(int(c)) for c in cells))
+    return TableState.random(side, side, rng)
 
 
 def pieces(cells) -> int:
