@@ -165,10 +165,7 @@ class Human:
             self._body.setup()
             return self._body
         for name, obj in self._objects.items():
-            a, b = segments[name]
-            axis = b - a
-            length = math.sqrt(float(axis @ axis))
-            obj.setTransform(fcl.Transform(_rotation_to(axis / length), 0.5 * (a + b)))
+            obj.setTransform(_capsule_pose(*segments[name])[0])
         self._body.update()
         return self._body
 
@@ -177,14 +174,18 @@ class Human:
         """fcl capsules along the segments."""
         out = {}
         for name, radius in CAPSULES:
-            a, b = segments[name]
-            axis = b - a
-            length = float(np.linalg.norm(axis))
-            rotation = _rotation_to(axis / length if length > 1e-12 else np.array([0.0, 0.0, 1.0]))
-            out[name] = fcl.CollisionObject(
-                fcl.Capsule(radius, length), fcl.Transform(rotation, 0.5 * (a + b))
-            )
+            pose, length = _capsule_pose(*segments[name])
+            out[name] = fcl.CollisionObject(fcl.Capsule(radius, length), pose)
         return out
+
+
+def _capsule_pose(a: np.ndarray, b: np.ndarray) -> tuple[fcl.Transform, float]:
+    """The pose of an fcl capsule (centred, along its z) from end point ``a`` to ``b``, and its
+    length [m]."""
+    axis = b - a
+    length = float(np.linalg.norm(axis))
+    rotation = _rotation_to(axis / length if length > 1e-12 else np.array([0.0, 0.0, 1.0]))
+    return fcl.Transform(rotation, 0.5 * (a + b)), length
 
 
 def _cross(a: np.ndarray, b: np.ndarray | list[float]) -> np.ndarray:
