@@ -21,7 +21,7 @@ import pinocchio as pin
 from lvibra.cell.spec import load_cell
 from lvibra.collision.world import CollisionWorld
 from lvibra.kinematics.robot import Robot
-from lvibra.motion.model import build_motion_model
+from lvibra.motion.build import build_motion_model
 
 AIM_BUILD_3X3_S = 2.0
 AIM_RELOAD_MS = 50.0

@@ -22,7 +22,7 @@ from lvibra.learning.mdp import time_mdp
 from lvibra.learning.policy import load_policy
 from lvibra.learning.qlearning import rollout
 from lvibra.learning.train import config_for, target_for, train_policy
-from lvibra.motion.model import build_motion_model
+from lvibra.motion.build import build_motion_model
 
 AIM_GAP_3X3 = 0.01
 

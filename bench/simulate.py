@@ -23,7 +23,7 @@ import numpy as np
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import TableState
 from lvibra.motion import ruckig_adapter
-from lvibra.motion.model import build_motion_model
+from lvibra.motion.build import build_motion_model
 from lvibra.sim import cell as sim_cell
 from lvibra.sim.cell import CellSimulator
 from lvibra.sim.human import Human

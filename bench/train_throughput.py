@@ -15,7 +15,7 @@ from lvibra.cell.spec import load_cell
 from lvibra.learning.mdp import time_mdp
 from lvibra.learning.qlearning import QConfig, train
 from lvibra.learning.train import TIME_DEFAULTS
-from lvibra.motion.model import build_motion_model
+from lvibra.motion.build import build_motion_model
 
 AIM_RATIO = 30.0
 

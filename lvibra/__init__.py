@@ -16,11 +16,12 @@ The public API::
                                                 "fixed", humans_per_min=12, seed=1)
 """
 
-__version__ = "0.1.0"
+from lvibra._version import __version__
 
-from lvibra.cell.grid import HOME, PACK, Grid
+from lvibra.cell.grid import Grid
+from lvibra.cell.layout import HOME, PACK
 from lvibra.cell.spec import CellSpec, available_cells, load_cell
-from lvibra.cell.table import Content, TableState, q_table_size
+from lvibra.cell.table import Content, TableState
 from lvibra.collision.sweep import PathCheck, check_line
 from lvibra.collision.world import CollisionWorld
 from lvibra.errors import (
@@ -33,7 +34,6 @@ from lvibra.errors import (
     TrajectoryFormatError,
     UnreachablePoseError,
 )
-from lvibra.export import read_trajectory, write_trajectory
 from lvibra.kinematics.ik import IKOptions, IKResult, solve_ik
 from lvibra.kinematics.robot import JointLimits, Robot, tool_down_rotation
 from lvibra.learning.exact import solve_table, value_iteration
@@ -41,10 +41,12 @@ from lvibra.learning.mdp import CellMDP, paper_mdp, time_mdp
 from lvibra.learning.policy import Policy, load_policy
 from lvibra.learning.qlearning import QConfig, train
 from lvibra.learning.solve import plan_table
-from lvibra.motion.model import MotionModel, build_motion_model
+from lvibra.motion.build import build_motion_model
+from lvibra.motion.model import MotionModel
 from lvibra.motion.stats import BuildStats
 from lvibra.motion.ruckig_adapter import RuckigLimits, plan_brake, plan_path_brake, plan_segment
-from lvibra.motion.trajectory import Primitive, SegmentSpan, Step, Trajectory
+from lvibra.motion.primitive import Primitive, Step
+from lvibra.motion.trajectory import SegmentSpan, Trajectory, read_trajectory, write_trajectory
 from lvibra.sim.cell import CellSimulator, SimResult
 
 __all__ = [
@@ -91,7 +93,6 @@ __all__ = [
     "plan_path_brake",
     "plan_segment",
     "plan_table",
-    "q_table_size",
     "read_trajectory",
     "solve_ik",
     "solve_table",

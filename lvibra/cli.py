@@ -13,7 +13,7 @@ from typing import Annotated, Optional
 import numpy as np
 import typer
 
-from lvibra.errors import LvibraError
+from lvibra.errors import LvibraError, TrainingInterrupted
 
 app = typer.Typer(
     help="L-VIBRA: plan, learn and simulate a robot assembly cell with real kinematics.",
@@ -75,9 +75,10 @@ def cell_show(
     import pinocchio as pin
 
     from lvibra.cell.spec import load_cell
-    from lvibra.cell.table import N_CONTENTS, q_table_size
+    from lvibra.cell.layout import paper_q_table_size
+    from lvibra.cell.table import N_CONTENTS
     from lvibra.kinematics.robot import Robot, tool_down_rotation
-    from lvibra.motion.model import build_motion_model
+    from lvibra.motion.build import build_motion_model
 
     spec = load_cell(cell, rows, cols)
     model = build_motion_model(spec, cache=cache)
@@ -113,14 +114,14 @@ def cell_show(
     source = "cache" if model.stats is None else f"built in {model.stats.total_s:.2f} s"
     _echo(f"motion model: {len(model.primitives())} primitives, {source}")
     _echo("")
-    n_actions = n + 2
+    layout = model.layout
     _echo(
-        f"Q-table (paper, N x C^N x Na): {n} x {N_CONTENTS}^{n} x {n_actions} = "
-        f"{n * N_CONTENTS**n * n_actions:,}"
+        f"Q-table (paper, N x C^N x Na): {n} x {N_CONTENTS}^{n} x {layout.n_actions} = "
+        f"{paper_q_table_size(n):,}"
     )
     _echo(
-        f"Q-table (lvibra MDP, locations x C^N x actions): {n + 2} x {N_CONTENTS}^{n} x "
-        f"{n_actions} = {q_table_size(n, n + 2, n_actions):,}"
+        f"Q-table (lvibra MDP, locations x C^N x actions): {layout.n_locations} x {N_CONTENTS}^{n} x "
+        f"{layout.n_actions} = {layout.q_table_size():,}"
     )
 
 
@@ -142,8 +143,9 @@ def cell_export_model(
 ) -> None:
     """Export the motion model (locations, IK joints, durations) as JSON."""
     from lvibra.cell.spec import load_cell
-    from lvibra.export import write_json, write_trajectory
-    from lvibra.motion.model import build_motion_model
+    from lvibra.io import write_json
+    from lvibra.motion.trajectory import write_trajectory
+    from lvibra.motion.build import build_motion_model
 
     _check_output(output, "-o")
     _check_output(trajectories, "--trajectories", (".json", ".csv"))
@@ -229,7 +231,7 @@ def train_command(
     from lvibra.cell.spec import load_cell
     from lvibra.learning.curve import plot_curve
     from lvibra.learning.train import config_for, target_for, train_policy
-    from lvibra.motion.model import build_motion_model
+    from lvibra.motion.build import build_motion_model
 
     _check_output(output, "-o")
     _check_output(curve, "--curve", (".png",))
@@ -294,9 +296,9 @@ def plan_command(
 
     from lvibra.cell.spec import load_cell
     from lvibra.cell.table import TableState
-    from lvibra.export import write_trajectory
+    from lvibra.motion.trajectory import write_trajectory
     from lvibra.learning.solve import plan_table
-    from lvibra.motion.model import build_motion_model
+    from lvibra.motion.build import build_motion_model
 
     _check_output(export, "--export", (".json", ".csv"))
     spec = load_cell(cell, rows, cols)
@@ -340,10 +342,10 @@ def simulate_command(
 
     from lvibra.cell.spec import load_cell
     from lvibra.cell.table import TableState
-    from lvibra.export import write_trajectory
+    from lvibra.motion.trajectory import write_trajectory
     from lvibra.learning.baselines import greedy_controller
     from lvibra.learning.solve import policy_controller
-    from lvibra.motion.model import build_motion_model
+    from lvibra.motion.build import build_motion_model
     from lvibra.sim.cell import CellSimulator, check_authority
 
     _check_output(export, "--export", (".json", ".csv"))
@@ -395,11 +397,16 @@ def main(argv: list[str] | None = None) -> None:
     """Run the CLI and exit: 0 on success, 2 on a usage or input error, 130 on Ctrl-C."""
     try:
         app(args=argv, prog_name="lvibra")  # exits itself (usage errors exit 2)
+    except TrainingInterrupted as exc:
+        typer.echo(
+            f"lvibra: stopped: interrupted after {exc.started} of {exc.episodes} episodes; checkpoint "
+            f"saved to {exc.checkpoint}; run the same command with --resume to continue",
+            err=True,
+        )
+        sys.exit(130)
     except LvibraError as exc:
-        from lvibra.learning.train import TrainingInterrupted
-
-        typer.echo(f"lvibra: {'stopped' if isinstance(exc, TrainingInterrupted) else 'error'}: {exc}", err=True)
-        sys.exit(130 if isinstance(exc, TrainingInterrupted) else 2)
+        typer.echo(f"lvibra: error: {exc}", err=True)
+        sys.exit(2)
     except KeyboardInterrupt:
         typer.echo("lvibra: interrupted", err=True)
         sys.exit(130)

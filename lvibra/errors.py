@@ -102,3 +102,56 @@ class CacheError(LvibraError):
 
 class TrajectoryFormatError(LvibraError):
     """A trajectory file does not follow lvibra's trajectory JSON/CSV format."""
+
+
+class PolicyFileError(LvibraError):
+    """A policy file or a training checkpoint is damaged or does not match its use."""
+
+
+class OutputError(LvibraError):
+    """A file cannot be written where it was asked for (no such folder, not a regular file)."""
+
+
+class TrainingInterrupted(LvibraError):
+    """Training stopped on a signal; the checkpoint it wrote can be resumed.
+
+    Attributes:
+        checkpoint: the checkpoint file written before stopping.
+        started: episodes started by then.
+        episodes: episodes the run was asked for.
+    """
+
+    def __init__(self, checkpoint: Any, started: int, episodes: int) -> None:
+        self.checkpoint = checkpoint
+        self.started = started
+        self.episodes = episodes
+        super().__init__(
+            f"interrupted after {started} of {episodes} episodes; checkpoint saved to "
+            f"{checkpoint}; run the same training again with resume to continue"
+        )
+
+
+class StopRequested(Exception):
+    """Internal: raised inside a training loop when its ``should_stop`` says so, at a clean
+    boundary. Not an :class:`LvibraError`: the training entry point turns it into
+    :class:`TrainingInterrupted`. ``state`` is the training state it stopped in."""
+
+    state: Any = None
+
+
+class ParameterError(LvibraError):
+    """A library parameter has a value it cannot take.
+
+    The message starts with the parameter's own name (``solver 'x' is unknown; use one of:
+    exact, greedy``); a front end that spells the parameter differently (the CLI's
+    ``--solver``) replaces that name with its own, using ``parameter`` and ``detail``.
+
+    Attributes:
+        parameter: the parameter's name in the library, e.g. ``"solver"``.
+        detail: the message after the name.
+    """
+
+    def __init__(self, parameter: str, detail: str) -> None:
+        self.parameter = parameter
+        self.detail = detail
+        super().__init__(f"{parameter} {detail}")

@@ -13,7 +13,7 @@ os.environ.setdefault("LVIBRA_CACHE_DIR", tempfile.mkdtemp(prefix="lvibra-test-c
 
 from lvibra.cell.spec import load_cell  # noqa: E402
 from lvibra.kinematics.robot import Robot  # noqa: E402
-from lvibra.motion.model import build_motion_model  # noqa: E402
+from lvibra.motion.build import build_motion_model  # noqa: E402
 
 
 @functools.cache

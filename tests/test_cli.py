@@ -9,7 +9,7 @@ import sys
 import numpy as np
 import pytest
 
-from lvibra.export import read_trajectory
+from lvibra.motion.trajectory import read_trajectory
 from tests.limits import assert_within_limits
 
 

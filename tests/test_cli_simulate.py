@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from lvibra.cell.spec import load_cell
-from lvibra.export import read_trajectory
+from lvibra.motion.trajectory import read_trajectory
 from lvibra.sim.human import Human
 from tests.limits import assert_within_limits
 from tests.test_cli import run

@@ -1,19 +1,24 @@
-"""Cell descriptions: the validated cell file, the grid geometry and the table state."""
+"""Cell descriptions: the validated cell file, the grid, the table and the MDP's encoding."""
 
-from lvibra.cell.grid import HOME, PACK, Grid, cell_name
+from lvibra.cell.grid import Grid
+from lvibra.cell.layout import HOME, PACK, ActionKind, Controller, Layout, Outcome, cell_name
 from lvibra.cell.spec import CellSpec, available_cells, load_cell, robots_dir
-from lvibra.cell.table import Content, TableState, q_table_size
+from lvibra.cell.table import Content, Deed, TableState
 
 __all__ = [
     "HOME",
     "PACK",
+    "ActionKind",
     "CellSpec",
     "Content",
+    "Controller",
+    "Deed",
     "Grid",
+    "Layout",
+    "Outcome",
     "TableState",
     "available_cells",
     "cell_name",
     "load_cell",
-    "q_table_size",
     "robots_dir",
 ]

@@ -6,15 +6,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lvibra.cell.layout import Layout
 from lvibra.cell.spec import CellSpec
-
-HOME = "home"
-PACK = "pack"
-
-
-def cell_name(index: int) -> str:
-    """The location name of cell ``index`` (row-major: ``c{row*cols+col}``)."""
-    return f"c{index}"
 
 
 @dataclass(frozen=True)
@@ -46,11 +39,16 @@ class Grid:
         return self.rows * self.cols
 
     @property
+    def layout(self) -> Layout:
+        """The encoding of this grid's locations and actions."""
+        return Layout(self.rows, self.cols)
+
+    @property
     def cell_names(self) -> list[str]:
         """``["c0", ..., "c{N-1}"]``."""
-        return [cell_name(i) for i in range(self.n_cells)]
+        return list(self.layout.cell_names)
 
     @property
     def locations(self) -> list[str]:
         """Every arm location: ``home``, the cells, ``pack``."""
-        return [HOME, *self.cell_names, PACK]
+        return list(self.layout.locations)

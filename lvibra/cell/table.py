@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass
-from enum import IntEnum
+from enum import IntEnum, StrEnum
 
 import numpy as np
 
@@ -32,6 +32,45 @@ _SYMBOLS = {Content.EMPTY: "*", Content.PIECE: "P", Content.TRASH: "T", Content.
 _BY_SYMBOL = {s: c for c, s in _SYMBOLS.items()}
 N_CONTENTS = len(Content)
 """C, the number of configurations of one cell."""
+
+# What the arm's actions do to a cell's content, indexed by the content's digit. These two
+# arrays are the one statement of the table effects: the scalar step, the tabulated MDP and the
+# simulated arm all read them.
+AFTER_ASSEMBLE = np.array([Content.EMPTY, Content.EMPTY, Content.TRASH, Content.PIECE_TRASH], dtype=np.int8)
+"""Content after an assemble: a clean piece is taken away; anything else stays (a failed
+attempt: the gripper closes on nothing, or on a dirty piece it must not pack)."""
+PACKED = AFTER_ASSEMBLE != np.arange(N_CONTENTS)
+"""(C,) True where an assemble succeeds (takes a piece to the pack station)."""
+AFTER_CLEAN = np.array([Content.EMPTY, Content.PIECE, Content.EMPTY, Content.PIECE], dtype=np.int8)
+"""Content after a clean: trash is wiped off (T -> *, PT -> P); * and P stay."""
+IS_PIECE = np.array([False, True, False, True])
+"""(C,) True for the contents that still hold a piece (P, PT): the task is done without them."""
+
+
+def after_assemble(content: Content) -> Content:
+    """A cell's content after an assemble there (see :data:`AFTER_ASSEMBLE`)."""
+    return Content(int(AFTER_ASSEMBLE[content]))
+
+
+def after_clean(content: Content) -> Content:
+    """A cell's content after a clean there (see :data:`AFTER_CLEAN`)."""
+    return Content(int(AFTER_CLEAN[content]))
+
+
+class Deed(StrEnum):
+    """What a person does at a cell: put down a piece, trash, or both, or take all away."""
+
+    PIECE = "P"
+    TRASH = "T"
+    PIECE_TRASH = "PT"
+    REMOVE = "remove"
+
+    def after(self, content: Content) -> Content:
+        """A cell's content after this deed: ``remove`` empties it; putting something down
+        adds to what is there (trash on a piece makes PT)."""
+        if self is Deed.REMOVE:
+            return Content.EMPTY
+        return Content(int(content) | int(_BY_SYMBOL[self.value]))
 
 
 @dataclass(frozen=True)
@@ -85,7 +124,13 @@ class TableState:
     @property
     def done(self) -> bool:
         """True when no cell holds a piece (trash may remain)."""
-        return all(c in (Content.EMPTY, Content.TRASH) for c in self.cells)
+        return not any(IS_PIECE[c] for c in self.cells)
+
+    def with_cell(self, index: int, content: Content) -> TableState:
+        """The same table with cell ``index`` holding ``content``."""
+        cells = list(self.cells)
+        cells[index] = content
+        return TableState(self.rows, self.cols, tuple(cells))
 
     def encode(self) -> int:
         """Base-4 index of this configuration, cell 0 the least significant digit."""
@@ -108,7 +153,3 @@ class TableState:
             cells[rng.integers(rows * cols)] = Content.PIECE
         return cls(rows, cols, tuple(Content(int(c)) for c in cells))
 
-
-def q_table_size(n_cells: int, n_locations: int, n_actions: int) -> int:
-    """Entries of a tabular Q-function: locations x C^N x actions (paper section 6)."""
-    return n_locations * N_CONTENTS**n_cells * n_actions

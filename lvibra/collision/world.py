@@ -21,7 +21,8 @@ import fcl
 import numpy as np
 import pinocchio as pin
 
-from lvibra.cell.grid import Grid, cell_name
+from lvibra.cell.grid import Grid
+from lvibra.cell.layout import cell_name
 from lvibra.cell.spec import CellSpec
 from lvibra.errors import CellSpecError, LvibraError, RobotModelError
 from lvibra.kinematics.robot import Robot

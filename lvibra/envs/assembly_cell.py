@@ -38,7 +38,7 @@ class AssemblyCellEnv(gym.Env):
         model: Any = None,
     ) -> None:
         from lvibra.cell.spec import load_cell
-        from lvibra.motion.model import build_motion_model
+        from lvibra.motion.build import build_motion_model
 
         if render_mode not in (None, "ansi"):
             raise LvibraError(f"render_mode {render_mode!r} is not supported; use None or 'ansi'")

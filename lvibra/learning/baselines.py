@@ -10,14 +10,11 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 
+from lvibra.cell.layout import Controller
 from lvibra.cell.table import Content, TableState
 from lvibra.errors import LvibraError
-
-Controller = Callable[[int, TableState], int]
 
 
 def _nearest(model, location: int, candidates: list[int]) -> int:

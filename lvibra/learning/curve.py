@@ -7,7 +7,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lvibra.export import atomic_write_bytes
+from lvibra.io import atomic_write_bytes
 from lvibra.learning.qlearning import QConfig, TrainState
 
 

@@ -339,27 +339,11 @@ def reachable_configs(table: TableState) -> np.ndarray:
 def step(model, location: int, table: TableState, action: int) -> tuple[int, TableState, float, bool]:
     """One action on the kinematic cell, without tables: (location, table, seconds, valid).
 
-    Locations: 0 home, 1..N the cells, N+1 pack; actions: moveTo(c_j) for j < N, then
-    assemble, then clean. The same semantics :class:`CellMDP` tabulates (invalid actions do
-    nothing; their cost is for the caller to decide).
+    The effect is :meth:`Layout.apply`'s (the one :class:`CellMDP` tabulates); the seconds are
+    those of the primitive that executes it (0 for an invalid action: its cost is for the
+    caller to decide).
     """
-    n = model.n_cells
-    cells = list(table.cells)
-    cell = location - 1 if 1 <= location <= n else -1
-    if action < n:
-        if cell == action:
-            return location, table, 0.0, False
-        return action + 1, table, float(model.move_s[location][action]), True
-    if cell < 0:
+    outcome = model.layout.apply(location, table, action)
+    if not outcome.valid:
         return location, table, 0.0, False
-    content = cells[cell]
-    if action == n:  # assemble
-        if content == Content.PIECE:
-            cells[cell] = Content.EMPTY
-            return n + 1, TableState(table.rows, table.cols, tuple(cells)), float(model.assemble_s[cell]), True
-        return location, table, float(model.assemble_fail_s[cell]), True
-    if action == n + 1:  # clean
-        if content in (Content.TRASH, Content.PIECE_TRASH):
-            cells[cell] = Content.EMPTY if content == Content.TRASH else Content.PIECE
-        return location, TableState(table.rows, table.cols, tuple(cells)), float(model.clean_s[cell]), True
-    raise LvibraError(f"action {action} is outside [0, {n + 2})")
+    return outcome.location, outcome.table, model.primitive(location, outcome).duration, True

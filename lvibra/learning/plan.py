@@ -8,7 +8,8 @@ from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
 from lvibra.learning.baselines import Controller
 from lvibra.learning.mdp import step
-from lvibra.motion.trajectory import Primitive, Trajectory
+from lvibra.motion.primitive import Primitive
+from lvibra.motion.trajectory import Trajectory
 
 
 @dataclass(frozen=True)

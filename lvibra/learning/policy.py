@@ -7,23 +7,17 @@ written byte for byte the same for the same training run: the zip entries carry 
 
 from __future__ import annotations
 
-import io
 import json
-import zipfile
 from dataclasses import asdict, dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from lvibra.errors import LvibraError
-from lvibra.export import atomic_write_bytes
+from lvibra.errors import PolicyFileError
+from lvibra.io import atomic_write_bytes, deterministic_npz, read_npz as _read_npz
 
 FORMAT = "lvibra-policy-1"
-
-
-class PolicyFileError(LvibraError):
-    """A policy file is damaged or does not match the cell it is used with."""
 
 
 @dataclass(frozen=True)
@@ -74,19 +68,6 @@ class Policy:
             )
 
 
-def deterministic_npz(arrays: dict[str, np.ndarray]) -> bytes:
-    """An ``.npz`` (readable by ``numpy.load``) whose bytes depend on the arrays only."""
-    out = io.BytesIO()
-    with zipfile.ZipFile(out, "w", compression=zipfile.ZIP_STORED) as archive:
-        for name in sorted(arrays):
-            buffer = io.BytesIO()
-            np.lib.format.write_array(buffer, np.asarray(arrays[name]), allow_pickle=False)
-            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
-            info.external_attr = 0o644 << 16
-            archive.writestr(info, buffer.getvalue())
-    return out.getvalue()
-
-
 def save_policy(path: Path | str, policy: Policy) -> None:
     """Write ``policy`` to ``path`` atomically."""
     atomic_write_bytes(path, deterministic_npz({
@@ -99,11 +80,10 @@ def save_policy(path: Path | str, policy: Policy) -> None:
 def read_npz(path: Path | str, what: str) -> dict[str, Any]:
     """All arrays of an npz file; PolicyFileError naming ``what`` when it cannot be read."""
     try:
-        with np.load(path, allow_pickle=False) as data:
-            return {k: data[k] for k in data.files}
+        return _read_npz(path)
     except FileNotFoundError:
         raise PolicyFileError(f"{what} {str(path)!r} does not exist") from None
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+    except ValueError as exc:
         raise PolicyFileError(f"{what} {str(path)!r} is damaged or not an lvibra npz file ({exc})") from None
 
 

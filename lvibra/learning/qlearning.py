@@ -24,7 +24,7 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-from lvibra.errors import LvibraError
+from lvibra.errors import LvibraError, StopRequested
 from lvibra.learning.mdp import CellMDP
 
 
@@ -224,14 +224,6 @@ class StartSampler:
 Progress = Callable[[TrainState], None]
 
 
-class Stop(Exception):
-    """Raised inside a run when ``should_stop`` says so; the state is at a clean boundary.
-
-    :func:`train` attaches that state as ``state``."""
-
-    state: TrainState | None = None
-
-
 def run_reference(
     mdp: CellMDP,
     config: QConfig,
@@ -262,7 +254,7 @@ def run_reference(
 
     while state.started < config.episodes:
         if should_stop():
-            raise Stop
+            raise StopRequested
         episode = state.started
         state.started += 1
         epsilon = config.epsilon * config.epsilon_decay ** (episode // config.epsilon_decay_every)
@@ -356,7 +348,7 @@ def run_batched(
             if progress is not None:
                 progress(state)
             if should_stop():
-                raise Stop
+                raise StopRequested
         live = everyone if all_live else np.flatnonzero(state.env_episode >= 0)
         s = state.env_state[live]
         epsilon = config.epsilon * config.epsilon_decay ** (state.env_episode[live] // config.epsilon_decay_every)
@@ -482,6 +474,6 @@ def train(
     runner = run_reference if config.envs == 1 else run_batched
     try:
         return runner(mdp, config, state, progress, stop_now)
-    except Stop as stop:
+    except StopRequested as stop:
         stop.state = state
         raise

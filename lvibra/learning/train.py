@@ -17,11 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
-from lvibra.errors import LvibraError
+from lvibra._version import __version__
+from lvibra.errors import LvibraError, StopRequested, TrainingInterrupted
 from lvibra.learning.mdp import CellMDP, paper_mdp, time_mdp
-from lvibra.learning.policy import Policy, PolicyMeta, deterministic_npz, read_npz, save_policy
-from lvibra.learning.qlearning import QConfig, Stop, TrainState, config_json, greedy_policy, train
-from lvibra.export import atomic_write_bytes
+from lvibra.learning.policy import Policy, PolicyMeta, read_npz, save_policy
+from lvibra.learning.qlearning import QConfig, TrainState, config_json, greedy_policy, train
+from lvibra.io import atomic_write_bytes, deterministic_npz
 
 TIME_DEFAULTS = dict(alpha=1.0, gamma=1.0, q_init="bound", curriculum=0.5)
 """Q-learning options for the time reward (see README, "Learning"): the exact update of a
@@ -33,17 +34,6 @@ PAPER_DEFAULTS = dict(
 )
 """Q-learning options for the paper reward: section 4's alpha = 1/(1 + visits), gamma 0.9 (see
 lvibra.learning.paper), exploration 20% decayed by 0.99 every 10 000 episodes."""
-
-
-class TrainingInterrupted(LvibraError):
-    """Training stopped on a signal; the checkpoint it wrote can be resumed."""
-
-    def __init__(self, checkpoint: Path, started: int, episodes: int) -> None:
-        self.checkpoint = checkpoint
-        super().__init__(
-            f"interrupted after {started} of {episodes} episodes; checkpoint saved to "
-            f"{checkpoint}; run the same command with --resume to continue"
-        )
 
 
 @dataclass(frozen=True)
@@ -121,8 +111,6 @@ def train_policy(
     progress: Callable[[TrainState], None] | None = None,
 ) -> tuple[Policy, TrainState]:
     """Train, checkpointing next to ``output``; write the policy file to ``output``."""
-    from lvibra import __version__
-
     output = Path(output)
     folder = output.parent if str(output.parent) else Path(".")
     if not folder.is_dir():
@@ -145,7 +133,7 @@ def train_policy(
             target.mdp, config, state, progress, should_stop=lambda: stop["now"],
             checkpoint=lambda st: save_checkpoint(ckpt, target, config, st),
         )
-    except Stop as stop:
+    except StopRequested as stop:
         started = stop.state.started if stop.state is not None else 0
         raise TrainingInterrupted(ckpt, started, config.episodes) from None
     finally:

@@ -1,17 +1,26 @@
-"""Ruckig segments, sampled trajectories, motion primitives and the cached motion model."""
+"""Ruckig segments, primitives, sampled trajectories and their files, and the cached motion model."""
 
-from lvibra.motion.model import MotionModel, build_motion_model
-from lvibra.motion.ruckig_adapter import RuckigLimits, plan_brake, plan_segment
-from lvibra.motion.trajectory import Primitive, SegmentSpan, Step, Trajectory
+from lvibra.motion.build import build_motion_model
+from lvibra.motion.model import MotionModel
+from lvibra.motion.primitive import Primitive, Step
+from lvibra.motion.ruckig_adapter import RuckigLimits, Segment, plan_brake, plan_path_brake, plan_segment
+from lvibra.motion.stats import BuildStats
+from lvibra.motion.trajectory import SegmentSpan, Trajectory, TrajectoryBuilder, read_trajectory, write_trajectory
 
 __all__ = [
+    "BuildStats",
     "MotionModel",
     "Primitive",
     "RuckigLimits",
+    "Segment",
     "SegmentSpan",
     "Step",
     "Trajectory",
+    "TrajectoryBuilder",
     "build_motion_model",
     "plan_brake",
+    "plan_path_brake",
     "plan_segment",
+    "read_trajectory",
+    "write_trajectory",
 ]

@@ -1,32 +1,22 @@
-"""MotionModel: the trajectory and duration of every action of a cell, cached on disk.
+"""MotionModel: the trajectory and duration of every action of a cell.
 
 For a cell file and grid it holds ``moveTo(c)`` from every location to every cell, and
-``assemble``, failed ``assemble`` and ``clean`` at every cell. Building it runs IK, Ruckig and
-swept FCL checks for all of them; the result is cached under a key made of the cell's values,
-the grid, lvibra's version and the versions of the libraries that compute it, so a second run
-loads it in milliseconds and any change rebuilds it.
+``assemble``, failed ``assemble`` and ``clean`` at every cell. :mod:`lvibra.motion.build`
+builds it (IK, Ruckig, swept FCL checks) and :mod:`lvibra.motion.cache` keeps it on disk.
 """
 
 from __future__ import annotations
 
-import hashlib
-import json
-import os
-import time
 from dataclasses import dataclass, field
-from importlib import metadata
-from pathlib import Path
 
 import numpy as np
 
-from lvibra.cell.grid import HOME, PACK, Grid
-from lvibra.cell.spec import CellSpec
-from lvibra.errors import CacheError, LvibraError
-from lvibra.motion.ruckig_adapter import RuckigLimits
+from lvibra.cell.layout import HOME, ActionKind, Layout, Outcome
+from lvibra.errors import LvibraError, TrajectoryFormatError
+from lvibra.motion.primitive import Primitive, Step
+from lvibra.motion.ruckig_adapter import RuckigLimits, Segment, plan_segment
 from lvibra.motion.stats import BuildStats
-from lvibra.motion.trajectory import Primitive, Step, Trajectory, sample_primitives
-
-ACTIONS = ("move", "assemble", "assemble_fail", "clean")
+from lvibra.motion.trajectory import Trajectory, TrajectoryBuilder
 
 
 @dataclass(frozen=True)
@@ -59,6 +49,18 @@ class MotionModel:
     """Cache key this model was built or loaded under."""
     stats: BuildStats | None = field(default=None, compare=False, repr=False)
     """BuildStats of the build, or None when loaded from the cache."""
+    _segments: dict[int, tuple[Step, Segment]] = field(default_factory=dict, init=False, compare=False, repr=False)
+
+    def __getstate__(self) -> dict[str, object]:
+        # Ruckig trajectories cannot be pickled or copied: a copy plans its segments again.
+        state = dict(self.__dict__)
+        state["_segments"] = {}
+        return state
+
+    @property
+    def layout(self) -> Layout:
+        """The encoding of this grid's locations and actions."""
+        return Layout(self.rows, self.cols)
 
     @property
     def n_cells(self) -> int:
@@ -120,9 +122,46 @@ class MotionModel:
         out = [p for row in self.moves for p in row if p.start != p.end]
         return out + list(self.assembles) + list(self.assemble_fails) + list(self.cleans)
 
+    def primitive(self, location: int, outcome: Outcome) -> Primitive:
+        """The primitive that executes ``outcome`` (of :meth:`Layout.apply`) from ``location``."""
+        if not outcome.valid:
+            raise LvibraError(f"an action that does nothing at {self.locations[location]} has no motion")
+        if outcome.kind is ActionKind.MOVE:
+            return self.moves[location][outcome.cell]
+        by_kind = {ActionKind.ASSEMBLE: self.assembles, ActionKind.ASSEMBLE_FAIL: self.assemble_fails,
+                   ActionKind.CLEAN: self.cleans}
+        return by_kind[outcome.kind][outcome.cell]
+
+    def segment(self, step: Step) -> Segment | None:
+        """The Ruckig segment of a move step (None for a step that holds still): the one the
+        build planned, or, for a step read from the cache, planned once here and kept."""
+        if step.holds:
+            return None
+        if step.segment is not None:
+            return step.segment
+        known = self._segments.get(id(step))
+        if known is None or known[0] is not step:
+            known = (step, plan_segment(step.q0, step.q1, self.limits, self.period, step.label))
+            self._segments[id(step)] = known
+        return known[1]
+
     def trajectory(self, primitives: list[Primitive]) -> Trajectory:
-        """Sample primitives that follow one another into one trajectory."""
-        return sample_primitives(primitives, self.limits, self.period, self.joint_names)
+        """Sample primitives that follow one another into one trajectory, a span per step."""
+        builder = TrajectoryBuilder(self.joint_names, self.period)
+        previous: Primitive | None = None
+        for primitive in primitives:
+            if previous is not None and not np.allclose(previous.q_end, primitive.q_start, atol=1e-9):
+                raise TrajectoryFormatError(f"{primitive.label} does not start where {previous.label} ends")
+            previous = primitive
+            for step in primitive.steps:
+                label = primitive.label if step.label == primitive.action else f"{primitive.label}: {step.label}"
+                where = (label, primitive.action, primitive.start, primitive.end)
+                segment = self.segment(step)
+                if segment is None:
+                    builder.hold(step.q0, round(step.duration / self.period), *where)
+                else:
+                    builder.add(*segment.sample(self.period), *where)
+        return builder.build()
 
     def tour(self) -> list[Primitive]:
         """Every distinct primitive once, joined into one continuous motion from home.
@@ -144,9 +183,9 @@ class MotionModel:
         for primitive in order:
             if here != primitive.start:
                 if primitive.start == HOME:
-                    out.append(_connect(_reversed(self.move(HOME, here))))
+                    out.append(self.move(HOME, here).reversed().relabelled(ActionKind.CONNECT))
                 else:
-                    out.append(_connect(self.move(here, primitive.start)))
+                    out.append(self.move(here, primitive.start).relabelled(ActionKind.CONNECT))
             out.append(primitive)
             here = primitive.end
         return out
@@ -177,263 +216,3 @@ class MotionModel:
             "assemble_fail_s": self.assemble_fail_s.tolist(),
             "clean_s": self.clean_s.tolist(),
         }
-
-
-def _reversed(primitive: Primitive) -> Primitive:
-    """``primitive`` run backwards."""
-    steps = tuple(s.reversed() for s in reversed(primitive.steps))
-    return Primitive(primitive.action, primitive.end, primitive.start, primitive.start, steps)
-
-
-def _connect(primitive: Primitive) -> Primitive:
-    """``primitive`` relabelled as a connecting motion of a tour."""
-    return Primitive("connect", primitive.start, primitive.end, primitive.cell, primitive.steps)
-
-
-# --- building -----------------------------------------------------------------------------
-
-
-def build_motion_model(spec: CellSpec, cache: bool = True, cache_dir: Path | None = None) -> MotionModel:
-    """The motion model of ``spec``'s cell and grid, from the cache when it is there.
-
-    Args:
-        spec: the cell (with its grid).
-        cache: read and write the on-disk cache.
-        cache_dir: where the cache lives; default ``$LVIBRA_CACHE_DIR`` or
-            ``~/.cache/lvibra``.
-
-    Raises:
-        UnreachablePoseError: a location's pose has no IK solution.
-        CollisionError: a primitive collides and no via pose avoids it.
-    """
-    key = cache_key(spec)
-    path = cache_path(spec, key, cache_dir)
-    if cache and path.is_file():
-        try:
-            return load_model(path, key)
-        except CacheError:
-            pass  # damaged or stale: rebuild and replace it
-    model = _build(spec, key)
-    if cache:
-        save_model(model, path)
-    return model
-
-
-def _build(spec: CellSpec, key: str) -> MotionModel:
-    # Imported here so that loading a cached model never pays for Pinocchio's URDF parsing.
-    from lvibra.collision.world import CollisionWorld
-    from lvibra.kinematics.robot import Robot
-    from lvibra.motion.planner import MotionPlanner
-
-    t_start = time.perf_counter()
-    robot = Robot(spec)
-    planner = MotionPlanner(robot, CollisionWorld(robot, spec), spec)
-    names, xyz, qs = planner.solve_locations()
-    grid = Grid.from_spec(spec)
-    n = grid.n_cells
-    cells = grid.cell_names
-    L = len(names)
-
-    # moves[i][j]; a move and its reverse share one swept check (the same joint line).
-    transfers: dict[tuple[int, int], tuple[Step, ...]] = {}
-    moves: list[list[Primitive]] = []
-    for i in range(L):
-        row = []
-        for j in range(n):
-            target = 1 + j
-            what = f"move {names[i]}->{cells[j]}"
-            if i == target:
-                steps: tuple[Step, ...] = (Step("move", qs[i], qs[i], 0.0),)
-            elif (target, i) in transfers:
-                steps = planner.reverse(transfers[(target, i)], what)
-            else:
-                steps = planner.transfer(what, qs[i], qs[target], xyz[i], xyz[target])
-            transfers[(i, target)] = steps
-            row.append(Primitive("move", names[i], cells[j], cells[j], steps))
-        moves.append(row)
-
-    place = planner.place_steps(qs[-1])
-    assembles, fails, cleans = [], [], []
-    for j in range(n):
-        q_a = qs[1 + j]
-        _, attempt = planner.assemble_steps(j, q_a)
-        carry = tuple(
-            Step("carry" if s.label == "move" else f"carry {s.label}", s.q0, s.q1, s.duration)
-            for s in planner.reverse(transfers[(L - 1, 1 + j)], f"assemble {cells[j]}")
-        )
-        assembles.append(Primitive("assemble", cells[j], PACK, cells[j], attempt + carry + place))
-        fails.append(Primitive("assemble_fail", cells[j], cells[j], cells[j], attempt))
-        cleans.append(Primitive("clean", cells[j], cells[j], cells[j], planner.clean_steps(j, q_a)))
-
-    planner.stats.total_s = time.perf_counter() - t_start
-    return MotionModel(
-        cell=spec.name,
-        robot_urdf=spec.robot.urdf,
-        tool_frame=spec.robot.tool_frame,
-        base_pose=spec.robot.base_pose,
-        rows=grid.rows,
-        cols=grid.cols,
-        joint_names=tuple(robot.joint_names),
-        limits=planner.limits,
-        position_limits=(robot.limits.lower, robot.limits.upper),
-        period=spec.motion.period,
-        locations=tuple(names),
-        location_xyz=xyz,
-        location_q=qs,
-        moves=tuple(tuple(r) for r in moves),
-        assembles=tuple(assembles),
-        assemble_fails=tuple(fails),
-        cleans=tuple(cleans),
-        key=key,
-        stats=planner.stats,
-    )
-
-
-# --- cache --------------------------------------------------------------------------------
-
-_LIBRARIES = ("pin", "ruckig", "python-fcl", "example-robot-data", "numpy")
-CACHE_FORMAT = 1
-
-
-def _code_fingerprint() -> str:
-    """SHA-256 of the sources that compute a motion model, so a changed lvibra rebuilds."""
-    root = Path(__file__).resolve().parent.parent
-    digest = hashlib.sha256()
-    for folder in ("cell", "kinematics", "motion", "collision"):
-        for source in sorted((root / folder).glob("*.py")):
-            digest.update(source.name.encode())
-            digest.update(source.read_bytes())
-    return digest.hexdigest()
-
-
-def cache_key(spec: CellSpec) -> str:
-    """SHA-256 over the cell's values (grid included), lvibra's version and sources, and the
-    versions of the libraries that compute the model."""
-    from lvibra import __version__
-
-    versions = {}
-    for name in _LIBRARIES:
-        try:
-            versions[name] = metadata.version(name)
-        except metadata.PackageNotFoundError:
-            versions[name] = "?"
-    text = json.dumps(
-        {"cell": spec.digest(), "lvibra": __version__, "code": _code_fingerprint(), "libs": versions,
-         "format": CACHE_FORMAT},
-        sort_keys=True,
-    )
-    return hashlib.sha256(text.encode()).hexdigest()
-
-
-def default_cache_dir() -> Path:
-    """``$LVIBRA_CACHE_DIR``, else ``$XDG_CACHE_HOME/lvibra``, else ``~/.cache/lvibra``."""
-    if os.environ.get("LVIBRA_CACHE_DIR"):
-        return Path(os.environ["LVIBRA_CACHE_DIR"])
-    base = os.environ.get("XDG_CACHE_HOME") or str(Path.home() / ".cache")
-    return Path(base) / "lvibra"
-
-
-def cache_path(spec: CellSpec, key: str, cache_dir: Path | None = None) -> Path:
-    """Where the model of ``spec`` under ``key`` is cached."""
-    directory = cache_dir or default_cache_dir()
-    return directory / f"{spec.name}-{spec.grid.rows}x{spec.grid.cols}-{key[:16]}.npz"
-
-
-def save_model(model: MotionModel, path: Path) -> None:
-    """Write ``model`` to ``path`` atomically; older entries of the same cell and grid go."""
-    from lvibra.export import atomic_write_bytes
-
-    primitives = model.primitives() + [p for row in model.moves for p in row if p.start == p.end]
-    steps = [s for p in primitives for s in p.steps]
-    index = []
-    first = 0
-    for p in primitives:
-        index.append([p.action, p.start, p.end, p.cell, first, len(p.steps)])
-        first += len(p.steps)
-    meta = {
-        "format": CACHE_FORMAT,
-        "key": model.key,
-        "cell": model.cell,
-        "robot_urdf": model.robot_urdf,
-        "tool_frame": model.tool_frame,
-        "base_pose": list(model.base_pose),
-        "rows": model.rows,
-        "cols": model.cols,
-        "joint_names": list(model.joint_names),
-        "period": model.period,
-        "locations": list(model.locations),
-        "primitives": index,
-        "step_labels": [s.label for s in steps],
-    }
-    import io
-
-    buffer = io.BytesIO()
-    np.savez(
-        buffer,
-        meta=np.array(json.dumps(meta)),
-        velocity=model.limits.velocity,
-        acceleration=model.limits.acceleration,
-        jerk=model.limits.jerk,
-        lower=model.position_limits[0],
-        upper=model.position_limits[1],
-        location_xyz=model.location_xyz,
-        location_q=model.location_q,
-        step_q0=np.array([s.q0 for s in steps]),
-        step_q1=np.array([s.q1 for s in steps]),
-        step_duration=np.array([s.duration for s in steps]),
-        step_dwell=np.array([s.dwell for s in steps]),
-    )
-    path.parent.mkdir(parents=True, exist_ok=True)
-    atomic_write_bytes(path, buffer.getvalue())
-    stem = path.name.rsplit("-", 1)[0]
-    for old in path.parent.glob(f"{stem}-*.npz"):
-        if old != path:
-            old.unlink(missing_ok=True)
-
-
-def load_model(path: Path, key: str | None = None) -> MotionModel:
-    """Read a cached model; raises CacheError when it is damaged or (with ``key``) stale."""
-    try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
-        meta = json.loads(str(arrays["meta"]))
-        if meta.get("format") != CACHE_FORMAT or (key is not None and meta["key"] != key):
-            raise CacheError(f"{path}: cache entry is stale")
-        labels = meta["step_labels"]
-        q0, q1 = arrays["step_q0"], arrays["step_q1"]
-        duration, dwell = arrays["step_duration"], arrays["step_dwell"]
-        steps = [
-            Step(labels[k], q0[k], q1[k], float(duration[k]), bool(dwell[k]))
-            for k in range(len(labels))
-        ]
-        by_kind: dict[str, list[Primitive]] = {a: [] for a in ACTIONS}
-        for action, start, end, cell, first, count in meta["primitives"]:
-            by_kind[action].append(Primitive(action, start, end, cell, tuple(steps[first : first + count])))
-        locations = tuple(meta["locations"])
-        cells = locations[1:-1]
-        moves_by = {(p.start, p.cell): p for p in by_kind["move"]}
-        moves = tuple(tuple(moves_by[(loc, c)] for c in cells) for loc in locations)
-        return MotionModel(
-            cell=meta["cell"],
-            robot_urdf=meta["robot_urdf"],
-            tool_frame=meta["tool_frame"],
-            base_pose=tuple(meta["base_pose"]),
-            rows=meta["rows"],
-            cols=meta["cols"],
-            joint_names=tuple(meta["joint_names"]),
-            limits=RuckigLimits(arrays["velocity"], arrays["acceleration"], arrays["jerk"]),
-            position_limits=(arrays["lower"], arrays["upper"]),
-            period=meta["period"],
-            locations=locations,
-            location_xyz=arrays["location_xyz"],
-            location_q=arrays["location_q"],
-            moves=moves,
-            assembles=tuple(by_kind["assemble"]),
-            assemble_fails=tuple(by_kind["assemble_fail"]),
-            cleans=tuple(by_kind["clean"]),
-            key=meta["key"],
-        )
-    except CacheError:
-        raise
-    except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
-        raise CacheError(f"{path}: damaged cache entry ({exc})") from None

@@ -10,10 +10,12 @@ from __future__ import annotations
 
 import time
 from collections.abc import Sequence
+
 import numpy as np
 import pinocchio as pin
 
-from lvibra.cell.grid import PACK, Grid
+from lvibra.cell.grid import Grid
+from lvibra.cell.layout import PACK
 from lvibra.cell.spec import CellSpec
 from lvibra.collision.sweep import PathCheck, check_line
 from lvibra.collision.world import CollisionWorld, Contact
@@ -22,7 +24,7 @@ from lvibra.kinematics.ik import solve_ik
 from lvibra.kinematics.robot import Robot, tool_down_rotation
 from lvibra.motion.ruckig_adapter import RuckigLimits, plan_segment
 from lvibra.motion.stats import BuildStats
-from lvibra.motion.trajectory import Step
+from lvibra.motion.primitive import Step
 
 Z = np.array([0.0, 0.0, 1.0])
 
@@ -60,11 +62,11 @@ class MotionPlanner:
             return Step(label, q0, q1, 0.0)
         t0 = time.perf_counter()
         try:
-            duration = plan_segment(q0, q1, self.limits, self.period, what).duration
+            segment = plan_segment(q0, q1, self.limits, self.period, what)
         finally:
             self.stats.ruckig_s += time.perf_counter() - t0
             self.stats.ruckig_calls += 1
-        return Step(label, q0, q1, duration)
+        return Step(label, q0, q1, segment.duration, segment=segment)
 
     def dwell(self, label: str, q: np.ndarray, seconds: float) -> Step:
         """A hold at ``q`` for ``seconds`` rounded up to whole sampling periods [s]."""

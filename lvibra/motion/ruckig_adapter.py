@@ -48,9 +48,11 @@ class Segment:
         duration: float,
         line: tuple[np.ndarray, np.ndarray] | None = None,
         path_limits: RuckigLimits | None = None,
+        offset: float = 0.0,
     ) -> None:
         self._trajectory = trajectory
         self._line = line
+        self._offset = offset
         self.path_limits = path_limits
         """The limits of the path parameter s of a line segment (None for a joint one)."""
         self.duration = duration
@@ -61,27 +63,36 @@ class Segment:
         """(q0, d) of a line segment: the joint state is ``q0 + s d``; None for a joint one."""
         return self._line
 
+    def tail(self, t0: float) -> Segment:
+        """The rest of this segment from its time ``t0`` [s], as a segment of its own (time 0
+        of the tail is time ``t0`` of this one; nothing is planned again)."""
+        return Segment(self._trajectory, self.duration - t0, self._line, self.path_limits, self._offset + t0)
+
+    def _state(self, t: float) -> tuple[list[float], list[float], list[float]]:
+        return self._trajectory.at_time(min(max(self._offset + t, 0.0), self._trajectory.duration))
+
     def path_state(self, t: float) -> tuple[float, float, float]:
         """s, s' and s'' of a line segment at time ``t`` [s]."""
         if self._line is None:
             raise MotionError("path_state: this segment is not a straight joint line")
-        p, v, a = self._trajectory.at_time(min(max(t, 0.0), self._trajectory.duration))
+        p, v, a = self._state(t)
         return float(p[0]), float(v[0]), float(a[0])
 
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Position [rad], velocity [rad/s] and acceleration [rad/s^2] at time ``t`` [s]."""
-        p, v, a = self._trajectory.at_time(min(max(t, 0.0), self._trajectory.duration))
+        p, v, a = self._state(t)
         if self._line is None:
             return np.asarray(p), np.asarray(v), np.asarray(a)
         q0, d = self._line
         return q0 + p[0] * d, v[0] * d, a[0] * d
 
-    def sample(self, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """(K+1, n) samples at t = 0, period, ..., duration."""
-        steps = round(self.duration / period)
+    def sample(self, period: float, steps: int | None = None) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(K+1, n) samples at t = 0, period, ..., K period, where K is ``steps`` (default:
+        the whole duration)."""
+        count = round(self.duration / period) if steps is None else steps
         end = self._trajectory.duration
         states = np.array(
-            [np.concatenate(self._trajectory.at_time(min(k * period, end))) for k in range(steps + 1)]
+            [np.concatenate(self._trajectory.at_time(min(self._offset + k * period, end))) for k in range(count + 1)]
         )
         if self._line is None:
             n = self._trajectory.degrees_of_freedom

@@ -32,17 +32,15 @@ import numpy as np
 from lvibra.cell.grid import Grid
 from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import Content, TableState
-from lvibra.collision.ssm import (
-    protective_separation_distance,
-    surface_path_length,
-    surface_speed,
-)
+from lvibra.collision.ssm import protective_separation_distance
+from lvibra.collision.surface import surface_path_length, surface_speed
 from lvibra.collision.world import CollisionWorld
 from lvibra.errors import LvibraError, MotionError
 from lvibra.kinematics.robot import Robot
-from lvibra.learning.baselines import Controller
+from lvibra.cell.layout import Controller
 from lvibra.motion.ruckig_adapter import Segment, plan_path_brake, plan_segment
-from lvibra.motion.trajectory import SegmentSpan, Step, Trajectory
+from lvibra.motion.primitive import Step
+from lvibra.motion.trajectory import Trajectory, TrajectoryBuilder
 from lvibra.sim.human import (
     CAPSULES,
     Human,
@@ -96,7 +94,7 @@ class Piece:
     segment: Segment | None
     q: np.ndarray
     """The configuration held when ``segment`` is None [rad]."""
-    protective: dict[int, tuple[float, float, Segment | _Shifted | None]] = field(default_factory=dict, repr=False)
+    protective: dict[int, tuple[float, float, Segment | None]] = field(default_factory=dict, repr=False)
     """(S_p, fastest point speed, the stop from there) at local time steps where the collision
     agent needed them (no stop while the arm is at rest)."""
 
@@ -168,30 +166,14 @@ class SimResult:
     def trajectory(self) -> Trajectory:
         """The executed joint trajectory, sampled every motion period, with a span for every
         job stretch, brake and hold."""
-        qs: list[np.ndarray] = []
-        qds: list[np.ndarray] = []
-        qdds: list[np.ndarray] = []
-        spans: list[SegmentSpan] = []
+        builder = TrajectoryBuilder(self.joint_names, self.period, self.pieces[0].k0 if self.pieces else 0)
         for piece in self.pieces:
+            where = (piece.label, piece.action, piece.start, piece.end)
             if piece.segment is None:
-                q = np.repeat(piece.q[None, :], piece.n + 1, axis=0)
-                qd = qdd = np.zeros_like(q)
+                builder.hold(piece.q, piece.n, *where, merge=True)
             else:
-                q, qd, qdd = piece.segment.sample(self.period)
-                q, qd, qdd = q[: piece.n + 1], qd[: piece.n + 1], qdd[: piece.n + 1]
-            first = 1 if qs else 0
-            qs.append(q[first:])
-            qds.append(qd[first:])
-            qdds.append(qdd[first:])
-            t0, t1 = round(piece.k0 * self.period, 9), round((piece.k0 + piece.n) * self.period, 9)
-            key = (piece.label, piece.action, piece.start, piece.end)
-            if spans and (spans[-1].label, spans[-1].action, spans[-1].start, spans[-1].end) == key and spans[-1].t1 == t0:
-                spans[-1] = replace(spans[-1], t1=t1)
-            else:
-                spans.append(SegmentSpan(piece.label, piece.action, piece.start, piece.end, t0, t1))
-        q, qd, qdd = (np.concatenate(x) for x in (qs, qds, qdds))
-        t = np.round(np.arange(len(q)) * self.period + self.pieces[0].k0 * self.period, 9)
-        return Trajectory(self.joint_names, self.period, t, q, qd, qdd, tuple(spans))
+                builder.add(*piece.segment.sample(self.period, piece.n), *where, merge=True)
+        return builder.build()
 
 
 AUTHORITIES = ("fixed", "dynamic")
@@ -388,7 +370,10 @@ class _Episode:
                 # rest; a dwell starts over), then the remaining steps. A person never reaches
                 # into the cell the arm works at, so the job's own cell has not changed; what the
                 # gripper finds there is checked when it closes.
-                rest = [] if np.allclose(q_stop, step.q1, atol=1e-12) else [Step(step.label, q_stop, step.q1, 0.0, step.dwell)]
+                rest = []
+                if not np.allclose(q_stop, step.q1, atol=1e-12):
+                    segment = plan_segment(q_stop, step.q1, self.sim.model.limits, self.period, job.label)
+                    rest = [Step(step.label, q_stop, step.q1, segment.duration, segment=segment)]
                 if step.dwell:
                     rest = [step]
                 job.steps[i:] = rest + job.steps[i + 1:]
@@ -424,12 +409,8 @@ class _Episode:
     def _play(self, step: Step, job: Job) -> np.ndarray | None:
         """Execute one step from rest; None when it finished, else where the arm stopped."""
         model = self.sim.model
-        if step.dwell or np.array_equal(step.q0, step.q1):
-            segment = None
-            n = round(step.duration / self.period)
-        else:
-            segment = plan_segment(step.q0, step.q1, model.limits, self.period, job.label)
-            n = round(segment.duration / self.period)
+        segment = model.segment(step)
+        n = round((step.duration if segment is None else segment.duration) / self.period)
         k0 = self.k
         piece = Piece(k0, n, job.agent, job.action, job.label, job.start, job.end, segment, step.q0)
         # The tick at the start (the arm at rest) and every tick inside the step.
@@ -464,7 +445,7 @@ class _Episode:
         """FCL distance [m] between the robot's links at ``q`` and the person's capsules."""
         return self.sim.world.distance_to_group(q, body)
 
-    def _protective(self, piece: Piece, t: float) -> tuple[float, float, Segment | _Shifted | None]:
+    def _protective(self, piece: Piece, t: float) -> tuple[float, float, Segment | None]:
         """(S_p, fastest point speed, the stop) of the arm in ``piece`` at local time ``t``
         [s]; the look-ahead of one tick is the value of the next, and the stop is the brake the
         arm makes if stopped there, so each is computed once."""
@@ -473,7 +454,7 @@ class _Episode:
             piece.protective[k] = self._protective_at(piece, t)
         return piece.protective[k]
 
-    def _protective_at(self, piece: Piece, t: float) -> tuple[float, float, Segment | _Shifted | None]:
+    def _protective_at(self, piece: Piece, t: float) -> tuple[float, float, Segment | None]:
         q, qd, qdd = piece.state(t)
         safety = self.sim.spec.safety
         if piece.segment is None or not np.any(qd) and not np.any(qdd):
@@ -522,7 +503,7 @@ class _Episode:
         brake = self._protective(piece, t)[2]
         if brake is not None:
             rest = Piece(self.k, round(brake.duration / self.period), "collision", "brake", f"brake: {job.label}",
-                         job.start, job.end, brake, q)  # type: ignore[arg-type]
+                         job.start, job.end, brake, q)
             k_end = self.k + rest.n
             for kt in range(self._next_tick(self.k), k_end, self.tick_k):
                 self._set_time(kt)
@@ -549,7 +530,7 @@ class _Episode:
         self.society.deliver()
         return q
 
-    def _brake(self, piece: Piece, t: float) -> Segment | _Shifted:
+    def _brake(self, piece: Piece, t: float) -> Segment:
         """The stop of ``piece`` from local time ``t``: Ruckig's fastest stop on the path, or
         the rest of the planned segment where that one is the shorter stop (it ends at rest at
         the end of the line; near there Ruckig's stop would overshoot the line's end, or finds
@@ -558,9 +539,9 @@ class _Episode:
         try:
             brake = plan_path_brake(piece.segment, t, self.period)
         except MotionError:
-            return _Shifted(piece.segment, t)
+            return piece.segment.tail(t)
         if brake.path_state(brake.duration)[0] > 1.0:
-            return _Shifted(piece.segment, t)
+            return piece.segment.tail(t)
         return brake
 
     def _next_tick(self, k: int) -> int:
@@ -642,23 +623,3 @@ class _Episode:
             for k in range(k0, min(round(h.t1 / self.period), end) + 1, self.tick_k):
                 track.add(self._now(k), self._posture(h, k), self.sim.radii)
             self.timeline.humans.append(track)
-
-
-class _Shifted:
-    """The rest of a segment from local time ``t0``, as a segment of its own."""
-
-    def __init__(self, segment: Segment, t0: float) -> None:
-        self.segment, self.t0 = segment, t0
-        self.duration = segment.duration - t0
-        self.line = segment.line
-
-    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        return self.segment.at(self.t0 + t)
-
-    def path_state(self, t: float) -> tuple[float, float, float]:
-        return self.segment.path_state(self.t0 + t)
-
-    def sample(self, period: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        steps = round(self.duration / period)
-        states = [self.at(k * period) for k in range(steps + 1)]
-        return tuple(np.array([s[i] for s in states]) for i in range(3))  # type: ignore[return-value]

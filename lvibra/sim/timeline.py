@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 
 from lvibra.errors import LvibraError
-from lvibra.export import atomic_write_bytes, write_json
+from lvibra.io import atomic_write_bytes, write_json
 
 
 @dataclass(frozen=True)

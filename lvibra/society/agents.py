@@ -28,8 +28,8 @@ import numpy as np
 
 from lvibra.cell.table import Content, TableState
 from lvibra.errors import LvibraError
-from lvibra.learning.baselines import Controller
-from lvibra.motion.trajectory import Step
+from lvibra.cell.layout import Controller
+from lvibra.motion.primitive import Step
 from lvibra.society.agent import AutonomousAgent
 from lvibra.society.authority import CAMERA, MANIPULATOR
 from lvibra.society.messages import Kind, Message

@@ -11,7 +11,7 @@ from lvibra.cell.grid import Grid
 from lvibra.cell.spec import CellSpec, available_cells, load_cell, robots_dir
 from lvibra.errors import CellSpecError, UnreachablePoseError
 from lvibra.kinematics.robot import Robot
-from lvibra.motion.model import build_motion_model
+from lvibra.motion.build import build_motion_model
 
 
 def raw(cell: str = "panda") -> dict:

@@ -6,7 +6,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from lvibra.cell.table import Content, TableState, q_table_size
+from lvibra.cell.layout import Layout, paper_q_table_size
+from lvibra.cell.table import Content, TableState
 from lvibra.errors import CellSpecError
 
 
@@ -41,4 +42,5 @@ def test_bad_table_strings(text, message):
 
 def test_paper_q_table_size():
     # Paper section 6: N = 2 cells, C = 4, Na = 4 gives 128 entries.
-    assert q_table_size(n_cells=2, n_locations=2, n_actions=4) == 128
+    assert paper_q_table_size(2) == 128
+    assert Layout(1, 2, stations=False).q_table_size() == 2 * 4**2 * 4

@@ -6,7 +6,9 @@ import numpy as np
 import pytest
 
 from lvibra.cell.spec import load_cell
-from lvibra.collision.ssm import point_speeds, protective_separation_distance, robot_speed, stopping_distance
+from lvibra.collision.ssm import protective_separation_distance
+from lvibra.collision.surface import point_speeds, robot_speed
+from lvibra.motion.stopping import stopping_distance
 from lvibra.motion.ruckig_adapter import RuckigLimits
 from tests.conftest import robot_for
 
@@ -75,7 +77,7 @@ def _sample_surfaces(world, rng, per_shape=200):
 def test_surface_speed_bounds_every_point_of_the_shapes_and_is_close_to_the_fastest():
     """Central differences of 3200 points on the Panda's shapes: none moves faster than
     surface_speed, the fastest within 10 % of it (the bound adds |w| r at the segment end)."""
-    from lvibra.collision.ssm import surface_speed
+    from lvibra.collision.surface import surface_speed
     from lvibra.collision.world import CollisionWorld
 
     robot = robot_for("panda", 2, 2)
@@ -93,7 +95,7 @@ def test_surface_speed_bounds_every_point_of_the_shapes_and_is_close_to_the_fast
 
 
 def test_surface_path_length_bounds_the_path_of_every_point():
-    from lvibra.collision.ssm import surface_path_length
+    from lvibra.collision.surface import surface_path_length
     from lvibra.collision.world import CollisionWorld
 
     robot = robot_for("panda", 2, 2)

@@ -8,7 +8,8 @@ import pytest
 
 from lvibra.learning.exact import value_iteration
 from lvibra.learning.mdp import time_mdp
-from lvibra.learning.qlearning import QConfig, Stop, TrainState, greedy_policy, rollout, run_batched, run_reference, train
+from lvibra.errors import StopRequested
+from lvibra.learning.qlearning import QConfig, TrainState, greedy_policy, rollout, run_batched, run_reference, train
 from lvibra.learning.train import TIME_DEFAULTS
 
 
@@ -108,7 +109,7 @@ def test_resume_from_any_boundary_equals_an_uninterrupted_run(mdp, envs):
 
     state = TrainState.fresh(mdp, config)
     runner = run_reference if envs == 1 else run_batched
-    with pytest.raises(Stop):
+    with pytest.raises(StopRequested):
         runner(mdp, config, state, should_stop=stop_after_some)
     assert 0 < state.started < config.episodes
     # Through the checkpoint format, as a real interrupted run would.

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from lvibra.cell.spec import load_cell
-from lvibra.motion.model import build_motion_model, cache_key, cache_path
+from lvibra.motion.build import build_motion_model
+from lvibra.motion.cache import cache_key, cache_path
 from tests.conftest import robot_for
 from tests.limits import assert_within_limits
 

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from lvibra.errors import MotionError, TrajectoryFormatError
-from lvibra.export import read_trajectory, trajectory_csv, write_trajectory
+from lvibra.motion.trajectory import read_trajectory, trajectory_csv, write_trajectory
 from lvibra.motion.ruckig_adapter import RuckigLimits, plan_brake, plan_segment
 from lvibra.motion.trajectory import Trajectory
 from tests.conftest import model_for, robot_for
@@ -114,7 +114,19 @@ def test_trajectory_json_and_csv_round_trip(tmp_path, panda_model):
     assert all(a["t1"] == pytest.approx(b["t0"]) for a, b in zip(spans, spans[1:]))
     assert spans[-1]["t1"] == pytest.approx(data["t"][-1])
     back = read_trajectory(path)
-    assert np.array_equal(back.q, trajectory.q) and back.segments == trajectory.segments
+    # JSON floats are rounded to 1e-9 of their unit.
+    assert np.allclose(back.q, trajectory.q, rtol=0, atol=1e-9) and back.segments == trajectory.segments
+    assert np.allclose(back.qdd, trajectory.qdd, rtol=0, atol=1e-9) and back.dt == trajectory.dt
+    # The CSV reads back too: every sample exactly, the spans from the labels' runs (a CSV
+    # carries no action or locations, and a span without a sample of its own leaves no trace).
+    csv_path = tmp_path / "t.csv"
+    write_trajectory(csv_path, trajectory)
+    from_csv = read_trajectory(csv_path)
+    assert from_csv.joint_names == trajectory.joint_names and from_csv.dt == trajectory.dt
+    for name in ("t", "q", "qd", "qdd"):
+        assert np.array_equal(getattr(from_csv, name), getattr(trajectory, name)), name
+    kept = [(s.label, s.t0, s.t1) for s in trajectory.segments if s.t1 > s.t0]
+    assert [(s.label, s.t0, s.t1) for s in from_csv.segments] == kept
     rows = trajectory_csv(trajectory).splitlines()
     header = rows[0].split(",")
     assert header[:3] == ["t", "segment", "q_panda_joint1"] and header[-1] == "qdd_panda_joint7"

@@ -1,0 +1,130 @@
+"""Writing files: atomically, with the permissions the umask gives; rounded JSON; deterministic npz.
+
+Every file lvibra writes goes through :func:`atomic_write_bytes`: readers see the old file or
+the new one, never half of one, and a failure leaves the old file as it was.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import stat
+import tempfile
+import zipfile
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lvibra.errors import OutputError
+
+JSON_DIGITS = 9
+"""Decimal places JSON floats are rounded to: 1e-9 of their unit (s, m, rad) at most."""
+
+
+def _umask() -> int:
+    mask = os.umask(0)
+    os.umask(mask)
+    return mask
+
+
+def check_writable(path: Path | str) -> Path:
+    """``path`` as a Path, or OutputError when a file could not be written there: the folder
+    does not exist, or ``path`` is something other than a regular file (a folder, a device)."""
+    path = Path(path)
+    if not str(path) or path.name in ("", ".", ".."):
+        raise OutputError(f"cannot write {str(path)!r}: give a file name, not a folder")
+    directory = path.parent if str(path.parent) else Path(".")
+    if not directory.is_dir():
+        raise OutputError(f"cannot write {path}: folder {directory} does not exist")
+    if path.exists() and not path.is_file():
+        raise OutputError(f"cannot write {path}: it exists and is not a regular file")
+    return path
+
+
+def atomic_write_bytes(path: Path | str, data: bytes) -> None:
+    """Write ``data`` to ``path`` so that readers see the old file or the new one, never half.
+
+    The bytes go to a temporary file in the same folder, are flushed to disk, then renamed over
+    ``path``. A new file gets the permissions the umask gives (as ``open`` would); a file that
+    is replaced keeps its own.
+    """
+    path = check_writable(path)
+    directory = path.parent if str(path.parent) else Path(".")
+    mode = stat.S_IMODE(path.stat().st_mode) if path.exists() else 0o666 & ~_umask()
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    try:
+        with os.fdopen(fd, "wb") as handle:
+            handle.write(data)
+            handle.flush()
+            os.fsync(handle.fileno())
+        os.chmod(tmp, mode)
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def atomic_write_text(path: Path | str, text: str) -> None:
+    """:func:`atomic_write_bytes` for UTF-8 text."""
+    atomic_write_bytes(path, text.encode("utf-8"))
+
+
+def rounded(data: Any) -> Any:
+    """``data`` with every float (numpy arrays and scalars included) rounded to
+    :data:`JSON_DIGITS` places, so ``7.7509999999999994`` prints as ``7.751``; tuples and numpy
+    arrays become lists. Non-finite floats stay as they are."""
+    if isinstance(data, float | np.floating):
+        value = float(data)
+        return round(value, JSON_DIGITS) if math.isfinite(value) else value
+    if isinstance(data, np.ndarray):
+        if data.dtype.kind == "f":
+            return np.round(data, JSON_DIGITS).tolist()
+        return data.tolist()
+    if isinstance(data, dict):
+        return {k: rounded(v) for k, v in data.items()}
+    if isinstance(data, list | tuple):
+        return [rounded(v) for v in data]
+    if isinstance(data, np.integer):
+        return int(data)
+    if isinstance(data, np.bool_):
+        return bool(data)
+    return data
+
+
+def dumps_json(data: Any) -> str:
+    """Compact JSON of ``data`` with rounded floats (:func:`rounded`)."""
+    return json.dumps(rounded(data), separators=(",", ":"))
+
+
+def write_json(path: Path | str, data: Any) -> None:
+    """Write ``data`` as compact JSON with rounded floats, atomically."""
+    atomic_write_text(path, dumps_json(data) + "\n")
+
+
+def deterministic_npz(arrays: dict[str, np.ndarray]) -> bytes:
+    """An ``.npz`` (readable by ``numpy.load``) whose bytes depend on the arrays only: sorted
+    entries, a fixed date, no compression."""
+    out = io.BytesIO()
+    with zipfile.ZipFile(out, "w", compression=zipfile.ZIP_STORED) as archive:
+        for name in sorted(arrays):
+            buffer = io.BytesIO()
+            np.lib.format.write_array(buffer, np.asarray(arrays[name]), allow_pickle=False)
+            info = zipfile.ZipInfo(f"{name}.npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.external_attr = 0o644 << 16
+            archive.writestr(info, buffer.getvalue())
+    return out.getvalue()
+
+
+def read_npz(path: Path | str) -> dict[str, np.ndarray]:
+    """Every array of an npz file (no pickles). Raises FileNotFoundError when there is no file,
+    ValueError when it is damaged or not an npz; callers turn these into their own errors."""
+    try:
+        with np.load(path, allow_pickle=False) as data:
+            return {k: data[k] for k in data.files}
+    except FileNotFoundError:
+        raise
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as exc:
+        raise ValueError(str(exc) or type(exc).__name__) from None

@@ -1,0 +1,132 @@
+"""The package's shape, read from its source with ``ast``: layers, no import circles, sizes.
+
+Layers, bottom to top: errors / io / _version, cell, kinematics, collision, motion, learning,
+society, sim, envs, cli. A module imports only from its own package or a lower layer (imports
+inside functions and under ``TYPE_CHECKING`` count too); the society does not import learning;
+nothing imports the package root or a sub-package's ``__init__`` (they only re-export).
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent / "lvibra"
+LAYERS = ["", "cell", "kinematics", "collision", "motion", "learning", "society", "sim", "envs", "cli"]
+"""Layer of each top-level name under lvibra ("" for errors, io and _version)."""
+BASE = {"errors", "io", "_version"}
+MAX_FILE_LINES = 450
+MAX_FUNCTION_LINES = 100
+
+
+def _module(path: Path) -> str:
+    parts = list(path.relative_to(ROOT.parent).with_suffix("").parts)
+    if parts[-1] == "__init__":
+        parts = parts[:-1]
+    return ".".join(parts)
+
+
+SOURCES = {_module(p): p for p in sorted(ROOT.rglob("*.py"))}
+PACKAGES = {_module(p) for p in ROOT.rglob("__init__.py")}
+
+
+def _imports(path: Path) -> set[str]:
+    """Every lvibra module ``path`` imports, resolved to a module in SOURCES."""
+    tree = ast.parse(path.read_text())
+    found: set[str] = set()
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            # "from lvibra.cell import spec" names a module; "from lvibra.cell import Grid" does not.
+            names = [f"{node.module}.{a.name}" if f"{node.module}.{a.name}" in SOURCES else node.module
+                     for a in node.names]
+        else:
+            continue
+        found.update(n for n in names if n == "lvibra" or n.startswith("lvibra."))
+    return found
+
+
+GRAPH = {module: _imports(path) for module, path in SOURCES.items()}
+
+
+def _layer(module: str) -> int:
+    parts = module.split(".")
+    if len(parts) == 1:
+        return len(LAYERS)  # the package root: above everything
+    top = parts[1]
+    return 0 if top in BASE else LAYERS.index(top)
+
+
+def test_every_module_has_a_layer():
+    for module in SOURCES:
+        parts = module.split(".")
+        assert len(parts) == 1 or parts[1] in BASE or parts[1] in LAYERS, module
+
+
+def test_imports_go_down_the_layers_only():
+    upward = []
+    for module, targets in GRAPH.items():
+        if module == "lvibra":
+            continue
+        for target in targets:
+            if _layer(target) > _layer(module):
+                upward.append(f"{module} -> {target}")
+    assert not upward, "imports from a higher layer:\n" + "\n".join(sorted(upward))
+
+
+def test_the_society_does_not_import_learning_or_sim():
+    bad = [f"{m} -> {t}" for m, ts in GRAPH.items() if m.startswith("lvibra.society")
+           for t in ts if t.startswith(("lvibra.learning", "lvibra.sim"))]
+    assert not bad, bad
+
+
+def test_nothing_imports_a_package_init():
+    bad = [f"{m} -> {t}" for m, ts in GRAPH.items() for t in ts if t in PACKAGES and not (m == "lvibra")]
+    assert not bad, "import the module that defines a name, not a package:\n" + "\n".join(sorted(bad))
+
+
+def test_no_import_circle():
+    state: dict[str, int] = {}
+    path: list[str] = []
+
+    def visit(module: str) -> None:
+        state[module] = 1
+        path.append(module)
+        for target in sorted(GRAPH.get(module, ())):
+            if state.get(target) == 1:
+                cycle = path[path.index(target):] + [target]
+                pytest.fail("import circle: " + " -> ".join(cycle))
+            if target not in state:
+                visit(target)
+        path.pop()
+        state[module] = 2
+
+    for module in sorted(GRAPH):
+        if module not in state:
+            visit(module)
+
+
+def test_package_root_only_re_exports():
+    tree = ast.parse((ROOT / "__init__.py").read_text())
+    for node in tree.body:
+        ok = isinstance(node, ast.ImportFrom | ast.Import) or (
+            isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)
+        ) or (isinstance(node, ast.Assign) and [t.id for t in node.targets if isinstance(t, ast.Name)] == ["__all__"])
+        assert ok, f"lvibra/__init__.py line {node.lineno}: only imports, the docstring and __all__"
+
+
+@pytest.mark.parametrize("module", sorted(SOURCES))
+def test_sizes(module):
+    path = SOURCES[module]
+    lines = path.read_text().count("\n")
+    assert lines <= MAX_FILE_LINES, f"{path.relative_to(ROOT.parent)} has {lines} lines (at most {MAX_FILE_LINES})"
+    for node in ast.walk(ast.parse(path.read_text())):
+        if isinstance(node, ast.FunctionDef | ast.AsyncFunctionDef):
+            length = node.end_lineno - node.lineno + 1
+            assert length <= MAX_FUNCTION_LINES, (
+                f"{path.relative_to(ROOT.parent)}:{node.lineno} {node.name} has {length} lines "
+                f"(at most {MAX_FUNCTION_LINES})"
+            )
