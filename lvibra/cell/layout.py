@@ -22,7 +22,7 @@ from enum import StrEnum
 
 import numpy as np
 
-from lvibra.cell.table import N_CONTENTS, PACKED, Content, TableState, after_assemble, after_clean
+from lvibra.cell.table import N_CONTENTS, PACKED, TableState, after_assemble, after_clean
 from lvibra.errors import LvibraError
 
 HOME = "home"

@@ -9,7 +9,7 @@ import pytest
 
 from lvibra.cell.grid import Grid
 from lvibra.cell.spec import CellSpec, available_cells, load_cell, robots_dir
-from lvibra.errors import CellSpecError, UnreachablePoseError
+from lvibra.errors import CellSpecError, ParameterError, UnreachablePoseError
 from lvibra.kinematics.robot import Robot
 from lvibra.motion.build import build_motion_model
 
@@ -91,8 +91,10 @@ def test_error_names_the_file(tmp_path):
 
 
 def test_grid_override_is_validated():
-    with pytest.raises(CellSpecError, match=r"--rows = 0 is invalid: expected an integer in \[1, 8\]"):
+    # The library names its own parameter; the CLI maps it to --rows.
+    with pytest.raises(ParameterError, match=r"^rows = 0 is invalid: expected an integer in \[1, 8\]") as caught:
         load_cell("panda", rows=0)
+    assert caught.value.parameter == "rows"
     with pytest.raises(CellSpecError, match=r"the grid does not fit the table: grid\.cols = 8"):
         load_cell("panda", cols=8)
 

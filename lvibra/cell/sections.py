@@ -1,0 +1,156 @@
+"""The sections of a cell file, one frozen dataclass each, with their units and defaults."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+Vec = tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class RobotSpec:
+    """Which robot and how it is mounted."""
+
+    urdf: str
+    """URDF path inside example-robot-data's ``robots/`` folder."""
+    tool_frame: str
+    """Frame whose pose the actions place (the tool centre point)."""
+    base_pose: Vec
+    """Robot base in the world: x, y, z [m], roll, pitch, yaw [rad]."""
+    home: Vec
+    """Home joint configuration [rad]; every task starts here."""
+    srdf: str = ""
+    """SRDF path inside ``robots/`` whose disabled collision pairs are honoured ("" for none)."""
+    locked_joints: tuple[tuple[str, float], ...] = ()
+    """Joints held fixed (e.g. the gripper fingers) and their positions [rad or m]."""
+
+
+@dataclass(frozen=True)
+class LimitsSpec:
+    """Joint limits beyond the URDF's positions."""
+
+    acceleration: Vec
+    """Maximum joint acceleration per joint [rad/s^2]."""
+    jerk: Vec
+    """Maximum joint jerk per joint [rad/s^3]."""
+    velocity: Vec = ()
+    """Maximum joint velocity per joint [rad/s]; empty means the URDF's velocity limits."""
+
+
+@dataclass(frozen=True)
+class TableSpec:
+    """The work table: a box whose top face is the plane the grid lies on."""
+
+    center: Vec
+    """Centre of the top face, x, y [m] in the world."""
+    size: Vec
+    """Extent along x and y [m]."""
+    height: float
+    """z of the top face [m]."""
+    thickness: float = 0.04
+    """Thickness of the table board [m]."""
+
+
+@dataclass(frozen=True)
+class GridSpec:
+    """The grid of cells on the table. Rows run along world x, columns along world y."""
+
+    rows: int
+    """Number of rows (along +x)."""
+    cols: int
+    """Number of columns (along +y)."""
+    pitch: float
+    """Distance between neighbouring cell centres [m]."""
+    center: Vec
+    """Centre of the grid, x, y [m] in the world."""
+    part_size: Vec = (0.05, 0.05, 0.03)
+    """Size of the part (or trash) on a cell, x, y, z [m], used for collision checks."""
+
+
+@dataclass(frozen=True)
+class MotionSpec:
+    """Heights, dwells and sampling of the motion primitives."""
+
+    approach_height: float
+    """Tool height above the table top at a cell's approach pose [m]."""
+    grasp_height: float
+    """Tool height above the table top when grasping [m]."""
+    grasp_dwell: float
+    """Time the gripper needs to close on a part [s]."""
+    tool_yaw: float = 0.0
+    """Rotation of the tool about the world z axis at every pose [rad]; the tool points down."""
+    via_heights: Vec = (0.10, 0.20, 0.30)
+    """Lift heights tried, in order, when a straight joint move collides [m]."""
+    period: float = 0.001
+    """Sampling period of trajectories [s]; Ruckig rounds durations up to a multiple of it."""
+
+
+@dataclass(frozen=True)
+class PackSpec:
+    """The pack station: where assembled parts are placed."""
+
+    position: Vec
+    """Tool position at the pack pose, x, y, z [m] in the world."""
+    place_depth: float
+    """How far the tool descends from the pack pose to place the part [m]."""
+    release_dwell: float
+    """Time the gripper needs to open [s]."""
+    bin_size: Vec = (0.20, 0.20, 0.10)
+    """Size of the pack bin, x, y, z [m]; it stands on the floor plane z = table height."""
+
+
+@dataclass(frozen=True)
+class CleanSpec:
+    """The wipe that cleans a cell."""
+
+    wipe_height: float
+    """Tool height above the table top while wiping [m]."""
+    amplitude: float
+    """Half-length of one wipe stroke along world y [m]."""
+    strokes: int
+    """Number of back-and-forth strokes."""
+
+
+@dataclass(frozen=True)
+class SafetySpec:
+    """Speed-and-separation monitoring parameters (ISO/TS 15066, clause 5.5.4)."""
+
+    human_speed: float
+    """v_h, speed of the human towards the robot [m/s] (ISO 13855: 1.6 m/s)."""
+    reaction_time: float
+    """T_r, time for the robot system to react to the human [s]."""
+    stopping_time: float
+    """T_s, time for the robot to stop [s]."""
+    intrusion_distance: float
+    """C, distance a body part can intrude before it is detected [m]."""
+    human_position_uncertainty: float
+    """Z_d, position uncertainty of the human sensing [m]."""
+    robot_position_uncertainty: float
+    """Z_r, position uncertainty of the robot [m]."""
+    control_tick: float = 0.01
+    """Period at which the collision-avoidance agent checks the separation [s]."""
+
+
+@dataclass(frozen=True)
+class HumansSpec:
+    """People who step up to the table, reach into a cell, change what lies there and leave."""
+
+    rate_per_min: float = 0.0
+    """Mean arrivals per minute (a Poisson process; one person at a time)."""
+    approach_distance: float = 2.0
+    """How far beyond the table edge a person starts and ends their walk [m]."""
+    dwell: float = 1.0
+    """Time the hand stays at the cell [s]."""
+    place_P: float = 0.4
+    """Probability that the person puts down a piece."""
+    place_T: float = 0.3
+    """... trash."""
+    place_PT: float = 0.1
+    """... a piece with trash on it."""
+    remove: float = 0.2
+    """... takes away whatever lies on the cell."""
+
+    @property
+    def deeds(self) -> dict[str, float]:
+        """What a person may do at a cell -> its probability."""
+        return {"P": self.place_P, "T": self.place_T, "PT": self.place_PT, "remove": self.remove}
