@@ -1,7 +1,9 @@
 """The ``lvibra`` command line: parses, calls the library, prints.
 
-Errors in what the user gave (a cell file, an argument, a file) print one line on stderr and
-exit with status 2; files are written atomically, so a failure never leaves half a file.
+Results go to stdout, progress and status ("wrote ...") to stderr. Errors in what the user
+gave (a cell file, an argument, a file) print one line on stderr and exit with status 2; files
+are written atomically, so a failure never leaves half a file. Defaults and validation come
+from the library; the CLI only maps the library's parameter names to its flags.
 """
 
 from __future__ import annotations
@@ -10,19 +12,45 @@ import sys
 from pathlib import Path
 from typing import Annotated, Optional
 
-import numpy as np
 import typer
 
-from lvibra.errors import LvibraError, TrainingInterrupted
+from lvibra._version import __version__
+from lvibra.errors import LvibraError, ParameterError, TrainingInterrupted
+from lvibra.io import check_writable, dumps_json
 
+HELP = {"help_option_names": ["-h", "--help"]}
 app = typer.Typer(
     help="L-VIBRA: plan, learn and simulate a robot assembly cell with real kinematics.",
     no_args_is_help=True,
     pretty_exceptions_enable=False,
     add_completion=False,
+    context_settings=HELP,
 )
-cell_app = typer.Typer(help="Inspect a cell and export its motion model.", no_args_is_help=True)
+cell_app = typer.Typer(help="Inspect a cell and export its motion model.", no_args_is_help=True, context_settings=HELP)
 app.add_typer(cell_app, name="cell")
+
+FLAGS = {
+    "rows": "--rows", "cols": "--cols", "solver": "--solver", "policy": "--policy", "reward": "--reward",
+    "authority": "--authority", "episodes": "--episodes", "envs": "--envs", "alpha": "--alpha",
+    "gamma": "--gamma", "shaping": "--shaping", "humans_per_min": "--humans", "time_limit_s": "--time-limit",
+    "resume": "--resume", "seed": "--seed",
+}
+"""The library's parameter names as the CLI spells them (for ParameterError messages)."""
+
+
+def _show_version(value: bool) -> None:
+    if value:
+        typer.echo(f"lvibra {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", "-V", callback=_show_version, is_eager=True, help="Print the version and exit.")
+    ] = False,
+) -> None:
+    """L-VIBRA: plan, learn and simulate a robot assembly cell with real kinematics."""
 
 CellOption = Annotated[
     str, typer.Option("--cell", help="Shipped cell name (panda, ur5) or path to a cell .toml.")
@@ -35,7 +63,13 @@ CacheOption = Annotated[
 
 
 def _echo(text: str = "") -> None:
+    """A result line (stdout)."""
     typer.echo(text)
+
+
+def _status(text: str) -> None:
+    """A status line (stderr), so piped results stay clean."""
+    typer.echo(text, err=True)
 
 
 def _check_output(path: Path | None, option: str, suffixes: tuple[str, ...] = ()) -> None:
@@ -44,9 +78,7 @@ def _check_output(path: Path | None, option: str, suffixes: tuple[str, ...] = ()
         return
     if suffixes and path.suffix.lower() not in suffixes:
         raise LvibraError(f"{option} {path}: use a {' or '.join(suffixes)} name")
-    folder = path.parent if str(path.parent) else Path(".")
-    if not folder.is_dir():
-        raise LvibraError(f"cannot write {path}: folder {folder} does not exist")
+    check_writable(path)
 
 
 def _count(n: int, one: str, many: str = "") -> str:
@@ -72,13 +104,12 @@ def cell_show(
     cache: CacheOption = True,
 ) -> None:
     """Show the grid, every location's pose and IK status, action durations and Q-table size."""
-    import pinocchio as pin
-
-    from lvibra.cell.spec import load_cell
     from lvibra.cell.layout import paper_q_table_size
+    from lvibra.cell.spec import load_cell
     from lvibra.cell.table import N_CONTENTS
-    from lvibra.kinematics.robot import Robot, tool_down_rotation
+    from lvibra.kinematics.robot import Robot
     from lvibra.motion.build import build_motion_model
+    from lvibra.motion.report import location_status
 
     spec = load_cell(cell, rows, cols)
     model = build_motion_model(spec, cache=cache)
@@ -90,17 +121,12 @@ def cell_show(
         _echo("  " + "  ".join(f"c{r * model.cols + c:<3}" for c in range(model.cols)))
     _echo("")
     _echo(f"{'location':<9} {'x [m]':>7} {'y [m]':>7} {'z [m]':>7}   IK status")
-    target_rotation = tool_down_rotation(spec.motion.tool_yaw)
-    for i, name in enumerate(model.locations):
-        xyz = model.location_xyz[i]
-        pose = robot.tool_pose(model.location_q[i])
-        if i == 0:
+    for loc in location_status(spec, model, robot):
+        if loc.given:
             status = "given (home configuration)"
         else:
-            e_p = np.linalg.norm(pose.translation - xyz) * 1000
-            e_r = np.linalg.norm(pin.log3(target_rotation @ pose.rotation.T))
-            status = f"solved: {e_p:.3f} mm, {e_r:.4f} rad"
-        _echo(f"{name:<9} {xyz[0]:7.3f} {xyz[1]:7.3f} {xyz[2]:7.3f}   {status}")
+            status = f"solved: {loc.position_error_m * 1000:.3f} mm, {loc.rotation_error_rad:.4f} rad"
+        _echo(f"{loc.name:<9} {loc.xyz[0]:7.3f} {loc.xyz[1]:7.3f} {loc.xyz[2]:7.3f}   {status}")
     _echo("")
     moves = model.move_s[model.move_s > 0]
     _echo("durations [s]        min     mean      max")
@@ -151,11 +177,11 @@ def cell_export_model(
     _check_output(trajectories, "--trajectories", (".json", ".csv"))
     model = build_motion_model(load_cell(cell, rows, cols), cache=cache)
     write_json(output, model.to_export_dict())
-    _echo(f"wrote {output}")
+    _status(f"wrote {output}")
     if trajectories is not None:
         trajectory = model.trajectory(model.tour())
         write_trajectory(trajectories, trajectory)
-        _echo(
+        _status(
             f"wrote {trajectories}: {len(trajectory.t)} samples, {trajectory.duration:.3f} s, "
             f"{len(trajectory.segments)} segments"
         )
@@ -175,7 +201,6 @@ def paper_table1(
     ] = "table1",
 ) -> None:
     """Train per section 6 and print Table 1: learned, exact and the paper's Q-values."""
-    import json
 
     from lvibra.learning.mdp import SHAPINGS
     from lvibra.learning.paper import PAPER_BEST, reproduce_table1
@@ -186,7 +211,7 @@ def paper_table1(
         raise LvibraError(f"--episodes {episodes} must be >= 1")
     result = reproduce_table1(episodes=episodes, seed=seed, shaping=shaping)
     if json_output:
-        _echo(json.dumps(result.to_dict()))
+        _echo(dumps_json(result.to_dict()))
         return
     _echo(f"Table 1, two-cell grid, {shaping} shaping, gamma = {result.gamma:g} (inferred from the table)")
     if result.greedy_optimal:
@@ -276,7 +301,7 @@ def train_command(
 
             optimal_v = value_iteration(target.mdp).v
         plot_curve(curve, state, config, reward, optimal_v)
-        _echo(f"wrote {curve}")
+        _status(f"wrote {curve}")
 
 
 @app.command("plan")
@@ -292,7 +317,6 @@ def plan_command(
     cache: CacheOption = True,
 ) -> None:
     """Plan the task for a start table and print the actions with their real durations."""
-    import json
 
     from lvibra.cell.spec import load_cell
     from lvibra.cell.table import TableState
@@ -308,7 +332,7 @@ def plan_command(
     if export is not None:
         write_trajectory(export, plan.trajectory(model))
     if json_output:
-        _echo(json.dumps(plan.to_dict()))
+        _echo(dumps_json(plan.to_dict()))
         return
     _echo(f"plan for [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, solver {solver}, arm starting at home")
     t = 0.0
@@ -317,7 +341,7 @@ def plan_command(
         _echo(f"{k:3d}. {step.action:<8} {step.cell:<4} {step.duration_s:7.3f} s   (t = {t:7.3f} s)   table after: {step.table_after}")
     _echo(f"{'done' if plan.done else 'NOT done'}: total {plan.total_s:.3f} s" + (f"; {plan.reason}" if plan.reason else ""))
     if export is not None:
-        _echo(f"wrote {export}")
+        _status(f"wrote {export}")
 
 
 @app.command("simulate")
@@ -338,7 +362,6 @@ def simulate_command(
     cache: CacheOption = True,
 ) -> None:
     """Run the agent society on a start table in the simulated cell, people coming in."""
-    import json
 
     from lvibra.cell.spec import load_cell
     from lvibra.cell.table import TableState
@@ -376,7 +399,7 @@ def simulate_command(
         write_trajectory(export, result.trajectory())
         written.append(export)
     if json_output:
-        _echo(json.dumps(result.to_json()))
+        _echo(dumps_json(result.to_json()))
         return
     rate = spec.humans.rate_per_min if humans is None else humans
     _echo(f"simulated [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, {authority} authority, "
@@ -390,7 +413,7 @@ def simulate_command(
     if s.distance is not None:
         _echo(f"closest a person came to the arm in motion: {s.distance:.3f} m (S_p there {s.protective:.3f} m)")
     for path in written:
-        _echo(f"wrote {path}")
+        _status(f"wrote {path}")
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -404,6 +427,10 @@ def main(argv: list[str] | None = None) -> None:
             err=True,
         )
         sys.exit(130)
+    except ParameterError as exc:
+        flag = FLAGS.get(exc.parameter, exc.parameter)
+        typer.echo(f"lvibra: error: {flag} {exc.detail.removeprefix('= ')}", err=True)
+        sys.exit(2)
     except LvibraError as exc:
         typer.echo(f"lvibra: error: {exc}", err=True)
         sys.exit(2)

@@ -79,7 +79,7 @@ def test_export_trajectories_as_csv(tmp_path):
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (("cell", "show", "--rows", "0"), r"--rows = 0 is invalid: expected an integer in \[1, 8\]"),
+        (("cell", "show", "--rows", "0"), r"--rows 0 is invalid: expected an integer in \[1, 8\]"),
         (("cell", "show", "--cols", "8"), r"the grid does not fit the table: grid\.cols = 8"),
         (("cell", "show", "--cell", "kuka"), r"unknown cell 'kuka'; shipped cells: panda, ur5"),
         (("cell", "export-model", "-o", "/nonexistent/dir/m.json"), r"cannot write /nonexistent/dir/m\.json: folder /nonexistent/dir does not exist"),
@@ -120,3 +120,21 @@ def test_existing_output_survives_a_failed_run(tmp_path):
     result = run("cell", "export-model", "--rows", "0", "-o", str(out))
     assert result.returncode == 2
     assert out.read_text() == "precious"
+
+
+def test_version_and_short_help_on_every_command():
+    from lvibra._version import __version__
+
+    for flag in ("--version", "-V"):
+        result = run(flag)
+        assert result.returncode == 0 and result.stdout.strip() == f"lvibra {__version__}"
+    for command in (("robots",), ("cell", "show"), ("cell", "export-model"), ("train",), ("plan",), ("simulate",),
+                    ("paper", "table1")):
+        result = run(*command, "-h")
+        assert result.returncode == 0 and "Usage: lvibra " + " ".join(command) in " ".join(result.stdout.split()), command
+
+
+def test_status_goes_to_stderr_results_to_stdout(tmp_path):
+    out = tmp_path / "m.json"
+    result = run("cell", "export-model", "-o", str(out))
+    assert result.returncode == 0 and result.stdout == "" and f"wrote {out}" in result.stderr

@@ -1,0 +1,91 @@
+"""The restructured package behaves as v0.1.0 did: same actions, same durations (to 1e-6 s).
+
+``tests/data/behaviour_v0_1_0.json`` holds what the v0.1.0 CLI printed (``plan --json`` with
+every solver, ``simulate --json`` without people and with people, ``paper table1 --json`` and
+``cell export-model``) for panda 2x2 and 3x3 and ur5 2x2 tables; each test recomputes a part
+through the library and compares.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from lvibra.cell.spec import load_cell
+from lvibra.cell.table import TableState
+from lvibra.learning.baselines import greedy_controller
+from lvibra.learning.paper import reproduce_table1
+from lvibra.learning.solve import plan_table
+from lvibra.sim.cell import CellSimulator
+from tests.conftest import model_for
+
+GOLDEN = json.loads((Path(__file__).parent / "data" / "behaviour_v0_1_0.json").read_text())
+TOLERANCE_S = 1e-6
+
+
+def _close(a, b, path=""):
+    """Recursive comparison: floats to 1e-6, everything else exactly."""
+    if isinstance(b, dict):
+        assert isinstance(a, dict) and set(a) == set(b), f"{path}: keys {sorted(a)} != {sorted(b)}"
+        for k in b:
+            _close(a[k], b[k], f"{path}.{k}")
+    elif isinstance(b, list):
+        assert isinstance(a, list) and len(a) == len(b), f"{path}: length {len(a)} != {len(b)}"
+        for i, (x, y) in enumerate(zip(a, b, strict=True)):
+            _close(x, y, f"{path}[{i}]")
+    elif isinstance(b, float) and not isinstance(b, bool):
+        assert a == pytest.approx(b, abs=TOLERANCE_S, rel=0), f"{path}: {a} != {b}"
+    else:
+        assert a == b, f"{path}: {a!r} != {b!r}"
+
+
+def _setup(case):
+    spec = load_cell(case["cell"], case["rows"], case["cols"])
+    return spec, model_for(case["cell"], case["rows"], case["cols"]), TableState.parse(case["table"])
+
+
+def _json(data):
+    return json.loads(json.dumps(data))
+
+
+@pytest.mark.parametrize("case", GOLDEN["plan"], ids=lambda c: f"{c['cell']}{c['rows']}x{c['cols']}-{c['table']}-{c['solver']}")
+def test_plans_are_unchanged(case):
+    spec, model, table = _setup(case)
+    _close(_json(plan_table(spec, model, table, case["solver"]).to_dict()), case["out"])
+
+
+@pytest.mark.parametrize("case", GOLDEN["simulate"], ids=lambda c: f"{c['cell']}{c['rows']}x{c['cols']}-{c['table']}-{c['authority']}")
+def test_simulations_without_people_are_unchanged(case):
+    spec, model, table = _setup(case)
+    policy = greedy_controller(model) if case["authority"] == "dynamic" else None
+    result = CellSimulator(spec, model).run(table, case["authority"], policy, 0.0, 0, 600.0)
+    _close(_json(result.to_json()), case["out"])
+
+
+@pytest.mark.parametrize("case", GOLDEN["simulate_people"][::3], ids=lambda c: f"{c['table']}-seed{c['seed']}-{c['authority']}")
+def test_simulations_with_people_are_unchanged(case):
+    case = dict(case, cell="panda", rows=2, cols=2)
+    spec, model, table = _setup(case)
+    policy = greedy_controller(model) if case["authority"] == "dynamic" else None
+    result = CellSimulator(spec, model).run(table, case["authority"], policy, 12.0, case["seed"], 600.0)
+    _close(_json(result.to_json()), case["out"])
+
+
+@pytest.mark.parametrize("key", sorted(GOLDEN["export_model"]))
+def test_exported_motion_models_are_unchanged(key):
+    cell, rows, cols = {"panda2": ("panda", 2, 2), "panda3": ("panda", 3, 3), "ur52": ("ur5", 2, 2)}[key]
+    _close(_json(model_for(cell, rows, cols).to_export_dict()), GOLDEN["export_model"][key])
+
+
+def test_table1_is_unchanged():
+    result = reproduce_table1(episodes=GOLDEN["table1"]["episodes"])
+    _close(_json(result.to_dict()), GOLDEN["table1"])
+
+
+def test_golden_file_covers_every_solver_and_authority():
+    assert {c["solver"] for c in GOLDEN["plan"]} == {"exact", "greedy", "fixed"}
+    assert {c["authority"] for c in GOLDEN["simulate"]} == {"fixed", "dynamic"}
+    assert all(np.isfinite(c["out"]["total_s"]) for c in GOLDEN["plan"])
