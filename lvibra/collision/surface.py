@@ -6,9 +6,12 @@ can touch); the joint-frame functions look at the joint origins and the tool onl
 
 from __future__ import annotations
 
+from collections.abc import Iterable
+
 import numpy as np
 import pinocchio as pin
 
+from lvibra.collision.world import CollisionWorld
 from lvibra.kinematics.robot import Robot
 
 
@@ -27,19 +30,19 @@ def point_speeds(robot: Robot, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
     return np.array(speeds)
 
 
-def _joint_frames(world, joints: list[int]) -> tuple[np.ndarray, np.ndarray]:
+def _joint_frames(world: CollisionWorld, joints: list[int]) -> tuple[np.ndarray, np.ndarray]:
     """Rotations (J, 3, 3) and origins (J, 3) of ``joints`` after forward kinematics."""
     data = world.robot.data
     return np.array([data.oMi[j].rotation for j in joints]), np.array([data.oMi[j].translation for j in joints])
 
 
-def _ends(world, rotations: np.ndarray, origins: np.ndarray) -> np.ndarray:
+def _ends(world: CollisionWorld, rotations: np.ndarray, origins: np.ndarray) -> np.ndarray:
     """(M, 2, 3) world positions of the ends of every moving shape's segment."""
     row = world.moving_rows
     return np.matmul(world.moving_axes, rotations[row].transpose(0, 2, 1)) + origins[row][:, None, :]
 
 
-def surface_speed(world, q: np.ndarray, qd: np.ndarray) -> float:
+def surface_speed(world: CollisionWorld, q: np.ndarray, qd: np.ndarray) -> float:
     """v_r: the fastest point of the robot's moving collision shapes [m/s]. Every shape lies
     inside a sphere swept along a segment on its link; a point p of that link moves at
     v_j + w_j x (p - o_j) (the twist of its joint j through the Jacobian), whose norm is
@@ -56,7 +59,7 @@ def surface_speed(world, q: np.ndarray, qd: np.ndarray) -> float:
     return float(np.max(speeds + np.linalg.norm(w, axis=1) * world.moving_radii))
 
 
-def surface_path_length(world, configurations) -> float:
+def surface_path_length(world: CollisionWorld, configurations: Iterable[np.ndarray]) -> float:
     """The longest polyline path [m] of any point of the robot's moving collision shapes
     through ``configurations``: between two of them a point moves at most as far as the
     farther end of its shape's segment plus the rotation angle times the radius."""
@@ -82,7 +85,7 @@ def robot_speed(robot: Robot, q: np.ndarray, qd: np.ndarray) -> float:
     return float(np.max(point_speeds(robot, q, qd)))
 
 
-def path_length(robot: Robot, configurations) -> float:
+def path_length(robot: Robot, configurations: Iterable[np.ndarray]) -> float:
     """The longest polyline path [m] of a joint frame or the tool through ``configurations``."""
     model, data = robot.model, robot.data
     points = []
