@@ -10,18 +10,8 @@ import math
 from collections.abc import Callable, Mapping
 from typing import Any
 
-from lvibra.cell.sections import (
-    RobotSpec,
-    LimitsSpec,
-    TableSpec,
-    GridSpec,
-    MotionSpec,
-    PackSpec,
-    CleanSpec,
-    SafetySpec,
-    HumansSpec,
-    Vec,
-)
+import lvibra.cell.sections as sections
+from lvibra.cell.sections import Vec
 from lvibra.errors import CellSpecError
 
 GRID_SIZE = (1, 8)
@@ -111,7 +101,7 @@ def _joint_map(name: str, value: Any) -> tuple[tuple[str, float], ...]:
 # Each section: field -> (checker, required). The order is the order errors are found in.
 SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]] = {
     "robot": (
-        RobotSpec,
+        sections.RobotSpec,
         {
             "urdf": (_string, True),
             "srdf": (_optional_string, False),
@@ -122,7 +112,7 @@ SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]
         },
     ),
     "limits": (
-        LimitsSpec,
+        sections.LimitsSpec,
         {
             "velocity": (_vector(None, _positive("rad/s"), "numbers > 0 [rad/s]"), False),
             "acceleration": (_vector(None, _positive("rad/s^2"), "numbers > 0 [rad/s^2]"), True),
@@ -130,7 +120,7 @@ SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]
         },
     ),
     "table": (
-        TableSpec,
+        sections.TableSpec,
         {
             "center": (_vector(2, _any_number, "numbers [m]"), True),
             "size": (_vector(2, _positive("m"), "numbers > 0 [m]"), True),
@@ -139,7 +129,7 @@ SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]
         },
     ),
     "grid": (
-        GridSpec,
+        sections.GridSpec,
         {
             "rows": (count(*GRID_SIZE), True),
             "cols": (count(*GRID_SIZE), True),
@@ -149,7 +139,7 @@ SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]
         },
     ),
     "motion": (
-        MotionSpec,
+        sections.MotionSpec,
         {
             "approach_height": (_positive("m"), True),
             "grasp_height": (_nonnegative("m"), True),
@@ -160,7 +150,7 @@ SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]
         },
     ),
     "pack": (
-        PackSpec,
+        sections.PackSpec,
         {
             "position": (_vector(3, _any_number, "numbers [m]"), True),
             "place_depth": (_nonnegative("m"), True),
@@ -169,7 +159,7 @@ SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]
         },
     ),
     "clean": (
-        CleanSpec,
+        sections.CleanSpec,
         {
             "wipe_height": (_nonnegative("m"), True),
             "amplitude": (_positive("m"), True),
@@ -177,7 +167,7 @@ SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]
         },
     ),
     "safety": (
-        SafetySpec,
+        sections.SafetySpec,
         {
             "human_speed": (_positive("m/s"), True),
             "reaction_time": (_nonnegative("s"), True),
@@ -189,7 +179,7 @@ SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]
         },
     ),
     "humans": (
-        HumansSpec,
+        sections.HumansSpec,
         {
             "rate_per_min": (_nonnegative("1/min"), False),
             "approach_distance": (_positive("m"), False),
