@@ -22,12 +22,13 @@ import numpy as np
 
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import TableState
+from lvibra.collision.world import CollisionWorld
 from lvibra.motion import ruckig_adapter
 from lvibra.motion.build import build_motion_model
-from lvibra.sim import cell as sim_cell
-from lvibra.sim.cell import CellSimulator
+from lvibra.sim import arm, monitor
 from lvibra.sim.human import Human
-from lvibra.society import agents, society
+from lvibra.sim.simulator import CellSimulator
+from lvibra.society import camera, control, society, workers
 
 AIM = 100.0
 
@@ -68,23 +69,23 @@ def instrument(totals: dict[str, float]) -> list[tuple[object, str, object]]:
     """Wrap the library calls of each category; returns what to restore."""
     depth = [0]
     targets = [
-        ("FCL", sim_cell._Episode, "_distance"),
+        ("FCL", CollisionWorld, "distance_to_group"),
         ("FCL", Human, "collision_objects"),
-        ("Ruckig", sim_cell, "plan_segment"),
-        ("Ruckig", sim_cell, "plan_path_brake"),
+        ("Ruckig", arm, "plan_segment"),
+        ("Ruckig", arm, "plan_path_brake"),
         ("Ruckig", ruckig_adapter.Segment, "at"),
         ("Ruckig", ruckig_adapter.Segment, "path_state"),
         ("Ruckig", ruckig_adapter.Segment, "sample"),
-        ("Pinocchio", sim_cell, "surface_speed"),
-        ("Pinocchio", sim_cell, "surface_path_length"),
+        ("Pinocchio", monitor, "surface_speed"),
+        ("Pinocchio", monitor, "surface_path_length"),
+        # The collision agent's watch and hold are not timed here: they wrap its sensing, which
+        # the FCL, Ruckig and Pinocchio rows count.
         ("society", society.Society, "deliver"),
-        ("society", agents.WorkerAgent, "plan_jobs"),
-        ("society", agents.WorkerAgent, "want_arm"),
-        ("society", agents.WorkerAgent, "report"),
-        ("society", agents.ControlAgent, "decide"),
-        ("society", agents.CameraAgent, "look"),
-        ("society", agents.CollisionAgent, "stop"),
-        ("society", agents.CollisionAgent, "clear"),
+        ("society", workers.WorkerAgent, "decide"),
+        ("society", workers.WorkerAgent, "want_arm"),
+        ("society", workers.WorkerAgent, "report"),
+        ("society", control.ControlAgent, "decide"),
+        ("society", camera.CameraAgent, "look"),
     ]
     saved = []
     for category, owner, name in targets:

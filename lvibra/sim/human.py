@@ -17,7 +17,8 @@ import fcl
 import numpy as np
 
 from lvibra.cell.spec import CellSpec
-from lvibra.errors import LvibraError
+from lvibra.cell.table import Deed
+from lvibra.errors import LvibraError, ParameterError
 
 UPPER_ARM = 0.30
 """Shoulder to elbow [m] (adult anthropometry, about the 50th percentile)."""
@@ -63,8 +64,8 @@ class Intrusion:
     """Walking distance [m]."""
     cell: int = 0
     """The cell reached into."""
-    deed: str = "P"
-    """What the person does there: put down ``"P"``, ``"T"`` or ``"PT"``, or ``"remove"``."""
+    deed: Deed = Deed.PIECE
+    """What the person does there: put down a piece, trash or both, or remove what is there."""
     reaches: bool = True
     """False when the person saw the robot at the cell and kept the hand back."""
 
@@ -202,13 +203,16 @@ def _rotation_to(z: np.ndarray) -> np.ndarray:
 
 
 def make_intrusion(
-    spec: CellSpec, t0: float, cell: int, target: np.ndarray, deed: str, tick: float | None = None
+    spec: CellSpec, t0: float, cell: int, target: np.ndarray, deed: Deed | str, tick: float | None = None
 ) -> Intrusion:
     """One visit starting at ``t0`` [s] to ``cell`` (fingertips to ``target``), timed so that
     no point of the person moves faster than the cell's human speed v_h (a minimum-jerk move
-    of length D lasting T peaks at 1.875 D / T); times are whole control ticks."""
-    if deed not in spec.humans.deeds:
-        raise LvibraError(f"a person's deed {deed!r} is unknown; use one of {', '.join(spec.humans.deeds)}")
+    of length D lasting T peaks at 1.875 D / T); times are whole control ticks. ``deed`` is a
+    :class:`~lvibra.cell.table.Deed` or its string (``"P"``, ``"T"``, ``"PT"``, ``"remove"``)."""
+    try:
+        deed = Deed(deed)
+    except ValueError:
+        raise ParameterError("deed", f"{deed!r} is unknown; use one of {', '.join(Deed)}") from None
     tick = tick or spec.safety.control_tick
     v_h = spec.safety.human_speed
 
@@ -234,7 +238,7 @@ def intrusion_schedule(
     each at a random cell (``targets``: (N, 3) fingertip targets) with a random deed drawn
     from the cell file's probabilities, timed by :func:`make_intrusion`."""
     if rate_per_min < 0:
-        raise LvibraError(f"human rate {rate_per_min} per minute must be >= 0")
+        raise ParameterError("rate_per_min", f"{rate_per_min} must be >= 0 people per minute")
     deeds = list(spec.humans.deeds)
     weights = np.array([spec.humans.deeds[d] for d in deeds])
 

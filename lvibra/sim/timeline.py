@@ -1,6 +1,8 @@
 """Timeline: everything that happened in a simulated cell, with its time; JSON and a Gantt chart.
 
 Records messages, grants, preemptions, action starts and ends, human events and world updates.
+What the society did is read from the messages it delivered (:meth:`Timeline.record`); the
+agents themselves write nothing here.
 The JSON carries, for every intrusion, the human's capsules sampled at the control tick, so
 that anyone can audit the safety distance with their own tools:
 ``"humans": [{"id": 0, "t": [...], "capsules": [{"name": "hand", "radius": 0.05,
@@ -11,13 +13,58 @@ from __future__ import annotations
 
 import io
 from dataclasses import dataclass, field
+from enum import StrEnum
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from lvibra.errors import LvibraError
+from lvibra.errors import LvibraError, ParameterError
 from lvibra.io import atomic_write_bytes, write_json
+from lvibra.society.authority import MANIPULATOR
+from lvibra.society.messages import Kind, Message
+
+
+class EventKind(StrEnum):
+    """What an event records. The string is its ``kind`` in the timeline JSON."""
+
+    MESSAGE = "message"
+    """A message delivered in the society (kind, sender, receiver, resource)."""
+    GRANT = "grant"
+    """An agent got the manipulator."""
+    PREEMPT = "preempt"
+    """An agent lost the manipulator to a higher-authority one (``by``)."""
+    RELEASE = "release"
+    """An agent gave the manipulator back."""
+    ACTION_START = "action_start"
+    """The arm starts a worker's job (``action``, ``cell``)."""
+    ACTION_END = "action_end"
+    """The job is over (``action``, possibly ``assemble_fail``; ``t0``, ``duration_s``)."""
+    BRAKE = "brake"
+    """The collision agent stopped the arm (``separation_m``, ``protective_m``, ``moving``)."""
+    RESUME = "resume"
+    """The collision agent gave the stopped arm back."""
+    REPLAN = "replan"
+    """The interrupted job goes on from where the arm stopped (``job``, ``steps`` left)."""
+    WORLD_UPDATE = "world_update"
+    """An agent told everyone the table (``table``)."""
+    HUMAN_ENTER = "human_enter"
+    """A person starts walking in (``id``, ``cell``, ``deed``)."""
+    HUMAN_REACH = "human_reach"
+    """The person at the table edge reaches into the cell, or keeps the hand back
+    (``reaches``)."""
+    HUMAN_DEED = "human_deed"
+    """The person changed the cell (``deed``, contents ``before`` and ``after``)."""
+    HUMAN_LEAVE = "human_leave"
+    """The person has gone."""
+
+    @classmethod
+    def parse(cls, value: EventKind | str) -> EventKind:
+        """``value`` as an EventKind (the member or its string); ParameterError otherwise."""
+        try:
+            return cls(value)
+        except ValueError:
+            raise ParameterError("kind", f"{value!r} is not an event kind; use one of {', '.join(cls)}") from None
 
 
 @dataclass(frozen=True)
@@ -25,16 +72,13 @@ class Event:
     """One thing that happened at time ``t`` [s]."""
 
     t: float
-    kind: str
-    """"message", "grant", "preempt", "release", "action_start", "action_end", "brake",
-    "resume", "replan", "world_update", "human_enter", "human_reach", "human_deed",
-    "human_leave"."""
+    kind: EventKind
     agent: str = ""
     detail: dict[str, Any] = field(default_factory=dict)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON form."""
-        out: dict[str, Any] = {"t": self.t, "kind": self.kind}
+        out: dict[str, Any] = {"t": self.t, "kind": self.kind.value}
         if self.agent:
             out["agent"] = self.agent
         out.update(self.detail)
@@ -53,7 +97,7 @@ class HumanTrack:
         """Record the capsules at time ``t`` [s]."""
         self.t.append(t)
         for name, (a, b) in segments.items():
-            radius, aa, bb = self.capsules.setdefault(name, (radii[name], [], []))
+            _, aa, bb = self.capsules.setdefault(name, (radii[name], [], []))
             aa.append([float(v) for v in a])
             bb.append([float(v) for v in b])
 
@@ -73,29 +117,49 @@ class Timeline:
         self.events: list[Event] = []
         self.humans: list[HumanTrack] = []
 
-    def add(self, t: float, kind: str, agent: str = "", **detail: Any) -> None:
+    def add(self, t: float, kind: EventKind | str, agent: str = "", **detail: Any) -> None:
         """Record an event; times never go backwards."""
         if self.events and t < self.events[-1].t - 1e-12:
             raise LvibraError(f"timeline event at {t} s is before the previous one at {self.events[-1].t} s")
-        self.events.append(Event(t, kind, agent, detail))
+        self.events.append(Event(t, EventKind.parse(kind), agent, detail))
 
-    def holdings(self, resource: str = "manipulator") -> list[tuple[str, float, float]]:
+    def record(self, t: float, message: Message, received: bool) -> None:
+        """A message the society delivered at ``t`` [s]: a MESSAGE event, then what it means
+        for the manipulator (GRANT and PREEMPT when ``received`` by an agent in the society,
+        RELEASE) or for the world model (WORLD_UPDATE for a table told to everyone)."""
+        detail: dict[str, Any] = {"message": message.kind.value, "from": message.sender, "to": message.receiver}
+        if message.resource:
+            detail["resource"] = message.resource
+        self.add(t, EventKind.MESSAGE, **detail)
+        if message.kind is Kind.INFORM and "table" in message.content:
+            self.add(t, EventKind.WORLD_UPDATE, message.sender, table=str(message.content["table"]))
+        if message.resource != MANIPULATOR:
+            return
+        if message.kind is Kind.GRANT and received:
+            self.add(t, EventKind.GRANT, message.receiver, resource=MANIPULATOR)
+        elif message.kind is Kind.PREEMPT and received:
+            self.add(t, EventKind.PREEMPT, message.receiver, resource=MANIPULATOR, by=message.sender)
+        elif message.kind is Kind.RELEASE:
+            self.add(t, EventKind.RELEASE, message.sender, resource=MANIPULATOR)
+
+    def holdings(self, resource: str = MANIPULATOR) -> list[tuple[str, float, float]]:
         """(agent, from, to) intervals during which each agent held ``resource``."""
         open_: dict[str, float] = {}
         out = []
         for e in self.events:
             if e.detail.get("resource") != resource:
                 continue
-            if e.kind == "grant":
+            if e.kind is EventKind.GRANT:
                 open_.setdefault(e.agent, e.t)
-            elif e.kind in ("release", "preempt") and e.agent in open_:
+            elif e.kind in (EventKind.RELEASE, EventKind.PREEMPT) and e.agent in open_:
                 out.append((e.agent, open_.pop(e.agent), e.t))
         end = self.events[-1].t if self.events else 0.0
         out += [(agent, t0, end) for agent, t0 in open_.items()]
         return sorted(out, key=lambda x: (x[1], x[0]))
 
-    def intervals(self, start: str, stop: str) -> list[tuple[float, float]]:
+    def intervals(self, start: EventKind | str, stop: EventKind | str) -> list[tuple[float, float]]:
         """Intervals between events of kind ``start`` and the next ``stop``."""
+        start, stop = EventKind.parse(start), EventKind.parse(stop)
         out, t0 = [], None
         for e in self.events:
             if e.kind == start and t0 is None:
@@ -131,9 +195,9 @@ class Timeline:
         for row, agent in enumerate(agents):
             bars = [(t0, t1 - t0) for a, t0, t1 in holdings if a == agent]
             ax.broken_barh(bars, (row - 0.35, 0.7), color=colours(row % 10), label=agent)
-        for i, (t0, t1) in enumerate(self.intervals("human_enter", "human_leave")):
+        for i, (t0, t1) in enumerate(self.intervals(EventKind.HUMAN_ENTER, EventKind.HUMAN_LEAVE)):
             ax.axvspan(t0, t1, color="tab:red", alpha=0.12, label="human in the cell" if i == 0 else None)
-        for i, (t0, t1) in enumerate(self.intervals("brake", "resume")):
+        for i, (t0, t1) in enumerate(self.intervals(EventKind.BRAKE, EventKind.RESUME)):
             ax.axvspan(t0, t1, color="k", alpha=0.15, hatch="//", label="preempted: brake and hold" if i == 0 else None)
         ax.set_yticks(range(len(agents)), agents)
         ax.set_xlabel("time [s]")

@@ -17,13 +17,10 @@ from __future__ import annotations
 from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 from lvibra.society.authority import AuthorityStructure
-from lvibra.society.messages import Kind, Message
-
-if TYPE_CHECKING:
-    from lvibra.society.society import Society
+from lvibra.society.messages import Kind, Message, Postbox
 
 RULES = (
     "1: only one agent can control a resource at a given moment",
@@ -45,18 +42,20 @@ class WorldModel:
 
 
 class Communicator:
-    """An agent's only door to the society: an inbox and a send."""
+    """An agent's only door to the society: an inbox, and a send to its postbox."""
 
     def __init__(self, owner: AutonomousAgent) -> None:
         self.owner = owner
         self.inbox: deque[Message] = deque()
+        self.postbox: Postbox | None = None
+        """Where sent messages go: the society the agent is in, None outside one."""
 
     def send(self, kind: Kind, receiver: str, resource: str = "", **content: Any) -> None:
         """Post a message to the society (it is delivered in order)."""
-        society = self.owner.society
-        if society is None:
+        postbox = self.postbox
+        if postbox is None:
             raise RuntimeError(f"agent {self.owner.name} is not in a society")
-        society.post(Message(kind, self.owner.name, receiver, resource, content, society.now))
+        postbox.post(Message(kind, self.owner.name, receiver, resource, content, postbox.now))
 
     def receive(self, message: Message) -> None:
         """Called by the society; the planner-executor reacts to it."""
@@ -80,9 +79,17 @@ class AutonomousAgent:
         self.rules = RULES
         self.members: set[str] = set()
         self.world = WorldModel()
-        self.society: Society | None = None
         self.held: set[str] = set()
         """Resources this agent controls, as the protocol's grants and preempts told it."""
+
+    def join(self, postbox: Postbox, authority: AuthorityStructure) -> None:
+        """Enter a society: messages go to ``postbox``, priorities come from ``authority``."""
+        self.communicator.postbox = postbox
+        self.authority = authority
+
+    def leave(self) -> None:
+        """Leave the society: nothing more can be sent."""
+        self.communicator.postbox = None
 
     def on_message(self, message: Message) -> None:
         """The planner-executor's reaction to a delivered message (default: track grants)."""

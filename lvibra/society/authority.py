@@ -8,11 +8,33 @@ the control agent decide, per decision, which of the two outranks the other.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 
-from lvibra.errors import LvibraError
+from lvibra.errors import LvibraError, ParameterError
 
 MANIPULATOR = "manipulator"
+"""The exclusive resource: the arm."""
 CAMERA = "camera"
+"""The shared resource: the camera over the table."""
+
+
+class Authority(StrEnum):
+    """Who decides between cleaning and assembly. The string is its name in files and options."""
+
+    FIXED = "fixed"
+    """VIBRA: collision > cleaning > assembly, always (trash is cleaned before assembly)."""
+    DYNAMIC = "dynamic"
+    """L-VIBRA: collision first; the control agent's policy ranks cleaning and assembly per
+    decision."""
+
+    @classmethod
+    def parse(cls, value: Authority | str) -> Authority:
+        """``value`` as an Authority (the member or its string); ParameterError otherwise."""
+        try:
+            return cls(value)
+        except ValueError:
+            choices = " or ".join(a.value for a in cls)
+            raise ParameterError("authority", f"{value!r} is unknown; use {choices}") from None
 
 
 @dataclass

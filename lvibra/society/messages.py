@@ -1,10 +1,11 @@
-"""The protocol and language of interaction: every exchange between agents is a Message."""
+"""The protocol and language of interaction: every exchange between agents is a Message, posted
+to a :class:`Postbox` (the society, or anything else that delivers messages in order)."""
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
 from enum import Enum
-from typing import Any
+from typing import Any, Protocol
 
 
 class Kind(str, Enum):
@@ -46,3 +47,14 @@ class Message:
         if self.content:
             out["content"] = self.content
         return out
+
+
+class Postbox(Protocol):
+    """Where an agent's communicator posts: it delivers messages in the order they are posted
+    and keeps the time they are stamped with."""
+
+    now: float
+    """Simulation time [s]."""
+
+    def post(self, message: Message) -> None:
+        """Queue ``message`` for delivery."""

@@ -69,21 +69,18 @@ class SpecialAgent(AutonomousAgent):
     def __init__(self, authority: AuthorityStructure, resources: dict[str, bool]) -> None:
         super().__init__("special")
         self.society = Society(authority, resources)
-        self.authority = authority
+        """The society this agent runs."""
+        self.join(self.society, authority)
 
     def _announce(self) -> None:
-        society = self.society
-        assert society is not None
-        society.post(Message(Kind.INFORM, self.name, "*", "", {"members": sorted(society.enabled)}, society.now))
+        self.communicator.send(Kind.INFORM, "*", members=sorted(self.society.enabled))
 
     def add(self, agent: AutonomousAgent) -> None:
         """Bring ``agent`` into the running society, enabled."""
         society = self.society
-        assert society is not None
         if agent.name in society.agents or agent.name in (PROTOCOL, "*", self.name):
             raise LvibraError(f"an agent named {agent.name!r} is already in the society")
-        agent.society = society
-        agent.authority = society.authority
+        agent.join(society, society.authority)
         society.agents[agent.name] = agent
         self.enable(agent.name)
 
@@ -106,19 +103,17 @@ class SpecialAgent(AutonomousAgent):
         """Take an agent out of the society for good."""
         self.disable(name)
         society = self._society_with(name)
-        society.agents.pop(name).society = None
+        society.agents.pop(name).leave()
 
     def destroy(self) -> None:
         """End the society: every agent is removed."""
         society = self.society
-        assert society is not None
         for name in list(society.agents):
             self.remove(name)
         society.deliver()
 
     def _society_with(self, name: str) -> Society:
         society = self.society
-        assert society is not None
         if name not in society.agents:
             raise LvibraError(f"no agent {name!r} in the society; agents: {', '.join(society.agents)}")
         return society

@@ -11,6 +11,8 @@ Nothing of python-fcl or of the simulator's collision agent is used.
 
 from __future__ import annotations
 
+import itertools
+
 import fcl
 import numpy as np
 import pinocchio as pin
@@ -170,7 +172,7 @@ def path_stopping_distance(world, limits, q, qd, qdd, future: np.ndarray) -> flo
         configurations = list(future)
     poses = [shape_poses(world, c) for c in configurations]
     travelled = np.zeros(len(world.moving))
-    for (a0, b0, r, rot0), (a1, b1, _, rot1) in zip(poses, poses[1:], strict=False):
+    for (a0, b0, r, rot0), (a1, b1, _, rot1) in itertools.pairwise(poses):
         travelled += np.maximum(np.linalg.norm(a1 - a0, axis=1), np.linalg.norm(b1 - b0, axis=1))
         travelled += angle_between(rot0, rot1) * r
     return float(travelled.max(initial=0.0))
@@ -185,7 +187,7 @@ def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, f
     [m], which must be > 0; and how many samples were checked against S_p.
     """
     trajectory = trajectory if trajectory is not None else result.trajectory()
-    world = sim.world
+    world = sim.scene.world
     safety = sim.spec.safety
     index = trajectory.segment_index()
     kinds = np.array([s.action for s in trajectory.segments])[index]
@@ -195,7 +197,7 @@ def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, f
     period = result.period
     s_p_rest = protective_separation_distance(safety, 0.0, 0.0)
     for intrusion in result.intrusions:
-        human = sim.humans[intrusion.cell]
+        human = sim.scene.humans[intrusion.cell]
         k0 = round(intrusion.t0 / period)
         k1 = min(round(intrusion.t1 / period), len(trajectory.t) - 1)
         if k1 < k0:
@@ -203,7 +205,7 @@ def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, f
 
         def distances(ks: list[int], human=human, intrusion=intrusion) -> np.ndarray:
             postures = [human.posture(intrusion, float(trajectory.t[k])) for k in ks]
-            return separations(world, trajectory.q[ks], postures, sim.radii)
+            return separations(world, trajectory.q[ks], postures, sim.scene.radii)
 
         # Every contact_stride-th sample first; 1 ms samples of task motion wherever a strided
         # neighbour is close enough that S_p might be reached in between (robot and person

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import itertools
+
 import fcl
 import numpy as np
 import pytest
@@ -81,11 +83,11 @@ def test_capsules_are_where_the_segments_are(setting):
 
 
 def test_schedule_is_seeded_and_one_person_at_a_time(setting):
-    spec, human, targets = setting
+    spec, _human, targets = setting
     a = intrusion_schedule(spec, 6.0, 300.0, targets, np.random.default_rng(4))
     b = intrusion_schedule(spec, 6.0, 300.0, targets, np.random.default_rng(4))
     assert [(x.t0, x.cell, x.deed) for x in a] == [(x.t0, x.cell, x.deed) for x in b] and len(a) > 10
-    assert all(x.t1 <= y.t0 for x, y in zip(a, a[1:]))
+    assert all(x.t1 <= y.t0 for x, y in itertools.pairwise(a))
     assert intrusion_schedule(spec, 0.0, 300.0, targets, np.random.default_rng(4)) == []
     # The deeds follow the cell file's probabilities (P 0.4, T 0.3, PT 0.1, remove 0.2).
     many = intrusion_schedule(spec, 600.0, 3600.0, targets, np.random.default_rng(5))

@@ -7,7 +7,7 @@ import pytest
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
-from lvibra.sim.cell import CellSimulator
+from lvibra.sim.simulator import CellSimulator
 from tests.conftest import model_for
 
 

@@ -7,8 +7,11 @@ import json
 import numpy as np
 import pytest
 
-from lvibra.errors import LvibraError
-from lvibra.sim.timeline import HumanTrack, Timeline
+from lvibra.cell.table import TableState
+from lvibra.errors import LvibraError, ParameterError
+from lvibra.sim.timeline import EventKind, HumanTrack, Timeline
+from lvibra.society.authority import CAMERA, MANIPULATOR
+from lvibra.society.messages import Kind, Message
 
 
 def sample() -> Timeline:
@@ -54,3 +57,29 @@ def test_gantt_png(tmp_path):
     path = tmp_path / "gantt.png"
     sample().write_gantt(path)
     assert path.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_event_kinds_are_an_enum_of_fourteen_and_strings_are_checked():
+    assert len(EventKind) == 14
+    tl = Timeline()
+    tl.add(0.0, "human_enter", "human")
+    assert tl.events[0].kind is EventKind.HUMAN_ENTER and tl.events[0].to_dict()["kind"] == "human_enter"
+    with pytest.raises(ParameterError, match="'walk' is not an event kind"):
+        tl.add(0.0, "walk")
+
+
+def test_delivered_messages_become_the_society_events():
+    tl = Timeline()
+    table = TableState.parse("P,*;*,*")
+    tl.record(0.0, Message(Kind.INFORM, "camera", "*", "", {"table": table}), True)
+    tl.record(0.0, Message(Kind.GRANT, "protocol", "assembly", MANIPULATOR), True)
+    tl.record(0.0, Message(Kind.PREEMPT, "collision", "assembly", MANIPULATOR, {"by": "collision"}), True)
+    tl.record(0.0, Message(Kind.GRANT, "protocol", "collision", MANIPULATOR), False)  # not received
+    tl.record(1.0, Message(Kind.RELEASE, "collision", "protocol", MANIPULATOR), True)
+    tl.record(1.0, Message(Kind.GRANT, "protocol", "camera", CAMERA), True)  # not the arm
+    events = [(e.kind.value, e.agent, e.detail.get("by") or e.detail.get("table")) for e in tl.events
+              if e.kind is not EventKind.MESSAGE]
+    assert events == [("world_update", "camera", "P,*;*,*"), ("grant", "assembly", None),
+                      ("preempt", "assembly", "collision"), ("release", "collision", None)]
+    assert sum(e.kind is EventKind.MESSAGE for e in tl.events) == 6
+    assert tl.holdings() == [("assembly", 0.0, 0.0)]

@@ -6,7 +6,12 @@ from __future__ import annotations
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from lvibra.society.authority import CAMERA, MANIPULATOR, AuthorityStructure, fixed_authority
+from lvibra.society.authority import (
+    CAMERA,
+    MANIPULATOR,
+    AuthorityStructure,
+    fixed_authority,
+)
 from lvibra.society.messages import Kind
 from lvibra.society.resources import ResourceManager
 
@@ -91,7 +96,7 @@ def test_fixed_authority_ranks_collision_over_cleaning_over_assembly():
     preempt, grant = rm.request("collision", MANIPULATOR)
     assert (preempt.kind, preempt.receiver, grant.receiver) == (Kind.PREEMPT, "assembly", "collision")
     assert rm.request("cleaning", MANIPULATOR)[0].kind is Kind.DENY  # rule 3
-    (release, regrant) = rm.release("collision", MANIPULATOR)
+    (_release, regrant) = rm.release("collision", MANIPULATOR)
     assert regrant.kind is Kind.GRANT and regrant.receiver == "cleaning"  # highest waiting
 
 

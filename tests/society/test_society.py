@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from lvibra.society.agent import RULES, AutonomousAgent
 from lvibra.society.authority import CAMERA, MANIPULATOR, fixed_authority
 from lvibra.society.messages import Kind
@@ -62,3 +64,20 @@ def test_disabled_agent_gets_no_grant_and_no_message_and_a_new_one_joins():
     assert "camera" in agents["collision"].members and "assembly" not in agents["collision"].members
     special.destroy()
     assert not special.society.agents
+
+
+def test_an_agent_posts_to_any_postbox_stamped_with_its_time():
+    class Postbox:
+        def __init__(self):
+            self.now, self.messages = 2.5, []
+
+        def post(self, message):
+            self.messages.append(message)
+
+    agent, box = AutonomousAgent("camera"), Postbox()
+    agent.join(box, fixed_authority())
+    agent.request(CAMERA)
+    assert [(m.kind, m.sender, m.resource, m.time) for m in box.messages] == [(Kind.REQUEST, "camera", CAMERA, 2.5)]
+    agent.leave()
+    with pytest.raises(RuntimeError, match="not in a society"):
+        agent.request(CAMERA)

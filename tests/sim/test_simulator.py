@@ -9,7 +9,7 @@ import pytest
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import Content, TableState
 from lvibra.learning.baselines import greedy_controller
-from lvibra.sim.cell import CellSimulator
+from lvibra.sim.simulator import CellSimulator
 from tests.conftest import model_for
 from tests.limits import assert_within_limits
 from tests.sim.audit import audit
@@ -26,7 +26,7 @@ def simulator(request):
 
 
 def random_table(rng: np.random.Generator, n: int) -> TableState:
-    side = int(round(np.sqrt(n)))
+    side = round(np.sqrt(n))
     return TableState.random(side, side, rng)
 
 
@@ -76,7 +76,7 @@ def assert_collision_free(sim, trajectory, stride: int = 10) -> None:
         label = trajectory.segments[index[k]].label
         cell = label.split()[-1] if label.split()[-1].startswith("c") and "->" not in label else None
         exempt = frozenset({f"part {cell}"}) if cell else frozenset()
-        contact = sim.world.collision(trajectory.q[k], exempt)
+        contact = sim.scene.world.collision(trajectory.q[k], exempt)
         assert contact is None, f"{label} at t = {trajectory.t[k]} s: {contact}"
 
 

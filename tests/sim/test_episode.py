@@ -3,13 +3,15 @@ authority with the greedy policy leaves trash that blocks nothing; both finish e
 
 from __future__ import annotations
 
+import itertools
+
 import pytest
 
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import TableState
 from lvibra.learning.baselines import greedy_controller
 from lvibra.learning.solve import plan_table
-from lvibra.sim.cell import CellSimulator
+from lvibra.sim.simulator import CellSimulator
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +40,7 @@ def test_fixed_authority_cleans_all_trash_before_assembling(simulator, text):
     assert not any(c == 2 for c in result.table.cells)  # no trash left
     # The arm only ever moved under one holder at a time: holdings do not overlap.
     holdings = result.timeline.holdings()
-    assert all(a[2] <= b[1] + 1e-9 for a, b in zip(holdings, holdings[1:]))
+    assert all(a[2] <= b[1] + 1e-9 for a, b in itertools.pairwise(holdings))
 
 
 @pytest.mark.parametrize("text", ["P,T;PT,*", "T,P;T,PT", "PT,PT;T,P"])

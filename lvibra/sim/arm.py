@@ -1,0 +1,278 @@
+"""The arm: it turns a worker's decision into jobs of the motion model and executes their steps
+tick by tick; when the collision agent stops it, it brakes on its path, holds, and replans the
+rest of the job from where it stopped.
+
+Every executed stretch is kept as a :class:`Piece` (a segment of a step, a dwell, a brake or a
+hold), from which the result samples the executed trajectory.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+
+from lvibra.cell.layout import ActionKind, cell_name
+from lvibra.cell.table import PACKED, after_assemble, after_clean
+from lvibra.errors import MotionError
+from lvibra.motion.model import MotionModel
+from lvibra.motion.primitive import Primitive, Step
+from lvibra.motion.ruckig_adapter import Segment, plan_path_brake, plan_segment
+from lvibra.sim.clock import Clock
+from lvibra.sim.timeline import EventKind, Timeline
+from lvibra.society.cell import CellState
+from lvibra.society.collision import Proximity
+from lvibra.society.workers import Work
+
+BRAKE = "brake"
+"""The action of a piece in which the arm brakes."""
+HOLD = "hold"
+"""The action of a piece in which the stopped arm waits for the person to go."""
+
+
+@dataclass
+class Piece:
+    """A stretch of the executed arm motion: a segment of a step, a dwell, a brake or a hold."""
+
+    k0: int
+    """Start, in motion periods."""
+    n: int
+    """Length, in motion periods."""
+    agent: str
+    action: str
+    """The job's action, or :data:`BRAKE` / :data:`HOLD`."""
+    label: str
+    start: str
+    end: str
+    segment: Segment | None
+    q: np.ndarray
+    """The configuration held when ``segment`` is None [rad]."""
+    _stops: dict[int, Segment | None] = field(default_factory=dict, init=False, repr=False, compare=False)
+
+    def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """(q, qd, qdd) at local time ``t`` [s]."""
+        if self.segment is None:
+            zero = np.zeros_like(self.q)
+            return self.q, zero, zero
+        return self.segment.at(t)
+
+    def line(self) -> tuple[np.ndarray, np.ndarray]:
+        """(q0, d) of the joint line the segment runs on: its state is ``q0 + s d``."""
+        line = None if self.segment is None else self.segment.line
+        if line is None:
+            raise MotionError(f"{self.label}: the arm only runs on straight joint lines")
+        return line
+
+    def stop(self, t: float, period: float) -> Segment | None:
+        """The stop of the arm from local time ``t`` [s] (None where it is at rest), planned once
+        per time step: the collision agent's S_p and the brake the arm makes are the same stop.
+
+        It is Ruckig's fastest stop on the path, or the rest of the planned segment where that
+        one is the shorter stop (it ends at rest at the end of the line; near there Ruckig's stop
+        would overshoot the line's end, or finds no profile when the planned deceleration is
+        already at its limits)."""
+        k = round(t / period)
+        if k not in self._stops:
+            self._stops[k] = self._plan_stop(t, period)
+        return self._stops[k]
+
+    def _plan_stop(self, t: float, period: float) -> Segment | None:
+        _, qd, qdd = self.state(t)
+        if self.segment is None or not np.any(qd) and not np.any(qdd):
+            return None
+        try:
+            brake = plan_path_brake(self.segment, t, period)
+        except MotionError:
+            return self.segment.tail(t)
+        if brake.path_state(brake.duration)[0] > 1.0:
+            return self.segment.tail(t)
+        return brake
+
+
+@dataclass
+class Job:
+    """One action of a worker as the arm executes it: its steps, from the arm's state."""
+
+    agent: str
+    action: ActionKind
+    """MOVE, ASSEMBLE or CLEAN."""
+    cell: int
+    steps: list[Step]
+    start: str
+    end: str
+    """Location names it starts and ends at."""
+    end_location: int
+    failed: bool = False
+    """True once an assemble found no piece (the rest of its steps are dropped)."""
+
+    @classmethod
+    def of(cls, agent: str, primitive: Primitive, cell: int, end_location: int) -> Job:
+        """The job that runs ``primitive`` at ``cell`` for ``agent``, ending at ``end_location``."""
+        return cls(agent, primitive.action, cell, list(primitive.steps), primitive.start, primitive.end, end_location)
+
+    @property
+    def label(self) -> str:
+        """``"move home->c0"``, ``"assemble c0"``, ..."""
+        if self.action is ActionKind.MOVE:
+            return f"move {self.start}->{self.end}"
+        return f"{self.action} {cell_name(self.cell)}"
+
+
+class Surroundings(Protocol):
+    """What the arm meets at a control tick (the episode wires it to the clock, the people,
+    the collision agent and its monitor)."""
+
+    def advance(self, k: int) -> None:
+        """Time moves on to step ``k``: the people move."""
+
+    def watch(self) -> Proximity | None:
+        """The collision agent at a tick of the working arm: the measurement that made it stop
+        the arm, None while the arm may go on."""
+
+    def braking(self, piece: Piece, t: float) -> None:
+        """A tick while the arm brakes in ``piece`` at its local time ``t`` [s]."""
+
+    def hold(self) -> bool:
+        """A tick of the stopped arm: True while the collision agent keeps it."""
+
+
+class Arm:
+    """The manipulator in one episode: where it is, what it has done."""
+
+    def __init__(self, model: MotionModel, cell: CellState, clock: Clock, timeline: Timeline,
+                 surroundings: Surroundings) -> None:
+        self.model = model
+        self.cell = cell
+        self.clock = clock
+        self.timeline = timeline
+        self.surroundings = surroundings
+        self.q: np.ndarray = model.location_q[cell.location].copy()
+        """The configuration the world sees [rad]: set at every tick of a task motion, at the
+        end of each step and of each brake."""
+        self.piece: Piece | None = None
+        """The stretch being executed at the current tick (what the collision agent senses)."""
+        self.t = 0.0
+        """Local time in :attr:`piece` at the current tick [s]."""
+        self.pieces: list[Piece] = []
+        """Every stretch executed, in time order."""
+        self.packed = 0
+        """Pieces placed in the pack bin so far."""
+
+    # --- decisions into jobs ------------------------------------------------------------------
+
+    def jobs(self, work: Work) -> list[Job]:
+        """The jobs that do ``work`` from where the arm is: move to the cell (unless there
+        already), then act there. An assemble is planned in full: whether the gripper finds a
+        piece is known when it closes."""
+        layout, model, here = self.cell.layout, self.model, self.cell.location
+        c = work.cell
+        jobs = []
+        if here != layout.location_of(c):
+            jobs.append(Job.of(work.agent, model.moves[here][c], c, layout.location_of(c)))
+        if work.action is ActionKind.ASSEMBLE:
+            jobs.append(Job.of(work.agent, model.assembles[c], c, layout.pack_location))
+        else:
+            jobs.append(Job.of(work.agent, model.cleans[c], c, layout.location_of(c)))
+        return jobs
+
+    # --- execution ------------------------------------------------------------------------------
+
+    def execute(self, job: Job) -> None:
+        """Run ``job``'s steps; apply their effects on the table."""
+        clock, timeline = self.clock, self.timeline
+        t0 = clock.now()
+        timeline.add(t0, EventKind.ACTION_START, job.agent, action=job.action.value, cell=cell_name(job.cell))
+        i = 0
+        while i < len(job.steps):
+            step = job.steps[i]
+            q_stop = self._play(step, job)
+            if q_stop is not None:
+                job.steps[i:] = self._replan(step, q_stop, job) + job.steps[i + 1:]
+                timeline.add(clock.now(), EventKind.REPLAN, job.agent, job=job.label, steps=len(job.steps) - i)
+                continue
+            self._effect(job, step)
+            if job.failed and step.label == "grasp":
+                job.steps[i + 2:] = []  # the lift back to the approach pose, then nothing more
+                job.end, job.end_location = cell_name(job.cell), self.cell.layout.location_of(job.cell)
+            i += 1
+        action = ActionKind.ASSEMBLE_FAIL if job.failed else job.action
+        self.cell.location = job.end_location
+        timeline.add(clock.now(), EventKind.ACTION_END, job.agent, action=action.value, cell=cell_name(job.cell),
+                     t0=t0, duration_s=round(clock.now() - t0, 9))
+
+    def _replan(self, step: Step, q_stop: np.ndarray, job: Job) -> list[Step]:
+        """What is left of a preempted step: the rest of its move from where the arm stopped
+        (timed anew from rest), or the whole dwell again. A person never reaches into the cell
+        the arm works at, so the job's own cell has not changed; what the gripper finds there
+        is checked when it closes."""
+        if step.dwell:
+            return [step]
+        if np.allclose(q_stop, step.q1, atol=1e-12):
+            return []
+        segment = plan_segment(q_stop, step.q1, self.model.limits, self.clock.period, job.label)
+        return [Step(step.label, q_stop, step.q1, segment.duration, segment=segment)]
+
+    def _effect(self, job: Job, step: Step) -> None:
+        """What a finished step changes on the table."""
+        cell, c = self.cell, job.cell
+        content = cell.table.cells[c]
+        if job.action is ActionKind.ASSEMBLE and step.label == "grasp":
+            if PACKED[content]:
+                cell.table = cell.table.with_cell(c, after_assemble(content))
+            else:
+                job.failed = True  # the gripper closed on nothing (or on a dirty piece)
+        elif job.action is ActionKind.ASSEMBLE and step.label == "release" and not job.failed:
+            self.packed += 1
+        elif job.action is ActionKind.CLEAN and step is job.steps[-1]:
+            cell.table = cell.table.with_cell(c, after_clean(content))
+
+    def _play(self, step: Step, job: Job) -> np.ndarray | None:
+        """Execute one step from rest; None when it finished, else where the arm stopped."""
+        clock, period = self.clock, self.clock.period
+        segment = self.model.segment(step)
+        n = round((step.duration if segment is None else segment.duration) / period)
+        k0 = clock.k
+        piece = Piece(k0, n, job.agent, job.action.value, job.label, job.start, job.end, segment, step.q0)
+        # The tick at the start (the arm at rest) and every tick inside the step.
+        for kt in [k0, *range(clock.next_tick(k0), k0 + n, clock.tick_k)]:
+            self.surroundings.advance(kt)
+            self.piece, self.t = piece, (kt - k0) * period
+            self.q = piece.state(self.t)[0]
+            proximity = self.surroundings.watch()
+            if proximity is not None:
+                piece.n = kt - k0
+                if piece.n:
+                    self.pieces.append(piece)
+                return self._stop(piece, self.t, job, proximity)
+        self.q = step.q1
+        self.pieces.append(piece)
+        clock.set(k0 + n)
+        return None
+
+    def _stop(self, piece: Piece, t: float, job: Job, proximity: Proximity) -> np.ndarray:
+        """Brake the arm on its path from local time ``t`` of ``piece``, hold until the
+        collision agent gives it back. Returns the configuration it stopped at."""
+        clock, period = self.clock, self.clock.period
+        self.timeline.add(clock.now(), EventKind.BRAKE, "collision", separation_m=proximity.distance,
+                          protective_m=proximity.protective, moving=proximity.moving)
+        q = piece.state(t)[0]
+        brake = piece.stop(t, period)
+        if brake is not None:
+            rest = Piece(clock.k, round(brake.duration / period), "collision", BRAKE, f"brake: {job.label}",
+                         job.start, job.end, brake, q)
+            k_end = clock.k + rest.n
+            for kt in range(clock.next_tick(clock.k), k_end, clock.tick_k):
+                self.surroundings.advance(kt)
+                self.surroundings.braking(rest, (kt - rest.k0) * period)
+            self.pieces.append(rest)
+            q = rest.state(rest.n * period)[0]
+            clock.set(k_end)
+        self.q = q
+        k_hold = clock.k
+        while self.surroundings.hold():
+            self.surroundings.advance(clock.next_tick(clock.k))
+        if clock.k > k_hold:
+            self.pieces.append(Piece(k_hold, clock.k - k_hold, "collision", HOLD, f"hold: {job.label}",
+                                     job.start, job.end, None, q))
+        return q

@@ -1,0 +1,143 @@
+"""Episode: one simulated task. It builds the society and the roles of the physical cell (the
+clock, the arm, the people, the collision agent's monitor) and runs the loop that wires them.
+
+Time is counted in whole motion periods (1 ms by default). Each round, the control agent (under
+dynamic authority) sets who outranks whom, every worker with work asks for the arm at the same
+instant, and the protocol settles who holds it; the holder decides where to act, the arm
+executes that as jobs of the motion model, and the worker tells everyone the new table. While
+the arm moves, the collision agent is called at every control tick (10 ms by default, on a
+global grid); when it stops the arm (rule 2 of the society: it requests the manipulator and the
+holder is preempted) the arm brakes on its path, holds until the person has gone, and the
+collision agent releases: the protocol hands the arm back to the interrupted worker, whose job
+goes on from where the arm stopped.
+"""
+
+from __future__ import annotations
+
+from lvibra.cell.layout import ActionKind
+from lvibra.cell.table import TableState
+from lvibra.sim.arm import Arm, Piece
+from lvibra.sim.clock import Clock
+from lvibra.sim.human import Intrusion
+from lvibra.sim.monitor import Monitor
+from lvibra.sim.people import People
+from lvibra.sim.result import SimResult, actions_of, ssm_parameters
+from lvibra.sim.scene import Scene
+from lvibra.sim.timeline import EventKind, Timeline
+from lvibra.society.authority import CAMERA, MANIPULATOR, Authority, fixed_authority
+from lvibra.society.camera import CameraAgent
+from lvibra.society.cell import CellState
+from lvibra.society.collision import CollisionAgent, Proximity
+from lvibra.society.control import ControlAgent
+from lvibra.society.messages import Message
+from lvibra.society.society import SpecialAgent
+from lvibra.society.workers import WORKERS, WorkerAgent
+
+NO_PIECE_LEFT = "no piece left"
+"""The reason of a task that ended done."""
+
+
+class Episode:
+    """The state of one simulated task; :meth:`run` it once."""
+
+    def __init__(self, scene: Scene, table: TableState, authority: Authority, policy: object,
+                 visits: list[Intrusion], time_limit_s: float) -> None:
+        model = scene.model
+        self.scene = scene
+        self.limit_k = round(time_limit_s / scene.period)
+        self.timeline = Timeline()
+        self.cell = CellState(model.layout, model.move_s, model.layout.start_location, table)
+        self.special = SpecialAgent(fixed_authority(), {MANIPULATOR: True, CAMERA: False})
+        self.society = self.special.society
+        self.clock = Clock(scene.period, scene.tick_k, self.society)
+        self.arm = Arm(model, self.cell, self.clock, self.timeline, self)
+        self.people = People(scene, visits, self.cell, self.arm, self.clock, self.timeline, self._camera_look)
+        self.monitor = Monitor(scene, self.arm, self.people, self.clock)
+        dynamic = authority is Authority.DYNAMIC
+        self.workers = {name: WorkerAgent(name, self.cell, dynamic) for name in WORKERS}
+        self.camera = CameraAgent(self.cell)
+        self.collision = CollisionAgent(self.monitor.measure, self.people.present)
+        self.control = ControlAgent(self.cell, policy) if dynamic else None
+        for agent in (*self.workers.values(), self.camera, self.collision, self.control):
+            if agent is not None:
+                self.special.add(agent)
+        self.society.on_deliver = self._record
+
+    def _record(self, message: Message) -> None:
+        self.timeline.record(self.clock.now(), message, message.receiver in self.society.enabled)
+
+    def _camera_look(self) -> None:
+        self.camera.look()
+        self.society.deliver()
+
+    # --- the loop -----------------------------------------------------------------------------
+
+    def run(self) -> SimResult:
+        """Run the task from home until no piece is left, nobody can act, or the time limit."""
+        clock, society, cell = self.clock, self.society, self.cell
+        self._camera_look()
+        reason = NO_PIECE_LEFT
+        while not cell.table.done:
+            if clock.k >= self.limit_k:
+                reason = f"time limit {clock.now(self.limit_k):g} s reached with pieces left"
+                break
+            clock.set(clock.k)
+            if self.control is not None:
+                self.control.decide()
+                self.society.deliver()
+            # Everyone with work asks at the same instant; the protocol settles who holds it.
+            for name in ("assembly", "cleaning"):
+                self.workers[name].want_arm()
+            self.society.deliver()
+            holder = society.protocol.holder(MANIPULATOR)
+            if holder is None:
+                reason = "no agent has work it can do, yet pieces are left"
+                break
+            self._work(self.workers[holder])
+        self.timeline.humans.extend(self.people.tracks(clock.k))
+        total = clock.now()
+        self.special.destroy()
+        return SimResult(
+            cell.table.done, reason, total, cell.table, self.arm.packed, self.timeline, actions_of(self.timeline),
+            self.collision.stops, self.people.visits, self.monitor.separation,
+            ssm_parameters(self.scene.spec.safety), self.arm.pieces, self.scene.model.joint_names, self.scene.period,
+        )
+
+    def _work(self, worker: WorkerAgent) -> None:
+        """The holder's turn: it decides, the arm executes, it reports and releases."""
+        seen = worker.world.facts.get("table")
+        work = worker.decide()
+        if work is not None:
+            for job in self.arm.jobs(work):
+                if job.action is not ActionKind.MOVE and not worker.keeps(work, seen):
+                    break
+                self.arm.execute(job)
+        worker.report()
+        self.society.deliver()
+
+    # --- what the arm meets at a control tick (arm.Surroundings) --------------------------------
+
+    def advance(self, k: int) -> None:
+        """Time moves on to step ``k``: the people move."""
+        self.clock.set(k)
+        self.people.advance(k)
+
+    def watch(self) -> Proximity | None:
+        """The collision agent watches the working arm; when it stops it, the society hands it
+        the arm at once."""
+        proximity = self.collision.watch()
+        if proximity is not None:
+            self.society.deliver()
+        return proximity
+
+    def braking(self, piece: Piece, t: float) -> None:
+        """The monitor keeps the separation while the arm brakes."""
+        self.monitor.record_braking(piece, t)
+
+    def hold(self) -> bool:
+        """The collision agent keeps the stopped arm, or gives it back (resume)."""
+        if self.collision.hold():
+            return True
+        self.timeline.add(self.clock.now(), EventKind.RESUME, "collision")
+        self.society.deliver()
+        return False

@@ -1,0 +1,179 @@
+"""The people who visit the cell, one at a time: each walks up, reaches into a cell, puts
+something down or takes it away at the end of the dwell, withdraws and walks away
+(:class:`Phase`). The camera agent reads the table when the hand is out of the cell again.
+
+A person who sees the arm at the cell, or in the way of the reach, keeps the hand back.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import replace
+from enum import Enum
+
+import fcl
+import numpy as np
+
+from lvibra.cell.layout import cell_name
+from lvibra.sim.arm import Arm
+from lvibra.sim.clock import Clock
+from lvibra.sim.human import Intrusion
+from lvibra.sim.scene import Scene
+from lvibra.sim.timeline import EventKind, HumanTrack, Timeline
+from lvibra.society.cell import CellState
+
+REACH_CLEARANCE = 0.05
+"""A person reaches into a cell only if the hand and arm would keep this far from the arm [m]."""
+REACH_SAMPLES = 12
+"""Postures of the reach checked against the arm."""
+EPSILON_S = 1e-9
+"""A milestone at most this much after a time step is reached at that step [s]."""
+
+Posture = dict[str, tuple[np.ndarray, np.ndarray]]
+"""Capsule end points by capsule name, world frame [m]."""
+
+
+class Phase(Enum):
+    """What the person in the cell is doing; each phase ends at a milestone of the visit."""
+
+    WALKING_IN = "walking in"
+    """Until the table edge (``t_arrive``), where the reach starts or the hand stays back."""
+    REACHING = "reaching"
+    """Reach and dwell, until the deed (``t_deed``)."""
+    WITHDRAWING = "withdrawing"
+    """Until the hand is out of the cell (``t_withdrawn``): the camera looks."""
+    WALKING_AWAY = "walking away"
+    """Until the person has gone (``t1``)."""
+
+    def ends(self, visit: Intrusion) -> float:
+        """When this phase of ``visit`` ends [s]."""
+        return float(getattr(visit, _END[self]))
+
+
+_END = {Phase.WALKING_IN: "t_arrive", Phase.REACHING: "t_deed", Phase.WITHDRAWING: "t_withdrawn",
+        Phase.WALKING_AWAY: "t1"}
+"""The Intrusion time at which each phase ends."""
+_NEXT = dict(zip(list(Phase), list(Phase)[1:], strict=False))
+"""The phase after each but the last."""
+
+
+class People:
+    """The visits of one episode, in order, and the person in the cell now."""
+
+    def __init__(self, scene: Scene, visits: list[Intrusion], cell: CellState, arm: Arm, clock: Clock,
+                 timeline: Timeline, on_withdrawn: Callable[[], None]) -> None:
+        self.scene = scene
+        self.visits = visits
+        """Every visit; one that did not reach is replaced by its ``reaches=False`` form."""
+        self.cell = cell
+        self.arm = arm
+        self.clock = clock
+        self.timeline = timeline
+        self.on_withdrawn = on_withdrawn
+        """Called when the hand is out of the cell again (the camera looks)."""
+        self.active: Intrusion | None = None
+        """The person in the cell, if any."""
+        self.phase = Phase.WALKING_IN
+        self.next = 0
+        """Index of the person in the cell, or of the next to come."""
+        self._postures: dict[tuple[float, int], Posture] = {}
+
+    def present(self) -> bool:
+        """True while a person is in the cell."""
+        return self.active is not None
+
+    def body(self, k: int) -> fcl.DynamicAABBTreeCollisionManager | None:
+        """The person in the cell at time step ``k`` as a broadphase group, or None."""
+        if self.active is None:
+            return None
+        return self.scene.humans[self.active.cell].body(self.posture(self.active, k))
+
+    def posture(self, visit: Intrusion, k: int) -> Posture:
+        """The capsules of ``visit``'s person at time step ``k``, computed once."""
+        key = (visit.t0, k)
+        if key not in self._postures:
+            self._postures[key] = self.scene.humans[visit.cell].posture(visit, k * self.clock.period)
+        return self._postures[key]
+
+    def advance(self, k: int) -> None:
+        """Move the people on to time step ``k``: arrivals, reaches, deeds, departures."""
+        t = k * self.clock.period + EPSILON_S
+        while True:
+            if self.active is None:
+                if not self._arriving(t):
+                    return
+                self._enter()
+                continue
+            phase = self.phase
+            if t < phase.ends(self.active):
+                return
+            if phase is Phase.WALKING_AWAY:
+                self._leave()
+                continue
+            if phase is Phase.WALKING_IN:
+                self._reach()
+            elif phase is Phase.REACHING:
+                if self.active.reaches:
+                    self._deed()
+            else:
+                self.on_withdrawn()
+            self.phase = _NEXT[phase]
+
+    def tracks(self, end: int) -> list[HumanTrack]:
+        """The capsules of every person who came in up to time step ``end``, at every tick."""
+        out = []
+        for i, h in enumerate(self.visits):
+            k0 = round(h.t0 / self.clock.period)
+            if k0 > end:
+                break
+            track = HumanTrack(i)
+            for k in range(k0, min(round(h.t1 / self.clock.period), end) + 1, self.clock.tick_k):
+                track.add(self.clock.now(k), self.posture(h, k), self.scene.radii)
+            out.append(track)
+        return out
+
+    # --- milestones -------------------------------------------------------------------------
+
+    def _arriving(self, t: float) -> bool:
+        return self.next < len(self.visits) and self.visits[self.next].t0 <= t
+
+    def _enter(self) -> None:
+        h = self.active = self.visits[self.next]
+        self.phase = Phase.WALKING_IN
+        self.timeline.add(self.clock.now(), EventKind.HUMAN_ENTER, "human", id=self.next, cell=cell_name(h.cell),
+                          deed=h.deed.value)
+
+    def _reach(self) -> None:
+        h = self.active
+        assert h is not None
+        # Seeing the arm at the cell, or in the way, the person keeps the hand back.
+        if not self._reach_is_clear(h):
+            h = self.active = self.visits[self.next] = replace(h, reaches=False)
+        self.timeline.add(self.clock.now(), EventKind.HUMAN_REACH, "human", id=self.next, cell=cell_name(h.cell),
+                          reaches=h.reaches)
+
+    def _deed(self) -> None:
+        h = self.active
+        assert h is not None
+        before = self.cell.table.cells[h.cell]
+        after = h.deed.after(before)
+        self.cell.table = self.cell.table.with_cell(h.cell, after)
+        self.timeline.add(self.clock.now(), EventKind.HUMAN_DEED, "human", id=self.next, cell=cell_name(h.cell),
+                          deed=h.deed.value, before=before.name, after=after.name)
+
+    def _leave(self) -> None:
+        self.timeline.add(self.clock.now(), EventKind.HUMAN_LEAVE, "human", id=self.next)
+        self.active = None
+        self.next += 1
+
+    def _reach_is_clear(self, h: Intrusion) -> bool:
+        """Would the reach keep clear of the arm where it is now, and is the arm off the cell?"""
+        scene, q = self.scene, self.arm.q
+        tool = scene.robot.tool_pose(q).translation
+        if np.linalg.norm(tool[:2] - scene.targets[h.cell][:2]) < scene.spec.grid.pitch:
+            return False
+        human = scene.humans[h.cell]
+        for t in np.linspace(h.t_arrive, h.t_arrive + h.reach_s, REACH_SAMPLES):
+            if scene.world.distance_to_group(q, human.body(human.posture(h, float(t)))) < REACH_CLEARANCE:
+                return False
+        return True

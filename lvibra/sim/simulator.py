@@ -1,0 +1,83 @@
+"""CellSimulator: the discrete-event simulation of one cell, built once, run for many tasks.
+
+People follow :func:`lvibra.sim.human.intrusion_schedule` (or an explicit list of visits): they
+walk up, reach into a cell, put something down or take it away, withdraw and walk away, while
+the society runs the arm (:mod:`lvibra.sim.episode`).
+"""
+
+from __future__ import annotations
+
+from itertools import pairwise
+
+import numpy as np
+
+from lvibra.cell.spec import CellSpec
+from lvibra.cell.table import Deed, TableState
+from lvibra.errors import ParameterError
+from lvibra.motion.model import MotionModel
+from lvibra.sim.episode import Episode
+from lvibra.sim.human import Intrusion, intrusion_schedule, make_intrusion
+from lvibra.sim.result import SimResult
+from lvibra.sim.scene import Scene
+from lvibra.society.authority import Authority
+
+
+class CellSimulator:
+    """Runs tasks in one cell: build it once, then :meth:`run` as many episodes as needed."""
+
+    def __init__(self, spec: CellSpec, model: MotionModel) -> None:
+        self.scene = Scene.build(spec, model)
+        """What the cell is made of: robot, collision world, the people's bodies (shared by
+        every episode)."""
+        self.spec = spec
+        """The cell file."""
+        self.model = model
+        """The motion model of the cell's grid."""
+
+    def run(
+        self,
+        table: TableState,
+        authority: Authority | str = Authority.FIXED,
+        policy: object | None = None,
+        humans_per_min: float | None = None,
+        seed: int = 0,
+        time_limit_s: float = 600.0,
+        intrusions: list[Intrusion] | None = None,
+    ) -> SimResult:
+        """Run the society on ``table`` from home until no piece is left or ``time_limit_s``.
+
+        ``policy`` (needed by dynamic authority) maps (location, table) to an action of the
+        cell's :class:`~lvibra.cell.layout.Layout`: a callable, or an object with an
+        ``act(location, table)`` method. People come at ``humans_per_min`` (default: the cell
+        file's rate), seeded by ``seed``; or exactly the visits in ``intrusions`` (see
+        :meth:`visit`)."""
+        authority = Authority.parse(authority)
+        if authority is Authority.DYNAMIC and policy is None:
+            raise ParameterError("policy", "is needed with dynamic authority: (location, table) -> action")
+        n = self.model.n_cells
+        if len(table.cells) != n:
+            raise ParameterError(
+                "table", f"has {len(table.cells)} cells but the grid has {n} ({self.model.rows}x{self.model.cols})"
+            )
+        if not time_limit_s > 0:
+            raise ParameterError("time_limit_s", f"{time_limit_s} must be > 0 s")
+        if intrusions is None:
+            rate = self.spec.humans.rate_per_min if humans_per_min is None else humans_per_min
+            if rate < 0:
+                raise ParameterError("humans_per_min", f"{rate} must be >= 0 people per minute")
+            rng = np.random.default_rng(seed)
+            intrusions = intrusion_schedule(self.spec, rate, time_limit_s, self.scene.targets, rng)
+        elif any(b.t0 < a.t1 for a, b in pairwise(intrusions)):
+            raise ParameterError(
+                "intrusions", "must come one after another: each starts after the previous one has left"
+            )
+        return Episode(self.scene, table, authority, policy, list(intrusions), time_limit_s).run()
+
+    def visit(self, t0: float, cell: int, deed: Deed | str) -> Intrusion:
+        """A person who starts walking in at ``t0`` [s] to ``cell`` and does ``deed`` there
+        (a :class:`~lvibra.cell.table.Deed` or its string: ``"P"``, ``"T"``, ``"PT"``,
+        ``"remove"``)."""
+        grid = self.scene.grid
+        if not 0 <= cell < grid.n_cells:
+            raise ParameterError("cell", f"{cell} is not on the {grid.rows}x{grid.cols} grid")
+        return make_intrusion(self.spec, t0, cell, self.scene.targets[cell], deed)

@@ -1,0 +1,58 @@
+"""A visit goes through its phases in order; the deed changes the table as Deed says."""
+
+from __future__ import annotations
+
+import pytest
+
+from lvibra.cell.spec import load_cell
+from lvibra.cell.table import Deed, TableState
+from lvibra.sim.clock import Clock
+from lvibra.sim.people import People, Phase
+from lvibra.sim.scene import Scene
+from lvibra.sim.simulator import CellSimulator
+from lvibra.sim.timeline import EventKind, Timeline
+from lvibra.society.cell import CellState
+
+
+class Box:
+    now = 0.0
+
+
+class ArmAt:
+    """An arm standing still at a configuration (all the people look at)."""
+
+    def __init__(self, q):
+        self.q = q
+
+
+@pytest.fixture(scope="module")
+def sim(panda_model):
+    return CellSimulator(load_cell("panda"), panda_model)
+
+
+def test_the_phases_follow_the_visit_in_order(sim):
+    visit = sim.visit(0.5, 0, "P")
+    ends = [phase.ends(visit) for phase in Phase]
+    assert ends == sorted(ends) and ends[-1] == visit.t1 and next(iter(Phase)) is Phase.WALKING_IN
+
+
+@pytest.mark.parametrize("deed", list(Deed))
+def test_a_visit_enters_reaches_acts_looks_and_leaves(sim, deed):
+    scene: Scene = sim.scene
+    model = sim.model
+    cell = CellState(model.layout, model.move_s, 0, TableState.parse("T,*;*,*"))
+    clock, timeline, looks = Clock(model.period, scene.tick_k, Box()), Timeline(), []
+    visit = sim.visit(0.0, 0, deed)
+    people = People(scene, [visit], cell, ArmAt(model.location_q[0]), clock, timeline, lambda: looks.append(clock.k))
+    phases = []
+    for k in range(0, round(visit.t1 / model.period) + 2 * scene.tick_k, scene.tick_k):
+        clock.set(k)
+        people.advance(k)
+        phases.append(people.phase if people.present() else None)
+    assert [e.kind for e in timeline.events] == [EventKind.HUMAN_ENTER, EventKind.HUMAN_REACH,
+                                                  EventKind.HUMAN_DEED, EventKind.HUMAN_LEAVE]
+    assert cell.table.cells[0] == deed.after(TableState.parse("T,*;*,*").cells[0])
+    assert looks == [round(visit.t_withdrawn / model.period)]
+    seen = [p for i, p in enumerate(phases) if p is not None and (i == 0 or phases[i - 1] != p)]
+    assert seen == list(Phase) and phases[-1] is None and people.next == 1
+    assert len(people.tracks(clock.k)[0].t) == round(visit.t1 / scene.tick_k / model.period) + 1
