@@ -19,7 +19,7 @@ from lvibra.cell.table import TableState
 from lvibra.learning.baselines import greedy_controller
 from lvibra.learning.paper import reproduce_table1
 from lvibra.learning.solve import plan_table
-from lvibra.sim.cell import CellSimulator
+from lvibra.sim.simulator import CellSimulator
 from tests.conftest import model_for
 
 GOLDEN = json.loads((Path(__file__).parent / "data" / "behaviour_v0_1_0.json").read_text())

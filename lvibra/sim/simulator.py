@@ -63,7 +63,7 @@ class CellSimulator:
             raise ParameterError("time_limit_s", f"{time_limit_s} must be > 0 s")
         if intrusions is None:
             rate = self.spec.humans.rate_per_min if humans_per_min is None else humans_per_min
-            if rate < 0:
+            if not rate >= 0:
                 raise ParameterError("humans_per_min", f"{rate} must be >= 0 people per minute")
             rng = np.random.default_rng(seed)
             intrusions = intrusion_schedule(self.spec, rate, time_limit_s, self.scene.targets, rng)
