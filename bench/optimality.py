@@ -18,10 +18,9 @@ import numpy as np
 from lvibra.cell.spec import load_cell
 from lvibra.learning.baselines import fixed_controller, greedy_controller
 from lvibra.learning.exact import value_iteration
-from lvibra.learning.mdp import time_mdp
 from lvibra.learning.policy import load_policy
 from lvibra.learning.qlearning import rollout
-from lvibra.learning.train import config_for, target_for, train_policy
+from lvibra.learning.train import target_for, train_policy
 from lvibra.motion.build import build_motion_model
 
 AIM_GAP_3X3 = 0.01
@@ -39,7 +38,8 @@ def controller_policy(mdp, controller) -> np.ndarray:
 def grid(size: int, tables: int, episodes: int | None, policy_file: str | None) -> None:
     spec = load_cell("panda", size, size)
     model = build_motion_model(spec)
-    mdp = time_mdp(model)
+    target = target_for(spec, model, "time")
+    mdp = target.mdp
     t0 = time.perf_counter()
     optimum = value_iteration(mdp)
     solve_s = time.perf_counter() - t0
@@ -50,14 +50,13 @@ def grid(size: int, tables: int, episodes: int | None, policy_file: str | None) 
 
     if policy_file:
         policy = load_policy(policy_file)
-        policy.check_matches(spec.name, spec.digest(), size, size, "time")
+        policy.check_matches(target.identity)
         learned, train_note = policy.greedy, f"policy {policy_file} ({policy.meta.episodes:,} episodes)"
     else:
-        config = config_for("time", episodes=episodes or max(50_000, 20 * mdp.n_states),
-                            envs=4096 if mdp.n_states > 100_000 else 256, seed=0)
+        config = target.config(episodes=episodes, seed=0)
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
-            policy, state = train_policy(target_for(spec, model, "time"), config, Path(tmp) / "p.npz")
+            policy, state = train_policy(target, config, Path(tmp) / "p.npz")
             seconds = time.perf_counter() - t0
         learned = policy.greedy
         train_note = (f"trained {config.episodes:,} episodes x {config.envs} parallel, "
@@ -71,7 +70,7 @@ def grid(size: int, tables: int, episodes: int | None, policy_file: str | None) 
         ("greedy", controller_policy(mdp, greedy_controller(model))),
         ("fixed (VIBRA)", controller_policy(mdp, fixed_controller(model))),
     ):
-        times, done = rollout(mdp, policy_table, starts, 10 * model.n_cells + 10)
+        times, done = rollout(mdp, policy_table, starts)
         ratio = np.where(done, times / best, np.inf)
         results[name], finished[name] = times, done
         finite = ratio[np.isfinite(ratio)]

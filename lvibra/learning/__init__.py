@@ -1,52 +1,47 @@
-"""L-VIBRA learning: the cell MDP, Q-learning, the exact optimum, baselines and plans."""
+"""L-VIBRA learning: the cell MDP, Q-learning, the exact optimum, baselines and plans.
+
+What a user needs is here; everything else stays importable from the module that defines it
+(``lvibra.learning.qlearning.run_batched``, ``lvibra.learning.shaping.SHAPINGS``, ...).
+"""
 
 from lvibra.learning.baselines import fixed_controller, greedy_controller
-from lvibra.learning.exact import OptimalPlan, Solution, solve_table, value_iteration
-from lvibra.learning.mdp import SHAPINGS, CellMDP, PaperShaping, paper_mdp, reachable_configs, step, time_mdp
-from lvibra.learning.paper import PAPER_TABLE1, Table1Result, inferred_gamma, reproduce_table1
-from lvibra.learning.plan import Plan, PlanStep, execute, run_controller
-from lvibra.learning.policy import Policy, PolicyFileError, PolicyMeta, load_policy, save_policy
-from lvibra.learning.qlearning import QConfig, TrainState, greedy_policy, rollout, run_batched, run_reference, train
-from lvibra.learning.solve import SOLVERS, plan_table
-from lvibra.learning.train import PAPER_DEFAULTS, TIME_DEFAULTS, TrainingInterrupted, config_for, target_for, train_policy
+from lvibra.learning.config import QConfig, config_for
+from lvibra.learning.exact import solve_table, value_iteration
+from lvibra.learning.figure import plot_curve
+from lvibra.learning.identity import RunIdentity
+from lvibra.learning.mdp import CellMDP, paper_mdp, time_mdp
+from lvibra.learning.modes import QInit, Reward, ShapingName, Solver
+from lvibra.learning.paper import reproduce_table1
+from lvibra.learning.plan import Plan
+from lvibra.learning.policy import Policy, load_policy
+from lvibra.learning.progress import TrainingProgress
+from lvibra.learning.qlearning import rollout, train
+from lvibra.learning.solve import plan_table
+from lvibra.learning.state import TrainState
+from lvibra.learning.train import target_for, train_policy
 
 __all__ = [
-    "PAPER_DEFAULTS",
-    "PAPER_TABLE1",
-    "SHAPINGS",
-    "SOLVERS",
-    "TIME_DEFAULTS",
     "CellMDP",
-    "OptimalPlan",
-    "PaperShaping",
     "Plan",
-    "PlanStep",
     "Policy",
-    "PolicyFileError",
-    "PolicyMeta",
     "QConfig",
-    "Solution",
-    "Table1Result",
+    "QInit",
+    "Reward",
+    "RunIdentity",
+    "ShapingName",
+    "Solver",
     "TrainState",
-    "TrainingInterrupted",
+    "TrainingProgress",
     "config_for",
-    "execute",
     "fixed_controller",
     "greedy_controller",
-    "greedy_policy",
-    "inferred_gamma",
     "load_policy",
     "paper_mdp",
     "plan_table",
-    "reachable_configs",
+    "plot_curve",
     "reproduce_table1",
     "rollout",
-    "run_batched",
-    "run_controller",
-    "run_reference",
-    "save_policy",
     "solve_table",
-    "step",
     "target_for",
     "time_mdp",
     "train",

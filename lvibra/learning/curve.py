@@ -1,69 +1,95 @@
-"""The learning-curve figure of a training run (PNG, written atomically)."""
+"""The learning curve of a run: every k-th finished episode's return, finish and start state."""
 
 from __future__ import annotations
 
-import io
-from pathlib import Path
+from dataclasses import dataclass, field
+from typing import NamedTuple
 
 import numpy as np
 
-from lvibra.io import atomic_write_bytes
-from lvibra.learning.qlearning import QConfig, TrainState
+from lvibra.learning.config import QConfig
+
+CURVE_POINTS = 200_000
+"""The learning curve keeps at most about this many episodes (every k-th by episode id)."""
 
 
-def smoothed(values: np.ndarray, window: int) -> np.ndarray:
-    """Trailing mean over ``window`` values (shorter at the start)."""
-    if len(values) == 0:
-        return values
-    c = np.cumsum(np.concatenate([[0.0], values]))
-    idx = np.arange(1, len(values) + 1)
-    lo = np.maximum(0, idx - window)
-    return (c[idx] - c[lo]) / (idx - lo)
+def curve_stride(config: QConfig) -> int:
+    """k: the learning curve records the episodes whose id is a multiple of k."""
+    return max(1, config.episodes // CURVE_POINTS)
 
 
-def plot_curve(
-    path: Path | str, state: TrainState, config: QConfig, reward: str, optimal_v: np.ndarray | None = None
-) -> None:
-    """Task time per episode as a ratio to the exact optimum of its start table when
-    ``optimal_v`` (the exact state values) is given, else in seconds (time reward); the return
-    and epsilon (paper reward)."""
-    import matplotlib
+class CurvePoints(NamedTuple):
+    """The recorded episodes, ordered by episode id."""
 
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    episode: np.ndarray
+    """(E,) episode ids."""
+    ret: np.ndarray
+    """(E,) return of each episode (minus its task time [s] with the time reward)."""
+    done: np.ndarray
+    """(E,) True where the episode finished the task."""
+    start: np.ndarray
+    """(E,) start state of each episode."""
 
-    episode, ret, done, start = state.curve_with_starts()
-    window = max(1, len(episode) // 200)
-    fig, ax = plt.subplots(figsize=(8, 4.5), dpi=110)
-    if reward == "time" and optimal_v is not None:
-        ratio = -ret / -optimal_v[start]
-        ax.plot(episode, smoothed(ratio, window), lw=1.2, label=f"task time / exact optimum, mean of {window} episodes")
-        ax.axhline(1.0, color="k", ls="--", lw=1, label="exact optimum")
-        ax.set_ylabel("task time / optimum of the same start table")
-        ax.set_yscale("log")
-    if reward == "time":
-        if optimal_v is None:
-            ax.plot(episode, smoothed(-ret, window), lw=1.2, label=f"task time, mean of {window} episodes")
-            ax.set_ylabel("task execution time [s]")
-        finished = smoothed(done.astype(float), window)
-        ax2 = ax.twinx()
-        ax2.plot(episode, finished, color="tab:green", lw=0.8, alpha=0.7, label="episodes finished")
-        ax2.set_ylim(0, 1.05)
-        ax2.set_ylabel("share of episodes that finish")
-    else:
-        ax.plot(episode, smoothed(ret, window), lw=1.2, label=f"return, mean of {window} episodes")
-        ax.set_ylabel("return (paper's +-1 rewards)")
-        ax2 = ax.twinx()
-        eps = config.epsilon * config.epsilon_decay ** (episode // config.epsilon_decay_every)
-        ax2.plot(episode, eps, color="tab:orange", lw=0.8, label="exploration rate")
-        ax2.set_ylabel("epsilon")
-    ax.set_xlabel("episode")
-    ax.set_title(f"Q-learning, {reward} reward, {config.episodes} episodes, {config.envs} parallel")
-    lines = ax.get_legend_handles_labels()
-    lines2 = ax2.get_legend_handles_labels()
-    ax.legend(lines[0] + lines2[0], lines[1] + lines2[1], loc="upper right", fontsize=8)
-    fig.tight_layout()
-    buffer = io.BytesIO()
-    fig.savefig(buffer, format="png")
-    plt.close(fig)
-    atomic_write_bytes(path, buffer.getvalue())
+
+@dataclass
+class LearningCurve:
+    """Finished episodes as they come (appended in batches, compacted now and then)."""
+
+    episode: list[np.ndarray] = field(default_factory=list)
+    ret: list[np.ndarray] = field(default_factory=list)
+    done: list[np.ndarray] = field(default_factory=list)
+    start: list[np.ndarray] = field(default_factory=list)
+    _pending: list[tuple[int, float, bool, int]] = field(default_factory=list, repr=False)
+    """Single episodes not yet joined into a batch (see :meth:`add_one`)."""
+
+    def add(self, episode: np.ndarray, ret: np.ndarray, done: np.ndarray, start: np.ndarray) -> None:
+        """Record a batch of finished episodes."""
+        self.episode.append(episode)
+        self.ret.append(ret)
+        self.done.append(done)
+        self.start.append(start)
+        if len(self.episode) > 64:
+            self.compact()
+
+    def add_one(self, episode: int, ret: float, done: bool, start: int) -> None:
+        """Record one finished episode (kept aside and added as a batch of 1024)."""
+        self._pending.append((episode, ret, done, start))
+        if len(self._pending) >= 1024:
+            self._flush()
+
+    def _flush(self) -> None:
+        if self._pending:
+            e, r, d, s = zip(*self._pending, strict=True)
+            self._pending = []
+            self.add(np.array(e, dtype=np.int64), np.array(r, dtype=float), np.array(d, dtype=bool),
+                     np.array(s, dtype=np.int64))
+
+    def compact(self) -> None:
+        """Join the recorded batches into one."""
+        self._flush()
+        if len(self.episode) > 1:
+            self.episode, self.ret, self.done, self.start = (
+                [np.concatenate(part)] for part in (self.episode, self.ret, self.done, self.start))
+
+    def points(self) -> CurvePoints:
+        """Every recorded episode, ordered by episode id."""
+        self._flush()
+        if not self.episode:
+            z = np.zeros(0, dtype=np.int64)
+            return CurvePoints(z, np.zeros(0), np.zeros(0, dtype=bool), z)
+        e = np.concatenate(self.episode)
+        order = np.argsort(e, kind="stable")
+        return CurvePoints(e[order], np.concatenate(self.ret)[order], np.concatenate(self.done)[order],
+                           np.concatenate(self.start)[order])
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The curve as named arrays (for a checkpoint file)."""
+        p = self.points()
+        return {"curve_episode": p.episode, "curve_return": p.ret, "curve_done": p.done, "curve_start": p.start}
+
+    @classmethod
+    def from_arrays(cls, a: dict[str, np.ndarray]) -> LearningCurve:
+        """Inverse of :meth:`arrays`."""
+        if not len(a["curve_episode"]):
+            return cls()
+        return cls(*([a[f"curve_{k}"].copy()] for k in ("episode", "return", "done", "start")))

@@ -17,8 +17,9 @@ from dataclasses import dataclass
 import numpy as np
 
 from lvibra.cell.table import TableState
-from lvibra.errors import LvibraError
+from lvibra.errors import LvibraError, ParameterError
 from lvibra.learning.mdp import CellMDP, reachable_configs, time_mdp
+from lvibra.motion.model import MotionModel
 
 
 @dataclass(frozen=True)
@@ -44,7 +45,7 @@ def value_iteration(mdp: CellMDP, gamma: float = 1.0, tolerance: float = 0.0, ma
     With ``tolerance`` 0 it runs until a sweep changes no value at all (exact in time mode).
     """
     if not 0.0 <= gamma <= 1.0:
-        raise LvibraError(f"gamma = {gamma} must be in [0, 1]")
+        raise ParameterError("gamma", f"= {gamma} must be in [0, 1]")
     live = ~mdp.terminal
     # From -inf, a state's value becomes finite the sweep after one of its successors' does:
     # in time mode the values are final after as many sweeps as the longest optimal plan has
@@ -77,7 +78,7 @@ class OptimalPlan:
     mdp: CellMDP
 
 
-def solve_table(model, table: TableState) -> OptimalPlan:
+def solve_table(model: MotionModel, table: TableState) -> OptimalPlan:
     """Minimum task time and an optimal action sequence for ``table``, the arm at home.
 
     Value iteration over the configurations reachable from ``table`` only, so sparse tables

@@ -1,257 +1,175 @@
 """The cell MDP: state = (arm location, configuration of every cell), deterministic transitions.
 
-Two reward modes:
+:class:`CellMDP` holds the tables; one builder per reward fills them:
 
-* ``time`` (default): the kinematic cell. Locations are home, the N cells and the pack
-  station; each step's reward is minus the duration [s] of the executed action, taken from the
-  motion model. moveTo the cell the arm is over, and assemble or clean away from a cell, do
-  nothing: they are masked as invalid (and cost ``invalid_cost_s`` where a caller takes them
-  anyway, as a Gymnasium agent may).
-* ``paper``: the abstract grid of the paper's section 6. The arm is always over a cell; the
-  actions are moveTo(each cell), assemble, clean, all valid; the reward is the paper's +-1
-  shaping (see :data:`SHAPINGS`). For two cells this is the 2 x 4^2 x 4 = 128-entry table.
+* :func:`time_mdp` (the default): the kinematic cell. Locations are home, the N cells and the
+  pack station; each step's reward is minus the duration [s] of the executed action, taken from
+  the motion model. moveTo the cell the arm is over, and assemble or clean away from a cell, do
+  nothing: they are masked as invalid (and cost :attr:`ActionTimes.invalid_cost_s` where a
+  caller takes them anyway, as a Gymnasium agent may).
+* :func:`paper_mdp`: the abstract grid of the paper's section 6. The arm is always over a cell;
+  the actions are moveTo(each cell), assemble, clean, all valid; the reward is the paper's +-1
+  shaping (:mod:`lvibra.learning.shaping`). For two cells this is the 2 x 4^2 x 4 = 128-entry
+  table.
 
-States are indexed ``location * M + m`` where ``m`` indexes :attr:`CellMDP.configs`, the sorted
-base-4 codes of the table configurations the MDP covers (all 4^N, or those reachable from a
-start table). Cell i is digit i of the code: ``*`` 0, ``P`` 1, ``T`` 2, ``PT`` 3.
+The encoding (locations, actions, state indices) is the :class:`Layout`'s: states are
+``location * M + m`` where ``m`` indexes :attr:`CellMDP.configs`, the sorted base-4 codes of
+the table configurations the MDP covers (all 4^N, or those reachable from a start table).
 """
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-from typing import Literal
+from dataclasses import dataclass, field
+from functools import cache
+from typing import NamedTuple
 
 import numpy as np
 
-from lvibra.cell.table import Content, TableState
-from lvibra.errors import LvibraError
-
-EMPTY, PIECE, TRASH, PIECE_TRASH = (int(c) for c in Content)
-RewardMode = Literal["time", "paper"]
-
-MAX_TABLE_STATES = 60_000_000
-"""Largest number of (location, configuration) states an MDP table may hold (memory: about
-26 bytes per state and action)."""
-
-
-@dataclass(frozen=True)
-class PaperShaping:
-    """The +-1 rewards of the paper's section 6, one value per case."""
-
-    name: str
-    move_from_piece: float
-    """Moving while the arm is over a P or PT cell (the move goes elsewhere)."""
-    move_onto_piece: float
-    """A move that brings the arm over a P or PT cell (from another cell)."""
-    move_stay_on_piece: float
-    """moveTo the cell the arm is already over, when it holds P or PT."""
-    clean_piece_trash: float
-    """clean at PT."""
-    clean_piece_or_empty: float
-    """clean at P or *."""
-    clean_trash: float
-    """clean at T."""
-    assemble_piece: float
-    """assemble at P."""
-    assemble_piece_trash: float
-    """assemble at PT."""
-    assemble_trash_or_empty: float
-    """assemble at T or *."""
+from lvibra.cell.layout import Layout, Outcome
+from lvibra.cell.table import (
+    AFTER_ASSEMBLE,
+    AFTER_CLEAN,
+    IS_PIECE,
+    PACKED,
+    Content,
+    TableState,
+)
+from lvibra.errors import LvibraError, ParameterError
+from lvibra.learning.modes import Reward, ShapingName
+from lvibra.learning.shaping import PaperShaping, shaped_rewards, shaping_named
+from lvibra.learning.tables import Transitions, all_configs, tabulate
+from lvibra.motion.model import MotionModel
+from lvibra.motion.primitive import Primitive
 
 
-SHAPINGS = {
-    # The section's prose, case by case: penalised for moving while over P or PT, for cleaning
-    # P or *, for assembling T, PT or *; rewarded for a move onto P or PT, for cleaning PT, for
-    # assembling P. A move from one piece onto another gets both (sum 0).
-    "text": PaperShaping("text", -1, +1, -1, +1, -1, 0, +1, -1, -1),
-    # What Table 1's twelve numbers were produced with: with gamma = 0.9 these rewards give all
-    # twelve within 0.05, while the prose's give four of them about 1.0 off (for instance
-    # Q([P,T], clean) = 0.89 in the table, but -1 + 0.9 * 1 = -0.1 under the prose). Only the
-    # actions on a piece are scored: assemble P +1, clean PT +1, assemble PT -1, and a null
-    # move over a piece -1.
-    "table1": PaperShaping("table1", 0, 0, -1, +1, 0, 0, +1, -1, 0),
-}
+@dataclass(frozen=True, eq=False)
+class ActionTimes:
+    """The durations [s] of a cell's actions, from its motion model."""
+
+    move_s: np.ndarray
+    """(L, N) seconds of moveTo(c_j) from each location."""
+    assemble_s: np.ndarray
+    """(N,) seconds of a successful assemble at each cell (ends at pack)."""
+    assemble_fail_s: np.ndarray
+    """(N,) seconds of a failed assemble attempt at each cell."""
+    clean_s: np.ndarray
+    """(N,) seconds of a clean at each cell."""
+
+    @classmethod
+    def of(cls, model: MotionModel) -> ActionTimes:
+        """The durations of ``model``'s primitives."""
+        return cls(model.move_s, model.assemble_s, model.assemble_fail_s, model.clean_s)
+
+    @property
+    def invalid_cost_s(self) -> float:
+        """What an action that does nothing costs where a caller takes one [s]: the cell's
+        longest action, so that it is never worth taking."""
+        return float(max(np.max(self.move_s), np.max(self.assemble_s), np.max(self.clean_s)))
 
 
+@dataclass(frozen=True, eq=False)
 class CellMDP:
-    """A deterministic MDP as tables over every state and action.
+    """A deterministic MDP as tables over every state and action (built by :func:`time_mdp`
+    or :func:`paper_mdp`)."""
 
-    Attributes:
-        next_state: (S, A) index of the next state.
-        reward: (S, A) reward of each step.
-        duration: (S, A) seconds the step takes (time mode; zeros in paper mode).
-        valid: (S, A) actions that can do something in each state.
-        terminal: (S,) states with no piece left.
-    """
+    layout: Layout
+    """The encoding of locations, actions and states."""
+    mode: Reward
+    """The reward the tables hold."""
+    configs: np.ndarray = field(repr=False)
+    """(M,) sorted base-4 codes of the configurations covered."""
+    digits: np.ndarray = field(repr=False)
+    """(M, N) int8 content digit of every cell in each configuration."""
+    next_state: np.ndarray = field(repr=False)
+    """(S, A) index of the next state."""
+    reward: np.ndarray = field(repr=False)
+    """(S, A) reward of each step."""
+    duration: np.ndarray = field(repr=False)
+    """(S, A) seconds the step takes (time reward; zeros for the paper's)."""
+    valid: np.ndarray = field(repr=False)
+    """(S, A) actions that can do something in each state."""
+    terminal: np.ndarray = field(repr=False)
+    """(S,) states with no piece left."""
+    times: ActionTimes | None = None
+    """The durations the time reward was built from (None for the paper's)."""
+    shaping: PaperShaping | None = None
+    """The shaping of the paper reward (None for the time reward)."""
 
-    def __init__(
-        self,
-        n_cells: int,
-        mode: RewardMode,
-        configs: np.ndarray | None = None,
-        move_s: np.ndarray | None = None,
-        assemble_s: np.ndarray | None = None,
-        assemble_fail_s: np.ndarray | None = None,
-        clean_s: np.ndarray | None = None,
-        shaping: PaperShaping = SHAPINGS["table1"],
-        rows: int | None = None,
-        cols: int | None = None,
-    ) -> None:
-        self.n_cells = n = n_cells
-        self.mode = mode
-        self.rows = rows if rows is not None else 1
-        self.cols = cols if cols is not None else n
-        self.shaping = shaping
-        self.configs = np.arange(4**n, dtype=np.int64) if configs is None else np.asarray(configs, dtype=np.int64)
-        self.full = configs is None
-        M = len(self.configs)
-        if mode == "time":
-            if move_s is None or assemble_s is None or assemble_fail_s is None or clean_s is None:
-                raise LvibraError("the time reward needs the motion model's durations")
-            self.n_locations = n + 2
-            self.location_cell = np.array([-1, *range(n), -1])
-            self.cell_location = np.arange(1, n + 1)
-            self.start_location = 0
-            self.pack_location = n + 1
-        elif mode == "paper":
-            self.n_locations = n
-            self.location_cell = np.arange(n)
-            self.cell_location = np.arange(n)
-            self.start_location = 0
-            self.pack_location = -1
-        else:
-            raise LvibraError(f"reward mode {mode!r} is unknown; use 'time' or 'paper'")
-        self.n_actions = n + 2
-        self.assemble_action = n
-        self.clean_action = n + 1
-        L, A = self.n_locations, self.n_actions
-        if L * M > MAX_TABLE_STATES:
-            raise LvibraError(
-                f"{L} locations x {M:,} configurations = {L * M:,} states is more than the "
-                f"{MAX_TABLE_STATES:,} a table may hold; use a smaller grid or a start table "
-                "with fewer occupied cells"
-            )
+    # --- sizes (the layout's, over the configurations covered) -----------------------------
 
-        powers = 4 ** np.arange(n, dtype=np.int64)
-        digits = (self.configs[:, None] // powers[None, :]) % 4  # (M, n)
-        self.digits = digits.astype(np.int8)
-        pieces = (digits == PIECE) | (digits == PIECE_TRASH)
-        config_terminal = ~pieces.any(axis=1)
+    @property
+    def n_cells(self) -> int:
+        """N, the cells of the grid."""
+        return self.layout.n_cells
 
-        next_loc = np.empty((L, M, A), dtype=np.int64)
-        next_code = np.empty((L, M, A), dtype=np.int64)
-        duration = np.zeros((L, M, A))
-        reward = np.zeros((L, M, A))
-        valid = np.ones((L, M, A), dtype=bool)
-        code = np.broadcast_to(self.configs[None, :], (L, M))
-        loc = np.broadcast_to(np.arange(L)[:, None], (L, M))
-        here_cell = self.location_cell[:, None].repeat(M, axis=1)  # (L, M), -1 off the grid
-        at_cell = here_cell >= 0
-        here = np.where(at_cell, np.take_along_axis(digits.T, np.maximum(here_cell, 0), axis=0), EMPTY)
-        here_piece = at_cell & ((here == PIECE) | (here == PIECE_TRASH))
+    @property
+    def rows(self) -> int:
+        """Rows of the grid."""
+        return self.layout.rows
 
-        for j in range(n):  # moveTo(c_j)
-            next_loc[:, :, j] = self.cell_location[j]
-            next_code[:, :, j] = code
-            stay = here_cell == j
-            if mode == "time":
-                duration[:, :, j] = move_s[:, j][:, None]  # type: ignore[index]
-                valid[:, :, j] = ~stay
-            else:
-                onto = (digits[:, j] == PIECE) | (digits[:, j] == PIECE_TRASH)
-                reward[:, :, j] = np.where(
-                    stay,
-                    np.where(here_piece, shaping.move_stay_on_piece, 0.0),
-                    np.where(here_piece, shaping.move_from_piece, 0.0)
-                    + np.where(onto[None, :], shaping.move_onto_piece, 0.0),
-                )
+    @property
+    def cols(self) -> int:
+        """Columns of the grid."""
+        return self.layout.cols
 
-        cell_power = np.where(at_cell, powers[np.maximum(here_cell, 0)], 0)
-        cell_index = np.maximum(here_cell, 0)
-        # assemble
-        a = self.assemble_action
-        packs = at_cell & (here == PIECE)
-        next_code[:, :, a] = np.where(packs, code - cell_power, code)
-        if mode == "time":
-            next_loc[:, :, a] = np.where(packs, self.pack_location, loc)
-            duration[:, :, a] = np.where(
-                packs, assemble_s[cell_index], assemble_fail_s[cell_index]  # type: ignore[index]
-            )
-            valid[:, :, a] = at_cell
-        else:
-            next_loc[:, :, a] = loc
-            reward[:, :, a] = np.select(
-                [here == PIECE, here == PIECE_TRASH],
-                [shaping.assemble_piece, shaping.assemble_piece_trash],
-                shaping.assemble_trash_or_empty,
-            )
-        # clean
-        c = self.clean_action
-        dirty = at_cell & ((here == TRASH) | (here == PIECE_TRASH))
-        next_code[:, :, c] = np.where(dirty, code - 2 * cell_power, code)
-        next_loc[:, :, c] = loc
-        if mode == "time":
-            duration[:, :, c] = clean_s[cell_index]  # type: ignore[index]
-            valid[:, :, c] = at_cell
-        else:
-            reward[:, :, c] = np.select(
-                [here == PIECE_TRASH, here == TRASH],
-                [shaping.clean_piece_trash, shaping.clean_trash],
-                shaping.clean_piece_or_empty,
-            )
+    @property
+    def n_locations(self) -> int:
+        """L, the arm's locations."""
+        return self.layout.n_locations
 
-        if mode == "time":
-            self.invalid_cost_s = invalid_cost(move_s, assemble_s, clean_s)  # type: ignore[arg-type]
-            # An invalid action does nothing and costs the longest action of the cell.
-            next_loc = np.where(valid, next_loc, loc[:, :, None])
-            next_code = np.where(valid, next_code, code[:, :, None])
-            duration = np.where(valid, duration, self.invalid_cost_s)
-            reward = -duration
-        else:
-            self.invalid_cost_s = 0.0
+    @property
+    def n_actions(self) -> int:
+        """A, the actions."""
+        return self.layout.n_actions
 
-        if self.full:
-            next_m = next_code
-        else:
-            next_m = np.searchsorted(self.configs, next_code)
-            if np.any(self.configs[np.minimum(next_m, M - 1)] != next_code):
-                raise LvibraError("the configurations given are not closed under the actions")
-        S = L * M
-        self.n_states = S
-        index = np.int32 if S < 2**31 else np.int64
-        self.next_state = (next_loc * M + next_m).reshape(S, A).astype(index)
-        self.reward = reward.reshape(S, A)
-        self.duration = duration.reshape(S, A)
-        self.valid = valid.reshape(S, A)
-        self.terminal = np.tile(config_terminal, L)
-        self.n_configs = M
-        self._assemble_s = None if assemble_s is None else np.asarray(assemble_s, dtype=float)
-        self._move_s = None if move_s is None else np.asarray(move_s, dtype=float)
-        self._clean_s = None if clean_s is None else np.asarray(clean_s, dtype=float)
+    @property
+    def n_configs(self) -> int:
+        """M, the configurations covered."""
+        return len(self.configs)
+
+    @property
+    def n_states(self) -> int:
+        """S = L x M."""
+        return self.n_locations * self.n_configs
+
+    @property
+    def full(self) -> bool:
+        """True when the MDP covers every configuration (a configuration's index is its code)."""
+        return self.n_configs == self.layout.n_configs
+
+    @property
+    def start_location(self) -> int:
+        """Where every task starts (the layout's start location)."""
+        return self.layout.start_location
+
+    @property
+    def invalid_cost_s(self) -> float:
+        """What an invalid action costs where a caller takes one [s] (0 for the paper reward)."""
+        return self.times.invalid_cost_s if self.times is not None else 0.0
 
     def remaining_bound(self) -> np.ndarray:
-        """(S,) a lower bound of the time [s] still needed from each state (time mode).
+        """(S,) a lower bound of the time [s] still needed from each state (time reward).
 
         Every piece left must be assembled at its own cell, and a PT cleaned there first; and
         every piece cell the arm is not over must be entered by a move, which costs at least
         the fastest move into that cell from anywhere. The sum never exceeds the true
         remaining time, so ``-bound`` is an optimistic, informative initial Q.
         """
-        if self.mode != "time" or self._assemble_s is None or self._clean_s is None or self._move_s is None:
+        if self.times is None:
             raise LvibraError("a remaining-time bound exists for the time reward only")
-        d = self.digits
-        pieces = (d == PIECE) | (d == PIECE_TRASH)
-        work = pieces @ self._assemble_s + (d == PIECE_TRASH) @ self._clean_s  # (M,)
-        move = self._move_s.copy()
-        move[self.cell_location, np.arange(self.n_cells)] = np.inf  # a move into a cell comes from elsewhere
+        d, t = self.digits, self.times
+        pieces = IS_PIECE[d]
+        work = pieces @ t.assemble_s + (d == Content.PIECE_TRASH) @ t.clean_s  # (M,)
+        move = t.move_s.copy()
+        move[self.layout.cell_locations, np.arange(self.n_cells)] = np.inf  # a move into a cell comes from elsewhere
         enter = move.min(axis=0)  # (N,) fastest move into each cell
         bound = np.empty((self.n_locations, self.n_configs))
-        for loc in range(self.n_locations):
+        for location in range(self.n_locations):
             need = pieces.copy()
-            cell = self.location_cell[loc]
+            cell = self.layout.cell_at(location)
             if cell >= 0:
                 need[:, cell] = False
-            bound[loc] = work + need @ enter
+            bound[location] = work + need @ enter
         return bound.reshape(-1)
 
     # --- indexing -------------------------------------------------------------------------
@@ -272,24 +190,23 @@ class CellMDP:
 
     def state(self, location: int, table: TableState) -> int:
         """State index of the arm at ``location`` over ``table``."""
-        return location * self.n_configs + self.config_index(table)
+        return self.layout.state(location, self.config_index(table), self.n_configs)
 
     def decode(self, state: int) -> tuple[int, TableState]:
         """(location, table) of a state index."""
-        location, m = divmod(int(state), self.n_configs)
+        location, m = self.layout.split(state, self.n_configs)
         return location, TableState.decode(int(self.configs[m]), self.rows, self.cols)
 
     def action_name(self, action: int) -> str:
         """``"move c3"``, ``"assemble"`` or ``"clean"``."""
-        if action < self.n_cells:
-            return f"move c{action}"
-        return "assemble" if action == self.assemble_action else "clean"
+        return self.layout.action_name(action)
 
     def start_states(self, codes: np.ndarray, location: int | None = None) -> np.ndarray:
-        """State indices of configurations ``codes`` (base-4) with the arm at ``location``."""
+        """State indices of configurations ``codes`` (base-4) with the arm at ``location``
+        (default: the start location)."""
         loc = self.start_location if location is None else location
         m = codes if self.full else np.searchsorted(self.configs, codes)
-        return loc * self.n_configs + m
+        return self.layout.state(loc, m, self.n_configs)  # type: ignore[arg-type]
 
     @property
     def non_terminal_configs(self) -> np.ndarray:
@@ -297,29 +214,66 @@ class CellMDP:
         return self.configs[~self.terminal[: self.n_configs]]
 
 
-def invalid_cost(move_s: np.ndarray, assemble_s: np.ndarray, clean_s: np.ndarray) -> float:
-    """What an action that does nothing costs, where a caller takes one: the cell's longest
-    action [s], so that it is never worth taking."""
-    return float(max(np.max(move_s), np.max(assemble_s), np.max(clean_s)))
+def _cell_mdp(layout: Layout, mode: Reward, t: Transitions, reward: np.ndarray, duration: np.ndarray,
+              times: ActionTimes | None = None, shaping: PaperShaping | None = None) -> CellMDP:
+    """The MDP of transitions ``t`` with (L, M, A) rewards and durations."""
+    L, M, A = t.next_location.shape
+    if M == layout.n_configs:
+        next_m = t.next_code
+    else:
+        next_m = np.searchsorted(t.configs, t.next_code)
+        if np.any(t.configs[np.minimum(next_m, M - 1)] != t.next_code):
+            raise LvibraError("the configurations given are not closed under the actions")
+    S = L * M
+    index = np.int32 if S < 2**31 else np.int64
+    valid = np.broadcast_to(t.valid[:, None, :], (L, M, A)).reshape(S, A)
+    terminal = np.tile(~IS_PIECE[t.digits].any(axis=1), L)
+    return CellMDP(layout, mode, t.configs, t.digits, (t.next_location * M + next_m).reshape(S, A).astype(index),
+                   reward.reshape(S, A), duration.reshape(S, A), valid, terminal, times, shaping)
 
 
-def time_mdp(model, configs: np.ndarray | None = None) -> CellMDP:
-    """The time-reward MDP of a motion model (all configurations, or ``configs``)."""
-    return CellMDP(
-        model.n_cells, "time", configs, model.move_s, model.assemble_s, model.assemble_fail_s,
-        model.clean_s, rows=model.rows, cols=model.cols,
-    )
+def time_mdp(model: MotionModel, configs: np.ndarray | None = None) -> CellMDP:
+    """The time-reward MDP of a motion model (all configurations, or the sorted ``configs``)."""
+    layout, times = model.layout, ActionTimes.of(model)
+    t = tabulate(layout, all_configs(layout) if configs is None else configs)
+    L, M, A = t.next_location.shape
+    duration = np.empty((L, M, A))
+    for location in range(L):
+        duration[location, :, : layout.n_cells] = times.move_s[location][None, :]
+        cell = layout.cell_at(location)
+        if cell >= 0:
+            packs = PACKED[t.here[location]]
+            duration[location, :, layout.assemble_action] = np.where(
+                packs, times.assemble_s[cell], times.assemble_fail_s[cell])
+            duration[location, :, layout.clean_action] = times.clean_s[cell]
+    # An invalid action does nothing and costs the longest action of the cell.
+    duration = np.where(t.valid[:, None, :], duration, times.invalid_cost_s)
+    return _cell_mdp(layout, Reward.TIME, t, -duration, duration, times=times)
 
 
-def paper_mdp(n_cells: int = 2, shaping: str = "table1", rows: int = 1, cols: int | None = None) -> CellMDP:
+def paper_mdp(
+    n_cells: int = 2, shaping: ShapingName | str = ShapingName.TABLE1, rows: int = 1, cols: int | None = None
+) -> CellMDP:
     """The paper's abstract grid of ``n_cells`` cells (one row unless ``rows``/``cols`` say
     otherwise), with a named shaping."""
-    if shaping not in SHAPINGS:
-        raise LvibraError(f"shaping {shaping!r} is unknown; use one of {', '.join(SHAPINGS)}")
+    paper_shaping = shaping_named(shaping)
     cols = n_cells // rows if cols is None else cols
     if rows * cols != n_cells:
-        raise LvibraError(f"a {rows}x{cols} grid does not have {n_cells} cells")
-    return CellMDP(n_cells, "paper", shaping=SHAPINGS[shaping], rows=rows, cols=cols)
+        raise ParameterError("n_cells", f"= {n_cells} is not the {rows * cols} cells of a {rows}x{cols} grid")
+    layout = Layout(rows, cols, stations=False)
+    t = tabulate(layout, all_configs(layout))
+    reward = shaped_rewards(layout, t.digits, paper_shaping)
+    return _cell_mdp(layout, Reward.PAPER, t, reward, np.zeros(reward.shape), shaping=paper_shaping)
+
+
+@cache
+def _reachable_contents(content: Content) -> frozenset[Content]:
+    """Every content a cell holding ``content`` can come to hold (itself included)."""
+    reached = {content}
+    for after in (AFTER_ASSEMBLE[content], AFTER_CLEAN[content]):
+        if after != content:
+            reached |= _reachable_contents(Content(int(after)))
+    return frozenset(reached)
 
 
 def reachable_configs(table: TableState) -> np.ndarray:
@@ -327,23 +281,38 @@ def reachable_configs(table: TableState) -> np.ndarray:
 
     Each cell can only lose content: P -> *, PT -> P -> *, T -> *.
     """
-    options = {EMPTY: [EMPTY], PIECE: [PIECE, EMPTY], TRASH: [TRASH, EMPTY],
-               PIECE_TRASH: [PIECE_TRASH, PIECE, EMPTY]}
     codes = np.zeros(1, dtype=np.int64)
     for i, content in enumerate(table.cells):
-        values = np.array(options[int(content)], dtype=np.int64) * 4**i
+        values = np.array(sorted(_reachable_contents(content)), dtype=np.int64) * len(Content) ** i
         codes = (codes[:, None] + values[None, :]).ravel()
     return np.sort(codes)
 
 
-def step(model, location: int, table: TableState, action: int) -> tuple[int, TableState, float, bool]:
-    """One action on the kinematic cell, without tables: (location, table, seconds, valid).
+class StepResult(NamedTuple):
+    """One action on the kinematic cell (:func:`step`)."""
+
+    location: int
+    """Where the arm ends."""
+    table: TableState
+    """The table after."""
+    seconds: float
+    """Duration of the primitive that executes it [s] (0 for an invalid action)."""
+    valid: bool
+    """False for an action that does nothing (its cost is for the caller to decide)."""
+    outcome: Outcome
+    """What :meth:`Layout.apply` says the action does."""
+    primitive: Primitive | None
+    """The motion that executes it (None for an invalid action)."""
+
+
+def step(model: MotionModel, location: int, table: TableState, action: int) -> StepResult:
+    """One action on the kinematic cell, without tables.
 
     The effect is :meth:`Layout.apply`'s (the one :class:`CellMDP` tabulates); the seconds are
-    those of the primitive that executes it (0 for an invalid action: its cost is for the
-    caller to decide).
+    those of the primitive that executes it.
     """
     outcome = model.layout.apply(location, table, action)
     if not outcome.valid:
-        return location, table, 0.0, False
-    return outcome.location, outcome.table, model.primitive(location, outcome).duration, True
+        return StepResult(location, table, 0.0, False, outcome, None)
+    primitive = model.primitive(location, outcome)
+    return StepResult(outcome.location, outcome.table, primitive.duration, True, outcome, primitive)

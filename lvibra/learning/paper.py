@@ -13,14 +13,21 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from lvibra.cell.layout import Layout
 from lvibra.cell.table import TableState
+from lvibra.learning.config import config_for
 from lvibra.learning.exact import value_iteration
 from lvibra.learning.mdp import paper_mdp
-from lvibra.learning.qlearning import TrainState, run_reference
-from lvibra.learning.train import config_for
+from lvibra.learning.modes import Reward, ShapingName, choose
+from lvibra.learning.reference import run_reference
+from lvibra.learning.state import TrainState
 
+GRID = Layout(1, 2, stations=False)
+"""The paper's two-cell abstract grid."""
 ACTIONS = ("assemble", "clean", "move_to_first", "move_to_last")
-ACTION_INDEX = {"move_to_first": 0, "move_to_last": 1, "assemble": 2, "clean": 3}
+ACTION_INDEX = {"move_to_first": GRID.move_action(0), "move_to_last": GRID.move_action(GRID.n_cells - 1),
+                "assemble": GRID.assemble_action, "clean": GRID.clean_action}
+"""Table 1's action names and their indices."""
 PAPER_TABLE1 = {
     "P,T": {"assemble": 1.00, "clean": 0.89, "move_to_first": -0.10, "move_to_last": 0.81},
     "PT,T": {"assemble": 0.70, "clean": 1.90, "move_to_first": 0.69, "move_to_last": 1.49},
@@ -40,7 +47,7 @@ class Table1Result:
     """Learned and exact Q-values of Table 1's states beside the paper's."""
 
     gamma: float
-    shaping: str
+    shaping: ShapingName
     episodes: int
     updates: int
     """Q-updates (the paper's iterations) of the whole run."""
@@ -59,7 +66,7 @@ class Table1Result:
         """The ``paper table1 --json`` output."""
         return {
             "gamma": self.gamma,
-            "shaping": self.shaping,
+            "shaping": self.shaping.value,
             "episodes": self.episodes,
             "updates": self.updates,
             "iterations": self.iterations,
@@ -71,12 +78,13 @@ class Table1Result:
 
 
 def reproduce_table1(
-    episodes: int = 500_000, seed: int = 0, shaping: str = "table1", decay_every: int = 10_000
+    episodes: int = 500_000, seed: int = 0, shaping: ShapingName | str = ShapingName.TABLE1, decay_every: int = 10_000
 ) -> Table1Result:
     """Train per section 6 and compare with the exact Q* and the paper."""
+    shaping = choose(ShapingName, shaping, "shaping")
     gamma = round(inferred_gamma(), 6)
-    mdp = paper_mdp(2, shaping)
-    config = config_for("paper", episodes=episodes, gamma=gamma, epsilon_decay_every=decay_every, seed=seed)
+    config = config_for(Reward.PAPER, episodes=episodes, gamma=gamma, epsilon_decay_every=decay_every, seed=seed)
+    mdp = paper_mdp(GRID.n_cells, shaping, GRID.rows, GRID.cols)
     exact = value_iteration(mdp, gamma=gamma, tolerance=1e-13)
     live = ~mdp.terminal
     # A state's greedy action is "optimal" when it is one of the exactly optimal ones; changes
@@ -105,7 +113,7 @@ def reproduce_table1(
     optimal = track["wrong"] == 0
     states = {}
     for name in PAPER_TABLE1:
-        s = mdp.state(0, TableState.parse(name, 1, 2))
+        s = mdp.state(GRID.location_of(0), TableState.parse(name, GRID.rows, GRID.cols))
         states[name] = {
             action: {
                 "learned": float(state.q[s, ACTION_INDEX[action]]),

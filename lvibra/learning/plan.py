@@ -2,12 +2,14 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from dataclasses import dataclass
 
+from lvibra.cell.layout import Controller
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
-from lvibra.learning.baselines import Controller
 from lvibra.learning.mdp import step
+from lvibra.motion.model import MotionModel
 from lvibra.motion.primitive import Primitive
 from lvibra.motion.trajectory import Trajectory
 
@@ -59,48 +61,40 @@ class Plan:
             out["reason"] = self.reason
         return out
 
-    def trajectory(self, model) -> Trajectory:
+    def trajectory(self, model: MotionModel) -> Trajectory:
         """The whole executed joint trajectory."""
         return model.trajectory([s.primitive for s in self.steps])
 
 
-def execute(model, table: TableState, actions, solver: str) -> Plan:
-    """Run ``actions`` (indices: moveTo c_j for j < N, assemble N, clean N+1) from home."""
-    n = model.n_cells
-    location, current = 0, table
+def execute(model: MotionModel, table: TableState, actions: Iterable[int], solver: str) -> Plan:
+    """Run ``actions`` (in the :class:`Layout`'s encoding) from the start location (home)."""
+    layout = model.layout
+    location, current = layout.start_location, table
     steps = []
     for a in actions:
-        cell = a if a < n else location - 1
-        if a >= n and not 0 <= cell < n:
-            raise LvibraError(f"{solver}: action {a} at {model.locations[location]} has no cell to act on")
-        name = model.cell_names[cell]
-        before = current
-        new_location, current, seconds, valid = step(model, location, current, a)
-        if not valid:
-            raise LvibraError(f"{solver}: action {a} does nothing at {model.locations[location]}")
-        if a < n:
-            primitive = model.move(model.locations[location], name)
-            kind = "move"
-        elif a == n:
-            kind = "assemble"
-            success = before.cells[cell] != current.cells[cell]
-            primitive = model.assembles[cell] if success else model.assemble_fails[cell]
-        else:
-            kind = "clean"
-            primitive = model.cleans[cell]
-        steps.append(PlanStep(kind, name, seconds, primitive, current))
-        location = new_location
+        result = step(model, location, current, a)
+        if result.primitive is None:
+            what = "has no cell to act on" if result.outcome.cell < 0 else "does nothing"
+            raise LvibraError(f"{solver}: action {a} {what} at {layout.locations[location]}")
+        kind = layout.action_kind(a)
+        steps.append(PlanStep(kind.value, layout.cell_names[result.outcome.cell], result.seconds,
+                              result.primitive, result.table))
+        location, current = result.location, result.table
     return Plan(table, tuple(steps), current.done, solver)
 
 
-def run_controller(model, table: TableState, controller: Controller, solver: str, max_steps: int = 0) -> Plan:
-    """Let ``controller(location, table) -> action`` act from home until no piece is left.
+def run_controller(
+    model: MotionModel, table: TableState, controller: Controller, solver: str, max_steps: int = 0
+) -> Plan:
+    """Let ``controller(location, table) -> action`` act from home until no piece is left, for
+    at most ``max_steps`` actions (0: the layout's step limit).
 
     The controller is deterministic and so is the cell: coming back to a state it was in means
     it would go round forever, so the plan stops there and says so.
     """
-    limit = max_steps or 10 * model.n_cells + 10
-    location, current = 0, table
+    layout = model.layout
+    limit = max_steps or layout.step_limit
+    location, current = layout.start_location, table
     actions: list[int] = []
     seen = {(location, current)}
     reason = ""
@@ -110,12 +104,13 @@ def run_controller(model, table: TableState, controller: Controller, solver: str
             break
         a = controller(location, current)
         actions.append(a)
-        location, current, _, valid = step(model, location, current, a)
-        if not valid:
+        result = step(model, location, current, a)
+        if not result.valid:
             raise LvibraError(f"{solver} chose an action that does nothing ({a}) at location {location}")
+        location, current = result.location, result.table
         if (location, current) in seen:
             reason = (f"{solver} goes round in a loop: after {len(actions)} actions it is back at "
-                      f"{model.locations[location]} over [{current}]")
+                      f"{layout.locations[location]} over [{current}]")
             break
         seen.add((location, current))
     plan = execute(model, table, actions, solver)

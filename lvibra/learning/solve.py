@@ -4,42 +4,48 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import TableState
-from lvibra.errors import LvibraError
+from lvibra.errors import ParameterError, PolicyFileError
 from lvibra.learning.baselines import CONTROLLERS
 from lvibra.learning.exact import solve_table
+from lvibra.learning.identity import RunIdentity
+from lvibra.learning.modes import Reward, Solver, choose
 from lvibra.learning.plan import Plan, execute, run_controller
+from lvibra.learning.policy import Policy, load_policy
+from lvibra.motion.model import MotionModel
 
-SOLVERS = ("exact", "greedy", "fixed", "policy")
 
-
-def policy_controller(spec, model, path: Path | str):
-    """A controller that follows a learned time-reward policy file."""
-    from lvibra.learning.policy import load_policy
-
+def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> Policy:
+    """The time-reward policy file at ``path``, checked against cell ``spec`` and its motion
+    model (PolicyFileError when it was learned for another cell, grid or reward). A
+    :class:`Policy` is a controller: ``policy(location, table)`` and
+    ``policy.act(location, table)`` give its action."""
     policy = load_policy(path)
-    policy.check_matches(spec.name, spec.digest(), spec.grid.rows, spec.grid.cols, "time")
-    configs = 4**model.n_cells
+    policy.check_matches(RunIdentity.of(spec, Reward.TIME))
+    if policy.meta.n_states != model.layout.n_states:
+        raise PolicyFileError(
+            f"policy file {str(path)!r} has {policy.meta.n_states} states, the cell's MDP {model.layout.n_states}"
+        )
+    return policy
 
-    def act(location: int, table: TableState) -> int:
-        return int(policy.greedy[location * configs + table.encode()])
 
-    return act
-
-
-def plan_table(spec, model, table: TableState, solver: str, policy: Path | str | None = None) -> Plan:
-    """The plan of ``solver`` for ``table``, the arm starting at home."""
-    if solver not in SOLVERS:
-        raise LvibraError(f"--solver {solver!r} is unknown; use one of: {', '.join(SOLVERS)}")
+def plan_table(
+    spec: CellSpec, model: MotionModel, table: TableState, solver: Solver | str, policy: Path | str | None = None
+) -> Plan:
+    """The plan of ``solver`` for ``table``, the arm starting at home (``policy``: the policy
+    file of the ``policy`` solver)."""
+    solver = choose(Solver, solver, "solver")
     if table.done:
         return Plan(table, (), True, solver)
-    if solver == "exact":
-        optimal = solve_table(model, table)
-        return execute(model, table, optimal.actions, "exact")
-    if solver == "policy":
+    if solver is Solver.EXACT:
+        return execute(model, table, solve_table(model, table).actions, solver)
+    if solver is Solver.POLICY:
         if policy is None:
-            raise LvibraError("--solver policy needs --policy FILE (a file written by lvibra train)")
-        return run_controller(model, table, policy_controller(spec, model, policy), "policy")
+            raise ParameterError(
+                "policy", "is needed by the policy solver: the file a training run wrote (train_policy, lvibra train)"
+            )
+        return run_controller(model, table, policy_controller(spec, model, policy), solver)
     if policy is not None:
-        raise LvibraError(f"--policy is only used with --solver policy, not {solver}")
+        raise ParameterError("policy", f"is only used by the policy solver, not by {solver.value}")
     return run_controller(model, table, CONTROLLERS[solver](model), solver)

@@ -35,3 +35,32 @@ def test_reset_is_seeded_and_steps_cost_real_time(panda_model):
     env.step(5)  # PT -> P
     obs, r, term, trunc, info = env.step(4)
     assert term and list(obs[1:]) == [0, 2, 0, 0]  # trash that blocks nothing may stay
+
+
+def test_mask_and_step_limit_come_from_the_layout(panda_model):
+    layout = panda_model.layout
+    env = AssemblyCellEnv(model=panda_model)
+    assert env.max_steps == layout.step_limit
+    env.reset(options={"table": "P,*;*,*"})
+    for location in range(layout.n_locations):
+        env._location = location
+        assert np.array_equal(env.action_mask(), layout.valid_mask(location).astype(np.int8))
+    short = AssemblyCellEnv(model=panda_model, max_steps=2)
+    short.reset(options={"table": "P,*;*,*"})
+    assert short.step(1)[3] is False  # home -> c1
+    _, _, term, trunc, _ = short.step(2)  # c1 -> c2: the second and last step
+    assert trunc and not term
+
+
+def test_bad_parameters_are_named(panda_model):
+    import pytest
+
+    from lvibra.errors import ParameterError
+
+    with pytest.raises(ParameterError, match=r"^render_mode 'human' is not supported; use None or 'ansi'$"):
+        AssemblyCellEnv(model=panda_model, render_mode="human")
+    env = AssemblyCellEnv(model=panda_model, render_mode="ansi")
+    env.reset(options={"table": "P,*;*,*"})
+    assert env.render() == "arm at home, table P,*;*,*"
+    with pytest.raises(ParameterError, match=r"^action 6 is outside Discrete\(6\)$"):
+        env.step(6)

@@ -26,8 +26,8 @@ def dijkstra(model, table: TableState) -> float:
             continue
         if t.done:
             return cost
-        for a in range(model.n_cells + 2):
-            loc2, t2, seconds, valid = step(model, location, t, a)
+        for a in range(model.layout.n_actions):
+            loc2, t2, seconds, valid, *_ = step(model, location, t, a)
             if not valid or (loc2, t2) == (location, t):
                 continue
             new = cost + seconds

@@ -6,11 +6,15 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from lvibra.errors import StopRequested
+from lvibra.learning.batched import run_batched
+from lvibra.learning.checkpoint import state_arrays, state_from_arrays
+from lvibra.learning.config import TIME_DEFAULTS, QConfig
 from lvibra.learning.exact import value_iteration
 from lvibra.learning.mdp import time_mdp
-from lvibra.errors import StopRequested
-from lvibra.learning.qlearning import QConfig, TrainState, greedy_policy, rollout, run_batched, run_reference, train
-from lvibra.learning.train import TIME_DEFAULTS
+from lvibra.learning.qlearning import greedy_policy, rollout, train
+from lvibra.learning.reference import run_reference
+from lvibra.learning.state import TrainState
 
 
 @pytest.fixture(scope="module")
@@ -113,16 +117,19 @@ def test_resume_from_any_boundary_equals_an_uninterrupted_run(mdp, envs):
         runner(mdp, config, state, should_stop=stop_after_some)
     assert 0 < state.started < config.episodes
     # Through the checkpoint format, as a real interrupted run would.
-    resumed = TrainState.from_arrays({k: np.array(v) for k, v in state.arrays().items()})
+    resumed = state_from_arrays({k: np.array(v) for k, v in state_arrays(state).items()})
     runner(mdp, config, resumed)
     assert np.array_equal(resumed.q, whole.q) and np.array_equal(resumed.visits, whole.visits)
-    assert np.array_equal(resumed.curve()[1], whole.curve()[1])
+    for a, b in zip(resumed.curve.points(), whole.curve.points(), strict=True):
+        assert np.array_equal(a, b)
 
 
-def test_config_is_validated():
-    with pytest.raises(Exception, match=r"gamma = 1\.5 must be in \[0, 1\]"):
-        QConfig(gamma=1.5)
-    with pytest.raises(Exception, match=r"q_init = 'ones' is unknown; use 'zero' or 'bound'"):
-        QConfig(q_init="ones")
-    with pytest.raises(Exception, match=r"envs = 0 must be >= 1"):
-        QConfig(envs=0)
+def test_rollout_defaults_to_the_layouts_step_limit(mdp, optimum):
+    starts = starts_with_a_piece(mdp)
+    policy = optimum.greedy()
+    assert all(np.array_equal(a, b) for a, b in zip(rollout(mdp, policy, starts),
+                                                     rollout(mdp, policy, starts, mdp.layout.step_limit), strict=True))
+    # A policy that never acts runs into the limit and does not finish.
+    shuttle = np.where(mdp.valid[:, 0], 0, 1)
+    _, done = rollout(mdp, shuttle, starts)
+    assert not done.any()

@@ -1,0 +1,90 @@
+"""The reference Q-learning loop: one episode at a time, one update at a time (section 4).
+
+The readable statement of the algorithm; :mod:`lvibra.learning.batched` is the same over
+many parallel episodes. The paper's ``alpha = 1/(1 + visits(s, a))`` counts the current visit
+(or a constant alpha); epsilon-greedy over the valid actions with ``QConfig.epsilon_at``;
+bootstrap only on non-terminal next states; argmax ties go to the lowest action index.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+
+from lvibra.errors import StopRequested
+from lvibra.learning.config import QConfig
+from lvibra.learning.curve import curve_stride
+from lvibra.learning.mdp import CellMDP
+from lvibra.learning.starts import StartSampler
+from lvibra.learning.state import TrainState
+
+Progress = Callable[[TrainState], None]
+"""Called now and then with the training state (every 100 episodes or 256 batched steps)."""
+StopCheck = Callable[[], bool]
+"""Asked at clean boundaries whether to stop (then StopRequested is raised)."""
+
+
+def never_stop() -> bool:
+    """The default StopCheck: never."""
+    return False
+
+
+def run_reference(
+    mdp: CellMDP,
+    config: QConfig,
+    state: TrainState,
+    progress: Progress | None = None,
+    should_stop: StopCheck = never_stop,
+    on_update: Callable[[TrainState, int, int], None] | None = None,
+) -> TrainState:
+    """Plain Q-learning, one episode and one update at a time, until ``config.episodes``.
+
+    ``on_update(state, s, a)`` is called after every update of Q(s, a).
+    """
+    q, visits, rng = state.q, state.visits, state.rng
+    sampler = StartSampler(mdp, config)
+    limit = config.step_limit(mdp.layout)
+    gamma = config.gamma
+    every = curve_stride(config)
+
+    def update(s: int, a: int) -> None:
+        """The Q-learning rule of section 4 for one step from state s with action a."""
+        s_next = int(mdp.next_state[s, a])
+        r = float(mdp.reward[s, a])
+        target = r if mdp.terminal[s_next] else r + gamma * float(np.max(q[s_next]))
+        visits[s, a] += 1
+        alpha = config.alpha or 1.0 / (1 + visits[s, a])
+        q[s, a] += alpha * (target - q[s, a])
+        state.updates += 1
+        if on_update is not None:
+            on_update(state, s, a)
+
+    while state.started < config.episodes:
+        if should_stop():
+            raise StopRequested
+        episode = state.started
+        state.started += 1
+        epsilon = config.epsilon_at(episode)
+        s = start = int(sampler.draw(rng, np.array([episode]))[0])
+        total = 0.0
+        for _ in range(limit):
+            # Choose: explore with probability epsilon among the valid actions, else greedy.
+            if rng.random() < epsilon:
+                choices = np.flatnonzero(mdp.valid[s])
+                a = int(choices[int(rng.random() * len(choices))])
+            else:
+                a = int(np.argmax(q[s]))
+            # Act and learn from the step.
+            s_next = int(mdp.next_state[s, a])
+            total += float(mdp.reward[s, a])
+            update(s, a)
+            s = s_next
+            if mdp.terminal[s]:
+                break
+        if episode % every == 0:
+            state.curve.add_one(episode, total, bool(mdp.terminal[s]), start)
+        if progress is not None and state.started % 100 == 0:
+            progress(state)
+    state.curve.compact()
+    return state
