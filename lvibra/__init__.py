@@ -4,7 +4,7 @@ A society of agents runs a robot assembly cell; every action is executed in a ki
 of a real manipulator (Pinocchio IK, Ruckig jerk-limited trajectories, python-fcl collision
 checks), and the task time that results is what the L-VIBRA control agent minimises.
 
-The public API::
+The public API (everything else stays importable from the module that defines it)::
 
     import lvibra
     spec = lvibra.load_cell("panda", rows=3, cols=3)
@@ -17,88 +17,51 @@ The public API::
 """
 
 from lvibra._version import __version__
-
-from lvibra.cell.grid import Grid
-from lvibra.cell.layout import HOME, PACK
+from lvibra.cell.layout import Layout
 from lvibra.cell.spec import CellSpec, available_cells, load_cell
-from lvibra.cell.table import Content, TableState
-from lvibra.collision.sweep import PathCheck, check_line
-from lvibra.collision.world import CollisionWorld
-from lvibra.errors import (
-    CacheError,
-    CellSpecError,
-    CollisionError,
-    LvibraError,
-    MotionError,
-    RobotModelError,
-    TrajectoryFormatError,
-    UnreachablePoseError,
-)
-from lvibra.kinematics.ik import IKOptions, IKResult, solve_ik
-from lvibra.kinematics.robot import JointLimits, Robot, tool_down_rotation
+from lvibra.cell.table import TableState
+from lvibra.errors import LvibraError
+from lvibra.kinematics.ik import solve_ik
+from lvibra.kinematics.robot import Robot, tool_down_rotation
+from lvibra.learning.config import QConfig
 from lvibra.learning.exact import solve_table, value_iteration
-from lvibra.learning.mdp import CellMDP, paper_mdp, time_mdp
+from lvibra.learning.mdp import time_mdp
 from lvibra.learning.policy import Policy, load_policy
-from lvibra.learning.qlearning import QConfig, train
 from lvibra.learning.solve import plan_table
+from lvibra.learning.train import target_for, train_policy
 from lvibra.motion.build import build_motion_model
 from lvibra.motion.model import MotionModel
-from lvibra.motion.stats import BuildStats
-from lvibra.motion.ruckig_adapter import RuckigLimits, plan_brake, plan_path_brake, plan_segment
-from lvibra.motion.primitive import Primitive, Step
-from lvibra.motion.trajectory import SegmentSpan, Trajectory, read_trajectory, write_trajectory
-from lvibra.sim.cell import CellSimulator, SimResult
+from lvibra.motion.trajectory import Trajectory, read_trajectory, write_trajectory
+from lvibra.sim.result import SimResult
+from lvibra.sim.simulator import CellSimulator
+from lvibra.society.authority import Authority
 
 __all__ = [
-    "HOME",
-    "PACK",
-    "BuildStats",
-    "CacheError",
-    "CellMDP",
+    "Authority",
     "CellSimulator",
     "CellSpec",
-    "CellSpecError",
-    "CollisionError",
-    "CollisionWorld",
-    "Content",
-    "Grid",
-    "IKOptions",
-    "IKResult",
-    "JointLimits",
+    "Layout",
     "LvibraError",
-    "MotionError",
     "MotionModel",
-    "PathCheck",
     "Policy",
-    "Primitive",
     "QConfig",
     "Robot",
-    "RobotModelError",
-    "RuckigLimits",
-    "SegmentSpan",
     "SimResult",
-    "Step",
     "TableState",
     "Trajectory",
-    "TrajectoryFormatError",
-    "UnreachablePoseError",
     "__version__",
     "available_cells",
     "build_motion_model",
-    "check_line",
     "load_cell",
     "load_policy",
-    "paper_mdp",
-    "plan_brake",
-    "plan_path_brake",
-    "plan_segment",
     "plan_table",
     "read_trajectory",
     "solve_ik",
     "solve_table",
+    "target_for",
     "time_mdp",
     "tool_down_rotation",
-    "train",
+    "train_policy",
     "value_iteration",
     "write_trajectory",
 ]

@@ -17,6 +17,8 @@ import typer
 from lvibra._version import __version__
 from lvibra.errors import LvibraError, ParameterError, TrainingInterrupted
 from lvibra.io import check_writable, dumps_json
+from lvibra.learning.modes import Reward, ShapingName, Solver
+from lvibra.society.authority import Authority
 
 HELP = {"help_option_names": ["-h", "--help"]}
 app = typer.Typer(
@@ -187,7 +189,7 @@ def cell_export_model(
         )
 
 
-paper_app = typer.Typer(help="Reproduce the paper's results.", no_args_is_help=True)
+paper_app = typer.Typer(help="Reproduce the paper's results.", no_args_is_help=True, context_settings=HELP)
 app.add_typer(paper_app, name="paper")
 
 
@@ -197,18 +199,12 @@ def paper_table1(
     episodes: Annotated[int, typer.Option("--episodes", help="Training episodes.")] = 500_000,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the run.")] = 0,
     shaping: Annotated[
-        str, typer.Option("--shaping", help="table1 (what Table 1 was produced with) or text (the prose).")
-    ] = "table1",
+        ShapingName, typer.Option("--shaping", help="table1 (what Table 1 was produced with) or text (the prose).")
+    ] = ShapingName.TABLE1,
 ) -> None:
     """Train per section 6 and print Table 1: learned, exact and the paper's Q-values."""
-
-    from lvibra.learning.mdp import SHAPINGS
     from lvibra.learning.paper import PAPER_BEST, reproduce_table1
 
-    if shaping not in SHAPINGS:
-        raise LvibraError(f"--shaping {shaping!r} is unknown; use one of: {', '.join(SHAPINGS)}")
-    if episodes < 1:
-        raise LvibraError(f"--episodes {episodes} must be >= 1")
     result = reproduce_table1(episodes=episodes, seed=seed, shaping=shaping)
     if json_output:
         _echo(dumps_json(result.to_dict()))
@@ -234,7 +230,7 @@ def train_command(
     cell: CellOption = "panda",
     rows: RowsOption = None,
     cols: ColsOption = None,
-    reward: Annotated[str, typer.Option("--reward", help="time (task time from the motion model) or paper (+-1 shaping).")] = "time",
+    reward: Annotated[Reward, typer.Option("--reward", help="time (task time from the motion model) or paper (+-1 shaping).")] = Reward.TIME,
     episodes: Annotated[Optional[int], typer.Option("--episodes", help="Training episodes (default: 20 per state, at least 50000).")] = None,
     envs: Annotated[Optional[int], typer.Option("--envs", help="Parallel episodes sharing the Q-table (1: the plain reference loop; default 256, 4096 above 100000 states).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of start tables and exploration.")] = 0,
@@ -245,17 +241,14 @@ def train_command(
     cache: CacheOption = True,
 ) -> None:
     """Learn with Q-learning in which order the agents should act; write the policy file."""
-    from rich.progress import (
-        BarColumn,
-        MofNCompleteColumn,
-        Progress,
-        TextColumn,
-        TimeElapsedColumn,
-    )
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from lvibra.cell.spec import load_cell
-    from lvibra.learning.curve import plot_curve
-    from lvibra.learning.train import config_for, target_for, train_policy
+    from lvibra.learning.checkpoint import checkpoint_path
+    from lvibra.learning.figure import plot_curve
+    from lvibra.learning.progress import TrainingProgress
+    from lvibra.learning.train import target_for, train_policy
     from lvibra.motion.build import build_motion_model
 
     _check_output(output, "-o")
@@ -263,74 +256,75 @@ def train_command(
     spec = load_cell(cell, rows, cols)
     model = build_motion_model(spec, cache=cache)
     target = target_for(spec, model, reward)
-    states = target.mdp.n_states
-    config = config_for(
-        reward, episodes=episodes or max(50_000, 20 * states), envs=envs or (4096 if states > 100_000 else 256),
-        seed=seed, alpha=alpha, gamma=gamma,
-    )
-    measure = "task" if reward == "time" else "return"
-    _echo(
-        f"training {config.episodes:,} episodes ({config.envs} in parallel) on {target.mdp.n_states:,} "
-        f"states x {target.mdp.n_actions} actions; checkpoints go to {output}.checkpoint.npz"
-    )
-    with Progress(
+    config = target.config(episodes=episodes, envs=envs, seed=seed, alpha=alpha, gamma=gamma)
+    bar = Progress(
         TextColumn("training"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),
-        TextColumn("eps {task.fields[eps]:.4f}"), TextColumn(f"mean {measure} {{task.fields[mean]}}"),
-        TimeElapsedColumn(), transient=False,
-    ) as bar:
-        task = bar.add_task("train", total=config.episodes, eps=config.epsilon, mean="-")
+        TextColumn("eps {task.fields[eps]:.4f}"), TextColumn("mean {task.fields[mean]}"),
+        TimeElapsedColumn(), transient=False, console=Console(stderr=True),
+    )
+    task = []
 
-        def progress(state) -> None:
-            _, ret, _ = state.curve()
-            recent = ret[-1000:]
-            mean = f"{(-recent.mean() if reward == 'time' else recent.mean()):.3f}" + (" s" if reward == "time" else "") if len(recent) else "-"
-            eps = config.epsilon * config.epsilon_decay ** (state.started // config.epsilon_decay_every)
-            bar.update(task, completed=state.finished, eps=eps, mean=mean)
+    def progress(snapshot: TrainingProgress) -> None:
+        if not task:  # the run has started (a checkpoint to resume was found, if asked for)
+            _status(f"training {config.episodes:,} episodes ({config.envs} in parallel) on {target.mdp.n_states:,} "
+                    f"states x {target.mdp.n_actions} actions; checkpoints go to {checkpoint_path(output)}")
+            bar.start()
+            task.append(bar.add_task("train", total=config.episodes, eps=config.epsilon, mean="-"))
+        bar.update(task[0], completed=snapshot.finished, eps=snapshot.epsilon,
+                   mean=f"{snapshot.measure} {snapshot.mean_text()}")
 
+    try:
         policy, state = train_policy(target, config, output, resume=resume, progress=progress)
-        progress(state)
-    _, ret, done = state.curve()
-    tail = ret[-1000:]
-    _echo(f"wrote {output}: {policy.meta.n_states:,} states x {policy.meta.n_actions} actions, "
-          f"{state.updates:,} Q-updates; last 1000 episodes: {done[-1000:].mean():.1%} finished, "
-          + (f"mean task time {-tail.mean():.3f} s" if reward == "time" else f"mean return {tail.mean():.3f}"))
+    finally:
+        bar.stop()
+    summary = TrainingProgress.of(state, config, target.identity.reward)
+    _status(f"wrote {output}")
+    _echo(f"{output}: {policy.meta.n_states:,} states x {policy.meta.n_actions} actions, "
+          f"{state.updates:,} Q-updates; last {summary.recent} episodes: {summary.recent_done:.1%} finished, "
+          f"mean {summary.measure} {summary.mean_text()}")
     if curve is not None:
-        optimal_v = None
-        if reward == "time" and target.mdp.n_states * target.mdp.n_actions <= 40_000_000:
-            from lvibra.learning.exact import value_iteration
-
-            optimal_v = value_iteration(target.mdp).v
-        plot_curve(curve, state, config, reward, optimal_v)
+        plot_curve(curve, state, config, target)
         _status(f"wrote {curve}")
+
+
+TableOption = Annotated[str, typer.Option("--table", help='Start table, rows ";" cells ",": e.g. "PT,T;P,*".')]
+ExportOption = Annotated[Optional[Path], typer.Option("--export", help="Write the executed trajectory (.json or .csv).")]
+JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON.")]
+
+
+def _cell_and_table(cell: str, rows: int | None, cols: int | None, table: str, cache: bool):
+    """The cell file, the start table on its grid and the motion model."""
+    from lvibra.cell.spec import load_cell
+    from lvibra.cell.table import TableState
+    from lvibra.motion.build import build_motion_model
+
+    spec = load_cell(cell, rows, cols)
+    start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
+    return spec, start, build_motion_model(spec, cache=cache)
 
 
 @app.command("plan")
 def plan_command(
-    table: Annotated[str, typer.Option("--table", help='Start table, rows ";" cells ",": e.g. "PT,T;P,*".')],
+    table: TableOption,
     cell: CellOption = "panda",
     rows: RowsOption = None,
     cols: ColsOption = None,
-    solver: Annotated[str, typer.Option("--solver", help="exact, greedy, fixed or policy.")] = "exact",
+    solver: Annotated[Solver, typer.Option("--solver", help="Who plans the task.")] = Solver.EXACT,
     policy: Annotated[Optional[Path], typer.Option("--policy", help="Policy file for --solver policy.")] = None,
-    export: Annotated[Optional[Path], typer.Option("--export", help="Write the executed trajectory (.json or .csv).")] = None,
-    json_output: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    export: ExportOption = None,
+    json_output: JsonOption = False,
     cache: CacheOption = True,
 ) -> None:
     """Plan the task for a start table and print the actions with their real durations."""
-
-    from lvibra.cell.spec import load_cell
-    from lvibra.cell.table import TableState
-    from lvibra.motion.trajectory import write_trajectory
     from lvibra.learning.solve import plan_table
-    from lvibra.motion.build import build_motion_model
+    from lvibra.motion.trajectory import write_trajectory
 
     _check_output(export, "--export", (".json", ".csv"))
-    spec = load_cell(cell, rows, cols)
-    start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
-    model = build_motion_model(spec, cache=cache)
+    spec, start, model = _cell_and_table(cell, rows, cols, table, cache)
     plan = plan_table(spec, model, start, solver, policy)
     if export is not None:
         write_trajectory(export, plan.trajectory(model))
+        _status(f"wrote {export}")
     if json_output:
         _echo(dumps_json(plan.to_dict()))
         return
@@ -340,64 +334,50 @@ def plan_command(
         t += step.duration_s
         _echo(f"{k:3d}. {step.action:<8} {step.cell:<4} {step.duration_s:7.3f} s   (t = {t:7.3f} s)   table after: {step.table_after}")
     _echo(f"{'done' if plan.done else 'NOT done'}: total {plan.total_s:.3f} s" + (f"; {plan.reason}" if plan.reason else ""))
-    if export is not None:
-        _status(f"wrote {export}")
 
 
 @app.command("simulate")
 def simulate_command(
-    table: Annotated[str, typer.Option("--table", help='Start table, rows ";" cells ",": e.g. "P,T;PT,*".')],
+    table: TableOption,
     cell: CellOption = "panda",
     rows: RowsOption = None,
     cols: ColsOption = None,
-    authority: Annotated[str, typer.Option("--authority", help="fixed (VIBRA) or dynamic (L-VIBRA).")] = "fixed",
+    authority: Annotated[Authority, typer.Option("--authority", help="fixed (VIBRA) or dynamic (L-VIBRA).")] = Authority.FIXED,
     policy: Annotated[str, typer.Option("--policy", help="For dynamic authority: greedy, or a policy file from lvibra train.")] = "greedy",
     humans: Annotated[Optional[float], typer.Option("--humans", help="People per minute (default: the cell file's humans.rate_per_min).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the people's arrivals, cells and deeds.")] = 0,
     time_limit: Annotated[float, typer.Option("--time-limit", help="Stop after this many simulated seconds.")] = 600.0,
     timeline: Annotated[Optional[Path], typer.Option("--timeline", help="Write the timeline JSON.")] = None,
     gantt: Annotated[Optional[Path], typer.Option("--gantt", help="Write the Gantt chart PNG.")] = None,
-    export: Annotated[Optional[Path], typer.Option("--export", help="Write the executed trajectory (.json or .csv).")] = None,
-    json_output: Annotated[bool, typer.Option("--json", help="Print JSON.")] = False,
+    export: ExportOption = None,
+    json_output: JsonOption = False,
     cache: CacheOption = True,
 ) -> None:
     """Run the agent society on a start table in the simulated cell, people coming in."""
-
-    from lvibra.cell.spec import load_cell
-    from lvibra.cell.table import TableState
-    from lvibra.motion.trajectory import write_trajectory
     from lvibra.learning.baselines import greedy_controller
     from lvibra.learning.solve import policy_controller
-    from lvibra.motion.build import build_motion_model
-    from lvibra.sim.cell import CellSimulator, check_authority
+    from lvibra.motion.trajectory import write_trajectory
+    from lvibra.sim.simulator import CellSimulator
 
     _check_output(export, "--export", (".json", ".csv"))
     _check_output(timeline, "--timeline", (".json",))
     _check_output(gantt, "--gantt", (".png",))
-    check_authority(authority)
-    if humans is not None and not humans >= 0:
-        raise LvibraError(f"--humans {humans} must be a rate >= 0 per minute")
-    if not time_limit > 0:
-        raise LvibraError(f"--time-limit {time_limit} must be > 0 s")
-    spec = load_cell(cell, rows, cols)
-    start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
-    model = build_motion_model(spec, cache=cache)
-    controller = None
-    if authority == "dynamic":
-        controller = greedy_controller(model) if policy == "greedy" else policy_controller(spec, model, policy)
-    elif policy != "greedy":
+    if authority is Authority.FIXED and policy != "greedy":
         raise LvibraError("--policy is only used with --authority dynamic")
+    spec, start, model = _cell_and_table(cell, rows, cols, table, cache)
+    controller = None
+    if authority is Authority.DYNAMIC:
+        controller = greedy_controller(model) if policy == "greedy" else policy_controller(spec, model, policy)
     result = CellSimulator(spec, model).run(start, authority, controller, humans, seed, time_limit)
-    written = []
     if timeline is not None:
         result.timeline.write_json(timeline)
-        written.append(timeline)
+        _status(f"wrote {timeline}")
     if gantt is not None:
         result.timeline.write_gantt(gantt, f"{spec.name} {spec.grid.rows}x{spec.grid.cols} [{start}], {authority} authority, seed {seed}")
-        written.append(gantt)
+        _status(f"wrote {gantt}")
     if export is not None:
         write_trajectory(export, result.trajectory())
-        written.append(export)
+        _status(f"wrote {export}")
     if json_output:
         _echo(dumps_json(result.to_json()))
         return
@@ -412,14 +392,19 @@ def simulate_command(
           f"{_count(result.human_events, 'person', 'people')} came in, {_count(result.preemptions, 'preemption')}")
     if s.distance is not None:
         _echo(f"closest a person came to the arm in motion: {s.distance:.3f} m (S_p there {s.protective:.3f} m)")
-    for path in written:
-        _status(f"wrote {path}")
 
 
 def main(argv: list[str] | None = None) -> None:
     """Run the CLI and exit: 0 on success, 2 on a usage or input error, 130 on Ctrl-C."""
+    from typer._click.exceptions import ClickException
+
     try:
-        app(args=argv, prog_name="lvibra")  # exits itself (usage errors exit 2)
+        code = app(args=argv, prog_name="lvibra", standalone_mode=False)
+    except ClickException as exc:  # usage errors: a bad option, a missing one, a bad choice
+        message = exc.format_message().replace("Value error, ", "")
+        if message:
+            typer.echo(f"lvibra: error: {message}", err=True)
+        sys.exit(exc.exit_code)
     except TrainingInterrupted as exc:
         typer.echo(
             f"lvibra: stopped: interrupted after {exc.started} of {exc.episodes} episodes; checkpoint "
@@ -437,6 +422,7 @@ def main(argv: list[str] | None = None) -> None:
     except KeyboardInterrupt:
         typer.echo("lvibra: interrupted", err=True)
         sys.exit(130)
+    sys.exit(code if isinstance(code, int) else 0)
 
 
 if __name__ == "__main__":

@@ -12,6 +12,19 @@ def test_every_name_in_all_resolves():
     assert len(set(lvibra.__all__)) == len(lvibra.__all__)
     for name in lvibra.__all__:
         assert getattr(lvibra, name) is not None, name
+    # What a user needs, not every internal: the rest stays importable from its module.
+    assert 20 <= len(lvibra.__all__) <= 28
+    assert sorted(lvibra.__all__, key=str.lower) == sorted(set(dir(lvibra)) & set(lvibra.__all__), key=str.lower)
+
+
+def test_every_sub_package_all_resolves():
+    import importlib
+
+    for package in ("cell", "kinematics", "collision", "motion", "learning", "society", "sim", "envs"):
+        module = importlib.import_module(f"lvibra.{package}")
+        assert len(set(module.__all__)) == len(module.__all__), package
+        for name in module.__all__:
+            assert getattr(module, name) is not None, f"lvibra.{package}.{name}"
 
 
 def test_package_is_typed():

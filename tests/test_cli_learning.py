@@ -40,13 +40,13 @@ def test_fixed_cleans_trash_that_exact_leaves():
     [
         (("plan", "--table", "P,X;*,*"), r"cell \(0, 1\) is 'X'; allowed: \*, P, T, PT"),
         (("plan", "--table", "P,T,*;*,*,*"), r"is 2x3 but the grid is 2x2"),
-        (("plan", "--table", "P,T;*,*", "--solver", "magic"), r"--solver 'magic' is unknown; use one of: exact, greedy, fixed, policy"),
-        (("plan", "--table", "P,T;*,*", "--solver", "policy"), r"--solver policy needs --policy FILE"),
+        (("plan", "--table", "P,T;*,*", "--solver", "magic"), r"Invalid value for '--solver': 'magic' is not one of 'exact', 'greedy', 'fixed', 'policy'"),
+        (("plan", "--table", "P,T;*,*", "--solver", "policy"), r"--policy is needed by the policy solver"),
         (("plan", "--table", "P,T;*,*", "--solver", "policy", "--policy", "nope.npz"), r"policy file 'nope\.npz' does not exist"),
-        (("train", "-o", "p.npz", "--reward", "money"), r"--reward 'money' is unknown; use time or paper"),
-        (("train", "-o", "p.npz", "--resume"), r"--resume: no checkpoint at p\.npz\.checkpoint\.npz; run without --resume"),
+        (("train", "-o", "p.npz", "--reward", "money"), r"Invalid value for '--reward': 'money' is not one of 'time', 'paper'"),
+        (("train", "-o", "p.npz", "--resume"), r"--resume finds no checkpoint at p\.npz\.checkpoint\.npz; train afresh without it"),
         (("train", "-o", "p.npz", "--curve", "c.jpg"), r"--curve c\.jpg: use a \.png name"),
-        (("paper", "table1", "--shaping", "mine"), r"--shaping 'mine' is unknown; use one of: text, table1"),
+        (("paper", "table1", "--shaping", "mine"), r"Invalid value for '--shaping': 'mine' is not one of 'text', 'table1'"),
     ],
 )
 def test_bad_learning_input_exits_2_with_one_line(tmp_path, args, message):
@@ -90,7 +90,7 @@ def test_sigterm_keeps_a_checkpoint_and_resume_gives_the_same_policy(tmp_path):
         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
     )
     checkpoint = tmp_path / "cut.npz.checkpoint.npz"
-    assert process.stdout.readline().startswith("training 400,000 episodes")
+    assert process.stderr.readline().startswith("training 400,000 episodes")
     time.sleep(1.0)  # into training
     process.send_signal(signal.SIGTERM)
     _, err = process.communicate(timeout=120)

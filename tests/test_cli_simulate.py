@@ -137,8 +137,8 @@ def test_no_people_no_human_events():
 @pytest.mark.parametrize(
     ("args", "message"),
     [
-        (("--authority", "random"), "--authority 'random' is unknown"),
-        (("--humans", "-1"), "--humans -1.0 must be a rate >= 0"),
+        (("--authority", "random"), "Invalid value for '--authority': 'random' is not one of 'fixed', 'dynamic'"),
+        (("--humans", "-1"), "--humans -1.0 must be >= 0 people per minute"),
         (("--gantt", "chart.jpg"), "--gantt chart.jpg: use a .png name"),
         (("--timeline", "nowhere/t.json"), "folder nowhere does not exist"),
         (("--time-limit", "0"), "--time-limit 0.0 must be > 0"),

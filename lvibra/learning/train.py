@@ -65,7 +65,8 @@ def train_policy(
 ) -> tuple[Policy, TrainState]:
     """Train, checkpointing next to ``output``; write the policy file to ``output``.
 
-    ``progress`` is called now and then with a :class:`TrainingProgress` snapshot.
+    ``progress`` is called with a :class:`TrainingProgress` snapshot as the run starts (after a
+    checkpoint to resume was read), now and then while it runs, and once at the end.
     """
     output = check_writable(output)
     ckpt = checkpoint_path(output)
@@ -78,6 +79,10 @@ def train_policy(
     def report(st: TrainState) -> None:
         if progress is not None:
             progress(TrainingProgress.of(st, config, target.identity.reward))
+
+    if state is None:
+        state = TrainState.fresh(target.mdp, config)
+    report(state)  # the run starts: its first snapshot
 
     stop = {"now": False}
 
