@@ -242,7 +242,7 @@ def train_command(
 ) -> None:
     """Learn with Q-learning in which order the agents should act; write the policy file."""
     from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 
     from lvibra.cell.spec import load_cell
     from lvibra.learning.checkpoint import checkpoint_path
@@ -262,7 +262,7 @@ def train_command(
         TextColumn("eps {task.fields[eps]:.4f}"), TextColumn("mean {task.fields[mean]}"),
         TimeElapsedColumn(), transient=False, console=Console(stderr=True),
     )
-    task = []
+    task: list[TaskID] = []
 
     def progress(snapshot: TrainingProgress) -> None:
         if not task:  # the run has started (a checkpoint to resume was found, if asked for)

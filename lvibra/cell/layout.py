@@ -19,6 +19,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
+from typing import TypeVar
 
 import numpy as np
 
@@ -40,6 +41,9 @@ class ActionKind(StrEnum):
     CONNECT = "connect"
     """A motion that joins two primitives of an exported tour."""
 
+
+Index = TypeVar("Index", int, np.ndarray)
+"""An index, or an integer array of indices."""
 
 Controller = Callable[[int, TableState], int]
 """A policy: (arm location index, table) -> action index, in this module's encoding."""
@@ -196,8 +200,9 @@ class Layout:
 
     # --- states -----------------------------------------------------------------------------
 
-    def state(self, location: int, config: int, n_configs: int | None = None) -> int:
-        """State index of the arm at ``location`` over configuration index ``config``."""
+    def state(self, location: Index, config: Index, n_configs: int | None = None) -> Index:
+        """State index of the arm at ``location`` over configuration index ``config`` (ints,
+        or integer arrays of the same shape)."""
         return location * (self.n_configs if n_configs is None else n_configs) + config
 
     def split(self, state: int, n_configs: int | None = None) -> tuple[int, int]:

@@ -92,4 +92,5 @@ class LearningCurve:
         """Inverse of :meth:`arrays`."""
         if not len(a["curve_episode"]):
             return cls()
-        return cls(*([a[f"curve_{k}"].copy()] for k in ("episode", "return", "done", "start")))
+        return cls(episode=[a["curve_episode"].copy()], ret=[a["curve_return"].copy()],
+                   done=[a["curve_done"].copy()], start=[a["curve_start"].copy()])

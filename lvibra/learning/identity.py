@@ -38,7 +38,7 @@ class RunIdentity:
     def of(cls, spec: CellSpec, reward: Reward | str, shaping: ShapingName | str = ShapingName.TABLE1) -> RunIdentity:
         """The identity of a run on cell ``spec`` (its grid) with ``reward`` (and the paper
         reward's ``shaping``)."""
-        return cls(spec.name, spec.digest(), spec.grid.rows, spec.grid.cols, reward, shaping)
+        return cls(spec.name, spec.digest(), spec.grid.rows, spec.grid.cols, choose(Reward, reward, "reward"), shaping)
 
     @property
     def layout(self) -> Layout:

@@ -206,7 +206,7 @@ class CellMDP:
         (default: the start location)."""
         loc = self.start_location if location is None else location
         m = codes if self.full else np.searchsorted(self.configs, codes)
-        return self.layout.state(loc, m, self.n_configs)  # type: ignore[arg-type]
+        return self.layout.state(np.full_like(m, loc), m, self.n_configs)
 
     @property
     def non_terminal_configs(self) -> np.ndarray:

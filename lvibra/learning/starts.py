@@ -49,4 +49,4 @@ class StartSampler:
             loc = rng.integers(self.mdp.n_locations, size=count)
         else:
             loc = np.full(count, self.mdp.start_location)
-        return self.mdp.layout.state(loc, m, self.mdp.n_configs)  # type: ignore[arg-type]
+        return self.mdp.layout.state(loc, m, self.mdp.n_configs)
