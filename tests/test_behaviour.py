@@ -89,3 +89,16 @@ def test_golden_file_covers_every_solver_and_authority():
     assert {c["solver"] for c in GOLDEN["plan"]} == {"exact", "greedy", "fixed"}
     assert {c["authority"] for c in GOLDEN["simulate"]} == {"fixed", "dynamic"}
     assert all(np.isfinite(c["out"]["total_s"]) for c in GOLDEN["plan"])
+
+
+def test_a_policy_trained_as_v0_1_0_plans_as_it_did(tmp_path):
+    """``lvibra train --seed 3`` with its defaults, then ``plan --solver policy``."""
+    from lvibra.learning.train import target_for, train_policy
+
+    spec = load_cell("panda")
+    model = model_for("panda", 2, 2)
+    target = target_for(spec, model, "time")
+    train_policy(target, target.config(seed=3), tmp_path / "p.npz")
+    for case in GOLDEN["policy"]:
+        plan = plan_table(spec, model, TableState.parse(case["table"]), "policy", tmp_path / "p.npz")
+        _close(_json(plan.to_dict()), case["out"])
