@@ -23,7 +23,7 @@ from typing import TypeVar
 
 import numpy as np
 
-from lvibra.cell.table import N_CONTENTS, PACKED, TableState, after_assemble, after_clean
+from lvibra.cell.table import AFTER_ASSEMBLE, AFTER_CLEAN, N_CONTENTS, PACKED, Content, TableState
 from lvibra.errors import LvibraError
 
 HOME = "home"
@@ -212,8 +212,11 @@ class Layout:
 
     # --- what an action does ----------------------------------------------------------------
 
-    def apply(self, location: int, table: TableState, action: int) -> Outcome:
-        """The effect of ``action`` with the arm at ``location`` over ``table``.
+    def effect(self, location: int, action: int, content: np.ndarray) -> tuple[np.ndarray, np.ndarray, bool]:
+        """What ``action`` does with the arm at ``location``, for an array of contents of the
+        cell the arm is over (one per table; ignored off the grid): (location after, content
+        of that cell after, valid). The one statement of the effects; :meth:`apply` is it for
+        one table, the tabulated MDP for every configuration at once.
 
         moveTo(c_j) takes the arm over c_j. assemble at a clean piece takes it to the pack
         station (the cell becomes ``*``; on the paper's grid the arm stays); anywhere else on
@@ -221,22 +224,34 @@ class Layout:
         cell (T -> *, PT -> P). An invalid action (see :class:`Outcome`) changes nothing.
         """
         kind = self.action_kind(action)
+        content = np.asarray(content)
+        stay = np.full(content.shape, location)
+        if not self.valid_mask(location)[action]:
+            return stay, content, False
+        if kind is ActionKind.MOVE:
+            return np.full(content.shape, self.location_of(action)), content, True
+        if kind is ActionKind.CLEAN:
+            return stay, AFTER_CLEAN[content], True
+        end = self.pack_location if self.stations else location
+        return np.where(PACKED[content], end, location), AFTER_ASSEMBLE[content], True
+
+    def apply(self, location: int, table: TableState, action: int) -> Outcome:
+        """The effect of ``action`` with the arm at ``location`` over ``table`` (see
+        :meth:`effect`)."""
+        kind = self.action_kind(action)
         if len(table.cells) != self.n_cells:
             raise LvibraError(f"table {table} has {len(table.cells)} cells but the grid has {self.n_cells}")
         here = self.cell_at(location)
+        content = table.cells[here] if here >= 0 else Content.EMPTY
+        after_location, after, valid = self.effect(location, action, np.array([int(content)]))
+        cell = action if kind is ActionKind.MOVE else here
+        if not valid:
+            return Outcome(location, table, kind, cell, False)
         if kind is ActionKind.MOVE:
-            if self.stations and here == action:
-                return Outcome(location, table, kind, action, False)
-            return Outcome(self.location_of(action), table, kind, action, True)
-        if here < 0:
-            return Outcome(location, table, kind, -1, False)
-        content = table.cells[here]
-        if kind is ActionKind.ASSEMBLE:
-            if not PACKED[content]:
-                return Outcome(location, table, ActionKind.ASSEMBLE_FAIL, here, True)
-            end = self.pack_location if self.stations else location
-            return Outcome(end, table.with_cell(here, after_assemble(content)), kind, here, True)
-        return Outcome(location, table.with_cell(here, after_clean(content)), kind, here, True)
+            return Outcome(int(after_location[0]), table, kind, cell, True)
+        if kind is ActionKind.ASSEMBLE and not PACKED[content]:
+            kind = ActionKind.ASSEMBLE_FAIL
+        return Outcome(int(after_location[0]), table.with_cell(here, Content(int(after[0]))), kind, cell, True)
 
     def valid_mask(self, location: int) -> np.ndarray:
         """(A,) bool: the actions that do something with the arm at ``location``."""

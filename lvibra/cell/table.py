@@ -47,6 +47,18 @@ IS_PIECE = np.array([False, True, False, True])
 """(C,) True for the contents that still hold a piece (P, PT): the task is done without them."""
 
 
+def config_digits(codes: np.ndarray, n_cells: int) -> np.ndarray:
+    """(M, N) the content digit of every cell in each base-4 configuration code (cell i is
+    digit i, the least significant first): :meth:`TableState.encode` undone, vectorised."""
+    powers = N_CONTENTS ** np.arange(n_cells, dtype=np.int64)
+    return (np.asarray(codes, dtype=np.int64)[:, None] // powers[None, :]) % N_CONTENTS
+
+
+def digit_value(cell: int, digit: np.ndarray | int) -> np.ndarray | int:
+    """What content digit ``digit`` at cell ``cell`` adds to a configuration code."""
+    return digit * N_CONTENTS**cell
+
+
 def after_assemble(content: Content) -> Content:
     """A cell's content after an assemble there (see :data:`AFTER_ASSEMBLE`)."""
     return Content(int(AFTER_ASSEMBLE[content]))
@@ -134,7 +146,7 @@ class TableState:
 
     def encode(self) -> int:
         """Base-4 index of this configuration, cell 0 the least significant digit."""
-        return sum(int(c) * N_CONTENTS**i for i, c in enumerate(self.cells))
+        return sum(int(digit_value(i, int(c))) for i, c in enumerate(self.cells))
 
     @classmethod
     def decode(cls, index: int, rows: int, cols: int) -> TableState:

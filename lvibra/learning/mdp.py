@@ -33,6 +33,7 @@ from lvibra.cell.table import (
     PACKED,
     Content,
     TableState,
+    digit_value,
 )
 from lvibra.errors import LvibraError, ParameterError
 from lvibra.learning.modes import Reward, ShapingName
@@ -211,7 +212,12 @@ class CellMDP:
     @property
     def non_terminal_configs(self) -> np.ndarray:
         """Codes of the configurations that still hold a piece."""
-        return self.configs[~self.terminal[: self.n_configs]]
+        return self.configs[~self.config_terminal]
+
+    @property
+    def config_terminal(self) -> np.ndarray:
+        """(M,) True for the configurations that hold no piece (whatever the arm's location)."""
+        return ~IS_PIECE[self.digits].any(axis=1)
 
 
 def _cell_mdp(layout: Layout, mode: Reward, t: Transitions, reward: np.ndarray, duration: np.ndarray,
@@ -228,7 +234,8 @@ def _cell_mdp(layout: Layout, mode: Reward, t: Transitions, reward: np.ndarray, 
     index = np.int32 if S < 2**31 else np.int64
     valid = np.broadcast_to(t.valid[:, None, :], (L, M, A)).reshape(S, A)
     terminal = np.tile(~IS_PIECE[t.digits].any(axis=1), L)
-    return CellMDP(layout, mode, t.configs, t.digits, (t.next_location * M + next_m).reshape(S, A).astype(index),
+    next_state = layout.state(t.next_location, next_m, M).reshape(S, A).astype(index)
+    return CellMDP(layout, mode, t.configs, t.digits, next_state,
                    reward.reshape(S, A), duration.reshape(S, A), valid, terminal, times, shaping)
 
 
@@ -283,7 +290,7 @@ def reachable_configs(table: TableState) -> np.ndarray:
     """
     codes = np.zeros(1, dtype=np.int64)
     for i, content in enumerate(table.cells):
-        values = np.array(sorted(_reachable_contents(content)), dtype=np.int64) * len(Content) ** i
+        values = digit_value(i, np.array(sorted(_reachable_contents(content)), dtype=np.int64))
         codes = (codes[:, None] + values[None, :]).ravel()
     return np.sort(codes)
 

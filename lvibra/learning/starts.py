@@ -26,7 +26,7 @@ class StartSampler:
             table = TableState.parse(config.start_table, mdp.rows, mdp.cols)
             pool = np.array([mdp.config_index(table)], dtype=np.int64)
         else:
-            pool = np.flatnonzero(~mdp.terminal[: mdp.n_configs])
+            pool = np.flatnonzero(~mdp.config_terminal)
         if len(pool) == 0:
             raise LvibraError("no start table with a piece to learn from")
         pieces = IS_PIECE[mdp.digits[pool]].sum(axis=1)

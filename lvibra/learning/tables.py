@@ -1,8 +1,8 @@
 """What every action does in every state, as arrays: :meth:`Layout.apply` vectorised.
 
-The effects on the table come from the content arrays of :mod:`lvibra.cell.table`
-(``AFTER_ASSEMBLE``, ``PACKED``, ``AFTER_CLEAN``) and the locations from the :class:`Layout`,
-so the tabulated MDP says what the scalar step says; ``tests/learning/test_mdp.py`` checks the
+Every entry is :meth:`Layout.effect` (the one statement of what an action does, which
+:meth:`Layout.apply` is for one table) over all configurations at once, so the tabulated MDP
+says what the scalar step says; ``tests/learning/test_mdp.py`` checks the
 two against each other on every state and action.
 """
 
@@ -13,7 +13,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from lvibra.cell.layout import Layout
-from lvibra.cell.table import AFTER_ASSEMBLE, AFTER_CLEAN, N_CONTENTS, PACKED, Content
+from lvibra.cell.table import Content, config_digits, digit_value
 from lvibra.errors import LvibraError
 
 MAX_TABLE_STATES = 60_000_000
@@ -58,30 +58,17 @@ def tabulate(layout: Layout, configs: np.ndarray) -> Transitions:
             f"{MAX_TABLE_STATES:,} a table may hold; use a smaller grid or a start table "
             "with fewer occupied cells"
         )
-    powers = N_CONTENTS ** np.arange(n, dtype=np.int64)
-    digits = (configs[:, None] // powers[None, :]) % N_CONTENTS  # (M, N)
+    digits = config_digits(configs, n)  # (M, N)
     here = np.full((L, M), int(Content.EMPTY), dtype=np.int64)
     next_location = np.empty((L, M, A), dtype=np.int64)
     next_code = np.empty((L, M, A), dtype=np.int64)
-    assemble, clean = layout.assemble_action, layout.clean_action
     for location in range(L):
-        for j in range(n):
-            next_location[location, :, layout.move_action(j)] = layout.location_of(j)
-            next_code[location, :, layout.move_action(j)] = configs
-        for work in (assemble, clean):
-            next_location[location, :, work] = location
-            next_code[location, :, work] = configs
         cell = layout.cell_at(location)
-        if cell < 0:
-            continue
-        content = digits[:, cell]
-        here[location] = content
-        end = layout.pack_location if layout.stations else location
-        next_location[location, :, assemble] = np.where(PACKED[content], end, location)
-        next_code[location, :, assemble] = configs + (AFTER_ASSEMBLE[content] - content) * powers[cell]
-        next_code[location, :, clean] = configs + (AFTER_CLEAN[content] - content) * powers[cell]
+        if cell >= 0:
+            here[location] = digits[:, cell]
+        for action in range(A):
+            next_location[location, :, action], after, _ = layout.effect(location, action, here[location])
+            change = 0 if cell < 0 else digit_value(cell, after - here[location])
+            next_code[location, :, action] = configs + change
     valid = np.stack([layout.valid_mask(location) for location in range(L)])
-    stay = ~valid[:, None, :]
-    next_location = np.where(stay, np.arange(L)[:, None, None], next_location)
-    next_code = np.where(stay, configs[None, :, None], next_code)
     return Transitions(configs, digits.astype(np.int8), here, next_location, next_code, valid)

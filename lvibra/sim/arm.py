@@ -14,7 +14,6 @@ from typing import Protocol
 import numpy as np
 
 from lvibra.cell.layout import ActionKind, cell_name
-from lvibra.cell.table import PACKED, after_assemble, after_clean
 from lvibra.errors import MotionError
 from lvibra.motion.model import MotionModel
 from lvibra.motion.primitive import Primitive, Step
@@ -194,7 +193,6 @@ class Arm:
             self._effect(job, step)
             if job.failed and step.label == "grasp":
                 job.steps[i + 2:] = []  # the lift back to the approach pose, then nothing more
-                job.end, job.end_location = cell_name(job.cell), self.cell.layout.location_of(job.cell)
             i += 1
         action = ActionKind.ASSEMBLE_FAIL if job.failed else job.action
         self.cell.location = job.end_location
@@ -214,18 +212,21 @@ class Arm:
         return [Step(step.label, q_stop, step.q1, segment.duration, segment=segment)]
 
     def _effect(self, job: Job, step: Step) -> None:
-        """What a finished step changes on the table."""
-        cell, c = self.cell, job.cell
-        content = cell.table.cells[c]
+        """What a finished step changes on the table: the gripper closing is the assemble's
+        effect, the end of the wipe the clean's (both :meth:`Layout.apply`)."""
+        cell, layout = self.cell, self.cell.layout
+        at = layout.location_of(job.cell)
         if job.action is ActionKind.ASSEMBLE and step.label == "grasp":
-            if PACKED[content]:
-                cell.table = cell.table.with_cell(c, after_assemble(content))
-            else:
-                job.failed = True  # the gripper closed on nothing (or on a dirty piece)
+            outcome = layout.apply(at, cell.table, layout.assemble_action)
+            if outcome.kind is ActionKind.ASSEMBLE:
+                cell.table = outcome.table
+            else:  # the gripper closed on nothing (or on a dirty piece): the arm stays there
+                job.failed = True
+                job.end, job.end_location = cell_name(job.cell), outcome.location
         elif job.action is ActionKind.ASSEMBLE and step.label == "release" and not job.failed:
             self.packed += 1
         elif job.action is ActionKind.CLEAN and step is job.steps[-1]:
-            cell.table = cell.table.with_cell(c, after_clean(content))
+            cell.table = layout.apply(at, cell.table, layout.clean_action).table
 
     def _play(self, step: Step, job: Job) -> np.ndarray | None:
         """Execute one step from rest; None when it finished, else where the arm stopped."""

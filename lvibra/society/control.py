@@ -47,13 +47,13 @@ class ControlAgent(AutonomousAgent):
         name."""
         layout = self.cell.layout
         location, table = self.cell.location, self.cell.table
-        # A policy that only ever moves would loop forever; any sensible one acts within a
-        # few moves.
-        for _ in range(4 * layout.n_cells + 4):
+        # A policy that only ever moves would loop forever; any sensible one acts well within
+        # an episode's step limit.
+        for _ in range(layout.step_limit):
             action = self.policy(location, table)
             kind = layout.action_kind(action)
             if kind is ActionKind.MOVE:
-                location = layout.location_of(action)
+                location = layout.apply(location, table, action).location
                 continue
             here = layout.cell_at(location)
             if here < 0:
