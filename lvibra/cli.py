@@ -120,7 +120,7 @@ def cell_show(
     _echo(f"cell {spec.name}: {spec.robot.urdf} ({robot.dof} DoF), tool frame {spec.robot.tool_frame}")
     _echo(f"grid {model.rows}x{model.cols}, pitch {spec.grid.pitch} m, cells c{{row*cols+col}}:")
     for r in range(model.rows):
-        _echo("  " + "  ".join(f"c{r * model.cols + c:<3}" for c in range(model.cols)))
+        _echo("  " + "  ".join(f"{name:<4}" for name in model.cell_names[r * model.cols : (r + 1) * model.cols]))
     _echo("")
     _echo(f"{'location':<9} {'x [m]':>7} {'y [m]':>7} {'z [m]':>7}   IK status")
     for loc in location_status(spec, model, robot):

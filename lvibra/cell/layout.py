@@ -122,6 +122,11 @@ class Layout:
     # --- locations --------------------------------------------------------------------------
 
     @property
+    def home_location(self) -> int:
+        """The home position's index (-1 on the paper's grid, which has none)."""
+        return 0 if self.stations else -1
+
+    @property
     def start_location(self) -> int:
         """Where every task starts: home (the first cell on the paper's grid)."""
         return 0
@@ -139,11 +144,6 @@ class Layout:
         """The cell the arm is over at ``location``; -1 at home or pack."""
         cell = location - 1 if self.stations else location
         return cell if 0 <= cell < self.n_cells else -1
-
-    @property
-    def location_cells(self) -> np.ndarray:
-        """(L,) the cell of each location, -1 at home and pack."""
-        return np.array([self.cell_at(loc) for loc in range(self.n_locations)])
 
     @property
     def cell_locations(self) -> np.ndarray:

@@ -51,10 +51,11 @@ def _build(spec: CellSpec, key: str) -> MotionModel:
     robot = Robot(spec)
     planner = MotionPlanner(robot, CollisionWorld(robot, spec), spec)
     names, xyz, qs = planner.solve_locations()
-    grid = Grid.from_spec(spec)
-    n = grid.n_cells
-    cells = grid.cell_names
+    layout = Grid.from_spec(spec).layout
+    n = layout.n_cells
+    cells = layout.cell_names
     L = len(names)
+    pack = layout.pack_location
 
     # moves[i][j]; a move and its reverse share one swept check (the same joint line).
     transfers: dict[tuple[int, int], tuple[Step, ...]] = {}
@@ -62,7 +63,7 @@ def _build(spec: CellSpec, key: str) -> MotionModel:
     for i in range(L):
         row = []
         for j in range(n):
-            target = 1 + j
+            target = layout.location_of(j)
             what = f"move {names[i]}->{cells[j]}"
             if i == target:
                 steps: tuple[Step, ...] = (Step(ActionKind.MOVE, qs[i], qs[i], 0.0),)
@@ -74,14 +75,14 @@ def _build(spec: CellSpec, key: str) -> MotionModel:
             row.append(Primitive(ActionKind.MOVE, names[i], cells[j], cells[j], steps))
         moves.append(row)
 
-    place = planner.place_steps(qs[-1])
+    place = planner.place_steps(qs[pack])
     assembles, fails, cleans = [], [], []
     for j in range(n):
-        q_a = qs[1 + j]
+        q_a = qs[layout.location_of(j)]
         _, attempt = planner.assemble_steps(j, q_a)
         carry = tuple(
             Step("carry" if s.label == "move" else f"carry {s.label}", s.q0, s.q1, s.duration, segment=s.segment)
-            for s in planner.reverse(transfers[(L - 1, 1 + j)], f"assemble {cells[j]}")
+            for s in planner.reverse(transfers[(pack, layout.location_of(j))], f"assemble {cells[j]}")
         )
         assembles.append(Primitive(ActionKind.ASSEMBLE, cells[j], PACK, cells[j], attempt + carry + place))
         fails.append(Primitive(ActionKind.ASSEMBLE_FAIL, cells[j], cells[j], cells[j], attempt))
@@ -93,8 +94,8 @@ def _build(spec: CellSpec, key: str) -> MotionModel:
         robot_urdf=spec.robot.urdf,
         tool_frame=spec.robot.tool_frame,
         base_pose=spec.robot.base_pose,
-        rows=grid.rows,
-        cols=grid.cols,
+        rows=layout.rows,
+        cols=layout.cols,
         joint_names=tuple(robot.joint_names),
         limits=planner.limits,
         position_limits=(robot.limits.lower, robot.limits.upper),

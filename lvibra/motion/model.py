@@ -70,7 +70,7 @@ class MotionModel:
     @property
     def cell_names(self) -> tuple[str, ...]:
         """``("c0", ..., "c{N-1}")``."""
-        return self.locations[1:-1]
+        return self.layout.cell_names
 
     @property
     def from_cache(self) -> bool:
@@ -88,7 +88,7 @@ class MotionModel:
 
     def cell_index(self, name: str) -> int:
         """Index of a cell name (``"c3"`` -> 3)."""
-        index = self.location_index(name) - 1
+        index = self.layout.cell_at(self.location_index(name))
         if not 0 <= index < self.n_cells:
             raise LvibraError(f"{name!r} is not a cell; cells: {', '.join(self.cell_names)}")
         return index
@@ -172,12 +172,13 @@ class MotionModel:
         and within limits end to end.
         """
         n = self.n_cells
-        order = list(self.moves[0])
+        layout = self.layout
+        order = list(self.moves[layout.home_location])
         for i in range(n):
-            order += [p for p in self.moves[1 + i] if p.start != p.end]
+            order += [p for p in self.moves[layout.location_of(i)] if p.start != p.end]
             order += [self.cleans[i], self.assemble_fails[i]]
         for i in range(n):
-            order += [self.assembles[i], self.moves[-1][(i + 1) % n]]
+            order += [self.assembles[i], self.moves[layout.pack_location][(i + 1) % n]]
         out: list[Primitive] = []
         here = HOME
         for primitive in order:

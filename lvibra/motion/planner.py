@@ -100,23 +100,26 @@ class MotionPlanner:
         (left, above), so neighbouring cells get neighbouring postures.
         """
         home = self.robot.home
-        names = self.grid.locations
+        layout = self.grid.layout
+        names = list(layout.locations)
         xyz = np.empty((len(names), 3))
         qs = np.empty((len(names), self.robot.dof))
-        xyz[0] = self.robot.tool_pose(home).translation
-        qs[0] = home
+        xyz[layout.home_location] = self.robot.tool_pose(home).translation
+        qs[layout.home_location] = home
         cols = self.grid.cols
         for i in range(self.grid.n_cells):
             r, c = divmod(i, cols)
             seeds = [home]
             if c > 0:
-                seeds.append(qs[1 + i - 1])
+                seeds.append(qs[layout.location_of(i - 1)])
             if r > 0:
-                seeds.append(qs[1 + i - cols])
-            xyz[1 + i] = self.approach_xyz(i)
-            qs[1 + i] = self.ik(xyz[1 + i], seeds, names[1 + i], "grid / motion.approach_height")
-        xyz[-1] = np.array(self.spec.pack.position)
-        qs[-1] = self.ik(xyz[-1], [home, *qs[1:-1]], PACK, "pack.position")
+                seeds.append(qs[layout.location_of(i - cols)])
+            at = layout.location_of(i)
+            xyz[at] = self.approach_xyz(i)
+            qs[at] = self.ik(xyz[at], seeds, names[at], "grid / motion.approach_height")
+        pack = layout.pack_location
+        xyz[pack] = np.array(self.spec.pack.position)
+        qs[pack] = self.ik(xyz[pack], [home, *qs[layout.cell_locations]], PACK, "pack.position")
         return names, xyz, qs
 
     # --- primitives -----------------------------------------------------------------------

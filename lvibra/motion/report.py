@@ -34,7 +34,7 @@ def location_status(spec: CellSpec, model: MotionModel, robot: Robot | None = No
     out = []
     for i, name in enumerate(model.locations):
         xyz = model.location_xyz[i]
-        if i == 0:
+        if i == model.layout.home_location:
             out.append(LocationStatus(name, xyz, True, 0.0, 0.0))
             continue
         pose = robot.tool_pose(model.location_q[i])
