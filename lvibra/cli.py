@@ -354,20 +354,18 @@ def simulate_command(
     cache: CacheOption = True,
 ) -> None:
     """Run the agent society on a start table in the simulated cell, people coming in."""
-    from lvibra.learning.baselines import greedy_controller
-    from lvibra.learning.solve import policy_controller
+    from lvibra.learning.solve import GREEDY, controller_for
     from lvibra.motion.trajectory import write_trajectory
-    from lvibra.sim.simulator import CellSimulator
+    from lvibra.sim.simulator import CellSimulator, check_run
 
     _check_output(export, "--export", (".json", ".csv"))
     _check_output(timeline, "--timeline", (".json",))
     _check_output(gantt, "--gantt", (".png",))
-    if authority is Authority.FIXED and policy != "greedy":
-        raise LvibraError("--policy is only used with --authority dynamic")
+    # --policy greedy is the default under either authority; any other value asks for dynamic.
+    chosen = policy if authority is Authority.DYNAMIC or policy != GREEDY else None
+    check_run(authority, chosen, humans, time_limit)
     spec, start, model = _cell_and_table(cell, rows, cols, table, cache)
-    controller = None
-    if authority is Authority.DYNAMIC:
-        controller = greedy_controller(model) if policy == "greedy" else policy_controller(spec, model, policy)
+    controller = None if chosen is None else controller_for(spec, model, chosen)
     result = CellSimulator(spec, model).run(start, authority, controller, humans, seed, time_limit)
     if timeline is not None:
         result.timeline.write_json(timeline)

@@ -142,7 +142,7 @@ def test_no_people_no_human_events():
         (("--gantt", "chart.jpg"), "--gantt chart.jpg: use a .png name"),
         (("--timeline", "nowhere/t.json"), "folder nowhere does not exist"),
         (("--time-limit", "0"), "--time-limit 0.0 must be > 0"),
-        (("--policy", "missing.npz"), "--policy is only used with --authority dynamic"),
+        (("--policy", "missing.npz"), "--policy is only used with dynamic authority"),
         (("--authority", "dynamic", "--policy", "missing.npz"), "missing.npz"),
     ],
 )

@@ -7,7 +7,8 @@ from pathlib import Path
 from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import TableState
 from lvibra.errors import ParameterError, PolicyFileError
-from lvibra.learning.baselines import CONTROLLERS
+from lvibra.cell.layout import Controller
+from lvibra.learning.baselines import CONTROLLERS, greedy_controller
 from lvibra.learning.exact import solve_table
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.modes import Reward, Solver, choose
@@ -30,6 +31,18 @@ def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> P
     return policy
 
 
+GREEDY = "greedy"
+"""The name that picks the greedy baseline where a policy file could be given."""
+
+
+def controller_for(spec: CellSpec, model: MotionModel, policy: Path | str) -> Controller:
+    """The control agent's policy: the greedy baseline for ``"greedy"``, else the policy file
+    at ``policy`` (checked as :func:`policy_controller` does)."""
+    if str(policy) == GREEDY:
+        return greedy_controller(model)
+    return policy_controller(spec, model, policy)
+
+
 def plan_table(
     spec: CellSpec, model: MotionModel, table: TableState, solver: Solver | str, policy: Path | str | None = None
 ) -> Plan:
@@ -43,7 +56,7 @@ def plan_table(
     if solver is Solver.POLICY:
         if policy is None:
             raise ParameterError(
-                "policy", "is needed by the policy solver: the file a training run wrote (train_policy, lvibra train)"
+                "policy", "is needed by the policy solver: the file a training run wrote (train_policy)"
             )
         return run_controller(model, table, policy_controller(spec, model, policy), solver)
     if policy is not None:

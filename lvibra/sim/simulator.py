@@ -22,6 +22,22 @@ from lvibra.sim.scene import Scene
 from lvibra.society.authority import Authority
 
 
+def check_run(authority: Authority | str, policy: object | None, humans_per_min: float | None,
+              time_limit_s: float) -> None:
+    """The checks of :meth:`CellSimulator.run`'s options that need no cell, so a front end can
+    make them before it builds anything: a policy under dynamic authority only, a rate of people
+    >= 0 per minute, a time limit > 0 s (ParameterError naming the option)."""
+    authority = Authority.parse(authority)
+    if authority is Authority.DYNAMIC and policy is None:
+        raise ParameterError("policy", "is needed with dynamic authority: (location, table) -> action")
+    if authority is Authority.FIXED and policy is not None:
+        raise ParameterError("policy", "is only used with dynamic authority")
+    if humans_per_min is not None and not humans_per_min >= 0:
+        raise ParameterError("humans_per_min", f"{humans_per_min} must be >= 0 people per minute")
+    if not time_limit_s > 0:
+        raise ParameterError("time_limit_s", f"{time_limit_s} must be > 0 s")
+
+
 class CellSimulator:
     """Runs tasks in one cell: build it once, then :meth:`run` as many episodes as needed."""
 
@@ -52,19 +68,14 @@ class CellSimulator:
         file's rate), seeded by ``seed``; or exactly the visits in ``intrusions`` (see
         :meth:`visit`)."""
         authority = Authority.parse(authority)
-        if authority is Authority.DYNAMIC and policy is None:
-            raise ParameterError("policy", "is needed with dynamic authority: (location, table) -> action")
+        check_run(authority, policy, humans_per_min, time_limit_s)
         n = self.model.n_cells
         if len(table.cells) != n:
             raise ParameterError(
                 "table", f"has {len(table.cells)} cells but the grid has {n} ({self.model.rows}x{self.model.cols})"
             )
-        if not time_limit_s > 0:
-            raise ParameterError("time_limit_s", f"{time_limit_s} must be > 0 s")
         if intrusions is None:
             rate = self.spec.humans.rate_per_min if humans_per_min is None else humans_per_min
-            if not rate >= 0:
-                raise ParameterError("humans_per_min", f"{rate} must be >= 0 people per minute")
             rng = np.random.default_rng(seed)
             intrusions = intrusion_schedule(self.spec, rate, time_limit_s, self.scene.targets, rng)
         elif any(b.t0 < a.t1 for a, b in pairwise(intrusions)):

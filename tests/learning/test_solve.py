@@ -30,3 +30,16 @@ def test_bad_parameters(panda_model):
     assert info.value.parameter == "policy"
     with pytest.raises(ParameterError, match=r"^policy is only used by the policy solver, not by greedy$"):
         plan_table(spec, panda_model, table, "greedy", "p.npz")
+
+
+def test_controller_for_greedy_or_a_policy_file(panda_model, tmp_path):
+    from lvibra.learning.baselines import greedy_controller
+    from lvibra.learning.solve import controller_for
+
+    spec = load_cell("panda")
+    table = TableState.parse("PT,T;P,*")
+    greedy = controller_for(spec, panda_model, "greedy")
+    reference = greedy_controller(panda_model)
+    assert all(greedy(loc, table) == reference(loc, table) for loc in range(panda_model.layout.n_locations))
+    with pytest.raises(Exception, match="does not exist"):
+        controller_for(spec, panda_model, tmp_path / "none.npz")
