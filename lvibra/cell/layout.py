@@ -24,7 +24,7 @@ from typing import TypeVar
 import numpy as np
 
 from lvibra.cell.table import AFTER_ASSEMBLE, AFTER_CLEAN, N_CONTENTS, PACKED, Content, TableState
-from lvibra.errors import LvibraError
+from lvibra.errors import LvibraError, ParameterError
 
 HOME = "home"
 PACK = "pack"
@@ -119,6 +119,13 @@ class Layout:
         """The default most actions of an episode or a plan: 10 per cell, plus 10."""
         return 10 * self.n_cells + 10
 
+    def steps_allowed(self, max_steps: int = 0) -> int:
+        """The most actions of an episode or a plan: ``max_steps``, or the default
+        :attr:`step_limit` when it is 0."""
+        if max_steps < 0:
+            raise ParameterError("max_steps", f"= {max_steps} must be >= 0 (0: {self.step_limit}, the default)")
+        return max_steps or self.step_limit
+
     # --- locations --------------------------------------------------------------------------
 
     @property
@@ -189,14 +196,6 @@ class Layout:
         """``"move c3"``, ``"assemble"`` or ``"clean"``."""
         kind = self.action_kind(action)
         return f"move {cell_name(action)}" if kind is ActionKind.MOVE else kind.value
-
-    def work_action(self, kind: ActionKind) -> int:
-        """The index of the work action ``kind`` (assemble or clean)."""
-        if kind is ActionKind.ASSEMBLE:
-            return self.assemble_action
-        if kind is ActionKind.CLEAN:
-            return self.clean_action
-        raise LvibraError(f"{kind.value} is not a work action; use assemble or clean")
 
     # --- states -----------------------------------------------------------------------------
 

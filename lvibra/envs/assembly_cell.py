@@ -50,7 +50,7 @@ class AssemblyCellEnv(gym.Env):
         self.model = model
         self.layout = layout = model.layout
         self.n_cells = layout.n_cells
-        self.max_steps = max_steps or layout.step_limit
+        self.max_steps = layout.steps_allowed(max_steps)
         self.fixed_table = TableState.parse(table, layout.rows, layout.cols) if table else None
         self.invalid_cost_s = ActionTimes.of(model).invalid_cost_s
         self.observation_space = spaces.MultiDiscrete([layout.n_locations] + [N_CONTENTS] * layout.n_cells)

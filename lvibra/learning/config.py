@@ -79,7 +79,7 @@ class QConfig:
 
     def step_limit(self, layout: Layout) -> int:
         """The most steps of an episode: max_steps, or the layout's step limit."""
-        return self.max_steps or layout.step_limit
+        return layout.steps_allowed(self.max_steps)
 
     def to_json(self) -> str:
         """The options as canonical JSON (what a checkpoint records)."""

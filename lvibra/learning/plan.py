@@ -93,7 +93,7 @@ def run_controller(
     it would go round forever, so the plan stops there and says so.
     """
     layout = model.layout
-    limit = max_steps or layout.step_limit
+    limit = layout.steps_allowed(max_steps)
     location, current = layout.start_location, table
     actions: list[int] = []
     seen = {(location, current)}

@@ -76,7 +76,7 @@ def rollout(mdp: CellMDP, policy: np.ndarray, starts: np.ndarray, max_steps: int
     Returns (total duration [s] with the time reward or return with the paper's, finished) per
     start.
     """
-    max_steps = max_steps or mdp.layout.step_limit
+    max_steps = mdp.layout.steps_allowed(max_steps)
     s = np.asarray(starts, dtype=np.int64).copy()
     total = np.zeros(len(s))
     measure = mdp.duration if mdp.mode is Reward.TIME else mdp.reward

@@ -39,15 +39,6 @@ class Message:
     time: float = 0.0
     """Simulation time it was sent [s]."""
 
-    def to_dict(self) -> dict[str, Any]:
-        """JSON form for the timeline."""
-        out: dict[str, Any] = {"t": self.time, "kind": self.kind.value, "from": self.sender, "to": self.receiver}
-        if self.resource:
-            out["resource"] = self.resource
-        if self.content:
-            out["content"] = self.content
-        return out
-
 
 class Postbox(Protocol):
     """Where an agent's communicator posts: it delivers messages in the order they are posted
