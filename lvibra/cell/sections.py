@@ -4,6 +4,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+from lvibra.cell.table import Deed
+
 Vec = tuple[float, ...]
 
 
@@ -151,6 +153,7 @@ class HumansSpec:
     """... takes away whatever lies on the cell."""
 
     @property
-    def deeds(self) -> dict[str, float]:
+    def deeds(self) -> dict[Deed, float]:
         """What a person may do at a cell -> its probability."""
-        return {"P": self.place_P, "T": self.place_T, "PT": self.place_PT, "remove": self.remove}
+        return {Deed.PIECE: self.place_P, Deed.TRASH: self.place_T, Deed.PIECE_TRASH: self.place_PT,
+                Deed.REMOVE: self.remove}

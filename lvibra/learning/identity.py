@@ -22,7 +22,7 @@ class RunIdentity:
     rows: int
     cols: int
     reward: Reward
-    shaping: str = ""
+    shaping: ShapingName | str = ""
     """The shaping of the paper reward; "" for the time reward."""
 
     DECIDING = ("cell_digest", "rows", "cols", "reward", "shaping")

@@ -5,10 +5,11 @@ from __future__ import annotations
 from collections.abc import Iterable
 from dataclasses import dataclass
 
-from lvibra.cell.layout import Controller
+from lvibra.cell.layout import ActionKind, Controller
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
 from lvibra.learning.mdp import step
+from lvibra.learning.modes import Solver
 from lvibra.motion.model import MotionModel
 from lvibra.motion.primitive import Primitive
 from lvibra.motion.trajectory import Trajectory
@@ -18,8 +19,8 @@ from lvibra.motion.trajectory import Trajectory
 class PlanStep:
     """One executed action."""
 
-    action: str
-    """``"move"``, ``"assemble"`` or ``"clean"``."""
+    action: ActionKind
+    """MOVE, ASSEMBLE or CLEAN (the decision; a failed assemble's primitive says so)."""
     cell: str
     """The target cell of a move, or the cell acted on."""
     duration_s: float
@@ -41,7 +42,7 @@ class Plan:
     steps: tuple[PlanStep, ...]
     done: bool
     """True when no piece is left at the end."""
-    solver: str
+    solver: Solver
     reason: str = ""
     """Why the plan stops before the task is done ("" when it is done)."""
 
@@ -66,7 +67,7 @@ class Plan:
         return model.trajectory([s.primitive for s in self.steps])
 
 
-def execute(model: MotionModel, table: TableState, actions: Iterable[int], solver: str) -> Plan:
+def execute(model: MotionModel, table: TableState, actions: Iterable[int], solver: Solver) -> Plan:
     """Run ``actions`` (in the :class:`Layout`'s encoding) from the start location (home)."""
     layout = model.layout
     location, current = layout.start_location, table
@@ -77,14 +78,14 @@ def execute(model: MotionModel, table: TableState, actions: Iterable[int], solve
             what = "has no cell to act on" if result.outcome.cell < 0 else "does nothing"
             raise LvibraError(f"{solver}: action {a} {what} at {layout.locations[location]}")
         kind = layout.action_kind(a)
-        steps.append(PlanStep(kind.value, layout.cell_names[result.outcome.cell], result.seconds,
+        steps.append(PlanStep(kind, layout.cell_names[result.outcome.cell], result.seconds,
                               result.primitive, result.table))
         location, current = result.location, result.table
     return Plan(table, tuple(steps), current.done, solver)
 
 
 def run_controller(
-    model: MotionModel, table: TableState, controller: Controller, solver: str, max_steps: int = 0
+    model: MotionModel, table: TableState, controller: Controller, solver: Solver, max_steps: int = 0
 ) -> Plan:
     """Let ``controller(location, table) -> action`` act from home until no piece is left, for
     at most ``max_steps`` actions (0: the layout's step limit).
