@@ -4,6 +4,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from enum import IntEnum, StrEnum
+from typing import TypeVar
 
 import numpy as np
 
@@ -54,7 +55,10 @@ def config_digits(codes: np.ndarray, n_cells: int) -> np.ndarray:
     return (np.asarray(codes, dtype=np.int64)[:, None] // powers[None, :]) % N_CONTENTS
 
 
-def digit_value(cell: int, digit: np.ndarray | int) -> np.ndarray | int:
+Digit = TypeVar("Digit", int, np.ndarray)
+
+
+def digit_value(cell: int, digit: Digit) -> Digit:
     """What content digit ``digit`` at cell ``cell`` adds to a configuration code."""
     return digit * N_CONTENTS**cell
 

@@ -12,7 +12,7 @@ from lvibra.cell.spec import CellSpec
 from lvibra.errors import CacheError
 from lvibra.motion.cache import cache_key, cache_path, load_model, save_model
 from lvibra.motion.model import MotionModel
-from lvibra.motion.primitive import Primitive, Step
+from lvibra.motion.primitive import Primitive, Step, StepKind
 
 
 def build_motion_model(spec: CellSpec, cache: bool = True, cache_dir: Path | None = None) -> MotionModel:
@@ -66,7 +66,7 @@ def _build(spec: CellSpec, key: str) -> MotionModel:
             target = layout.location_of(j)
             what = f"move {names[i]}->{cells[j]}"
             if i == target:
-                steps: tuple[Step, ...] = (Step(ActionKind.MOVE, qs[i], qs[i], 0.0),)
+                steps: tuple[Step, ...] = (Step(StepKind.MOVE, qs[i], qs[i], 0.0),)
             elif (target, i) in transfers:
                 steps = planner.reverse(transfers[(target, i)], what)
             else:
@@ -81,7 +81,7 @@ def _build(spec: CellSpec, key: str) -> MotionModel:
         q_a = qs[layout.location_of(j)]
         _, attempt = planner.assemble_steps(j, q_a)
         carry = tuple(
-            Step("carry" if s.label == "move" else f"carry {s.label}", s.q0, s.q1, s.duration, segment=s.segment)
+            Step(s.label.carried, s.q0, s.q1, s.duration, segment=s.segment)
             for s in planner.reverse(transfers[(pack, layout.location_of(j))], f"assemble {cells[j]}")
         )
         assembles.append(Primitive(ActionKind.ASSEMBLE, cells[j], PACK, cells[j], attempt + carry + place))

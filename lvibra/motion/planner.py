@@ -24,7 +24,7 @@ from lvibra.kinematics.ik import solve_ik
 from lvibra.kinematics.robot import Robot, tool_down_rotation
 from lvibra.motion.ruckig_adapter import RuckigLimits, plan_segment
 from lvibra.motion.stats import BuildStats
-from lvibra.motion.primitive import Step
+from lvibra.motion.primitive import Step, StepKind
 
 Z = np.array([0.0, 0.0, 1.0])
 
@@ -56,7 +56,7 @@ class MotionPlanner:
             self.stats.ik_s += time.perf_counter() - t0
             self.stats.ik_calls += 1
 
-    def step(self, label: str, q0: np.ndarray, q1: np.ndarray, what: str) -> Step:
+    def step(self, label: StepKind, q0: np.ndarray, q1: np.ndarray, what: str) -> Step:
         """A Ruckig-timed rest-to-rest move step."""
         if np.array_equal(q0, q1):
             return Step(label, q0, q1, 0.0)
@@ -68,7 +68,7 @@ class MotionPlanner:
             self.stats.ruckig_calls += 1
         return Step(label, q0, q1, segment.duration, segment=segment)
 
-    def dwell(self, label: str, q: np.ndarray, seconds: float) -> Step:
+    def dwell(self, label: StepKind, q: np.ndarray, seconds: float) -> Step:
         """A hold at ``q`` for ``seconds`` rounded up to whole sampling periods [s]."""
         k = int(np.ceil(seconds / self.period - 1e-9))
         return Step(label, q, q, k * self.period, dwell=True)
@@ -135,15 +135,15 @@ class MotionPlanner:
         """Collision-free steps from ``qa`` to ``qb``: straight, or through via poses."""
         straight = self.check(qa, qb)
         if straight.free:
-            return (self.step("move", qa, qb, what),)
+            return (self.step(StepKind.MOVE, qa, qb, what),)
         for height in self.spec.motion.via_heights:
             va = self.ik(xyz_a + height * Z, [qa], f"via above {what} start", "motion.via_heights")
             vb = self.ik(xyz_b + height * Z, [qb, va], f"via above {what} end", "motion.via_heights")
             if all(self.check(a, b).free for a, b in ((qa, va), (va, vb), (vb, qb))):
                 return (
-                    self.step("lift", qa, va, what),
-                    self.step("transfer", va, vb, what),
-                    self.step("descend", vb, qb, what),
+                    self.step(StepKind.LIFT, qa, va, what),
+                    self.step(StepKind.TRANSFER, va, vb, what),
+                    self.step(StepKind.DESCEND, vb, qb, what),
                 )
         contact = straight.contact or Contact("?", "?")
         raise CollisionError(what, contact.pair, f"tried via heights {list(self.spec.motion.via_heights)} m")
@@ -162,9 +162,9 @@ class MotionPlanner:
         q_grasp = self.ik(grasp_xyz, [q_approach], f"grasp at {name}", "motion.grasp_height")
         self.require_free(f"{what}: descend", q_approach, q_grasp, frozenset({f"part {name}"}))
         return q_grasp, (
-            self.step("descend", q_approach, q_grasp, what),
-            self.dwell("grasp", q_grasp, self.spec.motion.grasp_dwell),
-            self.step("lift", q_grasp, q_approach, what),
+            self.step(StepKind.DESCEND, q_approach, q_grasp, what),
+            self.dwell(StepKind.GRASP, q_grasp, self.spec.motion.grasp_dwell),
+            self.step(StepKind.LIFT, q_grasp, q_approach, what),
         )
 
     def place_steps(self, q_pack: np.ndarray) -> tuple[Step, ...]:
@@ -174,9 +174,9 @@ class MotionPlanner:
         q_place = self.ik(place_xyz, [q_pack], "place at pack", "pack.place_depth")
         self.require_free("assemble: place", q_pack, q_place, frozenset())
         return (
-            self.step("place", q_pack, q_place, "place"),
-            self.dwell("release", q_place, p.release_dwell),
-            self.step("lift", q_place, q_pack, "place"),
+            self.step(StepKind.PLACE, q_pack, q_place, "place"),
+            self.dwell(StepKind.RELEASE, q_place, p.release_dwell),
+            self.step(StepKind.LIFT, q_place, q_pack, "place"),
         )
 
     def clean_steps(self, cell: int, q_approach: np.ndarray) -> tuple[Step, ...]:
@@ -193,10 +193,10 @@ class MotionPlanner:
         # The last stroke returns to the first wipe configuration, so the rise retraces the
         # descent exactly.
         qs += [qs[1], q_approach]
-        labels = ["descend"] + ["wipe"] * (len(offsets) - 1) + ["rise"]
+        labels = [StepKind.DESCEND] + [StepKind.WIPE] * (len(offsets) - 1) + [StepKind.RISE]
         steps = []
         for label, qa, qb in zip(labels, qs[:-1], qs[1:], strict=True):
-            if label != "rise":  # the rise retraces the descent
+            if label is not StepKind.RISE:  # the rise retraces the descent
                 self.require_free(f"{what}: {label}", qa, qb, exempt)
             steps.append(self.step(label, qa, qb, what))
         return tuple(steps)

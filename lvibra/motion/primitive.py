@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from enum import StrEnum
 
 import numpy as np
 
@@ -10,12 +11,46 @@ from lvibra.cell.layout import ActionKind
 from lvibra.motion.ruckig_adapter import Segment
 
 
+class StepKind(StrEnum):
+    """What a step of a primitive does. The string is its label in trajectory files."""
+
+    MOVE = "move"
+    """The straight joint move of a moveTo (or its connecting move)."""
+    LIFT = "lift"
+    TRANSFER = "transfer"
+    """Between the two via poses above a move's ends."""
+    DESCEND = "descend"
+    GRASP = "grasp"
+    """The gripper closes (a dwell): an assemble takes its piece, or finds none."""
+    PLACE = "place"
+    RELEASE = "release"
+    """The gripper opens over the pack bin (a dwell): the piece is packed."""
+    WIPE = "wipe"
+    RISE = "rise"
+    CARRY = "carry"
+    """An assemble's move from the cell to the pack station."""
+    CARRY_LIFT = "carry lift"
+    CARRY_TRANSFER = "carry transfer"
+    CARRY_DESCEND = "carry descend"
+
+    @property
+    def reversed(self) -> StepKind:
+        """The kind of this step run backwards (a lift becomes a descent)."""
+        return {StepKind.LIFT: StepKind.DESCEND, StepKind.DESCEND: StepKind.LIFT}.get(self, self)
+
+    @property
+    def carried(self) -> StepKind:
+        """The kind of this move step when it carries a piece to the pack station."""
+        return {StepKind.MOVE: StepKind.CARRY, StepKind.LIFT: StepKind.CARRY_LIFT,
+                StepKind.TRANSFER: StepKind.CARRY_TRANSFER, StepKind.DESCEND: StepKind.CARRY_DESCEND}[self]
+
+
 @dataclass(frozen=True)
 class Step:
     """One rest-to-rest piece of a primitive: a joint move, or a dwell when ``q0 == q1``."""
 
-    label: str
-    """What the step does: ``"move"``, ``"descend"``, ``"grasp"``, ``"lift"``, ..."""
+    label: StepKind
+    """What the step does (a StepKind, or its string)."""
     q0: np.ndarray = field(repr=False)
     """Start configuration [rad]."""
     q1: np.ndarray = field(repr=False)
@@ -27,6 +62,9 @@ class Step:
     segment: Segment | None = field(default=None, compare=False, repr=False)
     """The Ruckig segment that timed it, when it was planned in this process (a step read
     from the cache has none until :meth:`MotionModel.segment` plans it)."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "label", StepKind(self.label))
 
     def __getstate__(self) -> dict[str, object]:
         # A Ruckig trajectory cannot be pickled or copied: a copy plans its segment again.
@@ -41,10 +79,7 @@ class Step:
 
     def reversed(self) -> Step:
         """The same step run backwards."""
-        return Step(_REVERSED_LABEL.get(self.label, self.label), self.q1, self.q0, self.duration, self.dwell)
-
-
-_REVERSED_LABEL = {"lift": "descend", "descend": "lift"}
+        return Step(self.label.reversed, self.q1, self.q0, self.duration, self.dwell)
 
 
 @dataclass(frozen=True)

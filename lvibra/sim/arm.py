@@ -16,7 +16,7 @@ import numpy as np
 from lvibra.cell.layout import ActionKind, cell_name
 from lvibra.errors import MotionError
 from lvibra.motion.model import MotionModel
-from lvibra.motion.primitive import Primitive, Step
+from lvibra.motion.primitive import Primitive, Step, StepKind
 from lvibra.motion.ruckig_adapter import Segment, plan_path_brake, plan_segment
 from lvibra.sim.clock import Clock
 from lvibra.sim.timeline import EventKind, Timeline
@@ -191,7 +191,7 @@ class Arm:
                 timeline.add(clock.now(), EventKind.REPLAN, job.agent, job=job.label, steps=len(job.steps) - i)
                 continue
             self._effect(job, step)
-            if job.failed and step.label == "grasp":
+            if job.failed and step.label is StepKind.GRASP:
                 job.steps[i + 2:] = []  # the lift back to the approach pose, then nothing more
             i += 1
         action = ActionKind.ASSEMBLE_FAIL if job.failed else job.action
@@ -216,14 +216,14 @@ class Arm:
         effect, the end of the wipe the clean's (both :meth:`Layout.apply`)."""
         cell, layout = self.cell, self.cell.layout
         at = layout.location_of(job.cell)
-        if job.action is ActionKind.ASSEMBLE and step.label == "grasp":
+        if job.action is ActionKind.ASSEMBLE and step.label is StepKind.GRASP:
             outcome = layout.apply(at, cell.table, layout.assemble_action)
             if outcome.kind is ActionKind.ASSEMBLE:
                 cell.table = outcome.table
             else:  # the gripper closed on nothing (or on a dirty piece): the arm stays there
                 job.failed = True
                 job.end, job.end_location = cell_name(job.cell), outcome.location
-        elif job.action is ActionKind.ASSEMBLE and step.label == "release" and not job.failed:
+        elif job.action is ActionKind.ASSEMBLE and step.label is StepKind.RELEASE and not job.failed:
             self.packed += 1
         elif job.action is ActionKind.CLEAN and step is job.steps[-1]:
             cell.table = layout.apply(at, cell.table, layout.clean_action).table
