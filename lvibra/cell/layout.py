@@ -19,7 +19,7 @@ from __future__ import annotations
 from collections.abc import Callable
 from dataclasses import dataclass
 from enum import StrEnum
-from typing import TypeVar
+from typing import Protocol, TypeVar
 
 import numpy as np
 
@@ -47,6 +47,18 @@ Index = TypeVar("Index", int, np.ndarray)
 
 Controller = Callable[[int, TableState], int]
 """A policy: (arm location index, table) -> action index, in this module's encoding."""
+
+
+class PolicyObject(Protocol):
+    """A policy as an object (a learned policy file, a network): ``act`` gives the action."""
+
+    def act(self, location: int, table: TableState) -> int:
+        """The action index for the arm at ``location`` over ``table``."""
+        ...
+
+
+AnyPolicy = Controller | PolicyObject
+"""What the control agent accepts: a Controller callable or a PolicyObject."""
 
 
 def cell_name(index: int) -> str:

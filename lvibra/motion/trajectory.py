@@ -219,12 +219,19 @@ def _from_csv(text: str, path: Path) -> Trajectory:
         )
     n = (len(rows[0]) - 2) // 3
     names = tuple(h.removeprefix("q_") for h in rows[0][2 : 2 + n])
-    try:
-        values = np.array([[float(v) for v in [r[0], *r[2:]]] for r in rows[1:]], dtype=float).reshape(-1, 1 + 3 * n)
-    except ValueError as exc:
-        raise TrajectoryFormatError(f"{path}: a row is not numbers of {len(rows[0])} columns ({exc})") from None
+    samples = [(line, r) for line, r in enumerate(rows[1:], 2) if r]  # blank lines carry nothing
+    values = np.empty((len(samples), 1 + 3 * n))
+    for k, (line, r) in enumerate(samples):
+        try:
+            if len(r) != len(rows[0]):
+                raise ValueError(f"{len(r)} columns")
+            values[k] = [float(v) for v in [r[0], *r[2:]]]
+        except ValueError as exc:
+            raise TrajectoryFormatError(
+                f"{path}: line {line} is not a sample of {len(rows[0])} columns (t, segment, numbers): {exc}"
+            ) from None
     t = values[:, 0]
-    labels = [r[1] for r in rows[1:]]
+    labels = [r[1] for _, r in samples]
     spans: list[SegmentSpan] = []
     for k, label in enumerate(labels):
         if not spans or spans[-1].label != label:

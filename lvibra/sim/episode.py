@@ -14,7 +14,7 @@ goes on from where the arm stopped.
 
 from __future__ import annotations
 
-from lvibra.cell.layout import ActionKind
+from lvibra.cell.layout import ActionKind, AnyPolicy
 from lvibra.cell.table import TableState
 from lvibra.sim.arm import Arm, Piece
 from lvibra.sim.clock import Clock
@@ -40,7 +40,7 @@ NO_PIECE_LEFT = "no piece left"
 class Episode:
     """The state of one simulated task; :meth:`run` it once."""
 
-    def __init__(self, scene: Scene, table: TableState, authority: Authority, policy: object,
+    def __init__(self, scene: Scene, table: TableState, authority: Authority, policy: AnyPolicy | None,
                  visits: list[Intrusion], time_limit_s: float) -> None:
         model = scene.model
         self.scene = scene
@@ -57,7 +57,7 @@ class Episode:
         self.workers = {name: WorkerAgent(name, self.cell, dynamic) for name in WORKERS}
         self.camera = CameraAgent(self.cell)
         self.collision = CollisionAgent(self.monitor.measure, self.people.present)
-        self.control = ControlAgent(self.cell, policy) if dynamic else None
+        self.control = ControlAgent(self.cell, policy) if dynamic and policy is not None else None
         for agent in (*self.workers.values(), self.camera, self.collision, self.control):
             if agent is not None:
                 self.special.add(agent)

@@ -238,7 +238,7 @@ def intrusion_schedule(
     each at a random cell (``targets``: (N, 3) fingertip targets) with a random deed drawn
     from the cell file's probabilities, timed by :func:`make_intrusion`."""
     if rate_per_min < 0:
-        raise ParameterError("rate_per_min", f"{rate_per_min} must be >= 0 people per minute")
+        raise ParameterError("rate_per_min", f"= {rate_per_min} must be >= 0 people per minute")
     deeds = list(spec.humans.deeds)
     weights = np.array([spec.humans.deeds[d] for d in deeds])
 

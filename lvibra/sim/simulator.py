@@ -11,6 +11,7 @@ from itertools import pairwise
 
 import numpy as np
 
+from lvibra.cell.layout import AnyPolicy
 from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import Deed, TableState
 from lvibra.errors import ParameterError
@@ -33,9 +34,9 @@ def check_run(authority: Authority | str, policy: object | None, humans_per_min:
     if authority is Authority.FIXED and policy is not None:
         raise ParameterError("policy", "is only used with dynamic authority")
     if humans_per_min is not None and not humans_per_min >= 0:
-        raise ParameterError("humans_per_min", f"{humans_per_min} must be >= 0 people per minute")
+        raise ParameterError("humans_per_min", f"= {humans_per_min} must be >= 0 people per minute")
     if not time_limit_s > 0:
-        raise ParameterError("time_limit_s", f"{time_limit_s} must be > 0 s")
+        raise ParameterError("time_limit_s", f"= {time_limit_s} must be > 0 s")
 
 
 class CellSimulator:
@@ -54,7 +55,7 @@ class CellSimulator:
         self,
         table: TableState,
         authority: Authority | str = Authority.FIXED,
-        policy: object | None = None,
+        policy: AnyPolicy | None = None,
         humans_per_min: float | None = None,
         seed: int = 0,
         time_limit_s: float = 600.0,

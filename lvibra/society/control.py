@@ -7,7 +7,7 @@ says so.
 
 from __future__ import annotations
 
-from lvibra.cell.layout import ActionKind, Controller
+from lvibra.cell.layout import ActionKind, AnyPolicy, Controller
 from lvibra.errors import LvibraError, ParameterError
 from lvibra.society.agent import AutonomousAgent
 from lvibra.society.authority import MANIPULATOR
@@ -18,7 +18,7 @@ from lvibra.society.workers import WORKERS
 _DOER = {action: name for name, action in WORKERS.items()}
 
 
-def as_controller(policy: object) -> Controller:
+def as_controller(policy: AnyPolicy) -> Controller:
     """A policy as a (location, table) -> action callable: the policy itself when callable,
     else its ``act`` method; ParameterError for anything else."""
     act = policy if callable(policy) else getattr(policy, "act", None)
@@ -36,7 +36,7 @@ class ControlAgent(AutonomousAgent):
     :class:`~lvibra.cell.layout.Layout`: a callable (``lvibra.learning`` controllers), or any
     object with an ``act(location, table)`` method."""
 
-    def __init__(self, cell: CellState, policy: object) -> None:
+    def __init__(self, cell: CellState, policy: AnyPolicy) -> None:
         super().__init__("control")
         self.cell = cell
         self.policy = as_controller(policy)

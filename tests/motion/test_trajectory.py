@@ -142,3 +142,20 @@ def test_reading_a_bad_trajectory_file_says_what_is_expected(tmp_path):
         read_trajectory(path)
     with pytest.raises(TrajectoryFormatError):
         Trajectory.from_dict({"joint_names": ["a"], "dt": 0.001, "t": [0, 1], "q": [[0]], "qd": [], "qdd": [], "segments": []})
+
+
+def test_a_damaged_csv_gets_one_clear_error(tmp_path, panda_model):
+    path = tmp_path / "t.csv"
+    write_trajectory(path, panda_model.trajectory([panda_model.move("home", "c1")]))
+    lines = path.read_text().splitlines()
+    (tmp_path / "blank.csv").write_text("\n".join(lines[:5] + [""] + lines[5:]) + "\n\n")
+    assert len(read_trajectory(tmp_path / "blank.csv").t) == len(lines) - 1
+    (tmp_path / "short.csv").write_text("\n".join(lines[:3] + ["0.5,move"] + lines[3:]))
+    with pytest.raises(TrajectoryFormatError, match=r"line 4 is not a sample of 23 columns"):
+        read_trajectory(tmp_path / "short.csv")
+    (tmp_path / "text.csv").write_text("\n".join(lines[:2] + [lines[2].replace(",", ",x", 3)]))
+    with pytest.raises(TrajectoryFormatError, match=r"line 3 is not a sample"):
+        read_trajectory(tmp_path / "text.csv")
+    (tmp_path / "header.csv").write_text("a,b,c\n")
+    with pytest.raises(TrajectoryFormatError, match="the header must be t, segment"):
+        read_trajectory(tmp_path / "header.csv")
