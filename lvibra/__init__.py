@@ -18,7 +18,7 @@ The public API (everything else stays importable from the module that defines it
 
 from lvibra._version import __version__
 from lvibra.cell.layout import Layout
-from lvibra.cell.spec import CellSpec, available_cells, load_cell
+from lvibra.cell.spec import CellSpec, load_cell
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
 from lvibra.kinematics.ik import solve_ik
@@ -32,7 +32,6 @@ from lvibra.learning.train import target_for, train_policy
 from lvibra.motion.build import build_motion_model
 from lvibra.motion.model import MotionModel
 from lvibra.motion.trajectory import Trajectory, read_trajectory, write_trajectory
-from lvibra.sim.result import SimResult
 from lvibra.sim.simulator import CellSimulator
 from lvibra.society.authority import Authority
 
@@ -46,11 +45,9 @@ __all__ = [
     "Policy",
     "QConfig",
     "Robot",
-    "SimResult",
     "TableState",
     "Trajectory",
     "__version__",
-    "available_cells",
     "build_motion_model",
     "load_cell",
     "load_policy",
