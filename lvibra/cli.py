@@ -17,7 +17,10 @@ import typer
 from lvibra._version import __version__
 from lvibra.errors import LvibraError, ParameterError, TrainingInterrupted
 from lvibra.io import check_writable, dumps_json
+from lvibra.learning.config import ENVS, EPISODES_PER_STATE, LARGE_ENVS, LARGE_STATES, MIN_EPISODES
 from lvibra.learning.modes import Reward, ShapingName, Solver
+from lvibra.learning.paper import TABLE1_EPISODES
+from lvibra.sim.simulator import TIME_LIMIT_S
 from lvibra.society.authority import Authority
 
 HELP = {"help_option_names": ["-h", "--help"]}
@@ -196,7 +199,7 @@ app.add_typer(paper_app, name="paper")
 @paper_app.command("table1")
 def paper_table1(
     json_output: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
-    episodes: Annotated[int, typer.Option("--episodes", help="Training episodes.")] = 500_000,
+    episodes: Annotated[int, typer.Option("--episodes", help="Training episodes.")] = TABLE1_EPISODES,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the run.")] = 0,
     shaping: Annotated[
         ShapingName, typer.Option("--shaping", help="table1 (what Table 1 was produced with) or text (the prose).")
@@ -231,8 +234,8 @@ def train_command(
     rows: RowsOption = None,
     cols: ColsOption = None,
     reward: Annotated[Reward, typer.Option("--reward", help="time (task time from the motion model) or paper (+-1 shaping).")] = Reward.TIME,
-    episodes: Annotated[Optional[int], typer.Option("--episodes", help="Training episodes (default: 20 per state, at least 50000).")] = None,
-    envs: Annotated[Optional[int], typer.Option("--envs", help="Parallel episodes sharing the Q-table (1: the plain reference loop; default 256, 4096 above 100000 states).")] = None,
+    episodes: Annotated[Optional[int], typer.Option("--episodes", help=f"Training episodes (default: {EPISODES_PER_STATE} per state, at least {MIN_EPISODES}).")] = None,
+    envs: Annotated[Optional[int], typer.Option("--envs", help=f"Parallel episodes sharing the Q-table (1: the plain reference loop; default {ENVS}, {LARGE_ENVS} above {LARGE_STATES} states).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of start tables and exploration.")] = 0,
     alpha: Annotated[Optional[float], typer.Option("--alpha", help="Learning rate; 0 is the paper's 1/(1 + visits).")] = None,
     gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount factor (time: 1.0, paper: 0.9).")] = None,
@@ -346,7 +349,7 @@ def simulate_command(
     policy: Annotated[str, typer.Option("--policy", help="For dynamic authority: greedy, or a policy file from lvibra train.")] = "greedy",
     humans: Annotated[Optional[float], typer.Option("--humans", help="People per minute (default: the cell file's humans.rate_per_min).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the people's arrivals, cells and deeds.")] = 0,
-    time_limit: Annotated[float, typer.Option("--time-limit", help="Stop after this many simulated seconds.")] = 600.0,
+    time_limit: Annotated[float, typer.Option("--time-limit", help="Stop after this many simulated seconds.")] = TIME_LIMIT_S,
     timeline: Annotated[Optional[Path], typer.Option("--timeline", help="Write the timeline JSON.")] = None,
     gantt: Annotated[Optional[Path], typer.Option("--gantt", help="Write the Gantt chart PNG.")] = None,
     export: ExportOption = None,

@@ -98,16 +98,22 @@ PAPER_DEFAULTS: dict[str, Any] = dict(
 lvibra.learning.paper), exploration 20% decayed by 0.99 every 10 000 episodes."""
 
 
+EPISODES_PER_STATE, MIN_EPISODES = 20, 50_000
+"""Default training episodes: this many per state, at least that many in all."""
+ENVS, LARGE_ENVS, LARGE_STATES = 256, 4096, 100_000
+"""Default parallel episodes: ENVS, or LARGE_ENVS above LARGE_STATES states."""
+
+
 def default_episodes(n_states: int) -> int:
     """Training episodes for an MDP of ``n_states`` states when none are asked for: 20 per
     state, at least 50 000."""
-    return max(50_000, 20 * n_states)
+    return max(MIN_EPISODES, EPISODES_PER_STATE * n_states)
 
 
 def default_envs(n_states: int) -> int:
     """Parallel episodes for an MDP of ``n_states`` states when none are asked for: 256, or
     4096 above 100 000 states."""
-    return 4096 if n_states > 100_000 else 256
+    return LARGE_ENVS if n_states > LARGE_STATES else ENVS
 
 
 def config_for(reward: Reward | str, states: int | None = None, **overrides: object) -> QConfig:

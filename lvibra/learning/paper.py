@@ -36,6 +36,9 @@ PAPER_TABLE1 = {
 """Table 1 of the paper: Q-values with the manipulator over the first cell."""
 PAPER_BEST = {"P,T": "assemble", "PT,T": "clean", "T,P": "move_to_last"}
 
+TABLE1_EPISODES = 500_000
+"""Training episodes of the Table 1 reproduction (the paper reports < 20 000 Q-updates to converge)."""
+
 
 def inferred_gamma() -> float:
     """gamma from Table 1: Q([PT,T], clean) = 1 + gamma * Q([P,T], assemble)."""
@@ -78,7 +81,7 @@ class Table1Result:
 
 
 def reproduce_table1(
-    episodes: int = 500_000, seed: int = 0, shaping: ShapingName | str = ShapingName.TABLE1, decay_every: int = 10_000
+    episodes: int = TABLE1_EPISODES, seed: int = 0, shaping: ShapingName | str = ShapingName.TABLE1, decay_every: int = 10_000
 ) -> Table1Result:
     """Train per section 6 and compare with the exact Q* and the paper."""
     shaping = choose(ShapingName, shaping, "shaping")

@@ -23,6 +23,10 @@ from lvibra.sim.scene import Scene
 from lvibra.society.authority import Authority
 
 
+TIME_LIMIT_S = 600.0
+"""Simulated seconds after which a task stops unfinished, by default."""
+
+
 def check_run(authority: Authority | str, policy: object | None, humans_per_min: float | None,
               time_limit_s: float) -> None:
     """The checks of :meth:`CellSimulator.run`'s options that need no cell, so a front end can
@@ -58,7 +62,7 @@ class CellSimulator:
         policy: AnyPolicy | None = None,
         humans_per_min: float | None = None,
         seed: int = 0,
-        time_limit_s: float = 600.0,
+        time_limit_s: float = TIME_LIMIT_S,
         intrusions: list[Intrusion] | None = None,
     ) -> SimResult:
         """Run the society on ``table`` from home until no piece is left or ``time_limit_s``.
