@@ -1,7 +1,7 @@
 """L-VIBRA learning: the cell MDP, Q-learning, the exact optimum, baselines and plans.
 
 What a user needs is here; everything else stays importable from the module that defines it
-(``lvibra.learning.qlearning.run_batched``, ``lvibra.learning.shaping.SHAPINGS``, ...).
+(``lvibra.learning.batched.run_batched``, ``lvibra.learning.shaping.SHAPINGS``, ...).
 """
 
 from lvibra.learning.baselines import fixed_controller, greedy_controller
