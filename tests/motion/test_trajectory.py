@@ -159,3 +159,22 @@ def test_a_damaged_csv_gets_one_clear_error(tmp_path, panda_model):
     (tmp_path / "header.csv").write_text("a,b,c\n")
     with pytest.raises(TrajectoryFormatError, match="the header must be t, segment"):
         read_trajectory(tmp_path / "header.csv")
+
+
+def test_trajectory_builder_joins_pieces_on_the_period_grid():
+    from lvibra.motion.trajectory import TrajectoryBuilder
+
+    builder = TrajectoryBuilder(("a", "b"), 0.001, k0=1000)
+    q = np.linspace([0.0, 0.0], [1.0, 2.0], 11)
+    builder.add(q, np.ones_like(q), np.zeros_like(q), "move x", "move", "home", "c0")
+    builder.hold(q[-1], 5, "hold: move x", "hold", "home", "c0")
+    builder.hold(q[-1], 3, "hold: move x", "hold", "home", "c0", merge=True)  # continues the span
+    builder.hold(q[-1], 2, "hold: move x", "hold", "home", "c0")  # a span of its own
+    t = builder.build()
+    assert len(t.t) == 11 + 5 + 3 + 2 and t.t[0] == 1.0 and t.t[-1] == 1.02
+    assert np.allclose(np.diff(t.t), 0.001, rtol=0, atol=1e-12)
+    assert [(s.label, s.t0, s.t1) for s in t.segments] == [
+        ("move x", 1.0, 1.01), ("hold: move x", 1.01, 1.018), ("hold: move x", 1.018, 1.02)]
+    assert np.array_equal(t.q[10], q[-1]) and not t.qd[11:].any()
+    empty = TrajectoryBuilder(("a",), 0.001).build()
+    assert empty.t.shape == (0,) and empty.q.shape == (0, 1) and empty.segments == ()
