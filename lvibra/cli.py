@@ -395,10 +395,17 @@ def simulate_command(
         _echo(f"closest a person came to the arm in motion: {s.distance:.3f} m (S_p there {s.protective:.3f} m)")
 
 
+def _warn(message: Warning | str, category: type[Warning], *args: object, **kwargs: object) -> None:
+    typer.echo(f"lvibra: warning: {message}", err=True)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Run the CLI and exit: 0 on success, 2 on a usage or input error, 130 on Ctrl-C."""
+    import warnings
+
     from typer._click.exceptions import ClickException
 
+    warnings.showwarning = _warn  # one line on stderr, as every other message
     try:
         code = app(args=argv, prog_name="lvibra", standalone_mode=False)
     except ClickException as exc:  # usage errors: a bad option, a missing one, a bad choice

@@ -100,6 +100,11 @@ class CacheError(LvibraError):
     """A cached motion model or a trajectory file cannot be read."""
 
 
+class CacheWarning(UserWarning):
+    """The motion-model cache could not be used (a damaged entry, an unusable folder); the
+    command goes on without it: the cache is only a cache."""
+
+
 class TrajectoryFormatError(LvibraError):
     """A trajectory file does not follow lvibra's trajectory JSON/CSV format."""
 

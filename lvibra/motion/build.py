@@ -4,12 +4,13 @@ Ruckig and swept with FCL; read from and written to the cache when it can be."""
 from __future__ import annotations
 
 import time
+import warnings
 from pathlib import Path
 
 from lvibra.cell.grid import Grid
 from lvibra.cell.layout import PACK, ActionKind
 from lvibra.cell.spec import CellSpec
-from lvibra.errors import CacheError
+from lvibra.errors import CacheError, CacheWarning, LvibraError
 from lvibra.motion.cache import cache_key, cache_path, load_model, save_model
 from lvibra.motion.model import MotionModel
 from lvibra.motion.primitive import Primitive, Step, StepKind
@@ -33,11 +34,15 @@ def build_motion_model(spec: CellSpec, cache: bool = True, cache_dir: Path | Non
     if cache and path.is_file():
         try:
             return load_model(path, key)
-        except CacheError:
-            pass  # damaged or stale: rebuild and replace it
+        except CacheError as exc:  # damaged or stale: rebuilt and replaced, never trusted
+            warnings.warn(f"{exc}; rebuilding it", CacheWarning, stacklevel=2)
     model = _build(spec, key)
     if cache:
-        save_model(model, path)
+        try:
+            save_model(model, path)
+        except (OSError, LvibraError) as exc:  # a read-only folder, a file in the way, a full disk
+            warnings.warn(f"cannot write the motion-model cache at {path} ({exc}); going on without it",
+                          CacheWarning, stacklevel=2)
     return model
 
 

@@ -11,6 +11,8 @@ import hashlib
 import io
 import json
 import os
+import re
+import zipfile
 from importlib import metadata
 from pathlib import Path
 
@@ -65,10 +67,17 @@ def default_cache_dir() -> Path:
     return Path(base) / "lvibra"
 
 
+def _entry_stem(spec: CellSpec) -> str:
+    """The cell's name made safe as a file name (no folders, no glob patterns), and its grid."""
+    name = re.sub(r"[^A-Za-z0-9_.-]", "_", spec.name).lstrip(".") or "_"
+    return f"{name}-{spec.grid.rows}x{spec.grid.cols}"
+
+
 def cache_path(spec: CellSpec, key: str, cache_dir: Path | None = None) -> Path:
-    """Where the model of ``spec`` under ``key`` is cached."""
+    """Where the model of ``spec`` under ``key`` is cached: ``<name>-<rows>x<cols>-<key>.npz``
+    in the cache folder, the name sanitised."""
     directory = cache_dir or default_cache_dir()
-    return directory / f"{spec.name}-{spec.grid.rows}x{spec.grid.cols}-{key[:16]}.npz"
+    return directory / f"{_entry_stem(spec)}-{key[:16]}.npz"
 
 
 def save_model(model: MotionModel, path: Path) -> None:
@@ -113,20 +122,47 @@ def save_model(model: MotionModel, path: Path) -> None:
     )
     path.parent.mkdir(parents=True, exist_ok=True)
     atomic_write_bytes(path, buffer.getvalue())
+    # Older entries of the same cell and grid go: the same stem, another 16-digit key.
     stem = path.name.rsplit("-", 1)[0]
-    for old in path.parent.glob(f"{stem}-*.npz"):
-        if old != path:
+    for old in path.parent.iterdir():
+        other = old.name.removeprefix(f"{stem}-").removesuffix(".npz")
+        if old != path and old.name == f"{stem}-{other}.npz" and re.fullmatch(r"[0-9a-f]{16}", other) \
+                and old.is_file():
             old.unlink(missing_ok=True)
 
 
+_FLOATS = ("velocity", "acceleration", "jerk", "lower", "upper", "location_xyz", "location_q", "step_q0",
+           "step_q1", "step_duration")
+
+
+def _check_plausible(arrays: dict[str, np.ndarray], meta: dict) -> None:
+    """ValueError unless the entry's arrays have the shapes, finiteness and signs a model has."""
+    n, locations, steps = len(meta["joint_names"]), len(meta["locations"]), len(meta["step_labels"])
+    shapes = {"velocity": (n,), "acceleration": (n,), "jerk": (n,), "lower": (n,), "upper": (n,),
+              "location_xyz": (locations, 3), "location_q": (locations, n), "step_q0": (steps, n),
+              "step_q1": (steps, n), "step_duration": (steps,), "step_dwell": (steps,)}
+    for name, shape in shapes.items():
+        if arrays[name].shape != shape:
+            raise ValueError(f"{name} has shape {arrays[name].shape}, expected {shape}")
+    for name in _FLOATS:
+        if not np.all(np.isfinite(arrays[name])):
+            raise ValueError(f"{name} holds values that are not finite")
+    if np.any(arrays["step_duration"] < 0) or not all(np.all(arrays[k] > 0) for k in ("velocity", "acceleration", "jerk")):
+        raise ValueError("negative durations or limits that are not > 0")
+    if locations != meta["rows"] * meta["cols"] + 2 or not meta["period"] > 0:
+        raise ValueError(f"{locations} locations for a {meta['rows']}x{meta['cols']} grid, period {meta['period']}")
+
+
 def load_model(path: Path, key: str | None = None) -> MotionModel:
-    """Read a cached model; raises CacheError when it is damaged or (with ``key``) stale."""
+    """Read a cached model; raises CacheError when it is damaged (unreadable, or with shapes,
+    values or structure no model has) or, with ``key``, stale."""
     try:
         with np.load(path, allow_pickle=False) as data:
             arrays = {k: data[k] for k in data.files}
         meta = json.loads(str(arrays["meta"]))
         if meta.get("format") != CACHE_FORMAT or (key is not None and meta["key"] != key):
             raise CacheError(f"{path}: cache entry is stale")
+        _check_plausible(arrays, meta)
         labels = meta["step_labels"]
         q0, q1 = arrays["step_q0"], arrays["step_q1"]
         duration, dwell = arrays["step_duration"], arrays["step_dwell"]
@@ -164,5 +200,5 @@ def load_model(path: Path, key: str | None = None) -> MotionModel:
         )
     except CacheError:
         raise
-    except (OSError, ValueError, KeyError, TypeError, IndexError) as exc:
-        raise CacheError(f"{path}: damaged cache entry ({exc})") from None
+    except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError, EOFError, zipfile.BadZipFile) as exc:
+        raise CacheError(f"{path}: damaged cache entry ({type(exc).__name__}: {exc})") from None
