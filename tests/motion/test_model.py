@@ -8,6 +8,7 @@ import numpy as np
 import pytest
 
 from lvibra.cell.spec import load_cell
+from lvibra.errors import CacheWarning
 from lvibra.motion.build import build_motion_model
 from lvibra.motion.cache import cache_key, cache_path
 from tests.conftest import robot_for
@@ -94,7 +95,8 @@ def test_damaged_cache_is_rebuilt(tmp_path):
     build_motion_model(spec, cache_dir=tmp_path)
     path = cache_path(spec, cache_key(spec), tmp_path)
     path.write_bytes(b"not an npz")
-    model = build_motion_model(spec, cache_dir=tmp_path)
+    with pytest.warns(CacheWarning, match="damaged cache entry"):
+        model = build_motion_model(spec, cache_dir=tmp_path)
     assert not model.from_cache
     assert build_motion_model(spec, cache_dir=tmp_path).from_cache
 
