@@ -16,7 +16,7 @@ import typer
 
 from lvibra._version import __version__
 from lvibra.errors import LvibraError, ParameterError, TrainingInterrupted
-from lvibra.io import check_writable, dumps_json
+from lvibra.io import check_distinct, check_writable, dumps_json
 from lvibra.learning.config import ENVS, EPISODES_PER_STATE, LARGE_ENVS, LARGE_STATES, MIN_EPISODES
 from lvibra.learning.modes import Reward, ShapingName, Solver
 from lvibra.learning.paper import TABLE1_EPISODES
@@ -84,6 +84,12 @@ def _check_output(path: Path | None, option: str, suffixes: tuple[str, ...] = ()
     if suffixes and path.suffix.lower() not in suffixes:
         raise LvibraError(f"{option} {path}: use a {' or '.join(suffixes)} name")
     check_writable(path)
+
+
+def _cell_file(cell: str) -> Path | None:
+    """The file --cell names, when it is a path (a shipped cell's name is not)."""
+    path = Path(cell)
+    return path if path.suffix == ".toml" or path.exists() else None
 
 
 def _count(n: int, one: str, many: str = "") -> str:
@@ -180,6 +186,7 @@ def cell_export_model(
 
     _check_output(output, "-o")
     _check_output(trajectories, "--trajectories", (".json", ".csv"))
+    check_distinct({"-o": output, "--trajectories": trajectories}, {"--cell": _cell_file(cell)})
     model = build_motion_model(load_cell(cell, rows, cols), cache=cache)
     write_json(output, model.to_export_dict())
     _status(f"wrote {output}")
@@ -256,6 +263,7 @@ def train_command(
 
     _check_output(output, "-o")
     _check_output(curve, "--curve", (".png",))
+    check_distinct({"-o": output, "--curve": curve}, {"--cell": _cell_file(cell)})
     spec = load_cell(cell, rows, cols)
     model = build_motion_model(spec, cache=cache)
     target = target_for(spec, model, reward)
@@ -323,6 +331,7 @@ def plan_command(
     from lvibra.motion.trajectory import write_trajectory
 
     _check_output(export, "--export", (".json", ".csv"))
+    check_distinct({"--export": export}, {"--cell": _cell_file(cell), "--policy": policy})
     spec, start, model = _cell_and_table(cell, rows, cols, table, cache)
     plan = plan_table(spec, model, start, solver, policy)
     if export is not None:
@@ -364,6 +373,8 @@ def simulate_command(
     _check_output(export, "--export", (".json", ".csv"))
     _check_output(timeline, "--timeline", (".json",))
     _check_output(gantt, "--gantt", (".png",))
+    check_distinct({"--export": export, "--timeline": timeline, "--gantt": gantt},
+                   {"--cell": _cell_file(cell), "--policy": None if policy == "greedy" else Path(policy)})
     # --policy greedy is the default under either authority; any other value asks for dynamic.
     chosen = policy if authority is Authority.DYNAMIC or policy != GREEDY else None
     check_run(authority, chosen, humans, time_limit)

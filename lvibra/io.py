@@ -41,7 +41,29 @@ def check_writable(path: Path | str) -> Path:
         raise OutputError(f"cannot write {path}: folder {directory} does not exist")
     if path.exists() and not path.is_file():
         raise OutputError(f"cannot write {path}: it exists and is not a regular file")
+    if not os.access(directory, os.W_OK | os.X_OK):
+        raise OutputError(f"cannot write {path}: folder {directory} is not writable")
     return path
+
+
+def check_distinct(outputs: dict[str, Path | str | None], inputs: dict[str, Path | str | None]) -> None:
+    """OutputError when two of ``outputs`` are the same file, or an output is one of
+    ``inputs`` (writing it would destroy what the run reads). Keys name the files in the
+    message (a parameter or a flag); None values are left out."""
+    def same(a: Path, b: Path) -> bool:
+        if a.exists() and b.exists():
+            return os.path.samefile(a, b)
+        return a.resolve() == b.resolve()
+
+    named = [(name, Path(p)) for name, p in outputs.items() if p is not None and str(p)]
+    read = [(name, Path(p)) for name, p in inputs.items() if p is not None and str(p)]
+    for i, (name, path) in enumerate(named):
+        for other, other_path in named[i + 1:]:
+            if same(path, other_path):
+                raise OutputError(f"{name} and {other} are the same file {path}; give each output its own file")
+        for other, other_path in read:
+            if same(path, other_path):
+                raise OutputError(f"{name} {path} is the {other} this run reads; write the output elsewhere")
 
 
 def atomic_write_bytes(path: Path | str, data: bytes) -> None:

@@ -138,3 +138,35 @@ def test_status_goes_to_stderr_results_to_stdout(tmp_path):
     out = tmp_path / "m.json"
     result = run("cell", "export-model", "-o", str(out))
     assert result.returncode == 0 and result.stdout == "" and f"wrote {out}" in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("train", "-o", "s.png", "--curve", "s.png"), "-o and --curve are the same file s.png"),
+        (("simulate", "--table", "P,*;*,*", "--timeline", "t.json", "--export", "t.json"),
+         "--export and --timeline are the same file t.json"),
+        (("cell", "export-model", "--cell", "cell.toml", "-o", "cell.toml"), "-o cell.toml is the --cell this run reads"),
+        (("cell", "export-model", "--cell", "cell.toml", "-o", "./cell.toml"), "-o cell.toml is the --cell this run reads"),
+        (("cell", "export-model", "-o", "."), "give a file name, not a folder"),
+        (("cell", "export-model", "-o", "sub"), "cannot write sub: it exists and is not a regular file"),
+        (("plan", "--table", "P,*;*,*", "--export", "t.csv", "--solver", "policy", "--policy", "t.csv"),
+         "--export t.csv is the --policy this run reads"),
+    ],
+)
+def test_outputs_are_checked_before_any_work_and_nothing_is_lost(tmp_path, args, message):
+    (tmp_path / "cell.toml").write_text(_panda_toml())
+    (tmp_path / "sub").mkdir()
+    before = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+    result = run(*args, cwd=tmp_path)
+    assert result.returncode == 2 and "Traceback" not in result.stderr
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("lvibra: error: ") and message in lines[0], result.stderr
+    after = {p.name: p.read_bytes() for p in tmp_path.iterdir() if p.is_file()}
+    assert after == before
+
+
+def _panda_toml() -> str:
+    from lvibra.cell.spec import robots_dir
+
+    return (robots_dir() / "panda.toml").read_text()

@@ -75,3 +75,18 @@ def test_npz_bytes_depend_on_the_arrays_only(tmp_path):
         read_npz(tmp_path / "bad.npz")
     with pytest.raises(FileNotFoundError):
         read_npz(tmp_path / "none.npz")
+
+
+def test_two_outputs_or_an_output_and_an_input_cannot_be_one_file(tmp_path, monkeypatch):
+    from lvibra.io import check_distinct
+
+    monkeypatch.chdir(tmp_path)
+    (tmp_path / "in.toml").write_text("x")
+    check_distinct({"a": "x.json", "b": "y.json", "c": None}, {"cell": "in.toml"})
+    with pytest.raises(OutputError, match="a and b are the same file"):
+        check_distinct({"a": "x.json", "b": tmp_path / "x.json"}, {})
+    with pytest.raises(OutputError, match="a in.toml is the cell this run reads"):
+        check_distinct({"a": "in.toml"}, {"cell": tmp_path / "sub" / ".." / "in.toml"})
+    (tmp_path / "link.toml").symlink_to(tmp_path / "in.toml")
+    with pytest.raises(OutputError, match="is the cell this run reads"):
+        check_distinct({"a": "link.toml"}, {"cell": "in.toml"})
