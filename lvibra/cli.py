@@ -377,7 +377,7 @@ def simulate_command(
                    {"--cell": _cell_file(cell), "--policy": None if policy == "greedy" else Path(policy)})
     # --policy greedy is the default under either authority; any other value asks for dynamic.
     chosen = policy if authority is Authority.DYNAMIC or policy != GREEDY else None
-    check_run(authority, chosen, humans, time_limit)
+    check_run(authority, chosen, humans, time_limit, seed)
     spec, start, model = _cell_and_table(cell, rows, cols, table, cache)
     controller = None if chosen is None else controller_for(spec, model, chosen)
     result = CellSimulator(spec, model).run(start, authority, controller, humans, seed, time_limit)

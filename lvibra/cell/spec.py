@@ -33,6 +33,10 @@ from lvibra.cell.sections import (
 from lvibra.errors import CellSpecError, ParameterError
 
 
+MIN_PERIOD_S, MAX_PERIOD_S = 1e-4, 0.1
+"""The range of motion.period [s]."""
+
+
 def _grid_size(name: str, value: Any) -> int:
     try:
         return _count(*GRID_SIZE)(name, value)
@@ -182,9 +186,10 @@ def _check_consistency(spec: CellSpec) -> None:
             f"{sum(deeds.values()):g}; the probabilities must add up to 1",
             field="humans.remove",
         )
-    if m.period > 0.1:
+    if not MIN_PERIOD_S <= m.period <= MAX_PERIOD_S:
         raise CellSpecError(
-            f"motion.period = {m.period} s is too coarse; use at most 0.1 s (default 0.001 s)",
+            f"motion.period = {m.period} s is outside [{MIN_PERIOD_S}, {MAX_PERIOD_S}] s (default 0.001 s): "
+            "finer samples only cost memory, coarser ones miss collisions",
             field="motion.period",
         )
 

@@ -66,7 +66,8 @@ class QConfig:
             ("epsilon_decay_every", self.epsilon_decay_every >= 1, "must be >= 1"),
             ("max_steps", self.max_steps >= 0, "must be >= 0"),
             ("curriculum", 0.0 <= self.curriculum <= 1.0, "must be in [0, 1]"),
-            ("envs", self.envs >= 1, "must be >= 1"),
+            ("envs", 1 <= self.envs <= MAX_ENVS, f"must be in [1, {MAX_ENVS}] (parallel episodes)"),
+            ("seed", self.seed >= 0, "must be >= 0"),
         )
         for name, ok, bound in checks:
             if not ok:
@@ -98,6 +99,8 @@ PAPER_DEFAULTS: dict[str, Any] = dict(
 lvibra.learning.paper), exploration 20% decayed by 0.99 every 10 000 episodes."""
 
 
+MAX_ENVS = 1 << 20
+"""Most parallel episodes of the batched trainer (its episode arrays take about 40 bytes each)."""
 EPISODES_PER_STATE, MIN_EPISODES = 20, 50_000
 """Default training episodes: this many per state, at least that many in all."""
 ENVS, LARGE_ENVS, LARGE_STATES = 256, 4096, 100_000

@@ -43,8 +43,22 @@ class Transitions:
     """(L, A) the actions that do something at each location (Layout.valid_mask)."""
 
 
+def check_size(layout: Layout, n_configs: int) -> None:
+    """LvibraError, before anything is allocated, when ``n_configs`` configurations at every
+    location of ``layout`` are more states than a table may hold."""
+    L = layout.n_locations
+    if L * n_configs > MAX_TABLE_STATES:
+        raise LvibraError(
+            f"{L} locations x {n_configs:,} configurations = {L * n_configs:,} states is more than the "
+            f"{MAX_TABLE_STATES:,} a table may hold; use a smaller grid or a start table "
+            "with fewer occupied cells"
+        )
+
+
 def all_configs(layout: Layout) -> np.ndarray:
-    """(C^N,) every configuration code of the layout's table."""
+    """(C^N,) every configuration code of the layout's table (checked against the table
+    size first)."""
+    check_size(layout, layout.n_configs)
     return np.arange(layout.n_configs, dtype=np.int64)
 
 
@@ -52,12 +66,7 @@ def tabulate(layout: Layout, configs: np.ndarray) -> Transitions:
     """The transitions of ``layout`` over the sorted configuration codes ``configs``."""
     configs = np.asarray(configs, dtype=np.int64)
     n, L, A, M = layout.n_cells, layout.n_locations, layout.n_actions, len(configs)
-    if L * M > MAX_TABLE_STATES:
-        raise LvibraError(
-            f"{L} locations x {M:,} configurations = {L * M:,} states is more than the "
-            f"{MAX_TABLE_STATES:,} a table may hold; use a smaller grid or a start table "
-            "with fewer occupied cells"
-        )
+    check_size(layout, M)
     digits = config_digits(configs, n)  # (M, N)
     here = np.full((L, M), int(Content.EMPTY), dtype=np.int64)
     next_location = np.empty((L, M, A), dtype=np.int64)

@@ -18,7 +18,7 @@ from lvibra.errors import MotionError
 from lvibra.motion.model import MotionModel
 from lvibra.motion.primitive import Primitive, Step, StepKind
 from lvibra.motion.ruckig_adapter import Segment, plan_path_brake, plan_segment
-from lvibra.sim.clock import Clock
+from lvibra.sim.clock import Clock, TimeLimitReached
 from lvibra.sim.timeline import EventKind, Timeline
 from lvibra.society.cell import CellState
 from lvibra.society.collision import Proximity
@@ -236,7 +236,9 @@ class Arm:
         k0 = clock.k
         piece = Piece(k0, n, job.agent, job.action.value, job.label, job.start, job.end, segment, step.q0)
         # The tick at the start (the arm at rest) and every tick inside the step.
-        for kt in [k0, *range(clock.next_tick(k0), k0 + n, clock.tick_k)]:
+        for kt in [k0, *clock.ticks(k0, k0 + n)]:
+            if clock.reached(kt):
+                self._cut(piece, kt)
             self.surroundings.advance(kt)
             self.piece, self.t = piece, (kt - k0) * period
             self.q = piece.state(self.t)[0]
@@ -263,17 +265,32 @@ class Arm:
             rest = Piece(clock.k, round(brake.duration / period), "collision", BRAKE, f"brake: {job.label}",
                          job.start, job.end, brake, q)
             k_end = clock.k + rest.n
-            for kt in range(clock.next_tick(clock.k), k_end, clock.tick_k):
+            for kt in clock.ticks(clock.k, k_end):
+                if clock.reached(kt):
+                    self._cut(rest, kt)
                 self.surroundings.advance(kt)
                 self.surroundings.braking(rest, (kt - rest.k0) * period)
             self.pieces.append(rest)
             q = rest.state(rest.n * period)[0]
             clock.set(k_end)
         self.q = q
-        k_hold = clock.k
+        hold = Piece(clock.k, 0, "collision", HOLD, f"hold: {job.label}", job.start, job.end, None, q)
         while self.surroundings.hold():
-            self.surroundings.advance(clock.next_tick(clock.k))
-        if clock.k > k_hold:
-            self.pieces.append(Piece(k_hold, clock.k - k_hold, "collision", HOLD, f"hold: {job.label}",
-                                     job.start, job.end, None, q))
+            k = clock.next_tick(clock.k)
+            if clock.reached(k):
+                self._cut(hold, clock.limit_k or k)
+            self.surroundings.advance(k)
+        hold.n = clock.k - hold.k0
+        if hold.n:
+            self.pieces.append(hold)
         return q
+
+    def _cut(self, piece: Piece, k: int) -> None:
+        """The time limit has come at time step ``k`` inside ``piece``: keep it up to there and
+        end the episode (TimeLimitReached)."""
+        piece.n = k - piece.k0
+        if piece.n:
+            self.pieces.append(piece)
+            self.q = piece.state(piece.n * self.clock.period)[0]
+        self.clock.set(k)
+        raise TimeLimitReached

@@ -5,16 +5,23 @@ from __future__ import annotations
 from lvibra.society.messages import Postbox
 
 
+class TimeLimitReached(Exception):
+    """Internal: the episode's time limit came in the middle of an action; the episode ends
+    there, whatever the arm or the people were doing."""
+
+
 class Clock:
     """The time of one episode. Setting it sets the society's time too, so messages carry it."""
 
-    def __init__(self, period: float, tick_k: int, society: Postbox) -> None:
+    def __init__(self, period: float, tick_k: int, society: Postbox, limit_k: int | None = None) -> None:
         self.period = period
         """One time step [s]."""
         self.tick_k = tick_k
         """The control tick, in time steps."""
         self.k = 0
         """Now, in time steps."""
+        self.limit_k = limit_k
+        """The time limit, in time steps (None: none)."""
         self._society = society
 
     @property
@@ -30,6 +37,17 @@ class Clock:
         """Move to time step ``k``."""
         self.k = k
         self._society.now = self.now(k)
+
+    def reached(self, k: int) -> bool:
+        """True when time step ``k`` is at or past the time limit."""
+        return self.limit_k is not None and k >= self.limit_k
+
+    def ticks(self, k0: int, k1: int) -> list[int]:
+        """The control ticks in (k0, k1), and the time limit where it falls in there too."""
+        ticks = list(range(self.next_tick(k0), k1, self.tick_k))
+        if self.limit_k is not None and k0 < self.limit_k < k1 and self.limit_k % self.tick_k:
+            ticks = sorted([*ticks, self.limit_k])
+        return ticks
 
     def next_tick(self, k: int) -> int:
         """The first control tick after time step ``k``."""

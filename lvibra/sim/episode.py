@@ -17,7 +17,7 @@ from __future__ import annotations
 from lvibra.cell.layout import ActionKind, AnyPolicy
 from lvibra.cell.table import TableState
 from lvibra.sim.arm import Arm, Piece
-from lvibra.sim.clock import Clock
+from lvibra.sim.clock import Clock, TimeLimitReached
 from lvibra.sim.human import Intrusion
 from lvibra.sim.monitor import Monitor
 from lvibra.sim.people import People
@@ -49,7 +49,7 @@ class Episode:
         self.cell = CellState(model.layout, model.move_s, model.layout.start_location, table)
         self.special = SpecialAgent(fixed_authority(), {MANIPULATOR: True, CAMERA: False})
         self.society = self.special.society
-        self.clock = Clock(scene.period, scene.tick_k, self.society)
+        self.clock = Clock(scene.period, scene.tick_k, self.society, self.limit_k)
         self.arm = Arm(model, self.cell, self.clock, self.timeline, self)
         self.people = People(scene, visits, self.cell, self.arm, self.clock, self.timeline, self._camera_look)
         self.monitor = Monitor(scene, self.arm, self.people, self.clock)
@@ -93,7 +93,11 @@ class Episode:
             if holder is None:
                 reason = "no agent has work it can do, yet pieces are left"
                 break
-            self._work(self.workers[holder])
+            try:
+                self._work(self.workers[holder])
+            except TimeLimitReached:  # in the middle of an action: the episode ends right there
+                reason = f"time limit {clock.now(self.limit_k):g} s reached with pieces left"
+                break
         self.timeline.humans.extend(self.people.tracks(clock.k))
         total = clock.now()
         self.special.destroy()

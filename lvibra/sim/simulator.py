@@ -7,6 +7,7 @@ the society runs the arm (:mod:`lvibra.sim.episode`).
 
 from __future__ import annotations
 
+import math
 from itertools import pairwise
 
 import numpy as np
@@ -28,19 +29,22 @@ TIME_LIMIT_S = 600.0
 
 
 def check_run(authority: Authority | str, policy: object | None, humans_per_min: float | None,
-              time_limit_s: float) -> None:
+              time_limit_s: float, seed: int = 0) -> None:
     """The checks of :meth:`CellSimulator.run`'s options that need no cell, so a front end can
-    make them before it builds anything: a policy under dynamic authority only, a rate of people
-    >= 0 per minute, a time limit > 0 s (ParameterError naming the option)."""
+    make them before it builds anything: a policy under dynamic authority only, a finite rate of
+    people >= 0 per minute, a finite time limit > 0 s, a seed >= 0 (ParameterError naming the
+    option)."""
     authority = Authority.parse(authority)
     if authority is Authority.DYNAMIC and policy is None:
         raise ParameterError("policy", "is needed with dynamic authority: (location, table) -> action")
     if authority is Authority.FIXED and policy is not None:
         raise ParameterError("policy", "is only used with dynamic authority")
-    if humans_per_min is not None and not humans_per_min >= 0:
-        raise ParameterError("humans_per_min", f"= {humans_per_min} must be >= 0 people per minute")
-    if not time_limit_s > 0:
-        raise ParameterError("time_limit_s", f"= {time_limit_s} must be > 0 s")
+    if humans_per_min is not None and not 0 <= humans_per_min < math.inf:
+        raise ParameterError("humans_per_min", f"= {humans_per_min} must be >= 0 people per minute and finite")
+    if not 0 < time_limit_s < math.inf:
+        raise ParameterError("time_limit_s", f"= {time_limit_s} must be > 0 s and finite")
+    if seed < 0:
+        raise ParameterError("seed", f"= {seed} must be >= 0")
 
 
 class CellSimulator:
@@ -73,7 +77,7 @@ class CellSimulator:
         file's rate), seeded by ``seed``; or exactly the visits in ``intrusions`` (see
         :meth:`visit`)."""
         authority = Authority.parse(authority)
-        check_run(authority, policy, humans_per_min, time_limit_s)
+        check_run(authority, policy, humans_per_min, time_limit_s, seed)
         n = self.model.n_cells
         if len(table.cells) != n:
             raise ParameterError(
