@@ -166,6 +166,12 @@ def _check_consistency(spec: CellSpec) -> None:
             f"({bin_top:.3f} m = table.height + pack.bin_size z)",
             field="pack.place_depth",
         )
+    if not MIN_PERIOD_S <= m.period <= MAX_PERIOD_S:
+        raise CellSpecError(
+            f"motion.period = {m.period} s is outside [{MIN_PERIOD_S}, {MAX_PERIOD_S}] s (default 0.001 s): "
+            "finer samples only cost memory, coarser ones miss collisions",
+            field="motion.period",
+        )
     tick = spec.safety.control_tick
     if abs(tick / m.period - round(tick / m.period)) > 1e-6 or tick < m.period:
         raise CellSpecError(
@@ -185,12 +191,6 @@ def _check_consistency(spec: CellSpec) -> None:
             "humans.place_P + place_T + place_PT + remove = "
             f"{sum(deeds.values()):g}; the probabilities must add up to 1",
             field="humans.remove",
-        )
-    if not MIN_PERIOD_S <= m.period <= MAX_PERIOD_S:
-        raise CellSpecError(
-            f"motion.period = {m.period} s is outside [{MIN_PERIOD_S}, {MAX_PERIOD_S}] s (default 0.001 s): "
-            "finer samples only cost memory, coarser ones miss collisions",
-            field="motion.period",
         )
 
 

@@ -68,6 +68,8 @@ def bad(mutate) -> dict:
         (lambda d: d["safety"].update(control_tick=0.0105), r"safety\.control_tick = 0\.0105 s must be a whole multiple of motion\.period"),
         (lambda d: d["safety"].update(control_tick=0.2), r"safety\.control_tick = 0\.2 s is longer than safety\.reaction_time = 0\.1 s"),
         (lambda d: d["humans"].update(remove=0.5), r"humans\.place_P \+ place_T \+ place_PT \+ remove = 1\.3; the probabilities must add up to 1"),
+        (lambda d: d["motion"].update(period=1e-6), r"motion\.period = 1e-06 s is outside \[0\.0001, 0\.1\] s"),
+        (lambda d: d["motion"].update(period=0.5), r"motion\.period = 0\.5 s is outside \[0\.0001, 0\.1\] s"),
         (lambda d: d["humans"].update(place_T=1.5), r"humans\.place_T = 1\.5 is invalid: expected a probability in \[0, 1\]"),
         (lambda d: d["humans"].update(rate_per_min=-2), r"humans\.rate_per_min = -2 is invalid: expected a number >= 0"),
         (lambda d: d["humans"].update(crowd=3), r"unknown key humans\.crowd"),

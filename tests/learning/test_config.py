@@ -27,7 +27,7 @@ def test_config_is_validated():
     assert info.value.parameter == "gamma"
     with pytest.raises(ParameterError, match=r"^q_init 'ones' is unknown; use one of: zero, bound$"):
         QConfig(q_init="ones")
-    with pytest.raises(ParameterError, match=r"^envs = 0 must be >= 1$"):
+    with pytest.raises(ParameterError, match=r"^envs = 0 must be in \[1, 1048576\] \(parallel episodes\)$"):
         QConfig(envs=0)
     with pytest.raises(ParameterError, match=r"^episodes = 0 must be >= 1$"):
         QConfig(episodes=0)
@@ -67,3 +67,31 @@ def test_recommended_options_and_sizes():
         config_for("money")
     with pytest.raises(ParameterError, match=r"\['speed'\] are not Q-learning options"):
         config_for("time", speed=3)
+
+
+def test_seed_and_parallel_episodes_are_bounded():
+    import pytest
+
+    from lvibra.errors import ParameterError
+    from lvibra.learning.config import MAX_ENVS, QConfig
+
+    with pytest.raises(ParameterError, match="seed = -1 must be >= 0"):
+        QConfig(seed=-1)
+    with pytest.raises(ParameterError, match=rf"envs = {MAX_ENVS + 1} must be in \[1, {MAX_ENVS}\]"):
+        QConfig(envs=MAX_ENVS + 1)
+    QConfig(envs=MAX_ENVS, seed=0)
+
+
+def test_the_table_size_is_checked_before_anything_is_allocated():
+    import time
+
+    import pytest
+
+    from lvibra.cell.layout import Layout
+    from lvibra.errors import LvibraError
+    from lvibra.learning.tables import all_configs
+
+    t0 = time.perf_counter()
+    with pytest.raises(LvibraError, match="4,294,967,296 configurations .* more than the 60,000,000"):
+        all_configs(Layout(4, 4))  # 4^16 codes would take 34 GB
+    assert time.perf_counter() - t0 < 1.0

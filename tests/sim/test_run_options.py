@@ -20,6 +20,8 @@ from lvibra.sim.simulator import check_run
         ("fixed", None, 0.0, 0.0, "time_limit_s"),
         ("fixed", None, 0.0, math.nan, "time_limit_s"),
         ("random", None, 0.0, 1.0, "authority"),
+        ("fixed", None, math.inf, 1.0, "humans_per_min"),
+        ("fixed", None, 0.0, math.inf, "time_limit_s"),
     ],
 )
 def test_bad_options_name_their_parameter(authority, policy, rate, limit, parameter):
@@ -31,3 +33,8 @@ def test_bad_options_name_their_parameter(authority, policy, rate, limit, parame
 def test_good_options_pass():
     check_run("fixed", None, None, 600.0)
     check_run("dynamic", lambda location, table: 0, 12.0, 1.0)
+
+
+def test_a_negative_seed_is_refused():
+    with pytest.raises(ParameterError, match="seed = -1 must be >= 0"):
+        check_run("fixed", None, 0.0, 1.0, seed=-1)
