@@ -1,0 +1,114 @@
+"""The CLI's application: the typer apps, the options every command shares, and how it prints.
+
+Results go to stdout, progress and status ("wrote ...") to stderr. Defaults and validation come
+from the library; the CLI only maps the library's parameter names to its flags (:data:`FLAGS`).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from lvibra._version import __version__
+from lvibra.cell.spec import CellSpec
+from lvibra.cell.table import TableState
+from lvibra.errors import LvibraError
+from lvibra.io import check_writable
+from lvibra.motion.model import MotionModel
+
+HELP = {"help_option_names": ["-h", "--help"]}
+app = typer.Typer(
+    help="L-VIBRA: plan, learn and simulate a robot assembly cell with real kinematics.",
+    no_args_is_help=True,
+    pretty_exceptions_enable=False,
+    add_completion=False,
+    context_settings=HELP,
+)
+cell_app = typer.Typer(help="Inspect a cell and export its motion model.", no_args_is_help=True, context_settings=HELP)
+app.add_typer(cell_app, name="cell")
+
+FLAGS = {
+    "rows": "--rows", "cols": "--cols", "solver": "--solver", "policy": "--policy", "reward": "--reward",
+    "authority": "--authority", "episodes": "--episodes", "envs": "--envs", "alpha": "--alpha",
+    "gamma": "--gamma", "shaping": "--shaping", "humans_per_min": "--humans", "time_limit_s": "--time-limit",
+    "resume": "--resume", "seed": "--seed",
+}
+"""The library's parameter names as the CLI spells them (for ParameterError messages)."""
+
+
+def _show_version(value: bool) -> None:
+    if value:
+        typer.echo(f"lvibra {__version__}")
+        raise typer.Exit()
+
+
+@app.callback()
+def _root(
+    version: Annotated[
+        bool, typer.Option("--version", "-V", callback=_show_version, is_eager=True, help="Print the version and exit.")
+    ] = False,
+) -> None:
+    """L-VIBRA: plan, learn and simulate a robot assembly cell with real kinematics."""
+
+CellOption = Annotated[
+    str, typer.Option("--cell", help="Shipped cell name (panda, ur5) or path to a cell .toml.")
+]
+RowsOption = Annotated[Optional[int], typer.Option("--rows", help="Grid rows (overrides the file).")]
+ColsOption = Annotated[Optional[int], typer.Option("--cols", help="Grid columns (overrides the file).")]
+CacheOption = Annotated[
+    bool, typer.Option("--cache/--no-cache", help="Use the on-disk motion-model cache.")
+]
+
+
+def echo(text: str = "") -> None:
+    """A result line (stdout)."""
+    typer.echo(text)
+
+
+def status(text: str) -> None:
+    """A status line (stderr), so piped results stay clean."""
+    typer.echo(text, err=True)
+
+
+def check_output(path: Path | None, option: str, suffixes: tuple[str, ...] = ()) -> None:
+    """Fail before any work when ``path`` could not be written: wrong suffix, no such folder."""
+    if path is None:
+        return
+    if suffixes and path.suffix.lower() not in suffixes:
+        raise LvibraError(f"{option} {path}: use a {' or '.join(suffixes)} name")
+    check_writable(path)
+
+
+def cell_file(cell: str) -> Path | None:
+    """The file --cell names, when it is a path (a shipped cell's name is not)."""
+    path = Path(cell)
+    return path if path.suffix == ".toml" or path.exists() else None
+
+
+def count(n: int, one: str, many: str = "") -> str:
+    return f"{n} {one if n == 1 else many or one + 's'}"
+
+
+paper_app = typer.Typer(help="Reproduce the paper's results.", no_args_is_help=True, context_settings=HELP)
+app.add_typer(paper_app, name="paper")
+
+
+TableOption = Annotated[str, typer.Option("--table", help='Start table, rows ";" cells ",": e.g. "PT,T;P,*".')]
+ExportOption = Annotated[Optional[Path], typer.Option("--export", help="Write the executed trajectory (.json or .csv).")]
+JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON.")]
+
+
+def cell_and_table(cell: str, rows: int | None, cols: int | None, table: str,
+                    cache: bool) -> tuple[CellSpec, TableState, MotionModel]:
+    """The cell file, the start table on its grid and the motion model."""
+    from lvibra.cell.spec import load_cell
+    from lvibra.cell.table import TableState
+    from lvibra.motion.build import build_motion_model
+
+    spec = load_cell(cell, rows, cols)
+    start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
+    return spec, start, build_motion_model(spec, cache=cache)
+
+

@@ -1,0 +1,114 @@
+"""``lvibra robots``, ``lvibra cell show`` and ``lvibra cell export-model``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from lvibra.cli.app import CacheOption, CellOption, ColsOption, RowsOption, app, cell_app, cell_file, check_output, echo, status
+from lvibra.io import check_distinct
+
+
+@app.command()
+def robots() -> None:
+    """List the shipped cell files with robot, degrees of freedom and default grid."""
+    from lvibra.cell.spec import available_cells, load_cell
+
+    echo(f"{'cell':<8} {'robot URDF':<46} {'DoF':>3}  grid")
+    for name in available_cells():
+        spec = load_cell(name)
+        echo(f"{name:<8} {spec.robot.urdf:<46} {len(spec.robot.home):>3}  {spec.grid.rows}x{spec.grid.cols}")
+
+
+@cell_app.command("show")
+def cell_show(
+    cell: CellOption = "panda",
+    rows: RowsOption = None,
+    cols: ColsOption = None,
+    cache: CacheOption = True,
+) -> None:
+    """Show the grid, every location's pose and IK status, action durations and Q-table size."""
+    from lvibra.cell.layout import paper_q_table_size
+    from lvibra.cell.spec import load_cell
+    from lvibra.cell.table import N_CONTENTS
+    from lvibra.kinematics.robot import Robot
+    from lvibra.motion.build import build_motion_model
+    from lvibra.motion.report import location_status
+
+    spec = load_cell(cell, rows, cols)
+    model = build_motion_model(spec, cache=cache)
+    robot = Robot(spec)
+    n = model.n_cells
+    echo(f"cell {spec.name}: {spec.robot.urdf} ({robot.dof} DoF), tool frame {spec.robot.tool_frame}")
+    echo(f"grid {model.rows}x{model.cols}, pitch {spec.grid.pitch} m, cells c{{row*cols+col}}:")
+    for r in range(model.rows):
+        echo("  " + "  ".join(f"{name:<4}" for name in model.cell_names[r * model.cols : (r + 1) * model.cols]))
+    echo("")
+    echo(f"{'location':<9} {'x [m]':>7} {'y [m]':>7} {'z [m]':>7}   IK status")
+    for loc in location_status(spec, model, robot):
+        if loc.given:
+            status = "given (home configuration)"
+        else:
+            status = f"solved: {loc.position_error_m * 1000:.3f} mm, {loc.rotation_error_rad:.4f} rad"
+        echo(f"{loc.name:<9} {loc.xyz[0]:7.3f} {loc.xyz[1]:7.3f} {loc.xyz[2]:7.3f}   {status}")
+    echo("")
+    moves = model.move_s[model.move_s > 0]
+    echo("durations [s]        min     mean      max")
+    for label, values in (
+        ("moveTo", moves),
+        ("assemble", model.assemble_s),
+        ("assemble (failed)", model.assemble_fail_s),
+        ("clean", model.clean_s),
+    ):
+        echo(f"{label:<18} {values.min():7.3f}  {values.mean():7.3f}  {values.max():7.3f}")
+    source = "cache" if model.stats is None else f"built in {model.stats.total_s:.2f} s"
+    echo(f"motion model: {len(model.primitives())} primitives, {source}")
+    echo("")
+    layout = model.layout
+    echo(
+        f"Q-table (paper, N x C^N x Na): {n} x {N_CONTENTS}^{n} x {layout.n_actions} = "
+        f"{paper_q_table_size(n):,}"
+    )
+    echo(
+        f"Q-table (lvibra MDP, locations x C^N x actions): {layout.n_locations} x {N_CONTENTS}^{n} x "
+        f"{layout.n_actions} = {layout.q_table_size():,}"
+    )
+
+
+@cell_app.command("export-model")
+def cell_export_model(
+    output: Annotated[Path, typer.Option("-o", "--output", help="Motion-model JSON to write.")],
+    cell: CellOption = "panda",
+    rows: RowsOption = None,
+    cols: ColsOption = None,
+    trajectories: Annotated[
+        Optional[Path],
+        typer.Option(
+            "--trajectories",
+            help="Also write every primitive's sampled trajectory (.json or .csv), joined "
+            "into one continuous tour from home.",
+        ),
+    ] = None,
+    cache: CacheOption = True,
+) -> None:
+    """Export the motion model (locations, IK joints, durations) as JSON."""
+    from lvibra.cell.spec import load_cell
+    from lvibra.io import write_json
+    from lvibra.motion.trajectory import write_trajectory
+    from lvibra.motion.build import build_motion_model
+
+    check_output(output, "-o")
+    check_output(trajectories, "--trajectories", (".json", ".csv"))
+    check_distinct({"-o": output, "--trajectories": trajectories}, {"--cell": cell_file(cell)})
+    model = build_motion_model(load_cell(cell, rows, cols), cache=cache)
+    write_json(output, model.to_export_dict())
+    status(f"wrote {output}")
+    if trajectories is not None:
+        trajectory = model.trajectory(model.tour())
+        write_trajectory(trajectories, trajectory)
+        status(
+            f"wrote {trajectories}: {len(trajectory.t)} samples, {trajectory.duration:.3f} s, "
+            f"{len(trajectory.segments)} segments"
+        )

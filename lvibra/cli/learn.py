@@ -1,0 +1,109 @@
+"""``lvibra paper table1`` and ``lvibra train``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from lvibra.cli.app import CacheOption, CellOption, ColsOption, RowsOption, app, cell_file, check_output, echo, paper_app, status
+from lvibra.io import check_distinct, dumps_json
+from lvibra.learning.config import ENVS, EPISODES_PER_STATE, LARGE_ENVS, LARGE_STATES, MIN_EPISODES
+from lvibra.learning.modes import Reward, ShapingName
+from lvibra.learning.paper import TABLE1_EPISODES
+
+
+@paper_app.command("table1")
+def paper_table1(
+    json_output: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
+    episodes: Annotated[int, typer.Option("--episodes", help="Training episodes.")] = TABLE1_EPISODES,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the run.")] = 0,
+    shaping: Annotated[
+        ShapingName, typer.Option("--shaping", help="table1 (what Table 1 was produced with) or text (the prose).")
+    ] = ShapingName.TABLE1,
+) -> None:
+    """Train per section 6 and print Table 1: learned, exact and the paper's Q-values."""
+    from lvibra.learning.paper import PAPER_BEST, reproduce_table1
+
+    result = reproduce_table1(episodes=episodes, seed=seed, shaping=shaping)
+    if json_output:
+        echo(dumps_json(result.to_dict()))
+        return
+    echo(f"Table 1, two-cell grid, {shaping} shaping, gamma = {result.gamma:g} (inferred from the table)")
+    if result.greedy_optimal:
+        claim = "under" if result.iterations < 20000 else "NOT under"
+        converged = (f"the greedy policy is optimal in every state from iteration {result.iterations} "
+                     f"(episode {result.episodes_to_converge}) on: {claim} the paper's 20000")
+    else:
+        converged = "the final greedy policy is NOT optimal in every state"
+    echo(f"{episodes} episodes, {result.updates} Q-updates; {converged}")
+    for name, actions in result.states.items():
+        echo(f"\nstate [{name}], arm over the first cell   learned    exact    paper")
+        for action, v in actions.items():
+            mark = " <- paper's best" if action == PAPER_BEST[name] else ""
+            echo(f"  {action:<34} {v['learned']:8.3f} {v['exact']:8.3f} {v['paper']:8.2f}{mark}")
+
+
+@app.command("train")
+def train_command(
+    output: Annotated[Path, typer.Option("-o", "--output", help="Policy file (.npz) to write.")],
+    cell: CellOption = "panda",
+    rows: RowsOption = None,
+    cols: ColsOption = None,
+    reward: Annotated[Reward, typer.Option("--reward", help="time (task time from the motion model) or paper (+-1 shaping).")] = Reward.TIME,
+    episodes: Annotated[Optional[int], typer.Option("--episodes", help=f"Training episodes (default: {EPISODES_PER_STATE} per state, at least {MIN_EPISODES}).")] = None,
+    envs: Annotated[Optional[int], typer.Option("--envs", help=f"Parallel episodes sharing the Q-table (1: the plain reference loop; default {ENVS}, {LARGE_ENVS} above {LARGE_STATES} states).")] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of start tables and exploration.")] = 0,
+    alpha: Annotated[Optional[float], typer.Option("--alpha", help="Learning rate; 0 is the paper's 1/(1 + visits).")] = None,
+    gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount factor (time: 1.0, paper: 0.9).")] = None,
+    resume: Annotated[bool, typer.Option("--resume", help="Continue the interrupted run from its checkpoint.")] = False,
+    curve: Annotated[Optional[Path], typer.Option("--curve", help="Write the learning curve to this PNG.")] = None,
+    cache: CacheOption = True,
+) -> None:
+    """Learn with Q-learning in which order the agents should act; write the policy file."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
+
+    from lvibra.cell.spec import load_cell
+    from lvibra.learning.checkpoint import checkpoint_path
+    from lvibra.learning.figure import plot_curve
+    from lvibra.learning.progress import TrainingProgress
+    from lvibra.learning.train import target_for, train_policy
+    from lvibra.motion.build import build_motion_model
+
+    check_output(output, "-o")
+    check_output(curve, "--curve", (".png",))
+    check_distinct({"-o": output, "--curve": curve}, {"--cell": cell_file(cell)})
+    spec = load_cell(cell, rows, cols)
+    model = build_motion_model(spec, cache=cache)
+    target = target_for(spec, model, reward)
+    config = target.config(episodes=episodes, envs=envs, seed=seed, alpha=alpha, gamma=gamma)
+    bar = Progress(
+        TextColumn("training"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),
+        TextColumn("eps {task.fields[eps]:.4f}"), TextColumn("mean {task.fields[mean]}"),
+        TimeElapsedColumn(), transient=False, console=Console(stderr=True),
+    )
+    task: list[TaskID] = []
+
+    def progress(snapshot: TrainingProgress) -> None:
+        if not task:  # the run has started (a checkpoint to resume was found, if asked for)
+            status(f"training {config.episodes:,} episodes ({config.envs} in parallel) on {target.mdp.n_states:,} "
+                    f"states x {target.mdp.n_actions} actions; checkpoints go to {checkpoint_path(output)}")
+            bar.start()
+            task.append(bar.add_task("train", total=config.episodes, eps=config.epsilon, mean="-"))
+        bar.update(task[0], completed=snapshot.finished, eps=snapshot.epsilon,
+                   mean=f"{snapshot.measure} {snapshot.mean_text()}")
+
+    try:
+        policy, state = train_policy(target, config, output, resume=resume, progress=progress)
+    finally:
+        bar.stop()
+    summary = TrainingProgress.of(state, config, target.identity.reward)
+    status(f"wrote {output}")
+    echo(f"{output}: {policy.meta.n_states:,} states x {policy.meta.n_actions} actions, "
+          f"{state.updates:,} Q-updates; last {summary.recent} episodes: {summary.recent_done:.1%} finished, "
+          f"mean {summary.measure} {summary.mean_text()}")
+    if curve is not None:
+        plot_curve(curve, state, config, target)
+        status(f"wrote {curve}")

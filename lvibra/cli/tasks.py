@@ -1,0 +1,121 @@
+"""``lvibra plan`` and ``lvibra simulate``: a task from a start table, planned or run by the society."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated, Optional
+
+import typer
+
+from lvibra.cli.app import (
+    CacheOption,
+    CellOption,
+    ColsOption,
+    ExportOption,
+    JsonOption,
+    RowsOption,
+    TableOption,
+    app,
+    cell_and_table,
+    cell_file,
+    check_output,
+    count,
+    echo,
+    status,
+)
+from lvibra.io import check_distinct, dumps_json
+from lvibra.learning.modes import Solver
+from lvibra.sim.simulator import TIME_LIMIT_S
+from lvibra.society.authority import Authority
+
+
+@app.command("plan")
+def plan_command(
+    table: TableOption,
+    cell: CellOption = "panda",
+    rows: RowsOption = None,
+    cols: ColsOption = None,
+    solver: Annotated[Solver, typer.Option("--solver", help="Who plans the task.")] = Solver.EXACT,
+    policy: Annotated[Optional[Path], typer.Option("--policy", help="Policy file for --solver policy.")] = None,
+    export: ExportOption = None,
+    json_output: JsonOption = False,
+    cache: CacheOption = True,
+) -> None:
+    """Plan the task for a start table and print the actions with their real durations."""
+    from lvibra.learning.solve import plan_table
+    from lvibra.motion.trajectory import write_trajectory
+
+    check_output(export, "--export", (".json", ".csv"))
+    check_distinct({"--export": export}, {"--cell": cell_file(cell), "--policy": policy})
+    spec, start, model = cell_and_table(cell, rows, cols, table, cache)
+    plan = plan_table(spec, model, start, solver, policy)
+    if export is not None:
+        write_trajectory(export, plan.trajectory(model))
+        status(f"wrote {export}")
+    if json_output:
+        echo(dumps_json(plan.to_dict()))
+        return
+    echo(f"plan for [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, solver {solver}, arm starting at home")
+    t = 0.0
+    for k, step in enumerate(plan.steps, 1):
+        t += step.duration_s
+        echo(f"{k:3d}. {step.action:<8} {step.cell:<4} {step.duration_s:7.3f} s   (t = {t:7.3f} s)   table after: {step.table_after}")
+    echo(f"{'done' if plan.done else 'NOT done'}: total {plan.total_s:.3f} s" + (f"; {plan.reason}" if plan.reason else ""))
+
+
+@app.command("simulate")
+def simulate_command(
+    table: TableOption,
+    cell: CellOption = "panda",
+    rows: RowsOption = None,
+    cols: ColsOption = None,
+    authority: Annotated[Authority, typer.Option("--authority", help="fixed (VIBRA) or dynamic (L-VIBRA).")] = Authority.FIXED,
+    policy: Annotated[str, typer.Option("--policy", help="For dynamic authority: greedy, or a policy file from lvibra train.")] = "greedy",
+    humans: Annotated[Optional[float], typer.Option("--humans", help="People per minute (default: the cell file's humans.rate_per_min).")] = None,
+    seed: Annotated[int, typer.Option("--seed", help="Seed of the people's arrivals, cells and deeds.")] = 0,
+    time_limit: Annotated[float, typer.Option("--time-limit", help="Stop after this many simulated seconds.")] = TIME_LIMIT_S,
+    timeline: Annotated[Optional[Path], typer.Option("--timeline", help="Write the timeline JSON.")] = None,
+    gantt: Annotated[Optional[Path], typer.Option("--gantt", help="Write the Gantt chart PNG.")] = None,
+    export: ExportOption = None,
+    json_output: JsonOption = False,
+    cache: CacheOption = True,
+) -> None:
+    """Run the agent society on a start table in the simulated cell, people coming in."""
+    from lvibra.learning.solve import GREEDY, controller_for
+    from lvibra.motion.trajectory import write_trajectory
+    from lvibra.sim.simulator import CellSimulator, check_run
+
+    check_output(export, "--export", (".json", ".csv"))
+    check_output(timeline, "--timeline", (".json",))
+    check_output(gantt, "--gantt", (".png",))
+    check_distinct({"--export": export, "--timeline": timeline, "--gantt": gantt},
+                   {"--cell": cell_file(cell), "--policy": None if policy == "greedy" else Path(policy)})
+    # --policy greedy is the default under either authority; any other value asks for dynamic.
+    chosen = policy if authority is Authority.DYNAMIC or policy != GREEDY else None
+    check_run(authority, chosen, humans, time_limit, seed)
+    spec, start, model = cell_and_table(cell, rows, cols, table, cache)
+    controller = None if chosen is None else controller_for(spec, model, chosen)
+    result = CellSimulator(spec, model).run(start, authority, controller, humans, seed, time_limit)
+    if timeline is not None:
+        result.timeline.write_json(timeline)
+        status(f"wrote {timeline}")
+    if gantt is not None:
+        result.timeline.write_gantt(gantt, f"{spec.name} {spec.grid.rows}x{spec.grid.cols} [{start}], {authority} authority, seed {seed}")
+        status(f"wrote {gantt}")
+    if export is not None:
+        write_trajectory(export, result.trajectory())
+        status(f"wrote {export}")
+    if json_output:
+        echo(dumps_json(result.to_json()))
+        return
+    rate = spec.humans.rate_per_min if humans is None else humans
+    echo(f"simulated [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, {authority} authority, "
+          f"{rate:g} people per minute, seed {seed}")
+    for k, a in enumerate(result.actions, 1):
+        echo(f"{k:3d}. {a['agent']:<9} {a['action']:<13} {a['cell']:<4} {a['t0']:8.3f} -> {a['t1']:8.3f} s")
+    s = result.separation
+    echo(f"{'done' if result.done else 'NOT done'} ({result.reason}) at {result.total_s:.3f} s: "
+          f"{count(result.packed, 'piece')} packed, table [{result.table}]; "
+          f"{count(result.human_events, 'person', 'people')} came in, {count(result.preemptions, 'preemption')}")
+    if s.distance is not None:
+        echo(f"closest a person came to the arm in motion: {s.distance:.3f} m (S_p there {s.protective:.3f} m)")
