@@ -49,6 +49,8 @@ def plan_table(
     """The plan of ``solver`` for ``table``, the arm starting at home (``policy``: the policy
     file of the ``policy`` solver)."""
     solver = choose(Solver, solver, "solver")
+    if policy is not None and solver is not Solver.POLICY:
+        raise ParameterError("policy", f"is only used by the policy solver, not by {solver.value}")
     if table.done:
         return Plan(table, (), True, solver)
     if solver is Solver.EXACT:
@@ -59,6 +61,4 @@ def plan_table(
                 "policy", "is needed by the policy solver: the file a training run wrote (train_policy)"
             )
         return run_controller(model, table, policy_controller(spec, model, policy), solver)
-    if policy is not None:
-        raise ParameterError("policy", f"is only used by the policy solver, not by {solver.value}")
     return run_controller(model, table, CONTROLLERS[solver](model), solver)

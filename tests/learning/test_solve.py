@@ -30,6 +30,11 @@ def test_bad_parameters(panda_model):
     assert info.value.parameter == "policy"
     with pytest.raises(ParameterError, match=r"^policy is only used by the policy solver, not by greedy$"):
         plan_table(spec, panda_model, table, "greedy", "p.npz")
+    for solver in ("exact", "fixed"):  # no solver but the policy one silently ignores a policy file
+        with pytest.raises(ParameterError, match=rf"^policy is only used by the policy solver, not by {solver}$"):
+            plan_table(spec, panda_model, table, solver, "p.npz")
+    with pytest.raises(ParameterError, match="not by exact"):  # even for a table with nothing to do
+        plan_table(spec, panda_model, TableState.parse("*,T;*,*"), "exact", "p.npz")
 
 
 def test_controller_for_greedy_or_a_policy_file(panda_model, tmp_path):
