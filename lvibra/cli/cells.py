@@ -44,7 +44,7 @@ def cell_show(
     echo(f"cell {spec.name}: {spec.robot.urdf} ({robot.dof} DoF), tool frame {spec.robot.tool_frame}")
     echo(f"grid {model.rows}x{model.cols}, pitch {spec.grid.pitch} m, cells c{{row*cols+col}}:")
     for r in range(model.rows):
-        echo("  " + "  ".join(f"{name:<4}" for name in model.cell_names[r * model.cols : (r + 1) * model.cols]))
+        echo(("  " + "  ".join(f"{name:<4}" for name in model.cell_names[r * model.cols : (r + 1) * model.cols])).rstrip())
     echo("")
     echo(f"{'location':<9} {'x [m]':>7} {'y [m]':>7} {'z [m]':>7}   IK status")
     for loc in location_status(spec, model, robot):
