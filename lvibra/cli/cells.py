@@ -9,6 +9,7 @@ import typer
 
 from lvibra.cli.app import CacheOption, CellOption, ColsOption, RowsOption, app, cell_app, cell_file, check_output, echo, status
 from lvibra.io import check_distinct
+from lvibra.motion.trajectory import FORMATS
 
 
 @app.command()
@@ -100,7 +101,7 @@ def cell_export_model(
     from lvibra.motion.build import build_motion_model
 
     check_output(output, "-o")
-    check_output(trajectories, "--trajectories", (".json", ".csv"))
+    check_output(trajectories, "--trajectories", FORMATS)
     check_distinct({"-o": output, "--trajectories": trajectories}, {"--cell": cell_file(cell)})
     model = build_motion_model(load_cell(cell, rows, cols), cache=cache)
     write_json(output, model.to_export_dict())

@@ -25,6 +25,7 @@ from lvibra.cli.app import (
 )
 from lvibra.io import check_distinct, dumps_json
 from lvibra.learning.modes import Solver
+from lvibra.motion.trajectory import FORMATS
 from lvibra.sim.simulator import TIME_LIMIT_S
 from lvibra.society.authority import Authority
 
@@ -45,7 +46,7 @@ def plan_command(
     from lvibra.learning.solve import plan_table
     from lvibra.motion.trajectory import write_trajectory
 
-    check_output(export, "--export", (".json", ".csv"))
+    check_output(export, "--export", FORMATS)
     check_distinct({"--export": export}, {"--cell": cell_file(cell), "--policy": policy})
     spec, start, model = cell_and_table(cell, rows, cols, table, cache)
     plan = plan_table(spec, model, start, solver, policy)
@@ -70,7 +71,7 @@ def simulate_command(
     rows: RowsOption = None,
     cols: ColsOption = None,
     authority: Annotated[Authority, typer.Option("--authority", help="fixed (VIBRA) or dynamic (L-VIBRA).")] = Authority.FIXED,
-    policy: Annotated[str, typer.Option("--policy", help="For dynamic authority: greedy, or a policy file from lvibra train.")] = "greedy",
+    policy: Annotated[str, typer.Option("--policy", help="For dynamic authority: greedy, or a policy file from lvibra train.")] = Solver.GREEDY.value,
     humans: Annotated[Optional[float], typer.Option("--humans", help="People per minute (default: the cell file's humans.rate_per_min).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the people's arrivals, cells and deeds.")] = 0,
     time_limit: Annotated[float, typer.Option("--time-limit", help="Stop after this many simulated seconds.")] = TIME_LIMIT_S,
@@ -81,17 +82,17 @@ def simulate_command(
     cache: CacheOption = True,
 ) -> None:
     """Run the agent society on a start table in the simulated cell, people coming in."""
-    from lvibra.learning.solve import GREEDY, controller_for
+    from lvibra.learning.solve import controller_for
     from lvibra.motion.trajectory import write_trajectory
     from lvibra.sim.simulator import CellSimulator, check_run
 
-    check_output(export, "--export", (".json", ".csv"))
+    check_output(export, "--export", FORMATS)
     check_output(timeline, "--timeline", (".json",))
     check_output(gantt, "--gantt", (".png",))
     check_distinct({"--export": export, "--timeline": timeline, "--gantt": gantt},
-                   {"--cell": cell_file(cell), "--policy": None if policy == "greedy" else Path(policy)})
+                   {"--cell": cell_file(cell), "--policy": None if policy == Solver.GREEDY else Path(policy)})
     # --policy greedy is the default under either authority; any other value asks for dynamic.
-    chosen = policy if authority is Authority.DYNAMIC or policy != GREEDY else None
+    chosen = policy if authority is Authority.DYNAMIC or policy != Solver.GREEDY else None
     check_run(authority, chosen, humans, time_limit, seed)
     spec, start, model = cell_and_table(cell, rows, cols, table, cache)
     controller = None if chosen is None else controller_for(spec, model, chosen)

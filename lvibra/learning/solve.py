@@ -31,14 +31,10 @@ def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> P
     return policy
 
 
-GREEDY = "greedy"
-"""The name that picks the greedy baseline where a policy file could be given."""
-
-
 def controller_for(spec: CellSpec, model: MotionModel, policy: Path | str) -> Controller:
-    """The control agent's policy: the greedy baseline for ``"greedy"``, else the policy file
+    """The control agent's policy: the greedy baseline for ``"greedy"`` (Solver.GREEDY), else the policy file
     at ``policy`` (checked as :func:`policy_controller` does)."""
-    if str(policy) == GREEDY:
+    if str(policy) == Solver.GREEDY:
         return greedy_controller(model)
     return policy_controller(spec, model, policy)
 

@@ -124,10 +124,9 @@ def save_model(model: MotionModel, path: Path) -> None:
     atomic_write_bytes(path, buffer.getvalue())
     # Older entries of the same cell and grid go: the same stem, another 16-digit key.
     stem = path.name.rsplit("-", 1)[0]
+    entry = re.compile(rf"{re.escape(stem)}-[0-9a-f]{{16}}\.npz")
     for old in path.parent.iterdir():
-        other = old.name.removeprefix(f"{stem}-").removesuffix(".npz")
-        if old != path and old.name == f"{stem}-{other}.npz" and re.fullmatch(r"[0-9a-f]{16}", other) \
-                and old.is_file():
+        if old != path and entry.fullmatch(old.name) and old.is_file():
             old.unlink(missing_ok=True)
 
 

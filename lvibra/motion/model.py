@@ -139,8 +139,9 @@ class MotionModel:
             return None
         if step.segment is not None:
             return step.segment
+        # Keyed by identity; the step is kept with its segment, so its id stays its own.
         known = self._segments.get(id(step))
-        if known is None or known[0] is not step:
+        if known is None:
             known = (step, plan_segment(step.q0, step.q1, self.limits, self.period, step.label))
             self._segments[id(step)] = known
         return known[1]

@@ -278,7 +278,7 @@ class Arm:
         while self.surroundings.hold():
             k = clock.next_tick(clock.k)
             if clock.reached(k):
-                self._cut(hold, clock.limit_k or k)
+                self._cut(hold, clock.limit_k)
             self.surroundings.advance(k)
         hold.n = clock.k - hold.k0
         if hold.n:

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import sys
+
 from lvibra.society.messages import Postbox
 
 
@@ -10,10 +12,14 @@ class TimeLimitReached(Exception):
     there, whatever the arm or the people were doing."""
 
 
+NO_LIMIT = sys.maxsize
+"""The time limit of a clock that has none [time steps]."""
+
+
 class Clock:
     """The time of one episode. Setting it sets the society's time too, so messages carry it."""
 
-    def __init__(self, period: float, tick_k: int, society: Postbox, limit_k: int | None = None) -> None:
+    def __init__(self, period: float, tick_k: int, society: Postbox, limit_k: int = NO_LIMIT) -> None:
         self.period = period
         """One time step [s]."""
         self.tick_k = tick_k
@@ -21,7 +27,7 @@ class Clock:
         self.k = 0
         """Now, in time steps."""
         self.limit_k = limit_k
-        """The time limit, in time steps (None: none)."""
+        """The time limit, in time steps."""
         self._society = society
 
     @property
@@ -40,12 +46,12 @@ class Clock:
 
     def reached(self, k: int) -> bool:
         """True when time step ``k`` is at or past the time limit."""
-        return self.limit_k is not None and k >= self.limit_k
+        return k >= self.limit_k
 
     def ticks(self, k0: int, k1: int) -> list[int]:
         """The control ticks in (k0, k1), and the time limit where it falls in there too."""
         ticks = list(range(self.next_tick(k0), k1, self.tick_k))
-        if self.limit_k is not None and k0 < self.limit_k < k1 and self.limit_k % self.tick_k:
+        if k0 < self.limit_k < k1 and self.limit_k % self.tick_k:
             ticks = sorted([*ticks, self.limit_k])
         return ticks
 

@@ -44,12 +44,11 @@ class Episode:
                  visits: list[Intrusion], time_limit_s: float) -> None:
         model = scene.model
         self.scene = scene
-        self.limit_k = round(time_limit_s / scene.period)
         self.timeline = Timeline()
         self.cell = CellState(model.layout, model.move_s, model.layout.start_location, table)
         self.special = SpecialAgent(fixed_authority(), {MANIPULATOR: True, CAMERA: False})
         self.society = self.special.society
-        self.clock = Clock(scene.period, scene.tick_k, self.society, self.limit_k)
+        self.clock = Clock(scene.period, scene.tick_k, self.society, round(time_limit_s / scene.period))
         self.arm = Arm(model, self.cell, self.clock, self.timeline, self)
         self.people = People(scene, visits, self.cell, self.arm, self.clock, self.timeline, self._camera_look)
         self.monitor = Monitor(scene, self.arm, self.people, self.clock)
@@ -78,8 +77,8 @@ class Episode:
         self._camera_look()
         reason = NO_PIECE_LEFT
         while not cell.table.done:
-            if clock.k >= self.limit_k:
-                reason = f"time limit {clock.now(self.limit_k):g} s reached with pieces left"
+            if clock.reached(clock.k):
+                reason = self._out_of_time()
                 break
             clock.set(clock.k)
             if self.control is not None:
@@ -96,7 +95,7 @@ class Episode:
             try:
                 self._work(self.workers[holder])
             except TimeLimitReached:  # in the middle of an action: the episode ends right there
-                reason = f"time limit {clock.now(self.limit_k):g} s reached with pieces left"
+                reason = self._out_of_time()
                 break
         self.timeline.humans.extend(self.people.tracks(clock.k))
         total = clock.now()
@@ -106,6 +105,9 @@ class Episode:
             self.collision.stops, self.people.visits, self.monitor.separation,
             ssm_parameters(self.scene.spec.safety), self.arm.pieces, self.scene.model.joint_names, self.scene.period,
         )
+
+    def _out_of_time(self) -> str:
+        return f"time limit {self.clock.now(self.clock.limit_k):g} s reached with pieces left"
 
     def _work(self, worker: WorkerAgent) -> None:
         """The holder's turn: it decides, the arm executes, it reports and releases."""
