@@ -14,26 +14,65 @@ The public API (everything else stays importable from the module that defines it
     plan = lvibra.plan_table(spec, model, lvibra.TableState.parse("PT,T,*;P,*,*;*,*,PT"), "exact")
     run = lvibra.CellSimulator(spec, model).run(lvibra.TableState.parse("P,T,*;*,PT,*;*,*,P"),
                                                 "fixed", humans_per_min=12, seed=1)
+
+``import lvibra`` is instant: each name is imported from its module when first used, so the
+command line (which imports this package first) starts and handles signals before Pinocchio,
+FCL and NumPy load.
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from lvibra._version import __version__
-from lvibra.cell.layout import Layout
-from lvibra.cell.spec import CellSpec, load_cell
-from lvibra.cell.table import TableState
-from lvibra.errors import LvibraError
-from lvibra.kinematics.ik import solve_ik
-from lvibra.kinematics.robot import Robot, tool_down_rotation
-from lvibra.learning.config import QConfig
-from lvibra.learning.exact import solve_table, value_iteration
-from lvibra.learning.mdp import time_mdp
-from lvibra.learning.policy import Policy, load_policy
-from lvibra.learning.solve import plan_table
-from lvibra.learning.train import target_for, train_policy
-from lvibra.motion.build import build_motion_model
-from lvibra.motion.model import MotionModel
-from lvibra.motion.trajectory import Trajectory, read_trajectory, write_trajectory
-from lvibra.sim.simulator import CellSimulator
-from lvibra.society.authority import Authority
+
+if TYPE_CHECKING:  # the same names, eagerly, for type checkers and editors
+    from lvibra.cell.layout import Layout
+    from lvibra.cell.spec import CellSpec, load_cell
+    from lvibra.cell.table import TableState
+    from lvibra.errors import LvibraError
+    from lvibra.kinematics.ik import solve_ik
+    from lvibra.kinematics.robot import Robot, tool_down_rotation
+    from lvibra.learning.config import QConfig
+    from lvibra.learning.exact import solve_table, value_iteration
+    from lvibra.learning.mdp import time_mdp
+    from lvibra.learning.policy import Policy, load_policy
+    from lvibra.learning.solve import plan_table
+    from lvibra.learning.train import target_for, train_policy
+    from lvibra.motion.build import build_motion_model
+    from lvibra.motion.model import MotionModel
+    from lvibra.motion.trajectory import Trajectory, read_trajectory, write_trajectory
+    from lvibra.sim.simulator import CellSimulator
+    from lvibra.society.authority import Authority
+
+_EXPORTS = {
+    "Layout": "lvibra.cell.layout",
+    "CellSpec": "lvibra.cell.spec",
+    "load_cell": "lvibra.cell.spec",
+    "TableState": "lvibra.cell.table",
+    "LvibraError": "lvibra.errors",
+    "solve_ik": "lvibra.kinematics.ik",
+    "Robot": "lvibra.kinematics.robot",
+    "tool_down_rotation": "lvibra.kinematics.robot",
+    "QConfig": "lvibra.learning.config",
+    "solve_table": "lvibra.learning.exact",
+    "value_iteration": "lvibra.learning.exact",
+    "time_mdp": "lvibra.learning.mdp",
+    "Policy": "lvibra.learning.policy",
+    "load_policy": "lvibra.learning.policy",
+    "plan_table": "lvibra.learning.solve",
+    "target_for": "lvibra.learning.train",
+    "train_policy": "lvibra.learning.train",
+    "build_motion_model": "lvibra.motion.build",
+    "MotionModel": "lvibra.motion.model",
+    "Trajectory": "lvibra.motion.trajectory",
+    "read_trajectory": "lvibra.motion.trajectory",
+    "write_trajectory": "lvibra.motion.trajectory",
+    "CellSimulator": "lvibra.sim.simulator",
+    "Authority": "lvibra.society.authority",
+}
+"""Each public name -> the module that defines it."""
 
 __all__ = [
     "Authority",
@@ -62,3 +101,16 @@ __all__ = [
     "value_iteration",
     "write_trajectory",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'lvibra' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value  # the next lookup is a plain one
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *__all__})

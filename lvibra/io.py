@@ -10,8 +10,8 @@ import io
 import json
 import math
 import os
+import secrets
 import stat
-import tempfile
 import zipfile
 from pathlib import Path
 from typing import Any
@@ -22,6 +22,24 @@ from lvibra.errors import OutputError
 
 JSON_DIGITS = 9
 """Decimal places JSON floats are rounded to: 1e-9 of their unit (s, m, rad) at most."""
+
+
+_WRITING: set[Path] = set()
+"""Temporary files of the writes in progress."""
+
+
+def discard_partial_writes() -> None:
+    """Remove the temporary files of the writes in progress: the last act of a process that
+    must stop at once (the command line on a signal), so that no stray file is left behind."""
+    for tmp in list(_WRITING):
+        _remove(tmp)
+
+
+def _remove(path: Path) -> None:
+    try:
+        path.unlink(missing_ok=True)
+    except OSError:  # the folder went read-only: nothing more can be done
+        pass
 
 
 def _umask() -> int:
@@ -76,17 +94,24 @@ def atomic_write_bytes(path: Path | str, data: bytes) -> None:
     path = check_writable(path)
     directory = path.parent if str(path.parent) else Path(".")
     mode = stat.S_IMODE(path.stat().st_mode) if path.exists() else 0o666 & ~_umask()
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=directory)
+    tmp = directory / f".{path.name}.{secrets.token_hex(6)}.tmp"
+    _WRITING.add(tmp)  # before it exists: a stop at any moment finds it
     try:
+        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
         with os.fdopen(fd, "wb") as handle:
             handle.write(data)
             handle.flush()
             os.fsync(handle.fileno())
         os.chmod(tmp, mode)
         os.replace(tmp, path)
+    except OSError as exc:  # a full disk, a folder made read-only meanwhile, a quota
+        _remove(tmp)
+        raise OutputError(f"cannot write {path}: {exc.strerror or exc}; the file was left as it was") from None
     except BaseException:
-        Path(tmp).unlink(missing_ok=True)
+        _remove(tmp)
         raise
+    finally:
+        _WRITING.discard(tmp)
 
 
 def atomic_write_text(path: Path | str, text: str) -> None:

@@ -9,6 +9,8 @@ nothing imports the package root or a sub-package's ``__init__`` (they only re-e
 from __future__ import annotations
 
 import ast
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -110,12 +112,39 @@ def test_no_import_circle():
 
 
 def test_package_root_only_re_exports():
+    """The root holds the docstring, its imports, the export table, ``__all__`` and the lazy
+    ``__getattr__``/``__dir__``; the TYPE_CHECKING imports name exactly the export table."""
     tree = ast.parse((ROOT / "__init__.py").read_text())
+    exports: dict[str, str] = {}
+    eager: dict[str, str] = {}
+    public: set[str] = set()
     for node in tree.body:
+        if isinstance(node, ast.If):  # if TYPE_CHECKING: the same names, eagerly
+            assert ast.unparse(node.test) == "TYPE_CHECKING", f"lvibra/__init__.py line {node.lineno}"
+            for imp in node.body:
+                assert isinstance(imp, ast.ImportFrom), f"lvibra/__init__.py line {imp.lineno}: only imports"
+                eager.update({alias.name: imp.module for alias in imp.names})
+            continue
+        targets = [t.id for t in node.targets if isinstance(t, ast.Name)] if isinstance(node, ast.Assign) else []
+        if targets == ["_EXPORTS"]:
+            exports = ast.literal_eval(node.value)
+        if targets == ["__all__"]:
+            public = set(ast.literal_eval(node.value))
         ok = isinstance(node, ast.ImportFrom | ast.Import) or (
             isinstance(node, ast.Expr) and isinstance(node.value, ast.Constant)
-        ) or (isinstance(node, ast.Assign) and [t.id for t in node.targets if isinstance(t, ast.Name)] == ["__all__"])
-        assert ok, f"lvibra/__init__.py line {node.lineno}: only imports, the docstring and __all__"
+        ) or targets in (["__all__"], ["_EXPORTS"]) or (
+            isinstance(node, ast.FunctionDef) and node.name in ("__getattr__", "__dir__")
+        )
+        assert ok, f"lvibra/__init__.py line {node.lineno}: only imports, the export table, __all__ and the lazy lookup"
+    assert exports and eager == exports and public == {"__version__", *exports}
+
+
+def test_importing_the_package_loads_nothing_heavy():
+    # The CLI imports the root first and must handle signals before the heavy libraries load.
+    code = "import sys, lvibra; print(sorted(m for m in sys.modules if m.split('.')[0] in " \
+           "('numpy', 'pinocchio', 'fcl', 'ruckig', 'typer')))"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"
 
 
 @pytest.mark.parametrize("module", sorted(SOURCES))

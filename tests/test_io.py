@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import errno
 import os
 import stat
 
@@ -38,13 +39,15 @@ def test_a_failed_write_leaves_the_old_file(tmp_path, monkeypatch):
     path = tmp_path / "f.txt"
     path.write_text("old")
 
-    def boom(*args):
-        raise OSError("disk full")
+    def full(*args):
+        raise OSError(errno.ENOSPC, os.strerror(errno.ENOSPC))
 
-    monkeypatch.setattr(os, "replace", boom)
-    with pytest.raises(OSError, match="disk full"):
-        atomic_write_bytes(path, b"new")
-    assert path.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["f.txt"]
+    for where in ("fsync", "replace"):  # the disk fills while writing, or the rename fails
+        with monkeypatch.context() as patch:
+            patch.setattr(os, where, full)
+            with pytest.raises(OutputError, match=f"cannot write {path}: No space left on device; the file was left"):
+                atomic_write_bytes(path, b"new")
+        assert path.read_text() == "old" and [p.name for p in tmp_path.iterdir()] == ["f.txt"]
 
 
 def test_unwritable_targets_get_one_clear_error(tmp_path):

@@ -1,5 +1,5 @@
 """``python -m lvibra.cli``: the ``lvibra`` command."""
 
-from lvibra.cli.entry import main
+from lvibra.cli.launch import main
 
 main()

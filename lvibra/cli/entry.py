@@ -2,6 +2,7 @@
 
 Errors in what the user gave (a cell file, an argument, a file) print one line on stderr and
 exit with status 2; files are written atomically, so a failure never leaves half a file.
+:mod:`lvibra.cli.launch` imports this module once its signal handlers are in place.
 """
 
 from __future__ import annotations
@@ -22,7 +23,9 @@ def _warn(message: Warning | str, category: type[Warning], *args: object, **kwar
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Run the CLI and exit: 0 on success, 2 on a usage or input error, 130 on Ctrl-C."""
+    """Run the CLI and exit: 0 on success, 2 on a usage or input error, 130 when a training run
+    stopped on a signal and saved its checkpoint. Signals elsewhere are
+    :func:`lvibra.cli.launch.main`'s."""
     import warnings
 
     from typer._click.exceptions import ClickException
@@ -49,7 +52,4 @@ def main(argv: list[str] | None = None) -> None:
     except LvibraError as exc:
         typer.echo(f"lvibra: error: {exc}", err=True)
         sys.exit(2)
-    except KeyboardInterrupt:
-        typer.echo("lvibra: interrupted", err=True)
-        sys.exit(130)
     sys.exit(code if isinstance(code, int) else 0)

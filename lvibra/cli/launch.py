@@ -1,0 +1,48 @@
+"""What the ``lvibra`` command runs first: signal handling, before anything heavy is imported.
+
+From here on, Ctrl-C (SIGINT) and SIGTERM end the command at once with one line on stderr and
+exit status 130 or 143 (128 + the signal's number, as a shell reports a death by that signal),
+whatever it is doing, importing included. Files are written atomically and the temporary files
+of writes in progress are removed first, so a signal leaves every file whole: the old one or
+the new one. A training run catches both signals itself and writes its checkpoint before it
+stops. A signal the parent process ignores (as a shell does SIGINT for a background job) stays
+ignored.
+
+The handler exits from where it runs rather than raising: an exception raised in a signal
+handler is swallowed when it lands in a C extension's callback (FCL's distance callback does
+that), and typer turns a KeyboardInterrupt into a silent exit.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+from types import FrameType
+
+_STOPPED = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated"}
+"""The signals that stop a command, and the word its last line says."""
+
+
+def _stop(signum: int, frame: FrameType | None) -> None:
+    for other in _STOPPED:  # a second signal must not cut this short
+        signal.signal(other, signal.SIG_IGN)
+    io = sys.modules.get("lvibra.io")  # loaded once anything could have been written
+    if io is not None:
+        io.discard_partial_writes()
+    try:
+        os.write(2, f"lvibra: {_STOPPED[signal.Signals(signum)]}\n".encode())
+    except OSError:  # stderr closed: the status still says what happened
+        pass
+    os._exit(128 + signum)
+
+
+def main(argv: list[str] | None = None) -> None:
+    """The ``lvibra`` command: exits 0 on success, 2 on a usage or input error, 130 on SIGINT
+    and 143 on SIGTERM."""
+    for signum in _STOPPED:
+        if signal.getsignal(signum) is not signal.SIG_IGN:
+            signal.signal(signum, _stop)
+    from lvibra.cli.entry import main as run
+
+    run(argv)

@@ -1,0 +1,113 @@
+"""Signals at random moments: SIGINT exits 130 and SIGTERM 143 with one line and no traceback,
+whatever the command is doing (importing, building the motion model, writing the cache,
+training, simulating, writing its outputs); every file that existed before is unchanged but
+those the run said it wrote (whole new files), no temporary file is left behind, and the cache
+still serves the next run.
+
+Each trial waits until the process catches SIGTERM (read from ``/proc``: the command's own
+handlers are in place; before that the interpreter itself is still starting), then sleeps a
+seeded random time and sends the signal.
+"""
+
+from __future__ import annotations
+
+import os
+import random
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason="reads /proc (Linux)")
+
+COMMANDS = {
+    # A cold cache each: the signal lands in imports, IK, Ruckig, FCL or the cache write.
+    "cell show": (["cell", "show", "--rows", "4", "--cols", "4"], True),
+    "train": (["train", "--episodes", "300000", "-o", "{out}/p.npz", "--curve", "{out}/c.png"], True),
+    "export-model": (["cell", "export-model", "-o", "{out}/m.json", "--trajectories", "{out}/t.csv"], True),
+    # A warm cache: the signal lands in the society's simulation or the exports.
+    "simulate": (["simulate", "--table", "PT,T;P,PT", "--humans", "60", "--seed", "3", "--timeline",
+                  "{out}/t.json", "--gantt", "{out}/g.png", "--export", "{out}/x.csv"], False),
+}
+STOPPED = {signal.SIGINT: (130, "lvibra: interrupted"), signal.SIGTERM: (143, "lvibra: terminated")}
+
+
+def _catches_sigterm(pid: int) -> bool:
+    for line in Path(f"/proc/{pid}/status").read_text().splitlines():
+        if line.startswith("SigCgt:"):
+            return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+    return False
+
+
+def _ready(process: subprocess.Popen, timeout: float = 30.0) -> None:
+    deadline = time.monotonic() + timeout
+    while not _catches_sigterm(process.pid):
+        assert process.poll() is None and time.monotonic() < deadline, "the command never set its handlers"
+        time.sleep(0.001)
+
+
+def _snapshot(folder: Path) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+@pytest.fixture(scope="module")
+def warm_cache(tmp_path_factory):
+    cache = tmp_path_factory.mktemp("warm-cache")
+    env = {**os.environ, "LVIBRA_CACHE_DIR": str(cache)}
+    subprocess.run([sys.executable, "-m", "lvibra.cli", "cell", "show"], env=env, check=True, capture_output=True)
+    return cache
+
+
+TRIALS = [(name, sig, seed) for seed, (name, sig) in enumerate(
+    (name, sig) for name in COMMANDS for sig in (signal.SIGINT, signal.SIGTERM)
+)]
+
+
+@pytest.mark.parametrize(("name", "sig", "seed"), TRIALS, ids=[f"{n}-{s.name}" for n, s, _ in TRIALS])
+def test_a_signal_at_a_random_moment_stops_cleanly(name, sig, seed, tmp_path, warm_cache):
+    args, cold = COMMANDS[name]
+    out = tmp_path / "out"
+    out.mkdir()
+    for filename in ("p.npz", "t.json", "m.json", "t.csv", "x.csv", "c.png", "g.png"):
+        (out / filename).write_bytes(f"the user's own {filename}\n".encode())  # must survive
+    before = _snapshot(out)
+    cache = tmp_path / "cache" if cold else warm_cache
+    cache_before = _snapshot(cache) if cache.exists() else {}
+    env = {**os.environ, "LVIBRA_CACHE_DIR": str(cache)}
+    argv = [a.format(out=out) for a in args]
+    process = subprocess.Popen([sys.executable, "-m", "lvibra.cli", *argv], env=env, stdout=subprocess.PIPE,
+                               stderr=subprocess.PIPE, text=True)
+    _ready(process)
+    time.sleep(random.Random(seed).uniform(0.0, 1.2))
+    process.send_signal(sig)
+    _, err = process.communicate(timeout=120)
+
+    assert "Traceback" not in err, err
+    assert process.returncode != 0, f"{name} finished before the signal; give it more work"
+    status, last = STOPPED[sig]
+    lines = err.strip().splitlines() or [f"(no stderr, status {process.returncode})"]
+    after = _snapshot(out)
+    if name == "train" and lines[-1].startswith("lvibra: stopped:"):
+        assert process.returncode == status and "--resume" in lines[-1]
+        assert after.pop("p.npz.checkpoint.npz")[:2] == b"PK"
+        after.pop("p.npz.lock", None)
+    else:
+        assert (process.returncode, lines[-1]) == (status, last), err
+    for line in lines:  # what it wrote is whole and new
+        if line.startswith("wrote "):
+            written = line.split()[1].rstrip(":")
+            assert after[Path(written).name] != before.pop(Path(written).name)
+            after.pop(Path(written).name)
+    assert after == before, "a file that existed before changed, or a temporary file was left"
+    assert not [p for p in (cache.rglob("*") if cache.exists() else ()) if p.name.endswith(".tmp")]
+    for entry, data in cache_before.items():
+        assert (cache / entry).read_bytes() == data
+
+    if cold:  # the cache a signal cut into still serves: the next run succeeds without a warning
+        grid = argv[2:6] if name == "cell show" else []
+        again = subprocess.run([sys.executable, "-m", "lvibra.cli", "cell", "show", *grid], env=env,
+                               capture_output=True, text=True)
+        assert again.returncode == 0 and "warning" not in again.stderr, again.stderr
