@@ -1,13 +1,17 @@
 """The cell-file schema: every field's checker, and the parsing of a TOML table into sections.
 
 Each checker takes (dotted field name, raw TOML value) and returns the typed value or raises
-:class:`~lvibra.errors.CellSpecError` naming the field, the value and what is allowed.
+:class:`~lvibra.errors.CellSpecError` naming the field, the value and what is allowed. Every
+number has a physical :class:`Range` with its unit, checked here, before any geometry is built
+or any array allocated; what only the URDF knows (joint count, joint limits) is checked when
+the robot is loaded (:mod:`lvibra.kinematics.robot`).
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
+from dataclasses import dataclass
 from typing import Any
 
 import lvibra.cell.sections as sections
@@ -17,46 +21,144 @@ from lvibra.errors import CellSpecError
 GRID_SIZE = (1, 8)
 """Fewest and most rows (and columns) of a grid."""
 
+MAX_JOINTS = 32
+"""Most values in a per-joint list (robot.home, limits.*) and most locked joints."""
+
+MAX_VIA_HEIGHTS = 10
+"""Most lift heights in motion.via_heights (each is tried in turn when a move collides)."""
+
+
+def _fmt(value: float) -> str:
+    """A bound as a user would type it: 10, 0.01, 1e7 (not 1e+07)."""
+    return f"{value:g}".replace("e+0", "e").replace("e+", "e")
+
+
+@dataclass(frozen=True)
+class Range:
+    """The physical values a number field may take, with their unit.
+
+    Every bound is finite, so nothing a cell file holds can overflow a bounding box in FCL,
+    make a trajectory hours long or a swept check take a billion samples.
+    """
+
+    lo: float
+    hi: float
+    unit: str
+    open_lo: bool = False
+    """True when ``lo`` itself is not allowed (a size or a speed must be > 0)."""
+    text: str = ""
+    """How the bounds read when their decimal form would not (``[-2π, 2π]``)."""
+    why: str = ""
+    """Appended to the message: why the bounds are what they are."""
+
+    def __contains__(self, value: float) -> bool:
+        return (self.lo < value if self.open_lo else self.lo <= value) and value <= self.hi
+
+    def __str__(self) -> str:
+        unit = f" [{self.unit}]" if self.unit else ""
+        if self.text:
+            return f"in {self.text}{unit}"
+        if self.open_lo:
+            # "> 0 [m], at most 2 [m]" keeps the lower bound first, where a sign error shows.
+            return f"> {_fmt(self.lo)}{unit}, at most {_fmt(self.hi)}{unit}"
+        return f"in [{_fmt(self.lo)}, {_fmt(self.hi)}]{unit}"
+
+
+# The ranges are generous for any bench-top manipulator cell and tight enough that a typo
+# (a value in mm or degrees, a missing decimal point) is caught at parse time.
+POSITION = Range(-10.0, 10.0, "m")
+"""A position or centre in the world frame: ten metres covers any cell."""
+# Pose angles: +-2*pi expresses every orientation; a larger one is almost surely degrees.
+# Rounded spellings of 2*pi (6.2832) pass.
+_TWO_PI = 2 * math.pi + 1e-4
+ANGLE = Range(-_TWO_PI, _TWO_PI, "rad", text="[-2π, 2π]")
+"""A pose angle (robot.base_pose roll, pitch, yaw; motion.tool_yaw)."""
+# Joint positions: +-10 rad, wider than 2*pi because some wrists turn +-450 deg (7.85 rad);
+# the URDF's own limits are checked when the robot is loaded (lvibra.kinematics.robot).
+JOINT = Range(-10.0, 10.0, "rad or m")
+"""A joint position (robot.home, robot.locked_joints): rad for revolute, m for prismatic."""
+SIZE = Range(0.0, 10.0, "m", open_lo=True)
+"""An extent of a fixture (table, table board, pack bin)."""
+LENGTH = Range(0.0, 2.0, "m", open_lo=True)
+"""A length within one arm's reach: grid pitch, part size, approach and via heights, wipe."""
+CLEARANCE = Range(0.0, 2.0, "m")
+"""A height or depth that may be zero: grasp and wipe heights, place depth; ISO/TS 15066's
+C, Z_d and Z_r (ISO 13855 gives C = 0.85 m for whole-body detection)."""
+DWELL = Range(0.0, 60.0, "s")
+"""A hold: gripper closing and opening, a person's hand at a cell."""
+# Lower bounds on the limits: the slowest joint still crosses 2*pi in about a minute (0.1
+# rad/s is 6 deg/s, a twentieth of the Panda's), so a plan's trajectory, sampled at
+# motion.period, stays a file of megabytes, not of gigabytes. The upper bounds are far above
+# any arm's and below where Ruckig's own numerics fail (acceleration 1e4 with jerk 1e7 does).
+VELOCITY = Range(0.1, 100.0, "rad/s")
+"""Joint velocity limit (the Panda's is 2.6 rad/s, the UR5's 3.2 rad/s)."""
+ACCELERATION = Range(0.1, 1e3, "rad/s^2")
+"""Joint acceleration limit (the Panda's largest is 20 rad/s^2)."""
+JERK = Range(0.1, 1e6, "rad/s^3")
+"""Joint jerk limit (the Panda's largest is 1e4 rad/s^3)."""
+MIN_PERIOD_S, MAX_PERIOD_S = 1e-4, 0.1
+"""The range of motion.period [s]."""
+PERIOD = Range(
+    MIN_PERIOD_S, MAX_PERIOD_S, "s",
+    why=" (default 0.001 s): finer samples only cost memory, coarser ones miss collisions",
+)
+"""motion.period, checked here so that nothing downstream divides by a bad one."""
+HUMAN_SPEED = Range(0.0, 10.0, "m/s", open_lo=True)
+"""v_h: ISO 13855 uses 1.6 m/s (walking) and 2 m/s (reaching); 10 m/s is a sprint."""
+SAFETY_TIME = Range(0.0, 10.0, "s")
+"""T_r, T_s: a robot that needs more than ten seconds to react or stop is not a cobot cell."""
+# No faster than 1 kHz, the rate of the Panda's own control loop: a simulation checks the
+# separation every tick while a person is near, so a finer tick costs time and shows nothing.
+CONTROL_TICK = Range(0.001, 1.0, "s")
+"""safety.control_tick (it must also be a whole multiple of motion.period, and at most T_r)."""
+RATE = Range(0.0, 600.0, "1/min")
+"""Arrivals of people: at most one every 0.1 s."""
+WALK = Range(0.0, 10.0, "m", open_lo=True)
+"""How far from the table a person's walk starts."""
+
+
+_SHOWN_CHARS = 60
+"""Longest value a message repeats: a hostile file's million-element list stays one line."""
+
+
+def _shown(value: Any) -> str:
+    text = repr(value)
+    if len(text) <= _SHOWN_CHARS:
+        return text
+    size = f" ({len(value)} values)" if isinstance(value, list | tuple | dict) else ""
+    return f"{text[: _SHOWN_CHARS - 3]}...{size}"
+
 
 def fail(name: str, value: Any, expected: str) -> CellSpecError:
-    return CellSpecError(f"{name} = {value!r} is invalid: expected {expected}", field=name)
+    return CellSpecError(f"{name} = {_shown(value)} is invalid: expected {expected}", field=name)
 
 
-def _number(name: str, value: Any) -> float:
+def _number(name: str, value: Any, expected: str) -> float:
+    """``value`` as a float if it is a finite number (not a bool); else ``expected`` is the
+    message."""
     if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
-        raise fail(name, value, "a finite number")
+        raise fail(name, value, expected)
     return float(value)
 
 
-def _positive(unit: str) -> Callable[[str, Any], float]:
+def ranged(allowed: Range) -> Callable[[str, Any], float]:
+    """A checker of one number in ``allowed``; the message gives the range and its unit."""
+    expected = f"a number {allowed}"
+
     def check(name: str, value: Any) -> float:
-        v = _number(name, value)
-        if v <= 0:
-            raise fail(name, value, f"a number > 0 [{unit}]")
+        v = _number(name, value, expected + allowed.why)
+        if v not in allowed:
+            raise fail(name, value, expected + allowed.why)
         return v
 
     return check
 
 
 def _probability(name: str, value: Any) -> float:
-    v = _number(name, value)
+    v = _number(name, value, "a probability in [0, 1]")
     if not 0.0 <= v <= 1.0:
         raise fail(name, value, "a probability in [0, 1]")
     return v
-
-
-def _nonnegative(unit: str) -> Callable[[str, Any], float]:
-    def check(name: str, value: Any) -> float:
-        v = _number(name, value)
-        if v < 0:
-            raise fail(name, value, f"a number >= 0 [{unit}]")
-        return v
-
-    return check
-
-
-def _any_number(name: str, value: Any) -> float:
-    return _number(name, value)
 
 
 def count(lo: int, hi: int) -> Callable[[str, Any], int]:
@@ -80,22 +182,39 @@ def _optional_string(name: str, value: Any) -> str:
     return value
 
 
-def _vector(length: int | None, element: Callable[[str, Any], float], what: str) -> Callable:
+def _vector(
+    allowed: Range, length: int | None = None, most: int = MAX_JOINTS, least: int = 1
+) -> Callable:
+    """A checker of a list of numbers in ``allowed``: exactly ``length`` of them, or (with
+    ``length=None``) from ``least`` to ``most``; the length is checked before any element."""
+    element = ranged(allowed)
+    n = f"{length}" if length else f"{least} to {most}" if least else f"at most {most}"
+    expected = f"a list of {n} numbers {allowed}"
+    lo, hi = (length, length) if length else (least, most)
+
     def check(name: str, value: Any) -> Vec:
-        n = f"{length} " if length else ""
-        if not isinstance(value, list) or (length is not None and len(value) != length):
-            raise fail(name, value, f"a list of {n}{what}")
-        if length is None and not value:
-            raise fail(name, value, f"a non-empty list of {what}")
+        if not isinstance(value, list | tuple) or not lo <= len(value) <= hi:
+            raise fail(name, value, expected)
         return tuple(element(f"{name}[{i}]", v) for i, v in enumerate(value))
 
     return check
 
 
+def _pose(name: str, value: Any) -> Vec:
+    """x, y, z [m], roll, pitch, yaw [rad]."""
+    if not isinstance(value, list | tuple) or len(value) != 6:
+        raise fail(
+            name, value, f"a list of 6 numbers: x, y, z {POSITION}, roll, pitch, yaw {ANGLE}"
+        )
+    checks = [ranged(POSITION)] * 3 + [ranged(ANGLE)] * 3
+    return tuple(check(f"{name}[{i}]", v) for i, (check, v) in enumerate(zip(checks, value)))
+
+
 def _joint_map(name: str, value: Any) -> tuple[tuple[str, float], ...]:
-    if not isinstance(value, dict):
-        raise fail(name, value, "a table of joint name = position [rad or m]")
-    return tuple(sorted((str(k), _number(f"{name}.{k}", v)) for k, v in value.items()))
+    if not isinstance(value, dict) or len(value) > MAX_JOINTS:
+        raise fail(name, value, f"a table of at most {MAX_JOINTS} joint name = position {JOINT}")
+    check = ranged(JOINT)
+    return tuple(sorted((str(k), check(f"{name}.{k}", v)) for k, v in value.items()))
 
 
 # Each section: field -> (checker, required). The order is the order errors are found in.
@@ -106,26 +225,26 @@ SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]
             "urdf": (_string, True),
             "srdf": (_optional_string, False),
             "tool_frame": (_string, True),
-            "base_pose": (_vector(6, _any_number, "numbers [m, m, m, rad, rad, rad]"), True),
-            "home": (_vector(None, _any_number, "joint positions [rad]"), True),
+            "base_pose": (_pose, True),
+            "home": (_vector(JOINT), True),
             "locked_joints": (_joint_map, False),
         },
     ),
     "limits": (
         sections.LimitsSpec,
         {
-            "velocity": (_vector(None, _positive("rad/s"), "numbers > 0 [rad/s]"), False),
-            "acceleration": (_vector(None, _positive("rad/s^2"), "numbers > 0 [rad/s^2]"), True),
-            "jerk": (_vector(None, _positive("rad/s^3"), "numbers > 0 [rad/s^3]"), True),
+            "velocity": (_vector(VELOCITY, least=0), False),  # empty: the URDF's
+            "acceleration": (_vector(ACCELERATION), True),
+            "jerk": (_vector(JERK), True),
         },
     ),
     "table": (
         sections.TableSpec,
         {
-            "center": (_vector(2, _any_number, "numbers [m]"), True),
-            "size": (_vector(2, _positive("m"), "numbers > 0 [m]"), True),
-            "height": (_any_number, True),
-            "thickness": (_positive("m"), False),
+            "center": (_vector(POSITION, 2), True),
+            "size": (_vector(SIZE, 2), True),
+            "height": (ranged(POSITION), True),
+            "thickness": (ranged(SIZE), False),
         },
     ),
     "grid": (
@@ -133,57 +252,57 @@ SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]
         {
             "rows": (count(*GRID_SIZE), True),
             "cols": (count(*GRID_SIZE), True),
-            "pitch": (_positive("m"), True),
-            "center": (_vector(2, _any_number, "numbers [m]"), True),
-            "part_size": (_vector(3, _positive("m"), "numbers > 0 [m]"), False),
+            "pitch": (ranged(LENGTH), True),
+            "center": (_vector(POSITION, 2), True),
+            "part_size": (_vector(LENGTH, 3), False),
         },
     ),
     "motion": (
         sections.MotionSpec,
         {
-            "approach_height": (_positive("m"), True),
-            "grasp_height": (_nonnegative("m"), True),
-            "grasp_dwell": (_nonnegative("s"), True),
-            "tool_yaw": (_any_number, False),
-            "via_heights": (_vector(None, _positive("m"), "numbers > 0 [m]"), False),
-            "period": (_positive("s"), False),
+            "approach_height": (ranged(LENGTH), True),
+            "grasp_height": (ranged(CLEARANCE), True),
+            "grasp_dwell": (ranged(DWELL), True),
+            "tool_yaw": (ranged(ANGLE), False),
+            "via_heights": (_vector(LENGTH, most=MAX_VIA_HEIGHTS), False),
+            "period": (ranged(PERIOD), False),
         },
     ),
     "pack": (
         sections.PackSpec,
         {
-            "position": (_vector(3, _any_number, "numbers [m]"), True),
-            "place_depth": (_nonnegative("m"), True),
-            "release_dwell": (_nonnegative("s"), True),
-            "bin_size": (_vector(3, _positive("m"), "numbers > 0 [m]"), False),
+            "position": (_vector(POSITION, 3), True),
+            "place_depth": (ranged(CLEARANCE), True),
+            "release_dwell": (ranged(DWELL), True),
+            "bin_size": (_vector(SIZE, 3), False),
         },
     ),
     "clean": (
         sections.CleanSpec,
         {
-            "wipe_height": (_nonnegative("m"), True),
-            "amplitude": (_positive("m"), True),
+            "wipe_height": (ranged(CLEARANCE), True),
+            "amplitude": (ranged(LENGTH), True),
             "strokes": (count(1, 20), True),
         },
     ),
     "safety": (
         sections.SafetySpec,
         {
-            "human_speed": (_positive("m/s"), True),
-            "reaction_time": (_nonnegative("s"), True),
-            "stopping_time": (_nonnegative("s"), True),
-            "intrusion_distance": (_nonnegative("m"), True),
-            "human_position_uncertainty": (_nonnegative("m"), True),
-            "robot_position_uncertainty": (_nonnegative("m"), True),
-            "control_tick": (_positive("s"), False),
+            "human_speed": (ranged(HUMAN_SPEED), True),
+            "reaction_time": (ranged(SAFETY_TIME), True),
+            "stopping_time": (ranged(SAFETY_TIME), True),
+            "intrusion_distance": (ranged(CLEARANCE), True),
+            "human_position_uncertainty": (ranged(CLEARANCE), True),
+            "robot_position_uncertainty": (ranged(CLEARANCE), True),
+            "control_tick": (ranged(CONTROL_TICK), False),
         },
     ),
     "humans": (
         sections.HumansSpec,
         {
-            "rate_per_min": (_nonnegative("1/min"), False),
-            "approach_distance": (_positive("m"), False),
-            "dwell": (_nonnegative("s"), False),
+            "rate_per_min": (ranged(RATE), False),
+            "approach_distance": (ranged(WALK), False),
+            "dwell": (ranged(DWELL), False),
             "place_P": (_probability, False),
             "place_T": (_probability, False),
             "place_PT": (_probability, False),

@@ -1,4 +1,7 @@
-"""The sections of a cell file, one frozen dataclass each, with their units and defaults."""
+"""The sections of a cell file, one frozen dataclass each, with their units and defaults.
+
+The range of every field is in :mod:`lvibra.cell.schema`, checked when a file is parsed.
+"""
 
 from __future__ import annotations
 

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lvibra.cell.schema import GRID_SIZE, count as _count, parse_sections
+from lvibra.cell.schema import GRID_SIZE, SCHEMA, count as _count, parse_sections
 from lvibra.cell.sections import (
     RobotSpec,
     LimitsSpec,
@@ -31,10 +31,6 @@ from lvibra.cell.sections import (
     HumansSpec,
 )
 from lvibra.errors import CellSpecError, ParameterError
-
-
-MIN_PERIOD_S, MAX_PERIOD_S = 1e-4, 0.1
-"""The range of motion.period [s]."""
 
 
 def _grid_size(name: str, value: Any) -> int:
@@ -62,6 +58,7 @@ class CellSpec:
     """The file it was read from ("" when built in code)."""
 
     def __post_init__(self) -> None:
+        _check_ranges(self)
         _check_consistency(self)
 
     @classmethod
@@ -104,20 +101,19 @@ class CellSpec:
         return hashlib.sha256(text.encode()).hexdigest()
 
 
+def _check_ranges(spec: CellSpec) -> None:
+    """Every field inside its range, however the spec was built: from a file (parsed already)
+    or in code, e.g. with :func:`dataclasses.replace`, which no parser sees."""
+    for section, (_, fields) in SCHEMA.items():
+        values = getattr(spec, section)
+        for key, (check, _) in fields.items():
+            value = getattr(values, key)
+            check(f"{section}.{key}", dict(value) if key == "locked_joints" else value)
+
+
 def _check_consistency(spec: CellSpec) -> None:
     """Checks that span fields: lengths agree, the grid fits the table, heights are ordered."""
-    dof = len(spec.robot.home)
-    for name, values in (
-        ("limits.acceleration", spec.limits.acceleration),
-        ("limits.jerk", spec.limits.jerk),
-        ("limits.velocity", spec.limits.velocity),
-    ):
-        if values and len(values) != dof:
-            raise CellSpecError(
-                f"{name} has {len(values)} values but robot.home has {dof} joints; give one "
-                "value per joint",
-                field=name,
-            )
+    _check_joint_counts(spec)
     g, t = spec.grid, spec.table
     half_part = max(g.part_size[0], g.part_size[1]) / 2
     for axis, count, name in ((0, g.rows, "grid.rows"), (1, g.cols, "grid.cols")):
@@ -166,12 +162,6 @@ def _check_consistency(spec: CellSpec) -> None:
             f"({bin_top:.3f} m = table.height + pack.bin_size z)",
             field="pack.place_depth",
         )
-    if not MIN_PERIOD_S <= m.period <= MAX_PERIOD_S:
-        raise CellSpecError(
-            f"motion.period = {m.period} s is outside [{MIN_PERIOD_S}, {MAX_PERIOD_S}] s (default 0.001 s): "
-            "finer samples only cost memory, coarser ones miss collisions",
-            field="motion.period",
-        )
     tick = spec.safety.control_tick
     if abs(tick / m.period - round(tick / m.period)) > 1e-6 or tick < m.period:
         raise CellSpecError(
@@ -192,6 +182,31 @@ def _check_consistency(spec: CellSpec) -> None:
             f"{sum(deeds.values()):g}; the probabilities must add up to 1",
             field="humans.remove",
         )
+
+
+def _check_joint_counts(spec: CellSpec) -> None:
+    """Blame a limits list whose length differs from robot.home's while another limits list
+    agrees with robot.home: it is the odd one out. When none agrees, the file alone cannot
+    tell whether robot.home or the limits are wrong; the URDF can, so
+    :class:`~lvibra.kinematics.robot.Robot` checks robot.home first, then every limits list,
+    against the URDF's joint count."""
+    dof = len(spec.robot.home)
+    lists = {
+        "limits.acceleration": spec.limits.acceleration,
+        "limits.jerk": spec.limits.jerk,
+        "limits.velocity": spec.limits.velocity,
+    }
+    lists = {name: values for name, values in lists.items() if values}
+    agree = [name for name, values in lists.items() if len(values) == dof]
+    if not agree:
+        return
+    for name, values in lists.items():
+        if len(values) != dof:
+            raise CellSpecError(
+                f"{name} has {len(values)} values but robot.home has {dof} joints; give one "
+                "value per joint",
+                field=name,
+            )
 
 
 def robots_dir() -> Path:
@@ -221,16 +236,19 @@ def load_cell(
         cell: a shipped cell's name (``"panda"``, ``"ur5"``) or a path to a TOML file.
         rows, cols: grid overrides; ``None`` keeps the file's grid.
     """
+    shipped = f"shipped cells: {', '.join(available_cells())}, or give a path to a .toml file"
+    if not str(cell):
+        raise CellSpecError(f"the cell name is empty; {shipped}")
     path = Path(cell)
+    if path.is_dir():
+        raise CellSpecError(f"cell file {str(path)!r} is a folder; give a .toml file in it")
     if path.suffix != ".toml" and not path.exists():
         path = robots_dir() / f"{cell}.toml"
         if not path.is_file():
-            raise CellSpecError(
-                f"unknown cell {str(cell)!r}; shipped cells: {', '.join(available_cells())}, "
-                "or give a path to a .toml file"
-            )
+            raise CellSpecError(f"unknown cell {str(cell)!r}; {shipped}")
     if not path.is_file():
-        raise CellSpecError(f"cell file {str(path)!r} does not exist")
+        kind = "is not a regular file" if path.exists() else "does not exist"
+        raise CellSpecError(f"cell file {str(path)!r} {kind}")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:

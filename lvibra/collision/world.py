@@ -179,7 +179,7 @@ class CollisionWorld:
         self._broad_request = fcl.CollisionRequest(num_max_contacts=_MAX_CONTACTS)
         self.checks = 0
         """Configurations checked so far (for benchmarks)."""
-        self._check_fixed_shapes()
+        self._check_home()
 
     # --- construction ---------------------------------------------------------------------
 
@@ -219,8 +219,10 @@ class CollisionWorld:
                 pairs.append((a, b))
         return pairs
 
-    def _check_fixed_shapes(self) -> None:
-        """The shapes fixed to the world (the base) must not touch the fixtures."""
+    def _check_home(self) -> None:
+        """The robot at home must not touch the fixtures: first the shapes fixed to the world
+        (the base), then the moving links; the message names the field that placed the
+        fixture it touches."""
         placements = self.robot.geometry_placements(self.robot.home)
         for shape in self.shapes:
             if shape.joint != 0:
@@ -229,12 +231,38 @@ class CollisionWorld:
             shape.obj.setTransform(fcl.Transform(m.rotation, m.translation))
             for name, obj in self.environment.items():
                 if fcl.collide(shape.obj, obj, self._request, fcl.CollisionResult()):
-                    raise CellSpecError(
-                        f"the robot base ({shape.link}) overlaps the {name}: move robot.base_pose "
-                        "or the table (table.center, table.size)",
-                        field="robot.base_pose",
-                        source=self.robot.spec.source or None,
-                    )
+                    raise self._fixture_error(f"the robot base ({shape.link})", name, base=True)
+        contact = self.collision(self.robot.home)
+        self.checks = 0  # counts the queries of planning, not this one
+        if contact is None:
+            return
+        if contact.b in self.environment:
+            raise self._fixture_error(
+                f"the robot at robot.home ({contact.a})", contact.b, base=False
+            )
+        raise CellSpecError(
+            f"robot.home puts {contact.a} into {contact.b} (a self-collision): change robot.home",
+            field="robot.home",
+            source=self.robot.spec.source or None,
+        )
+
+    def _fixture_error(self, what: str, fixture: str, base: bool) -> CellSpecError:
+        """``what`` (the base, or a moving link at home) overlaps ``fixture``, blamed on the
+        cell-file field that placed the fixture, or for the table on the robot's placement."""
+        if fixture == "pack bin":
+            field, fix = "pack.position", "move pack.position or make pack.bin_size smaller"
+        elif fixture.startswith("part "):
+            field, fix = "grid.center", "move the grid (grid.center) or shrink grid.part_size"
+        elif base:
+            field = "robot.base_pose"
+            fix = "move robot.base_pose or the table (table.center, table.size)"
+        else:
+            field = "robot.home"
+            fix = "change robot.home or move the table (table.center, table.height)"
+        return CellSpecError(
+            f"{what} overlaps the {fixture}: {fix}", field=field,
+            source=self.robot.spec.source or None,
+        )
 
     # --- queries --------------------------------------------------------------------------
 

@@ -100,13 +100,7 @@ class Robot:
                 f"{urdf.name} has continuous or free joints (nq={model.nq}, nv={model.nv}); "
                 "lvibra supports revolute and prismatic joints only"
             )
-        if len(spec.robot.home) != model.nq:
-            raise CellSpecError(
-                f"robot.home has {len(spec.robot.home)} values but {urdf.name} has {model.nq} "
-                f"movable joints ({', '.join(self.joint_names)})",
-                field="robot.home",
-                source=spec.source or None,
-            )
+        self._check_joint_counts(urdf.name)
         if not model.existFrame(spec.robot.tool_frame):
             frames = [f.name for f in model.frames if f.type == pin.FrameType.BODY]
             raise CellSpecError(
@@ -127,6 +121,28 @@ class Robot:
                 field="robot.home",
                 source=spec.source or None,
             )
+
+    def _check_joint_counts(self, urdf: str) -> None:
+        """robot.home first (it is the list a user edits), then every limits list, against
+        the URDF's movable joints."""
+        spec, nq = self.spec, self.model.nq
+        joints = f"{urdf} has {nq} movable joints ({', '.join(self.joint_names)})"
+        if len(spec.robot.home) != nq:
+            raise CellSpecError(
+                f"robot.home has {len(spec.robot.home)} values but {joints}: robot.home must "
+                f"have {nq} joint positions",
+                field="robot.home",
+                source=spec.source or None,
+            )
+        for key in ("velocity", "acceleration", "jerk"):
+            values = getattr(spec.limits, key)
+            if values and len(values) != nq:
+                raise CellSpecError(
+                    f"limits.{key} has {len(values)} values but {joints}: give one value per "
+                    "joint",
+                    field=f"limits.{key}",
+                    source=spec.source or None,
+                )
 
     def _limits(self) -> JointLimits:
         lim = self.spec.limits
@@ -239,7 +255,19 @@ def _lock_joints(
                 source=spec.source or None,
             )
         jid = model.getJointId(name)
-        q_ref[model.idx_qs[jid]] = value
+        iq = model.idx_qs[jid]
+        lo, hi = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
+        if not lo <= value <= hi:
+            # Outside its range a finger sweeps absurd volumes: a swept check would never end.
+            prismatic = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismatic")
+            unit = "m" if model.joints[jid].shortname().startswith(prismatic) else "rad"
+            raise CellSpecError(
+                f"robot.locked_joints.{name} = {value!r} {unit} is outside {name}'s range "
+                f"[{lo:g}, {hi:g}] {unit} in the URDF",
+                field=f"robot.locked_joints.{name}",
+                source=spec.source or None,
+            )
+        q_ref[iq] = value
         ids.append(jid)
     reduced, (reduced_collision,) = pin.buildReducedModel(model, [collision], ids, q_ref)
     return reduced, reduced_collision

@@ -9,10 +9,10 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from lvibra.cell.spec import load_cell
+from lvibra.cell.spec import CellSpec, load_cell
 from lvibra.collision.sweep import check_line
 from lvibra.collision.world import CollisionWorld
-from lvibra.errors import CollisionError
+from lvibra.errors import CellSpecError, CollisionError
 from lvibra.kinematics.robot import Robot
 from lvibra.motion.planner import MotionPlanner
 from tests.conftest import robot_for
@@ -166,3 +166,24 @@ def test_min_distance_to_fixtures_is_positive_when_free(panda):
     d, link, fixture = world.min_distance(q)
     assert world.collision(q) is None and d > 0
     assert fixture.startswith("part") and "finger" in link  # the fingertips are lowest
+
+
+@pytest.mark.parametrize(
+    ("pack", "message"),
+    [
+        # Under the robot: the bin stands where the base is.
+        ({"position": [0.0, 0.0, 0.9], "bin_size": [0.1, 0.1, 0.1]},
+         r"the robot base \(panda_link0\) overlaps the pack bin: move pack\.position or make pack\.bin_size smaller"),
+        # Tall enough to reach the hand at home.
+        ({"position": [0.3, 0.0, 0.7], "bin_size": [0.2, 0.2, 0.55]},
+         r"the robot at robot\.home \(panda_\w+\) overlaps the pack bin: move pack\.position or make pack\.bin_size smaller"),
+    ],
+)
+def test_a_bin_in_the_robot_is_blamed_on_the_pack_fields(pack, message):
+    spec = load_cell("panda")
+    data = spec.to_dict()
+    data["pack"].update(pack)
+    bad = CellSpec.from_dict(data, source="cell.toml")
+    with pytest.raises(CellSpecError, match=message) as caught:
+        CollisionWorld(Robot(bad))
+    assert caught.value.field == "pack.position"
