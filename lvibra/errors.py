@@ -117,6 +117,23 @@ class OutputError(LvibraError):
     """A file cannot be written where it was asked for (no such folder, not a regular file)."""
 
 
+class OutputInUseError(OutputError):
+    """Another training run is writing the same output (it holds the output's lock).
+
+    Attributes:
+        output: the output both runs asked for.
+        lock: the lock file the other run holds.
+    """
+
+    def __init__(self, output: Any, lock: Any) -> None:
+        self.output = output
+        self.lock = lock
+        super().__init__(
+            f"another training run is writing {output} and its checkpoint (it holds the lock {lock}); "
+            "wait for it to end, or write this run's policy to another file"
+        )
+
+
 class TrainingInterrupted(LvibraError):
     """Training stopped on a signal; the checkpoint it wrote can be resumed.
 
@@ -124,12 +141,14 @@ class TrainingInterrupted(LvibraError):
         checkpoint: the checkpoint file written before stopping.
         started: episodes started by then.
         episodes: episodes the run was asked for.
+        signum: the signal (SIGINT or SIGTERM).
     """
 
-    def __init__(self, checkpoint: Any, started: int, episodes: int) -> None:
+    def __init__(self, checkpoint: Any, started: int, episodes: int, signum: int) -> None:
         self.checkpoint = checkpoint
         self.started = started
         self.episodes = episodes
+        self.signum = signum
         super().__init__(
             f"interrupted after {started} of {episodes} episodes; checkpoint saved to "
             f"{checkpoint}; run the same training again with resume to continue"

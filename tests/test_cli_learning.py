@@ -96,7 +96,7 @@ def test_sigterm_keeps_a_checkpoint_and_resume_gives_the_same_policy(tmp_path):
     _, err = process.communicate(timeout=120)
     if process.returncode == 0:
         pytest.fail("training finished before the signal; give it more episodes")
-    assert process.returncode == 130, err
+    assert process.returncode == 143, err  # 128 + SIGTERM
     assert "checkpoint saved to" in err and "--resume" in err and "Traceback" not in err
     started = int(err.split("interrupted after ")[1].split(" of ")[0])
     assert 0 < started < 400_000

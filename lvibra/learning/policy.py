@@ -8,7 +8,9 @@ carry a fixed date. A loaded :class:`Policy` is a controller: ``policy.act(locat
 
 from __future__ import annotations
 
+import dataclasses
 import json
+import math
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,12 +19,17 @@ import numpy as np
 
 from lvibra.cell.layout import Layout
 from lvibra.cell.table import TableState
-from lvibra.errors import LvibraError, PolicyFileError
+from lvibra.errors import LvibraError, ParameterError, PolicyFileError
 from lvibra.io import atomic_write_bytes, deterministic_npz
 from lvibra.io import read_npz as _read_npz
-from lvibra.learning.identity import RunIdentity
+from lvibra.learning.identity import KEYS, RunIdentity, is_int
 
 FORMAT = "lvibra-policy-1"
+
+
+def _fraction(value: Any) -> bool:
+    """True for an int or float (not a bool) in [0, 1]."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value) and 0 <= value <= 1
 
 
 @dataclass(frozen=True)
@@ -40,6 +47,25 @@ class PolicyMeta:
     n_actions: int
     format: str = FORMAT
 
+    def __post_init__(self) -> None:
+        layout, grid = self.identity.layout, f"{self.identity.rows}x{self.identity.cols}"
+        checks = (
+            ("gamma", _fraction(self.gamma), "must be a number in [0, 1]"),
+            ("alpha", _fraction(self.alpha), "must be a number in [0, 1]"),
+            ("seed", is_int(self.seed) and self.seed >= 0, "must be an integer >= 0"),
+            ("episodes", is_int(self.episodes) and self.episodes >= 1, "must be an integer >= 1"),
+            ("envs", is_int(self.envs) and self.envs >= 1, "must be an integer >= 1"),
+            ("lvibra_version", isinstance(self.lvibra_version, str), "must be a version string"),
+            ("format", isinstance(self.format, str), "must be a format name"),
+            ("n_states", is_int(self.n_states) and self.n_states == layout.n_states,
+             f"must be {layout.n_states}, the states of the {grid} grid's MDP"),
+            ("n_actions", is_int(self.n_actions) and self.n_actions == layout.n_actions,
+             f"must be {layout.n_actions}, the actions of the {grid} grid"),
+        )
+        for name, ok, bound in checks:
+            if not ok:
+                raise ParameterError(name, f"= {getattr(self, name)!r} {bound}")
+
     def to_dict(self) -> dict[str, Any]:
         """The metadata as one flat JSON object (the identity's keys beside the others)."""
         data = asdict(self)
@@ -48,10 +74,19 @@ class PolicyMeta:
         return data
 
     @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> PolicyMeta:
-        """Inverse of :meth:`to_dict` (KeyError or TypeError when a key is missing or unknown)."""
-        rest = {k: v for k, v in data.items() if k not in RunIdentity.DECIDING and k != "cell"}
-        return cls(RunIdentity.from_dict(data), **rest)
+    def from_dict(cls, data: Any) -> PolicyMeta:
+        """Inverse of :meth:`to_dict`: TypeError when ``data`` is not a dict, ValueError when a key
+        is missing or unknown, ParameterError for a value of the wrong type or out of its range."""
+        if not isinstance(data, dict):
+            raise TypeError(f"the metadata is a JSON {type(data).__name__}, not an object")
+        fields = {f.name for f in dataclasses.fields(cls)} - {"identity"}
+        unknown = sorted(set(data) - fields - set(KEYS))
+        if unknown:
+            raise ValueError(f"unknown metadata {', '.join(map(str, unknown))}")
+        missing = sorted(fields - {"format"} - set(data))
+        if missing:
+            raise ValueError(f"no {', '.join(missing)} recorded")
+        return cls(RunIdentity.from_dict(data), **{k: v for k, v in data.items() if k in fields})
 
 
 @dataclass(frozen=True, eq=False)
@@ -118,23 +153,51 @@ def read_npz(path: Path | str, what: str) -> dict[str, Any]:
         raise PolicyFileError(f"{what} {str(path)!r} is damaged or not an lvibra npz file ({exc})") from None
 
 
+def _valid_actions(layout: Layout) -> np.ndarray:
+    """(S, A) the actions that do something in each state of the layout's full MDP."""
+    masks = np.stack([layout.valid_mask(location) for location in range(layout.n_locations)])
+    return np.repeat(masks, layout.n_configs, axis=0)
+
+
+def _check_tables(path: Path | str, meta: PolicyMeta, greedy: np.ndarray, q: np.ndarray) -> None:
+    """PolicyFileError unless greedy (S,) holds valid actions and q (S, A) floats, finite on the
+    valid actions and -inf on the others."""
+    def damaged(what: str) -> PolicyFileError:
+        return PolicyFileError(f"policy file {str(path)!r} is damaged: {what}; train the policy again")
+
+    if greedy.dtype.kind not in "iu" or q.dtype.kind != "f":
+        raise damaged(f"greedy holds {greedy.dtype.name} and q {q.dtype.name}, not integers and floats")
+    if greedy.shape != (meta.n_states,) or q.shape != (meta.n_states, meta.n_actions):
+        raise damaged(f"tables of shape {greedy.shape} and {q.shape}, metadata says {meta.n_states} states x "
+                      f"{meta.n_actions} actions")
+    if np.any((greedy < 0) | (greedy >= meta.n_actions)):
+        raise damaged(f"actions outside [0, {meta.n_actions})")
+    valid = _valid_actions(meta.identity.layout)
+    bad = int(np.count_nonzero(valid & ~np.isfinite(q)))
+    if bad:
+        raise damaged(f"q holds {bad} NaN or infinite values on valid actions")
+    if np.any(~valid & ~np.isneginf(q)):
+        raise damaged("q is not -inf on every invalid action")
+    if not np.all(valid[np.arange(meta.n_states), greedy]):
+        raise damaged("greedy picks an action that does nothing (an invalid one) in some state")
+
+
 def load_policy(path: Path | str) -> Policy:
     """Read a policy file; PolicyFileError when it is damaged or not a policy."""
     arrays = read_npz(path, "policy file")
+    missing = [name for name in ("meta", "greedy", "q") if name not in arrays]
+    if missing:
+        raise PolicyFileError(f"policy file {str(path)!r} is not an lvibra policy (it has no {', '.join(missing)})")
     try:
-        meta = PolicyMeta.from_dict(json.loads(str(arrays["meta"])))
-        greedy = arrays["greedy"].astype(np.int64)
-        q = arrays["q"]
-    except (KeyError, TypeError, ValueError, LvibraError) as exc:
+        data = json.loads(str(arrays["meta"]))
+    except ValueError as exc:
+        raise PolicyFileError(f"policy file {str(path)!r} is not an lvibra policy (its meta is not JSON: {exc})") from None
+    if isinstance(data, dict) and data.get("format", FORMAT) != FORMAT:
+        raise PolicyFileError(f"policy file {str(path)!r} has format {data['format']!r}; expected {FORMAT!r}")
+    try:
+        meta = PolicyMeta.from_dict(data)
+    except (TypeError, ValueError, LvibraError) as exc:
         raise PolicyFileError(f"policy file {str(path)!r} is not an lvibra policy ({exc})") from None
-    if meta.format != FORMAT:
-        raise PolicyFileError(f"policy file {str(path)!r} has format {meta.format!r}; expected {FORMAT!r}")
-    if greedy.shape != (meta.n_states,) or q.shape != (meta.n_states, meta.n_actions):
-        raise PolicyFileError(
-            f"policy file {str(path)!r} is damaged: tables of shape {greedy.shape} and {q.shape}, "
-            f"metadata says {meta.n_states} states x {meta.n_actions} actions"
-        )
-    if np.any((greedy < 0) | (greedy >= meta.n_actions)):
-        raise PolicyFileError(f"policy file {str(path)!r} is damaged: actions outside [0, {meta.n_actions})")
-    return Policy(meta, greedy, q)
-
+    greedy, q = arrays["greedy"], arrays["q"]
+    _check_tables(path, meta, greedy, q)
+    return Policy(meta, greedy.astype(np.int64), q)

@@ -3,7 +3,9 @@
 A run checkpoints atomically to ``<policy>.checkpoint.npz`` at clean boundaries; an interrupted
 run (Ctrl-C, SIGTERM) writes its checkpoint before it stops, and ``resume=True`` continues from
 it to the same policy an uninterrupted run with the same seed gives. A finished run writes the
-policy file and removes the checkpoint.
+policy file and removes the checkpoint. A run holds the lock of its output from before it reads
+a checkpoint until it has written its policy: a second run on the same output stops at once
+(OutputInUseError), and a checkpoint is resumed only once its content is checked.
 """
 
 from __future__ import annotations
@@ -19,7 +21,12 @@ from lvibra._version import __version__
 from lvibra.cell.spec import CellSpec
 from lvibra.errors import ParameterError, StopRequested, TrainingInterrupted
 from lvibra.io import check_writable
-from lvibra.learning.checkpoint import checkpoint_path, load_checkpoint, save_checkpoint
+from lvibra.learning.checkpoint import (
+    checkpoint_path,
+    load_checkpoint,
+    output_lock,
+    save_checkpoint,
+)
 from lvibra.learning.config import QConfig, config_for
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.mdp import CellMDP, paper_mdp, time_mdp
@@ -28,6 +35,7 @@ from lvibra.learning.policy import Policy, PolicyMeta, save_policy
 from lvibra.learning.progress import TrainingProgress
 from lvibra.learning.qlearning import greedy_policy, train
 from lvibra.learning.state import TrainState
+from lvibra.learning.tables import check_size
 from lvibra.motion.model import MotionModel
 
 
@@ -44,11 +52,20 @@ class TrainTarget:
         return config_for(self.identity.reward, states=self.mdp.n_states, **overrides)
 
 
+def check_trainable(spec: CellSpec, reward: Reward | str, shaping: ShapingName | str = ShapingName.TABLE1) -> RunIdentity:
+    """The identity of a run on ``spec`` with ``reward``, once its table is known to fit
+    (LvibraError otherwise): what a front end checks before it builds the motion model."""
+    identity = RunIdentity.of(spec, reward, shaping)
+    layout = identity.layout
+    check_size(layout, layout.n_configs)
+    return identity
+
+
 def target_for(
     spec: CellSpec, model: MotionModel, reward: Reward | str, shaping: ShapingName | str = ShapingName.TABLE1
 ) -> TrainTarget:
     """The MDP of a cell for the ``time`` or ``paper`` reward (the paper's with ``shaping``)."""
-    identity = RunIdentity.of(spec, reward, shaping)
+    identity = check_trainable(spec, reward, shaping)
     if identity.reward is Reward.TIME:
         mdp = time_mdp(model)
     else:
@@ -67,14 +84,33 @@ def train_policy(
 
     ``progress`` is called with a :class:`TrainingProgress` snapshot as the run starts (after a
     checkpoint to resume was read), now and then while it runs, and once at the end.
+    OutputInUseError, before anything is read or written, when another run is writing
+    ``output``; PolicyFileError when the checkpoint to resume is not this run's or is damaged.
     """
     output = check_writable(output)
+    with output_lock(output):
+        return _train_locked(target, config, output, resume, progress)
+
+
+def _train_locked(
+    target: TrainTarget,
+    config: QConfig,
+    output: Path,
+    resume: bool,
+    progress: Callable[[TrainingProgress], None] | None,
+) -> tuple[Policy, TrainState]:
+    """:func:`train_policy` once the run holds the lock of ``output``."""
     ckpt = checkpoint_path(output)
+    meta = PolicyMeta(
+        target.identity, gamma=float(config.gamma), alpha=float(config.alpha), seed=int(config.seed),
+        episodes=int(config.episodes), envs=int(config.envs), lvibra_version=__version__,
+        n_states=target.mdp.n_states, n_actions=target.mdp.n_actions,
+    )  # checked before any work
     state = None
     if resume:
         if not ckpt.is_file():
             raise ParameterError("resume", f"finds no checkpoint at {ckpt}; train afresh without it")
-        state = load_checkpoint(ckpt, target.identity, config)
+        state = load_checkpoint(ckpt, target.identity, config, target.mdp)
 
     def report(st: TrainState) -> None:
         if progress is not None:
@@ -84,28 +120,26 @@ def train_policy(
         state = TrainState.fresh(target.mdp, config)
     report(state)  # the run starts: its first snapshot
 
-    stop = {"now": False}
+    stop: dict[str, int] = {}
 
     def on_signal(signum: int, _frame: object) -> None:
-        stop["now"] = True
+        stop.setdefault("signum", signum)
 
-    previous = {sig: signal.signal(sig, on_signal) for sig in (signal.SIGINT, signal.SIGTERM)}
+    # A signal the caller ignores (a shell's background job ignores SIGINT) stays ignored.
+    caught = [sig for sig in (signal.SIGINT, signal.SIGTERM) if signal.getsignal(sig) is not signal.SIG_IGN]
+    previous = {sig: signal.signal(sig, on_signal) for sig in caught}
     try:
         state = train(
-            target.mdp, config, state, report if progress is not None else None, should_stop=lambda: stop["now"],
+            target.mdp, config, state, report if progress is not None else None, should_stop=lambda: bool(stop),
             checkpoint=lambda st: save_checkpoint(ckpt, target.identity, config, st),
         )
     except StopRequested as stopped:
         started = stopped.state.started if stopped.state is not None else 0
-        raise TrainingInterrupted(ckpt, started, config.episodes) from None
+        raise TrainingInterrupted(ckpt, started, config.episodes, stop["signum"]) from None
     finally:
         for sig, handler in previous.items():
             signal.signal(sig, handler)
 
-    meta = PolicyMeta(
-        target.identity, gamma=config.gamma, alpha=config.alpha, seed=config.seed, episodes=config.episodes,
-        envs=config.envs, lvibra_version=__version__, n_states=target.mdp.n_states, n_actions=target.mdp.n_actions,
-    )
     policy = Policy(meta, greedy_policy(state.q), state.q.astype(np.float32))
     save_policy(output, policy)
     ckpt.unlink(missing_ok=True)

@@ -74,30 +74,30 @@ def test_resume_needs_a_checkpoint(target, tmp_path):
 
 def test_a_checkpoint_resumes_only_its_own_run(target, tmp_path):
     config = QConfig(episodes=500, envs=16, seed=1)
-    state = train(target.mdp, QConfig(episodes=200, envs=16, seed=1))
+    state = train(target.mdp, config)
     path = checkpoint_path(tmp_path / "p.npz")
     assert path.name == "p.npz.checkpoint.npz"
     save_checkpoint(path, target.identity, config, state)
-    loaded = load_checkpoint(path, target.identity, config)
+    loaded = load_checkpoint(path, target.identity, config, target.mdp)
     assert np.array_equal(loaded.q, state.q) and loaded.started == state.started
     other = RunIdentity(target.identity.cell, target.identity.cell_digest, 3, 3, "time")
     with pytest.raises(PolicyFileError, match=r"is for rows = 2, this run has 3; resume with the options"):
-        load_checkpoint(path, other, config)
+        load_checkpoint(path, other, config, target.mdp)
     with pytest.raises(PolicyFileError, match=r"was written with seed = 1, this run has 2"):
-        load_checkpoint(path, target.identity, QConfig(episodes=500, envs=16, seed=2))
+        load_checkpoint(path, target.identity, QConfig(episodes=500, envs=16, seed=2), target.mdp)
     # checkpoint_every may change between the two runs.
-    load_checkpoint(path, target.identity, QConfig(episodes=500, envs=16, seed=1, checkpoint_every=5.0))
+    load_checkpoint(path, target.identity, QConfig(episodes=500, envs=16, seed=1, checkpoint_every=5.0), target.mdp)
 
 
 def test_a_checkpoint_of_the_old_format_still_loads(target, tmp_path):
     from lvibra.io import atomic_write_bytes, deterministic_npz
 
     config = QConfig(episodes=500, envs=16, seed=1)
-    state = train(target.mdp, QConfig(episodes=200, envs=16, seed=1))
+    state = train(target.mdp, config)
     arrays = state_arrays(state)
     old = {k: v for k, v in target.identity.to_dict().items() if k != "cell"}  # v0.1.0 wrote no cell name
     arrays["identity"] = np.array(json.dumps({**old, "config": json.loads(config.to_json())}, sort_keys=True))
     path = tmp_path / "old.npz"
     atomic_write_bytes(path, deterministic_npz(arrays))
     assert "cell" not in json.loads(str(read_npz(path)["identity"]))
-    assert load_checkpoint(path, target.identity, config).updates == state.updates
+    assert load_checkpoint(path, target.identity, config, target.mdp).updates == state.updates
