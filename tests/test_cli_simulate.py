@@ -138,7 +138,7 @@ def test_no_people_no_human_events():
     ("args", "message"),
     [
         (("--authority", "random"), "Invalid value for '--authority': 'random' is not one of 'fixed', 'dynamic'"),
-        (("--humans", "-1"), "--humans -1.0 must be >= 0 people per minute"),
+        (("--humans", "-1"), "--humans -1.0 must be a number of people per minute in [0, 600] [1/min]"),
         (("--gantt", "chart.jpg"), "--gantt chart.jpg: use a .png name"),
         (("--timeline", "nowhere/t.json"), "folder nowhere does not exist"),
         (("--time-limit", "0"), "--time-limit 0.0 must be > 0"),

@@ -23,8 +23,8 @@ def _warn(message: Warning | str, category: type[Warning], *args: object, **kwar
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Run the CLI and exit: 0 on success, 2 on a usage or input error, 130 when a training run
-    stopped on a signal and saved its checkpoint. Signals elsewhere are
+    """Run the CLI and exit: 0 on success, 2 on a usage or input error, 130 (SIGINT) or 143
+    (SIGTERM) when a training run stopped on the signal and saved its checkpoint. Signals elsewhere are
     :func:`lvibra.cli.launch.main`'s."""
     import warnings
 
@@ -44,7 +44,7 @@ def main(argv: list[str] | None = None) -> None:
             f"saved to {exc.checkpoint}; run the same command with --resume to continue",
             err=True,
         )
-        sys.exit(130)
+        sys.exit(128 + exc.signum)
     except ParameterError as exc:
         flag = FLAGS.get(exc.parameter, exc.parameter)
         typer.echo(f"lvibra: error: {flag} {exc.detail.removeprefix('= ')}", err=True)

@@ -69,13 +69,14 @@ def train_command(
     from lvibra.learning.checkpoint import checkpoint_path
     from lvibra.learning.figure import plot_curve
     from lvibra.learning.progress import TrainingProgress
-    from lvibra.learning.train import target_for, train_policy
+    from lvibra.learning.train import check_trainable, target_for, train_policy
     from lvibra.motion.build import build_motion_model
 
     check_output(output, "-o")
     check_output(curve, "--curve", (".png",))
     check_distinct({"-o": output, "--curve": curve}, {"--cell": cell_file(cell)})
     spec = load_cell(cell, rows, cols)
+    check_trainable(spec, reward)  # before the motion model is built
     model = build_motion_model(spec, cache=cache)
     target = target_for(spec, model, reward)
     config = target.config(episodes=episodes, envs=envs, seed=seed, alpha=alpha, gamma=gamma)

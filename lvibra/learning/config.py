@@ -58,7 +58,7 @@ class QConfig:
     def __post_init__(self) -> None:
         object.__setattr__(self, "q_init", choose(QInit, self.q_init, "q_init"))
         checks = (
-            ("episodes", self.episodes >= 1, "must be >= 1"),
+            ("episodes", 1 <= self.episodes <= MAX_EPISODES, f"must be in [1, {MAX_EPISODES:,}]"),
             ("gamma", 0.0 <= self.gamma <= 1.0, "must be in [0, 1]"),
             ("alpha", 0.0 <= self.alpha <= 1.0, "must be 0 (the paper's 1/(1 + visits)) or in (0, 1]"),
             ("epsilon", 0.0 <= self.epsilon <= 1.0, "must be in [0, 1]"),
@@ -99,6 +99,9 @@ PAPER_DEFAULTS: dict[str, Any] = dict(
 lvibra.learning.paper), exploration 20% decayed by 0.99 every 10 000 episodes."""
 
 
+MAX_EPISODES = 10**10
+"""Most training episodes of one run: about a day of the batched trainer at its fastest (some
+1e5 episodes per second on this project's 2-core reference machine); more is a typo."""
 MAX_ENVS = 1 << 20
 """Most parallel episodes of the batched trainer (its episode arrays take about 40 bytes each)."""
 EPISODES_PER_STATE, MIN_EPISODES = 20, 50_000

@@ -13,6 +13,7 @@ from itertools import pairwise
 import numpy as np
 
 from lvibra.cell.layout import AnyPolicy
+from lvibra.cell.schema import RATE
 from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import Deed, TableState
 from lvibra.errors import ParameterError
@@ -26,6 +27,8 @@ from lvibra.society.authority import Authority
 
 TIME_LIMIT_S = 600.0
 """Simulated seconds after which a task stops unfinished, by default."""
+MAX_TIME_LIMIT_S = 86_400.0
+"""Longest time limit [s]: a day of the cell's work in one simulation."""
 
 
 def check_run(authority: Authority | str, policy: object | None, humans_per_min: float | None,
@@ -39,10 +42,10 @@ def check_run(authority: Authority | str, policy: object | None, humans_per_min:
         raise ParameterError("policy", "is needed with dynamic authority: (location, table) -> action")
     if authority is Authority.FIXED and policy is not None:
         raise ParameterError("policy", "is only used with dynamic authority")
-    if humans_per_min is not None and not 0 <= humans_per_min < math.inf:
-        raise ParameterError("humans_per_min", f"= {humans_per_min} must be >= 0 people per minute and finite")
-    if not 0 < time_limit_s < math.inf:
-        raise ParameterError("time_limit_s", f"= {time_limit_s} must be > 0 s and finite")
+    if humans_per_min is not None and not (math.isfinite(humans_per_min) and humans_per_min in RATE):
+        raise ParameterError("humans_per_min", f"= {humans_per_min} must be a number of people per minute {RATE}")
+    if not 0 < time_limit_s <= MAX_TIME_LIMIT_S:
+        raise ParameterError("time_limit_s", f"= {time_limit_s} must be > 0 s and at most {MAX_TIME_LIMIT_S:g} s")
     if seed < 0:
         raise ParameterError("seed", f"= {seed} must be >= 0")
 

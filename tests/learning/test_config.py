@@ -29,7 +29,7 @@ def test_config_is_validated():
         QConfig(q_init="ones")
     with pytest.raises(ParameterError, match=r"^envs = 0 must be in \[1, 1048576\] \(parallel episodes\)$"):
         QConfig(envs=0)
-    with pytest.raises(ParameterError, match=r"^episodes = 0 must be >= 1$"):
+    with pytest.raises(ParameterError, match=r"^episodes = 0 must be in \[1, 10,000,000,000\]$"):
         QConfig(episodes=0)
 
 
