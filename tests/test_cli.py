@@ -122,16 +122,22 @@ def test_existing_output_survives_a_failed_run(tmp_path):
     assert out.read_text() == "precious"
 
 
-def test_version_and_short_help_on_every_command():
+def test_version_and_short_help_on_every_command(capsys):
     from lvibra._version import __version__
+    from lvibra.cli.entry import main
 
-    for flag in ("--version", "-V"):
-        result = run(flag)
-        assert result.returncode == 0 and result.stdout.strip() == f"lvibra {__version__}"
+    def in_process(*args: str) -> str:  # the installed command is run above; this is its app
+        with pytest.raises(SystemExit) as exited:
+            main(list(args))
+        assert exited.value.code == 0, args
+        return capsys.readouterr().out
+
+    assert run("--version").stdout.strip() == f"lvibra {__version__}"
+    assert in_process("-V").strip() == f"lvibra {__version__}"
     for command in (("robots",), ("cell", "show"), ("cell", "export-model"), ("train",), ("plan",), ("simulate",),
                     ("paper", "table1")):
-        result = run(*command, "-h")
-        assert result.returncode == 0 and "Usage: lvibra " + " ".join(command) in " ".join(result.stdout.split()), command
+        out = in_process(*command, "-h")
+        assert "Usage: lvibra " + " ".join(command) in " ".join(out.split()), command
 
 
 def test_status_goes_to_stderr_results_to_stdout(tmp_path):
