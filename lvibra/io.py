@@ -13,6 +13,8 @@ import os
 import secrets
 import stat
 import zipfile
+from collections.abc import Iterator
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
@@ -24,15 +26,26 @@ JSON_DIGITS = 9
 """Decimal places JSON floats are rounded to: 1e-9 of their unit (s, m, rad) at most."""
 
 
-_WRITING: set[Path] = set()
-"""Temporary files of the writes in progress."""
+_TEMPORARY: set[Path] = set()
+"""Files this process made for a while: the temporary files of writes in progress, locks."""
 
 
-def discard_partial_writes() -> None:
-    """Remove the temporary files of the writes in progress: the last act of a process that
-    must stop at once (the command line on a signal), so that no stray file is left behind."""
-    for tmp in list(_WRITING):
-        _remove(tmp)
+@contextmanager
+def temporary(path: Path) -> Iterator[Path]:
+    """Within the block, ``path`` is one of this process's temporary files: a stop at any
+    moment removes it (:func:`discard_temporary_files`)."""
+    _TEMPORARY.add(path)
+    try:
+        yield path
+    finally:
+        _TEMPORARY.discard(path)
+
+
+def discard_temporary_files() -> None:
+    """Remove this process's temporary files: the last act of a process that must stop at once
+    (the command line on a signal), so that no stray file is left behind."""
+    for path in list(_TEMPORARY):
+        _remove(path)
 
 
 def _remove(path: Path) -> None:
@@ -95,7 +108,11 @@ def atomic_write_bytes(path: Path | str, data: bytes) -> None:
     directory = path.parent if str(path.parent) else Path(".")
     mode = stat.S_IMODE(path.stat().st_mode) if path.exists() else 0o666 & ~_umask()
     tmp = directory / f".{path.name}.{secrets.token_hex(6)}.tmp"
-    _WRITING.add(tmp)  # before it exists: a stop at any moment finds it
+    with temporary(tmp):  # before it exists: a stop at any moment finds it
+        _write_and_rename(tmp, path, data, mode)
+
+
+def _write_and_rename(tmp: Path, path: Path, data: bytes, mode: int) -> None:
     try:
         fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
         with os.fdopen(fd, "wb") as handle:
@@ -110,8 +127,6 @@ def atomic_write_bytes(path: Path | str, data: bytes) -> None:
     except BaseException:
         _remove(tmp)
         raise
-    finally:
-        _WRITING.discard(tmp)
 
 
 def atomic_write_text(path: Path | str, text: str) -> None:

@@ -93,7 +93,6 @@ def test_a_signal_at_a_random_moment_stops_cleanly(name, sig, seed, tmp_path, wa
     if name == "train" and lines[-1].startswith("lvibra: stopped:"):
         assert process.returncode == status and "--resume" in lines[-1]
         assert after.pop("p.npz.checkpoint.npz")[:2] == b"PK"
-        after.pop("p.npz.lock", None)
     else:
         assert (process.returncode, lines[-1]) == (status, last), err
     for line in lines:  # what it wrote is whole and new

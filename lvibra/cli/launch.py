@@ -3,7 +3,7 @@
 From here on, Ctrl-C (SIGINT) and SIGTERM end the command at once with one line on stderr and
 exit status 130 or 143 (128 + the signal's number, as a shell reports a death by that signal),
 whatever it is doing, importing included. Files are written atomically and the temporary files
-of writes in progress are removed first, so a signal leaves every file whole: the old one or
+of writes in progress (and a training run's lock) are removed first, so a signal leaves every file whole: the old one or
 the new one. A training run catches both signals itself and writes its checkpoint before it
 stops. A signal the parent process ignores (as a shell does SIGINT for a background job) stays
 ignored.
@@ -29,7 +29,7 @@ def _stop(signum: int, frame: FrameType | None) -> None:
         signal.signal(other, signal.SIG_IGN)
     io = sys.modules.get("lvibra.io")  # loaded once anything could have been written
     if io is not None:
-        io.discard_partial_writes()
+        io.discard_temporary_files()
     try:
         os.write(2, f"lvibra: {_STOPPED[signal.Signals(signum)]}\n".encode())
     except OSError:  # stderr closed: the status still says what happened

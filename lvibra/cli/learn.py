@@ -66,7 +66,7 @@ def train_command(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 
     from lvibra.cell.spec import load_cell
-    from lvibra.learning.checkpoint import checkpoint_path
+    from lvibra.learning.checkpoint import checkpoint_path, output_lock
     from lvibra.learning.figure import plot_curve
     from lvibra.learning.progress import TrainingProgress
     from lvibra.learning.train import check_trainable, target_for, train_policy
@@ -77,29 +77,30 @@ def train_command(
     check_distinct({"-o": output, "--curve": curve}, {"--cell": cell_file(cell)})
     spec = load_cell(cell, rows, cols)
     check_trainable(spec, reward)  # before the motion model is built
-    model = build_motion_model(spec, cache=cache)
-    target = target_for(spec, model, reward)
-    config = target.config(episodes=episodes, envs=envs, seed=seed, alpha=alpha, gamma=gamma)
-    bar = Progress(
-        TextColumn("training"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),
-        TextColumn("eps {task.fields[eps]:.4f}"), TextColumn("mean {task.fields[mean]}"),
-        TimeElapsedColumn(), transient=False, console=Console(stderr=True),
-    )
-    task: list[TaskID] = []
+    with output_lock(output):  # a second run on -o stops here, before any work
+        model = build_motion_model(spec, cache=cache)
+        target = target_for(spec, model, reward)
+        config = target.config(episodes=episodes, envs=envs, seed=seed, alpha=alpha, gamma=gamma)
+        bar = Progress(
+            TextColumn("training"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),
+            TextColumn("eps {task.fields[eps]:.4f}"), TextColumn("mean {task.fields[mean]}"),
+            TimeElapsedColumn(), transient=False, console=Console(stderr=True),
+        )
+        task: list[TaskID] = []
 
-    def progress(snapshot: TrainingProgress) -> None:
-        if not task:  # the run has started (a checkpoint to resume was found, if asked for)
-            status(f"training {config.episodes:,} episodes ({config.envs} in parallel) on {target.mdp.n_states:,} "
-                    f"states x {target.mdp.n_actions} actions; checkpoints go to {checkpoint_path(output)}")
-            bar.start()
-            task.append(bar.add_task("train", total=config.episodes, eps=config.epsilon, mean="-"))
-        bar.update(task[0], completed=snapshot.finished, eps=snapshot.epsilon,
-                   mean=f"{snapshot.measure} {snapshot.mean_text()}")
+        def progress(snapshot: TrainingProgress) -> None:
+            if not task:  # the run has started (a checkpoint to resume was found, if asked for)
+                status(f"training {config.episodes:,} episodes ({config.envs} in parallel) on {target.mdp.n_states:,} "
+                        f"states x {target.mdp.n_actions} actions; checkpoints go to {checkpoint_path(output)}")
+                bar.start()
+                task.append(bar.add_task("train", total=config.episodes, eps=config.epsilon, mean="-"))
+            bar.update(task[0], completed=snapshot.finished, eps=snapshot.epsilon,
+                       mean=f"{snapshot.measure} {snapshot.mean_text()}")
 
-    try:
-        policy, state = train_policy(target, config, output, resume=resume, progress=progress)
-    finally:
-        bar.stop()
+        try:
+            policy, state = train_policy(target, config, output, resume=resume, progress=progress)
+        finally:
+            bar.stop()
     summary = TrainingProgress.of(state, config, target.identity.reward)
     status(f"wrote {output}")
     echo(f"{output}: {policy.meta.n_states:,} states x {policy.meta.n_actions} actions, "

@@ -13,6 +13,7 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -21,7 +22,7 @@ from typing import Any
 import numpy as np
 
 from lvibra.errors import OutputError, OutputInUseError, PolicyFileError
-from lvibra.io import atomic_write_bytes, deterministic_npz
+from lvibra.io import atomic_write_bytes, deterministic_npz, temporary
 from lvibra.learning.config import QConfig
 from lvibra.learning.curve import LearningCurve, curve_stride
 from lvibra.learning.identity import RunIdentity
@@ -50,15 +51,24 @@ def lock_path(output: Path | str) -> Path:
     return output.with_name(output.name + ".lock")
 
 
+_HELD: dict[Path, int] = {}
+"""The locks this process holds -> the thread holding each."""
+
+
 @contextmanager
 def output_lock(output: Path | str) -> Iterator[Path]:
     """Hold the lock of the run writing ``output`` (and its checkpoint) for the ``with`` block.
 
     OutputInUseError at once when another run holds it. The lock file is removed on the way
     out while still locked; a run that opened it just before then finds it removed and locks
-    the new one, so two runs never both hold a lock.
+    the new one, so two runs never both hold a lock. Like a re-entrant lock, a block inside a
+    block of the same output in the same thread holds nothing more (a front end may take the
+    lock before it builds what the run needs); another thread is another run.
     """
     path = lock_path(output)
+    if _HELD.get(path.resolve()) == threading.get_ident():
+        yield path
+        return
     while True:
         try:
             fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
@@ -78,9 +88,13 @@ def output_lock(output: Path | str) -> Iterator[Path]:
         except FileNotFoundError:
             pass
         os.close(fd)  # the run that held it removed it as we opened it: lock the new one
+    held = path.resolve()
+    _HELD[held] = threading.get_ident()
     try:
-        yield path
+        with temporary(path):  # a stop at any moment removes it too
+            yield path
     finally:
+        del _HELD[held]
         path.unlink(missing_ok=True)
         os.close(fd)
 

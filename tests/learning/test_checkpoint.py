@@ -8,9 +8,11 @@ with one thing changed.
 from __future__ import annotations
 
 import json
+import os
 import signal
 import subprocess
 import sys
+import threading
 from collections.abc import Callable
 from pathlib import Path
 
@@ -278,17 +280,31 @@ def test_the_cli_refuses_a_damaged_checkpoint_with_one_line(kind, batched, tmp_p
 
 def test_a_second_run_on_the_same_output_stops_before_touching_its_files(batched, tmp_path):
     out = batched.place(tmp_path, batched.checkpoint)
-    with output_lock(out) as lock:  # the first run, still writing
-        assert lock == lock_path(out) and lock.exists()
+    holding, done = threading.Event(), threading.Event()
+
+    def first_run() -> None:  # another thread is another run, as another process would be
+        with output_lock(out):
+            holding.set()
+            done.wait(60)
+
+    first = threading.Thread(target=first_run)
+    first.start()
+    try:
+        assert holding.wait(60) and lock_path(out).exists()
         for resume in (False, True):
             with pytest.raises(OutputInUseError, match=r"^another training run is writing .*p\.npz and its checkpoint "
                                r"\(it holds the lock .*p\.npz\.lock\); wait for it to end"):
                 train_policy(batched.target, batched.config, out, resume=resume)
             assert out.read_bytes() == batched.policy and checkpoint_path(out).read_bytes() == batched.checkpoint
-        assert lock.exists()
-    assert not lock.exists()  # the first run ends: its lock goes
-    train_policy(batched.target, batched.config, out, resume=True)
-    assert out.read_bytes() == batched.whole
+        assert lock_path(out).exists()
+    finally:
+        done.set()
+        first.join()
+    assert not lock_path(out).exists()  # the first run ends: its lock goes
+    with output_lock(out):  # the same thread may take it again around the run (as the CLI does)
+        train_policy(batched.target, batched.config, out, resume=True)
+        assert lock_path(out).exists()
+    assert out.read_bytes() == batched.whole and not lock_path(out).exists()
 
 
 def test_a_lock_left_by_a_killed_run_blocks_no_one(batched, tmp_path):
@@ -304,6 +320,12 @@ def test_a_lock_left_by_a_killed_run_blocks_no_one(batched, tmp_path):
         lines = busy.stderr.strip().splitlines()
         assert len(lines) == 1 and lines[0].startswith("lvibra: error: another training run is writing p.npz"), busy.stderr
         assert out.read_bytes() == batched.policy and checkpoint_path(out).read_bytes() == batched.checkpoint
+        # The command stops before any work: a cold cache stays empty (no motion model built).
+        cold = tmp_path / "cold-cache"
+        busy = subprocess.run([sys.executable, "-m", "lvibra.cli", "train", "-o", str(out)], capture_output=True,
+                              text=True, env={**os.environ, "LVIBRA_CACHE_DIR": str(cold)})
+        assert busy.returncode == 2 and "another training run is writing" in busy.stderr
+        assert not cold.exists() or not any(cold.iterdir())
     finally:
         holder.kill()  # as kill -9 would: the lock file stays, its lock goes with the process
         holder.wait()
