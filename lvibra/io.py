@@ -63,15 +63,20 @@ def _umask() -> int:
 
 def check_writable(path: Path | str) -> Path:
     """``path`` as a Path, or OutputError when a file could not be written there: the folder
-    does not exist, or ``path`` is something other than a regular file (a folder, a device)."""
+    does not exist, or ``path`` is something other than a regular file (a folder, a device),
+    or the system refuses the name (too long)."""
     path = Path(path)
     if not str(path) or path.name in ("", ".", ".."):
         raise OutputError(f"cannot write {str(path)!r}: give a file name, not a folder")
     directory = path.parent if str(path.parent) else Path(".")
-    if not directory.is_dir():
-        raise OutputError(f"cannot write {path}: folder {directory} does not exist")
-    if path.exists() and not path.is_file():
-        raise OutputError(f"cannot write {path}: it exists and is not a regular file")
+    try:
+        if not directory.is_dir():
+            there = "is not a folder" if directory.exists() else "does not exist"
+            raise OutputError(f"cannot write {path}: folder {directory} {there}")
+        if path.exists() and not path.is_file():
+            raise OutputError(f"cannot write {path}: it exists and is not a regular file")
+    except OSError as exc:
+        raise OutputError(f"cannot write {str(path)[:80]!r}: {exc.strerror or exc}") from None
     if not os.access(directory, os.W_OK | os.X_OK):
         raise OutputError(f"cannot write {path}: folder {directory} is not writable")
     return path
@@ -182,11 +187,36 @@ def deterministic_npz(arrays: dict[str, np.ndarray]) -> bytes:
 
 def read_npz(path: Path | str) -> dict[str, np.ndarray]:
     """Every array of an npz file (no pickles). Raises FileNotFoundError when there is no file,
-    ValueError when it is damaged or not an npz; callers turn these into their own errors."""
+    ValueError when it is not a regular file (a FIFO would block), is damaged or is not an npz,
+    or when an array's header claims more bytes than its entry holds (nothing that large is
+    allocated); callers turn these into their own errors."""
+    path = Path(path)
     try:
+        if not path.is_file():
+            if not path.exists():
+                raise FileNotFoundError(path)
+            raise ValueError("not a regular file")
+        # An npz is a zip of .npy files; each header is checked before its array is read.
+        with zipfile.ZipFile(path) as archive:
+            for info in archive.infolist():
+                _check_npy_size(archive, info)
         with np.load(path, allow_pickle=False) as data:
             return {k: data[k] for k in data.files}
     except FileNotFoundError:
         raise
-    except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError) as exc:
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError, MemoryError, RecursionError) as exc:
         raise ValueError(str(exc) or type(exc).__name__) from None
+
+
+def _check_npy_size(archive: zipfile.ZipFile, info: zipfile.ZipInfo) -> None:
+    """ValueError when the .npy entry's header says its array is larger than the entry."""
+    with archive.open(info) as handle:
+        version = np.lib.format.read_magic(handle)
+        read_header = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
+        if version not in read_header:
+            raise ValueError(f"{info.filename} is a .npy of version {version}, not 1.0 or 2.0")
+        shape, _, dtype = read_header[version](handle)
+        header = handle.tell()
+    size = math.prod(shape) * dtype.itemsize
+    if dtype.hasobject or size > info.file_size - header:
+        raise ValueError(f"{info.filename} claims {size:,} bytes of {shape} {dtype} but holds {info.file_size - header:,}")

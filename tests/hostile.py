@@ -173,6 +173,17 @@ def structural_cases() -> list[Case]:
         "--cell: no such file": lambda d: ["cell", "show", "--cell", str(d / "none.toml")],
         "--cell: no such shipped cell": lambda d: ["cell", "show", "--cell", "kuka"],
         "--cell: empty": lambda d: ["cell", "show", "--cell", ""],
+        "cell: an integer of 400 digits": _write_cell(panda.replace("pitch = 0.12", "pitch = 1" + "0" * 400)),
+        "cell: an integer of 5000 digits": _write_cell(panda.replace("pitch = 0.12", "pitch = 1" + "0" * 5000)),
+        "cell: lists nested 3000 deep": _write_cell(panda.replace("pitch = 0.12", "pitch = " + "[" * 3000 + "]" * 3000)),
+        "cell: tables nested 3000 deep": _write_cell(panda.replace("pitch = 0.12", "pitch = " + "{a=" * 3000 + "1" + "}" * 3000)),
+        "cell: urdf outside robots/": _write_cell(panda.replace('urdf = "panda_description', 'urdf = "/etc/passwd"\n#')),
+        "cell: urdf through ..": _write_cell(panda.replace('urdf = "panda_description', 'urdf = "../../etc/x"\n#')),
+        "cell: a key with a newline": _write_cell(panda.replace("[grid]\n", '[grid]\n"spa\\ncing" = 1\n')),
+        "--cell: a name too long": lambda d: ["cell", "show", "--cell", "a" * 300],
+        "--cell: a path too long": lambda d: ["cell", "show", "--cell", str(d / ("a" * 300 + ".toml"))],
+        "--cell: up and into the shipped cells": lambda d: ["cell", "show", "--cell", "../robots/panda"],
+        "--cell: a FIFO": lambda d: (os.mkfifo(d / "f.toml"), ["cell", "show", "--cell", str(d / "f.toml")])[1],
     }
     blamed = {
         "cell: home too short": "robot.home", "cell: home too long": "robot.home",
@@ -182,6 +193,10 @@ def structural_cases() -> list[Case]:
         "cell: tick not a multiple": "safety.control_tick", "cell: grasp above approach": "motion.grasp_height",
         "--cell: a folder": "is a folder", "--cell: a folder named .toml": "is a folder",
         "--cell: no such file": "does not exist", "--cell: empty": "empty",
+        "cell: an integer of 400 digits": "grid.pitch", "cell: an integer of 5000 digits": "thousands of digits",
+        "cell: lists nested 3000 deep": "nested", "cell: urdf outside robots/": "robot.urdf",
+        "cell: urdf through ..": "robot.urdf", "--cell: a name too long": "too long",
+        "--cell: a FIFO": "not a regular file", "--cell: up and into the shipped cells": "does not exist",
     }
     return [Case(name, setup, blamed.get(name, "")) for name, setup in simple.items()]
 
@@ -243,6 +258,15 @@ ARGUMENTS = {
     "-o .": ("train", "-o", "."),
     "-o empty": ("train", "-o", ""),
     "-o in a missing folder": ("train", "-o", "{d}/no/p.npz"),
+    "-o under a file": ("train", "-o", "{d}/cell.toml/p.npz"),
+    "-o a name too long": ("train", "-o", "{d}/" + "p" * 300 + ".npz"),
+    "-o in a folder with a newline": ("train", "-o", "{d}/no\nsuch/p.npz"),
+    "--export a name too long": ("plan", "--table", "P,T;*,PT", "--export", "{d}/" + "x" * 300 + ".json"),
+    "--cell is the lock of -o": ("train", "--cell", "{d}/t.npz.lock", "-o", "{d}/t.npz"),
+    "--cell is the checkpoint of -o": ("train", "--cell", "{d}/u.npz.checkpoint.npz", "-o", "{d}/u.npz"),
+    "the checkpoint of -o is a folder": ("train", "-o", "{d}/q.npz"),
+    "the lock of -o is the user's file": ("train", "-o", "{d}/r.npz"),
+    "the lock of -o is a link": ("train", "-o", "{d}/s.npz"),
     "-o a device": ("cell", "export-model", "-o", "/dev/null"),
     "-o onto the cell file": ("cell", "export-model", "--cell", "{d}/cell.toml", "-o", "{d}/cell.toml"),
     "--curve same as -o": ("train", "-o", "{d}/s.png", "--curve", "{d}/s.png"),
@@ -263,6 +287,11 @@ def argument_cases() -> list[Case]:
         def prepare(d: Path) -> list[str]:
             (d / "cell.toml").write_text(_panda_text())
             (d / "p.npz").write_bytes(b"the user's policy")  # must survive every case
+            (d / "t.npz.lock").write_text(_panda_text())  # cell files where a lock, a checkpoint would go
+            (d / "u.npz.checkpoint.npz").write_text(_panda_text())
+            (d / "q.npz.checkpoint.npz").mkdir()
+            (d / "r.npz.lock").write_text("the user's notes\n")
+            (d / "s.npz.lock").symlink_to(d / "target.txt")
             return _args(*args)(d)
         return prepare
 

@@ -21,6 +21,7 @@ CASES: list[Case] = [*cell_cases(), *structural_cases(), *argument_cases()]
 
 @pytest.fixture(scope="module", autouse=True)
 def _warm_cache():
+    """The cell's cache entry, built before the cases (building it replaces older entries)."""
     build_motion_model(load_cell("panda"))  # the cases that get past the cell use it
 
 

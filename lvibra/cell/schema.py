@@ -136,9 +136,15 @@ def fail(name: str, value: Any, expected: str) -> CellSpecError:
 def _number(name: str, value: Any, expected: str) -> float:
     """``value`` as a float if it is a finite number (not a bool); else ``expected`` is the
     message."""
-    if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value):
+    if isinstance(value, bool) or not isinstance(value, int | float):
         raise fail(name, value, expected)
-    return float(value)
+    try:
+        number = float(value)  # an integer of 400 digits overflows here
+    except OverflowError:
+        raise fail(name, value, expected) from None
+    if not math.isfinite(number):
+        raise fail(name, value, expected)
+    return number
 
 
 def ranged(allowed: Range) -> Callable[[str, Any], float]:
@@ -174,6 +180,17 @@ def _string(name: str, value: Any) -> str:
     if not isinstance(value, str) or not value:
         raise fail(name, value, "a non-empty string")
     return value
+
+
+def _robots_file(optional: bool) -> Callable[[str, Any], str]:
+    """A path inside example-robot-data's ``robots/`` folder: relative, without ``..``."""
+    def check(name: str, value: Any) -> str:
+        path = (_optional_string if optional else _string)(name, value)
+        if path and (path.startswith("/") or ".." in path.split("/") or "\0" in path):
+            raise fail(name, value, "a path inside example-robot-data's robots/ folder (relative, without ..)")
+        return path
+
+    return check
 
 
 def _optional_string(name: str, value: Any) -> str:
@@ -222,8 +239,8 @@ SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]
     "robot": (
         sections.RobotSpec,
         {
-            "urdf": (_string, True),
-            "srdf": (_optional_string, False),
+            "urdf": (_robots_file(optional=False), True),
+            "srdf": (_robots_file(optional=True), False),
             "tool_frame": (_string, True),
             "base_pose": (_pose, True),
             "home": (_vector(JOINT), True),

@@ -12,6 +12,7 @@ from __future__ import annotations
 import dataclasses
 import hashlib
 import json
+import re
 import tomllib
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -227,33 +228,57 @@ def available_cells() -> list[str]:
 DEFAULT_CELL = "panda"
 
 
+def names_shipped_cell(cell: str | Path) -> bool:
+    """Whether ``cell`` is a shipped cell's name rather than a path: a string of letters,
+    digits, ``_`` and ``-`` only (``"panda"``); anything else (``"./panda"``, ``"x.toml"``, a
+    Path) is a path, so a file or folder in the working directory never shadows a shipped
+    cell."""
+    return isinstance(cell, str) and re.fullmatch(r"[A-Za-z0-9_-]+", cell) is not None
+
+
+def cell_path(cell: str | Path) -> Path:
+    """The cell file that ``cell`` names (a shipped cell's name or a path), checked to be a
+    regular file; CellSpecError otherwise."""
+    shipped = f"shipped cells: {', '.join(available_cells())}, or give a path to a .toml file"
+    if not isinstance(cell, str | Path):
+        raise CellSpecError(f"a cell is a shipped cell's name or a path, not {type(cell).__name__}; {shipped}")
+    if not str(cell):
+        raise CellSpecError(f"the cell name is empty; {shipped}")
+    path = robots_dir() / f"{cell}.toml" if names_shipped_cell(cell) else Path(cell)
+    try:
+        if names_shipped_cell(cell) and not path.is_file():
+            raise CellSpecError(f"unknown cell {str(cell)[:80]!r}; {shipped}")
+        if path.is_dir():
+            raise CellSpecError(f"cell file {str(path)!r} is a folder; give a .toml file in it")
+        if not path.is_file():
+            kind = "is not a regular file" if path.exists() else "does not exist"
+            raise CellSpecError(f"cell file {str(path)!r} {kind}")
+    except (OSError, ValueError) as exc:  # a name too long, a NUL byte
+        reason = getattr(exc, "strerror", None) or exc
+        raise CellSpecError(f"cell {str(cell)[:80]!r} cannot be opened: {reason}") from None
+    return path
+
+
 def load_cell(
     cell: str | Path = DEFAULT_CELL, rows: int | None = None, cols: int | None = None
 ) -> CellSpec:
     """Read and validate a cell file.
 
     Args:
-        cell: a shipped cell's name (``"panda"``, ``"ur5"``) or a path to a TOML file.
+        cell: a shipped cell's name (``"panda"``, ``"ur5"``; see :func:`names_shipped_cell`) or
+            a path to a TOML file.
         rows, cols: grid overrides; ``None`` keeps the file's grid.
     """
-    shipped = f"shipped cells: {', '.join(available_cells())}, or give a path to a .toml file"
-    if not str(cell):
-        raise CellSpecError(f"the cell name is empty; {shipped}")
-    path = Path(cell)
-    if path.is_dir():
-        raise CellSpecError(f"cell file {str(path)!r} is a folder; give a .toml file in it")
-    if path.suffix != ".toml" and not path.exists():
-        path = robots_dir() / f"{cell}.toml"
-        if not path.is_file():
-            raise CellSpecError(f"unknown cell {str(cell)!r}; {shipped}")
-    if not path.is_file():
-        kind = "is not a regular file" if path.exists() else "does not exist"
-        raise CellSpecError(f"cell file {str(path)!r} {kind}")
+    path = cell_path(cell)
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
+        spec = CellSpec.from_dict(data, source=str(path))
     except tomllib.TOMLDecodeError as exc:
         raise CellSpecError(f"{path}: not valid TOML: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise CellSpecError(f"{path}: cannot be read: {exc}") from None
-    spec = CellSpec.from_dict(data, source=str(path))
+    except ValueError:  # Python reads no integer of more than 4300 digits
+        raise CellSpecError(f"{path}: not a usable cell file: it holds a number of thousands of digits") from None
+    except RecursionError:
+        raise CellSpecError(f"{path}: not a usable cell file: its values are nested thousands deep") from None
     return spec.with_grid(rows, cols) if rows is not None or cols is not None else spec

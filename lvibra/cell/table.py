@@ -110,6 +110,8 @@ class TableState:
 
         ``rows``/``cols``, when given, are the grid the table must match.
         """
+        if not isinstance(text, str):
+            raise CellSpecError(f"a table is a string such as \"P,T;PT,*\", not {type(text).__name__}")
         lines = [line.strip() for line in text.strip().split(";")]
         grid = [[cell.strip().upper() for cell in line.split(",")] for line in lines]
         widths = {len(r) for r in grid}

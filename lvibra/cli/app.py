@@ -12,7 +12,7 @@ from typing import Annotated, Optional
 import typer
 
 from lvibra._version import __version__
-from lvibra.cell.spec import CellSpec
+from lvibra.cell.spec import CellSpec, names_shipped_cell
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
 from lvibra.io import check_writable
@@ -83,8 +83,7 @@ def check_output(path: Path | None, option: str, suffixes: tuple[str, ...] = ())
 
 def cell_file(cell: str) -> Path | None:
     """The file --cell names, when it is a path (a shipped cell's name is not)."""
-    path = Path(cell)
-    return path if path.suffix == ".toml" or path.exists() else None
+    return None if names_shipped_cell(cell) else Path(cell)
 
 
 def count(n: int, one: str, many: str = "") -> str:

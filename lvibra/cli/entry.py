@@ -18,8 +18,18 @@ from lvibra.cli.app import FLAGS, app
 from lvibra.errors import LvibraError, ParameterError, TrainingInterrupted
 
 
+def _say(kind: str, text: object) -> None:
+    """One line on stderr, ``lvibra: <kind>: <text>``; a newline inside (a path or a key with
+    one) is shown escaped, so the message stays one line."""
+    line = str(text).replace("\r", "\\r").replace("\n", "\\n")
+    try:
+        typer.echo(f"lvibra: {kind}: {line}", err=True)
+    except OSError:  # stderr full or closed: the exit status still tells
+        pass
+
+
 def _warn(message: Warning | str, category: type[Warning], *args: object, **kwargs: object) -> None:
-    typer.echo(f"lvibra: warning: {message}", err=True)
+    _say("warning", message)
 
 
 def main(argv: list[str] | None = None) -> None:
@@ -36,20 +46,26 @@ def main(argv: list[str] | None = None) -> None:
     except ClickException as exc:  # usage errors: a bad option, a missing one, a bad choice
         message = exc.format_message().replace("Value error, ", "")
         if message:
-            typer.echo(f"lvibra: error: {message}", err=True)
+            _say("error", message)
         sys.exit(exc.exit_code)
     except TrainingInterrupted as exc:
-        typer.echo(
-            f"lvibra: stopped: interrupted after {exc.started} of {exc.episodes} episodes; checkpoint "
-            f"saved to {exc.checkpoint}; run the same command with --resume to continue",
-            err=True,
-        )
+        _say("stopped", f"interrupted after {exc.started} of {exc.episodes} episodes; checkpoint saved to "
+             f"{exc.checkpoint}; run the same command with --resume to continue")
         sys.exit(128 + exc.signum)
     except ParameterError as exc:
         flag = FLAGS.get(exc.parameter, exc.parameter)
-        typer.echo(f"lvibra: error: {flag} {exc.detail.removeprefix('= ')}", err=True)
+        _say("error", f"{flag} {exc.detail.removeprefix('= ')}")
         sys.exit(2)
     except LvibraError as exc:
-        typer.echo(f"lvibra: error: {exc}", err=True)
+        _say("error", exc)
+        sys.exit(2)
+    except OSError as exc:  # what no lvibra check wraps: the results cannot be written (stdout full)
+        where = f"cannot use {exc.filename}" if exc.filename else "cannot write the results"
+        _say("error", f"{where}: {exc.strerror or exc}")
+        sys.exit(2)
+    try:
+        sys.stdout.flush()  # a full or closed stdout shows here, not at exit
+    except OSError as exc:
+        _say("error", f"cannot write the results: {exc.strerror or exc}")
         sys.exit(2)
     sys.exit(code if isinstance(code, int) else 0)

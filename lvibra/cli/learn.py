@@ -66,7 +66,7 @@ def train_command(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 
     from lvibra.cell.spec import load_cell
-    from lvibra.learning.checkpoint import checkpoint_path, output_lock
+    from lvibra.learning.checkpoint import checkpoint_path, lock_path, output_lock
     from lvibra.learning.figure import plot_curve
     from lvibra.learning.progress import TrainingProgress
     from lvibra.learning.train import check_trainable, target_for, train_policy
@@ -74,7 +74,9 @@ def train_command(
 
     check_output(output, "-o")
     check_output(curve, "--curve", (".png",))
-    check_distinct({"-o": output, "--curve": curve}, {"--cell": cell_file(cell)})
+    check_output(checkpoint_path(output), "the checkpoint of -o")
+    check_distinct({"-o": output, "--curve": curve, "the checkpoint of -o": checkpoint_path(output),
+                    "the lock of -o": lock_path(output)}, {"--cell": cell_file(cell)})
     spec = load_cell(cell, rows, cols)
     check_trainable(spec, reward)  # before the motion model is built
     with output_lock(output):  # a second run on -o stops here, before any work

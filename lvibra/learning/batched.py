@@ -104,11 +104,15 @@ def run_batched(
         state.started = n
     batch = state.batch
     iteration = 0
+    # Progress, stop and checkpoint checks every 256 iterations, or every 65 536 episode steps
+    # when that comes sooner: a signal is heeded within a fraction of a second however many
+    # episodes run in parallel (with 2^20 of them, 256 iterations took a minute).
+    every = max(1, min(256, (1 << 16) // max(len(batch), 1)))
     everyone = np.arange(len(batch))
     all_live = bool(np.all(batch.episode >= 0))
     while all_live or np.any(batch.episode >= 0):
         iteration += 1
-        if iteration % 256 == 0:
+        if iteration % every == 0:
             if progress is not None:
                 progress(state)
             if should_stop():

@@ -13,6 +13,7 @@ from __future__ import annotations
 import fcntl
 import json
 import os
+import stat
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
@@ -70,10 +71,15 @@ def output_lock(output: Path | str) -> Iterator[Path]:
         yield path
         return
     while True:
-        try:
-            fd = os.open(path, os.O_RDWR | os.O_CREAT, 0o666)
+        try:  # never through a link: the lock is a file of its own
+            fd = os.open(path, os.O_RDWR | os.O_CREAT | os.O_NOFOLLOW, 0o666)
         except OSError as exc:
-            raise OutputError(f"cannot create the lock {path} of this run: {exc.strerror}") from None
+            raise OutputError(f"cannot create the lock {path} of this run: {exc.strerror}; move what is there "
+                              "away") from None
+        if not stat.S_ISREG(os.fstat(fd).st_mode) or os.fstat(fd).st_size:
+            os.close(fd)  # a lock is an empty file: this one is someone's data
+            raise OutputError(f"{path} is not an lvibra lock (it is not an empty file); move it away, it is "
+                              "where this run keeps its lock")
         try:
             fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
         except BlockingIOError:

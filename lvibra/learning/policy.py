@@ -145,6 +145,8 @@ def save_policy(path: Path | str, policy: Policy) -> None:
 
 def read_npz(path: Path | str, what: str) -> dict[str, Any]:
     """All arrays of an npz file; PolicyFileError naming ``what`` when it cannot be read."""
+    if not isinstance(path, str | Path):
+        raise PolicyFileError(f"a {what} is given by its path (a str or Path), not {type(path).__name__}")
     try:
         return _read_npz(path)
     except FileNotFoundError:

@@ -45,6 +45,8 @@ def plan_table(
     """The plan of ``solver`` for ``table``, the arm starting at home (``policy``: the policy
     file of the ``policy`` solver)."""
     solver = choose(Solver, solver, "solver")
+    if not isinstance(table, TableState):
+        raise ParameterError("table", f"must be a TableState (TableState.parse(\"P,T;*,*\")), not {type(table).__name__}")
     if policy is not None and solver is not Solver.POLICY:
         raise ParameterError("policy", f"is only used by the policy solver, not by {solver.value}")
     if table.done:

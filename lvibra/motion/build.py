@@ -10,7 +10,7 @@ from pathlib import Path
 from lvibra.cell.grid import Grid
 from lvibra.cell.layout import PACK, ActionKind
 from lvibra.cell.spec import CellSpec
-from lvibra.errors import CacheError, CacheWarning, LvibraError
+from lvibra.errors import CacheError, CacheWarning, LvibraError, ParameterError
 from lvibra.motion.cache import cache_key, cache_path, load_model, save_model
 from lvibra.motion.model import MotionModel
 from lvibra.motion.primitive import Primitive, Step, StepKind
@@ -29,9 +29,17 @@ def build_motion_model(spec: CellSpec, cache: bool = True, cache_dir: Path | Non
         UnreachablePoseError: a location's pose has no IK solution.
         CollisionError: a primitive collides and no via pose avoids it.
     """
+    if not isinstance(spec, CellSpec):
+        raise ParameterError("spec", f"must be a CellSpec (lvibra.load_cell(...)), not {type(spec).__name__}")
     key = cache_key(spec)
     path = cache_path(spec, key, cache_dir)
-    if cache and path.is_file():
+    try:
+        cached = cache and path.is_file()
+    except OSError as exc:  # a folder name the system refuses (too long)
+        warnings.warn(f"cannot use the motion-model cache at {str(path.parent)[:80]!r} ({exc.strerror}); going on "
+                      "without it", CacheWarning, stacklevel=2)
+        cache = cached = False
+    if cached:
         try:
             return load_model(path, key)
         except CacheError as exc:  # damaged or stale: rebuilt and replaced, never trusted

@@ -22,7 +22,7 @@ from lvibra._version import __version__
 from lvibra.cell.layout import ActionKind
 from lvibra.cell.spec import CellSpec
 from lvibra.errors import CacheError
-from lvibra.io import atomic_write_bytes
+from lvibra.io import atomic_write_bytes, read_npz
 from lvibra.motion.model import MotionModel
 from lvibra.motion.primitive import Primitive, Step
 from lvibra.motion.ruckig_adapter import RuckigLimits
@@ -68,8 +68,9 @@ def default_cache_dir() -> Path:
 
 
 def _entry_stem(spec: CellSpec) -> str:
-    """The cell's name made safe as a file name (no folders, no glob patterns), and its grid."""
-    name = re.sub(r"[^A-Za-z0-9_.-]", "_", spec.name).lstrip(".") or "_"
+    """The cell's name made safe as a file name (no folders, no glob patterns, at most 64
+    characters), and its grid."""
+    name = re.sub(r"[^A-Za-z0-9_.-]", "_", spec.name).lstrip(".")[:64] or "_"  # the key tells names apart
     return f"{name}-{spec.grid.rows}x{spec.grid.cols}"
 
 
@@ -150,14 +151,33 @@ def _check_plausible(arrays: dict[str, np.ndarray], meta: dict) -> None:
         raise ValueError("negative durations or limits that are not > 0")
     if locations != meta["rows"] * meta["cols"] + 2 or not meta["period"] > 0:
         raise ValueError(f"{locations} locations for a {meta['rows']}x{meta['cols']} grid, period {meta['period']}")
+    _check_durations(arrays, float(meta["period"]))
+
+
+def _check_durations(arrays: dict[str, np.ndarray], period: float) -> None:
+    """ValueError unless every step takes as long as its joint line allows: a move at least
+    its length over the path's velocity limit, at most the rest-to-rest jerk-limited time
+    L/v + v/a + a/j (with room for rounding to the period); a dwell within DWELL's 60 s."""
+    delta = arrays["step_q1"] - arrays["step_q0"]
+    length = np.linalg.norm(delta, axis=1)
+    duration = arrays["step_duration"]
+    moving = length > 0
+    u = np.abs(delta[moving]) / length[moving, None]
+    with np.errstate(divide="ignore"):
+        v, a, j = (np.min(arrays[k][None, :] / u, axis=1) for k in ("velocity", "acceleration", "jerk"))
+    fastest = length[moving] / v
+    slowest = 1.5 * (fastest + v / a + a / j) + 2 * period
+    if np.any(duration[moving] < fastest * (1 - 1e-6)) or np.any(duration[moving] > slowest):
+        raise ValueError("step durations outside what the joint limits give for their lines")
+    if np.any(duration[~moving] > 60.0):
+        raise ValueError("a dwell longer than 60 s")
 
 
 def load_model(path: Path, key: str | None = None) -> MotionModel:
     """Read a cached model; raises CacheError when it is damaged (unreadable, or with shapes,
     values or structure no model has) or, with ``key``, stale."""
     try:
-        with np.load(path, allow_pickle=False) as data:
-            arrays = {k: data[k] for k in data.files}
+        arrays = read_npz(path)
         meta = json.loads(str(arrays["meta"]))
         if meta.get("format") != CACHE_FORMAT or (key is not None and meta["key"] != key):
             raise CacheError(f"{path}: cache entry is stale")
@@ -199,5 +219,6 @@ def load_model(path: Path, key: str | None = None) -> MotionModel:
         )
     except CacheError:
         raise
-    except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError, EOFError, zipfile.BadZipFile) as exc:
+    except (OSError, ValueError, KeyError, TypeError, IndexError, AttributeError, EOFError, zipfile.BadZipFile,
+            MemoryError, RecursionError) as exc:
         raise CacheError(f"{path}: damaged cache entry ({type(exc).__name__}: {exc})") from None

@@ -32,6 +32,7 @@ from lvibra.learning.identity import RunIdentity
 from lvibra.learning.mdp import paper_mdp
 from lvibra.learning.progress import TrainingProgress
 from lvibra.learning.train import TrainTarget, train_policy
+from lvibra.motion.build import build_motion_model
 from tests.hostile import assert_refused
 from tests.test_cli import run
 
@@ -263,8 +264,14 @@ def test_the_valid_mask_of_a_time_mdp_is_checked(panda_model, tmp_path):
         load_checkpoint(path, target.identity, config, target.mdp)
 
 
+@pytest.fixture(scope="module")
+def warm_cache():
+    """The cell's cache entry, built before the cases (building it replaces older entries)."""
+    build_motion_model(load_cell("panda"))
+
+
 @pytest.mark.parametrize("kind", DAMAGES)
-def test_the_cli_refuses_a_damaged_checkpoint_with_one_line(kind, batched, tmp_path, capsys):
+def test_the_cli_refuses_a_damaged_checkpoint_with_one_line(kind, batched, tmp_path, capsys, warm_cache):
     # Part of the hostile-input corpus (tests.hostile): in this process, so every kind is cheap.
     damage, _ = DAMAGES[kind]
     a = _arrays(batched.checkpoint, tmp_path)

@@ -55,6 +55,14 @@ def _damage(kind, path):
         elif kind == "negative duration":
             duration[5] = -1.0
             _rewrite(path, step_duration=duration)
+        elif kind in ("zero durations", "huge durations"):
+            _rewrite(path, step_duration=np.full_like(duration, 0.0 if kind == "zero durations" else 1e300))
+        elif kind == "faster than the limits":
+            _rewrite(path, step_duration=duration / 3)
+        elif kind == "array header lies":
+            _rewrite(path, step_q0=np.zeros((2, 2)))
+            data = path.read_bytes().replace(b"'shape': (2, 2)", b"'shape': (10000000000, 7)")
+            path.write_bytes(data)
         elif kind == "short q":
             _rewrite(path, step_q0=q0[:, :3])
         elif kind == "missing move":
@@ -64,6 +72,7 @@ def _damage(kind, path):
 
 
 @pytest.mark.parametrize("kind", ["truncated", "empty", "garbage", "nan duration", "negative duration",
+                                  "zero durations", "huge durations", "faster than the limits", "array header lies",
                                   "short q", "missing move"])
 def test_a_damaged_entry_is_rebuilt_and_replaced(cell, kind):
     spec, folder, path, truth = cell
