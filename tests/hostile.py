@@ -180,6 +180,10 @@ def structural_cases() -> list[Case]:
         "cell: urdf outside robots/": _write_cell(panda.replace('urdf = "panda_description', 'urdf = "/etc/passwd"\n#')),
         "cell: urdf through ..": _write_cell(panda.replace('urdf = "panda_description', 'urdf = "../../etc/x"\n#')),
         "cell: a key with a newline": _write_cell(panda.replace("[grid]\n", '[grid]\n"spa\\ncing" = 1\n')),
+        "cell: [[grid]], an array of tables": _write_cell(panda.replace("[grid]", "[[grid]]")),
+        "cell: the tool frame is a joint": _write_cell(panda.replace('tool_frame = "panda_hand_tcp"', 'tool_frame = "panda_joint3"')),
+        "cell: the tool frame is the world": _write_cell(panda.replace('tool_frame = "panda_hand_tcp"', 'tool_frame = "universe"')),
+        "cell: the tool frame is the base": _write_cell(panda.replace('tool_frame = "panda_hand_tcp"', 'tool_frame = "panda_link0"')),
         "--cell: a name too long": lambda d: ["cell", "show", "--cell", "a" * 300],
         "--cell: a path too long": lambda d: ["cell", "show", "--cell", str(d / ("a" * 300 + ".toml"))],
         "--cell: up and into the shipped cells": lambda d: ["cell", "show", "--cell", "../robots/panda"],
@@ -196,7 +200,9 @@ def structural_cases() -> list[Case]:
         "cell: an integer of 400 digits": "grid.pitch", "cell: an integer of 5000 digits": "thousands of digits",
         "cell: lists nested 3000 deep": "nested", "cell: urdf outside robots/": "robot.urdf",
         "cell: urdf through ..": "robot.urdf", "--cell: a name too long": "too long",
-        "--cell: a FIFO": "not a regular file", "--cell: up and into the shipped cells": "does not exist",
+        "--cell: a FIFO": "not a regular file", "cell: [[grid]], an array of tables": "array of tables",
+        "cell: the tool frame is a joint": "robot.tool_frame", "cell: the tool frame is the world": "robot.tool_frame",
+        "cell: the tool frame is the base": "robot.tool_frame", "--cell: up and into the shipped cells": "does not exist",
     }
     return [Case(name, setup, blamed.get(name, "")) for name, setup in simple.items()]
 

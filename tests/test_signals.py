@@ -1,12 +1,13 @@
-"""Signals at random moments: SIGINT exits 130 and SIGTERM 143 with one line and no traceback,
+"""Signals at random moments: SIGINT exits 130, SIGTERM 143 with one line and no traceback,
 whatever the command is doing (importing, building the motion model, writing the cache,
 training, simulating, writing its outputs); every file that existed before is unchanged but
 those the run said it wrote (whole new files), no temporary file is left behind, and the cache
 still serves the next run.
 
-Each trial waits until the process catches SIGTERM (read from ``/proc``: the command's own
-handlers are in place; before that the interpreter itself is still starting), then sleeps a
-seeded random time and sends the signal.
+SIGHUP (the terminal closed) stops a command the same way, with 129. Each trial waits until the
+process catches all three (read from ``/proc``: the command's own handlers are in place; before
+that the interpreter itself is still starting), then sleeps a seeded random time and sends the
+signal.
 """
 
 from __future__ import annotations
@@ -32,19 +33,21 @@ COMMANDS = {
     "simulate": (["simulate", "--table", "PT,T;P,PT", "--humans", "60", "--seed", "3", "--timeline",
                   "{out}/t.json", "--gantt", "{out}/g.png", "--export", "{out}/x.csv"], False),
 }
-STOPPED = {signal.SIGINT: (130, "lvibra: interrupted"), signal.SIGTERM: (143, "lvibra: terminated")}
+STOPPED = {signal.SIGINT: (130, "lvibra: interrupted"), signal.SIGTERM: (143, "lvibra: terminated"),
+           signal.SIGHUP: (129, "lvibra: hung up")}
 
 
-def _catches_sigterm(pid: int) -> bool:
+def _catches_them(pid: int) -> bool:
     for line in Path(f"/proc/{pid}/status").read_text().splitlines():
         if line.startswith("SigCgt:"):
-            return bool(int(line.split()[1], 16) >> (signal.SIGTERM - 1) & 1)
+            caught = int(line.split()[1], 16)
+            return all(caught >> (sig - 1) & 1 for sig in STOPPED)
     return False
 
 
 def _ready(process: subprocess.Popen, timeout: float = 30.0) -> None:
     deadline = time.monotonic() + timeout
-    while not _catches_sigterm(process.pid):
+    while not _catches_them(process.pid):
         assert process.poll() is None and time.monotonic() < deadline, "the command never set its handlers"
         time.sleep(0.001)
 
@@ -62,7 +65,8 @@ def warm_cache(tmp_path_factory):
 
 
 TRIALS = [(name, sig, seed) for seed, (name, sig) in enumerate(
-    (name, sig) for name in COMMANDS for sig in (signal.SIGINT, signal.SIGTERM)
+    [(name, sig) for name in COMMANDS for sig in (signal.SIGINT, signal.SIGTERM)]
+    + [("train", signal.SIGHUP), ("simulate", signal.SIGHUP)]
 )]
 
 

@@ -348,8 +348,11 @@ def parse_sections(data: Mapping[str, Any]) -> dict[str, Any]:
         raw = data.get(section)
         if raw is None and section in _OPTIONAL_SECTIONS:
             raw = {}
-        if not isinstance(raw, Mapping):
+        if raw is None:
             raise CellSpecError(f"missing section [{section}] (a TOML table)", field=section)
+        if not isinstance(raw, Mapping):
+            shape = "an array of tables ([[...]])" if isinstance(raw, list) else f"a {type(raw).__name__}"
+            raise CellSpecError(f"[{section}] must be one TOML table, not {shape}", field=section)
         unknown = [k for k in raw if k not in fields]
         if unknown:
             raise CellSpecError(

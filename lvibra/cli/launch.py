@@ -1,7 +1,8 @@
 """What the ``lvibra`` command runs first: signal handling, before anything heavy is imported.
 
-From here on, Ctrl-C (SIGINT) and SIGTERM end the command at once with one line on stderr and
-exit status 130 or 143 (128 + the signal's number, as a shell reports a death by that signal),
+From here on, Ctrl-C (SIGINT), SIGTERM and SIGHUP (the terminal closed) end the command at once
+with one line on stderr and exit status 130, 143 or 129 (128 + the signal's number, as a shell
+reports a death by that signal),
 whatever it is doing, importing included. Files are written atomically and the temporary files
 of writes in progress (and a training run's lock) are removed first, so a signal leaves every file whole: the old one or
 the new one. A training run catches both signals itself and writes its checkpoint before it
@@ -20,7 +21,7 @@ import signal
 import sys
 from types import FrameType
 
-_STOPPED = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated"}
+_STOPPED = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated", signal.SIGHUP: "hung up"}
 """The signals that stop a command, and the word its last line says."""
 
 
@@ -38,8 +39,8 @@ def _stop(signum: int, frame: FrameType | None) -> None:
 
 
 def main(argv: list[str] | None = None) -> None:
-    """The ``lvibra`` command: exits 0 on success, 2 on a usage or input error, 130 on SIGINT
-    and 143 on SIGTERM."""
+    """The ``lvibra`` command: exits 0 on success, 2 on a usage or input error, 130 on SIGINT,
+    143 on SIGTERM and 129 on SIGHUP."""
     for signum in _STOPPED:
         if signal.getsignal(signum) is not signal.SIG_IGN:
             signal.signal(signum, _stop)

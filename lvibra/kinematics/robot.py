@@ -110,6 +110,16 @@ class Robot:
                 source=spec.source or None,
             )
         self.tool_frame_id = model.getFrameId(spec.robot.tool_frame)
+        frame = model.frames[self.tool_frame_id]
+        if frame.type not in (pin.FrameType.BODY, pin.FrameType.OP_FRAME) or frame.parentJoint == 0:
+            what = "does not move with the arm" if frame.parentJoint == 0 else f"is a {frame.type.name.lower()} frame"
+            moving = [f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint == model.njoints - 1]
+            raise CellSpecError(
+                f"robot.tool_frame = {spec.robot.tool_frame!r} {what}; name a link the arm carries, e.g. "
+                f"{', '.join(moving[-3:])}",
+                field="robot.tool_frame",
+                source=spec.source or None,
+            )
         self.limits = self._limits()
         self.home = np.array(spec.robot.home, dtype=float)
         outside = np.flatnonzero((self.home < self.limits.lower) | (self.home > self.limits.upper))

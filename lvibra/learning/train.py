@@ -126,7 +126,7 @@ def _train_locked(
         stop.setdefault("signum", signum)
 
     # A signal the caller ignores (a shell's background job ignores SIGINT) stays ignored.
-    caught = [sig for sig in (signal.SIGINT, signal.SIGTERM) if signal.getsignal(sig) is not signal.SIG_IGN]
+    caught = [sig for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP) if signal.getsignal(sig) is not signal.SIG_IGN]
     previous = {sig: signal.signal(sig, on_signal) for sig in caught}
     try:
         state = train(
