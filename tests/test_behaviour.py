@@ -4,6 +4,11 @@
 every solver, ``simulate --json`` without people and with people, ``paper table1 --json`` and
 ``cell export-model``) for panda 2x2 and 3x3 and ur5 2x2 tables; each test recomputes a part
 through the library and compares.
+
+One fix since: v0.1.0 cleaned a cell twice when a brake brought the wipe's last step to rest
+exactly at its end (the step's effect was dropped). The two simulations with people where that
+happened (``PT,T;P,*`` seed 2, fixed and dynamic) hold the fixed result: the same actions but
+the repeated clean, 1.453 s and 1.761 s sooner.
 """
 
 from __future__ import annotations

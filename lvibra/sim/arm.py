@@ -186,10 +186,12 @@ class Arm:
         while i < len(job.steps):
             step = job.steps[i]
             q_stop = self._play(step, job)
-            if q_stop is not None:
-                job.steps[i:] = self._replan(step, q_stop, job) + job.steps[i + 1:]
+            rest = [] if q_stop is None else self._replan(step, q_stop, job)
+            if rest:
+                job.steps[i:] = rest + job.steps[i + 1:]
                 timeline.add(clock.now(), EventKind.REPLAN, job.agent, job=job.label, steps=len(job.steps) - i)
                 continue
+            # Done, or braked to rest exactly where it ends: either way the step happened.
             self._effect(job, step)
             if job.failed and step.label is StepKind.GRASP:
                 job.steps[i + 2:] = []  # the lift back to the approach pose, then nothing more
@@ -201,7 +203,8 @@ class Arm:
 
     def _replan(self, step: Step, q_stop: np.ndarray, job: Job) -> list[Step]:
         """What is left of a preempted step: the rest of its move from where the arm stopped
-        (timed anew from rest), or the whole dwell again. A person never reaches into the cell
+        (timed anew from rest; nothing when it stopped at the step's end), or the whole dwell
+        again. A person never reaches into the cell
         the arm works at, so the job's own cell has not changed; what the gripper finds there
         is checked when it closes."""
         if step.dwell:

@@ -68,6 +68,20 @@ def assert_on_swept_lines(result, lines: np.ndarray) -> None:
         assert ok.any(), f"{piece.label} at {piece.k0 * result.period} s leaves the swept lines"
 
 
+def assert_no_clean_repeated(result, what: str) -> None:
+    """A cell is cleaned again only after a person did something there (a finished clean's
+    effect is never lost, even when a brake brings its last step to rest at its very end)."""
+    events = sorted([(a["t0"], "clean", a["cell"]) for a in result.actions if a["action"] == "clean"]
+                    + [(e.t, "deed", e.detail["cell"]) for e in result.timeline.events if e.kind == "human_deed"])
+    cleaned: set[str] = set()
+    for _, kind, cell in events:
+        if kind == "deed":
+            cleaned.discard(cell)
+        else:
+            assert cell not in cleaned, f"{what}: {cell} cleaned twice with no person there in between"
+            cleaned.add(cell)
+
+
 def assert_collision_free(sim, trajectory, stride: int = 10) -> None:
     """Every ``stride``-th executed sample is free of table, fixtures and self-collision (the
     part of the cell an action works on may be touched)."""
@@ -111,6 +125,7 @@ def test_episodes_with_people_at_a_high_rate(simulator, chunk):
         brakes = [p.n * result.period for p in result.pieces if p.action == "brake"]
         assert max(brakes, default=0.0) <= simulator.spec.safety.stopping_time, what
         assert_on_swept_lines(result, lines)
+        assert_no_clean_repeated(result, what)
         if episode % 5 == 0:
             assert_collision_free(simulator, trajectory)
         preemptions += result.preemptions
