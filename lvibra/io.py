@@ -197,25 +197,30 @@ def read_npz(path: Path | str) -> dict[str, np.ndarray]:
                 raise FileNotFoundError(path)
             raise ValueError("not a regular file")
         # An npz is a zip of .npy files; each header is checked before its array is read.
+        arrays = {}
         with zipfile.ZipFile(path) as archive:
             for info in archive.infolist():
                 _check_npy_size(archive, info)
-        with np.load(path, allow_pickle=False) as data:
-            return {k: data[k] for k in data.files}
+                with archive.open(info) as handle:
+                    arrays[info.filename.removesuffix(".npy")] = np.lib.format.read_array(handle, allow_pickle=False)
+        return arrays
     except FileNotFoundError:
         raise
     except (OSError, ValueError, zipfile.BadZipFile, EOFError, KeyError, MemoryError, RecursionError) as exc:
         raise ValueError(str(exc) or type(exc).__name__) from None
 
 
+_NPY_HEADERS = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
+"""The .npy versions lvibra reads, and the reader of each one's header."""
+
+
 def _check_npy_size(archive: zipfile.ZipFile, info: zipfile.ZipInfo) -> None:
     """ValueError when the .npy entry's header says its array is larger than the entry."""
     with archive.open(info) as handle:
         version = np.lib.format.read_magic(handle)
-        read_header = {(1, 0): np.lib.format.read_array_header_1_0, (2, 0): np.lib.format.read_array_header_2_0}
-        if version not in read_header:
+        if version not in _NPY_HEADERS:
             raise ValueError(f"{info.filename} is a .npy of version {version}, not 1.0 or 2.0")
-        shape, _, dtype = read_header[version](handle)
+        shape, _, dtype = _NPY_HEADERS[version](handle)
         header = handle.tell()
     size = math.prod(shape) * dtype.itemsize
     if dtype.hasobject or size > info.file_size - header:

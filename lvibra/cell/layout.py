@@ -264,6 +264,10 @@ class Layout:
             kind = ActionKind.ASSEMBLE_FAIL
         return Outcome(int(after_location[0]), table.with_cell(here, Content(int(after[0]))), kind, cell, True)
 
+    def valid_masks(self) -> np.ndarray:
+        """(L, A) bool: :meth:`valid_mask` of every location."""
+        return np.stack([self.valid_mask(location) for location in range(self.n_locations)])
+
     def valid_mask(self, location: int) -> np.ndarray:
         """(A,) bool: the actions that do something with the arm at ``location``."""
         mask = np.ones(self.n_actions, dtype=bool)

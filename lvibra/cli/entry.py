@@ -33,9 +33,9 @@ def _warn(message: Warning | str, category: type[Warning], *args: object, **kwar
 
 
 def main(argv: list[str] | None = None) -> None:
-    """Run the CLI and exit: 0 on success, 2 on a usage or input error, 130 (SIGINT) or 143
-    (SIGTERM) when a training run stopped on the signal and saved its checkpoint. Signals elsewhere are
-    :func:`lvibra.cli.launch.main`'s."""
+    """Run the CLI and exit: 0 on success, 2 on a usage or input error, 128 + the signal's
+    number when a training run stopped on a signal and saved its checkpoint. Signals elsewhere
+    are :func:`lvibra.cli.launch.main`'s."""
     import warnings
 
     from typer._click.exceptions import ClickException

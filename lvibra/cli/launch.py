@@ -2,12 +2,11 @@
 
 From here on, Ctrl-C (SIGINT), SIGTERM and SIGHUP (the terminal closed) end the command at once
 with one line on stderr and exit status 130, 143 or 129 (128 + the signal's number, as a shell
-reports a death by that signal),
-whatever it is doing, importing included. Files are written atomically and the temporary files
-of writes in progress (and a training run's lock) are removed first, so a signal leaves every file whole: the old one or
-the new one. A training run catches both signals itself and writes its checkpoint before it
-stops. A signal the parent process ignores (as a shell does SIGINT for a background job) stays
-ignored.
+reports a death by that signal), whatever it is doing, importing included. Files are written
+atomically and the temporary files of writes in progress (and a training run's lock) are
+removed first, so a signal leaves every file whole: the old one or the new one. A training run
+catches the same signals itself and writes its checkpoint before it stops. A signal the parent
+process ignores (as a shell does SIGINT for a background job) stays ignored.
 
 The handler exits from where it runs rather than raising: an exception raised in a signal
 handler is swallowed when it lands in a C extension's callback (FCL's distance callback does

@@ -29,7 +29,7 @@ from lvibra.learning.curve import LearningCurve, curve_stride
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.mdp import CellMDP
 from lvibra.learning.policy import read_npz
-from lvibra.learning.state import EpisodeBatch, TrainState
+from lvibra.learning.state import EpisodeBatch, TrainState, q_table_problem
 
 ARRAYS = {
     "q": np.float64, "visits": np.int32, "rng": np.str_, "counters": np.int64, "identity": np.str_,
@@ -76,7 +76,8 @@ def output_lock(output: Path | str) -> Iterator[Path]:
         except OSError as exc:
             raise OutputError(f"cannot create the lock {path} of this run: {exc.strerror}; move what is there "
                               "away") from None
-        if not stat.S_ISREG(os.fstat(fd).st_mode) or os.fstat(fd).st_size:
+        opened = os.fstat(fd)
+        if not stat.S_ISREG(opened.st_mode) or opened.st_size:
             os.close(fd)  # a lock is an empty file: this one is someone's data
             raise OutputError(f"{path} is not an lvibra lock (it is not an empty file); move it away, it is "
                               "where this run keeps its lock")
@@ -179,13 +180,9 @@ def _check_tables(a: dict[str, np.ndarray], mdp: CellMDP) -> None:
     for name in ("q", "visits"):
         if a[name].shape != shape:
             raise _Damage(f"{name} has shape {a[name].shape}, the run's MDP {shape} (states x actions)")
-    q, valid = a["q"], mdp.valid
-    finite = np.isfinite(q)
-    bad = int(np.count_nonzero(valid & ~finite))
-    if bad:
-        raise _Damage(f"q holds {bad} NaN or infinite values on valid actions")
-    if np.any(~valid & ~np.isneginf(q)):
-        raise _Damage("q is not -inf on every invalid action")
+    problem = q_table_problem(a["q"], mdp.valid)
+    if problem:
+        raise _Damage(problem)
     visits = a["visits"]
     if visits.size and (visits.min() < 0 or visits.max() > np.iinfo(np.int32).max):
         raise _Damage(f"visits hold {visits.min()}..{visits.max()}, not counts in [0, 2^31)")

@@ -23,6 +23,7 @@ from lvibra.errors import LvibraError, ParameterError, PolicyFileError
 from lvibra.io import atomic_write_bytes, deterministic_npz
 from lvibra.io import read_npz as _read_npz
 from lvibra.learning.identity import KEYS, RunIdentity, is_int
+from lvibra.learning.state import q_table_problem
 
 FORMAT = "lvibra-policy-1"
 
@@ -157,8 +158,7 @@ def read_npz(path: Path | str, what: str) -> dict[str, Any]:
 
 def _valid_actions(layout: Layout) -> np.ndarray:
     """(S, A) the actions that do something in each state of the layout's full MDP."""
-    masks = np.stack([layout.valid_mask(location) for location in range(layout.n_locations)])
-    return np.repeat(masks, layout.n_configs, axis=0)
+    return np.repeat(layout.valid_masks(), layout.n_configs, axis=0)
 
 
 def _check_tables(path: Path | str, meta: PolicyMeta, greedy: np.ndarray, q: np.ndarray) -> None:
@@ -175,11 +175,9 @@ def _check_tables(path: Path | str, meta: PolicyMeta, greedy: np.ndarray, q: np.
     if np.any((greedy < 0) | (greedy >= meta.n_actions)):
         raise damaged(f"actions outside [0, {meta.n_actions})")
     valid = _valid_actions(meta.identity.layout)
-    bad = int(np.count_nonzero(valid & ~np.isfinite(q)))
-    if bad:
-        raise damaged(f"q holds {bad} NaN or infinite values on valid actions")
-    if np.any(~valid & ~np.isneginf(q)):
-        raise damaged("q is not -inf on every invalid action")
+    problem = q_table_problem(q, valid)
+    if problem:
+        raise damaged(problem)
     if not np.all(valid[np.arange(meta.n_states), greedy]):
         raise damaged("greedy picks an action that does nothing (an invalid one) in some state")
 

@@ -69,6 +69,17 @@ class EpisodeBatch:
         return cls(*(a[f"env_{k}"].copy() for k in ("state", "steps", "return", "episode", "start")))
 
 
+def q_table_problem(q: np.ndarray, valid: np.ndarray) -> str | None:
+    """What breaks the invariant of a Q-table (:meth:`TrainState.fresh` sets it, the updates
+    keep it): finite values on the ``valid`` actions, -inf on the others. None when it holds."""
+    bad = int(np.count_nonzero(valid & ~np.isfinite(q)))
+    if bad:
+        return f"q holds {bad} NaN or infinite values on valid actions"
+    if np.any(~valid & ~np.isneginf(q)):
+        return "q is not -inf on every invalid action"
+    return None
+
+
 @dataclass
 class TrainState:
     """Everything a run needs to continue exactly where it stopped."""

@@ -79,5 +79,5 @@ def tabulate(layout: Layout, configs: np.ndarray) -> Transitions:
             next_location[location, :, action], after, _ = layout.effect(location, action, here[location])
             change = 0 if cell < 0 else digit_value(cell, after - here[location])
             next_code[location, :, action] = configs + change
-    valid = np.stack([layout.valid_mask(location) for location in range(L)])
+    valid = layout.valid_masks()
     return Transitions(configs, digits.astype(np.int8), here, next_location, next_code, valid)

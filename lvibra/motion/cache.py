@@ -20,6 +20,7 @@ import numpy as np
 
 from lvibra._version import __version__
 from lvibra.cell.layout import ActionKind
+from lvibra.cell.schema import DWELL
 from lvibra.cell.spec import CellSpec
 from lvibra.errors import CacheError
 from lvibra.io import atomic_write_bytes, read_npz
@@ -157,7 +158,8 @@ def _check_plausible(arrays: dict[str, np.ndarray], meta: dict) -> None:
 def _check_durations(arrays: dict[str, np.ndarray], period: float) -> None:
     """ValueError unless every step takes as long as its joint line allows: a move at least
     its length over the path's velocity limit, at most the rest-to-rest jerk-limited time
-    L/v + v/a + a/j (with room for rounding to the period); a dwell within DWELL's 60 s."""
+    L/v + v/a + a/j (with room for rounding to the period); a dwell within the cell file's
+    range of dwells (DWELL)."""
     delta = arrays["step_q1"] - arrays["step_q0"]
     length = np.linalg.norm(delta, axis=1)
     duration = arrays["step_duration"]
@@ -169,8 +171,8 @@ def _check_durations(arrays: dict[str, np.ndarray], period: float) -> None:
     slowest = 1.5 * (fastest + v / a + a / j) + 2 * period
     if np.any(duration[moving] < fastest * (1 - 1e-6)) or np.any(duration[moving] > slowest):
         raise ValueError("step durations outside what the joint limits give for their lines")
-    if np.any(duration[~moving] > 60.0):
-        raise ValueError("a dwell longer than 60 s")
+    if np.any(duration[~moving] > DWELL.hi):
+        raise ValueError(f"a dwell longer than {DWELL.hi:g} s")
 
 
 def load_model(path: Path, key: str | None = None) -> MotionModel:

@@ -7,7 +7,6 @@ the society runs the arm (:mod:`lvibra.sim.episode`).
 
 from __future__ import annotations
 
-import math
 from itertools import pairwise
 
 import numpy as np
@@ -42,7 +41,7 @@ def check_run(authority: Authority | str, policy: object | None, humans_per_min:
         raise ParameterError("policy", "is needed with dynamic authority: (location, table) -> action")
     if authority is Authority.FIXED and policy is not None:
         raise ParameterError("policy", "is only used with dynamic authority")
-    if humans_per_min is not None and not (math.isfinite(humans_per_min) and humans_per_min in RATE):
+    if humans_per_min is not None and humans_per_min not in RATE:  # NaN and inf are not in it either
         raise ParameterError("humans_per_min", f"= {humans_per_min} must be a number of people per minute {RATE}")
     if not 0 < time_limit_s <= MAX_TIME_LIMIT_S:
         raise ParameterError("time_limit_s", f"= {time_limit_s} must be > 0 s and at most {MAX_TIME_LIMIT_S:g} s")
