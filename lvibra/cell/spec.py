@@ -239,15 +239,18 @@ def names_shipped_cell(cell: str | Path) -> bool:
 def cell_path(cell: str | Path) -> Path:
     """The cell file that ``cell`` names (a shipped cell's name or a path), checked to be a
     regular file; CellSpecError otherwise."""
-    shipped = f"shipped cells: {', '.join(available_cells())}, or give a path to a .toml file"
+    def shipped() -> str:  # listed only when a message needs it
+        return f"shipped cells: {', '.join(available_cells())}, or give a path to a .toml file"
+
     if not isinstance(cell, str | Path):
-        raise CellSpecError(f"a cell is a shipped cell's name or a path, not {type(cell).__name__}; {shipped}")
+        raise CellSpecError(f"a cell is a shipped cell's name or a path, not {type(cell).__name__}; {shipped()}")
     if not str(cell):
-        raise CellSpecError(f"the cell name is empty; {shipped}")
-    path = robots_dir() / f"{cell}.toml" if names_shipped_cell(cell) else Path(cell)
+        raise CellSpecError(f"the cell name is empty; {shipped()}")
+    by_name = names_shipped_cell(cell)
+    path = robots_dir() / f"{cell}.toml" if by_name else Path(cell)
     try:
-        if names_shipped_cell(cell) and not path.is_file():
-            raise CellSpecError(f"unknown cell {str(cell)[:80]!r}; {shipped}")
+        if by_name and not path.is_file():
+            raise CellSpecError(f"unknown cell {str(cell)[:80]!r}; {shipped()}")
         if path.is_dir():
             raise CellSpecError(f"cell file {str(path)!r} is a folder; give a .toml file in it")
         if not path.is_file():
