@@ -55,6 +55,9 @@ class CellSpec:
     clean: CleanSpec
     safety: SafetySpec
     humans: HumansSpec = field(default_factory=HumansSpec)
+    other_bins: tuple[tuple[str, PackSpec], ...] = ()
+    """The pack stations of the other arms sharing the table, (arm name, station): fixtures
+    this arm's motions must avoid (empty for a single-arm cell; see :mod:`lvibra.cell.shared`)."""
     source: str = field(default="", compare=False)
     """The file it was read from ("" when built in code)."""
 
@@ -88,6 +91,8 @@ class CellSpec:
         """The spec as plain data (what a cell file would hold), without ``source``."""
         data = dataclasses.asdict(self)
         data.pop("source")
+        if not self.other_bins:  # a single-arm cell's data (and digest) is what it always was
+            data.pop("other_bins")
         data["robot"]["locked_joints"] = dict(self.robot.locked_joints)
         return data
 
@@ -273,15 +278,33 @@ def load_cell(
         rows, cols: grid overrides; ``None`` keeps the file's grid.
     """
     path = cell_path(cell)
+    data = read_cell_file(path)
+    if "arms" in data:
+        raise CellSpecError(
+            f"{path}: lists several arms ([[arms]]); read it with lvibra.load_shared_cell, which "
+            "gives each arm's CellSpec", field="arms")
     try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
         spec = CellSpec.from_dict(data, source=str(path))
+    except (ValueError, RecursionError) as exc:
+        raise unusable(path, exc) from None
+    return spec.with_grid(rows, cols) if rows is not None or cols is not None else spec
+
+
+def read_cell_file(path: Path) -> dict[str, Any]:
+    """The parsed TOML of a cell file; CellSpecError when it cannot be read or parsed."""
+    try:
+        return tomllib.loads(path.read_text(encoding="utf-8"))
     except tomllib.TOMLDecodeError as exc:
         raise CellSpecError(f"{path}: not valid TOML: {exc}") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise CellSpecError(f"{path}: cannot be read: {exc}") from None
-    except ValueError:  # Python reads no integer of more than 4300 digits
-        raise CellSpecError(f"{path}: not a usable cell file: it holds a number of thousands of digits") from None
-    except RecursionError:
-        raise CellSpecError(f"{path}: not a usable cell file: its values are nested thousands deep") from None
-    return spec.with_grid(rows, cols) if rows is not None or cols is not None else spec
+    except (ValueError, RecursionError) as exc:
+        raise unusable(path, exc) from None
+
+
+def unusable(path: Path, exc: ValueError | RecursionError) -> CellSpecError:
+    """The error for a file Python itself cannot hold: an integer of over 4300 digits (a
+    ValueError when read or shown), or values nested thousands deep."""
+    what = "its values are nested thousands deep" if isinstance(exc, RecursionError) else \
+        "it holds a number of thousands of digits"
+    return CellSpecError(f"{path}: not a usable cell file: {what}")

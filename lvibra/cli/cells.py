@@ -14,13 +14,17 @@ from lvibra.motion.trajectory import FORMATS
 
 @app.command()
 def robots() -> None:
-    """List the shipped cell files with robot, degrees of freedom and default grid."""
-    from lvibra.cell.spec import available_cells, load_cell
+    """List the shipped cell files with arm count, robot, degrees of freedom and default grid."""
+    from lvibra.cell.shared import SharedCellSpec, load_any_cell
+    from lvibra.cell.spec import available_cells
 
-    echo(f"{'cell':<8} {'robot URDF':<46} {'DoF':>3}  grid")
+    echo(f"{'cell':<8} {'arms':>4}  {'robot URDF':<46} {'DoF':>3}  grid")
     for name in available_cells():
-        spec = load_cell(name)
-        echo(f"{name:<8} {spec.robot.urdf:<46} {len(spec.robot.home):>3}  {spec.grid.rows}x{spec.grid.cols}")
+        spec = load_any_cell(name)
+        arms = spec.arm_cells if isinstance(spec, SharedCellSpec) else (spec,)
+        urdfs = sorted({a.robot.urdf for a in arms})
+        dofs = "/".join(sorted({str(len(a.robot.home)) for a in arms}))
+        echo(f"{name:<8} {len(arms):>4}  {', '.join(urdfs):<46} {dofs:>3}  {spec.grid.rows}x{spec.grid.cols}")
 
 
 @cell_app.command("show")

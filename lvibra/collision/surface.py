@@ -42,6 +42,15 @@ def _ends(world: CollisionWorld, rotations: np.ndarray, origins: np.ndarray) -> 
     return np.matmul(world.moving_axes, rotations[row].transpose(0, 2, 1)) + origins[row][:, None, :]
 
 
+def shape_segments(world: CollisionWorld, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The moving shapes at ``q``: (M, 2, 3) world positions of their segments' ends [m] (each
+    shape lies within :attr:`CollisionWorld.moving_radii` of its segment) and (M, 3, 3) the
+    rotations of the links that carry them."""
+    pin.forwardKinematics(world.robot.model, world.robot.data, q)
+    rotations, origins = _joint_frames(world, world.moving_joints)
+    return _ends(world, rotations, origins), rotations[world.moving_rows]
+
+
 def surface_speed(world: CollisionWorld, q: np.ndarray, qd: np.ndarray) -> float:
     """v_r: the fastest point of the robot's moving collision shapes [m/s]. Every shape lies
     inside a sphere swept along a segment on its link; a point p of that link moves at

@@ -161,6 +161,10 @@ class CollisionWorld:
                 p.bin_size, (p.position[0], p.position[1], t.height + p.bin_size[2] / 2)
             ),
         }
+        for arm, station in spec.other_bins:
+            boxes[f"pack bin of {arm}"] = _box(
+                station.bin_size, (station.position[0], station.position[1], t.height + station.bin_size[2] / 2)
+            )
         for i, center in enumerate(grid.centers):
             boxes[f"part {cell_name(i)}"] = _box(
                 g.part_size, center + np.array([0.0, 0.0, g.part_size[2] / 2])
@@ -251,6 +255,9 @@ class CollisionWorld:
         cell-file field that placed the fixture, or for the table on the robot's placement."""
         if fixture == "pack bin":
             field, fix = "pack.position", "move pack.position or make pack.bin_size smaller"
+        elif fixture.startswith("pack bin of "):
+            arm = fixture.removeprefix("pack bin of ")
+            field, fix = "pack.position", f"move that arm's pack station ({arm}'s pack.position) or this arm"
         elif fixture.startswith("part "):
             field, fix = "grid.center", "move the grid (grid.center) or shrink grid.part_size"
         elif base:

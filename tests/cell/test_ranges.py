@@ -169,8 +169,10 @@ def test_list_lengths_are_bounded_before_any_element_is_read(field, value, messa
 
 
 def test_every_shipped_cell_loads_inside_the_ranges():
+    from lvibra.cell.shared import load_any_cell
+
     for name in available_cells():
-        spec = load_cell(name)
+        spec = load_any_cell(name)
         assert spec.name == name
 
 

@@ -1,0 +1,274 @@
+"""The two-arm task: one table, two arms, a cooperative Markov game (paper section 7).
+
+Each arm decides when it is free. It may move to a cell, assemble or clean at the cell it is
+over (:class:`~lvibra.cell.layout.Layout`'s actions, with their effects), or **wait** until the
+other arm's current activity ends. Both arms start at home, free, at time 0; when both are free
+at the same moment arm 0 decides first, then arm 1, knowing arm 0's choice. Time advances from
+one activity end to the next; an activity's effect on the table is applied when it ends.
+
+Only actions that do something are offered: a move goes to a cell that holds something (P, PT
+or T), assemble is offered only at a P and clean only at T or PT (the camera tells the agents
+what lies where). Cleaning trash that blocks nothing stays a choice, as in the paper.
+
+Two rules keep the arms apart:
+
+* **holding**: an arm holds the cell it is over, and from the start of an activity the cells the
+  activity starts and ends over, until it ends. No arm moves to a cell the other holds.
+* **conflicts**: an activity may start only if it conflicts (:mod:`lvibra.motion.conflicts`)
+  neither with the other arm's current activity nor with the other arm standing where that
+  activity ends. The other arm's next choice is checked against this one in turn.
+
+The objective is the **makespan**: the time the last piece is packed (the end of the assemble
+after which no cell holds P or PT). Times are whole sampling periods (ticks), so sums are exact.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import NamedTuple
+
+import numpy as np
+
+from lvibra.cell.layout import ActionKind, Layout
+from lvibra.cell.table import IS_PIECE, Content, TableState
+from lvibra.errors import LvibraError
+from lvibra.motion.conflicts import Activities, ConflictTable
+from lvibra.motion.model import MotionModel
+
+
+class ArmState(NamedTuple):
+    """One arm in a game state."""
+
+    location: int
+    """Where the arm is, or where its current activity ends (a Layout location)."""
+    origin: int
+    """Where its current activity started (``location`` when it rests)."""
+    activity: int
+    """Its current activity (:class:`Activities` encoding); a rest when idle or waiting."""
+    left: int
+    """Ticks until the activity ends (0: the arm is free)."""
+    waiting: bool = False
+    """It waits for the other arm's activity to end."""
+    cell: int = -1
+    """The cell the activity changes when it ends (-1: none)."""
+    content: int = 0
+    """That cell's content afterwards."""
+
+
+class GameState(NamedTuple):
+    """The table and both arms; hashable, and free of absolute time."""
+
+    table: tuple[int, ...]
+    """Content digit of every cell."""
+    arms: tuple[ArmState, ArmState]
+
+
+@dataclass(frozen=True)
+class Team:
+    """Two arms on one grid: their motion models and conflict table, and the game's rules."""
+
+    names: tuple[str, str]
+    models: tuple[MotionModel, MotionModel]
+    conflicts: ConflictTable
+
+    def __post_init__(self) -> None:
+        a, b = self.models
+        if (a.rows, a.cols) != (b.rows, b.cols) or a.period != b.period:
+            raise LvibraError("the two arms' motion models must share one grid and one sampling period")
+        acts = self.activities
+        ticks = [np.array([_ticks(acts.primitive(m, i), m.period) for i in range(acts.n)]) for m in self.models]
+        object.__setattr__(self, "_ticks", tuple(ticks))
+        self._tabulate()
+
+    @property
+    def layout(self) -> Layout:
+        """Each arm's encoding of locations and actions (both share the grid)."""
+        return self.models[0].layout
+
+    @property
+    def activities(self) -> Activities:
+        """Each arm's encoding of activities."""
+        return Activities(self.layout)
+
+    @property
+    def period(self) -> float:
+        """One tick [s]."""
+        return self.models[0].period
+
+    @property
+    def wait_action(self) -> int:
+        """The index of wait (after the Layout's actions: N + 2)."""
+        return self.layout.n_actions
+
+    @property
+    def n_actions(self) -> int:
+        """Actions per arm: the Layout's N + 2, and wait."""
+        return self.layout.n_actions + 1
+
+    def ticks(self, arm: int, activity: int) -> int:
+        """Duration of ``activity`` of ``arm`` in ticks."""
+        return int(self._ticks[arm][activity])  # type: ignore[attr-defined]
+
+    def seconds(self, ticks: int) -> float:
+        """``ticks`` in seconds."""
+        return round(ticks * self.period, 9)
+
+    def action_name(self, action: int) -> str:
+        """``"move c3"``, ``"assemble"``, ``"clean"`` or ``"wait"``."""
+        return "wait" if action == self.wait_action else self.layout.action_name(action)
+
+    # --- states -------------------------------------------------------------------------
+
+    def start(self, table: TableState) -> GameState:
+        """Both arms at home, free, over ``table``."""
+        if len(table.cells) != self.layout.n_cells:
+            raise LvibraError(f"table {table} has {len(table.cells)} cells but the grid has {self.layout.n_cells}")
+        home = self.layout.home_location
+        arm = ArmState(home, home, self.activities.rest(home), 0)
+        return GameState(tuple(int(c) for c in table.cells), (arm, arm))
+
+    def table_of(self, state: GameState) -> TableState:
+        """The state's table as a TableState."""
+        layout = self.layout
+        return TableState(layout.rows, layout.cols, tuple(Content(c) for c in state.table))
+
+    @staticmethod
+    def done(state: GameState) -> bool:
+        """No cell holds a piece (P or PT)."""
+        return not any(IS_PIECE[c] for c in state.table)
+
+    @staticmethod
+    def turn(state: GameState) -> int | None:
+        """The arm that decides now (the lower index when both are free), or None."""
+        for k, arm in enumerate(state.arms):
+            if arm.left == 0 and not arm.waiting:
+                return k
+        return None
+
+    def held(self, arm: ArmState) -> tuple[int, int]:
+        """The cells ``arm`` holds (-1 for none)."""
+        return self.layout.cell_at(arm.origin), self.layout.cell_at(arm.location)
+
+    def _conflicts(self, k: int, activity: int, other: ArmState) -> bool:
+        table = self.conflicts.table
+        rest = self.activities.rest(other.location)
+        pairs = ((activity, other.activity), (activity, rest)) if k == 0 else ((other.activity, activity), (rest, activity))
+        return bool(table[pairs[0]] or table[pairs[1]])
+
+    def outcome(self, state: GameState, k: int, action: int) -> tuple[int, int, int, int]:
+        """What ``action`` of arm ``k`` would start: (activity, end location, changed cell or
+        -1, that cell's content after)."""
+        location = state.arms[k].location
+        here = self.layout.cell_at(location)
+        return self._outcomes[location][state.table[here] if here >= 0 else 0][action]  # type: ignore[attr-defined]
+
+    def _tabulate(self) -> None:
+        """Every (location, content of its cell, action) -> outcome, and which are offered."""
+        layout, acts = self.layout, self.activities
+        outcomes, offered = [], []
+        for location in range(layout.n_locations):
+            here = layout.cell_at(location)
+            rows, masks = [], []
+            for content in range(4):
+                cells = [Content.EMPTY] * layout.n_cells
+                if here >= 0:
+                    cells[here] = Content(content)
+                table = TableState(layout.rows, layout.cols, tuple(cells))
+                row, mask = [], np.zeros(self.n_actions, dtype=bool)
+                for action in range(layout.n_actions):
+                    o = layout.apply(location, table, action)
+                    cell = o.cell if o.valid and o.kind is not ActionKind.MOVE else -1
+                    row.append((acts.of(location, o), o.location, cell, int(o.table.cells[cell]) if cell >= 0 else 0))
+                    useful = o.kind in (ActionKind.MOVE, ActionKind.ASSEMBLE) or \
+                        (o.kind is ActionKind.CLEAN and content in (Content.TRASH, Content.PIECE_TRASH))
+                    mask[action] = o.valid and useful
+                rows.append(row)
+                masks.append(mask)
+            outcomes.append(rows)
+            offered.append(masks)
+        object.__setattr__(self, "_outcomes", outcomes)
+        object.__setattr__(self, "_offered", offered)
+        object.__setattr__(self, "_masks", {})
+
+    def mask(self, state: GameState, k: int) -> np.ndarray:
+        """(N + 3,) bool: the actions arm ``k`` may take now (see the module docstring)."""
+        arm, other = state.arms[k], state.arms[1 - k]
+        here = self.layout.cell_at(arm.location)
+        targets = tuple(c != 0 for c in state.table)
+        key = (k, arm.location, state.table[here] if here >= 0 else 0, other, targets)
+        known = self._masks.get(key)  # type: ignore[attr-defined]
+        if known is not None:
+            return known
+        mask = self._offered[arm.location][key[2]].copy()  # type: ignore[attr-defined]
+        mask[self.wait_action] = not other.waiting
+        blocked = {c for c in self.held(other) if c >= 0}
+        n = self.layout.n_cells
+        for action in np.flatnonzero(mask[: self.layout.n_actions]):
+            if action < n and (action in blocked or not targets[action]):
+                mask[action] = False
+                continue
+            activity = self.outcome(state, k, int(action))[0]
+            mask[action] = not self._conflicts(k, activity, other)
+        self._masks[key] = mask  # type: ignore[attr-defined]
+        return mask
+
+    def decide(self, state: GameState, k: int, action: int) -> GameState:
+        """Arm ``k`` starts ``action`` now (no time passes); LvibraError if it may not."""
+        if self.turn(state) != k:
+            raise LvibraError(f"arm {self.names[k]} is not free to decide now")
+        if not 0 <= action < self.n_actions or not self.mask(state, k)[action]:
+            what = self.action_name(action) if 0 <= action < self.n_actions else f"take action {action}"
+            raise LvibraError(f"{self.names[k]} may not {what} now")
+        arm = state.arms[k]
+        if action == self.wait_action:
+            new = arm._replace(waiting=True)
+        else:
+            activity, end, cell, content = self.outcome(state, k, action)
+            new = ArmState(end, arm.location, activity, self.ticks(k, activity), False, cell, content)
+        arms = (new, state.arms[1]) if k == 0 else (state.arms[0], new)
+        return GameState(state.table, arms)
+
+    def advance(self, state: GameState) -> tuple[GameState, int]:
+        """Time passes to the next activity end; returns the state then and the ticks passed.
+        An arm whose activity ends applies its effect and rests; a waiting arm is free again."""
+        busy = [a.left for a in state.arms if a.left > 0]
+        if not busy:
+            raise LvibraError("no arm is busy: time cannot pass")
+        dt = min(busy)
+        table = list(state.table)
+        ended = False
+        arms = []
+        for a in state.arms:
+            if a.left == 0:
+                arms.append(a)
+                continue
+            left = a.left - dt
+            if left == 0:
+                ended = True
+                if a.cell >= 0:
+                    table[a.cell] = a.content
+                arms.append(ArmState(a.location, a.location, self.activities.rest(a.location), 0))
+            else:
+                arms.append(a._replace(left=left))
+        if ended:
+            arms = [a._replace(waiting=False) if a.waiting else a for a in arms]
+        return GameState(tuple(table), (arms[0], arms[1])), dt
+
+    def step(self, state: GameState, action: int) -> tuple[GameState, int]:
+        """The arm whose turn it is takes ``action``; time then passes until an arm may decide
+        again or the task is done. Returns the state and the ticks passed."""
+        k = self.turn(state)
+        if k is None:
+            raise LvibraError("no arm is free to decide")
+        state = self.decide(state, k, action)
+        elapsed = 0
+        while self.turn(state) is None and not self.done(state):
+            state, dt = self.advance(state)
+            elapsed += dt
+        return state, elapsed
+
+
+def _ticks(primitive: object, period: float) -> int:
+    if primitive is None:
+        return 0
+    return int(round(primitive.duration / period))  # type: ignore[attr-defined]
