@@ -281,8 +281,9 @@ def load_cell(
     data = read_cell_file(path)
     if "arms" in data:
         raise CellSpecError(
-            f"{path}: lists several arms ([[arms]]); read it with lvibra.load_shared_cell, which "
-            "gives each arm's CellSpec", field="arms")
+            f"{path}: lists several arms ([[arms]]); lvibra plan and lvibra cell export-model take "
+            "it (simulate, train and cell show take single-arm cells so far); in code, "
+            "lvibra.load_shared_cell reads it", field="arms")
     try:
         spec = CellSpec.from_dict(data, source=str(path))
     except (ValueError, RecursionError) as exc:

@@ -107,6 +107,11 @@ def cell_export_model(
     check_output(output, "-o")
     check_output(trajectories, "--trajectories", FORMATS)
     check_distinct({"-o": output, "--trajectories": trajectories}, {"--cell": cell_file(cell)})
+    from lvibra.cell.shared import is_shared_cell
+
+    if is_shared_cell(cell):
+        _export_team(cell, rows, cols, output, trajectories, cache)
+        return
     model = build_motion_model(load_cell(cell, rows, cols), cache=cache)
     write_json(output, model.to_export_dict())
     status(f"wrote {output}")
@@ -117,3 +122,24 @@ def cell_export_model(
             f"wrote {trajectories}: {len(trajectory.t)} samples, {trajectory.duration:.3f} s, "
             f"{len(trajectory.segments)} segments"
         )
+
+
+def _export_team(cell: str, rows: int | None, cols: int | None, output: Path, trajectories: Path | None,
+                 cache: bool) -> None:
+    """``cell export-model`` of a two-arm cell: one single-arm model object per arm, and the
+    conflict table."""
+    from lvibra.cell.shared import load_shared_cell
+    from lvibra.errors import LvibraError
+    from lvibra.io import write_json
+    from lvibra.learning.game import build_team
+
+    if trajectories is not None:
+        raise LvibraError("--trajectories exports one arm's tour; for a two-arm cell use "
+                          "lvibra plan --cell ... --export TRAJ.json")
+    spec = load_shared_cell(cell, rows, cols)
+    team = build_team(spec, cache=cache)
+    write_json(output, {"cell": spec.name, "rows": spec.grid.rows, "cols": spec.grid.cols,
+                        "arms": [m.to_export_dict() for m in team.models],
+                        "conflicts": team.conflicts.to_export_dict(team.activities)})
+    table = team.conflicts.table
+    status(f"wrote {output}: {len(team.models)} arms, {int(table.sum()):,} of {table.size:,} activity pairs conflict")

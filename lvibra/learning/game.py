@@ -8,7 +8,16 @@ one activity end to the next; an activity's effect on the table is applied when 
 
 Only actions that do something are offered: a move goes to a cell that holds something (P, PT
 or T), assemble is offered only at a P and clean only at T or PT (the camera tells the agents
-what lies where). Cleaning trash that blocks nothing stays a choice, as in the paper.
+what lies where). An arm finishes what it went for: over a cell that still holds something it
+cleans or assembles there (or waits), and moves on only from an empty cell, home or pack, or
+when its work there conflicts with the other arm (it backs off). An arm over a cell that may do
+nothing else, not even wait, may go **home** (the reverse of its home -> cell move), out of the
+other arm's way.
+Cleaning trash that blocks nothing stays a choice, as in the paper: going to a T is offered.
+
+An arm may wait while the other is busy, or, when both are free, to let the other go first if
+the other has something it may do; so the two never wait for each other. A wait also ends when
+the arm waited on may do nothing while it waits (:meth:`Team.settle`): then they swap.
 
 Two rules keep the arms apart:
 
@@ -31,7 +40,8 @@ import numpy as np
 
 from lvibra.cell.layout import ActionKind, Layout
 from lvibra.cell.table import IS_PIECE, Content, TableState
-from lvibra.errors import LvibraError
+from lvibra.cell.shared import SharedCellSpec, blame_arm
+from lvibra.errors import CellSpecError, LvibraError, ParameterError
 from lvibra.motion.conflicts import Activities, ConflictTable
 from lvibra.motion.model import MotionModel
 
@@ -75,6 +85,7 @@ class Team:
         a, b = self.models
         if (a.rows, a.cols) != (b.rows, b.cols) or a.period != b.period:
             raise LvibraError("the two arms' motion models must share one grid and one sampling period")
+        object.__setattr__(self, "_layout", a.layout)
         acts = self.activities
         ticks = [np.array([_ticks(acts.primitive(m, i), m.period) for i in range(acts.n)]) for m in self.models]
         object.__setattr__(self, "_ticks", tuple(ticks))
@@ -83,7 +94,7 @@ class Team:
     @property
     def layout(self) -> Layout:
         """Each arm's encoding of locations and actions (both share the grid)."""
-        return self.models[0].layout
+        return self._layout  # type: ignore[attr-defined, no-any-return]
 
     @property
     def activities(self) -> Activities:
@@ -96,14 +107,26 @@ class Team:
         return self.models[0].period
 
     @property
-    def wait_action(self) -> int:
-        """The index of wait (after the Layout's actions: N + 2)."""
+    def home_action(self) -> int:
+        """The index of going home from a cell (after the Layout's actions: N + 2)."""
         return self.layout.n_actions
 
     @property
-    def n_actions(self) -> int:
-        """Actions per arm: the Layout's N + 2, and wait."""
+    def wait_action(self) -> int:
+        """The index of wait (N + 3)."""
         return self.layout.n_actions + 1
+
+    @property
+    def n_actions(self) -> int:
+        """Actions per arm: the Layout's N + 2, home and wait."""
+        return self.layout.n_actions + 2
+
+    def exclusive(self, arm: int) -> np.ndarray:
+        """(A,) bool: the activities of ``arm`` during which the other arm can only stand
+        still (they conflict with each of its moving activities)."""
+        rests = np.arange(self.activities.n) < self.layout.n_locations
+        table = self.conflicts.table
+        return table[:, ~rests].all(axis=1) if arm == 0 else table[~rests, :].all(axis=0)
 
     def ticks(self, arm: int, activity: int) -> int:
         """Duration of ``activity`` of ``arm`` in ticks."""
@@ -115,7 +138,9 @@ class Team:
 
     def action_name(self, action: int) -> str:
         """``"move c3"``, ``"assemble"``, ``"clean"`` or ``"wait"``."""
-        return "wait" if action == self.wait_action else self.layout.action_name(action)
+        if action >= self.layout.n_actions:
+            return "wait" if action == self.wait_action else "move home"
+        return self.layout.action_name(action)
 
     # --- states -------------------------------------------------------------------------
 
@@ -179,9 +204,16 @@ class Team:
                     o = layout.apply(location, table, action)
                     cell = o.cell if o.valid and o.kind is not ActionKind.MOVE else -1
                     row.append((acts.of(location, o), o.location, cell, int(o.table.cells[cell]) if cell >= 0 else 0))
-                    useful = o.kind in (ActionKind.MOVE, ActionKind.ASSEMBLE) or \
-                        (o.kind is ActionKind.CLEAN and content in (Content.TRASH, Content.PIECE_TRASH))
+                    if o.kind is ActionKind.MOVE:  # on from an empty cell, home or pack only
+                        useful = here < 0 or content == Content.EMPTY
+                    else:
+                        useful = o.kind is ActionKind.ASSEMBLE or \
+                            (o.kind is ActionKind.CLEAN and content in (Content.TRASH, Content.PIECE_TRASH))
                     mask[action] = o.valid and useful
+                # Home from a cell: the reverse of home -> cell, the same swept volume and time.
+                home = layout.home_location
+                row.append((acts.move(home, here) if here >= 0 else acts.rest(location), home, -1, 0))
+                mask[self.home_action] = False  # offered only to an arm that can do nothing else
                 rows.append(row)
                 masks.append(mask)
             outcomes.append(rows)
@@ -191,7 +223,7 @@ class Team:
         object.__setattr__(self, "_masks", {})
 
     def mask(self, state: GameState, k: int) -> np.ndarray:
-        """(N + 3,) bool: the actions arm ``k`` may take now (see the module docstring)."""
+        """(N + 4,) bool: the actions arm ``k`` may take now (see the module docstring)."""
         arm, other = state.arms[k], state.arms[1 - k]
         here = self.layout.cell_at(arm.location)
         targets = tuple(c != 0 for c in state.table)
@@ -200,15 +232,29 @@ class Team:
         if known is not None:
             return known
         mask = self._offered[arm.location][key[2]].copy()  # type: ignore[attr-defined]
-        mask[self.wait_action] = not other.waiting
+        if other.left > 0:
+            mask[self.wait_action] = True
+        elif not other.waiting:  # the other decides next: waiting passes it the turn, if it can act
+            waiting = ArmState(arm.location, arm.origin, arm.activity, arm.left, True, arm.cell, arm.content)
+            after = GameState(state.table, (waiting, other) if k == 0 else (other, waiting))
+            mask[self.wait_action] = bool(self.mask(after, 1 - k)[: self.wait_action].any())
         blocked = {c for c in self.held(other) if c >= 0}
         n = self.layout.n_cells
-        for action in np.flatnonzero(mask[: self.layout.n_actions]):
+        if here >= 0 and state.table[here] != Content.EMPTY and not mask[:n].any():
+            # Committed to this cell; if its work conflicts with the other arm, it may back off.
+            work = [a for a in np.flatnonzero(mask[n : self.layout.n_actions]) + n
+                    if not self._conflicts(k, self.outcome(state, k, int(a))[0], other)]
+            if not work:
+                mask[:n] = self.layout.valid_mask(arm.location)[:n]
+        for action in np.flatnonzero(mask[: self.wait_action]):
             if action < n and (action in blocked or not targets[action]):
                 mask[action] = False
                 continue
             activity = self.outcome(state, k, int(action))[0]
             mask[action] = not self._conflicts(k, activity, other)
+        if here >= 0 and not mask[: self.home_action].any() and not mask[self.wait_action]:
+            home = self.outcome(state, k, self.home_action)[0]
+            mask[self.home_action] = not self._conflicts(k, home, other)
         self._masks[key] = mask  # type: ignore[attr-defined]
         return mask
 
@@ -219,9 +265,12 @@ class Team:
         if not 0 <= action < self.n_actions or not self.mask(state, k)[action]:
             what = self.action_name(action) if 0 <= action < self.n_actions else f"take action {action}"
             raise LvibraError(f"{self.names[k]} may not {what} now")
+        return self._start(state, k, action)
+
+    def _start(self, state: GameState, k: int, action: int) -> GameState:
         arm = state.arms[k]
         if action == self.wait_action:
-            new = arm._replace(waiting=True)
+            new = ArmState(arm.location, arm.origin, arm.activity, arm.left, True, arm.cell, arm.content)
         else:
             activity, end, cell, content = self.outcome(state, k, action)
             new = ArmState(end, arm.location, activity, self.ticks(k, activity), False, cell, content)
@@ -249,23 +298,57 @@ class Team:
                     table[a.cell] = a.content
                 arms.append(ArmState(a.location, a.location, self.activities.rest(a.location), 0))
             else:
-                arms.append(a._replace(left=left))
+                arms.append(ArmState(a.location, a.origin, a.activity, left, a.waiting, a.cell, a.content))
         if ended:
-            arms = [a._replace(waiting=False) if a.waiting else a for a in arms]
+            arms = [ArmState(a.location, a.origin, a.activity, a.left) if a.waiting else a for a in arms]
         return GameState(tuple(table), (arms[0], arms[1])), dt
 
-    def step(self, state: GameState, action: int) -> tuple[GameState, int]:
+    def settle(self, state: GameState) -> GameState:
+        """The state with a wait that can only block ended: when the arm whose turn it is may
+        do nothing while the other waits on it, the other's wait ends and this arm waits."""
+        k = self.turn(state)
+        if k is None or not state.arms[1 - k].waiting or self.mask(state, k).any():
+            return state
+        mine, other = state.arms[k], state.arms[1 - k]
+        arms = (mine._replace(waiting=True), other._replace(waiting=False))
+        return GameState(state.table, arms if k == 0 else (arms[1], arms[0]))
+
+    def step(self, state: GameState, action: int, checked: bool = True) -> tuple[GameState, int]:
         """The arm whose turn it is takes ``action``; time then passes until an arm may decide
-        again or the task is done. Returns the state and the ticks passed."""
+        again or the task is done. Returns the state and the ticks passed. ``checked=False``
+        skips the check that the action is allowed (for a caller that took it from
+        :meth:`mask`)."""
         k = self.turn(state)
         if k is None:
             raise LvibraError("no arm is free to decide")
-        state = self.decide(state, k, action)
+        state = self.decide(state, k, action) if checked else self._start(state, k, action)
         elapsed = 0
         while self.turn(state) is None and not self.done(state):
             state, dt = self.advance(state)
             elapsed += dt
-        return state, elapsed
+        return self.settle(state), elapsed
+
+
+def build_team(spec: SharedCellSpec, cache: bool = True) -> Team:
+    """The two-arm game of a shared cell: each arm's motion model (as a single-arm cell, built
+    or read from the cache) and their conflict table (likewise)."""
+    from lvibra.motion.build import build_motion_model
+    from lvibra.motion.conflicts import build_conflicts
+
+    if not isinstance(spec, SharedCellSpec):
+        raise ParameterError("spec", f"must be a SharedCellSpec (lvibra.load_shared_cell(...)), not {type(spec).__name__}")
+    cells = spec.arm_cells
+    models = []
+    for k, cell in enumerate(cells):
+        try:
+            models.append(build_motion_model(cell, cache=cache))
+        except CellSpecError as exc:
+            raise blame_arm(exc, k) from None
+        except LvibraError as exc:
+            raise LvibraError(f"arm {spec.arms[k].name} (arms[{k}]): {exc}") from None
+    pair = (models[0], models[1])
+    return Team((spec.arm_names[0], spec.arm_names[1]), pair,
+                build_conflicts((cells[0], cells[1]), pair, (spec.arm_names[0], spec.arm_names[1]), cache=cache))
 
 
 def _ticks(primitive: object, period: float) -> int:

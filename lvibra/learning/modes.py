@@ -33,6 +33,8 @@ class Solver(StrEnum):
     """VIBRA's fixed authority: clean every trash first, then assemble."""
     POLICY = "policy"
     """A learned policy file."""
+    ONE_ARM = "one-arm"
+    """Two-arm cells: the faster arm alone with its optimum, the other waiting at home."""
 
 
 class QInit(StrEnum):

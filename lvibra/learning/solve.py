@@ -49,6 +49,8 @@ def plan_table(
         raise ParameterError("table", f"must be a TableState (TableState.parse(\"P,T;*,*\")), not {type(table).__name__}")
     if policy is not None and solver is not Solver.POLICY:
         raise ParameterError("policy", f"is only used by the policy solver, not by {solver.value}")
+    if solver is Solver.ONE_ARM:
+        raise ParameterError("solver", "one-arm compares with two arms; it plans two-arm cells (--cell panda2) only")
     if table.done:
         return Plan(table, (), True, solver)
     if solver is Solver.EXACT:

@@ -15,14 +15,16 @@ from __future__ import annotations
 import heapq
 import itertools
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 
-from lvibra.cell.layout import ActionKind
+from lvibra.cell.layout import HOME, ActionKind
 from lvibra.cell.table import Content, TableState
 from lvibra.errors import LvibraError
 from lvibra.learning.game import GameState, Team
+from lvibra.motion.primitive import Primitive
+from lvibra.motion.trajectory import Trajectory, TrajectoryBuilder
 
 Chooser = Callable[[Team, GameState, int, np.ndarray], int]
 """A rule or policy: (team, state, arm whose turn it is, its action mask) -> action."""
@@ -41,6 +43,8 @@ class TeamAction:
     """Start [s] from the start of the task."""
     t1: float
     """End [s]."""
+    primitive: Primitive | None = field(default=None, compare=False, repr=False)
+    """The motion that executes it (None for a wait)."""
 
     def to_dict(self) -> dict[str, object]:
         """The ``plan --json`` entry."""
@@ -68,6 +72,47 @@ class TeamPlan:
         return out
 
 
+def trajectories(team: Team, plan: TeamPlan) -> tuple[Trajectory, Trajectory]:
+    """Each arm's sampled joint trajectory on one time base, from 0 to the plan's end (the
+    makespan, or the last activity's end if later): its motions, and holds while it waits or
+    stands."""
+    period = team.period
+    end = max([round(a.t1 / period) for a in plan.actions] + [round(plan.total_s / period)])
+    out = []
+    for k, name in enumerate(team.names):
+        model = team.models[k]
+        builder = TrajectoryBuilder(model.joint_names, period)
+        q, here, tick = model.location_q[team.layout.home_location], HOME, 0
+        for action in (a for a in plan.actions if a.arm == name and a.primitive is not None):
+            primitive = action.primitive
+            assert primitive is not None
+            start = round(action.t0 / period)
+            if start > tick:
+                builder.hold(q, start - tick, "wait", "wait", here, here, merge=True)
+            part = model.trajectory([primitive])
+            builder.add(part.q, part.qd, part.qdd, primitive.label, primitive.action, primitive.start, primitive.end)
+            q, here, tick = primitive.q_end, primitive.end, start + len(part.t) - 1
+        if end > tick:
+            builder.hold(q, end - tick, "wait", "wait", here, here, merge=True)
+        out.append(builder.build())
+    return out[0], out[1]
+
+
+def export_dict(team: Team, plan: TeamPlan) -> dict[str, object]:
+    """The two-arm trajectory JSON: ``{"dt", "t", "arms": [{"name", "robot_urdf",
+    "base_pose", "joint_names", "q", "qd", "qdd"}], "segments": [{"arm", "label", "action",
+    "from", "to", "t0", "t1"}]}`` on one time base."""
+    paths = trajectories(team, plan)
+    arms, segments = [], []
+    for name, model, path in zip(team.names, team.models, paths):
+        arms.append({"name": name, "robot_urdf": model.robot_urdf, "base_pose": list(model.base_pose),
+                     "joint_names": list(model.joint_names), "q": path.q.tolist(), "qd": path.qd.tolist(),
+                     "qdd": path.qdd.tolist()})
+        segments += [{"arm": name, **span.to_dict()} for span in path.segments]
+    segments.sort(key=lambda s: (s["t0"], team.names.index(str(s["arm"]))))
+    return {"dt": team.period, "t": paths[0].t.tolist(), "arms": arms, "segments": segments}
+
+
 def record(team: Team, table: TableState, decisions: list[tuple[int, int, int]], done: bool, end: int,
            solver: str, reason: str = "") -> TeamPlan:
     """A TeamPlan from decisions (tick, arm, action) replayed through the game."""
@@ -80,6 +125,7 @@ def record(team: Team, table: TableState, decisions: list[tuple[int, int, int]],
         while team.turn(state) is None:
             state, dt = team.advance(state)
             now += dt
+        state = team.settle(state)
         if now != tick or team.turn(state) != k:
             raise LvibraError("a recorded decision does not replay")  # a bug, not an input error
         for arm, row in list(open_wait.items()):
@@ -94,19 +140,24 @@ def record(team: Team, table: TableState, decisions: list[tuple[int, int, int]],
                 open_wait[k] = last  # one wait row for a wait taken up again at once
                 state = team.decide(state, k, action)
                 continue
-            row = [team.names[k], "wait", layout.locations[arm.location], team.seconds(now), None]
+            row = [team.names[k], "wait", layout.locations[arm.location], team.seconds(now), None, None]
             open_wait[k] = row
+        elif action == team.home_action:
+            activity = team.outcome(state, k, action)[0]
+            back = team.models[k].moves[layout.home_location][layout.cell_at(arm.location)].reversed()
+            row = [team.names[k], str(ActionKind.MOVE), HOME, team.seconds(now),
+                   team.seconds(now + team.ticks(k, activity)), back]
         else:
             outcome = layout.apply(arm.location, team.table_of(state), action)
             activity = team.activities.of(arm.location, outcome)
             row = [team.names[k], str(outcome.kind), f"c{outcome.cell}", team.seconds(now),
-                   team.seconds(now + team.ticks(k, activity))]
+                   team.seconds(now + team.ticks(k, activity)), team.activities.primitive(team.models[k], activity)]
         latest[k] = row
         rows.append(row)
         state = team.decide(state, k, action)
     for row in open_wait.values():
         row[4] = team.seconds(end)
-    actions = tuple(TeamAction(str(r[0]), str(r[1]), str(r[2]), float(r[3]), float(r[4])) for r in rows)  # type: ignore[arg-type]
+    actions = tuple(TeamAction(str(r[0]), str(r[1]), str(r[2]), float(r[3]), float(r[4]), r[5]) for r in rows)  # type: ignore[arg-type]
     return TeamPlan(table, actions, done, team.seconds(end), solver, reason)
 
 
@@ -117,6 +168,7 @@ def run(team: Team, table: TableState, chooser: Chooser, solver: str, max_decisi
     now = 0
     decisions: list[tuple[int, int, int]] = []
     while not team.done(state):
+        state = team.settle(state)
         k = team.turn(state)
         if k is None:
             state, dt = team.advance(state)
@@ -139,16 +191,50 @@ def run(team: Team, table: TableState, chooser: Chooser, solver: str, max_decisi
 
 # --- rules --------------------------------------------------------------------------------
 
-def _nearest(team: Team, state: GameState, k: int, mask: np.ndarray, cells: list[int]) -> int:
-    arm = state.arms[k]
-    here = team.layout.cell_at(arm.location)
+def _choose(team: Team, state: GameState, k: int, mask: np.ndarray, cells: list[int]) -> int:
+    """The rules' common choice: work the cell the arm is over if it is one of ``cells``, else
+    move to the nearest of ``cells``. When that is not allowed: wait, if the other arm is busy
+    or decides first; if the other arm waits on this one, the next choice after which the
+    other may work its own cell, else the next choice."""
+    layout, arm = team.layout, state.arms[k]
+    here = layout.cell_at(arm.location)
+    ranked = []
     if here in cells:
-        return -1
-    reachable = [c for c in cells if mask[team.layout.move_action(c)]]
-    if not reachable:
-        return team.wait_action
-    times = [team.models[k].move_s[arm.location][c] for c in reachable]
-    return team.layout.move_action(reachable[int(np.argmin(times))])
+        dirty = state.table[here] in (Content.PIECE_TRASH, Content.TRASH)
+        ranked.append(layout.clean_action if dirty else layout.assemble_action)
+    times = team.models[k].move_s[arm.location]
+    ranked += [layout.move_action(c) for c in sorted((c for c in cells if c != here), key=lambda c: (times[c], c))]
+    if ranked and mask[ranked[0]]:
+        return ranked[0]
+    other = state.arms[1 - k]
+    if mask[team.wait_action] and (other.left > 0 or _can_free(team, state, k)):
+        return team.wait_action  # the other arm is busy, or can make room
+    allowed = [a for a in ranked if mask[a]] + [int(a) for a in np.flatnonzero(mask) if a not in ranked]
+    if mask[team.home_action]:  # out of the way before anywhere else the rule did not ask for
+        allowed.remove(team.home_action)
+        allowed.insert(len([a for a in ranked if mask[a]]), team.home_action)
+    # The other arm waits on this one: prefer what lets it work its own cell afterwards.
+    return min(allowed, key=lambda a: (not _frees(team, state, k, a), allowed.index(a)))
+
+
+def _can_free(team: Team, state: GameState, k: int) -> bool:
+    """Whether the idle other arm has an action after which arm ``k`` may work its cell."""
+    arm = state.arms[k]
+    waiting = arm._replace(waiting=True)
+    after = GameState(state.table, (waiting, state.arms[1]) if k == 0 else (state.arms[0], waiting))
+    mask = team.mask(after, 1 - k)
+    return any(_frees(team, after, 1 - k, int(b)) for b in np.flatnonzero(mask[: team.wait_action]))
+
+
+def _frees(team: Team, state: GameState, k: int, action: int) -> bool:
+    """Whether, once ``action`` of arm ``k`` ends, the other arm may work the cell it is over."""
+    after = team.decide(state, k, action)
+    mine, other = after.arms[k], after.arms[1 - k]
+    resting = mine._replace(origin=mine.location, activity=team.activities.rest(mine.location), left=0)
+    freed = other._replace(waiting=False)
+    arms = (resting, freed) if k == 0 else (freed, resting)
+    mask = team.mask(GameState(after.table, arms), 1 - k)
+    return bool(mask[team.layout.n_cells : team.home_action].any())
 
 
 def _claimed(team: Team, state: GameState, k: int) -> set[int]:
@@ -157,32 +243,18 @@ def _claimed(team: Team, state: GameState, k: int) -> set[int]:
 
 def greedy(team: Team, state: GameState, k: int, mask: np.ndarray) -> int:
     """The nearest piece no arm holds; clean it if it needs it, then assemble it."""
-    layout = team.layout
     claimed = _claimed(team, state, k)
     pieces = [c for c, v in enumerate(state.table) if v in (Content.PIECE, Content.PIECE_TRASH) and c not in claimed]
-    choice = _nearest(team, state, k, mask, pieces)
-    if choice == -1:
-        here = layout.cell_at(state.arms[k].location)
-        choice = layout.clean_action if state.table[here] == Content.PIECE_TRASH else layout.assemble_action
-    return choice if mask[choice] else team.wait_action
+    return _choose(team, state, k, mask, pieces)
 
 
 def fixed(team: Team, state: GameState, k: int, mask: np.ndarray) -> int:
     """VIBRA's fixed authority for each arm: clean every trash first, then assemble."""
-    layout = team.layout
     claimed = _claimed(team, state, k)
-    free = [c for c in range(layout.n_cells) if c not in claimed]
+    free = [c for c in range(team.layout.n_cells) if c not in claimed]
     dirty = [c for c in free if state.table[c] in (Content.TRASH, Content.PIECE_TRASH)]
-    if dirty:
-        choice = _nearest(team, state, k, mask, dirty)
-        choice = layout.clean_action if choice == -1 else choice
-    elif any(state.table[c] in (Content.TRASH, Content.PIECE_TRASH) for c in claimed):
-        choice = team.wait_action  # the other arm is on trash: cleaning comes first
-    else:
-        pieces = [c for c in free if state.table[c] == Content.PIECE]
-        choice = _nearest(team, state, k, mask, pieces)
-        choice = layout.assemble_action if choice == -1 else choice
-    return choice if mask[choice] else team.wait_action
+    pieces = [c for c in free if state.table[c] == Content.PIECE]
+    return _choose(team, state, k, mask, dirty or pieces)
 
 
 def one_arm(team: Team, table: TableState) -> TeamPlan:
@@ -201,41 +273,61 @@ def one_arm(team: Team, table: TableState) -> TeamPlan:
 # --- exact --------------------------------------------------------------------------------
 
 class _Bound:
-    """An admissible lower bound [ticks] of the makespan still to come from a state."""
+    """An admissible lower bound [ticks] of the makespan still to come from a state.
+
+    Every piece left needs a move in (unless an arm is over it or on its way), a clean if it
+    is PT, and an assemble, by one arm or the other. The makespan is at least the longest of
+    these for one piece, and at least the work of all of them shared by two arms, where an
+    *exclusive* activity (the other arm can only stand still meanwhile, see
+    :meth:`Team.exclusive`) counts whole and any other counts half: exclusive activities never
+    overlap each other nor any motion of the other arm.
+    """
 
     def __init__(self, team: Team) -> None:
-        layout = team.layout
-        acts = team.activities
-        n = layout.n_cells
-        assemble = np.array([[team.ticks(k, acts.act(ActionKind.ASSEMBLE, c)) for c in range(n)] for k in range(2)])
-        clean = np.array([[team.ticks(k, acts.act(ActionKind.CLEAN, c)) for c in range(n)] for k in range(2)])
-        move_in = np.array([[min(team.ticks(k, acts.move(l, c)) for l in range(layout.n_locations)
-                                 if l != layout.location_of(c)) for c in range(n)] for k in range(2)])
-        self.piece = (assemble).min(axis=0)                   # P: assemble
-        self.dirty = (assemble + clean).min(axis=0)           # PT: clean, then assemble
-        self.move_in = move_in.min(axis=0)
-        self.assemble_min = assemble.min(axis=0)
+        layout, acts = team.layout, team.activities
+        n, L = layout.n_cells, layout.n_locations
+        # Work in half-ticks: 2 x duration if exclusive, else 1 x duration.
+        ticks = np.array([[team.ticks(k, a) for a in range(acts.n)] for k in range(2)])
+        weight = ticks * np.where(np.array([team.exclusive(0), team.exclusive(1)]), 2, 1)
+        assemble = np.array([[acts.act(ActionKind.ASSEMBLE, c) for c in range(n)]] * 2)
+        clean = np.array([[acts.act(ActionKind.CLEAN, c) for c in range(n)]] * 2)
+        moves = np.array([[acts.move(l, c) for l in range(L) if l != layout.location_of(c)] for c in range(n)])  # (N, L-1)
+        k2 = np.arange(2)[:, None]
+        self.span_p = ticks[k2, assemble].min(axis=0)
+        self.span_pt = (ticks[k2, assemble] + ticks[k2, clean]).min(axis=0)
+        self.assemble_min = self.span_p
+        self.move_span = ticks[:, moves].min(axis=(0, 2))
+        self.work_p = weight[k2, assemble].min(axis=0)
+        self.work_pt = (weight[k2, assemble] + weight[k2, clean]).min(axis=0)
+        self.work_move = weight[:, moves].min(axis=(0, 2))
+        self.work_assemble = weight[k2, assemble].min(axis=0)
+        self.exclusive = (team.exclusive(0), team.exclusive(1))
         self.layout = layout
 
     def __call__(self, state: GameState) -> int:
         layout = self.layout
         here = {layout.cell_at(a.location) for a in state.arms}
-        busy = {a.cell: a for a in state.arms if a.left > 0 and a.cell >= 0}
-        costs = []
+        busy = {a.cell: (k, a) for k, a in enumerate(state.arms) if a.left > 0 and a.cell >= 0}
+        span, work = 0, 0
         for c, v in enumerate(state.table):
             if v != Content.PIECE and v != Content.PIECE_TRASH:
                 continue
-            arm = busy.get(c)
-            if arm is not None and v == Content.PIECE and arm.content == Content.EMPTY:
-                costs.append(arm.left)  # being assembled: packed when its activity ends
-            elif arm is not None and v == Content.PIECE_TRASH and arm.content == Content.PIECE:
-                costs.append(arm.left + int(self.assemble_min[c]))  # being cleaned
-            else:
-                work = int(self.piece[c] if v == Content.PIECE else self.dirty[c])
-                costs.append(work + (0 if c in here else int(self.move_in[c])))
-        if not costs:
-            return 0
-        return max(max(costs), -(-sum(costs) // 2))
+            on = busy.get(c)
+            if on is not None:
+                k, arm = on
+                left2 = arm.left * (2 if self.exclusive[k][arm.activity] else 1)
+                if v == Content.PIECE and arm.content == Content.EMPTY:  # being assembled
+                    span, work = max(span, arm.left), work + left2
+                    continue
+                if v == Content.PIECE_TRASH and arm.content == Content.PIECE:  # being cleaned
+                    span = max(span, arm.left + int(self.assemble_min[c]))
+                    work += left2 + int(self.work_assemble[c])
+                    continue
+            dirty = v == Content.PIECE_TRASH
+            move_s, move_w = (0, 0) if c in here else (int(self.move_span[c]), int(self.work_move[c]))
+            span = max(span, move_s + int(self.span_pt[c] if dirty else self.span_p[c]))
+            work += move_w + int(self.work_pt[c] if dirty else self.work_p[c])
+        return max(span, -(-work // 2))
 
 
 def exact(team: Team, table: TableState, max_states: int = 5_000_000) -> TeamPlan:
@@ -247,9 +339,10 @@ def exact(team: Team, table: TableState, max_states: int = 5_000_000) -> TeamPla
     counter = itertools.count()
     best = {start: 0}
     parent: dict[GameState, tuple[GameState, int, int, int]] = {}
-    queue = [(bound(start), 0, next(counter), start)]
+    queue = [(bound(start), 0, next(counter), start)]  # ties: the deeper state first (-g)
     while queue:
         _, g, _, state = heapq.heappop(queue)
+        g = -g
         if g > best[state]:
             continue
         if team.done(state):
@@ -263,12 +356,12 @@ def exact(team: Team, table: TableState, max_states: int = 5_000_000) -> TeamPla
         k = team.turn(state)
         assert k is not None
         for action in np.flatnonzero(team.mask(state, k)):
-            nxt, dt = team.step(state, int(action))
+            nxt, dt = team.step(state, int(action), checked=False)
             g2 = g + dt
             if g2 < best.get(nxt, 1 << 62):
                 best[nxt] = g2
                 parent[nxt] = (state, g, k, int(action))
-                heapq.heappush(queue, (g2 + bound(nxt), g2, next(counter), nxt))
+                heapq.heappush(queue, (g2 + bound(nxt), -g2, next(counter), nxt))
     return record(team, table, [], False, 0, "exact", "no order of actions finishes the task within the arms' conflicts")
 
 

@@ -18,8 +18,8 @@ def test_member_or_string(kind):
 
 
 def test_unknown_value_names_the_parameter_and_the_choices():
-    with pytest.raises(ParameterError, match=r"^solver 'magic' is unknown; use one of: exact, greedy, fixed, policy$") as info:
+    with pytest.raises(ParameterError, match=r"^solver 'magic' is unknown; use one of: exact, greedy, fixed, policy, one-arm$") as info:
         choose(Solver, "magic", "solver")
-    assert (info.value.parameter, info.value.detail) == ("solver", "'magic' is unknown; use one of: exact, greedy, fixed, policy")
+    assert (info.value.parameter, info.value.detail) == ("solver", "'magic' is unknown; use one of: exact, greedy, fixed, policy, one-arm")
     with pytest.raises(ParameterError, match=r"^shaping 'mine' is unknown; use one of: text, table1$"):
         choose(ShapingName, "mine", "shaping")
