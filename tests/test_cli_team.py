@@ -1,0 +1,64 @@
+"""The two-arm forms of the CLI (panda2 on a 2x2 grid): plan, its JSON and export, the model
+export, and the commands that do not take two arms yet."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+from tests.test_cli import run
+
+CELL = ("--cell", "panda2", "--rows", "2", "--cols", "2")
+
+
+def test_plan_json_lists_each_arms_actions_on_one_clock(tmp_path):
+    export = tmp_path / "traj.json"
+    result = run("plan", *CELL, "--table", "P,T;PT,P", "--solver", "exact", "--json", "--export", str(export))
+    assert result.returncode == 0, result.stderr
+    plan = json.loads(result.stdout)
+    assert set(plan) == {"done", "total_s", "actions"} and plan["done"]
+    assert {a["arm"] for a in plan["actions"]} <= {"west", "east"}
+    for a in plan["actions"]:
+        assert set(a) == {"arm", "action", "cell", "t0", "t1"} and 0 <= a["t0"] <= a["t1"]
+    packed = [a["t1"] for a in plan["actions"] if a["action"] == "assemble"]
+    assert len(packed) == 3 and max(packed) == plan["total_s"]  # P, PT and P packed
+    traj = json.loads(export.read_text())
+    assert set(traj) == {"dt", "t", "arms", "segments"}
+    assert [a["name"] for a in traj["arms"]] == ["west", "east"]
+    for arm in traj["arms"]:
+        assert arm["robot_urdf"] == "panda_description/urdf/panda_collision.urdf"
+        assert np.asarray(arm["q"]).shape == (len(traj["t"]), len(arm["joint_names"]))
+    assert {s["arm"] for s in traj["segments"]} == {"west", "east"}
+
+
+def test_plan_text_and_every_two_arm_solver(tmp_path):
+    for solver in ("exact", "greedy", "fixed", "one-arm"):
+        result = run("plan", *CELL, "--table", "P,*;*,PT", "--solver", solver)
+        assert result.returncode == 0, result.stderr
+        assert result.stdout.splitlines()[-1].startswith("done: makespan ")
+
+
+def test_export_model_has_one_model_per_arm_and_the_conflicts(tmp_path):
+    out = tmp_path / "m.json"
+    result = run("cell", "export-model", *CELL, "-o", str(out))
+    assert result.returncode == 0, result.stderr
+    data = json.loads(out.read_text())
+    assert set(data) == {"cell", "rows", "cols", "arms", "conflicts"}
+    assert [m["cell"] for m in data["arms"]] == ["panda2.west", "panda2.east"]
+    conflicts = data["conflicts"]
+    assert conflicts["of"] == len(conflicts["activities"]) ** 2 and conflicts["count"] == len(conflicts["pairs"])
+
+
+def test_two_arm_cells_are_refused_where_they_are_not_run_yet(tmp_path):
+    cases = [
+        (("simulate", *CELL, "--table", "P,*;*,P"), "lists several arms"),
+        (("train", *CELL, "-o", str(tmp_path / "p.npz")), "lists several arms"),
+        (("plan", *CELL, "--table", "P,*;*,P", "--solver", "policy"), "two-arm policy file"),
+        (("plan", *CELL, "--table", "P,*;*,P", "--export", str(tmp_path / "t.csv")), "written as JSON"),
+        (("plan", "--table", "P,*;*,P", "--solver", "one-arm"), "one-arm compares with two arms"),
+    ]
+    for args, message in cases:
+        result = run(*args)
+        assert result.returncode == 2, (args, result.stderr)
+        assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
