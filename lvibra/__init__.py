@@ -29,6 +29,7 @@ from lvibra._version import __version__
 
 if TYPE_CHECKING:  # the same names, eagerly, for type checkers and editors
     from lvibra.cell.layout import Layout
+    from lvibra.cell.shared import SharedCellSpec, load_shared_cell
     from lvibra.cell.spec import CellSpec, load_cell
     from lvibra.cell.table import TableState
     from lvibra.errors import LvibraError
@@ -36,9 +37,11 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and editors
     from lvibra.kinematics.robot import Robot, tool_down_rotation
     from lvibra.learning.config import QConfig
     from lvibra.learning.exact import solve_table, value_iteration
+    from lvibra.learning.game import build_team
     from lvibra.learning.mdp import time_mdp
     from lvibra.learning.policy import Policy, load_policy
     from lvibra.learning.solve import plan_table
+    from lvibra.learning.team_plan import plan_team
     from lvibra.learning.train import target_for, train_policy
     from lvibra.motion.build import build_motion_model
     from lvibra.motion.model import MotionModel
@@ -49,6 +52,8 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and editors
 _EXPORTS = {
     "Layout": "lvibra.cell.layout",
     "CellSpec": "lvibra.cell.spec",
+    "SharedCellSpec": "lvibra.cell.shared",
+    "load_shared_cell": "lvibra.cell.shared",
     "load_cell": "lvibra.cell.spec",
     "TableState": "lvibra.cell.table",
     "LvibraError": "lvibra.errors",
@@ -58,10 +63,12 @@ _EXPORTS = {
     "QConfig": "lvibra.learning.config",
     "solve_table": "lvibra.learning.exact",
     "value_iteration": "lvibra.learning.exact",
+    "build_team": "lvibra.learning.game",
     "time_mdp": "lvibra.learning.mdp",
     "Policy": "lvibra.learning.policy",
     "load_policy": "lvibra.learning.policy",
     "plan_table": "lvibra.learning.solve",
+    "plan_team": "lvibra.learning.team_plan",
     "target_for": "lvibra.learning.train",
     "train_policy": "lvibra.learning.train",
     "build_motion_model": "lvibra.motion.build",
@@ -84,13 +91,17 @@ __all__ = [
     "Policy",
     "QConfig",
     "Robot",
+    "SharedCellSpec",
     "TableState",
     "Trajectory",
     "__version__",
     "build_motion_model",
+    "build_team",
     "load_cell",
     "load_policy",
+    "load_shared_cell",
     "plan_table",
+    "plan_team",
     "read_trajectory",
     "solve_ik",
     "solve_table",

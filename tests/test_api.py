@@ -13,7 +13,7 @@ def test_every_name_in_all_resolves():
     for name in lvibra.__all__:
         assert getattr(lvibra, name) is not None, name
     # What a user needs, not every internal: the rest stays importable from its module.
-    assert 20 <= len(lvibra.__all__) <= 25
+    assert 20 <= len(lvibra.__all__) <= 30  # curated: 25 for one arm, 4 for two
     assert sorted(lvibra.__all__, key=str.lower) == sorted(set(dir(lvibra)) & set(lvibra.__all__), key=str.lower)
 
 

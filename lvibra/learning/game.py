@@ -39,11 +39,12 @@ from typing import NamedTuple
 import numpy as np
 
 from lvibra.cell.layout import ActionKind, Layout
-from lvibra.cell.table import IS_PIECE, Content, TableState
 from lvibra.cell.shared import SharedCellSpec, blame_arm
+from lvibra.cell.table import IS_PIECE, Content, TableState
 from lvibra.errors import CellSpecError, LvibraError, ParameterError
 from lvibra.motion.conflicts import Activities, ConflictTable
 from lvibra.motion.model import MotionModel
+from lvibra.motion.primitive import Primitive
 
 
 class ArmState(NamedTuple):
@@ -126,7 +127,7 @@ class Team:
         still (they conflict with each of its moving activities)."""
         rests = np.arange(self.activities.n) < self.layout.n_locations
         table = self.conflicts.table
-        return table[:, ~rests].all(axis=1) if arm == 0 else table[~rests, :].all(axis=0)
+        return np.asarray(table[:, ~rests].all(axis=1) if arm == 0 else table[~rests, :].all(axis=0))
 
     def ticks(self, arm: int, activity: int) -> int:
         """Duration of ``activity`` of ``arm`` in ticks."""
@@ -172,7 +173,8 @@ class Team:
 
     def held(self, arm: ArmState) -> tuple[int, int]:
         """The cells ``arm`` holds (-1 for none)."""
-        return self.layout.cell_at(arm.origin), self.layout.cell_at(arm.location)
+        cells = self._cells  # type: ignore[attr-defined]
+        return cells[arm.origin], cells[arm.location]
 
     def _conflicts(self, k: int, activity: int, other: ArmState) -> bool:
         table = self.conflicts.table
@@ -184,7 +186,7 @@ class Team:
         """What ``action`` of arm ``k`` would start: (activity, end location, changed cell or
         -1, that cell's content after)."""
         location = state.arms[k].location
-        here = self.layout.cell_at(location)
+        here = self._cells[location]  # type: ignore[attr-defined]
         return self._outcomes[location][state.table[here] if here >= 0 else 0][action]  # type: ignore[attr-defined]
 
     def _tabulate(self) -> None:
@@ -221,17 +223,18 @@ class Team:
         object.__setattr__(self, "_outcomes", outcomes)
         object.__setattr__(self, "_offered", offered)
         object.__setattr__(self, "_masks", {})
+        object.__setattr__(self, "_cells", tuple(layout.cell_at(l) for l in range(layout.n_locations)))
 
     def mask(self, state: GameState, k: int) -> np.ndarray:
         """(N + 4,) bool: the actions arm ``k`` may take now (see the module docstring)."""
         arm, other = state.arms[k], state.arms[1 - k]
-        here = self.layout.cell_at(arm.location)
-        targets = tuple(c != 0 for c in state.table)
-        key = (k, arm.location, state.table[here] if here >= 0 else 0, other, targets)
+        key = (k, arm.location, other, state.table)
         known = self._masks.get(key)  # type: ignore[attr-defined]
         if known is not None:
             return known
-        mask = self._offered[arm.location][key[2]].copy()  # type: ignore[attr-defined]
+        here = self._cells[arm.location]  # type: ignore[attr-defined]
+        targets = [c != 0 for c in state.table]
+        mask = self._offered[arm.location][state.table[here] if here >= 0 else 0].copy()  # type: ignore[attr-defined]
         if other.left > 0:
             mask[self.wait_action] = True
         elif not other.waiting:  # the other decides next: waiting passes it the turn, if it can act
@@ -351,7 +354,5 @@ def build_team(spec: SharedCellSpec, cache: bool = True) -> Team:
                 build_conflicts((cells[0], cells[1]), pair, (spec.arm_names[0], spec.arm_names[1]), cache=cache))
 
 
-def _ticks(primitive: object, period: float) -> int:
-    if primitive is None:
-        return 0
-    return int(round(primitive.duration / period))  # type: ignore[attr-defined]
+def _ticks(primitive: Primitive | None, period: float) -> int:
+    return 0 if primitive is None else round(primitive.duration / period)

@@ -128,10 +128,10 @@ def record(team: Team, table: TableState, decisions: list[tuple[int, int, int]],
         state = team.settle(state)
         if now != tick or team.turn(state) != k:
             raise LvibraError("a recorded decision does not replay")  # a bug, not an input error
-        for arm, row in list(open_wait.items()):
-            if not state.arms[arm].waiting:
+        for waiter, row in list(open_wait.items()):
+            if not state.arms[waiter].waiting:
                 row[4] = team.seconds(now)
-                del open_wait[arm]
+                del open_wait[waiter]
         arm = state.arms[k]
         layout = team.layout
         if action == team.wait_action:
@@ -194,8 +194,8 @@ def run(team: Team, table: TableState, chooser: Chooser, solver: str, max_decisi
 def _choose(team: Team, state: GameState, k: int, mask: np.ndarray, cells: list[int]) -> int:
     """The rules' common choice: work the cell the arm is over if it is one of ``cells``, else
     move to the nearest of ``cells``. When that is not allowed: wait, if the other arm is busy
-    or decides first; if the other arm waits on this one, the next choice after which the
-    other may work its own cell, else the next choice."""
+    and this one is not in its way, or if the other decides next and can make room; else the
+    next choice after which the other may work its own cell, else the next choice."""
     layout, arm = team.layout, state.arms[k]
     here = layout.cell_at(arm.location)
     ranked = []
@@ -207,14 +207,29 @@ def _choose(team: Team, state: GameState, k: int, mask: np.ndarray, cells: list[
     if ranked and mask[ranked[0]]:
         return ranked[0]
     other = state.arms[1 - k]
-    if mask[team.wait_action] and (other.left > 0 or _can_free(team, state, k)):
-        return team.wait_action  # the other arm is busy, or can make room
+    if mask[team.wait_action] and other.left > 0 and not _blocks(team, state, k):
+        return team.wait_action  # the other arm is busy and this one is not in its way
+    if mask[team.wait_action] and other.left == 0 and _can_free(team, state, k):
+        return team.wait_action  # the other arm decides next and can make room
     allowed = [a for a in ranked if mask[a]] + [int(a) for a in np.flatnonzero(mask) if a not in ranked]
     if mask[team.home_action]:  # out of the way before anywhere else the rule did not ask for
         allowed.remove(team.home_action)
         allowed.insert(len([a for a in ranked if mask[a]]), team.home_action)
     # The other arm waits on this one: prefer what lets it work its own cell afterwards.
     return min(allowed, key=lambda a: (not _frees(team, state, k, a), allowed.index(a)))
+
+
+def _blocks(team: Team, state: GameState, k: int) -> bool:
+    """Whether arm ``k``, standing where it is, would keep the busy other arm from working the
+    cell its activity ends over."""
+    other = state.arms[1 - k]
+    if team.layout.cell_at(other.location) < 0:
+        return False
+    done = other._replace(origin=other.location, activity=team.activities.rest(other.location), left=0,
+                          waiting=False)
+    mine = state.arms[k]._replace(waiting=True)
+    after = GameState(state.table, (mine, done) if k == 0 else (done, mine))
+    return not team.mask(after, 1 - k)[team.layout.n_cells : team.home_action].any()
 
 
 def _can_free(team: Team, state: GameState, k: int) -> bool:
@@ -277,10 +292,11 @@ class _Bound:
 
     Every piece left needs a move in (unless an arm is over it or on its way), a clean if it
     is PT, and an assemble, by one arm or the other. The makespan is at least the longest of
-    these for one piece, and at least the work of all of them shared by two arms, where an
-    *exclusive* activity (the other arm can only stand still meanwhile, see
-    :meth:`Team.exclusive`) counts whole and any other counts half: exclusive activities never
-    overlap each other nor any motion of the other arm.
+    these for one piece, and at least the work of all of them, plus the rest of each arm's
+    current activity that is not piece work, shared by two arms, where an *exclusive* activity
+    (the other arm can only stand still meanwhile, see :meth:`Team.exclusive`) counts whole and
+    any other counts half: exclusive activities never overlap each other nor any motion of the
+    other arm.
     """
 
     def __init__(self, team: Team) -> None:
@@ -309,6 +325,7 @@ class _Bound:
         here = {layout.cell_at(a.location) for a in state.arms}
         busy = {a.cell: (k, a) for k, a in enumerate(state.arms) if a.left > 0 and a.cell >= 0}
         span, work = 0, 0
+        counted = set()
         for c, v in enumerate(state.table):
             if v != Content.PIECE and v != Content.PIECE_TRASH:
                 continue
@@ -318,15 +335,22 @@ class _Bound:
                 left2 = arm.left * (2 if self.exclusive[k][arm.activity] else 1)
                 if v == Content.PIECE and arm.content == Content.EMPTY:  # being assembled
                     span, work = max(span, arm.left), work + left2
+                    counted.add(k)
                     continue
                 if v == Content.PIECE_TRASH and arm.content == Content.PIECE:  # being cleaned
                     span = max(span, arm.left + int(self.assemble_min[c]))
                     work += left2 + int(self.work_assemble[c])
+                    counted.add(k)
                     continue
             dirty = v == Content.PIECE_TRASH
             move_s, move_w = (0, 0) if c in here else (int(self.move_span[c]), int(self.work_move[c]))
             span = max(span, move_s + int(self.span_pt[c] if dirty else self.span_p[c]))
             work += move_w + int(self.work_pt[c] if dirty else self.work_p[c])
+        for k, arm in enumerate(state.arms):
+            # The rest of any other activity (a move, a clean of trash) keeps that arm from
+            # the pieces' work for as long: it adds to what the two arms must spend.
+            if arm.left > 0 and k not in counted:
+                work += arm.left * (2 if self.exclusive[k][arm.activity] else 1)
         return max(span, -(-work // 2))
 
 
@@ -348,19 +372,19 @@ def exact(team: Team, table: TableState, max_states: int = 5_000_000) -> TeamPla
         if team.done(state):
             decisions = []
             while state in parent:
-                state, tick, k, action = parent[state]
-                decisions.append((tick, k, action))
+                state, tick, arm, choice = parent[state]
+                decisions.append((tick, arm, choice))
             return record(team, table, decisions[::-1], True, g, "exact")
         if len(best) > max_states:
             raise LvibraError(f"the exact two-arm search passed {max_states:,} states; use a smaller table")
-        k = team.turn(state)
-        assert k is not None
-        for action in np.flatnonzero(team.mask(state, k)):
-            nxt, dt = team.step(state, int(action), checked=False)
+        turn = team.turn(state)
+        assert turn is not None  # step() stops where an arm may decide, or at the end
+        for action in map(int, np.flatnonzero(team.mask(state, turn))):
+            nxt, dt = team.step(state, action, checked=False)
             g2 = g + dt
             if g2 < best.get(nxt, 1 << 62):
                 best[nxt] = g2
-                parent[nxt] = (state, g, k, int(action))
+                parent[nxt] = (state, g, turn, action)
                 heapq.heappush(queue, (g2 + bound(nxt), -g2, next(counter), nxt))
     return record(team, table, [], False, 0, "exact", "no order of actions finishes the task within the arms' conflicts")
 

@@ -20,6 +20,7 @@ import json
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import fcl
 import numpy as np
@@ -29,6 +30,10 @@ from lvibra.errors import CacheError, CacheWarning, LvibraError
 from lvibra.io import atomic_write_bytes, deterministic_npz, read_npz
 from lvibra.motion.model import MotionModel
 from lvibra.motion.primitive import Primitive
+
+if TYPE_CHECKING:
+    from lvibra.cell.spec import CellSpec
+    from lvibra.collision.world import CollisionWorld
 
 SPACING = 0.03
 """Most motion of any point of a collision shape between two swept samples [m]."""
@@ -120,7 +125,7 @@ class ConflictTable:
         names = [activities.name(i) for i in range(activities.n)]
         pairs = np.argwhere(self.table)
         return {"arms": list(self.arms), "clearance_m": CLEARANCE, "activities": names,
-                "pairs": pairs.tolist(), "count": int(len(pairs)), "of": int(self.table.size)}
+                "pairs": pairs.tolist(), "count": len(pairs), "of": int(self.table.size)}
 
 
 def _capsule(a: np.ndarray, b: np.ndarray, radius: float) -> fcl.CollisionObject:
@@ -139,15 +144,13 @@ def _capsule(a: np.ndarray, b: np.ndarray, radius: float) -> fcl.CollisionObject
 class _Sweeper:
     """The grown swept volume of each activity of one arm, as a python-fcl broadphase group."""
 
-    def __init__(self, world: object, model: MotionModel) -> None:
-        from lvibra.collision.surface import shape_segments  # noqa: F401  (Pinocchio: build time only)
-
+    def __init__(self, world: CollisionWorld, model: MotionModel) -> None:
         self.world = world
         self.model = model
         self.activities = Activities(model.layout)
         self.grow = SPACING + CLEARANCE / 2
         self._lines: dict[tuple[bytes, bytes], np.ndarray] = {}
-        fixed = [s for s in world.shapes if s.joint == 0]  # type: ignore[attr-defined]
+        fixed = [s for s in world.shapes if s.joint == 0]
         self._fixed = [(s.axis[0], s.axis[1], s.radius) for s in fixed]
         self.groups: list[tuple[fcl.DynamicAABBTreeCollisionManager, list[fcl.CollisionObject], np.ndarray]] = []
         for index in range(self.activities.n):
@@ -161,7 +164,9 @@ class _Sweeper:
         return np.concatenate([self._line(s.q0, s.q1) for s in primitive.steps])
 
     def _line(self, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-        from lvibra.collision.surface import shape_segments
+        from lvibra.collision.surface import (
+            shape_segments,  # Pinocchio: only when a table is built
+        )
 
         key = (q0.tobytes(), q1.tobytes())
         known = self._lines.get(key)
@@ -169,10 +174,10 @@ class _Sweeper:
             known = self._lines.get((key[1], key[0]))
         if known is not None:
             return known
-        radii = self.world.moving_radii  # type: ignore[attr-defined]
+        radii = self.world.moving_radii
 
         def at(s: float) -> tuple[np.ndarray, np.ndarray]:
-            return shape_segments(self.world, q0 + s * (q1 - q0))  # type: ignore[arg-type]
+            return shape_segments(self.world, q0 + s * (q1 - q0))
 
         samples = [at(0.0)]
         if not np.array_equal(q0, q1):
@@ -196,7 +201,7 @@ class _Sweeper:
         return ends
 
     def _group(self, ends: np.ndarray) -> tuple[fcl.DynamicAABBTreeCollisionManager, list[fcl.CollisionObject], np.ndarray]:
-        radii = self.world.moving_radii + self.grow  # type: ignore[attr-defined]
+        radii = self.world.moving_radii + self.grow
         objects = [_capsule(sample[m, 0], sample[m, 1], float(radii[m])) for sample in ends for m in range(len(radii))]
         objects += [_capsule(a, b, r + self.grow) for a, b, r in self._fixed]
         manager = fcl.DynamicAABBTreeCollisionManager()
@@ -232,7 +237,7 @@ def conflicts_key(models: tuple[MotionModel, MotionModel]) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
-def build_conflicts(specs: tuple[object, object], models: tuple[MotionModel, MotionModel], arms: tuple[str, str],
+def build_conflicts(specs: tuple[CellSpec, CellSpec], models: tuple[MotionModel, MotionModel], arms: tuple[str, str],
                     cache: bool = True, cache_dir: Path | None = None) -> ConflictTable:
     """The conflict table of two arms (each a single-arm CellSpec with its motion model),
     read from the motion-model cache when it is there and sound, else computed and stored."""
@@ -262,13 +267,13 @@ def build_conflicts(specs: tuple[object, object], models: tuple[MotionModel, Mot
     return ConflictTable(arms, table, key)
 
 
-def compute_conflicts(specs: tuple[object, object], models: tuple[MotionModel, MotionModel]) -> np.ndarray:
+def compute_conflicts(specs: tuple[CellSpec, CellSpec], models: tuple[MotionModel, MotionModel]) -> np.ndarray:
     """(A0, A1) bool, computed with python-fcl (see the module docstring)."""
     from lvibra.collision.world import CollisionWorld
     from lvibra.kinematics.robot import Robot
 
     sweepers = []
     for spec, model in zip(specs, models):
-        robot = Robot(spec)  # type: ignore[arg-type]
-        sweepers.append(_Sweeper(CollisionWorld(robot, spec), model))  # type: ignore[arg-type]
+        robot = Robot(spec)
+        sweepers.append(_Sweeper(CollisionWorld(robot, spec), model))
     return _compute(sweepers[0], sweepers[1])

@@ -7,7 +7,12 @@ import tomllib
 
 import pytest
 
-from lvibra.cell.shared import SharedCellSpec, is_shared_cell, load_any_cell, load_shared_cell
+from lvibra.cell.shared import (
+    SharedCellSpec,
+    is_shared_cell,
+    load_any_cell,
+    load_shared_cell,
+)
 from lvibra.cell.spec import CellSpec, load_cell, robots_dir
 from lvibra.errors import CellSpecError
 
