@@ -258,6 +258,7 @@ class Team:
         if here >= 0 and not mask[: self.home_action].any() and not mask[self.wait_action]:
             home = self.outcome(state, k, self.home_action)[0]
             mask[self.home_action] = not self._conflicts(k, home, other)
+        mask.flags.writeable = False  # shared by every caller that asks for this state
         self._masks[key] = mask  # type: ignore[attr-defined]
         return mask
 
