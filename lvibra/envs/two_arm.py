@@ -85,7 +85,7 @@ class TwoArmCellEnv(AECEnv[str, Observation, int]):
         self.team = team
         layout = team.layout
         self.n_cells = n = layout.n_cells
-        self.max_decisions = max_decisions or 4 * layout.step_limit
+        self.max_decisions = self.team.decision_limit(max_decisions)
         self.fixed_table = TableState.parse(table, layout.rows, layout.cols) if table else None
         self.possible_agents = list(team.names)
         self._index = {name: k for k, name in enumerate(self.possible_agents)}
@@ -219,10 +219,7 @@ class TwoArmCellEnv(AECEnv[str, Observation, int]):
         else:
             # Team.step stops where an arm may decide, or at the end: some arm is on turn.
             assert turn is not None, "the game left no arm free before the task was done"
-            if self._decisions >= self.max_decisions:
-                reason = f"stopped after {self.max_decisions} decisions"
-            elif not team.mask(state, turn).any():
-                reason = f"{team.names[turn]} can do nothing: every action conflicts with the other arm"
+            reason = team.stop_reason(state, self._decisions, self.max_decisions)
             self.truncations = dict.fromkeys(self.agents, bool(reason))
         # When the task is done no arm may be free; the actor then sees the end first.
         self.agent_selection = team.names[turn] if turn is not None else actor

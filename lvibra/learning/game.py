@@ -307,6 +307,24 @@ class Team:
             arms = [ArmState(a.location, a.origin, a.activity, a.left) if a.waiting else a for a in arms]
         return GameState(tuple(table), (arms[0], arms[1])), dt
 
+    def decision_limit(self, max_decisions: int = 0) -> int:
+        """The most decisions (waits count) a play may take: ``max_decisions``, or 4 x the
+        layout's step limit when it is 0."""
+        return max_decisions or 4 * self.layout.step_limit
+
+    def stop_reason(self, state: GameState, decisions: int, limit: int) -> str:
+        """Why play cannot go on from ``state`` before the task is done ("" when it can): the
+        decision limit is reached, or the arm on turn may do nothing (the arms' conflicts lock
+        them)."""
+        if self.done(state):
+            return ""
+        if decisions >= limit:
+            return f"stopped after {limit} decisions"
+        k = self.turn(state)
+        if k is not None and not self.mask(state, k).any():
+            return f"{self.names[k]} can do nothing: every action conflicts with the other arm"
+        return ""
+
     def settle(self, state: GameState) -> GameState:
         """The state with a wait that can only block ended: when the arm whose turn it is may
         do nothing while the other waits on it, the other's wait ends and this arm waits."""

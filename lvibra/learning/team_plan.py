@@ -163,7 +163,7 @@ def record(team: Team, table: TableState, decisions: list[tuple[int, int, int]],
 
 def run(team: Team, table: TableState, chooser: Chooser, solver: str, max_decisions: int = 0) -> TeamPlan:
     """Play the game from ``table`` with ``chooser`` deciding for both arms."""
-    limit = max_decisions or 4 * team.layout.step_limit
+    limit = team.decision_limit(max_decisions)
     state = team.start(table)
     now = 0
     decisions: list[tuple[int, int, int]] = []
@@ -174,12 +174,10 @@ def run(team: Team, table: TableState, chooser: Chooser, solver: str, max_decisi
             state, dt = team.advance(state)
             now += dt
             continue
-        if len(decisions) >= limit:
-            return record(team, table, decisions, False, now, solver, f"stopped after {limit} decisions")
+        reason = team.stop_reason(state, len(decisions), limit)
+        if reason:
+            return record(team, table, decisions, False, now, solver, reason)
         mask = team.mask(state, k)
-        if not mask.any():
-            return record(team, table, decisions, False, now, solver,
-                          f"{team.names[k]} can do nothing: every action conflicts with the other arm")
         action = chooser(team, state, k, mask)
         if not mask[action]:
             return record(team, table, decisions, False, now, solver,

@@ -13,6 +13,7 @@ from lvibra.cell.table import TableState
 from lvibra.envs import TwoArmCellEnv
 from lvibra.envs.two_arm import env as make_env
 from lvibra.errors import LvibraError, ParameterError
+from lvibra.learning.game import Team
 from lvibra.learning.team_plan import greedy, plan_team
 from tests.conftest import team_for
 
@@ -171,6 +172,9 @@ def test_truncation_at_the_decision_limit_and_at_a_deadlock():
 
         def mask(self, state, k):
             return team.mask(state, k) & (k == 0)
+
+        def stop_reason(self, state, decisions, limit):
+            return Team.stop_reason(self, state, decisions, limit)  # with this mask
 
     env = TwoArmCellEnv(team=Stuck())
     env.reset(options={"table": "P,*;*,P"})

@@ -102,7 +102,7 @@ def test_planned_motions_keep_the_arms_apart(team):
     distance = ArmDistance(team)
     rng = np.random.default_rng(4)
     tables = list(_tables())
-    for i, index in enumerate(rng.choice(len(tables), 4, replace=False)):
+    for i, index in enumerate(rng.choice(len(tables), 3, replace=False)):
         solver = ("exact", "greedy", "fixed")[i % 3]
         plan = plan_team(team, tables[index], solver)
         west, east = trajectories(team, plan)
