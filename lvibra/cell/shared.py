@@ -12,8 +12,6 @@ single-arm cell's; what arms do to each other is :mod:`lvibra.motion.conflicts`'
 from __future__ import annotations
 
 import dataclasses
-import hashlib
-import json
 import re
 from collections.abc import Mapping
 from dataclasses import dataclass, field
@@ -32,7 +30,15 @@ from lvibra.cell.sections import (
     SafetySpec,
     TableSpec,
 )
-from lvibra.cell.spec import DEFAULT_CELL, CellSpec, cell_path, read_cell_file, unusable
+from lvibra.cell.spec import (
+    DEFAULT_CELL,
+    CellSpec,
+    cell_path,
+    load_cell,
+    motion_digest,
+    read_cell_file,
+    unusable,
+)
 from lvibra.errors import CellSpecError
 
 MAX_ARMS = 2
@@ -78,9 +84,7 @@ class SharedCellSpec:
     """The file it was read from ("" when built in code)."""
 
     def __post_init__(self) -> None:
-        if not 2 <= len(self.arms) <= MAX_ARMS:
-            raise CellSpecError(f"arms lists {len(self.arms)} arm(s); a shared cell has 2 to {MAX_ARMS} "
-                                "(a cell with one arm is a single-arm file without [[arms]])", field="arms")
+        _check_arm_count(len(self.arms))
         seen: set[str] = set()
         for k, arm in enumerate(self.arms):
             if arm.name in seen:
@@ -144,11 +148,7 @@ class SharedCellSpec:
     def digest(self) -> str:
         """SHA-256 of the canonical JSON without ``[safety]`` and ``[humans]`` (see
         :meth:`CellSpec.digest`)."""
-        data = self.to_dict()
-        data.pop("safety")
-        data.pop("humans")
-        text = json.dumps(data, sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+        return motion_digest(self.to_dict())
 
 
 def blame_arm(exc: CellSpecError, k: int) -> CellSpecError:
@@ -163,6 +163,12 @@ def blame_arm(exc: CellSpecError, k: int) -> CellSpecError:
     return type(exc)(arms(exc.detail), field=name, source=exc.source)
 
 
+def _check_arm_count(count: int) -> None:
+    if not 2 <= count <= MAX_ARMS:
+        raise CellSpecError(f"arms lists {count} arm(s); a shared cell has 2 to {MAX_ARMS} "
+                            "(a cell with one arm is a single-arm file without [[arms]])", field="arms")
+
+
 def _parse(data: Mapping[str, Any]) -> dict[str, Any]:
     if not isinstance(data, Mapping):
         raise CellSpecError(f"a cell file is a TOML table, got {type(data).__name__}")
@@ -175,9 +181,7 @@ def _parse(data: Mapping[str, Any]) -> dict[str, Any]:
     raw_arms = data["arms"]
     if not isinstance(raw_arms, list) or not all(isinstance(a, Mapping) for a in raw_arms):
         raise CellSpecError("arms must be an array of tables ([[arms]] entries)", field="arms")
-    if not 2 <= len(raw_arms) <= MAX_ARMS:
-        raise CellSpecError(f"arms lists {len(raw_arms)} arm(s); a shared cell has 2 to {MAX_ARMS} "
-                            "(a cell with one arm is a single-arm file without [[arms]])", field="arms")
+    _check_arm_count(len(raw_arms))  # before any arm's sections are parsed
     shared = {k: v for k, v in data.items() if k in SHARED_SECTIONS}
     arms, sections = [], {}
     for k, raw in enumerate(raw_arms):
@@ -220,6 +224,4 @@ def load_shared_cell(cell: str | Path, rows: int | None = None, cols: int | None
 def load_any_cell(cell: str | Path = DEFAULT_CELL, rows: int | None = None,
                   cols: int | None = None) -> CellSpec | SharedCellSpec:
     """A single-arm :class:`CellSpec` or a :class:`SharedCellSpec`, whichever the file is."""
-    from lvibra.cell.spec import load_cell
-
     return load_shared_cell(cell, rows, cols) if is_shared_cell(cell) else load_cell(cell, rows, cols)

@@ -100,11 +100,15 @@ class CellSpec:
         """SHA-256 of the spec's canonical JSON without ``[safety]`` and ``[humans]``: changes
         whenever a value changes that motion models and policies depend on (separation
         monitoring and people only enter simulations)."""
-        data = self.to_dict()
-        data.pop("safety")
-        data.pop("humans")
-        text = json.dumps(data, sort_keys=True, separators=(",", ":"))
-        return hashlib.sha256(text.encode()).hexdigest()
+        return motion_digest(self.to_dict())
+
+
+def motion_digest(data: dict[str, Any]) -> str:
+    """SHA-256 of a cell's plain data (``to_dict``) as canonical JSON, without ``[safety]``
+    and ``[humans]``: what motion models and policies depend on."""
+    data = {k: v for k, v in data.items() if k not in ("safety", "humans")}
+    text = json.dumps(data, sort_keys=True, separators=(",", ":"))
+    return hashlib.sha256(text.encode()).hexdigest()
 
 
 def _check_ranges(spec: CellSpec) -> None:

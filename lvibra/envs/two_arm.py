@@ -90,7 +90,7 @@ class TwoArmCellEnv(AECEnv[str, Observation, int]):
         self.possible_agents = list(team.names)
         self._index = {name: k for k, name in enumerate(self.possible_agents)}
         # The longest activity of either arm [s]: no activity has more time left than this.
-        self.longest_s = max(team.seconds(team.ticks(k, a)) for k in range(2) for a in range(team.activities.n))
+        self.longest_s = team.seconds(int(team.durations.max()))
         arm_high = [layout.n_locations - 1, team.activities.n - 1, self.longest_s, 1]
         high = np.array([N_CONTENTS - 1] * n + arm_high * 2, dtype=np.float32)
         # One space object per agent, returned as is: PettingZoo seeds spaces by identity.

@@ -87,9 +87,12 @@ class Team:
         if (a.rows, a.cols) != (b.rows, b.cols) or a.period != b.period:
             raise LvibraError("the two arms' motion models must share one grid and one sampling period")
         object.__setattr__(self, "_layout", a.layout)
-        acts = self.activities
+        acts = Activities(a.layout)
+        object.__setattr__(self, "_activities", acts)
         ticks = [np.array([_ticks(acts.primitive(m, i), m.period) for i in range(acts.n)]) for m in self.models]
-        object.__setattr__(self, "_ticks", tuple(ticks))
+        durations = np.stack(ticks)
+        durations.flags.writeable = False
+        object.__setattr__(self, "_ticks", durations)
         self._tabulate()
 
     @property
@@ -100,7 +103,7 @@ class Team:
     @property
     def activities(self) -> Activities:
         """Each arm's encoding of activities."""
-        return Activities(self.layout)
+        return self._activities  # type: ignore[attr-defined, no-any-return]
 
     @property
     def period(self) -> float:
@@ -129,9 +132,14 @@ class Team:
         table = self.conflicts.table
         return np.asarray(table[:, ~rests].all(axis=1) if arm == 0 else table[~rests, :].all(axis=0))
 
+    @property
+    def durations(self) -> np.ndarray:
+        """(2, A) ticks of every activity of each arm (0 for a rest); read-only."""
+        return self._ticks  # type: ignore[attr-defined, no-any-return]
+
     def ticks(self, arm: int, activity: int) -> int:
         """Duration of ``activity`` of ``arm`` in ticks."""
-        return int(self._ticks[arm][activity])  # type: ignore[attr-defined]
+        return int(self._ticks[arm, activity])  # type: ignore[attr-defined]
 
     def seconds(self, ticks: int) -> float:
         """``ticks`` in seconds."""
@@ -175,6 +183,10 @@ class Team:
         """The cells ``arm`` holds (-1 for none)."""
         cells = self._cells  # type: ignore[attr-defined]
         return cells[arm.origin], cells[arm.location]
+
+    def at_rest(self, arm: ArmState) -> ArmState:
+        """``arm`` once its current activity has ended: free, standing where it ended."""
+        return ArmState(arm.location, arm.location, self.activities.rest(arm.location), 0)
 
     def _conflicts(self, k: int, activity: int, other: ArmState) -> bool:
         table = self.conflicts.table
@@ -300,7 +312,7 @@ class Team:
                 ended = True
                 if a.cell >= 0:
                     table[a.cell] = a.content
-                arms.append(ArmState(a.location, a.location, self.activities.rest(a.location), 0))
+                arms.append(self.at_rest(a))
             else:
                 arms.append(ArmState(a.location, a.origin, a.activity, left, a.waiting, a.cell, a.content))
         if ended:

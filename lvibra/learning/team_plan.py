@@ -36,7 +36,7 @@ class TeamAction:
 
     arm: str
     action: str
-    """``move``, ``assemble``, ``assemble_fail``, ``clean`` or ``wait``."""
+    """``move``, ``assemble``, ``clean`` or ``wait`` (the game offers no failed assemble)."""
     cell: str
     """The cell moved to or acted on; for a wait, where the arm waits."""
     t0: float
@@ -223,8 +223,7 @@ def _blocks(team: Team, state: GameState, k: int) -> bool:
     other = state.arms[1 - k]
     if team.layout.cell_at(other.location) < 0:
         return False
-    done = other._replace(origin=other.location, activity=team.activities.rest(other.location), left=0,
-                          waiting=False)
+    done = team.at_rest(other)
     mine = state.arms[k]._replace(waiting=True)
     after = GameState(state.table, (mine, done) if k == 0 else (done, mine))
     return not team.mask(after, 1 - k)[team.layout.n_cells : team.home_action].any()
@@ -243,7 +242,7 @@ def _frees(team: Team, state: GameState, k: int, action: int) -> bool:
     """Whether, once ``action`` of arm ``k`` ends, the other arm may work the cell it is over."""
     after = team.decide(state, k, action)
     mine, other = after.arms[k], after.arms[1 - k]
-    resting = mine._replace(origin=mine.location, activity=team.activities.rest(mine.location), left=0)
+    resting = team.at_rest(mine)
     freed = other._replace(waiting=False)
     arms = (resting, freed) if k == 0 else (freed, resting)
     mask = team.mask(GameState(after.table, arms), 1 - k)
@@ -301,21 +300,18 @@ class _Bound:
         layout, acts = team.layout, team.activities
         n, L = layout.n_cells, layout.n_locations
         # Work in half-ticks: 2 x duration if exclusive, else 1 x duration.
-        ticks = np.array([[team.ticks(k, a) for a in range(acts.n)] for k in range(2)])
-        weight = ticks * np.where(np.array([team.exclusive(0), team.exclusive(1)]), 2, 1)
-        assemble = np.array([[acts.act(ActionKind.ASSEMBLE, c) for c in range(n)]] * 2)
-        clean = np.array([[acts.act(ActionKind.CLEAN, c) for c in range(n)]] * 2)
+        ticks = team.durations
+        self.exclusive = np.array([team.exclusive(0), team.exclusive(1)])
+        weight = ticks * np.where(self.exclusive, 2, 1)
+        assemble = [acts.act(ActionKind.ASSEMBLE, c) for c in range(n)]  # one encoding for both arms
+        clean = [acts.act(ActionKind.CLEAN, c) for c in range(n)]
         moves = np.array([[acts.move(l, c) for l in range(L) if l != layout.location_of(c)] for c in range(n)])  # (N, L-1)
-        k2 = np.arange(2)[:, None]
-        self.span_p = ticks[k2, assemble].min(axis=0)
-        self.span_pt = (ticks[k2, assemble] + ticks[k2, clean]).min(axis=0)
-        self.assemble_min = self.span_p
+        self.span_p = ticks[:, assemble].min(axis=0)
+        self.span_pt = (ticks[:, assemble] + ticks[:, clean]).min(axis=0)
         self.move_span = ticks[:, moves].min(axis=(0, 2))
-        self.work_p = weight[k2, assemble].min(axis=0)
-        self.work_pt = (weight[k2, assemble] + weight[k2, clean]).min(axis=0)
+        self.work_p = weight[:, assemble].min(axis=0)
+        self.work_pt = (weight[:, assemble] + weight[:, clean]).min(axis=0)
         self.work_move = weight[:, moves].min(axis=(0, 2))
-        self.work_assemble = weight[k2, assemble].min(axis=0)
-        self.exclusive = (team.exclusive(0), team.exclusive(1))
         self.layout = layout
 
     def __call__(self, state: GameState) -> int:
@@ -336,8 +332,8 @@ class _Bound:
                     counted.add(k)
                     continue
                 if v == Content.PIECE_TRASH and arm.content == Content.PIECE:  # being cleaned
-                    span = max(span, arm.left + int(self.assemble_min[c]))
-                    work += left2 + int(self.work_assemble[c])
+                    span = max(span, arm.left + int(self.span_p[c]))
+                    work += left2 + int(self.work_p[c])
                     counted.add(k)
                     continue
             dirty = v == Content.PIECE_TRASH
