@@ -114,3 +114,11 @@ def test_a_signal_at_a_random_moment_stops_cleanly(name, sig, seed, tmp_path, wa
         again = subprocess.run([sys.executable, "-m", "lvibra.cli", "cell", "show", *grid], env=env,
                                capture_output=True, text=True)
         assert again.returncode == 0 and "warning" not in again.stderr, again.stderr
+
+
+def test_a_signal_while_lvibra_io_is_being_imported_stops_cleanly():
+    # the moment CI once caught: lvibra.io is in sys.modules but not yet run as far as its functions
+    code = ("import sys, types; sys.modules['lvibra.io'] = types.ModuleType('lvibra.io'); "
+            "from lvibra.cli.launch import _stop; _stop(15, None)")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert (done.returncode, done.stderr) == (143, "lvibra: terminated\n")

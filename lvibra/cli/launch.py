@@ -27,9 +27,11 @@ _STOPPED = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated", signal.S
 def _stop(signum: int, frame: FrameType | None) -> None:
     for other in _STOPPED:  # a second signal must not cut this short
         signal.signal(other, signal.SIG_IGN)
-    io = sys.modules.get("lvibra.io")  # loaded once anything could have been written
-    if io is not None:
-        io.discard_temporary_files()
+    # lvibra.io is loaded once anything could have been written; a signal during its own import
+    # finds it partly initialised, without the function yet and with nothing to remove
+    discard = getattr(sys.modules.get("lvibra.io"), "discard_temporary_files", None)
+    if discard is not None:
+        discard()
     try:
         os.write(2, f"lvibra: {_STOPPED[signal.Signals(signum)]}\n".encode())
     except OSError:  # stderr closed: the status still says what happened
