@@ -10,7 +10,6 @@ import pytest
 
 from lvibra.cell.spec import load_cell
 from lvibra.motion.trajectory import read_trajectory
-from lvibra.sim.human import Human
 from tests.limits import assert_within_limits
 from tests.test_cli import run
 
@@ -85,7 +84,7 @@ def test_timeline_capsules_are_the_human_model(outputs):
     # The person stands in front of the column of the cell they came for.
     cell = int(enter["cell"][1:])
     column_y = spec.grid.center[1] + (cell % spec.grid.cols - (spec.grid.cols - 1) / 2) * spec.grid.pitch
-    assert caps["torso"][0][1] == pytest.approx(Human(spec, y=column_y).hip[1])
+    assert caps["torso"][0][1] == pytest.approx(column_y)  # the hip, straight behind the reach
 
 
 def test_gantt_is_a_png(outputs):

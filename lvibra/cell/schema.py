@@ -182,6 +182,16 @@ def _string(name: str, value: Any) -> str:
     return value
 
 
+SIDES = ("+x", "-x", "+y", "-y")
+"""The table edges people may step up to (humans.side)."""
+
+
+def _side(name: str, value: Any) -> str:
+    if value not in SIDES:
+        raise fail(name, value, f"one of {', '.join(repr(s) for s in SIDES)} (the table edge people step up to)")
+    return str(value)
+
+
 def _robots_file(optional: bool) -> Callable[[str, Any], str]:
     """A path inside example-robot-data's ``robots/`` folder: relative, without ``..``."""
     def check(name: str, value: Any) -> str:
@@ -324,6 +334,7 @@ SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]
             "place_T": (_probability, False),
             "place_PT": (_probability, False),
             "remove": (_probability, False),
+            "side": (_side, False),
         },
     ),
 }

@@ -154,6 +154,9 @@ class HumansSpec:
     """... a piece with trash on it."""
     remove: float = 0.2
     """... takes away whatever lies on the cell."""
+    side: str = "+x"
+    """The table edge people step up to: ``"+x"`` (opposite a single arm standing at -x),
+    ``"-x"``, ``"+y"`` or ``"-y"`` (the end of a table whose long sides two arms take)."""
 
     @property
     def deeds(self) -> dict[Deed, float]:

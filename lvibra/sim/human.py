@@ -1,7 +1,7 @@
 """A human who reaches into the cell: capsules for torso, upper arm, forearm and hand.
 
-The person stands at the far table edge (+x), facing the robot, in front of the column of the
-cell they reach for, and leans over the edge (the shoulder above it). One intrusion: the
+The person stands at a table edge (the cell file's humans.side; +x, opposite a single robot,
+by default), facing the table, in front of the cell they reach for, and leans over the edge (the shoulder above it). One intrusion: the
 hand moves from its rest pose beside the body to just above a cell centre along a minimum-jerk
 path, dwells there (adding or removing a part), and withdraws the same way. The arm is solved
 in closed form at every instant: the shoulder is fixed, the wrist follows the hand, and the
@@ -27,7 +27,7 @@ FOREARM = 0.28
 HAND = 0.10
 """Wrist to fingertips [m]."""
 ELBOW_POLE = np.array([0.3, -1.0, -0.4]) / np.linalg.norm([0.3, -1.0, -0.4])
-"""The direction the elbow of the right arm points to (world frame, the person facing -x)."""
+"""The direction the elbow of the right arm points to (the person at the +x edge, facing -x)."""
 CAPSULES = (("torso", 0.16), ("upper_arm", 0.05), ("forearm", 0.045), ("hand", 0.05))
 """Names and radii [m] of the capsules."""
 
@@ -90,18 +90,38 @@ class Intrusion:
         return self.t_withdrawn + self.walk_s
 
 
-class Human:
-    """The geometry of a person at the far table edge, opposite the robot, standing at world
-    y = ``y`` [m] (in front of the column they reach into)."""
+EDGE_YAW = {"+x": 0.0, "+y": math.pi / 2, "-x": math.pi, "-y": -math.pi / 2}
+"""How far a person at each table edge (humans.side) is turned about z from one at +x [rad]."""
 
-    def __init__(self, spec: CellSpec, y: float | None = None) -> None:
+
+class Human:
+    """The geometry of a person at the table edge of ``spec.humans.side``, facing the table,
+    standing in front of ``target`` (the point they reach for; the edge's middle when None).
+
+    Positions are laid out for a person at the +x edge facing -x and turned about the table
+    centre to the edge of the cell file."""
+
+    def __init__(self, spec: CellSpec, target: np.ndarray | None = None) -> None:
         t = spec.table
-        edge = t.center[0] + t.size[0] / 2
-        y = t.center[1] if y is None else y
-        self.shoulder = np.array([edge, y - 0.18, t.height + 0.40])  # the right shoulder
-        self.hip = np.array([edge + 0.25, y, t.height - 0.30])
-        self.neck = np.array([edge + 0.05, y, t.height + 0.50])
-        self.rest = np.array([edge + 0.15, y - 0.22, t.height - 0.05])  # fingertips beside the body
+        yaw = EDGE_YAW[spec.humans.side]
+        self.turn = np.array([[math.cos(yaw), -math.sin(yaw), 0.0], [math.sin(yaw), math.cos(yaw), 0.0],
+                              [0.0, 0.0, 1.0]])
+        """The person's frame (x out of the table, z up) in the world frame."""
+        center = np.array([t.center[0], t.center[1], 0.0])
+        half = t.size[0] / 2 if spec.humans.side in ("+x", "-x") else t.size[1] / 2
+        along = 0.0 if target is None else float((self.turn.T @ (_planar(target) - center))[1])
+
+        def at(out: float, side: float, height: float) -> np.ndarray:
+            return center + self.turn @ np.array([half + out, along + side, t.height + height])
+
+        self.shoulder = at(0.0, -0.18, 0.40)  # the right shoulder
+        self.hip = at(0.25, 0.0, -0.30)
+        self.neck = at(0.05, 0.0, 0.50)
+        self.rest = at(0.15, -0.22, -0.05)  # fingertips beside the body
+        self.outward = self.turn[:, 0]
+        """The direction the person walks away in (out of the table) [unit vector]."""
+        self.pole = self.turn @ ELBOW_POLE
+        """The direction the elbow points to, world frame."""
         self._body: fcl.DynamicAABBTreeCollisionManager | None = None
         self._objects: dict[str, fcl.CollisionObject] = {}
 
@@ -116,7 +136,8 @@ class Human:
 
     @staticmethod
     def walk_offset(intrusion: Intrusion, t: float) -> float:
-        """How far beyond the table edge the person stands at time ``t`` [m] (+x)."""
+        """How far beyond the table edge the person stands at time ``t`` [m] (along
+        :attr:`outward`)."""
         if intrusion.walk_s <= 0:
             return 0.0
         come = min_jerk((t - intrusion.t0) / intrusion.walk_s)
@@ -126,7 +147,7 @@ class Human:
     def posture(self, intrusion: Intrusion, t: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Capsule end points at time ``t`` [s]: walking, reaching or at rest."""
         segments = self.segments(self.hand_position(intrusion, t))
-        shift = np.array([self.walk_offset(intrusion, t), 0.0, 0.0])
+        shift = self.walk_offset(intrusion, t) * self.outward
         return {name: (a + shift, b + shift) for name, (a, b) in segments.items()}
 
     def segments(self, fingertip: np.ndarray) -> dict[str, tuple[np.ndarray, np.ndarray]]:
@@ -146,7 +167,7 @@ class Human:
         along = (UPPER_ARM**2 - FOREARM**2 + d * d) / (2 * d)
         height = np.sqrt(max(UPPER_ARM**2 - along**2, 0.0))
         unit = d_vec / d
-        down = ELBOW_POLE - (ELBOW_POLE @ unit) * unit
+        down = self.pole - (self.pole @ unit) * unit
         down /= np.linalg.norm(down)
         elbow = self.shoulder + along * unit + height * down
         return {
@@ -178,6 +199,11 @@ class Human:
             pose, length = _capsule_pose(*segments[name])
             out[name] = fcl.CollisionObject(fcl.Capsule(radius, length), pose)
         return out
+
+
+def _planar(point: np.ndarray) -> np.ndarray:
+    """``point``'s x and y, at z = 0."""
+    return np.array([float(point[0]), float(point[1]), 0.0])
 
 
 def _capsule_pose(a: np.ndarray, b: np.ndarray) -> tuple[fcl.Transform, float]:
@@ -219,7 +245,7 @@ def make_intrusion(
     def ticks(seconds: float) -> float:
         return math.ceil(seconds / tick - 1e-9) * tick
 
-    human = Human(spec, y=float(target[1]))
+    human = Human(spec, target)
     reach = float(np.linalg.norm(np.asarray(target) - human.rest))
     return Intrusion(
         ticks(t0), np.asarray(target, dtype=float),

@@ -32,7 +32,7 @@ class Scene:
     targets: np.ndarray = field(repr=False)
     """(N, 3) where a person's fingertips go at each cell, world frame [m]."""
     humans: list[Human] = field(repr=False)
-    """The body of a person reaching into each cell (standing in front of its column)."""
+    """The body of a person reaching into each cell (standing in front of it at the edge)."""
     radii: dict[str, float] = field(repr=False)
     """Radius of each of a person's capsules [m]."""
     tick_k: int
@@ -52,7 +52,7 @@ class Scene:
         targets = np.column_stack([grid.centers[:, :2], np.full(grid.n_cells, top)])
         return cls(
             spec, model, robot, CollisionWorld(robot, spec), grid, targets,
-            [Human(spec, y=float(y)) for y in targets[:, 1]], dict(CAPSULES),
+            [Human(spec, target) for target in targets], dict(CAPSULES),
             round(spec.safety.control_tick / model.period),
         )
 

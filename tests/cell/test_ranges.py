@@ -71,7 +71,7 @@ RANGES: dict[str, tuple[str, list, list]] = {
 }
 NOT_RANGED = {
     "robot.urdf", "robot.srdf", "robot.tool_frame", "grid.rows", "grid.cols", "clean.strokes",
-    "humans.place_P", "humans.place_T", "humans.place_PT", "humans.remove",
+    "humans.place_P", "humans.place_T", "humans.place_PT", "humans.remove", "humans.side",
 }
 """Strings, counts and probabilities: checked, but not by a physical range."""
 
@@ -228,3 +228,13 @@ def test_a_spec_built_in_code_is_held_to_the_same_ranges():
     with pytest.raises(CellSpecError, match=rf"^pack\.position\[0\] = 1e\+300 is invalid: expected a number in {M}$") as caught:
         dataclasses.replace(spec, pack=pack)
     assert caught.value.field == "pack.position[0]"
+
+
+@pytest.mark.parametrize("value", ["x", "+z", "", 1, "+X"])
+def test_a_side_that_is_no_table_edge_names_the_edges(value):
+    data = panda()
+    data.setdefault("humans", {})["side"] = value
+    with pytest.raises(CellSpecError) as caught:
+        CellSpec.from_dict(data, source="cell.toml")
+    assert caught.value.field == "humans.side"
+    assert "'+x', '-x', '+y', '-y'" in str(caught.value)

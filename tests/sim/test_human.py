@@ -29,7 +29,7 @@ def setting():
 
 def test_reach_arrives_dwells_and_withdraws_smoothly(setting):
     spec, _, targets = setting
-    human = Human(spec, y=targets[4][1])
+    human = Human(spec, targets[4])
     reach = Intrusion(2.0, targets[4])
     ts = np.arange(0.0, reach.t1 + 1.0, 0.001)
     hand = np.array([human.hand_position(reach, t) for t in ts])
@@ -47,7 +47,7 @@ def test_no_point_of_a_person_moves_faster_than_the_human_speed(size):
     spec = load_cell("panda", size, size)
     targets = Grid.from_spec(spec).centers + np.array([0.0, 0.0, 0.06])
     for intrusion in intrusion_schedule(spec, 30.0, 120.0, targets, np.random.default_rng(size))[:12]:
-        human = Human(spec, y=float(intrusion.target[1]))
+        human = Human(spec, intrusion.target)
         ts = np.arange(intrusion.t0, intrusion.t1 + 1e-9, 0.001)
         points = np.array([[p for ab in human.posture(intrusion, t).values() for p in ab] for t in ts])
         speed = np.linalg.norm(np.diff(points, axis=0), axis=2) / 0.001
@@ -63,7 +63,7 @@ def test_limbs_keep_their_lengths_at_every_cell(size):
     spec = load_cell("panda", size, size)
     targets = Grid.from_spec(spec).centers + np.array([0.0, 0.0, 0.08])
     for target in targets:
-        seg = Human(spec, y=target[1]).segments(target)
+        seg = Human(spec, target).segments(target)
         assert np.linalg.norm(seg["upper_arm"][1] - seg["upper_arm"][0]) == pytest.approx(UPPER_ARM)
         assert np.linalg.norm(seg["forearm"][1] - seg["forearm"][0]) == pytest.approx(FOREARM)
         assert np.linalg.norm(seg["hand"][1] - seg["hand"][0]) == pytest.approx(HAND)
@@ -73,7 +73,7 @@ def test_limbs_keep_their_lengths_at_every_cell(size):
 
 def test_capsules_are_where_the_segments_are(setting):
     spec, _, targets = setting
-    seg = Human(spec, y=targets[0][1]).segments(targets[0])
+    seg = Human(spec, targets[0]).segments(targets[0])
     objects = Human.collision_objects(seg)
     a, b = seg["hand"]
     probe = fcl.CollisionObject(fcl.Sphere(0.001), fcl.Transform(0.5 * (a + b)))
@@ -105,7 +105,7 @@ def test_body_group_distance_is_the_smallest_pairwise_fcl_distance(setting):
 
     spec, _, targets = setting
     world = CollisionWorld(Robot(spec), spec)
-    human = Human(spec, y=float(targets[3][1]))
+    human = Human(spec, targets[3])
     reach = Intrusion(0.0, targets[3], walk_s=1.0, approach=0.5)
     q = world.robot.home
     for t in np.linspace(0.0, reach.t1, 9):
@@ -113,3 +113,21 @@ def test_body_group_distance_is_the_smallest_pairwise_fcl_distance(setting):
         fresh = Human.collision_objects(segments)
         pairwise = min(world.distance_to(q, obj)[0] for obj in fresh.values())
         assert world.distance_to_group(q, human.body(segments)) == pytest.approx(pairwise, abs=1e-9)
+
+
+def test_a_person_at_the_end_of_a_two_arm_table_stands_beyond_it_and_reaches_every_cell():
+    from lvibra.cell.shared import load_shared_cell
+    from lvibra.sim.human import make_intrusion
+
+    spec = load_shared_cell("panda2").arm_cell(0)
+    assert spec.humans.side == "+y"
+    edge = spec.table.center[1] + spec.table.size[1] / 2
+    for target in Grid.from_spec(spec).centers + np.array([0.0, 0.0, 0.06]):
+        visit = make_intrusion(spec, 0.0, 0, target, "P")
+        human = Human(spec, target)
+        assert human.hip[1] > edge and human.shoulder[1] == pytest.approx(edge)
+        assert human.hip[0] == pytest.approx(target[0])  # in front of the cell, across the end
+        seg = human.posture(visit, visit.t_arrive + visit.reach_s)  # at the target: reachable
+        assert np.allclose(seg["hand"][1], target)
+        walked = human.posture(visit, 0.0)["torso"][0] - human.hip  # the walk comes from +y
+        assert walked[1] == pytest.approx(spec.humans.approach_distance) and abs(walked[0]) < 1e-12
