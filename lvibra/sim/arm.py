@@ -8,8 +8,9 @@ hold), from which the result samples the executed trajectory.
 
 from __future__ import annotations
 
+from collections.abc import Generator
 from dataclasses import dataclass, field
-from typing import Protocol
+from typing import NamedTuple, Protocol
 
 import numpy as np
 
@@ -118,12 +119,24 @@ class Job:
         return f"{self.action} {cell_name(self.cell)}"
 
 
-class Surroundings(Protocol):
-    """What the arm meets at a control tick (the episode wires it to the clock, the people,
-    the collision agent and its monitor)."""
+class Wake(NamedTuple):
+    """Where an executing arm hands time back to whoever runs the cell: it resumes once the
+    cell has come to time step ``k``."""
 
-    def advance(self, k: int) -> None:
-        """Time moves on to step ``k``: the people move."""
+    k: int
+    tick: bool
+    """True at a control tick (or at the first instant of a step): the world moves on to ``k``
+    (the clock, the people), then the arm is sensed. False where the arm's own motion ends at
+    ``k`` (a step, a brake): the clock is set there, nothing else happens."""
+
+
+Motion = Generator[Wake, None, None]
+"""An arm's execution: the wakes it needs, in time order."""
+
+
+class Surroundings(Protocol):
+    """What the arm meets at a control tick (the episode wires it to the collision agent and
+    its monitor)."""
 
     def watch(self) -> Proximity | None:
         """The collision agent at a tick of the working arm: the measurement that made it stop
@@ -151,6 +164,8 @@ class Arm:
         end of each step and of each brake."""
         self.piece: Piece | None = None
         """The stretch being executed at the current tick (what the collision agent senses)."""
+        self.current: Piece | None = None
+        """The stretch the arm is in, brakes and holds included (where :meth:`q_at` looks)."""
         self.t = 0.0
         """Local time in :attr:`piece` at the current tick [s]."""
         self.pieces: list[Piece] = []
@@ -175,17 +190,26 @@ class Arm:
             jobs.append(Job.of(work.agent, model.cleans[c], c, layout.location_of(c)))
         return jobs
 
+    def q_at(self, k: int) -> np.ndarray:
+        """The configuration at time step ``k`` within the stretch the arm is in (the cell
+        running several arms asks between this arm's wakes) [rad]."""
+        piece = self.current
+        if piece is None:
+            return self.q
+        return piece.state(min(max(k - piece.k0, 0), piece.n) * self.clock.period)[0]
+
     # --- execution ------------------------------------------------------------------------------
 
-    def execute(self, job: Job) -> None:
-        """Run ``job``'s steps; apply their effects on the table."""
+    def execute(self, job: Job) -> Motion:
+        """Run ``job``'s steps; apply their effects on the table. A generator: it yields each
+        :class:`Wake` and goes on once the cell has come to that time."""
         clock, timeline = self.clock, self.timeline
         t0 = clock.now()
         timeline.add(t0, EventKind.ACTION_START, job.agent, action=job.action.value, cell=cell_name(job.cell))
         i = 0
         while i < len(job.steps):
             step = job.steps[i]
-            q_stop = self._play(step, job)
+            q_stop = yield from self._play(step, job)
             rest = [] if q_stop is None else self._replan(step, q_stop, job)
             if rest:
                 job.steps[i:] = rest + job.steps[i + 1:]
@@ -231,7 +255,7 @@ class Arm:
         elif job.action is ActionKind.CLEAN and step is job.steps[-1]:
             cell.table = layout.apply(at, cell.table, layout.clean_action).table
 
-    def _play(self, step: Step, job: Job) -> np.ndarray | None:
+    def _play(self, step: Step, job: Job) -> Generator[Wake, None, np.ndarray | None]:
         """Execute one step from rest; None when it finished, else where the arm stopped."""
         clock, period = self.clock, self.clock.period
         segment = self.model.segment(step)
@@ -242,21 +266,22 @@ class Arm:
         for kt in [k0, *clock.ticks(k0, k0 + n)]:
             if clock.reached(kt):
                 self._cut(piece, kt)
-            self.surroundings.advance(kt)
-            self.piece, self.t = piece, (kt - k0) * period
+            yield Wake(kt, True)
+            self.current = self.piece = piece
+            self.t = (kt - k0) * period
             self.q = piece.state(self.t)[0]
             proximity = self.surroundings.watch()
             if proximity is not None:
                 piece.n = kt - k0
                 if piece.n:
                     self.pieces.append(piece)
-                return self._stop(piece, self.t, job, proximity)
+                return (yield from self._stop(piece, self.t, job, proximity))
         self.q = step.q1
         self.pieces.append(piece)
-        clock.set(k0 + n)
+        yield Wake(k0 + n, False)
         return None
 
-    def _stop(self, piece: Piece, t: float, job: Job, proximity: Proximity) -> np.ndarray:
+    def _stop(self, piece: Piece, t: float, job: Job, proximity: Proximity) -> Generator[Wake, None, np.ndarray]:
         """Brake the arm on its path from local time ``t`` of ``piece``, hold until the
         collision agent gives it back. Returns the configuration it stopped at."""
         clock, period = self.clock, self.clock.period
@@ -268,21 +293,23 @@ class Arm:
             rest = Piece(clock.k, round(brake.duration / period), "collision", BRAKE, f"brake: {job.label}",
                          job.start, job.end, brake, q)
             k_end = clock.k + rest.n
+            self.current = rest
             for kt in clock.ticks(clock.k, k_end):
                 if clock.reached(kt):
                     self._cut(rest, kt)
-                self.surroundings.advance(kt)
+                yield Wake(kt, True)
                 self.surroundings.braking(rest, (kt - rest.k0) * period)
             self.pieces.append(rest)
             q = rest.state(rest.n * period)[0]
-            clock.set(k_end)
+            yield Wake(k_end, False)
         self.q = q
         hold = Piece(clock.k, 0, "collision", HOLD, f"hold: {job.label}", job.start, job.end, None, q)
+        self.current = hold
         while self.surroundings.hold():
             k = clock.next_tick(clock.k)
             if clock.reached(k):
                 self._cut(hold, clock.limit_k)
-            self.surroundings.advance(k)
+            yield Wake(k, True)
         hold.n = clock.k - hold.k0
         if hold.n:
             self.pieces.append(hold)

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 from lvibra.cell.layout import ActionKind, AnyPolicy
 from lvibra.cell.table import TableState
-from lvibra.sim.arm import Arm, Piece
+from lvibra.sim.arm import Arm, Motion, Piece
 from lvibra.sim.clock import Clock, TimeLimitReached
 from lvibra.sim.human import Intrusion
 from lvibra.sim.monitor import Monitor
@@ -117,16 +117,20 @@ class Episode:
             for job in self.arm.jobs(work):
                 if job.action is not ActionKind.MOVE and not worker.keeps(work, seen):
                     break
-                self.arm.execute(job)
+                self._run(self.arm.execute(job))
         worker.report()
         self.society.deliver()
 
-    # --- what the arm meets at a control tick (arm.Surroundings) --------------------------------
+    def _run(self, motion: Motion) -> None:
+        """Execute the arm's motion: at each control tick the people move on first."""
+        for wake in motion:
+            if wake.tick:
+                self.clock.set(wake.k)
+                self.people.advance(wake.k)
+            else:
+                self.clock.set(wake.k)
 
-    def advance(self, k: int) -> None:
-        """Time moves on to step ``k``: the people move."""
-        self.clock.set(k)
-        self.people.advance(k)
+    # --- what the arm meets at a control tick (arm.Surroundings) --------------------------------
 
     def watch(self) -> Proximity | None:
         """The collision agent watches the working arm; when it stops it, the society hands it
