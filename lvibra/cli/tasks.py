@@ -101,6 +101,14 @@ def simulate_command(
     # --policy greedy is the default under either authority; any other value asks for dynamic.
     chosen = policy if authority is Authority.DYNAMIC or policy != Solver.GREEDY else None
     check_run(authority, chosen, humans, time_limit, seed)
+    from lvibra.cell.shared import is_shared_cell
+
+    if is_shared_cell(cell):
+        from lvibra.cli.team_sim import simulate_team_command
+
+        simulate_team_command(cell, rows, cols, table, authority, policy, humans, seed, time_limit, timeline, gantt,
+                              export, json_output, cache)
+        return
     spec, start, model = cell_and_table(cell, rows, cols, table, cache)
     controller = None if chosen is None else controller_for(spec, model, chosen)
     result = CellSimulator(spec, model).run(start, authority, controller, humans, seed, time_limit)

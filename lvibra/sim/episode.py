@@ -50,7 +50,8 @@ class Episode:
         self.society = self.special.society
         self.clock = Clock(scene.period, scene.tick_k, self.society, round(time_limit_s / scene.period))
         self.arm = Arm(model, self.cell, self.clock, self.timeline, self)
-        self.people = People(scene, visits, self.cell, self.arm, self.clock, self.timeline, self._camera_look)
+        self.people = People(scene, visits, self.cell, [(scene, self.arm)], self.clock, self.timeline,
+                             self._camera_look)
         self.monitor = Monitor(scene, self.arm, self.people, self.clock)
         dynamic = authority is Authority.DYNAMIC
         self.workers = {name: WorkerAgent(name, self.cell, dynamic) for name in WORKERS}

@@ -7,7 +7,7 @@ A person who sees the arm at the cell, or in the way of the reach, keeps the han
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import replace
 from enum import Enum
 
@@ -60,13 +60,15 @@ _NEXT = dict(zip(list(Phase), list(Phase)[1:], strict=False))
 class People:
     """The visits of one episode, in order, and the person in the cell now."""
 
-    def __init__(self, scene: Scene, visits: list[Intrusion], cell: CellState, arm: Arm, clock: Clock,
-                 timeline: Timeline, on_withdrawn: Callable[[], None]) -> None:
+    def __init__(self, scene: Scene, visits: list[Intrusion], cell: CellState, arms: Sequence[tuple[Scene, Arm]],
+                 clock: Clock, timeline: Timeline, on_withdrawn: Callable[[], None]) -> None:
         self.scene = scene
         self.visits = visits
         """Every visit; one that did not reach is replaced by its ``reaches=False`` form."""
         self.cell = cell
-        self.arm = arm
+        """The table people change (the arms' cell)."""
+        self.arms = list(arms)
+        """Each arm a person sees, with the scene of its robot."""
         self.clock = clock
         self.timeline = timeline
         self.on_withdrawn = on_withdrawn
@@ -167,13 +169,15 @@ class People:
         self.next += 1
 
     def _reach_is_clear(self, h: Intrusion) -> bool:
-        """Would the reach keep clear of the arm where it is now, and is the arm off the cell?"""
-        scene, q = self.scene, self.arm.q
-        tool = scene.robot.tool_pose(q).translation
-        if np.linalg.norm(tool[:2] - scene.targets[h.cell][:2]) < scene.spec.grid.pitch:
-            return False
-        human = scene.humans[h.cell]
-        for t in np.linspace(h.t_arrive, h.t_arrive + h.reach_s, REACH_SAMPLES):
-            if scene.world.distance_to_group(q, human.body(human.posture(h, float(t)))) < REACH_CLEARANCE:
+        """Would the reach keep clear of every arm where it is now, and is each arm off the
+        cell?"""
+        human = self.scene.humans[h.cell]
+        for scene, arm in self.arms:
+            q = arm.q
+            tool = scene.robot.tool_pose(q).translation
+            if np.linalg.norm(tool[:2] - scene.targets[h.cell][:2]) < scene.spec.grid.pitch:
                 return False
+            for t in np.linspace(h.t_arrive, h.t_arrive + h.reach_s, REACH_SAMPLES):
+                if scene.world.distance_to_group(q, human.body(human.posture(h, float(t)))) < REACH_CLEARANCE:
+                    return False
         return True

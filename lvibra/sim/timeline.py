@@ -21,7 +21,7 @@ import numpy as np
 
 from lvibra.errors import LvibraError, ParameterError
 from lvibra.io import atomic_write_bytes, write_json
-from lvibra.society.authority import MANIPULATOR
+from lvibra.society.authority import MANIPULATOR, is_manipulator, manipulator_of
 from lvibra.society.messages import Kind, Message
 
 
@@ -133,14 +133,15 @@ class Timeline:
         self.add(t, EventKind.MESSAGE, **detail)
         if message.kind is Kind.INFORM and "table" in message.content:
             self.add(t, EventKind.WORLD_UPDATE, message.sender, table=str(message.content["table"]))
-        if message.resource != MANIPULATOR:
+        resource = message.resource
+        if not is_manipulator(resource):
             return
         if message.kind is Kind.GRANT and received:
-            self.add(t, EventKind.GRANT, message.receiver, resource=MANIPULATOR)
+            self.add(t, EventKind.GRANT, message.receiver, resource=resource)
         elif message.kind is Kind.PREEMPT and received:
-            self.add(t, EventKind.PREEMPT, message.receiver, resource=MANIPULATOR, by=message.sender)
+            self.add(t, EventKind.PREEMPT, message.receiver, resource=resource, by=message.sender)
         elif message.kind is Kind.RELEASE:
-            self.add(t, EventKind.RELEASE, message.sender, resource=MANIPULATOR)
+            self.add(t, EventKind.RELEASE, message.sender, resource=resource)
 
     def holdings(self, resource: str = MANIPULATOR) -> list[tuple[str, float, float]]:
         """(agent, from, to) intervals during which each agent held ``resource``."""
@@ -179,27 +180,39 @@ class Timeline:
         """Write the timeline JSON atomically."""
         write_json(path, self.to_dict())
 
-    def write_gantt(self, path: Path | str, title: str = "") -> None:
+    def write_gantt(self, path: Path | str, title: str = "", arms: tuple[str, ...] = ()) -> None:
         """A Gantt chart PNG: one row per agent (when it held the manipulator), preemptions and
-        human presence shaded."""
+        human presence shaded. With several ``arms``, one row per arm and agent (the collision
+        agent's rows are its brakes and holds of that arm)."""
         import matplotlib
 
         matplotlib.use("Agg")
         import matplotlib.pyplot as plt
 
         # An agent granted the arm and preempted at the same instant never used it: no bar.
-        holdings = [h for h in self.holdings() if h[2] > h[1]]
-        agents = sorted({a for a, _, _ in holdings}) or ["(none)"]
-        fig, ax = plt.subplots(figsize=(10, 1.9 + 0.5 * len(agents)), dpi=110)
+        rows: dict[tuple[str, str], list[tuple[float, float]]] = {}
+        for arm in arms or ("",):
+            resource = manipulator_of(arm) if arm else MANIPULATOR
+            for agent, t0, t1 in self.holdings(resource):
+                if t1 > t0:
+                    rows.setdefault((arm, agent.removesuffix(f".{arm}") if arm else agent), []).append((t0, t1 - t0))
+        keys = sorted(rows, key=lambda key: ((arms or ("",)).index(key[0]), key[1])) or [("", "(none)")]
+        labels = [f"{arm}: {agent}" if arm else agent for arm, agent in keys]
+        roles = sorted({agent for _, agent in keys})
+        fig, ax = plt.subplots(figsize=(10, 1.9 + 0.5 * len(labels)), dpi=110)
         colours = plt.get_cmap("tab10")
-        for row, agent in enumerate(agents):
-            bars = [(t0, t1 - t0) for a, t0, t1 in holdings if a == agent]
-            ax.broken_barh(bars, (row - 0.35, 0.7), color=colours(row % 10), label=agent)
+        for row, key in enumerate(keys):
+            colour = colours(roles.index(key[1]) % 10 if arms else row % 10)
+            first = arms and key[0] != arms[0]  # one legend entry per agent
+            ax.broken_barh(rows.get(key, []), (row - 0.35, 0.7), color=colour, label=None if first else key[1])
         for i, (t0, t1) in enumerate(self.intervals(EventKind.HUMAN_ENTER, EventKind.HUMAN_LEAVE)):
             ax.axvspan(t0, t1, color="tab:red", alpha=0.12, label="human in the cell" if i == 0 else None)
-        for i, (t0, t1) in enumerate(self.intervals(EventKind.BRAKE, EventKind.RESUME)):
-            ax.axvspan(t0, t1, color="k", alpha=0.15, hatch="//", label="preempted: brake and hold" if i == 0 else None)
-        ax.set_yticks(range(len(agents)), agents)
+        if not arms:  # with several arms the collision agent's own rows show its brakes and holds
+            for i, (t0, t1) in enumerate(self.intervals(EventKind.BRAKE, EventKind.RESUME)):
+                ax.axvspan(t0, t1, color="k", alpha=0.15, hatch="//", label="preempted: brake and hold" if i == 0 else None)
+        ax.set_yticks(range(len(labels)), labels)
+        if arms:
+            ax.invert_yaxis()  # the first arm's rows on top
         ax.set_xlabel("time [s]")
         ax.set_title(title or "who held the manipulator")
         ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.22), fontsize=7, ncol=6, frameon=False)

@@ -13,7 +13,7 @@ from enum import StrEnum
 from lvibra.errors import LvibraError, ParameterError
 
 MANIPULATOR = "manipulator"
-"""The exclusive resource: the arm."""
+"""The exclusive resource: the arm (``manipulator.<arm>`` for each of several arms)."""
 CAMERA = "camera"
 """The shared resource: the camera over the table."""
 
@@ -69,5 +69,28 @@ def fixed_authority() -> AuthorityStructure:
     for agent, level in (("collision", 3), ("cleaning", 2), ("assembly", 1)):
         s.set(MANIPULATOR, agent, level)
     for agent in ("collision", "cleaning", "assembly", "camera", "control"):
+        s.set(CAMERA, agent, 0)
+    return s
+
+
+def manipulator_of(arm: str) -> str:
+    """The resource of the arm named ``arm`` in a cell with several arms."""
+    return f"{MANIPULATOR}.{arm}"
+
+
+def is_manipulator(resource: str) -> bool:
+    """True for the arm of a single-arm cell and for each arm of a shared one."""
+    return resource == MANIPULATOR or resource.startswith(MANIPULATOR + ".")
+
+
+def team_authority(arms: tuple[str, ...]) -> AuthorityStructure:
+    """Several arms: on each arm's manipulator, collision > that arm's cleaning > its assembly
+    and its control agent (who takes the arm only to move it home, out of the other's way);
+    every agent on the camera. Who works next is the control agents' decision, not a rank."""
+    s = AuthorityStructure()
+    for arm in arms:
+        for agent, level in (("collision", 3), (f"cleaning.{arm}", 2), (f"assembly.{arm}", 1), (f"control.{arm}", 1)):
+            s.set(manipulator_of(arm), agent, level)
+    for agent in ("collision", "camera", *(f"{role}.{arm}" for arm in arms for role in ("cleaning", "assembly", "control"))):
         s.set(CAMERA, agent, 0)
     return s

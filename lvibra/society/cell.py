@@ -31,3 +31,21 @@ class CellState:
         expected = (self.layout.n_locations, self.layout.n_cells)
         if self.move_s.shape != expected:
             raise ParameterError("move_s", f"has shape {self.move_s.shape}; the layout needs {expected}")
+
+
+class ArmCell(CellState):
+    """One arm of a cell several arms share: its own location, and the table of ``board`` (the
+    cell everyone else sees), read and written through."""
+
+    def __init__(self, layout: Layout, move_s: np.ndarray, location: int, board: CellState) -> None:
+        self.board = board
+        super().__init__(layout, move_s, location, board.table)
+
+    @property  # type: ignore[override]
+    def table(self) -> TableState:
+        """The shared table."""
+        return self.board.table
+
+    @table.setter
+    def table(self, table: TableState) -> None:
+        self.board.table = table

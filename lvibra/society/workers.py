@@ -44,11 +44,14 @@ class Work:
 class WorkerAgent(AutonomousAgent):
     """Cleaning or assembly: requests the arm while it has work, acts on the nearest cell."""
 
-    def __init__(self, name: str, cell: CellState, on_goals_only: bool = False) -> None:
+    def __init__(self, name: str, cell: CellState, on_goals_only: bool = False,
+                 manipulator: str = MANIPULATOR, action: ActionKind | None = None) -> None:
         super().__init__(name, primitives={"where": lambda: cell.location})
         self.cell = cell
-        self.action = WORKERS[name]
-        """The action this agent does."""
+        self.action = WORKERS[name] if action is None else action
+        """The action this agent does (by default, the one its name says)."""
+        self.manipulator = manipulator
+        """The arm it works with (one of several arms: ``manipulator.<arm>``)."""
         self.on_goals_only = on_goals_only
         """Under dynamic authority a worker acts only on the control agent's goals."""
         self.goal: int | None = None
@@ -85,8 +88,8 @@ class WorkerAgent(AutonomousAgent):
 
     def want_arm(self) -> None:
         """Ask for the manipulator when there is work and it is not held already."""
-        if self.work() and MANIPULATOR not in self.held:
-            self.request(MANIPULATOR)
+        if self.work() and self.manipulator not in self.held:
+            self.request(self.manipulator)
 
     def decide(self) -> Work | None:
         """Holding the arm: the nearest work cell (where the arm is costs nothing; ties go to
@@ -105,4 +108,4 @@ class WorkerAgent(AutonomousAgent):
         table = self.cell.table
         self.world.update({"table": table})
         self.communicator.send(Kind.INFORM, "*", table=table)
-        self.release(MANIPULATOR)
+        self.release(self.manipulator)

@@ -43,7 +43,8 @@ def test_a_visit_enters_reaches_acts_looks_and_leaves(sim, deed):
     cell = CellState(model.layout, model.move_s, 0, TableState.parse("T,*;*,*"))
     clock, timeline, looks = Clock(model.period, scene.tick_k, Box()), Timeline(), []
     visit = sim.visit(0.0, 0, deed)
-    people = People(scene, [visit], cell, ArmAt(model.location_q[0]), clock, timeline, lambda: looks.append(clock.k))
+    people = People(scene, [visit], cell, [(scene, ArmAt(model.location_q[0]))], clock, timeline,
+                    lambda: looks.append(clock.k))
     phases = []
     for k in range(0, round(visit.t1 / model.period) + 2 * scene.tick_k, scene.tick_k):
         clock.set(k)

@@ -1,0 +1,71 @@
+"""``lvibra simulate`` on a two-arm cell."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from lvibra.cli.app import count, echo, status
+from lvibra.errors import LvibraError
+from lvibra.io import dumps_json, write_json
+from lvibra.learning.modes import Solver
+from lvibra.society.authority import Authority
+
+
+def simulate_team_command(cell: str, rows: int | None, cols: int | None, table: str, authority: Authority,
+                          policy: str, humans: float | None, seed: int, time_limit: float, timeline: Path | None,
+                          gantt: Path | None, export: Path | None, json_output: bool, cache: bool) -> None:
+    """Both arms' societies on one table: under fixed authority each arm follows VIBRA's order
+    (the ``fixed`` rule), under dynamic authority its control agent plays ``--policy`` (greedy,
+    or a two-arm policy file from ``lvibra train``)."""
+    from lvibra.cell.shared import load_shared_cell
+    from lvibra.cell.table import TableState
+    from lvibra.learning.game import build_team
+    from lvibra.learning.team_plan import Chooser, fixed, greedy
+    from lvibra.sim.team import TeamScene, simulate_team
+
+    if export is not None and export.suffix.lower() != ".json":
+        raise LvibraError(f"--export {export}: a two-arm trajectory is written as JSON; use a .json name")
+    spec = load_shared_cell(cell, rows, cols)
+    start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
+    team = build_team(spec, cache=cache)
+    chooser: Chooser
+    if authority is Authority.FIXED:
+        chooser, played = fixed, "fixed (VIBRA's order per arm)"
+    elif policy == Solver.GREEDY:
+        chooser, played = greedy, "greedy"
+    else:
+        from lvibra.learning.team_learn import load_team_policy
+
+        chooser, played = load_team_policy(Path(policy), team), f"the policy in {policy}"
+    result = simulate_team(TeamScene.build(spec, team), start, chooser, humans, seed, time_limit)
+    if timeline is not None:
+        result.timeline.write_json(timeline)
+        status(f"wrote {timeline}")
+    if gantt is not None:
+        result.timeline.write_gantt(gantt, f"{spec.name} {spec.grid.rows}x{spec.grid.cols} [{start}], {played}, "
+                                           f"seed {seed}", arms=team.names)
+        status(f"wrote {gantt}")
+    if export is not None:
+        write_json(export, result.export_dict())
+        status(f"wrote {export}")
+    if json_output:
+        echo(dumps_json(result.to_json()))
+        return
+    rate = spec.humans.rate_per_min if humans is None else humans
+    echo(f"simulated [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, arms {' and '.join(team.names)} "
+         f"playing {played}, {rate:g} people per minute, seed {seed}")
+    width = max(len(n) for n in team.names)
+    for k, a in enumerate(result.actions, 1):
+        echo(f"{k:3d}. {a['arm']:<{width}} {a['agent']:<9} {a['action']:<13} {a['cell']:<4} "
+             f"{a['t0']:8.3f} -> {a['t1']:8.3f} s")
+    packed = ", ".join(f"{n} {p}" for n, p in zip(team.names, result.packed, strict=True))
+    end = f"makespan {result.total_s:.3f} s" if result.done else f"stopped at {result.total_s:.3f} s"
+    echo(f"{'done' if result.done else 'NOT done'} ({result.reason}): {end}; packed {packed}, table [{result.table}]; "
+         f"{count(result.human_events, 'person', 'people')} came in, {count(result.preemptions, 'preemption')}")
+    apart = result.arm_separation
+    if apart.t is not None:
+        echo(f"closest the arms came: {apart.distance:.3f} m at {apart.t:.2f} s ({apart.ticks} control ticks measured)")
+    moving = [s for s in result.separation if s.distance is not None]
+    if moving:
+        s = min(moving, key=lambda s: s.margin)
+        echo(f"closest a person came to an arm in motion: {s.distance:.3f} m (S_p there {s.protective:.3f} m)")

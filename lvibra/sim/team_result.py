@@ -1,0 +1,114 @@
+"""TeamResult: how a simulated two-arm task went, its JSON summary and both arms' executed
+trajectories on one time base."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+from lvibra.cell.table import TableState
+from lvibra.motion.trajectory import Trajectory, TrajectoryBuilder
+from lvibra.sim.arm import Piece
+from lvibra.sim.human import Intrusion
+from lvibra.sim.monitor import Separation
+from lvibra.sim.team_scene import TeamScene
+from lvibra.sim.timeline import Timeline
+
+
+@dataclass(frozen=True)
+class ArmSeparation:
+    """The closest the two arms came, measured at every control tick with either in motion."""
+
+    distance: float = math.inf
+    """[m]"""
+    t: float | None = None
+    """When [s]."""
+    ticks: int = 0
+    """Control ticks measured."""
+
+
+@dataclass(frozen=True)
+class TeamResult:
+    """How a simulated two-arm task went."""
+
+    arms: tuple[str, str]
+    done: bool
+    reason: str
+    total_s: float
+    """The makespan when done (the last piece packed), else when it stopped [s]."""
+    end_s: float
+    """When both arms stood still again [s]."""
+    table: TableState
+    packed: tuple[int, int]
+    timeline: Timeline
+    actions: list[dict[str, Any]]
+    preemptions: int
+    intrusions: list[Intrusion]
+    separation: tuple[Separation, Separation]
+    arm_separation: ArmSeparation
+    held_by_both: int
+    """Decisions at which one cell was held by both arms (the rules make it 0)."""
+    ssm: dict[str, float]
+    pieces: tuple[list[Piece], list[Piece]] = field(repr=False)
+    scene: TeamScene = field(repr=False)
+
+    @property
+    def human_events(self) -> int:
+        """People who came into the cell during the task."""
+        return sum(1 for i in self.intrusions if i.t0 <= self.total_s)
+
+    def to_json(self) -> dict[str, Any]:
+        """The ``lvibra simulate --cell <two-arm cell> --json`` document (SI units)."""
+        moving = [s for s in self.separation if s.distance is not None]
+        closest = min(moving, key=lambda s: s.margin) if moving else Separation()
+        braking = min(s.braking for s in self.separation)
+        a = self.arm_separation
+        return {
+            "done": self.done, "reason": self.reason, "total_s": self.total_s, "end_s": self.end_s,
+            "table": str(self.table), "packed": dict(zip(self.arms, self.packed)), "actions": self.actions,
+            "preemptions": self.preemptions, "human_events": self.human_events,
+            "min_separation_moving_m": closest.distance, "protective_distance_m": closest.protective,
+            "min_separation_braking_m": None if math.isinf(braking) else braking,
+            "min_arm_separation_m": None if math.isinf(a.distance) else a.distance, "arm_separation_t": a.t,
+            "ssm": self.ssm,
+        }
+
+    def trajectories(self) -> tuple[Trajectory, Trajectory]:
+        """Each arm's executed joint trajectory on one time base, from 0 to :attr:`end_s`,
+        sampled every motion period: its jobs, brakes and holds, and standing where it waits."""
+        team = self.scene.team
+        period, end = team.period, round(self.end_s / team.period)
+        out = []
+        for k in range(2):
+            model = team.models[k]
+            builder = TrajectoryBuilder(model.joint_names, period)
+            q, here, tick = model.location_q[team.layout.home_location], "home", 0
+            for piece in self.pieces[k]:
+                if piece.k0 > tick:
+                    builder.hold(q, piece.k0 - tick, "wait", "wait", here, here, merge=True)
+                where = (piece.label, piece.action, piece.start, piece.end)
+                if piece.segment is None:
+                    builder.hold(piece.q, piece.n, *where, merge=True)
+                else:
+                    builder.add(*piece.segment.sample(period, piece.n), *where, merge=True)
+                q, here, tick = piece.state(piece.n * period)[0], piece.end, piece.k0 + piece.n
+            if end > tick:
+                builder.hold(q, end - tick, "wait", "wait", here, here, merge=True)
+            out.append(builder.build())
+        return out[0], out[1]
+
+    def export_dict(self) -> dict[str, Any]:
+        """The two-arm trajectory JSON: ``{"dt", "t", "arms": [{"name", "robot_urdf",
+        "base_pose", "joint_names", "q", "qd", "qdd"}], "segments": [{"arm", "label", "action",
+        "from", "to", "t0", "t1"}]}`` on one time base."""
+        team = self.scene.team
+        paths = self.trajectories()
+        arms, segments = [], []
+        for name, model, path in zip(team.names, team.models, paths, strict=True):
+            arms.append({"name": name, "robot_urdf": model.robot_urdf, "base_pose": list(model.base_pose),
+                         "joint_names": list(model.joint_names), "q": path.q.tolist(), "qd": path.qd.tolist(),
+                         "qdd": path.qdd.tolist()})
+            segments += [{"arm": name, **span.to_dict()} for span in path.segments]
+        segments.sort(key=lambda s: (s["t0"], team.names.index(str(s["arm"]))))
+        return {"dt": team.period, "t": paths[0].t.tolist(), "arms": arms, "segments": segments}
