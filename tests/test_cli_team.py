@@ -50,10 +50,10 @@ def test_export_model_has_one_model_per_arm_and_the_conflicts(tmp_path):
     assert conflicts["of"] == len(conflicts["activities"]) ** 2 and conflicts["count"] == len(conflicts["pairs"])
 
 
-def test_two_arm_cells_are_refused_where_they_are_not_run_yet(tmp_path):
+def test_two_arm_inputs_that_do_not_apply_exit_2_with_one_line(tmp_path):
     cases = [
-        (("simulate", *CELL, "--table", "P,*;*,P"), "lists several arms"),
-        (("train", *CELL, "-o", str(tmp_path / "p.npz")), "lists several arms"),
+        (("simulate", *CELL, "--table", "P,*;*,P", "--export", str(tmp_path / "t.csv")), "written as JSON"),
+        (("cell", "show", *CELL), "lists several arms"),
         (("plan", *CELL, "--table", "P,*;*,P", "--solver", "policy"), "two-arm policy file"),
         (("plan", *CELL, "--table", "P,*;*,P", "--export", str(tmp_path / "t.csv")), "written as JSON"),
         (("plan", "--table", "P,*;*,P", "--solver", "one-arm"), "one-arm compares with two arms"),

@@ -8,10 +8,12 @@ from typing import Annotated, Optional
 import typer
 
 from lvibra.cli.app import CacheOption, CellOption, ColsOption, RowsOption, app, cell_file, check_output, echo, paper_app, status
+from lvibra.errors import LvibraError
 from lvibra.io import check_distinct, dumps_json
 from lvibra.learning.config import ENVS, EPISODES_PER_STATE, LARGE_ENVS, LARGE_STATES, MIN_EPISODES
 from lvibra.learning.modes import Reward, ShapingName
 from lvibra.learning.paper import TABLE1_EPISODES
+from lvibra.learning.team_learner import DEFAULT_EPISODES, LearnerKind
 
 
 @paper_app.command("table1")
@@ -52,19 +54,22 @@ def train_command(
     rows: RowsOption = None,
     cols: ColsOption = None,
     reward: Annotated[Reward, typer.Option("--reward", help="time (task time from the motion model) or paper (+-1 shaping).")] = Reward.TIME,
-    episodes: Annotated[Optional[int], typer.Option("--episodes", help=f"Training episodes (default: {EPISODES_PER_STATE} per state, at least {MIN_EPISODES}).")] = None,
+    episodes: Annotated[Optional[int], typer.Option("--episodes", help=f"Training episodes (default: {EPISODES_PER_STATE} per state, at least {MIN_EPISODES}; two-arm cells: {DEFAULT_EPISODES}).")] = None,
     envs: Annotated[Optional[int], typer.Option("--envs", help=f"Parallel episodes sharing the Q-table (1: the plain reference loop; default {ENVS}, {LARGE_ENVS} above {LARGE_STATES} states).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of start tables and exploration.")] = 0,
     alpha: Annotated[Optional[float], typer.Option("--alpha", help="Learning rate; 0 is the paper's 1/(1 + visits).")] = None,
     gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount factor (time: 1.0, paper: 0.9).")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue the interrupted run from its checkpoint.")] = False,
     curve: Annotated[Optional[Path], typer.Option("--curve", help="Write the learning curve to this PNG.")] = None,
+    learner: Annotated[Optional[LearnerKind], typer.Option("--learner", help="Two-arm cells: independent (a Q-table per arm over its own observation) or central (one over the joint state; the default).")] = None,
     cache: CacheOption = True,
 ) -> None:
-    """Learn with Q-learning in which order the agents should act; write the policy file."""
+    """Learn with Q-learning in which order the agents should act; write the policy file (on a
+    two-arm cell: SMDP Q-learning in the arms' Markov game, see --learner)."""
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 
+    from lvibra.cell.shared import is_shared_cell
     from lvibra.cell.spec import load_cell
     from lvibra.learning.checkpoint import checkpoint_path, lock_path, output_lock
     from lvibra.learning.figure import plot_curve
@@ -77,6 +82,16 @@ def train_command(
     check_output(checkpoint_path(output), "the checkpoint of -o")
     check_distinct({"-o": output, "--curve": curve, "the checkpoint of -o": checkpoint_path(output),
                     "the lock of -o": lock_path(output)}, {"--cell": cell_file(cell)})
+    if is_shared_cell(cell):
+        from lvibra.cli.team import train_team_command
+
+        single_arm_only = {"--reward": reward is not Reward.TIME, "--envs": envs is not None, "--alpha": alpha is not None,
+                           "--gamma": gamma is not None, "--resume": resume, "--curve": curve is not None}
+        train_team_command(output, cell, rows, cols, learner, episodes, seed, cache,
+                           [flag for flag, given in single_arm_only.items() if given])
+        return
+    if learner is not None:
+        raise LvibraError(f"--learner is for two-arm cells; cell {cell} has one arm: leave --learner out")
     spec = load_cell(cell, rows, cols)
     check_trainable(spec, reward)  # before the motion model is built
     with output_lock(output):  # a second run on -o stops here, before any work

@@ -1,4 +1,4 @@
-"""``lvibra plan`` on a two-arm cell."""
+"""The two-arm forms of ``lvibra plan`` and ``lvibra train``."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ from lvibra.cli.app import echo, status
 from lvibra.errors import LvibraError
 from lvibra.io import dumps_json
 from lvibra.learning.modes import Solver
+from lvibra.learning.team_learner import DEFAULT_EPISODES, LearnerKind
 
 
 def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str, solver: Solver, policy: Path | None,
@@ -17,19 +18,27 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
     from lvibra.cell.table import TableState
     from lvibra.io import write_json
     from lvibra.learning.game import build_team
-    from lvibra.learning.team_plan import export_dict, plan_team
+    from lvibra.learning.team_plan import export_dict, plan_team, run
+    from lvibra.learning.team_learn import read_team_policy
 
-    if solver is Solver.POLICY:
-        raise LvibraError("--solver policy on a two-arm cell needs a two-arm policy file; lvibra train does not "
-                          "write one yet: use exact, greedy, fixed or one-arm")
-    if policy is not None:
+    if solver is Solver.POLICY and policy is None:
+        raise LvibraError("--solver policy needs --policy FILE, a two-arm policy file written by lvibra train "
+                          f"--cell {cell}")
+    if solver is not Solver.POLICY and policy is not None:
         raise LvibraError(f"--policy is only used by --solver policy, not by {solver.value}")
     if export is not None and export.suffix.lower() != ".json":
         raise LvibraError(f"--export {export}: a two-arm trajectory is written as JSON; use a .json name")
     spec = load_shared_cell(cell, rows, cols)
     start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
+    learned = read_team_policy(policy) if policy is not None else None
+    if learned is not None:
+        learned.check_cell(spec)  # before the team is built: a wrong grid costs no build
     team = build_team(spec, cache=cache)
-    plan = plan_team(team, start, solver.value)
+    if learned is not None:
+        learned.check_team(team)
+        plan = run(team, start, learned.learner, solver.value)
+    else:
+        plan = plan_team(team, start, solver.value)
     if export is not None:
         write_json(export, export_dict(team, plan))
         status(f"wrote {export}")
@@ -43,3 +52,43 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
         echo(f"{k:3d}. {a.arm:<{width}} {a.action:<13} {a.cell:<4} {a.t0:8.3f} -> {a.t1:8.3f} s")
     end = f"makespan {plan.total_s:.3f} s (the last piece packed)" if plan.done else f"stopped at {plan.total_s:.3f} s"
     echo(f"{'done' if plan.done else 'NOT done'}: {end}" + (f"; {plan.reason}" if plan.reason else ""))
+
+
+def train_team_command(output: Path, cell: str, rows: int | None, cols: int | None, learner: LearnerKind | None,
+                       episodes: int | None, seed: int, cache: bool, single_arm_options: list[str]) -> None:
+    """``lvibra train`` on a two-arm cell (its output paths checked already): train a learner,
+    write its policy file, and print how its greedy play does on every table with a piece.
+    ``single_arm_options``: the options given that only single-arm training takes (refused)."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from lvibra.cell.shared import load_shared_cell
+    from lvibra.learning.checkpoint import output_lock
+    from lvibra.learning.game import build_team
+    from lvibra.learning.team_learn import save_team_policy, train
+    from lvibra.learning.team_learner import TeamConfig, check_grid, piece_tables
+    from lvibra.learning.team_plan import run
+
+    if single_arm_options:
+        raise LvibraError(f"{single_arm_options[0]} is for single-arm training; cell {cell} has two arms, whose "
+                          "training takes --learner, --episodes and --seed")
+    kind = learner or LearnerKind.CENTRAL
+    config = TeamConfig(DEFAULT_EPISODES if episodes is None else episodes, seed=seed)
+    spec = load_shared_cell(cell, rows, cols)
+    check_grid(spec.grid.rows, spec.grid.cols)  # before the team is built
+    with output_lock(output):  # a second run on -o stops here, before any work
+        team = build_team(spec, cache=cache)
+        status(f"training the {kind} learner of {spec.name} {spec.grid.rows}x{spec.grid.cols} for "
+               f"{config.episodes:,} episodes")
+        bar = Progress(TextColumn("training"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),
+                       TimeElapsedColumn(), console=Console(stderr=True))
+        with bar:
+            task = bar.add_task("train", total=config.episodes)
+            trained = train(team, kind, config, lambda done: bar.update(task, completed=done))
+        save_team_policy(output, trained, spec, team, config)
+    status(f"wrote {output}")
+    plans = [run(team, t, trained, "policy") for t in piece_tables(spec.grid.rows, spec.grid.cols)]
+    finished = [p.total_s for p in plans if p.done]
+    mean = f"mean makespan {sum(finished) / len(finished):.3f} s" if finished else "none finished"
+    echo(f"{output}: {kind} learner, {trained.n_values:,} Q-values, {config.episodes:,} episodes (seed {seed}); "
+         f"greedy play finishes {len(finished)} of {len(plans)} tables with a piece, {mean}")
