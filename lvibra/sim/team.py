@@ -77,7 +77,7 @@ class _ArmWatch:
     def watch(self) -> Proximity | None:
         episode = self.episode
         if episode.protective is not None:  # both arms stop where they are
-            return Proximity(episode.protective, ARM_STOP, ARM_STOP, True)
+            return Proximity(episode.protective[0], ARM_STOP, ARM_STOP, True)
         proximity = episode.collision.watch(self.manipulator)
         if proximity is not None:
             episode.society.deliver()
@@ -130,8 +130,9 @@ class TeamEpisode:
         self.society.on_deliver = self._record
         self.doing: list[_Doing | None] = [None, None]
         self.waiting = [False, False]
-        self.protective: float | None = None
-        """The arm-arm distance that made the collision agent stop both arms [m], if it did."""
+        self.protective: tuple[float, float] | None = None
+        """The arm-arm distance [m] that made the collision agent stop both arms and when [s],
+        if it did."""
         self.arm_separation = ArmSeparation()
         self.held_by_both = 0
         self._measured_k = -1
@@ -158,8 +159,8 @@ class TeamEpisode:
                 if done_k is None and self.protective is None:
                     reason = self._decide()
                 if self.protective is not None and all(d is None or self._stopped(k) for k, d in enumerate(self.doing)):
-                    reason = (f"protective stop: the arms came {self.protective * 1000:.1f} mm close at "
-                              f"{clock.now():g} s")
+                    d, t = self.protective
+                    reason = f"protective stop: the arms came {d * 1000:.1f} mm close at {t:g} s, both stood by {clock.now():g} s"
                     break
                 if all(d is None for d in self.doing):
                     break
@@ -218,7 +219,7 @@ class TeamEpisode:
             self.arm_separation = ArmSeparation(min(s.distance, d), self.clock.now(kt) if d < s.distance else s.t,
                                                 s.ticks + 1)
             if d < ARM_STOP and self.protective is None:
-                self.protective = d
+                self.protective = (d, self.clock.now(kt))
                 self.collision.protect([manipulator_of(n) for n in self.team.names], d)
                 self.society.deliver()
         self._measured_k = max(self._measured_k, k)

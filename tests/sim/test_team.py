@@ -1,0 +1,183 @@
+"""Two arms in the simulated cell: 50 seeded episodes on panda2's 2x2 grid, half of them with
+people coming in often. The arms never touch at any 1 ms sample (the distance computed here
+from Pinocchio's geometry placements as capsules, not by the simulator's python-fcl), no cell
+is ever held by both arms (rebuilt from the actions), every piece is accounted for, each arm
+keeps S_p from the people (the single-arm audit, per arm), and without people the simulation
+takes exactly the time the game's plan says."""
+
+from __future__ import annotations
+
+import itertools
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+import lvibra.sim.team as team_module
+from lvibra.cell.shared import load_shared_cell
+from lvibra.cell.table import TableState
+from lvibra.learning.team_plan import fixed, greedy, run
+from lvibra.sim.team import TeamScene, simulate_team
+from tests.conftest import team_for
+from tests.limits import assert_within_limits
+from tests.sim.audit import MAX_SPEED, audit, robot_capsules, segment_distances
+from tests.sim.test_simulator import pieces, pieces_added_by_people
+
+EPISODES = 50
+RATE = 12.0
+"""People per minute in the episodes with people (every other one)."""
+RULES = {"greedy": greedy, "fixed": fixed}
+
+
+@pytest.fixture(scope="module")
+def scene() -> TeamScene:
+    return TeamScene.build(load_shared_cell("panda2", 2, 2), team_for(2, 2))
+
+
+def _table(seed: int) -> TableState:
+    rng = np.random.default_rng(3000 + seed)
+    while True:
+        table = TableState.random(2, 2, rng)
+        if pieces(table.cells):
+            return table
+
+
+@pytest.fixture(scope="module")
+def episodes(scene):
+    out = []
+    for i in range(EPISODES):
+        table, rule = _table(i), "greedy" if i % 4 < 2 else "fixed"
+        people = i % 2 == 1
+        result = simulate_team(scene, table, RULES[rule], humans_per_min=RATE if people else 0.0, seed=i,
+                               time_limit_s=240.0)
+        out.append(SimpleNamespace(i=i, table=table, rule=rule, people=people, result=result))
+    return out
+
+
+def _capsules(world, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(a, b, radius) of every moving shape at each configuration, (K, M, 3) and (M,)."""
+    known: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+    for q in qs:
+        known.setdefault(q.tobytes(), robot_capsules(world, q))
+    caps = [known[q.tobytes()] for q in qs]
+    return np.array([c[0] for c in caps]), np.array([c[1] for c in caps]), caps[0][2]
+
+
+def _distances(scene: TeamScene, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
+    (a0, b0, r0), (a1, b1, r1) = (_capsules(s.world, q) for s, q in zip(scene.scenes, (q0, q1), strict=True))
+    d = segment_distances(a0[:, :, None], b0[:, :, None], a1[:, None], b1[:, None]) - r0[:, None] - r1[None]
+    return d.min(axis=(1, 2))
+
+
+def arm_distances(scene: TeamScene, q0: np.ndarray, q1: np.ndarray, stride: int) -> np.ndarray:
+    """A lower bound of the distance between the two arms' capsules at every sample, (K,) [m]:
+    the distance itself at every ``stride``-th sample (a control tick), and at every sample
+    between two where the arms might close in to touching (no point of either arm moves faster
+    than MAX_SPEED); elsewhere the farther neighbour's distance less that closing."""
+    n = len(q0)
+    closing = 2 * MAX_SPEED * stride * scene.team.period
+    coarse = np.arange(0, n, stride)
+    at = _distances(scene, q0[coarse], q1[coarse])
+    after = np.append(at[1:], at[-1])
+    bound = np.repeat(np.maximum(at, after), stride)[:n] - closing
+    bound[coarse] = at
+    fine = np.flatnonzero(bound <= 0.0)
+    for chunk in np.array_split(fine, max(1, -(-len(fine) // 500))):
+        if len(chunk):
+            bound[chunk] = _distances(scene, q0[chunk], q1[chunk])
+    return bound
+
+
+def test_the_arms_never_touch_at_any_sample(scene, episodes):
+    people_episodes = 0
+    for e in episodes:
+        paths = e.result.trajectories()
+        assert len(paths[0].t) == len(paths[1].t) == round(e.result.end_s / scene.team.period) + 1
+        d = arm_distances(scene, paths[0].q, paths[1].q, scene.scenes[0].tick_k)
+        what = f"episode {e.i} [{e.table}] {e.rule}"
+        assert d.min() > 0.0, f"{what}: the arms touch at {paths[0].t[int(d.argmin())]} s"
+        # The simulator's python-fcl distance at the control ticks is never below this one's
+        # (capsules around cylinders can only be closer) at the same instants.
+        ticks = np.arange(0, len(d), scene.scenes[0].tick_k)
+        assert d[ticks].min() <= e.result.arm_separation.distance + 1e-9, what
+        assert e.result.arm_separation.ticks >= len(d) // scene.scenes[0].tick_k * 0.5, what
+        for path, model in zip(paths, scene.team.models, strict=True):
+            assert_within_limits(path, model.limits, *model.position_limits)
+        people_episodes += e.result.human_events > 0
+    assert people_episodes >= 0.6 * EPISODES // 2  # people did come in
+
+
+def holding_intervals(actions: list[dict], arm: str) -> list[tuple[str, float, float]]:
+    """(cell, from, to) while ``arm`` holds a cell: from the start of the move to it until the
+    end of the activity that takes the arm away (a move, or an assemble to the pack bin)."""
+    out, here, since = [], None, 0.0
+    for a in [a for a in actions if a["arm"] == arm]:
+        leaves = a["action"] == "move" or a["action"] == "assemble"
+        if here is not None and leaves:
+            out.append((here, since, a["t1"]))
+            here = None
+        if a["action"] == "move" and a["cell"] != "home":
+            here, since = a["cell"], a["t0"]
+    if here is not None:
+        out.append((here, since, np.inf))
+    return out
+
+
+def test_no_cell_is_ever_held_by_both_arms(scene, episodes):
+    west, east = scene.team.names
+    for e in episodes:
+        actions = e.result.actions
+        assert e.result.held_by_both == 0
+        for (c0, s0, t0), (c1, s1, t1) in itertools.product(holding_intervals(actions, west),
+                                                             holding_intervals(actions, east)):
+            assert c0 != c1 or t0 <= s1 or t1 <= s0, f"episode {e.i}: {c0} held by both in [{max(s0, s1)}, {min(t0, t1)}]"
+
+
+def test_every_piece_is_accounted_for(episodes):
+    for e in episodes:
+        r = e.result
+        assert r.done or r.reason.startswith("time limit"), f"episode {e.i} [{e.table}] {e.rule}: {r.reason}"
+        if r.done:
+            assert r.table.done and r.total_s <= r.end_s
+        assert sum(r.packed) == pieces(e.table.cells) + pieces_added_by_people(r) - pieces(r.table.cells)
+
+
+def test_without_people_the_simulation_takes_the_planned_time(scene, episodes):
+    for e in (e for e in episodes if not e.people):
+        plan = run(scene.team, e.table, RULES[e.rule], e.rule)
+        planned = [(a.arm, a.action, a.cell, a.t0, a.t1) for a in plan.actions if a.action != "wait"]
+        done = sorted((a["arm"], a["action"], a["cell"], a["t0"], a["t1"]) for a in e.result.actions)
+        assert done == sorted(planned), f"episode {e.i} [{e.table}] {e.rule}"
+        assert (e.result.done, e.result.total_s) == (plan.done, plan.total_s)
+
+
+def test_each_arm_keeps_its_protective_distance_from_people(scene, episodes):
+    stopped = 0
+    for e in (e for e in episodes if e.people and e.result.intrusions):
+        for k, path in enumerate(e.result.trajectories()):
+            sim = SimpleNamespace(scene=scene.scenes[k], spec=scene.scenes[k].spec, model=scene.team.models[k])
+            checks = audit(sim, SimpleNamespace(intrusions=e.result.intrusions, period=scene.team.period), path)
+            assert checks["margin"] >= 0.0, f"episode {e.i}: arm {k} moved {-checks['margin']:.4f} m inside S_p"
+            assert checks["distance"] > 0.0, f"episode {e.i}: arm {k} touched a person"
+        stopped += e.result.preemptions
+    assert stopped >= 5  # people did stop the arms
+
+
+def test_same_seed_same_episode(scene):
+    table = _table(7)
+    a, b = (simulate_team(scene, table, greedy, humans_per_min=RATE, seed=5) for _ in range(2))
+    assert a.timeline.to_dict() == b.timeline.to_dict() and a.export_dict() == b.export_dict()
+
+
+def test_arms_closer_than_the_protective_stop_distance_stop_both(scene, monkeypatch):
+    # A stop distance the arms come within when one works next to the other's home (0.67 m
+    # apart at home): the collision agent takes both arms, the moving one brakes on its path
+    # and the episode ends, saying so.
+    monkeypatch.setattr(team_module, "ARM_STOP", 0.3)
+    result = simulate_team(scene, TableState.parse("P,P;P,P", 2, 2), greedy, humans_per_min=0.0)
+    assert not result.done and result.reason.startswith("protective stop: the arms came 29"), result.reason
+    assert result.arm_separation.distance < 0.3 and result.preemptions == 1 and result.end_s > 1.0
+    for path in result.trajectories():
+        assert np.allclose(path.qd[-1], 0.0, atol=1e-12) and np.allclose(path.qdd[-1], 0.0, atol=1e-9)  # both still
+    brakes = [p for pieces in result.pieces for p in pieces if p.action == "brake"]
+    assert brakes and max(p.n for p in brakes) * scene.team.period <= scene.scenes[0].spec.safety.stopping_time
