@@ -135,6 +135,12 @@ class TeamEpisode:
         if it did."""
         self.arm_separation = ArmSeparation()
         self.held_by_both = 0
+        self.decisions = 0
+        """Decisions taken (waits count)."""
+        self.decision_limit = team.decision_limit()
+        """The most decisions a task may take (as in the game)."""
+        self.stopped = ""
+        """Why no more decisions are taken, once play cannot go on."""
         self._measured_k = -1
 
     def _record(self, message: Message) -> None:
@@ -156,7 +162,10 @@ class TeamEpisode:
             while True:
                 if done_k is None and self._packed_all():
                     done_k = clock.k
-                if done_k is None and self.protective is None:
+                # Decisions come once everything due at this instant has happened (two arms'
+                # activities may end at the same time step, as in the game).
+                due = any(d is not None and d.wake.k <= clock.k for d in self.doing)
+                if done_k is None and self.protective is None and not self.stopped and not due:
                     reason = self._decide()
                 if self.protective is not None and all(d is None or self._stopped(k) for k, d in enumerate(self.doing)):
                     d, t = self.protective
@@ -265,9 +274,12 @@ class TeamEpisode:
             k = team.turn(state)
             if k is None or self.board.table.done:
                 return ""
+            why = team.stop_reason(state, self.decisions, self.decision_limit)
+            if why:  # the arms are locked, or go round in circles: no more decisions
+                self.stopped = why
+                return why
             mask = team.mask(state, k)
-            if not mask.any():
-                return f"{team.names[k]} can do nothing: every action conflicts with the other arm"
+            self.decisions += 1
             held = [set(team.held(a)) - {-1} for a in state.arms]
             self.held_by_both += bool(held[0] & held[1])
             action = int(self.chooser(team, state, k, mask))
@@ -326,13 +338,15 @@ class TeamEpisode:
         self.waiting = [False, False]
 
     def _actions(self) -> list[dict[str, Any]]:
-        """Every finished action: arm, agent, action, cell, start ``t0`` and end ``t1`` [s]."""
+        """Every finished action: arm, agent, action, cell (``home`` for a move home), start
+        ``t0`` and end ``t1`` [s]."""
         out = []
         for e in self.timeline.events:
             if e.kind is EventKind.ACTION_END:
-                arm = e.agent.rsplit(".", 1)[1]
-                out.append({"arm": arm, "agent": e.agent.rsplit(".", 1)[0], "action": e.detail["action"],
-                            "cell": e.detail["cell"], "t0": e.detail["t0"], "t1": e.t})
+                agent, arm = e.agent.rsplit(".", 1)
+                home = agent == "control"  # the control agent's one job: the arm goes home
+                out.append({"arm": arm, "agent": agent, "action": e.detail["action"],
+                            "cell": "home" if home else e.detail["cell"], "t0": e.detail["t0"], "t1": e.t})
         return out
 
 

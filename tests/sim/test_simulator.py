@@ -16,7 +16,9 @@ from tests.sim.audit import audit
 
 HIGH_RATE = 12.0
 """People per minute: one arrives every 5 s on average, each stays about 8 s."""
-CHUNK = 25
+EPISODES = 40
+"""Seeded episodes per grid in the suite."""
+CHUNK = 20
 
 
 @pytest.fixture(scope="module", params=[2, 3], ids=["2x2", "3x3"])
@@ -94,41 +96,47 @@ def assert_collision_free(sim, trajectory, stride: int = 10) -> None:
         assert contact is None, f"{label} at t = {trajectory.t[k]} s: {contact}"
 
 
-@pytest.mark.parametrize("chunk", range(100 // CHUNK))
-def test_episodes_with_people_at_a_high_rate(simulator, chunk):
-    """100 seeded episodes per grid (200 in all): every piece is packed, or taken away by a
-    person, or the episode says why not; the arm never moves in a task motion closer to a
-    person than S_p at any 1 ms sample; nobody is touched; limits hold through every brake;
-    no sample collides."""
+def check_episode(simulator, episode: int) -> dict[str, float]:
+    """Run seeded episode ``episode`` with people at a high rate and check it: every piece is
+    packed, or taken away by a person, or the episode says why not; the arm never moves in a
+    task motion closer to a person than S_p at any 1 ms sample; nobody is touched; limits hold
+    through every brake; every 5th episode, no sample collides. Returns the audit's figures and
+    the preemptions (``bench/safety_audit.py`` runs many more of these)."""
     model = simulator.model
-    lines = model_lines(model)
+    rng = np.random.default_rng(1000 + episode)
+    table = random_table(rng, model.n_cells)
+    dynamic = episode % 2 == 1
+    result = simulator.run(
+        table, "dynamic" if dynamic else "fixed", greedy_controller(model) if dynamic else None,
+        humans_per_min=HIGH_RATE, seed=episode, time_limit_s=240.0,
+    )
+    what = f"episode {episode} [{table}]"
+    assert result.done or result.reason.startswith("time limit"), f"{what}: {result.reason}"
+    if result.done:
+        assert result.table.done
+    assert result.packed == pieces(table.cells) + pieces_added_by_people(result) - pieces(result.table.cells), what
+    trajectory = result.trajectory()
+    checks = audit(simulator, result, trajectory)
+    assert checks["margin"] >= 0.0, f"{what}: the arm moved {-checks['margin']:.4f} m inside S_p"
+    assert checks["distance"] > 0.0, f"{what}: the arm touched a person"
+    assert_within_limits(trajectory, model.limits, *model.position_limits)
+    # Every stop takes no longer than the cell file's stopping time T_s.
+    brakes = [p.n * result.period for p in result.pieces if p.action == "brake"]
+    assert max(brakes, default=0.0) <= simulator.spec.safety.stopping_time, what
+    assert_on_swept_lines(result, model_lines(model))
+    assert_no_clean_repeated(result, what)
+    if episode % 5 == 0:
+        assert_collision_free(simulator, trajectory)
+    return {**checks, "preemptions": result.preemptions, "simulated_s": result.total_s}
+
+
+@pytest.mark.parametrize("chunk", range(EPISODES // CHUNK))
+def test_episodes_with_people_at_a_high_rate(simulator, chunk):
+    """40 seeded episodes per grid (80 in all) checked by :func:`check_episode`; the full
+    200-episode audit is ``python bench/safety_audit.py``."""
     preemptions = 0
     for episode in range(chunk * CHUNK, (chunk + 1) * CHUNK):
-        rng = np.random.default_rng(1000 + episode)
-        table = random_table(rng, model.n_cells)
-        dynamic = episode % 2 == 1
-        result = simulator.run(
-            table, "dynamic" if dynamic else "fixed", greedy_controller(model) if dynamic else None,
-            humans_per_min=HIGH_RATE, seed=episode, time_limit_s=240.0,
-        )
-        what = f"episode {episode} [{table}]"
-        assert result.done or result.reason.startswith("time limit"), f"{what}: {result.reason}"
-        if result.done:
-            assert result.table.done
-        assert result.packed == pieces(table.cells) + pieces_added_by_people(result) - pieces(result.table.cells), what
-        trajectory = result.trajectory()
-        checks = audit(simulator, result, trajectory)
-        assert checks["margin"] >= 0.0, f"{what}: the arm moved {-checks['margin']:.4f} m inside S_p"
-        assert checks["distance"] > 0.0, f"{what}: the arm touched a person"
-        assert_within_limits(trajectory, model.limits, *model.position_limits)
-        # Every stop takes no longer than the cell file's stopping time T_s.
-        brakes = [p.n * result.period for p in result.pieces if p.action == "brake"]
-        assert max(brakes, default=0.0) <= simulator.spec.safety.stopping_time, what
-        assert_on_swept_lines(result, lines)
-        assert_no_clean_repeated(result, what)
-        if episode % 5 == 0:
-            assert_collision_free(simulator, trajectory)
-        preemptions += result.preemptions
+        preemptions += check_episode(simulator, episode)["preemptions"]
     assert preemptions >= CHUNK // 3  # people did stop the arm, often
 
 

@@ -1,0 +1,53 @@
+"""The full safety audit of the single-arm cell simulation: seeded episodes with people coming in
+at a high rate on the Panda 2x2 and 3x3 cells, each checked at every 1 ms sample by the
+suite's independent audit (tests/sim/audit.py: the robot-person distance from Pinocchio's
+geometry placements, S_p from central differences and a separate Ruckig stop), and for limits,
+brakes, swept lines, cleans and collisions (tests.sim.test_simulator.check_episode). The suite
+runs the first 40 episodes per grid; this runs as many as asked (default 100 per grid, the
+audit the suite once ran whole).
+
+Prints, per grid, the episodes checked, the smallest d - S_p of the arm in task motion [m], the
+smallest robot-person distance [m], the stops, and the simulated seconds per wall second (the
+peer: real time).
+
+    python bench/safety_audit.py [--episodes 100] [--grids 2 3]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+from lvibra.cell.spec import load_cell  # noqa: E402
+from lvibra.motion.build import build_motion_model  # noqa: E402
+from lvibra.sim.simulator import CellSimulator  # noqa: E402
+from tests.sim.test_simulator import check_episode  # noqa: E402
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=100, help="episodes per grid")
+    parser.add_argument("--grids", type=int, nargs="+", default=[2, 3], help="grid sizes (square)")
+    args = parser.parse_args()
+    print(f"{'grid':<5} {'episodes':>8} {'min d-S_p [m]':>14} {'min d [m]':>10} {'stops':>6} {'sim s / wall s':>15}")
+    for size in args.grids:
+        spec = load_cell("panda", size, size)
+        sim = CellSimulator(spec, build_motion_model(spec))
+        margin, distance, stops, simulated = float("inf"), float("inf"), 0, 0.0
+        start = time.perf_counter()
+        for episode in range(args.episodes):
+            figures = check_episode(sim, episode)  # raises, naming the episode, on any failure
+            margin, distance = min(margin, figures["margin"]), min(distance, figures["distance"])
+            stops += int(figures["preemptions"])
+            simulated += figures["simulated_s"]
+        wall = time.perf_counter() - start
+        print(f"{size}x{size:<3} {args.episodes:>8} {margin:>14.4f} {distance:>10.4f} {stops:>6} {simulated / wall:>15.1f}")
+    print("every episode passed: no task motion inside S_p, nobody touched, limits kept, no collision")
+
+
+if __name__ == "__main__":
+    main()
