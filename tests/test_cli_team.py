@@ -62,3 +62,29 @@ def test_two_arm_inputs_that_do_not_apply_exit_2_with_one_line(tmp_path):
         result = run(*args)
         assert result.returncode == 2, (args, result.stderr)
         assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
+
+
+def test_simulate_two_arms_json_export_gantt_and_a_learned_policy(tmp_path):
+    out = {name: tmp_path / name for name in ("x.json", "g.png", "t.json", "p.npz")}
+    result = run("simulate", *CELL, "--table", "P,T;PT,P", "--humans", "12", "--seed", "1", "--json",
+                 "--export", str(out["x.json"]), "--gantt", str(out["g.png"]), "--timeline", str(out["t.json"]))
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["done"] and "P" not in summary["table"]  # no piece left
+    assert set(summary["packed"]) == {"west", "east"} and summary["min_arm_separation_m"] > 0.0
+    assert all(a["arm"] in ("west", "east") and a["t0"] <= a["t1"] for a in summary["actions"])
+    traj = json.loads(out["x.json"].read_text())
+    assert set(traj) == {"dt", "t", "arms", "segments"} and traj["t"][-1] == summary["end_s"]
+    assert [a["name"] for a in traj["arms"]] == ["west", "east"]
+    for arm in traj["arms"]:
+        assert set(arm) == {"name", "robot_urdf", "base_pose", "joint_names", "q", "qd", "qdd"}
+        assert np.asarray(arm["qdd"]).shape == (len(traj["t"]), len(arm["joint_names"]))
+    assert all(set(s) == {"arm", "label", "action", "from", "to", "t0", "t1"} for s in traj["segments"])
+    assert out["g.png"].read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert any(e["kind"] == "human_enter" for e in json.loads(out["t.json"].read_text())["events"])
+    # A learned two-arm policy plays in the society.
+    assert run("train", *CELL, "--episodes", "3000", "-o", str(out["p.npz"])).returncode == 0
+    played = run("simulate", *CELL, "--table", "P,T;PT,P", "--authority", "dynamic", "--policy", str(out["p.npz"]),
+                 "--humans", "0")
+    assert played.returncode == 0, played.stderr
+    assert "playing the policy in" in played.stdout and "done (no piece left)" in played.stdout

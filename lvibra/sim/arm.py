@@ -153,7 +153,9 @@ class Arm:
     """The manipulator in one episode: where it is, what it has done."""
 
     def __init__(self, model: MotionModel, cell: CellState, clock: Clock, timeline: Timeline,
-                 surroundings: Surroundings) -> None:
+                 surroundings: Surroundings, name: str = "") -> None:
+        self.name = name
+        """The arm's name in a cell with several ("" with one)."""
         self.model = model
         self.cell = cell
         self.clock = clock
@@ -285,7 +287,8 @@ class Arm:
         """Brake the arm on its path from local time ``t`` of ``piece``, hold until the
         collision agent gives it back. Returns the configuration it stopped at."""
         clock, period = self.clock, self.clock.period
-        self.timeline.add(clock.now(), EventKind.BRAKE, "collision", separation_m=proximity.distance,
+        arm = {"arm": self.name} if self.name else {}
+        self.timeline.add(clock.now(), EventKind.BRAKE, "collision", **arm, separation_m=proximity.distance,
                           protective_m=proximity.protective, moving=proximity.moving)
         q = piece.state(t)[0]
         brake = piece.stop(t, period)

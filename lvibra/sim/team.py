@@ -113,7 +113,7 @@ class TeamEpisode:
         self.society = self.special.society
         self.clock = Clock(first.period, scene.scenes[0].tick_k, self.society,
                            round(time_limit_s / first.period))
-        self.arms = [Arm(team.models[k], self.cells[k], self.clock, self.timeline, _ArmWatch(self, k))
+        self.arms = [Arm(team.models[k], self.cells[k], self.clock, self.timeline, _ArmWatch(self, k), names[k])
                      for k in range(2)]
         self.people = People(scene.scenes[0], visits, self.board, list(zip(scene.scenes, self.arms, strict=True)),
                              self.clock, self.timeline, self._camera_look)
