@@ -1,5 +1,5 @@
-"""Two arms in the simulated cell: 50 seeded episodes on panda2's 3x3 grid, half of them with
-people coming in. The arms never touch at any 1 ms sample (the distance computed here
+"""Two arms in the simulated cell: 50 seeded episodes on panda2 with a 3x2 grid, half of them
+with people coming in. The arms never touch at any 1 ms sample (the distance computed here
 from Pinocchio's geometry placements as capsules, not by the simulator's python-fcl), no cell
 is ever held by both arms (rebuilt from the actions), every piece is accounted for, each arm
 keeps S_p from the people (the single-arm audit, per arm), and without people the simulation
@@ -28,20 +28,21 @@ EPISODES = 50
 RATE = 6.0
 """People per minute in the episodes with people (every other one)."""
 RULES = {"greedy": greedy, "fixed": fixed}
-SIZE = 3
-"""The grid: panda2's default 3x3, where the arms work side by side (on 2x2 they never move at
-the same time)."""
+ROWS, COLS = 3, 2
+"""The grid: three rows across the table between the arms, so that each has a row of its own
+and they work side by side (about a quarter of greedy's time; on 2x2 they never move at the
+same time); cheaper to build than panda2's default 3x3."""
 
 
 @pytest.fixture(scope="module")
 def scene() -> TeamScene:
-    return TeamScene.build(load_shared_cell("panda2", SIZE, SIZE), team_for(SIZE, SIZE))
+    return TeamScene.build(load_shared_cell("panda2", ROWS, COLS), team_for(ROWS, COLS))
 
 
 def _table(seed: int) -> TableState:
     rng = np.random.default_rng(3000 + seed)
     while True:
-        table = TableState.random(SIZE, SIZE, rng)
+        table = TableState.random(ROWS, COLS, rng)
         if pieces(table.cells):
             return table
 
@@ -208,7 +209,7 @@ def test_arms_closer_than_the_protective_stop_distance_stop_both(scene, monkeypa
     # apart at home): the collision agent takes both arms, the moving one brakes on its path
     # and the episode ends, saying so.
     monkeypatch.setattr(team_module, "ARM_STOP", 0.3)
-    result = simulate_team(scene, TableState.parse("P,P,P;P,P,P;P,P,P", 3, 3), greedy, humans_per_min=0.0)
+    result = simulate_team(scene, TableState.parse("P,P;P,P;P,P", ROWS, COLS), greedy, humans_per_min=0.0)
     assert not result.done and result.reason.startswith("protective stop: the arms came 29"), result.reason
     assert result.arm_separation.distance < 0.3 and result.preemptions == 1 and result.end_s > 0.0
     for path in result.trajectories():
