@@ -1,5 +1,5 @@
 """The two-arm forms of the CLI (panda2 on a 2x2 grid): plan, its JSON and export, the model
-export, and the commands that do not take two arms yet."""
+export, simulate, and the inputs that do not apply to two arms."""
 
 from __future__ import annotations
 
