@@ -40,7 +40,7 @@ import numpy as np
 
 from lvibra.cell.layout import ActionKind, Layout
 from lvibra.cell.shared import SharedCellSpec, blame_arm
-from lvibra.cell.table import IS_PIECE, Content, TableState
+from lvibra.cell.table import Content, TableState
 from lvibra.errors import CellSpecError, LvibraError, ParameterError
 from lvibra.motion.conflicts import Activities, ConflictTable
 from lvibra.motion.model import MotionModel
@@ -74,6 +74,18 @@ class GameState(NamedTuple):
     arms: tuple[ArmState, ArmState]
 
 
+def _arm(fields: tuple[int, int, int, int, bool, int, int]) -> ArmState:
+    """An ArmState from all its fields, without NamedTuple's argument handling (hot paths)."""
+    return tuple.__new__(ArmState, fields)  # type: ignore[no-any-return]
+
+
+def _game(fields: tuple[tuple[int, ...], tuple[ArmState, ArmState]]) -> GameState:
+    return tuple.__new__(GameState, fields)  # type: ignore[no-any-return]
+
+
+_PIECE, _PIECE_TRASH = int(Content.PIECE), int(Content.PIECE_TRASH)
+
+
 @dataclass(frozen=True)
 class Team:
     """Two arms on one grid: their motion models and conflict table, and the game's rules."""
@@ -93,6 +105,11 @@ class Team:
         durations = np.stack(ticks)
         durations.flags.writeable = False
         object.__setattr__(self, "_ticks", durations)
+        # Plain Python copies of what the game's hot paths read (numpy scalars are slow there).
+        object.__setattr__(self, "_tick_list", tuple(tuple(int(t) for t in row) for row in durations))
+        object.__setattr__(self, "_conflict_rows", tuple(tuple(bool(c) for c in row) for row in self.conflicts.table))
+        object.__setattr__(self, "_wait", a.layout.n_actions + 1)
+        object.__setattr__(self, "_home", a.layout.n_actions)
         self._tabulate()
 
     @property
@@ -113,12 +130,12 @@ class Team:
     @property
     def home_action(self) -> int:
         """The index of going home from a cell (after the Layout's actions: N + 2)."""
-        return self.layout.n_actions
+        return self._home  # type: ignore[attr-defined, no-any-return]
 
     @property
     def wait_action(self) -> int:
         """The index of wait (N + 3)."""
-        return self.layout.n_actions + 1
+        return self._wait  # type: ignore[attr-defined, no-any-return]
 
     @property
     def n_actions(self) -> int:
@@ -139,7 +156,7 @@ class Team:
 
     def ticks(self, arm: int, activity: int) -> int:
         """Duration of ``activity`` of ``arm`` in ticks."""
-        return int(self._ticks[arm, activity])  # type: ignore[attr-defined]
+        return self._tick_list[arm][activity]  # type: ignore[attr-defined, no-any-return]
 
     def seconds(self, ticks: int) -> float:
         """``ticks`` in seconds."""
@@ -169,14 +186,17 @@ class Team:
     @staticmethod
     def done(state: GameState) -> bool:
         """No cell holds a piece (P or PT)."""
-        return not any(IS_PIECE[c] for c in state.table)
+        table = state.table
+        return not (_PIECE in table or _PIECE_TRASH in table)
 
     @staticmethod
     def turn(state: GameState) -> int | None:
         """The arm that decides now (the lower index when both are free), or None."""
-        for k, arm in enumerate(state.arms):
-            if arm.left == 0 and not arm.waiting:
-                return k
+        first, second = state.arms
+        if first.left == 0 and not first.waiting:
+            return 0
+        if second.left == 0 and not second.waiting:
+            return 1
         return None
 
     def held(self, arm: ArmState) -> tuple[int, int]:
@@ -189,10 +209,12 @@ class Team:
         return ArmState(arm.location, arm.location, self.activities.rest(arm.location), 0)
 
     def _conflicts(self, k: int, activity: int, other: ArmState) -> bool:
-        table = self.conflicts.table
-        rest = self.activities.rest(other.location)
-        pairs = ((activity, other.activity), (activity, rest)) if k == 0 else ((other.activity, activity), (rest, activity))
-        return bool(table[pairs[0]] or table[pairs[1]])
+        rows = self._conflict_rows  # type: ignore[attr-defined]
+        rest = self._rests[other.location]  # type: ignore[attr-defined]
+        if k == 0:
+            row = rows[activity]
+            return row[other.activity] or row[rest]  # type: ignore[no-any-return]
+        return rows[other.activity][activity] or rows[rest][activity]  # type: ignore[no-any-return]
 
     def outcome(self, state: GameState, k: int, action: int) -> tuple[int, int, int, int]:
         """What ``action`` of arm ``k`` would start: (activity, end location, changed cell or
@@ -235,44 +257,74 @@ class Team:
         object.__setattr__(self, "_outcomes", outcomes)
         object.__setattr__(self, "_offered", offered)
         object.__setattr__(self, "_masks", {})
+        object.__setattr__(self, "_options", {})
         object.__setattr__(self, "_cells", tuple(layout.cell_at(l) for l in range(layout.n_locations)))
+        object.__setattr__(self, "_rests", tuple(acts.rest(l) for l in range(layout.n_locations)))
+        object.__setattr__(self, "_moves_from", tuple(tuple(bool(v) for v in layout.valid_mask(l)[: layout.n_cells])
+                                                      for l in range(layout.n_locations)))
+        object.__setattr__(self, "_offered_rows", tuple(tuple(tuple(bool(v) for v in m) for m in masks) for masks in offered))
 
     def mask(self, state: GameState, k: int) -> np.ndarray:
         """(N + 4,) bool: the actions arm ``k`` may take now (see the module docstring)."""
-        arm, other = state.arms[k], state.arms[1 - k]
-        key = (k, arm.location, other, state.table)
+        key = self._mask_key(state, k)
         known = self._masks.get(key)  # type: ignore[attr-defined]
-        if known is not None:
-            return known
-        here = self._cells[arm.location]  # type: ignore[attr-defined]
-        targets = [c != 0 for c in state.table]
-        mask = self._offered[arm.location][state.table[here] if here >= 0 else 0].copy()  # type: ignore[attr-defined]
+        if known is None:
+            known = self._build_mask(state, k, key)
+        return known  # type: ignore[no-any-return]
+
+    def options(self, state: GameState, k: int) -> tuple[int, ...]:
+        """The actions :meth:`mask` allows arm ``k`` now, in increasing order."""
+        key = self._mask_key(state, k)
+        known = self._options.get(key)  # type: ignore[attr-defined]
+        if known is None:
+            self._build_mask(state, k, key)
+            known = self._options[key]  # type: ignore[attr-defined]
+        return known  # type: ignore[no-any-return]
+
+    @staticmethod
+    def _mask_key(state: GameState, k: int) -> tuple[object, ...]:
+        # All the mask reads: the table, both arms' places and activities, which is busy or waits.
+        arm, other = state.arms[k], state.arms[1 - k]
+        return (k, arm.location, arm.origin, arm.activity, arm.left > 0, other.location, other.origin,
+                other.activity, other.left > 0, other.waiting, state.table)
+
+    def _build_mask(self, state: GameState, k: int, key: tuple[object, ...]) -> np.ndarray:
+        arm, other = state.arms[k], state.arms[1 - k]
+        table = state.table
+        location = arm.location
+        here = self._cells[location]  # type: ignore[attr-defined]
+        content = table[here] if here >= 0 else 0
+        outcomes = self._outcomes[location][content]  # type: ignore[attr-defined]
+        mask = list(self._offered_rows[location][content])  # type: ignore[attr-defined]
+        wait, home = self._wait, self._home  # type: ignore[attr-defined]
+        n = len(table)
         if other.left > 0:
-            mask[self.wait_action] = True
+            mask[wait] = True
         elif not other.waiting:  # the other decides next: waiting passes it the turn, if it can act
             waiting = ArmState(arm.location, arm.origin, arm.activity, arm.left, True, arm.cell, arm.content)
-            after = GameState(state.table, (waiting, other) if k == 0 else (other, waiting))
-            mask[self.wait_action] = bool(self.mask(after, 1 - k)[: self.wait_action].any())
-        blocked = {c for c in self.held(other) if c >= 0}
-        n = self.layout.n_cells
-        if here >= 0 and state.table[here] != Content.EMPTY and not mask[:n].any():
+            after = GameState(table, (waiting, other) if k == 0 else (other, waiting))
+            mask[wait] = any(a < wait for a in self.options(after, 1 - k))
+        cells = self._cells  # type: ignore[attr-defined]
+        blocked = (cells[other.origin], cells[other.location])
+        if here >= 0 and content != Content.EMPTY and not any(mask[:n]):
             # Committed to this cell; if its work conflicts with the other arm, it may back off.
-            work = [a for a in np.flatnonzero(mask[n : self.layout.n_actions]) + n
-                    if not self._conflicts(k, self.outcome(state, k, int(a))[0], other)]
+            work = [a for a in range(n, wait - 1) if mask[a] and not self._conflicts(k, outcomes[a][0], other)]
             if not work:
-                mask[:n] = self.layout.valid_mask(arm.location)[:n]
-        for action in np.flatnonzero(mask[: self.wait_action]):
-            if action < n and (action in blocked or not targets[action]):
+                mask[:n] = self._moves_from[location]  # type: ignore[attr-defined]
+        for action in range(wait):
+            if not mask[action]:
+                continue
+            if action < n and (action in blocked or table[action] == Content.EMPTY):
                 mask[action] = False
                 continue
-            activity = self.outcome(state, k, int(action))[0]
-            mask[action] = not self._conflicts(k, activity, other)
-        if here >= 0 and not mask[: self.home_action].any() and not mask[self.wait_action]:
-            home = self.outcome(state, k, self.home_action)[0]
-            mask[self.home_action] = not self._conflicts(k, home, other)
-        mask.flags.writeable = False  # shared by every caller that asks for this state
-        self._masks[key] = mask  # type: ignore[attr-defined]
-        return mask
+            mask[action] = not self._conflicts(k, outcomes[action][0], other)
+        if here >= 0 and not any(mask[:home]) and not mask[wait]:
+            mask[home] = not self._conflicts(k, outcomes[home][0], other)
+        out = np.array(mask, dtype=bool)
+        out.flags.writeable = False  # shared by every caller that asks for this state
+        self._masks[key] = out  # type: ignore[attr-defined]
+        self._options[key] = tuple(a for a, m in enumerate(mask) if m)  # type: ignore[attr-defined]
+        return out
 
     def decide(self, state: GameState, k: int, action: int) -> GameState:
         """Arm ``k`` starts ``action`` now (no time passes); LvibraError if it may not."""
@@ -284,40 +336,44 @@ class Team:
         return self._start(state, k, action)
 
     def _start(self, state: GameState, k: int, action: int) -> GameState:
-        arm = state.arms[k]
-        if action == self.wait_action:
-            new = ArmState(arm.location, arm.origin, arm.activity, arm.left, True, arm.cell, arm.content)
+        arms = state.arms
+        arm = arms[k]
+        if action == self._wait:  # type: ignore[attr-defined]
+            new = _arm((arm.location, arm.origin, arm.activity, arm.left, True, arm.cell, arm.content))
         else:
-            activity, end, cell, content = self.outcome(state, k, action)
-            new = ArmState(end, arm.location, activity, self.ticks(k, activity), False, cell, content)
-        arms = (new, state.arms[1]) if k == 0 else (state.arms[0], new)
-        return GameState(state.table, arms)
+            here = self._cells[arm.location]  # type: ignore[attr-defined]
+            activity, end, cell, content = \
+                self._outcomes[arm.location][state.table[here] if here >= 0 else 0][action]  # type: ignore[attr-defined]
+            new = _arm((end, arm.location, activity, self._tick_list[k][activity], False, cell, content))  # type: ignore[attr-defined]
+        return _game((state.table, (new, arms[1]) if k == 0 else (arms[0], new)))
 
     def advance(self, state: GameState) -> tuple[GameState, int]:
         """Time passes to the next activity end; returns the state then and the ticks passed.
         An arm whose activity ends applies its effect and rests; a waiting arm is free again."""
-        busy = [a.left for a in state.arms if a.left > 0]
-        if not busy:
+        first, second = state.arms
+        if first.left > 0:
+            dt = first.left if second.left == 0 or first.left <= second.left else second.left
+        elif second.left > 0:
+            dt = second.left
+        else:
             raise LvibraError("no arm is busy: time cannot pass")
-        dt = min(busy)
-        table = list(state.table)
+        table = state.table
+        rests = self._rests  # type: ignore[attr-defined]
         ended = False
         arms = []
-        for a in state.arms:
+        for a in (first, second):
             if a.left == 0:
                 arms.append(a)
-                continue
-            left = a.left - dt
-            if left == 0:
+            elif a.left == dt:  # it ends: its effect on the table, and it rests where it ended
                 ended = True
                 if a.cell >= 0:
-                    table[a.cell] = a.content
-                arms.append(self.at_rest(a))
+                    table = table[: a.cell] + (a.content,) + table[a.cell + 1 :]
+                arms.append(_arm((a.location, a.location, rests[a.location], 0, False, -1, 0)))
             else:
-                arms.append(ArmState(a.location, a.origin, a.activity, left, a.waiting, a.cell, a.content))
-        if ended:
-            arms = [ArmState(a.location, a.origin, a.activity, a.left) if a.waiting else a for a in arms]
-        return GameState(tuple(table), (arms[0], arms[1])), dt
+                arms.append(_arm((a.location, a.origin, a.activity, a.left - dt, a.waiting, a.cell, a.content)))
+        if ended:  # a wait lasts until the other arm's activity ends
+            arms = [_arm((a.location, a.origin, a.activity, a.left, False, -1, 0)) if a.waiting else a for a in arms]
+        return _game((table, (arms[0], arms[1]))), dt
 
     def decision_limit(self, max_decisions: int = 0) -> int:
         """The most decisions (waits count) a play may take: ``max_decisions``, or 4 x the
@@ -341,7 +397,7 @@ class Team:
         """The state with a wait that can only block ended: when the arm whose turn it is may
         do nothing while the other waits on it, the other's wait ends and this arm waits."""
         k = self.turn(state)
-        if k is None or not state.arms[1 - k].waiting or self.mask(state, k).any():
+        if k is None or not state.arms[1 - k].waiting or self.options(state, k):
             return state
         mine, other = state.arms[k], state.arms[1 - k]
         arms = (mine._replace(waiting=True), other._replace(waiting=False))
@@ -357,7 +413,9 @@ class Team:
             raise LvibraError("no arm is free to decide")
         state = self.decide(state, k, action) if checked else self._start(state, k, action)
         elapsed = 0
-        while self.turn(state) is None and not self.done(state):
+        while self.turn(state) is None:
+            if self.done(state):
+                return state, elapsed  # settle() leaves a state without a turn as it is
             state, dt = self.advance(state)
             elapsed += dt
         return self.settle(state), elapsed

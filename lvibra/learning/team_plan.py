@@ -8,6 +8,14 @@
 * ``fixed`` -- VIBRA's fixed authority per arm: while any free cell holds trash (T or PT), go to
   the nearest and clean it; then the nearest piece.
 * ``one-arm`` -- the faster arm alone, with the single-arm optimum, the other waiting at home.
+
+Both rules share :func:`_choose`, which keeps them from waiting for ever in a shared workspace:
+an arm the game keeps over a cell works that cell, "nearest" means nearest among the cells it
+could work on arrival (the other arm not in the way) before the others, a move to a cell it
+could not work comes after waiting, and no choice is taken that leads, through moves that are
+the only ones allowed, to a lock or back round to a state already passed, while another is
+allowed. A rule may still lock or go round where its one-step view cannot see it coming
+(``bench/two_arm.py`` counts the plans that do not finish).
 """
 
 from __future__ import annotations
@@ -23,6 +31,7 @@ from lvibra.cell.layout import HOME, ActionKind
 from lvibra.cell.table import Content, TableState
 from lvibra.errors import LvibraError
 from lvibra.learning.game import GameState, Team
+from lvibra.learning.team_bound import bound_for
 from lvibra.motion.primitive import Primitive
 from lvibra.motion.trajectory import Trajectory, TrajectoryBuilder
 
@@ -190,31 +199,75 @@ def run(team: Team, table: TableState, chooser: Chooser, solver: str, max_decisi
 # --- rules --------------------------------------------------------------------------------
 
 def _choose(team: Team, state: GameState, k: int, mask: np.ndarray, cells: list[int]) -> int:
-    """The rules' common choice: work the cell the arm is over if it is one of ``cells``, else
-    move to the nearest of ``cells``. When that is not allowed: wait, if the other arm is busy
-    and this one is not in its way, or if the other decides next and can make room; else the
-    next choice after which the other may work its own cell, else the next choice."""
+    """The rules' common choice: work the cell the arm is over if it is one of ``cells`` (or if
+    the arm may not leave it), else move to the nearest of ``cells`` it could work on arrival
+    (the other arm not in the way), else the nearest. When that is not allowed: wait, if the
+    other arm is busy and this one is not in its way, or if the other decides next and can make
+    room; else the next choice after which the other may work its own cell, else the next
+    choice, a move to a cell the arm could not work on arrival after waiting. Never a choice
+    that leads to a lock (:func:`_locks`) while another is allowed."""
     layout, arm = team.layout, state.arms[k]
     here = layout.cell_at(arm.location)
     ranked = []
-    if here in cells:
+    # The game keeps an arm over a cell that holds something until it works it or backs off;
+    # waiting there for the rule's next cell would wait forever: it works the cell instead.
+    held = here >= 0 and state.table[here] != Content.EMPTY and not mask[: layout.n_cells].any()
+    if here in cells or held:
         dirty = state.table[here] in (Content.PIECE_TRASH, Content.TRASH)
         ranked.append(layout.clean_action if dirty else layout.assemble_action)
     times = team.models[k].move_s[arm.location]
-    ranked += [layout.move_action(c) for c in sorted((c for c in cells if c != here), key=lambda c: (times[c], c))]
-    if ranked and mask[ranked[0]]:
+    # Nearest first, but a cell the other arm keeps this one from working (standing where its
+    # current activity ends) after every cell it could work on arrival.
+    targets = sorted((c for c in cells if c != here), key=lambda c: (not _workable(team, state, k, c), times[c], c))
+    ranked += [layout.move_action(c) for c in targets]
+    if ranked and mask[ranked[0]] and not _locks(team, state, ranked[0]):
         return ranked[0]
     other = state.arms[1 - k]
-    if mask[team.wait_action] and other.left > 0 and not _blocks(team, state, k):
-        return team.wait_action  # the other arm is busy and this one is not in its way
-    if mask[team.wait_action] and other.left == 0 and _can_free(team, state, k):
-        return team.wait_action  # the other arm decides next and can make room
+    wait = team.wait_action
+    if mask[wait] and other.left > 0 and not _blocks(team, state, k) and not _locks(team, state, wait):
+        return wait  # the other arm is busy and this one is not in its way
+    if mask[wait] and other.left == 0 and _can_free(team, state, k) and not _locks(team, state, wait):
+        return wait  # the other arm decides next and can make room
     allowed = [a for a in ranked if mask[a]] + [int(a) for a in np.flatnonzero(mask) if a not in ranked]
     if mask[team.home_action]:  # out of the way before anywhere else the rule did not ask for
         allowed.remove(team.home_action)
         allowed.insert(len([a for a in ranked if mask[a]]), team.home_action)
-    # The other arm waits on this one: prefer what lets it work its own cell afterwards.
-    return min(allowed, key=lambda a: (not _frees(team, state, k, a), allowed.index(a)))
+    # The other arm waits on this one: prefer what lets it work its own cell afterwards; going
+    # where the other arm keeps this one from working is pointless while it may wait instead.
+    n = layout.n_cells
+    return min(allowed, key=lambda a: (_locks(team, state, a), not _frees(team, state, k, a),
+                                       a < n and not _workable(team, state, k, a), allowed.index(a)))
+
+
+def _locks(team: Team, state: GameState, action: int, depth: int = 16) -> bool:
+    """Whether ``action`` of the arm whose turn it is leads, through choices that are the only
+    ones allowed (``depth`` of them at most), to a lock: a state where the task is not done
+    and the arm whose turn it is may do nothing, or back to a state already passed (the arms
+    then go round for ever)."""
+    after, _ = team.step(state, action, checked=False)
+    seen = {state}
+    for _ in range(depth):
+        k = team.turn(after)
+        if k is None or team.done(after):
+            return False
+        if after in seen:
+            return True
+        seen.add(after)
+        options = team.options(after, k)
+        if len(options) != 1:
+            return not options
+        after, _ = team.step(after, options[0], checked=False)
+    return False
+
+
+def _workable(team: Team, state: GameState, k: int, cell: int) -> bool:
+    """Whether arm ``k``, once over ``cell``, could work it (clean or assemble) with the other
+    arm standing where its current activity ends."""
+    location = team.layout.location_of(cell)
+    mine = team.at_rest(state.arms[k]._replace(location=location))
+    other = team.at_rest(state.arms[1 - k])
+    after = GameState(state.table, (mine, other) if k == 0 else (other, mine))
+    return bool(team.mask(after, k)[team.layout.n_cells : team.home_action].any())
 
 
 def _blocks(team: Team, state: GameState, k: int) -> bool:
@@ -284,102 +337,41 @@ def one_arm(team: Team, table: TableState) -> TeamPlan:
 
 # --- exact --------------------------------------------------------------------------------
 
-class _Bound:
-    """An admissible lower bound [ticks] of the makespan still to come from a state.
-
-    Every piece left needs a move in (unless an arm is over it or on its way), a clean if it
-    is PT, and an assemble, by one arm or the other. The makespan is at least the longest of
-    these for one piece, and at least the work of all of them, plus the rest of each arm's
-    current activity that is not piece work, shared by two arms, where an *exclusive* activity
-    (the other arm can only stand still meanwhile, see :meth:`Team.exclusive`) counts whole and
-    any other counts half: exclusive activities never overlap each other nor any motion of the
-    other arm.
-    """
-
-    def __init__(self, team: Team) -> None:
-        layout, acts = team.layout, team.activities
-        n, L = layout.n_cells, layout.n_locations
-        # Work in half-ticks: 2 x duration if exclusive, else 1 x duration.
-        ticks = team.durations
-        self.exclusive = np.array([team.exclusive(0), team.exclusive(1)])
-        weight = ticks * np.where(self.exclusive, 2, 1)
-        assemble = [acts.act(ActionKind.ASSEMBLE, c) for c in range(n)]  # one encoding for both arms
-        clean = [acts.act(ActionKind.CLEAN, c) for c in range(n)]
-        moves = np.array([[acts.move(l, c) for l in range(L) if l != layout.location_of(c)] for c in range(n)])  # (N, L-1)
-        self.span_p = ticks[:, assemble].min(axis=0)
-        self.span_pt = (ticks[:, assemble] + ticks[:, clean]).min(axis=0)
-        self.move_span = ticks[:, moves].min(axis=(0, 2))
-        self.work_p = weight[:, assemble].min(axis=0)
-        self.work_pt = (weight[:, assemble] + weight[:, clean]).min(axis=0)
-        self.work_move = weight[:, moves].min(axis=(0, 2))
-        self.layout = layout
-
-    def __call__(self, state: GameState) -> int:
-        layout = self.layout
-        here = {layout.cell_at(a.location) for a in state.arms}
-        busy = {a.cell: (k, a) for k, a in enumerate(state.arms) if a.left > 0 and a.cell >= 0}
-        span, work = 0, 0
-        counted = set()
-        for c, v in enumerate(state.table):
-            if v != Content.PIECE and v != Content.PIECE_TRASH:
-                continue
-            on = busy.get(c)
-            if on is not None:
-                k, arm = on
-                left2 = arm.left * (2 if self.exclusive[k][arm.activity] else 1)
-                if v == Content.PIECE and arm.content == Content.EMPTY:  # being assembled
-                    span, work = max(span, arm.left), work + left2
-                    counted.add(k)
-                    continue
-                if v == Content.PIECE_TRASH and arm.content == Content.PIECE:  # being cleaned
-                    span = max(span, arm.left + int(self.span_p[c]))
-                    work += left2 + int(self.work_p[c])
-                    counted.add(k)
-                    continue
-            dirty = v == Content.PIECE_TRASH
-            move_s, move_w = (0, 0) if c in here else (int(self.move_span[c]), int(self.work_move[c]))
-            span = max(span, move_s + int(self.span_pt[c] if dirty else self.span_p[c]))
-            work += move_w + int(self.work_pt[c] if dirty else self.work_p[c])
-        for k, arm in enumerate(state.arms):
-            # The rest of any other activity (a move, a clean of trash) keeps that arm from
-            # the pieces' work for as long: it adds to what the two arms must spend.
-            if arm.left > 0 and k not in counted:
-                work += arm.left * (2 if self.exclusive[k][arm.activity] else 1)
-        return max(span, -(-work // 2))
-
-
 def exact(team: Team, table: TableState, max_states: int = 5_000_000) -> TeamPlan:
-    """The minimum-makespan plan, proven optimal within the game's rules (A*)."""
+    """The minimum-makespan plan, proven optimal within the game's rules (A* with the
+    admissible :class:`~lvibra.learning.team_bound.TeamBound`; a state is expanded again if it is reached earlier later)."""
     start = team.start(table)
     if team.done(start):
         return TeamPlan(table, (), True, 0.0, "exact")
-    bound = _Bound(team)
+    bound = bound_for(team)
     counter = itertools.count()
-    best = {start: 0}
-    parent: dict[GameState, tuple[GameState, int, int, int]] = {}
+    # Each state reached: the earliest tick it is reached at, and how (parent, tick, arm, action).
+    reached: dict[GameState, tuple[int, GameState | None, int, int, int]] = {start: (0, None, 0, 0, 0)}
     queue = [(bound(start), 0, next(counter), start)]  # ties: the deeper state first (-g)
+    push, pop, step, done, turn, options = heapq.heappush, heapq.heappop, team.step, team.done, team.turn, team.options
     while queue:
-        _, g, _, state = heapq.heappop(queue)
+        _, g, _, state = pop(queue)
         g = -g
-        if g > best[state]:
-            continue
-        if team.done(state):
+        if g > reached[state][0]:
+            continue  # reached earlier since it was queued
+        if done(state):
             decisions = []
-            while state in parent:
-                state, tick, arm, choice = parent[state]
+            _, before, tick, arm, choice = reached[state]
+            while before is not None:
                 decisions.append((tick, arm, choice))
+                _, before, tick, arm, choice = reached[before]
             return record(team, table, decisions[::-1], True, g, "exact")
-        if len(best) > max_states:
+        if len(reached) > max_states:
             raise LvibraError(f"the exact two-arm search passed {max_states:,} states; use a smaller table")
-        turn = team.turn(state)
-        assert turn is not None  # step() stops where an arm may decide, or at the end
-        for action in map(int, np.flatnonzero(team.mask(state, turn))):
-            nxt, dt = team.step(state, action, checked=False)
+        k = turn(state)
+        assert k is not None  # step() stops where an arm may decide, or at the end
+        for action in options(state, k):
+            nxt, dt = step(state, action, checked=False)
             g2 = g + dt
-            if g2 < best.get(nxt, 1 << 62):
-                best[nxt] = g2
-                parent[nxt] = (state, g, turn, action)
-                heapq.heappush(queue, (g2 + bound(nxt), -g2, next(counter), nxt))
+            known = reached.get(nxt)
+            if known is None or g2 < known[0]:
+                reached[nxt] = (g2, state, g, k, action)
+                push(queue, (g2 + bound(nxt), -g2, next(counter), nxt))
     return record(team, table, [], False, 0, "exact", "no order of actions finishes the task within the arms' conflicts")
 
 

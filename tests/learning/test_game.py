@@ -1,10 +1,12 @@
-"""The two-arm game and its planners on panda2's 2x2 grid: exact against an independent search
-and against every other planner, arms that never touch or share a cell, the plan's motion."""
+"""The two-arm game and its planners on panda2's 2x2 grid: exact and its bound against an
+independent search and against every other planner, arms that never touch or share a cell, the
+plan's motion."""
 
 from __future__ import annotations
 
-import functools
+import heapq
 import itertools
+from collections import defaultdict
 
 import numpy as np
 import pytest
@@ -12,8 +14,10 @@ import pytest
 from lvibra.cell.table import IS_PIECE, Content, TableState
 from lvibra.errors import LvibraError
 from lvibra.learning.exact import solve_table
+from lvibra.learning.game import GameState, Team
+from lvibra.learning.team_bound import bound_for
 from lvibra.learning.team_plan import plan_team, trajectories
-from lvibra.motion.conflicts import CLEARANCE
+from lvibra.motion.conflicts import CLEARANCE, ConflictTable
 from tests.conftest import ArmDistance, team_for
 
 SOLVERS = ("exact", "greedy", "fixed", "one-arm")
@@ -30,28 +34,91 @@ def _tables(n_cells: int = 4):
             yield TableState(2, 2, tuple(Content(d) for d in digits))
 
 
-def _optimum(team, table) -> int:
-    """Minimum makespan [ticks] by plain recursion over every allowed action (no bound, no
-    priority queue): a second search, independent of exact's A*."""
-    @functools.cache
-    def best(state) -> float:
-        if team.done(state):
-            return 0
-        k = team.turn(state)
-        values = []
-        for action in np.flatnonzero(team.mask(state, k)):
-            nxt, dt = team.step(state, int(action))
-            values.append(dt + best(nxt))
-        return min(values, default=float("inf"))
+def _time_to_go(team: Team, table: TableState) -> dict[GameState, int]:
+    """The least ticks from every state reachable from ``table`` to the end (states that
+    cannot finish left out): every state reached by any allowed action, then Dijkstra backwards
+    from the finished ones. No bound, no priority on the way out: a second search, independent
+    of exact's A* (and safe where the arms can go round in circles)."""
+    edges: dict[GameState, list[tuple[GameState, int]]] = {}
+    stack = [team.start(table)]
+    while stack:
+        state = stack.pop()
+        if state in edges:
+            continue
+        edges[state] = [] if team.done(state) else \
+            [team.step(state, int(a)) for a in np.flatnonzero(team.mask(state, team.turn(state)))]
+        stack += [nxt for nxt, _ in edges[state] if nxt not in edges]
+    into = defaultdict(list)
+    for state, out in edges.items():
+        for nxt, dt in out:
+            into[nxt].append((state, dt))
+    order = itertools.count()
+    queue = [(0, next(order), state) for state in edges if team.done(state)]
+    to_go: dict[GameState, int] = {}
+    while queue:
+        ticks, _, state = heapq.heappop(queue)
+        if state not in to_go:
+            to_go[state] = ticks
+            for before, dt in into[state]:
+                heapq.heappush(queue, (ticks + dt, next(order), before))
+    return to_go
 
-    return best(team.start(table))
+
+@pytest.fixture(scope="module")
+def to_go(team):
+    """``_time_to_go`` of every table, computed once for the module's tests."""
+    return {table: _time_to_go(team, table) for table in _tables()}
 
 
-def test_exact_is_the_optimum_of_an_independent_search_on_every_table(team):
+def test_exact_is_the_optimum_of_an_independent_search_on_every_table(team, to_go):
     for table in _tables():
         plan = plan_team(team, table, "exact")
         assert plan.done, table
-        assert round(plan.total_s / team.period) == _optimum(team, table), table
+        assert round(plan.total_s / team.period) == to_go[table][team.start(table)], table
+
+
+def test_exacts_bound_never_exceeds_the_time_to_go_of_any_state(team, to_go):
+    # Every state the game reaches from any table: the start, and each arm mid-way through
+    # whatever it may be doing when the other decides (finished states included: bound 0).
+    bound = bound_for(team)
+    for table, values in to_go.items():
+        for state, ticks in values.items():
+            assert bound(state) <= ticks, (str(table), state)
+
+
+@pytest.mark.parametrize(("seed", "keep"), [(0, 0.3), (1, 0.6)])
+def test_exact_and_its_bound_where_fewer_activities_conflict(team, seed, keep):
+    # panda2 2x2 is nearly all conflicts (one weight pair); with a seeded share of its conflicts
+    # kept, the arms work side by side in many ways and the bound has dozens of weight pairs.
+    rng = np.random.default_rng(seed)
+    conflicts = team.conflicts.table & (rng.random(team.conflicts.table.shape) < keep)
+    thinned = Team(team.names, team.models, ConflictTable(team.names, conflicts))
+    bound = bound_for(thinned)
+    assert bound.n_weights > 10
+    tables = list(_tables())
+    for index in rng.choice(len(tables), 6, replace=False):
+        values = _time_to_go(thinned, tables[index])
+        assert all(bound(state) <= ticks for state, ticks in values.items()), str(tables[index])
+        plan = plan_team(thinned, tables[index], "exact")
+        start = thinned.start(tables[index])
+        assert plan.done == (start in values)
+        if plan.done:
+            assert round(plan.total_s / thinned.period) == values[start], str(tables[index])
+
+
+def test_options_are_the_mask(team):
+    rng = np.random.default_rng(5)
+    for table in list(_tables())[::9]:
+        state = team.start(table)
+        for _ in range(team.decision_limit()):
+            if team.done(state):
+                break
+            k = team.turn(state)
+            mask = team.mask(state, k)
+            assert team.options(state, k) == tuple(int(a) for a in np.flatnonzero(mask))
+            if not mask.any():
+                break
+            state, _ = team.step(state, int(rng.choice(np.flatnonzero(mask))))
 
 
 def test_exact_is_never_beaten_and_every_planner_finishes(team):
