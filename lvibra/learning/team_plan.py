@@ -108,12 +108,16 @@ def trajectories(team: Team, plan: TeamPlan) -> tuple[Trajectory, Trajectory]:
 
 
 def export_dict(team: Team, plan: TeamPlan) -> dict[str, object]:
+    """The two-arm trajectory JSON of a plan (:func:`paths_dict`)."""
+    return paths_dict(team, trajectories(team, plan))
+
+
+def paths_dict(team: Team, paths: tuple[Trajectory, Trajectory]) -> dict[str, object]:
     """The two-arm trajectory JSON: ``{"dt", "t", "arms": [{"name", "robot_urdf",
     "base_pose", "joint_names", "q", "qd", "qdd"}], "segments": [{"arm", "label", "action",
-    "from", "to", "t0", "t1"}]}`` on one time base."""
-    paths = trajectories(team, plan)
+    "from", "to", "t0", "t1"}]}``, both arms' ``paths`` on one time base."""
     arms, segments = [], []
-    for name, model, path in zip(team.names, team.models, paths):
+    for name, model, path in zip(team.names, team.models, paths, strict=True):
         arms.append({"name": name, "robot_urdf": model.robot_urdf, "base_pose": list(model.base_pose),
                      "joint_names": list(model.joint_names), "q": path.q.tolist(), "qd": path.qd.tolist(),
                      "qdd": path.qdd.tolist()})

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import math
 import warnings
 from dataclasses import dataclass
 from pathlib import Path
@@ -134,10 +135,12 @@ def _capsule(a: np.ndarray, b: np.ndarray, radius: float) -> fcl.CollisionObject
     if length < 1e-9:
         return fcl.CollisionObject(fcl.Sphere(radius), fcl.Transform(a.copy()))
     z = axis / length
-    helper = np.array([1.0, 0.0, 0.0]) if abs(z[0]) < 0.9 else np.array([0.0, 1.0, 0.0])
-    x = np.cross(helper, z)
-    x /= np.linalg.norm(x)
-    rotation = np.column_stack([x, np.cross(z, x), z])
+    # x = helper x z, y = z x x, written out (np.cross costs microseconds of argument handling,
+    # and a 3x3 table makes some 100 000 of these)
+    x = np.array([0.0, -z[2], z[1]]) if abs(z[0]) < 0.9 else np.array([z[2], 0.0, -z[0]])
+    x /= math.sqrt(x @ x)
+    y = np.array([z[1] * x[2] - z[2] * x[1], z[2] * x[0] - z[0] * x[2], z[0] * x[1] - z[1] * x[0]])
+    rotation = np.column_stack([x, y, z])
     return fcl.CollisionObject(fcl.Capsule(radius, length), fcl.Transform(rotation, (a + b) / 2))
 
 

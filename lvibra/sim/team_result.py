@@ -8,6 +8,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from lvibra.cell.table import TableState
+from lvibra.learning.team_plan import paths_dict
 from lvibra.motion.trajectory import Trajectory, TrajectoryBuilder
 from lvibra.sim.arm import Piece
 from lvibra.sim.human import Intrusion
@@ -99,16 +100,6 @@ class TeamResult:
         return out[0], out[1]
 
     def export_dict(self) -> dict[str, Any]:
-        """The two-arm trajectory JSON: ``{"dt", "t", "arms": [{"name", "robot_urdf",
-        "base_pose", "joint_names", "q", "qd", "qdd"}], "segments": [{"arm", "label", "action",
-        "from", "to", "t0", "t1"}]}`` on one time base."""
-        team = self.scene.team
-        paths = self.trajectories()
-        arms, segments = [], []
-        for name, model, path in zip(team.names, team.models, paths, strict=True):
-            arms.append({"name": name, "robot_urdf": model.robot_urdf, "base_pose": list(model.base_pose),
-                         "joint_names": list(model.joint_names), "q": path.q.tolist(), "qd": path.qd.tolist(),
-                         "qdd": path.qdd.tolist()})
-            segments += [{"arm": name, **span.to_dict()} for span in path.segments]
-        segments.sort(key=lambda s: (s["t0"], team.names.index(str(s["arm"]))))
-        return {"dt": team.period, "t": paths[0].t.tolist(), "arms": arms, "segments": segments}
+        """The two-arm trajectory JSON (:func:`lvibra.learning.team_plan.paths_dict`) of what
+        both arms executed."""
+        return paths_dict(self.scene.team, self.trajectories())
