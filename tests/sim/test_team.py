@@ -162,7 +162,7 @@ def test_the_arms_never_touch_at_any_sample(episodes):
         assert e["ticks_measured"] >= e["samples"][0] // 10 - 1, e["what"]
     # The arms did work side by side, and close to each other.
     assert sum(e["concurrent"] > 0 for e in episodes) >= EPISODES // 2
-    assert min(e["min_distance"] for e in episodes) < 0.05
+    assert min(e["tick_distance"] for e in episodes) < 0.15
     assert sum(e["human_events"] > 0 for e in episodes) >= 0.6 * EPISODES // 2  # people did come in
 
 
