@@ -3,7 +3,7 @@ at a high rate on the Panda 2x2 and 3x3 cells, each checked at every 1 ms sample
 suite's independent audit (tests/sim/audit.py: the robot-person distance from Pinocchio's
 geometry placements, S_p from central differences and a separate Ruckig stop), and for limits,
 brakes, swept lines, cleans and collisions (tests.sim.test_simulator.check_episode). The suite
-runs the first 40 episodes per grid; this runs as many as asked (default 100 per grid, the
+runs the first 30 episodes per grid; this runs as many as asked (default 100 per grid, the
 audit the suite once ran whole).
 
 Prints, per grid, the episodes checked, the smallest d - S_p of the arm in task motion [m], the

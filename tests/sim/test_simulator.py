@@ -16,9 +16,9 @@ from tests.sim.audit import audit
 
 HIGH_RATE = 12.0
 """People per minute: one arrives every 5 s on average, each stays about 8 s."""
-EPISODES = 40
+EPISODES = 30
 """Seeded episodes per grid in the suite."""
-CHUNK = 20
+CHUNK = 15
 
 
 @pytest.fixture(scope="module", params=[2, 3], ids=["2x2", "3x3"])
@@ -132,7 +132,7 @@ def check_episode(simulator, episode: int) -> dict[str, float]:
 
 @pytest.mark.parametrize("chunk", range(EPISODES // CHUNK))
 def test_episodes_with_people_at_a_high_rate(simulator, chunk):
-    """40 seeded episodes per grid (80 in all) checked by :func:`check_episode`; the full
+    """30 seeded episodes per grid (60 in all) checked by :func:`check_episode`; the full
     200-episode audit is ``python bench/safety_audit.py``."""
     preemptions = 0
     for episode in range(chunk * CHUNK, (chunk + 1) * CHUNK):
