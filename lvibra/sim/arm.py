@@ -19,6 +19,7 @@ from lvibra.errors import MotionError
 from lvibra.motion.model import MotionModel
 from lvibra.motion.primitive import Primitive, Step, StepKind
 from lvibra.motion.ruckig_adapter import Segment, plan_path_brake, plan_segment
+from lvibra.motion.trajectory import TrajectoryBuilder
 from lvibra.sim.clock import Clock, TimeLimitReached
 from lvibra.sim.timeline import EventKind, Timeline
 from lvibra.society.cell import CellState
@@ -56,6 +57,15 @@ class Piece:
             zero = np.zeros_like(self.q)
             return self.q, zero, zero
         return self.segment.at(t)
+
+    def add_to(self, builder: TrajectoryBuilder, period: float) -> None:
+        """Append this stretch, sampled every ``period`` [s], to an executed trajectory (spans
+        that continue one another merge)."""
+        where = (self.label, self.action, self.start, self.end)
+        if self.segment is None:
+            builder.hold(self.q, self.n, *where, merge=True)
+        else:
+            builder.add(*self.segment.sample(period, self.n), *where, merge=True)
 
     def line(self) -> tuple[np.ndarray, np.ndarray]:
         """(q0, d) of the joint line the segment runs on: its state is ``q0 + s d``."""

@@ -125,11 +125,9 @@ class Episode:
     def _run(self, motion: Motion) -> None:
         """Execute the arm's motion: at each control tick the people move on first."""
         for wake in motion:
+            self.clock.set(wake.k)
             if wake.tick:
-                self.clock.set(wake.k)
                 self.people.advance(wake.k)
-            else:
-                self.clock.set(wake.k)
 
     # --- what the arm meets at a control tick (arm.Surroundings) --------------------------------
 

@@ -80,9 +80,5 @@ class SimResult:
         job stretch, brake and hold."""
         builder = TrajectoryBuilder(self.joint_names, self.period, self.pieces[0].k0 if self.pieces else 0)
         for piece in self.pieces:
-            where = (piece.label, piece.action, piece.start, piece.end)
-            if piece.segment is None:
-                builder.hold(piece.q, piece.n, *where, merge=True)
-            else:
-                builder.add(*piece.segment.sample(self.period, piece.n), *where, merge=True)
+            piece.add_to(builder, self.period)
         return builder.build()

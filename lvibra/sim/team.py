@@ -31,7 +31,7 @@ from lvibra.cell.table import Content, TableState
 from lvibra.errors import ParameterError
 from lvibra.learning.game import ArmState, GameState
 from lvibra.learning.team_plan import Chooser
-from lvibra.sim.arm import Arm, Job, Motion, Piece, Wake
+from lvibra.sim.arm import HOLD, Arm, Job, Motion, Piece, Wake
 from lvibra.sim.clock import Clock, TimeLimitReached
 from lvibra.sim.human import Intrusion, intrusion_schedule
 from lvibra.sim.monitor import Monitor
@@ -47,7 +47,7 @@ from lvibra.society.agent import AutonomousAgent
 from lvibra.society.collision import CollisionAgent, Proximity
 from lvibra.society.messages import Kind, Message
 from lvibra.society.society import SpecialAgent
-from lvibra.society.workers import WorkerAgent
+from lvibra.society.workers import Work, WorkerAgent
 
 ARM_STOP = 0.005
 """Two arms closer than this [m] at a control tick: the collision agent's protective stop. The
@@ -166,7 +166,7 @@ class TeamEpisode:
                 # activities may end at the same time step, as in the game).
                 due = any(d is not None and d.wake.k <= clock.k for d in self.doing)
                 if done_k is None and self.protective is None and not self.stopped and not due:
-                    reason = self._decide()
+                    self._decide()
                 if self.protective is not None and all(d is None or self._stopped(k) for k, d in enumerate(self.doing)):
                     d, t = self.protective
                     reason = f"protective stop: the arms came {d * 1000:.1f} mm close at {t:g} s, both stood by {clock.now():g} s"
@@ -178,8 +178,7 @@ class TeamEpisode:
             reason = f"time limit {clock.now(clock.limit_k):g} s reached with pieces left"
             self._cut_all()
         done = done_k is not None
-        if done:
-            reason = "no piece left"
+        reason = "no piece left" if done else reason or self.stopped
         self.timeline.humans.extend(self.people.tracks(clock.k))
         end_s = clock.now()
         self.special.destroy()
@@ -200,22 +199,25 @@ class TeamEpisode:
 
     def _stopped(self, k: int) -> bool:
         piece = self.arms[k].current
-        return piece is not None and piece.action == "hold"
+        return piece is not None and piece.action == HOLD
 
     def _step(self) -> None:
         """Move the cell on to the earliest wake of an arm in motion and resume that arm."""
         k = min((d.wake.k, j) for j, d in enumerate(self.doing) if d is not None)[1]
         doing = self.doing[k]
         assert doing is not None
-        wake = doing.wake
-        self._measure_arms(wake.k)
-        self.clock.set(wake.k)
-        if wake.tick:
-            self.people.advance(wake.k)
+        self._measure_arms(doing.wake.k)
+        self._arrive(doing.wake)
         try:
             doing.wake = next(doing.motion)
         except StopIteration:
             self._ended(k)
+
+    def _arrive(self, wake: Wake) -> None:
+        """The cell comes to ``wake``'s time step: at a control tick the people move on."""
+        self.clock.set(wake.k)
+        if wake.tick:
+            self.people.advance(wake.k)
 
     def _measure_arms(self, k: int) -> None:
         """The arm-arm distance at every control tick up to time step ``k`` not measured yet."""
@@ -240,9 +242,7 @@ class TeamEpisode:
                 continue
             try:
                 while True:
-                    self.clock.set(doing.wake.k)
-                    if doing.wake.tick:
-                        self.people.advance(doing.wake.k)
+                    self._arrive(doing.wake)
                     doing.wake = next(doing.motion)
             except (TimeLimitReached, StopIteration):
                 pass
@@ -264,20 +264,19 @@ class TeamEpisode:
                 arms.append(doing.state._replace(left=max(1, doing.end_k - self.clock.k)))
         return GameState(tuple(int(c) for c in self.board.table.cells), (arms[0], arms[1]))
 
-    def _decide(self) -> str:
-        """Every free arm decides, in the game's order; returns why play cannot go on ("" when
-        it can)."""
+    def _decide(self) -> None:
+        """Every free arm decides, in the game's order; once play cannot go on, :attr:`stopped`
+        says why."""
         team = self.team
         while True:
             state = team.settle(self._state())
             self.waiting = [a.waiting for a in state.arms]
             k = team.turn(state)
             if k is None or self.board.table.done:
-                return ""
-            why = team.stop_reason(state, self.decisions, self.decision_limit)
-            if why:  # the arms are locked, or go round in circles: no more decisions
-                self.stopped = why
-                return why
+                return
+            self.stopped = team.stop_reason(state, self.decisions, self.decision_limit)
+            if self.stopped:  # the arms are locked, or go round in circles: no more decisions
+                return
             mask = team.mask(state, k)
             self.decisions += 1
             held = [set(team.held(a)) - {-1} for a in state.arms]
@@ -295,29 +294,27 @@ class TeamEpisode:
         arm, which starts executing it."""
         team, layout = self.team, self.team.layout
         name, model, arm = team.names[k], team.models[k], state.arms[k]
-        here = layout.cell_at(arm.location)
         if action == team.home_action:
-            agent = self.controls[k].name
-            job = Job.of(agent, model.moves[layout.home_location][here].reversed(), here, layout.home_location)
+            here = layout.cell_at(arm.location)
+            job = Job.of(self.controls[k].name, model.moves[layout.home_location][here].reversed(), here,
+                         layout.home_location)
         else:
+            # A move is the first job of the work waiting at its cell (the arm's jobs of a Work);
+            # an assemble or a clean at the cell the arm is over is its only one.
             outcome = layout.apply(arm.location, team.table_of(state), action)
-            c = outcome.cell
-            if outcome.kind is ActionKind.MOVE:
-                role = "assembly" if self.board.table.cells[c] is Content.PIECE else "cleaning"
-                job = Job.of(f"{role}.{name}", model.moves[arm.location][c], c, layout.location_of(c))
-            elif outcome.kind is ActionKind.ASSEMBLE:
-                job = Job.of(f"assembly.{name}", model.assembles[c], c, layout.pack_location)
-            else:
-                job = Job.of(f"cleaning.{name}", model.cleans[c], c, layout.location_of(c))
-            agent = job.agent
+            work = outcome.kind
+            if work is ActionKind.MOVE:
+                work = ActionKind.ASSEMBLE if self.board.table.cells[outcome.cell] is Content.PIECE else ActionKind.CLEAN
+            role = "assembly" if work is ActionKind.ASSEMBLE else "cleaning"
+            job = self.arms[k].jobs(Work(f"{role}.{name}", work, outcome.cell))[0]
+        agent = job.agent
         self.controls[k].order(agent, job.cell)
         self.society.deliver()
         if agent in self.workers:
             self.workers[agent].want_arm()
-            self.society.deliver()
         else:
             self.controls[k].request(manipulator_of(name))
-            self.society.deliver()
+        self.society.deliver()
         assert self.society.protocol.holder(manipulator_of(name)) == agent, "the free arm goes to who asks"
         started = team.decide(state, k, action).arms[k]
         motion = self.arms[k].execute(job)

@@ -88,11 +88,7 @@ class TeamResult:
             for piece in self.pieces[k]:
                 if piece.k0 > tick:
                     builder.hold(q, piece.k0 - tick, "wait", "wait", here, here, merge=True)
-                where = (piece.label, piece.action, piece.start, piece.end)
-                if piece.segment is None:
-                    builder.hold(piece.q, piece.n, *where, merge=True)
-                else:
-                    builder.add(*piece.segment.sample(period, piece.n), *where, merge=True)
+                piece.add_to(builder, period)
                 q, here, tick = piece.state(piece.n * period)[0], piece.end, piece.k0 + piece.n
             if end > tick:
                 builder.hold(q, end - tick, "wait", "wait", here, here, merge=True)

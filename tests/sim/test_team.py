@@ -67,11 +67,9 @@ def arm_distances(scene: TeamScene, q0: np.ndarray, q1: np.ndarray, stride: int)
 
 
 def _capsules(world, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(a, b, radius) of every moving shape at each configuration, (K, M, 3) and (M,)."""
-    known: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-    for q in qs:
-        known.setdefault(q.tobytes(), robot_capsules(world, q))
-    caps = [known[q.tobytes()] for q in qs]
+    """(a, b, radius) of every moving shape at each configuration, (K, M, 3) and (M,)
+    (robot_capsules keeps the poses of configurations it has seen)."""
+    caps = [robot_capsules(world, q) for q in qs]
     return np.array([c[0] for c in caps]), np.array([c[1] for c in caps]), caps[0][2]
 
 
