@@ -4,11 +4,12 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from lvibra.cell.layout import Controller
 from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import TableState
 from lvibra.errors import ParameterError, PolicyFileError
-from lvibra.cell.layout import Controller
 from lvibra.learning.baselines import CONTROLLERS, greedy_controller
+from lvibra.learning.closed_form import closed_form_plan
 from lvibra.learning.exact import solve_table
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.modes import Reward, Solver, choose
@@ -55,6 +56,8 @@ def plan_table(
         return Plan(table, (), True, solver)
     if solver is Solver.EXACT:
         return execute(model, table, solve_table(model, table).actions, solver)
+    if solver is Solver.CLOSED_FORM:
+        return execute(model, table, closed_form_plan(model, table).actions, solver)
     if solver is Solver.POLICY:
         if policy is None:
             raise ParameterError(
