@@ -11,7 +11,7 @@ from lvibra.cli.app import CacheOption, CellOption, ColsOption, RowsOption, app,
 from lvibra.errors import LvibraError
 from lvibra.io import check_distinct, dumps_json
 from lvibra.learning.config import ENVS, EPISODES_PER_STATE, LARGE_ENVS, LARGE_STATES, MIN_EPISODES
-from lvibra.learning.modes import Reward, ShapingName
+from lvibra.learning.modes import Architecture, Reward, ShapingName
 from lvibra.learning.paper import TABLE1_EPISODES
 from lvibra.learning.team_learner import DEFAULT_EPISODES, LearnerKind
 
@@ -61,7 +61,10 @@ def train_command(
     gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount factor (time: 1.0, paper: 0.9).")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue the interrupted run from its checkpoint.")] = False,
     curve: Annotated[Optional[Path], typer.Option("--curve", help="Write the learning curve to this PNG.")] = None,
-    learner: Annotated[Optional[LearnerKind], typer.Option("--learner", help="Two-arm cells: independent (a Q-table per arm over its own observation) or central (one over the joint state; the default).")] = None,
+    learner: Annotated[Optional[LearnerKind], typer.Option("--learner", help="Two-arm cells: independent (a Q-table per arm over its own observation) or central (one over the joint state; the default). One-arm cells: neural (the compact learner, any grid size; see --sizes).")] = None,
+    sizes: Annotated[Optional[str], typer.Option("--sizes", help="--learner neural: the grid sizes to learn on together, e.g. 2x2,3x3,4x4 (default: the cell's grid).")] = None,
+    steps: Annotated[Optional[int], typer.Option("--steps", help="--learner neural: environment steps of the run (default 1,000,000).")] = None,
+    net: Annotated[Optional[Architecture], typer.Option("--net", help="--learner neural: cells (shared across cells, any grid; the default) or mlp (the paper's MLP over the state, one grid).")] = None,
     cache: CacheOption = True,
 ) -> None:
     """Learn with Q-learning in which order the agents should act; write the policy file (on a
@@ -82,6 +85,19 @@ def train_command(
     check_output(checkpoint_path(output), "the checkpoint of -o")
     check_distinct({"-o": output, "--curve": curve, "the checkpoint of -o": checkpoint_path(output),
                     "the lock of -o": lock_path(output)}, {"--cell": cell_file(cell)})
+    neural_only = {"--sizes": sizes is not None, "--steps": steps is not None, "--net": net is not None}
+    if learner is LearnerKind.NEURAL:
+        from lvibra.cli.neural import train_neural_command
+
+        tabular = {"--reward": reward is not Reward.TIME, "--episodes": episodes is not None, "--envs": envs is not None,
+                   "--alpha": alpha is not None, "--gamma": gamma is not None, "--rows": rows is not None,
+                   "--cols": cols is not None}
+        train_neural_command(output, cell, sizes, steps, net, seed, resume, curve, cache,
+                             [flag for flag, given in tabular.items() if given])
+        return
+    given = [flag for flag, on in neural_only.items() if on]
+    if given:
+        raise LvibraError(f"{given[0]} is for --learner neural; leave it out or add --learner neural")
     if is_shared_cell(cell):
         from lvibra.cli.team import train_team_command
 

@@ -48,6 +48,15 @@ class QInit(StrEnum):
     """Minus a lower bound of the time still needed (time reward; CellMDP.remaining_bound)."""
 
 
+class Architecture(StrEnum):
+    """Which Q-network a neural policy uses (the CLI's ``--net``)."""
+
+    CELLS = "cells"
+    """Parameters shared across cells (neural_net.CellQNet): any grid size."""
+    MLP = "mlp"
+    """The paper's MLP over the whole state (neural_net.FlatMLP): the grid size it learned."""
+
+
 class ShapingName(StrEnum):
     """The readings of the paper's +-1 shaping (see :mod:`lvibra.learning.shaping`)."""
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 
 from lvibra.cell.layout import Controller
@@ -14,15 +15,30 @@ from lvibra.learning.exact import solve_table
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.modes import Reward, Solver, choose
 from lvibra.learning.plan import Plan, execute, run_controller
-from lvibra.learning.policy import Policy, load_policy
+from lvibra.learning.policy import Policy, load_policy, read_npz
 from lvibra.motion.model import MotionModel
 
 
+def _is_neural(path: Path | str) -> bool:
+    """Whether the npz at ``path`` says it is a neural policy file (without importing JAX)."""
+    try:
+        meta = json.loads(str(read_npz(path, "policy file")["meta"]))
+    except (KeyError, ValueError):
+        return False
+    return isinstance(meta, dict) and str(meta.get("format", "")).startswith("lvibra-neural-policy")
+
+
 def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> Policy:
-    """The time-reward policy file at ``path``, checked against cell ``spec`` and its motion
-    model (PolicyFileError when it was learned for another cell, grid or reward). A
-    :class:`Policy` is a controller: ``policy(location, table)`` and
-    ``policy.act(location, table)`` give its action."""
+    """The time-reward policy file at ``path``, tabular or neural (the file says which),
+    checked against cell ``spec`` and its motion model (PolicyFileError when it was learned for
+    another cell, grid or reward, or a neural one for another workplace). Both are controllers:
+    ``policy(location, table)`` and ``policy.act(location, table)`` give the action."""
+    if _is_neural(path):
+        from lvibra.learning.neural_policy import load_neural_policy
+
+        neural = load_neural_policy(path)
+        neural.check_cell(spec)
+        return neural.controller(model)  # type: ignore[return-value]
     policy = load_policy(path)
     policy.check_matches(RunIdentity.of(spec, Reward.TIME))
     if policy.meta.n_states != model.layout.n_states:

@@ -27,7 +27,7 @@ import numpy as np
 
 from lvibra._version import __version__
 from lvibra.cell.shared import SharedCellSpec
-from lvibra.errors import LvibraError, PolicyFileError
+from lvibra.errors import LvibraError, ParameterError, PolicyFileError
 from lvibra.io import atomic_write_bytes, deterministic_npz
 from lvibra.learning.game import Team
 from lvibra.learning.modes import choose
@@ -166,6 +166,9 @@ def train(team: Team, kind: LearnerKind | str, config: TeamConfig = TeamConfig()
           progress: Callable[[int], None] | None = None) -> TeamLearner:
     """Train a learner of ``kind`` on ``team``; ``progress(episodes done)`` now and then."""
     kind = choose(LearnerKind, kind, "learner")
+    if kind not in LEARNERS:
+        raise ParameterError("learner", f"{kind.value!r} does not learn the two-arm game yet; use one of: "
+                             f"{', '.join(k.value for k in LEARNERS)}")
     return LEARNERS[kind].train(team, kind, config, progress)
 
 

@@ -29,6 +29,9 @@ class LearnerKind(StrEnum):
     """One Q-table per arm over its own observation (table, own location, other's activity)."""
     CENTRAL = "central"
     """One Q-table over the joint state, choosing the acting arm's action."""
+    NEURAL = "neural"
+    """The compact learner (lvibra.learning.neural_train): one network over the cells, for any
+    grid size. It trains on one-arm cells today; the two-arm game in JAX is its next step."""
 
 
 class TeamLearner(Protocol):

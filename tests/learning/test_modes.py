@@ -6,10 +6,10 @@ from __future__ import annotations
 import pytest
 
 from lvibra.errors import ParameterError
-from lvibra.learning.modes import QInit, Reward, ShapingName, Solver, choose
+from lvibra.learning.modes import Architecture, QInit, Reward, ShapingName, Solver, choose
 
 
-@pytest.mark.parametrize("kind", [Reward, Solver, QInit, ShapingName])
+@pytest.mark.parametrize("kind", [Reward, Solver, QInit, ShapingName, Architecture])
 def test_member_or_string(kind):
     for member in kind:
         assert choose(kind, member, "x") is member
@@ -18,8 +18,8 @@ def test_member_or_string(kind):
 
 
 def test_unknown_value_names_the_parameter_and_the_choices():
-    with pytest.raises(ParameterError, match=r"^solver 'magic' is unknown; use one of: exact, greedy, fixed, policy, one-arm$") as info:
+    with pytest.raises(ParameterError, match=r"^solver 'magic' is unknown; use one of: exact, closed-form, greedy, fixed, policy, one-arm$") as info:
         choose(Solver, "magic", "solver")
-    assert (info.value.parameter, info.value.detail) == ("solver", "'magic' is unknown; use one of: exact, greedy, fixed, policy, one-arm")
+    assert (info.value.parameter, info.value.detail) == ("solver", "'magic' is unknown; use one of: exact, closed-form, greedy, fixed, policy, one-arm")
     with pytest.raises(ParameterError, match=r"^shaping 'mine' is unknown; use one of: text, table1$"):
         choose(ShapingName, "mine", "shaping")

@@ -1,0 +1,282 @@
+"""Double, n-step DQN with action masks, compiled whole (the compact learner's algorithm).
+
+Top to bottom: the options (:class:`NeuralConfig`), the runner state (every array a run
+carries: parameters, target parameters, optimiser state, the replay buffer, the episodes in
+flight, the random key), one iteration (all episodes take one step, the buffer takes the row,
+then a few gradient updates), and a chunk of iterations under ``jax.lax.scan``. A chunk is the
+unit between which a run reports progress, evaluates and checkpoints; the chunk function is the
+same whatever happens between chunks, so a resumed run computes what an uninterrupted one does.
+
+Why DQN: the cell is deterministic and its reward is the real time, so the Bellman target is
+exact up to the network; a replay buffer re-uses every executed step many times, and the
+double estimator with n-step returns carries a task's time back over its 20-60 steps. The
+replay buffer keeps whole rows of all episodes, ``(T, E)``, so an n-step window is a slice
+along time of one episode's column.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import asdict, dataclass
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import optax
+
+from lvibra.errors import ParameterError
+from lvibra.learning import jax_cell
+from lvibra.learning.identity import is_int
+from lvibra.learning.jax_cell import CellArrays, CellState
+from lvibra.learning.modes import Architecture
+from lvibra.learning.neural_net import REWARD_SCALE, features, masked_argmax, network
+
+
+@dataclass(frozen=True)
+class NeuralConfig:
+    """Options of a compact-learner run (each docstring is the CLI help)."""
+
+    steps: int = 1_000_000
+    """Environment steps of the run, all episodes together (rounded up to whole chunks)."""
+    envs: int = 256
+    """Episodes stepped at once."""
+    batch: int = 256
+    """Transitions per gradient update."""
+    updates: int = 2
+    """Gradient updates per iteration (each iteration steps every episode once)."""
+    n_step: int = 4
+    """Steps of the return before the target network's estimate is used."""
+    buffer_rows: int = 256
+    """Replay rows kept (each holds one step of every episode)."""
+    learning_rate: float = 1e-3
+    """Adam's step size at the start; it falls linearly to 5% of it at the end."""
+    tau: float = 0.01
+    """Polyak rate of the target network per update."""
+    epsilon_start: float = 1.0
+    """Exploration at the start (a uniform choice among the offered actions)."""
+    epsilon_end: float = 0.02
+    """Exploration after the exploration phase."""
+    explore_fraction: float = 0.3
+    """Share of the run over which exploration falls from start to end."""
+    architecture: Architecture = Architecture.CELLS
+    """cells (shared across cells, any grid) or mlp (the paper's MLP over the state)."""
+    hidden: int = 64
+    """Width of the network's hidden layers."""
+    chunk: int = 100
+    """Iterations per compiled chunk (progress, evaluation and checkpoints come between chunks)."""
+    seed: int = 0
+    """Seed of parameters, tables and exploration."""
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "architecture", Architecture(self.architecture))
+        ints = ("steps", "envs", "batch", "updates", "n_step", "buffer_rows", "hidden", "chunk")
+        for name in ints:
+            value = getattr(self, name)
+            if not is_int(value) or value < 1:
+                raise ParameterError(name, f"= {value!r} must be an integer >= 1")
+        checks = (
+            ("steps", self.steps <= 10**10, "must be at most 10^10"),
+            ("seed", is_int(self.seed) and self.seed >= 0, "must be an integer >= 0"),
+            ("buffer_rows", self.buffer_rows > self.n_step, f"must exceed n_step = {self.n_step}"),
+            ("learning_rate", 0 < self.learning_rate < 1, "must be in (0, 1)"),
+            ("tau", 0 < self.tau <= 1, "must be in (0, 1]"),
+            ("epsilon_start", 0 <= self.epsilon_start <= 1, "must be in [0, 1]"),
+            ("epsilon_end", 0 <= self.epsilon_end <= self.epsilon_start, "must be in [0, epsilon_start]"),
+            ("explore_fraction", 0 < self.explore_fraction <= 1, "must be in (0, 1]"),
+        )
+        for name, ok, bound in checks:
+            if not ok:
+                raise ParameterError(name, f"= {getattr(self, name)!r} {bound}")
+
+    @property
+    def iterations(self) -> int:
+        """Iterations of the run: the steps over the episodes, up to whole chunks."""
+        return math.ceil(self.steps / (self.envs * self.chunk)) * self.chunk
+
+    @property
+    def chunks(self) -> int:
+        """Chunks of the run."""
+        return self.iterations // self.chunk
+
+    def to_dict(self) -> dict[str, Any]:
+        """The options as JSON values."""
+        out = asdict(self)
+        out["architecture"] = self.architecture.value
+        return out
+
+
+class Buffer(NamedTuple):
+    """Replay rows ``(T, E, ...)``: one step of every episode per row."""
+
+    size: jax.Array
+    location: jax.Array
+    cells: jax.Array
+    action: jax.Array
+    reward: jax.Array
+    next_location: jax.Array
+    next_cells: jax.Array
+    done: jax.Array
+    cut: jax.Array
+    """The episode ended at this step (done, or cut off at its step limit)."""
+
+
+class Runner(NamedTuple):
+    """Everything a run carries from one iteration to the next (saved whole in a checkpoint)."""
+
+    params: Any
+    target: Any
+    opt_state: Any
+    env: CellState
+    env_steps: jax.Array
+    buffer: Buffer
+    head: jax.Array
+    filled: jax.Array
+    key: jax.Array
+    iteration: jax.Array
+
+
+def _optimizer(config: NeuralConfig) -> optax.GradientTransformation:
+    total = config.iterations * config.updates
+    schedule = optax.linear_schedule(config.learning_rate, config.learning_rate * 0.05, total)
+    return optax.chain(optax.clip_by_global_norm(10.0), optax.adam(schedule))
+
+
+def init_runner(config: NeuralConfig, arrays: CellArrays) -> Runner:
+    """A fresh run: parameters from the seed, every episode reset, an empty buffer."""
+    net = network(config.architecture, arrays.n_max, config.hidden)
+    key = jax.random.PRNGKey(config.seed)
+    key, k_init, k_env = jax.random.split(key, 3)
+    probe = jax_cell.reset(k_init, arrays)
+    params = net.init(k_init, *features(arrays, probe))
+    env = jax.vmap(jax_cell.reset, in_axes=(0, None))(jax.random.split(k_env, config.envs), arrays)
+    T, E, n = config.buffer_rows, config.envs, arrays.n_max
+    i32 = jnp.int32
+    buffer = Buffer(jnp.zeros((T, E), i32), jnp.zeros((T, E), i32), jnp.zeros((T, E, n), jnp.int8),
+                    jnp.zeros((T, E), i32), jnp.zeros((T, E), jnp.float32), jnp.zeros((T, E), i32),
+                    jnp.zeros((T, E, n), jnp.int8), jnp.zeros((T, E), bool), jnp.zeros((T, E), bool))
+    return Runner(params, params, _optimizer(config).init(params), env, jnp.zeros(E, i32), buffer,
+                  i32(0), i32(0), key, i32(0))
+
+
+@functools.cache
+def make_chunk(config: NeuralConfig, n_max: int) -> Any:
+    """The jitted function ``(Runner, CellArrays) -> Runner`` of one chunk of ``config.chunk``
+    iterations over grids padded to ``n_max`` cells (one compiled program per options and
+    shapes, shared by every run of the process)."""
+    net = network(config.architecture, n_max, config.hidden)
+    optimizer = _optimizer(config)
+    offered = jax.vmap(jax_cell.offered_mask, in_axes=(None, 0))
+    explore_iterations = max(1.0, config.explore_fraction * config.iterations)
+    arrays: CellArrays
+
+    def q_batch(params: Any, states: CellState) -> jax.Array:
+        return jax.vmap(lambda s: net.apply(params, *features(arrays, s)))(states)
+
+    def act(runner: Runner, key: jax.Array) -> jax.Array:
+        eps = jnp.maximum(config.epsilon_end, config.epsilon_start -
+                          (config.epsilon_start - config.epsilon_end) * runner.iteration / explore_iterations)
+        mask = offered(arrays, runner.env)
+        greedy = masked_argmax(q_batch(runner.params, runner.env), mask)
+        k_u, k_explore = jax.random.split(key)
+        uniform = masked_argmax(jax.random.uniform(k_u, mask.shape), mask)
+        return jnp.where(jax.random.uniform(k_explore, greedy.shape) < eps, uniform, greedy)
+
+    def env_step(runner: Runner, key: jax.Array) -> Runner:
+        k_act, k_reset = jax.random.split(key)
+        action = act(runner, k_act)
+        env = runner.env
+        after, reward = jax.vmap(jax_cell.step, in_axes=(None, 0, 0))(arrays, env, action)
+        finished = jax.vmap(jax_cell.done)(after)
+        steps = runner.env_steps + 1
+        cut = finished | (steps >= arrays.step_limit[env.size])
+        b, h = runner.buffer, runner.head
+        buffer = Buffer(b.size.at[h].set(env.size), b.location.at[h].set(env.location),
+                        b.cells.at[h].set(env.cells.astype(jnp.int8)), b.action.at[h].set(action),
+                        b.reward.at[h].set(reward / REWARD_SCALE), b.next_location.at[h].set(after.location),
+                        b.next_cells.at[h].set(after.cells.astype(jnp.int8)), b.done.at[h].set(finished),
+                        b.cut.at[h].set(cut))
+        fresh = jax.vmap(jax_cell.reset, in_axes=(0, None))(jax.random.split(k_reset, config.envs), arrays)
+        env = jax.tree.map(lambda new, old: jnp.where(cut.reshape(cut.shape + (1,) * (old.ndim - 1)), new, old),
+                           fresh, after)
+        return runner._replace(env=env, env_steps=jnp.where(cut, 0, steps), buffer=buffer,
+                               head=(h + 1) % config.buffer_rows,
+                               filled=jnp.minimum(runner.filled + 1, config.buffer_rows))
+
+    def loss(params: Any, target: Any, batch: tuple[Any, ...]) -> jax.Array:
+        state, action, ret, boot_state, bootstrap = batch
+        q = jnp.take_along_axis(q_batch(params, state), action[:, None], axis=1)[:, 0]
+        mask = offered(arrays, boot_state)
+        best = masked_argmax(q_batch(params, boot_state), mask)  # double DQN: online picks, target rates
+        boot = jnp.take_along_axis(q_batch(target, boot_state), best[:, None], axis=1)[:, 0]
+        goal = jax.lax.stop_gradient(ret + jnp.where(bootstrap, boot, 0.0))
+        return jnp.mean(optax.huber_loss(q, goal))
+
+    def sample(runner: Runner, key: jax.Array) -> tuple[Any, ...]:
+        k_age, k_env = jax.random.split(key)
+        n, T = config.n_step, config.buffer_rows
+        age = jax.random.randint(k_age, (config.batch,), n - 1, jnp.maximum(runner.filled, n))
+        col = jax.random.randint(k_env, (config.batch,), 0, config.envs)
+        rows = (runner.head - 1 - age) % T
+        b = runner.buffer
+        window = (rows[:, None] + jnp.arange(n)[None, :]) % T  # (B, n): the next n steps of that episode
+        cut = b.cut[window, col[:, None]]
+        alive = jnp.concatenate([jnp.ones((config.batch, 1), bool), ~jnp.cumsum(cut, 1)[:, :-1].astype(bool)], 1)
+        ret = jnp.sum(b.reward[window, col[:, None]] * alive, 1)
+        last = jnp.where(cut.any(1), jnp.argmax(cut, 1), n - 1)
+        end_row = window[jnp.arange(config.batch), last]
+        size = b.size[rows, col]
+        state = CellState(size, b.location[rows, col], b.cells[rows, col].astype(jnp.int32))
+        boot_state = CellState(size, b.next_location[end_row, col], b.next_cells[end_row, col].astype(jnp.int32))
+        return state, b.action[rows, col], ret, boot_state, ~b.done[end_row, col]
+
+    def update(runner: Runner, key: jax.Array) -> Runner:
+        grads = jax.grad(loss)(runner.params, runner.target, sample(runner, key))
+        changes, opt_state = optimizer.update(grads, runner.opt_state, runner.params)
+        params = optax.apply_updates(runner.params, changes)
+        target = optax.incremental_update(params, runner.target, config.tau)
+        return runner._replace(params=params, target=target, opt_state=opt_state)
+
+    def iteration(runner: Runner, _: None) -> tuple[Runner, None]:
+        key, k_env, k_update = jax.random.split(runner.key, 3)
+        runner = env_step(runner._replace(key=key), k_env)
+        warm = runner.filled >= 2 * config.n_step
+
+        def updates(r: Runner) -> Runner:
+            return jax.lax.fori_loop(0, config.updates, lambda i, rr: update(rr, jax.random.fold_in(k_update, i)), r)
+
+        runner = jax.lax.cond(warm, updates, lambda r: r, runner)
+        return runner._replace(iteration=runner.iteration + 1), None
+
+    def chunk(runner: Runner, cell_arrays: CellArrays) -> Runner:
+        nonlocal arrays
+        arrays = cell_arrays  # traced: every closure above reads the durations of this call
+        return jax.lax.scan(iteration, runner, None, length=config.chunk)[0]
+
+    return jax.jit(chunk)
+
+
+@functools.cache
+def make_evaluate(config: NeuralConfig, n_max: int) -> Any:
+    """The jitted greedy play ``(params, states, CellArrays) -> (seconds, finished)`` of a
+    batch of start states, each for at most its grid's step limit (no exploration)."""
+    net = network(config.architecture, n_max, config.hidden)
+    return jax.jit(jax.vmap(lambda p, s, a: greedy_play(net, p, a, s), in_axes=(None, 0, None)))
+
+
+def greedy_play(net: Any, params: Any, arrays: CellArrays, state: CellState) -> tuple[jax.Array, jax.Array]:
+    """Greedy play of one start state: (task time [s], finished)."""
+    limit = arrays.step_limit[state.size]
+
+    def body(carry: tuple[CellState, jax.Array, jax.Array]) -> tuple[CellState, jax.Array, jax.Array]:
+        s, seconds, steps = carry
+        action = masked_argmax(net.apply(params, *features(arrays, s)), jax_cell.offered_mask(arrays, s))
+        s, reward = jax_cell.step(arrays, s, action)
+        return s, seconds - reward, steps + 1
+
+    def going(carry: tuple[CellState, jax.Array, jax.Array]) -> jax.Array:
+        s, _, steps = carry
+        return ~jax_cell.done(s) & (steps < limit)
+
+    end, seconds, _ = jax.lax.while_loop(going, body, (state, jnp.float32(0.0), jnp.int32(0)))
+    return seconds, jax_cell.done(end)

@@ -1,0 +1,126 @@
+"""The compact control agent's Q-networks (flax): one over the cells, and the paper's MLP.
+
+:class:`CellQNet` scores every cell with parameters shared across cells, so one set of
+parameters acts on any grid size. Each cell is described by its content and its durations seen
+from where the arm is (the move there, the move from pack, its assemble and clean); an encoder
+maps it to an embedding, and the mean embedding with a few table-wide counts is the context.
+
+* the value of the state is a sum over the cells of a per-cell term (it grows with the pieces
+  left, as the task time does, so it carries over to larger grids);
+* moveTo(c) adds an advantage read from cell c's embedding and the context;
+* assemble and clean add advantages read from the embedding of the cell the arm is over.
+
+:class:`FlatMLP` is the paper's section 7 baseline: a multilayer perceptron over the whole state
+(the content of every cell and the arm's location, one-hot), one output per action. It learns
+one grid size and does not see durations.
+
+Q-values are in units of :data:`REWARD_SCALE` seconds: a Q of -1 is 10 s of task time left.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import flax.linen as nn
+import jax
+import jax.numpy as jnp
+
+from lvibra.learning.jax_cell import (
+    EMPTY,
+    PIECE,
+    PIECE_TRASH,
+    TRASH,
+    CellArrays,
+    CellState,
+    here_of,
+)
+from lvibra.learning.modes import Architecture
+
+REWARD_SCALE = 10.0
+"""Seconds per unit of Q (rewards are divided by it, so Q-values stay near 1 on a 6x6 task)."""
+CELL_FEATURES = 10
+GLOBAL_FEATURES = 7
+
+
+def features(arrays: CellArrays, state: CellState) -> tuple[jax.Array, jax.Array, jax.Array, jax.Array]:
+    """What the networks see of one state: (n_max, F) per-cell features, (G,) table-wide
+    features, (n_max,) live cells (float), (n_max,) one-hot of the cell the arm is over."""
+    k, n = state.size, arrays.n_max
+    here = here_of(arrays, state.location)
+    live = arrays.live[k].astype(jnp.float32)
+    content = jax.nn.one_hot(state.cells, 4)
+    is_here = (jnp.arange(n) == here).astype(jnp.float32)
+    move_now = arrays.move[k, state.location] * (1.0 - is_here)
+    move_pack = arrays.move[k, n + 1]
+    cell_x = jnp.concatenate([
+        content,
+        jnp.stack([move_now, move_pack, arrays.assemble[k], arrays.clean[k], is_here, move_now - move_pack], axis=1),
+    ], axis=1) * live[:, None]
+    count = jnp.maximum(live.sum(), 1.0)
+    where = jnp.stack([state.location == 0, here >= 0, state.location == n + 1]).astype(jnp.float32)
+    share = jnp.stack([jnp.sum((state.cells == c) * live) for c in (PIECE, PIECE_TRASH, TRASH)]) / count
+    glob = jnp.concatenate([where, share, (count / 36.0)[None]])
+    return cell_x, glob, live, is_here
+
+
+def _mlp(widths: Sequence[int], x: jax.Array, name: str) -> jax.Array:
+    for i, width in enumerate(widths):
+        x = nn.Dense(width, name=f"{name}_{i}")(x)
+        if i < len(widths) - 1:
+            x = nn.relu(x)
+    return x
+
+
+class CellQNet(nn.Module):
+    """Q over the padded actions from :func:`features`, parameters shared across cells."""
+
+    hidden: int = 64
+
+    @nn.compact
+    def __call__(self, cell_x: jax.Array, glob: jax.Array, live: jax.Array, here: jax.Array) -> jax.Array:
+        h = self.hidden
+        emb = nn.relu(_mlp((h, h), cell_x, "encode"))  # (..., n, h)
+        mean = (emb * live[..., None]).sum(-2) / jnp.maximum(live.sum(-1, keepdims=True), 1.0)
+        context = nn.relu(_mlp((h,), jnp.concatenate([mean, glob], -1), "context"))  # (..., h)
+        joined = jnp.concatenate([emb, jnp.broadcast_to(context[..., None, :], emb.shape)], -1)
+        value = (_mlp((h, 1), joined, "value")[..., 0] * live).sum(-1)  # (...,)
+        move = _mlp((h, 1), joined, "move")[..., 0]  # (..., n)
+        over = (emb * here[..., None]).sum(-2)  # the embedding of the cell the arm is over (0 off the grid)
+        work = _mlp((h, 2), jnp.concatenate([over, context], -1), "work")  # (..., 2)
+        return value[..., None] + jnp.concatenate([move, work], -1)
+
+
+class FlatMLP(nn.Module):
+    """The paper's baseline: an MLP from the one-hot state to one Q per padded action."""
+
+    n_max: int
+    hidden: int = 256
+
+    @nn.compact
+    def __call__(self, cell_x: jax.Array, glob: jax.Array, live: jax.Array, here: jax.Array) -> jax.Array:
+        content = cell_x[..., :4].reshape(*cell_x.shape[:-2], -1)
+        x = jnp.concatenate([content, here, glob[..., :3]], -1)
+        return _mlp((self.hidden, self.hidden, self.n_max + 2), x, "mlp")
+
+
+def network(architecture: Architecture | str, n_max: int, hidden: int) -> nn.Module:
+    """The flax module of an architecture over ``n_max`` padded cells."""
+    if Architecture(architecture) is Architecture.CELLS:
+        return CellQNet(hidden)
+    return FlatMLP(n_max, hidden)
+
+
+def q_values(net: nn.Module, params: Any, arrays: CellArrays, state: CellState) -> jax.Array:
+    """(A,) the Q-values of one state (vmap it for a batch)."""
+    return net.apply(params, *features(arrays, state))  # type: ignore[no-any-return]
+
+
+def masked_argmax(q: jax.Array, mask: jax.Array) -> jax.Array:
+    """The best action among ``mask`` (the lowest index among ties)."""
+    return jnp.argmax(jnp.where(mask, q, -jnp.inf), axis=-1)
+
+
+def empty_cells(n_max: int) -> jax.Array:
+    """(n_max,) an all-empty table, for initialising a network's parameters."""
+    return jnp.full((n_max,), EMPTY, jnp.int32)

@@ -1,0 +1,238 @@
+"""Training the compact learner, top to bottom: grids, held-out tables, chunks, checkpoints, file.
+
+A run learns on one or several grid sizes of a cell at once (each size's motion model gives
+its durations; the sizes share one batch of episodes). Between compiled chunks it evaluates
+greedy play on held-out tables of every size against the closed-form optimum (the learning
+curve), reports progress and, every ``checkpoint_every`` seconds, writes the whole runner
+state to ``<policy>.checkpoint.npz``. A signal (Ctrl-C, SIGTERM) ends the run at the next
+chunk boundary with a checkpoint; ``resume`` continues from it to the same policy bytes an
+uninterrupted run writes. The run holds the output's lock throughout.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lvibra._version import __version__
+from lvibra.cell.spec import CellSpec
+from lvibra.cell.table import Content
+from lvibra.errors import ParameterError, PolicyFileError, TrainingInterrupted
+from lvibra.io import atomic_write_bytes, check_writable, deterministic_npz
+from lvibra.learning.checkpoint import checkpoint_path, output_lock
+from lvibra.learning.closed_form import Distances, optimal_time
+from lvibra.learning.mdp import ActionTimes
+from lvibra.learning.modes import Architecture
+from lvibra.learning.neural_dqn import NeuralConfig
+from lvibra.learning.neural_policy import (
+    NeuralPolicy,
+    save_neural_policy,
+    size_name,
+    workplace_digest,
+)
+from lvibra.learning.policy import read_npz
+from lvibra.motion.model import MotionModel
+
+EVAL_TABLES = 200
+"""Held-out start tables per grid size for the learning curve (every cell P, T, PT or * alike)."""
+EVAL_SEED = 1_000_003
+"""Seed of the held-out tables (apart from any training seed)."""
+
+
+def parse_sizes(text: str) -> tuple[tuple[int, int], ...]:
+    """``"2x2,3x3"`` -> ((2, 2), (3, 3)); ParameterError naming ``sizes`` otherwise."""
+    out = []
+    for part in text.split(","):
+        rows, sep, cols = part.strip().lower().partition("x")
+        if not sep or not rows.isdigit() or not cols.isdigit() or not (1 <= int(rows) <= 8 and 1 <= int(cols) <= 8):
+            raise ParameterError("sizes", f"= {text!r}: each size is ROWSxCOLS with 1 to 8 of each, e.g. 2x2,3x3,4x4")
+        out.append((int(rows), int(cols)))
+    if len(set(out)) != len(out):
+        raise ParameterError("sizes", f"= {text!r} names a size twice")
+    return tuple(out)
+
+
+def held_out_tables(n_cells: int, count: int = EVAL_TABLES, seed: int = EVAL_SEED) -> np.ndarray:
+    """(count, n_cells) seeded random tables, every cell uniform over *, P, T, PT, each with a
+    piece (a table without one gets a P in its first cell)."""
+    cells = np.random.default_rng([seed, n_cells]).integers(0, 4, (count, n_cells))
+    cells[~np.isin(cells, [Content.PIECE, Content.PIECE_TRASH]).any(axis=1), 0] = Content.PIECE
+    return cells
+
+
+@dataclass(frozen=True, eq=False)
+class NeuralTarget:
+    """What a compact-learner run learns on: one motion model per grid size of one cell."""
+
+    spec: CellSpec
+    models: tuple[MotionModel, ...]
+
+    @property
+    def sizes(self) -> tuple[str, ...]:
+        """``("2x2", "3x3", ...)``."""
+        return tuple(size_name(m.rows, m.cols) for m in self.models)
+
+    def arrays(self) -> Any:
+        """The padded duration arrays of every size (jax_cell.CellArrays)."""
+        from lvibra.learning import jax_cell
+
+        return jax_cell.cell_arrays([m.layout for m in self.models], [ActionTimes.of(m) for m in self.models])
+
+    def held_out(self) -> tuple[list[Any], list[np.ndarray]]:
+        """Per size: the held-out start states (padded, arm at home) and their optimal times [s]."""
+        import jax.numpy as jnp
+
+        from lvibra.learning.jax_cell import CellState
+
+        n_max = max(m.layout.n_cells for m in self.models)
+        states, optima = [], []
+        for k, model in enumerate(self.models):
+            times = ActionTimes.of(model)
+            cells = held_out_tables(model.layout.n_cells)
+            optima.append(optimal_time(times, Distances.of(model.layout, times), np.zeros(len(cells), int), cells))
+            padded = np.zeros((len(cells), n_max), np.int32)
+            padded[:, : cells.shape[1]] = cells
+            states.append(CellState(jnp.full(len(cells), k, jnp.int32), jnp.zeros(len(cells), jnp.int32),
+                                    jnp.asarray(padded)))
+        return states, optima
+
+
+def neural_target(spec: CellSpec, sizes: Sequence[tuple[int, int]], build: Callable[[CellSpec], MotionModel],
+                  architecture: Architecture | str = Architecture.CELLS) -> NeuralTarget:
+    """The target of a run on ``sizes`` of ``spec`` (``build`` makes each size's motion model)."""
+    if Architecture(architecture) is Architecture.MLP and len(sizes) != 1:
+        raise ParameterError("sizes", f"= {','.join(size_name(*s) for s in sizes)}: the paper's MLP learns one grid "
+                             "size; give one, or use the cells network")
+    return NeuralTarget(spec, tuple(build(spec.with_grid(r, c)) for r, c in sizes))
+
+
+def _leaves(runner: Any) -> list[np.ndarray]:
+    import jax
+
+    return [np.asarray(leaf) for leaf in jax.tree.leaves(runner)]
+
+
+def _save_checkpoint(path: Path, identity: dict[str, Any], runner: Any, curve: dict[str, list[Any]]) -> None:
+    arrays = {f"leaf/{i:04d}": leaf for i, leaf in enumerate(_leaves(runner))}
+    arrays["identity"] = np.array(json.dumps(identity, sort_keys=True))
+    arrays["curve"] = np.array(json.dumps(curve))
+    atomic_write_bytes(path, deterministic_npz(arrays))
+
+
+def _load_checkpoint(path: Path, identity: dict[str, Any], fresh: Any) -> tuple[Any, dict[str, list[Any]]]:
+    """The runner and curve of the checkpoint at ``path``, checked against this run."""
+    import jax
+
+    arrays = read_npz(path, "checkpoint")
+    try:
+        recorded = json.loads(str(arrays["identity"]))
+        curve = json.loads(str(arrays["curve"]))
+    except (KeyError, ValueError) as exc:
+        raise PolicyFileError(f"checkpoint {path} is damaged ({exc}); remove it and train afresh") from None
+    if recorded != identity:
+        differ = sorted(k for k in set(identity) | set(recorded) if identity.get(k) != recorded.get(k))
+        raise PolicyFileError(f"checkpoint {path} is of another run (it differs in {', '.join(differ)}); train without "
+                              "resume, or with the options it was written with")
+    want = _leaves(fresh)
+    leaves = [arrays.get(f"leaf/{i:04d}") for i in range(len(want))]
+    if any(got is None or got.shape != w.shape or got.dtype != w.dtype for got, w in zip(leaves, want)):
+        raise PolicyFileError(f"checkpoint {path} is damaged (its arrays do not fit this run); remove it and train afresh")
+    return jax.tree.unflatten(jax.tree.structure(fresh), leaves), curve
+
+
+@dataclass(frozen=True)
+class NeuralProgress:
+    """A snapshot of a running compact-learner run."""
+
+    steps: int
+    """Environment steps done."""
+    total: int
+    """Environment steps of the run."""
+    mean: dict[str, float]
+    """Per size: greedy task time over the optimum on the held-out tables (latest evaluation)."""
+
+
+def train_neural(target: NeuralTarget, config: NeuralConfig, output: Path | str, resume: bool = False,
+                 progress: Callable[[NeuralProgress], None] | None = None,
+                 checkpoint_every: float = 30.0) -> NeuralPolicy:
+    """Train, checkpointing next to ``output``; write the policy file to ``output``."""
+    output = check_writable(output)
+    with output_lock(output):
+        return _train_locked(target, config, output, resume, progress, checkpoint_every)
+
+
+def _train_locked(target: NeuralTarget, config: NeuralConfig, output: Path, resume: bool,
+                  progress: Callable[[NeuralProgress], None] | None, checkpoint_every: float) -> NeuralPolicy:
+    from lvibra.learning.neural_dqn import init_runner, make_chunk, make_evaluate
+
+    ckpt = checkpoint_path(output)
+    identity = {"cell": target.spec.name, "workplace_digest": workplace_digest(target.spec),
+                "sizes": list(target.sizes), "config": config.to_dict(), "lvibra_version": __version__}
+    arrays = target.arrays()
+    runner = init_runner(config, arrays)
+    curve: dict[str, list[Any]] = {"steps": [], "mean": [], "worst": [], "finished": []}
+    if resume:
+        if not ckpt.is_file():
+            raise ParameterError("resume", f"finds no checkpoint at {ckpt}; train afresh without it")
+        runner, curve = _load_checkpoint(ckpt, identity, runner)
+    chunk, evaluate = make_chunk(config, arrays.n_max), make_evaluate(config, arrays.n_max)
+    states, optima = target.held_out()
+    done_chunks = int(runner.iteration) // config.chunk
+    stop: dict[str, int] = {}
+    caught = [s for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP) if signal.getsignal(s) is not signal.SIG_IGN]
+    previous = {s: signal.signal(s, lambda signum, _frame: stop.setdefault("signum", signum)) for s in caught}
+    steps_per_chunk = config.chunk * config.envs
+    last_save = time.monotonic()
+    try:
+        while done_chunks < config.chunks:
+            if stop:
+                _save_checkpoint(ckpt, identity, runner, curve)
+                raise TrainingInterrupted(ckpt, done_chunks * steps_per_chunk, config.iterations * config.envs,
+                                          stop["signum"])
+            runner = chunk(runner, arrays)
+            done_chunks += 1
+            if done_chunks % max(1, config.chunks // 20) == 0 or done_chunks == config.chunks:
+                _evaluate_into(curve, done_chunks * steps_per_chunk, lambda p, s: evaluate(p, s, arrays), runner.params, states,
+                               optima)
+            if progress is not None:
+                progress(NeuralProgress(done_chunks * steps_per_chunk, config.chunks * steps_per_chunk,
+                                        dict(zip(target.sizes, curve["mean"][-1])) if curve["mean"] else {}))
+            if time.monotonic() - last_save >= checkpoint_every and done_chunks < config.chunks:
+                _save_checkpoint(ckpt, identity, runner, curve)
+                last_save = time.monotonic()
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    import jax
+
+    policy = NeuralPolicy(target.spec.name, identity["workplace_digest"], target.sizes,
+                          max(m.layout.n_cells for m in target.models), config,
+                          jax.tree.map(np.asarray, runner.params),
+                          {k: np.asarray(v, dtype=np.int64 if k == "steps" else np.float64) for k, v in curve.items()},
+                          __version__)
+    save_neural_policy(output, policy)
+    ckpt.unlink(missing_ok=True)
+    return policy
+
+
+def _evaluate_into(curve: dict[str, list[Any]], steps: int, evaluate: Any, params: Any, states: list[Any],
+                   optima: list[np.ndarray]) -> None:
+    """Greedy play on the held-out tables: one row of the learning curve."""
+    means, worsts, finished = [], [], []
+    for state, optimum in zip(states, optima):
+        seconds, ended = evaluate(params, state)
+        ratio = np.where(np.asarray(ended), np.asarray(seconds, dtype=np.float64) / optimum, np.nan)
+        means.append(float(np.nanmean(ratio)) if np.isfinite(ratio).any() else float("nan"))
+        worsts.append(float(np.nanmax(ratio)) if np.isfinite(ratio).any() else float("nan"))
+        finished.append(float(np.mean(np.asarray(ended))))
+    curve["steps"].append(steps)
+    curve["mean"].append(means)
+    curve["worst"].append(worsts)
+    curve["finished"].append(finished)

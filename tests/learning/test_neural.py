@@ -1,0 +1,108 @@
+"""The compact learner: a short run learns 2x2, its file round-trips, is checked against the
+cell, is the same bytes for the same seed, and an interrupted run resumes to those bytes."""
+
+from __future__ import annotations
+
+import itertools
+import os
+import signal
+
+import jax
+import jax.numpy as jnp
+import numpy as np
+import pytest
+
+from lvibra.cell.spec import load_cell
+from lvibra.cell.table import Content, TableState
+from lvibra.errors import PolicyFileError, TrainingInterrupted
+from lvibra.learning import jax_cell
+from lvibra.learning.closed_form import Distances, closed_form_plan, optimal_time
+from lvibra.learning.mdp import ActionTimes
+from lvibra.learning.modes import Solver
+from lvibra.learning.neural_dqn import NeuralConfig, make_evaluate
+from lvibra.learning.neural_policy import load_neural_policy
+from lvibra.learning.neural_train import neural_target, parse_sizes, train_neural
+from lvibra.learning.plan import run_controller
+from lvibra.learning.solve import plan_table
+from tests.conftest import model_for
+
+CONFIG = NeuralConfig(steps=60_000, updates=4, chunk=50, seed=0)
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    spec = load_cell("panda")
+    target = neural_target(spec, [(2, 2)], lambda s: model_for("panda", s.grid.rows, s.grid.cols))
+    path = tmp_path_factory.mktemp("neural") / "policy.npz"
+    return spec, target, path, train_neural(target, CONFIG, path)
+
+
+def _every_table(n_cells: int) -> np.ndarray:
+    cells = np.array(list(itertools.product(range(4), repeat=n_cells)))
+    return cells[np.isin(cells, [Content.PIECE, Content.PIECE_TRASH]).any(axis=1)]
+
+
+def test_a_short_run_learns_every_2x2_table(trained):
+    _, target, _, policy = trained
+    model, arrays = target.models[0], target.arrays()
+    cells = _every_table(4)
+    times = ActionTimes.of(model)
+    optimum = optimal_time(times, Distances.of(model.layout, times), np.zeros(len(cells), int), cells)
+    states = jax_cell.CellState(jnp.zeros(len(cells), jnp.int32), jnp.zeros(len(cells), jnp.int32),
+                                jnp.asarray(cells, jnp.int32))
+    seconds, finished = make_evaluate(CONFIG, arrays.n_max)(jax.tree.map(jnp.asarray, policy.params), states, arrays)
+    ratio = np.asarray(seconds, dtype=np.float64) / optimum
+    assert np.all(np.asarray(finished))
+    assert ratio.mean() <= 1.01 and ratio.max() <= 1.06  # measured: 1.0012 and 1.0376 with 150 000 steps
+    assert np.all(ratio >= 1 - 1e-5)  # nothing beats the closed form
+
+
+def test_the_file_round_trips_and_plans_as_the_library_plays(trained):
+    spec, target, path, policy = trained
+    loaded = load_neural_policy(path)
+    assert loaded.sizes == ("2x2",) and loaded.config == CONFIG and os.path.getsize(path) < 5 * 2**20
+    for a, b in zip(jax.tree.leaves(loaded.params), jax.tree.leaves(policy.params)):
+        np.testing.assert_array_equal(a, b)
+    model = target.models[0]
+    table = TableState.parse("PT,T;P,*", 2, 2)
+    plan = plan_table(spec, model, table, Solver.POLICY, path)
+    direct = run_controller(model, table, loaded.controller(model), Solver.POLICY)
+    assert plan.done and [s.cell for s in plan.steps] == [s.cell for s in direct.steps]
+    assert plan.total_s >= closed_form_plan(model, table).total_s - 1e-9
+
+
+def test_it_is_refused_for_another_workplace_and_an_mlp_for_another_size(trained, tmp_path):
+    _, _, path, _ = trained
+    policy = load_neural_policy(path)
+    with pytest.raises(PolicyFileError, match="workplace of cell 'panda'.*'ur5'"):
+        policy.check_cell(load_cell("ur5"))
+    policy.check_cell(load_cell("panda", 3, 3))  # the cells network serves any grid of its workplace
+    damaged = tmp_path / "damaged.npz"
+    damaged.write_bytes(path.read_bytes()[:1000])
+    with pytest.raises(PolicyFileError, match="damaged"):
+        load_neural_policy(damaged)
+
+
+def test_same_seed_same_bytes_and_an_interrupted_run_resumes_to_them(trained, tmp_path):
+    _, target, path, _ = trained
+    again = tmp_path / "again.npz"
+    calls = []
+
+    def interrupt(progress):
+        calls.append(progress.steps)
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(TrainingInterrupted):
+        train_neural(target, CONFIG, again, progress=interrupt, checkpoint_every=0.0)
+    assert not again.exists() and (tmp_path / "again.npz.checkpoint.npz").exists()
+    train_neural(target, CONFIG, again, resume=True)
+    assert again.read_bytes() == path.read_bytes()
+    assert not (tmp_path / "again.npz.checkpoint.npz").exists()
+
+
+def test_sizes_are_parsed_or_refused_in_one_line():
+    assert parse_sizes("2x2, 3x4") == ((2, 2), (3, 4))
+    for bad in ("2x", "0x2", "9x9", "2x2,2x2", "three"):
+        with pytest.raises(Exception, match="ROWSxCOLS|twice"):
+            parse_sizes(bad)
