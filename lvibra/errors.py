@@ -144,13 +144,13 @@ class TrainingInterrupted(LvibraError):
         signum: the signal (SIGINT or SIGTERM).
     """
 
-    def __init__(self, checkpoint: Any, started: int, episodes: int, signum: int) -> None:
+    def __init__(self, checkpoint: Any, started: int, episodes: int, signum: int, unit: str = "episodes") -> None:
         self.checkpoint = checkpoint
         self.started = started
         self.episodes = episodes
         self.signum = signum
         super().__init__(
-            f"interrupted after {started} of {episodes} episodes; checkpoint saved to "
+            f"interrupted after {started} of {episodes} {unit}; checkpoint saved to "
             f"{checkpoint}; run the same training again with resume to continue"
         )
 

@@ -19,14 +19,15 @@ def run(*args: str, cwd=None) -> subprocess.CompletedProcess:
     )
 
 
-def test_robots_lists_both_cells_from_any_folder(tmp_path):
+def test_robots_lists_the_shipped_cells_from_any_folder(tmp_path):
     # From a folder outside the checkout: the installed package must find its cell files.
     result = run("robots", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert lines[1].split()[:5] == ["panda", "1", "panda_description/urdf/panda_collision.urdf", "7", "2x2"]
     assert lines[2].split()[:5] == ["panda2", "2", "panda_description/urdf/panda_collision.urdf", "7", "3x3"]
-    assert lines[3].split()[:5] == ["ur5", "1", "ur_description/urdf/ur5_robot.urdf", "6", "2x2"]
+    assert lines[3].split()[:5] == ["panda_dense", "1", "panda_description/urdf/panda_collision.urdf", "7", "5x5"]
+    assert lines[4].split()[:5] == ["ur5", "1", "ur_description/urdf/ur5_robot.urdf", "6", "2x2"]
 
 
 def test_cell_show_reports_locations_durations_and_q_table_size():
@@ -82,7 +83,7 @@ def test_export_trajectories_as_csv(tmp_path):
     [
         (("cell", "show", "--rows", "0"), r"--rows 0 is invalid: expected an integer in \[1, 8\]"),
         (("cell", "show", "--cols", "8"), r"the grid does not fit the table: grid\.cols = 8"),
-        (("cell", "show", "--cell", "kuka"), r"unknown cell 'kuka'; shipped cells: panda, panda2, ur5"),
+        (("cell", "show", "--cell", "kuka"), r"unknown cell 'kuka'; shipped cells: panda, panda2, panda_dense, ur5"),
         (("cell", "export-model", "-o", "/nonexistent/dir/m.json"), r"cannot write /nonexistent/dir/m\.json: folder /nonexistent/dir does not exist"),
         (("cell", "export-model", "-o", "m.json", "--trajectories", "t.txt"), r"--trajectories t\.txt: use a \.json or \.csv name"),
     ],

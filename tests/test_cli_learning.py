@@ -40,13 +40,20 @@ def test_fixed_cleans_trash_that_exact_leaves():
     [
         (("plan", "--table", "P,X;*,*"), r"cell \(0, 1\) is 'X'; allowed: \*, P, T, PT"),
         (("plan", "--table", "P,T,*;*,*,*"), r"is 2x3 but the grid is 2x2"),
-        (("plan", "--table", "P,T;*,*", "--solver", "magic"), r"Invalid value for '--solver': 'magic' is not one of 'exact', 'greedy', 'fixed', 'policy'"),
+        (("plan", "--table", "P,T;*,*", "--solver", "magic"), r"Invalid value for '--solver': 'magic' is not one of 'exact', 'closed-form', 'greedy', 'fixed', 'policy'"),
         (("plan", "--table", "P,T;*,*", "--solver", "policy"), r"--policy is needed by the policy solver"),
         (("plan", "--table", "P,T;*,*", "--solver", "policy", "--policy", "nope.npz"), r"policy file 'nope\.npz' does not exist"),
         (("train", "-o", "p.npz", "--reward", "money"), r"Invalid value for '--reward': 'money' is not one of 'time', 'paper'"),
         (("train", "-o", "p.npz", "--resume"), r"--resume finds no checkpoint at p\.npz\.checkpoint\.npz; train afresh without it"),
         (("train", "-o", "p.npz", "--curve", "c.jpg"), r"--curve c\.jpg: use a \.png name"),
         (("paper", "table1", "--shaping", "mine"), r"Invalid value for '--shaping': 'mine' is not one of 'text', 'table1'"),
+        (("train", "-o", "p.npz", "--learner", "neural", "--sizes", "2x2,9x9"), r"--sizes = '2x2,9x9': each size is ROWSxCOLS"),
+        (("train", "-o", "p.npz", "--learner", "neural", "--sizes", "6x6"), r"the grid does not fit the table: grid\.rows = 6"),
+        (("train", "-o", "p.npz", "--learner", "neural", "--cell", "panda2"), r"--learner neural trains one-arm cells today"),
+        (("train", "-o", "p.npz", "--learner", "neural", "--episodes", "5"), r"--episodes is an option of the tabular learner"),
+        (("train", "-o", "p.npz", "--learner", "neural", "--net", "mlp", "--sizes", "2x2,3x3"), r"--sizes = 2x2,3x3: the paper's MLP learns one grid size"),
+        (("train", "-o", "p.npz", "--sizes", "2x2"), r"--sizes is for --learner neural"),
+        (("train", "-o", "p.npz", "--learner", "neural", "--steps", "0"), r"--steps = 0 must be an integer >= 1"),
     ],
 )
 def test_bad_learning_input_exits_2_with_one_line(tmp_path, args, message):

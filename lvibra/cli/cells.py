@@ -18,13 +18,15 @@ def robots() -> None:
     from lvibra.cell.shared import SharedCellSpec, load_any_cell
     from lvibra.cell.spec import available_cells
 
-    echo(f"{'cell':<8} {'arms':>4}  {'robot URDF':<46} {'DoF':>3}  grid")
-    for name in available_cells():
+    names = available_cells()
+    width = max(8, *(len(n) for n in names))
+    echo(f"{'cell':<{width}} {'arms':>4}  {'robot URDF':<46} {'DoF':>3}  grid")
+    for name in names:
         spec = load_any_cell(name)
         arms = spec.arm_cells if isinstance(spec, SharedCellSpec) else (spec,)
         urdfs = sorted({a.robot.urdf for a in arms})
         dofs = "/".join(sorted({str(len(a.robot.home)) for a in arms}))
-        echo(f"{name:<8} {len(arms):>4}  {', '.join(urdfs):<46} {dofs:>3}  {spec.grid.rows}x{spec.grid.cols}")
+        echo(f"{name:<{width}} {len(arms):>4}  {', '.join(urdfs):<46} {dofs:>3}  {spec.grid.rows}x{spec.grid.cols}")
 
 
 @cell_app.command("show")

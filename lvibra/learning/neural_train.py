@@ -195,7 +195,7 @@ def _train_locked(target: NeuralTarget, config: NeuralConfig, output: Path, resu
             if stop:
                 _save_checkpoint(ckpt, identity, runner, curve)
                 raise TrainingInterrupted(ckpt, done_chunks * steps_per_chunk, config.iterations * config.envs,
-                                          stop["signum"])
+                                          stop["signum"], "environment steps")
             runner = chunk(runner, arrays)
             done_chunks += 1
             if done_chunks % max(1, config.chunks // 20) == 0 or done_chunks == config.chunks:

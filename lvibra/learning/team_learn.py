@@ -236,7 +236,10 @@ def _meta(data: dict[str, Any]) -> TeamPolicyMeta:
     arms = data["arms"]
     if len(arms) != 2 or not all(isinstance(a, str) for a in arms):
         raise ValueError(f"its metadata arms = {str(arms)[:60]} are not two arm names")
-    kind = choose(LearnerKind, data["learner"], "learner")
+    if data["learner"] not in [k.value for k in LEARNERS]:
+        raise ValueError(f"learner {str(data['learner'])[:40]!r} is unknown; use one of: "
+                         f"{', '.join(k.value for k in LEARNERS)}")
+    kind = LearnerKind(data["learner"])
     observation = tuple(map(str, data["observation"]))
     if observation != view_fields(kind, data["rows"] * data["cols"], tuple(arms)):
         raise ValueError(f"its observation {', '.join(observation)[:80]} is not the {kind} learner's on its grid")

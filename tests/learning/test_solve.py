@@ -23,7 +23,7 @@ def test_solver_by_enum_or_string(panda_model):
 
 def test_bad_parameters(panda_model):
     spec, table = load_cell("panda"), TableState.parse("P,T;*,*")
-    with pytest.raises(ParameterError, match=r"^solver 'magic' is unknown; use one of: exact, greedy, fixed, policy, one-arm$"):
+    with pytest.raises(ParameterError, match=r"^solver 'magic' is unknown; use one of: exact, closed-form, greedy, fixed, policy, one-arm$"):
         plan_table(spec, panda_model, table, "magic")
     with pytest.raises(ParameterError, match=r"^policy is needed by the policy solver") as info:
         plan_table(spec, panda_model, table, "policy")
