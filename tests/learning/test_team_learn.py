@@ -39,7 +39,8 @@ def spec():
 @pytest.fixture(scope="module")
 def learners(team) -> dict[LearnerKind, TeamLearner]:
     """Each kind trained once on every table with a piece, with few episodes."""
-    return {kind: train(team, kind, TeamConfig(ALL_EPISODES, seed=3)) for kind in LearnerKind}
+    return {kind: train(team, kind, TeamConfig(ALL_EPISODES, seed=3))
+            for kind in (LearnerKind.INDEPENDENT, LearnerKind.CENTRAL)}  # the tabular ones
 
 
 def _checked(learner: TeamLearner, seen: list[bool]):
