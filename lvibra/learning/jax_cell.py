@@ -48,6 +48,8 @@ class CellArrays(NamedTuple):
     """(K, n_max) bool: the cells that exist on each grid."""
     step_limit: jax.Array
     """(K,) int: the most actions of an episode (the Layout's step limit)."""
+    enter: jax.Array
+    """(K, n_max) the fastest move into each cell from anywhere else [s] (for :func:`bound`)."""
 
     @property
     def n_max(self) -> int:
@@ -107,11 +109,16 @@ def cell_arrays(layouts: Sequence[Layout], times: Sequence[ActionTimes], n_max: 
         move[k, rows, :n] = t.move_s
         assemble[k, :n], fail[k, :n], clean[k, :n] = t.assemble_s, t.assemble_fail_s, t.clean_s
         live[k, :n] = True
+    enter = np.zeros((K, n_max))
+    for k, (layout, t) in enumerate(zip(layouts, times)):
+        into = t.move_s.copy()
+        into[layout.cell_locations, np.arange(layout.n_cells)] = np.inf  # a move into a cell comes from elsewhere
+        enter[k, : layout.n_cells] = into.min(axis=0)
     invalid = np.array([t.invalid_cost_s for t in times])
     limit = np.array([layout.step_limit for layout in layouts])
     f = jnp.float32
     return CellArrays(jnp.asarray(move, f), jnp.asarray(assemble, f), jnp.asarray(fail, f), jnp.asarray(clean, f),
-                      jnp.asarray(invalid, f), jnp.asarray(live), jnp.asarray(limit, jnp.int32))
+                      jnp.asarray(invalid, f), jnp.asarray(live), jnp.asarray(limit, jnp.int32), jnp.asarray(enter, f))
 
 
 def here_of(arrays: CellArrays, location: jax.Array) -> jax.Array:
@@ -138,6 +145,17 @@ def offered_mask(arrays: CellArrays, state: CellState) -> jax.Array:
     moves = valid[: arrays.n_max] & (state.cells != EMPTY)
     work = jnp.stack([content == PIECE, (content == TRASH) | (content == PIECE_TRASH)])
     return jnp.concatenate([moves, valid[arrays.n_max:] & work])
+
+
+def bound(arrays: CellArrays, state: CellState) -> jax.Array:
+    """A lower bound of the time still needed [s] (CellMDP.remaining_bound's): every piece's
+    assemble, a clean for each PT, and the fastest move into every piece cell the arm is not
+    over."""
+    k = state.size
+    piece = (state.cells == PIECE) | (state.cells == PIECE_TRASH)
+    away = jnp.arange(arrays.n_max) != here_of(arrays, state.location)
+    work = arrays.assemble[k] + jnp.where(state.cells == PIECE_TRASH, arrays.clean[k], 0.0)
+    return jnp.sum(jnp.where(piece, work + jnp.where(away, arrays.enter[k], 0.0), 0.0))
 
 
 def done(state: CellState) -> jax.Array:

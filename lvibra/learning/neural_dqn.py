@@ -30,7 +30,13 @@ from lvibra.learning import jax_cell
 from lvibra.learning.identity import is_int
 from lvibra.learning.jax_cell import CellArrays, CellState
 from lvibra.learning.modes import Architecture
-from lvibra.learning.neural_net import REWARD_SCALE, features, masked_argmax, network
+from lvibra.learning.neural_net import (
+    REWARD_SCALE,
+    features,
+    masked_argmax,
+    network,
+    q_values,
+)
 
 
 @dataclass(frozen=True)
@@ -41,11 +47,11 @@ class NeuralConfig:
     """Environment steps of the run, all episodes together (rounded up to whole chunks)."""
     envs: int = 256
     """Episodes stepped at once."""
-    batch: int = 256
+    batch: int = 512
     """Transitions per gradient update."""
-    updates: int = 2
+    updates: int = 4
     """Gradient updates per iteration (each iteration steps every episode once)."""
-    n_step: int = 4
+    n_step: int = 8
     """Steps of the return before the target network's estimate is used."""
     buffer_rows: int = 256
     """Replay rows kept (each holds one step of every episode)."""
@@ -59,6 +65,10 @@ class NeuralConfig:
     """Exploration after the exploration phase."""
     explore_fraction: float = 0.3
     """Share of the run over which exploration falls from start to end."""
+    explore_first: float = 0.5
+    """Exploration of an episode's first decision all run long (exploring starts: the first
+    piece is the one-arm task's real choice, and the values of the moves not taken would go
+    stale without it)."""
     architecture: Architecture = Architecture.CELLS
     """cells (shared across cells, any grid) or mlp (the paper's MLP over the state)."""
     hidden: int = 64
@@ -84,6 +94,7 @@ class NeuralConfig:
             ("epsilon_start", 0 <= self.epsilon_start <= 1, "must be in [0, 1]"),
             ("epsilon_end", 0 <= self.epsilon_end <= self.epsilon_start, "must be in [0, epsilon_start]"),
             ("explore_fraction", 0 < self.explore_fraction <= 1, "must be in (0, 1]"),
+            ("explore_first", 0 <= self.explore_first <= 1, "must be in [0, 1]"),
         )
         for name, ok, bound in checks:
             if not ok:
@@ -171,11 +182,12 @@ def make_chunk(config: NeuralConfig, n_max: int) -> Any:
     arrays: CellArrays
 
     def q_batch(params: Any, states: CellState) -> jax.Array:
-        return jax.vmap(lambda s: net.apply(params, *features(arrays, s)))(states)
+        return jax.vmap(lambda s: q_values(net, params, arrays, s))(states)
 
     def act(runner: Runner, key: jax.Array) -> jax.Array:
         eps = jnp.maximum(config.epsilon_end, config.epsilon_start -
                           (config.epsilon_start - config.epsilon_end) * runner.iteration / explore_iterations)
+        eps = jnp.where(runner.env_steps == 0, jnp.maximum(eps, config.explore_first), eps)
         mask = offered(arrays, runner.env)
         greedy = masked_argmax(q_batch(runner.params, runner.env), mask)
         k_u, k_explore = jax.random.split(key)
@@ -270,7 +282,7 @@ def greedy_play(net: Any, params: Any, arrays: CellArrays, state: CellState) -> 
 
     def body(carry: tuple[CellState, jax.Array, jax.Array]) -> tuple[CellState, jax.Array, jax.Array]:
         s, seconds, steps = carry
-        action = masked_argmax(net.apply(params, *features(arrays, s)), jax_cell.offered_mask(arrays, s))
+        action = masked_argmax(q_values(net, params, arrays, s), jax_cell.offered_mask(arrays, s))
         s, reward = jax_cell.step(arrays, s, action)
         return s, seconds - reward, steps + 1
 

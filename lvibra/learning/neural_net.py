@@ -33,6 +33,7 @@ from lvibra.learning.jax_cell import (
     TRASH,
     CellArrays,
     CellState,
+    bound,
     here_of,
 )
 from lvibra.learning.modes import Architecture
@@ -84,8 +85,14 @@ class CellQNet(nn.Module):
         mean = (emb * live[..., None]).sum(-2) / jnp.maximum(live.sum(-1, keepdims=True), 1.0)
         context = nn.relu(_mlp((h,), jnp.concatenate([mean, glob], -1), "context"))  # (..., h)
         joined = jnp.concatenate([emb, jnp.broadcast_to(context[..., None, :], emb.shape)], -1)
-        value = (_mlp((h, 1), joined, "value")[..., 0] * live).sum(-1)  # (...,)
-        move = _mlp((h, 1), joined, "move")[..., 0]  # (..., n)
+        # Each cell's share of the value reads the cell alone: what a piece costs does not
+        # depend on the others (once the first is packed, every piece starts from pack), and a
+        # share that ignored the context keeps the targets of the moves consistent.
+        value = (_mlp((h, 1), emb, "value")[..., 0] * live).sum(-1)  # (...,)
+        # A linear path from a cell's own features: the optimal advantages of the moves are
+        # linear in them (from pack every piece is alike; from elsewhere they differ by
+        # move(here -> c) - move(pack -> c)), so the ranking that matters needs no fine fit.
+        move = _mlp((h, 1), joined, "move")[..., 0] + nn.Dense(1, name="move_linear")(cell_x)[..., 0]
         over = (emb * here[..., None]).sum(-2)  # the embedding of the cell the arm is over (0 off the grid)
         work = _mlp((h, 2), jnp.concatenate([over, context], -1), "work")  # (..., 2)
         return value[..., None] + jnp.concatenate([move, work], -1)
@@ -112,8 +119,14 @@ def network(architecture: Architecture | str, n_max: int, hidden: int) -> nn.Mod
 
 
 def q_values(net: nn.Module, params: Any, arrays: CellArrays, state: CellState) -> jax.Array:
-    """(A,) the Q-values of one state (vmap it for a batch)."""
-    return net.apply(params, *features(arrays, state))  # type: ignore[no-any-return]
+    """(A,) the Q-values of one state (vmap it for a batch), in units of REWARD_SCALE.
+
+    The network learns what is left over after minus a lower bound of the time still needed
+    (:func:`jax_cell.bound`), which is potential-based shaping (Ng, Harada and Russell 1999:
+    the optimal policy is unchanged): the part to fit is a few seconds, not the whole task time,
+    so the fine differences between moves are not lost in it."""
+    q: jax.Array = net.apply(params, *features(arrays, state))  # type: ignore[assignment]
+    return q - bound(arrays, state) / REWARD_SCALE
 
 
 def masked_argmax(q: jax.Array, mask: jax.Array) -> jax.Array:

@@ -104,7 +104,7 @@ class NeuralController:
         import jax.numpy as jnp
 
         from lvibra.learning import jax_cell
-        from lvibra.learning.neural_net import features, masked_argmax, network
+        from lvibra.learning.neural_net import masked_argmax, network, q_values
 
         self.policy, self.layout = policy, model.layout
         width = policy.n_max if policy.architecture is Architecture.MLP else model.layout.n_cells
@@ -117,7 +117,7 @@ class NeuralController:
 
         def decide(location: Any, cells: Any) -> Any:
             state = jax_cell.CellState(jnp.int32(0), location, cells)
-            return masked_argmax(net.apply(params, *features(arrays, state)), jax_cell.offered_mask(arrays, state))
+            return masked_argmax(q_values(net, params, arrays, state), jax_cell.offered_mask(arrays, state))
 
         self._decide = jax.jit(decide)
         self._padded_location = lambda loc: jax_cell.padded_location(self.layout, loc, width)
@@ -189,6 +189,7 @@ def neural_policy_of(arrays: dict[str, np.ndarray], path: Path | str) -> NeuralP
 def _check_shapes(policy: NeuralPolicy, damaged: Any) -> None:
     """The parameters must be exactly what the recorded network takes."""
     import jax
+    import jax.numpy as jnp
 
     from lvibra.learning.jax_cell import CellState, cell_arrays
     from lvibra.learning.neural_net import empty_cells, features, network
@@ -198,9 +199,9 @@ def _check_shapes(policy: NeuralPolicy, damaged: Any) -> None:
     times = ActionTimes(np.zeros((layout.n_locations, policy.n_max)), zeros, zeros, zeros)
     arrays = cell_arrays([layout], [times])
     net = network(policy.architecture, policy.n_max, policy.config.hidden)
-    state = CellState(np.int32(0), np.int32(0), empty_cells(policy.n_max))
+    state = CellState(jnp.int32(0), jnp.int32(0), empty_cells(policy.n_max))
     want = jax.eval_shape(lambda: net.init(jax.random.PRNGKey(0), *features(arrays, state)))
     got = jax.tree.map(lambda v: (v.shape, v.dtype), policy.params)
-    if jax.tree.structure(want) != jax.tree.structure(policy.params) or \
+    if str(jax.tree.structure(want)) != str(jax.tree.structure(policy.params)) or \
             jax.tree.leaves(jax.tree.map(lambda v: (v.shape, v.dtype), want)) != jax.tree.leaves(got):
         raise damaged(f"its parameters do not fit a {policy.architecture.value} network of width {policy.config.hidden}")

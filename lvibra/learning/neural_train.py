@@ -212,7 +212,7 @@ def _train_locked(target: NeuralTarget, config: NeuralConfig, output: Path, resu
             signal.signal(s, handler)
     import jax
 
-    policy = NeuralPolicy(target.spec.name, identity["workplace_digest"], target.sizes,
+    policy = NeuralPolicy(target.spec.name, workplace_digest(target.spec), target.sizes,
                           max(m.layout.n_cells for m in target.models), config,
                           jax.tree.map(np.asarray, runner.params),
                           {k: np.asarray(v, dtype=np.int64 if k == "steps" else np.float64) for k, v in curve.items()},

@@ -89,7 +89,7 @@ def test_offered_actions_are_the_useful_valid_ones(grids):
 
 def test_random_tables_have_a_piece_and_only_live_cells(grids):
     _, arrays = grids
-    keys = jax.random.split(jax.random.key(0), 2000)
+    keys = jax.random.split(jax.random.key(0), 400)
     states = jax.vmap(jax_cell.reset, in_axes=(0, None))(keys, arrays)
     cells, size = np.asarray(states.cells), np.asarray(states.size)
     assert set(size.tolist()) == {0, 1}

@@ -26,7 +26,7 @@ from lvibra.learning.plan import run_controller
 from lvibra.learning.solve import plan_table
 from tests.conftest import model_for
 
-CONFIG = NeuralConfig(steps=60_000, updates=4, chunk=50, seed=0)
+CONFIG = NeuralConfig(steps=150_000, updates=8, chunk=50, seed=0)
 
 
 @pytest.fixture(scope="module")
@@ -53,7 +53,8 @@ def test_a_short_run_learns_every_2x2_table(trained):
     seconds, finished = make_evaluate(CONFIG, arrays.n_max)(jax.tree.map(jnp.asarray, policy.params), states, arrays)
     ratio = np.asarray(seconds, dtype=np.float64) / optimum
     assert np.all(np.asarray(finished))
-    assert ratio.mean() <= 1.01 and ratio.max() <= 1.06  # measured: 1.0012 and 1.0376 with 150 000 steps
+    print(f"2x2: optimal on {np.sum(ratio < 1 + 1e-5)} of {len(ratio)}, mean {ratio.mean():.5f}, worst {ratio.max():.5f}")
+    assert ratio.mean() <= 1.003 and ratio.max() <= 1.02  # measured: 1.00092 and 1.01493, optimal on 220 of 240
     assert np.all(ratio >= 1 - 1e-5)  # nothing beats the closed form
 
 

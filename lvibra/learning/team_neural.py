@@ -1,0 +1,213 @@
+"""The central neural learner of the two-arm game: train it (:func:`train_team_neural`), play
+it (:class:`NeuralTeamLearner`, a :class:`~lvibra.learning.team_learner.TeamLearner`), keep it
+as named arrays and rebuild it (:meth:`NeuralTeamLearner.arrays`,
+:meth:`NeuralTeamLearner.from_arrays`).
+
+One network (:class:`~lvibra.learning.team_neural_net.TeamQNet`) decides for whichever arm is
+on turn, learned by double n-step DQN over the jitted game
+(:mod:`lvibra.learning.team_neural_dqn`) from random start tables with a piece, both arms at
+home. Between compiled chunks a run plays a fixed set of held-out tables greedily (the learning
+curve: their mean makespan [s] and the share finished) and reports progress. The same seed
+gives the same parameters, bit for bit.
+"""
+
+from __future__ import annotations
+
+import json
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from lvibra.errors import LvibraError
+from lvibra.learning.game import GameState, Team
+from lvibra.learning.team_learner import LearnerKind
+from lvibra.learning.team_neural_dqn import TeamNeuralConfig
+
+PARAM = "param/"
+"""Prefix of the arrays that hold the network's parameters."""
+OPTIONS = "options"
+"""Name of the array that holds the run's options (JSON text)."""
+EVAL_TABLES = 256
+"""Held-out start tables of the learning curve."""
+EVAL_SEED = 1_000_003
+"""Seed of the held-out tables (apart from any training seed)."""
+
+
+@dataclass(frozen=True)
+class TeamNeuralProgress:
+    """A snapshot of a running central neural learner's run."""
+
+    steps: int
+    """Decisions done, all games together."""
+    total: int
+    """Decisions of the run."""
+    mean_s: float
+    """Mean makespan [s] of greedy play over the finished held-out tables (latest evaluation)."""
+    finished: float
+    """Share of the held-out tables greedy play finished."""
+    train_mean_s: float
+    """Mean makespan [s] of the training games finished since the last report (exploring)."""
+    locks: int
+    """Training games that ended in a lock of the arms so far."""
+
+
+@dataclass(frozen=True, eq=False)
+class NeuralTeamLearner:
+    """A learned Q-network that decides for the arm on turn: a Chooser for
+    :func:`~lvibra.learning.team_plan.run`. It reads a team through its durations and conflict
+    table, so it acts on any team whose grid has the shapes it is given (one compiled decision
+    per team)."""
+
+    config: TeamNeuralConfig
+    params: Any = field(repr=False)
+    """The flax parameters (a nested dict of float32 arrays)."""
+    curve: dict[str, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
+    """The learning curve of its run: ``steps``, ``mean_s`` and ``finished`` (empty once rebuilt)."""
+    _deciders: dict[int, tuple[Team, Any]] = field(default_factory=dict, repr=False, compare=False)
+
+    @property
+    def kind(self) -> LearnerKind:
+        """Always :attr:`LearnerKind.NEURAL`."""
+        return LearnerKind.NEURAL
+
+    @property
+    def n_values(self) -> int:
+        """Parameters of the network."""
+        import jax
+
+        return int(sum(np.size(leaf) for leaf in jax.tree.leaves(self.params)))
+
+    def _decider(self, team: Team) -> Any:
+        """The jitted greedy choice for ``team``, built at its first decision."""
+        known = self._deciders.get(id(team))
+        if known is not None and known[0] is team:
+            return known[1]
+        import jax
+        import jax.numpy as jnp
+
+        from lvibra.learning.team_jax import JaxTeam
+        from lvibra.learning.team_neural_net import (
+            TeamArrays,
+            TeamQNet,
+            features,
+            masked_argmax,
+            q_values,
+        )
+
+        jt, ta, net = JaxTeam.of(team), TeamArrays.of(team), TeamQNet(self.config.hidden)
+        params = jax.tree.map(jnp.asarray, self.params)
+
+        def decide(params: Any, state: Any, k: Any, mask: Any) -> Any:
+            return masked_argmax(q_values(net, params, *features(jt, ta, state, k, mask)), mask)
+
+        fast = jax.jit(decide)
+        self._deciders[id(team)] = (team, lambda state, k, mask: fast(params, state, k, mask))
+        return self._deciders[id(team)][1]
+
+    def act(self, team: Team, state: GameState, k: int, mask: np.ndarray) -> int:
+        """The allowed action of highest Q for arm ``k`` (the first of equals)."""
+        from lvibra.learning.team_jax import to_jax
+
+        if not np.any(mask):
+            raise LvibraError(f"{team.names[k]} may do nothing now: there is no action to choose")
+        return int(self._decider(team)(to_jax(state), np.int32(k), np.asarray(mask, dtype=bool)))
+
+    def __call__(self, team: Team, state: GameState, k: int, mask: np.ndarray) -> int:
+        """:meth:`act`: a learner is a Chooser."""
+        return self.act(team, state, k, mask)
+
+    def arrays(self) -> dict[str, np.ndarray]:
+        """The parameters as float32 arrays named ``param/<module>/<leaf>``, and ``options``:
+        the run's options as JSON text (a 0-d string array)."""
+        from flax import traverse_util
+
+        out = {PARAM + key: np.asarray(value, dtype=np.float32)
+               for key, value in traverse_util.flatten_dict(self.params, sep="/").items()}
+        out[OPTIONS] = np.array(json.dumps(self.config.to_dict(), sort_keys=True))
+        return out
+
+    @classmethod
+    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> NeuralTeamLearner:
+        """The learner of :meth:`arrays`; ValueError saying what is wrong with them."""
+        from flax import traverse_util
+
+        if OPTIONS not in arrays or arrays[OPTIONS].dtype.kind != "U" or arrays[OPTIONS].shape != ():
+            raise ValueError(f"it has no {OPTIONS} text, which a neural two-arm policy holds")
+        try:
+            config = TeamNeuralConfig(**json.loads(str(arrays[OPTIONS])))
+        except (TypeError, ValueError, LvibraError) as exc:
+            raise ValueError(f"its {OPTIONS} are not a run's options ({exc})") from None
+        flat = {k[len(PARAM):]: v for k, v in arrays.items() if k.startswith(PARAM)}
+        if not flat or any(v.dtype != np.float32 or not np.all(np.isfinite(v)) for v in flat.values()):
+            raise ValueError("its parameters are missing or not finite float32")
+        learner = cls(config, traverse_util.unflatten_dict(flat, sep="/"))
+        _check_shapes(learner)
+        return learner
+
+
+def _check_shapes(learner: NeuralTeamLearner) -> None:
+    """ValueError unless the parameters are exactly what a network of the recorded width takes
+    (the shapes do not depend on the grid)."""
+    import jax
+    import jax.numpy as jnp
+
+    from lvibra.learning.team_neural_net import CELL_FEATURES, GLOBAL_FEATURES, TeamQNet
+
+    net = TeamQNet(learner.config.hidden)
+    n = 1
+    want = jax.eval_shape(lambda: net.init(jax.random.PRNGKey(0), jnp.zeros((n, CELL_FEATURES)),
+                                           jnp.zeros(GLOBAL_FEATURES), jnp.zeros(n)))
+    same_tree = str(jax.tree.structure(want)) == str(jax.tree.structure(learner.params))
+    shapes = [(v.shape, v.dtype) for v in jax.tree.leaves(want)]
+    if not same_tree or shapes != [(v.shape, v.dtype) for v in jax.tree.leaves(learner.params)]:
+        raise ValueError(f"its parameters do not fit a network of width {learner.config.hidden}")
+
+
+def held_out_starts(team: Team, count: int = EVAL_TABLES, seed: int = EVAL_SEED) -> Any:
+    """A batch of ``count`` seeded start states (random tables with a piece, both arms at
+    home), the same for every run on the grid."""
+    import jax
+
+    from lvibra.learning import team_jax as tj
+
+    jt = tj.JaxTeam.of(team)
+    return tj.batched_start(jt, tj.random_table(jax.random.PRNGKey(seed), jt.n_cells, (count,)))
+
+
+def train_team_neural(team: Team, config: TeamNeuralConfig,
+                      progress: Callable[[TeamNeuralProgress], None] | None = None) -> NeuralTeamLearner:
+    """Train the central neural learner on ``team``'s game with ``config``; ``progress`` after
+    every chunk (with the latest held-out evaluation, some 20 of them per run)."""
+    import jax
+
+    from lvibra.learning.team_jax import JaxTeam
+    from lvibra.learning.team_neural_dqn import init_runner, make_chunk, make_evaluate
+    from lvibra.learning.team_neural_net import TeamArrays
+
+    jt, ta = JaxTeam.of(team), TeamArrays.of(team)
+    runner = init_runner(config, jt, ta)
+    chunk, evaluate = make_chunk(config), make_evaluate(config.hidden)
+    starts = held_out_starts(team)
+    curve: dict[str, list[float]] = {"steps": [], "mean_s": [], "finished": []}
+    steps_per_chunk = config.chunk * config.envs
+    every = max(1, config.chunks // 20)
+    seen, spans = 0, 0.0
+    for done_chunks in range(1, config.chunks + 1):
+        runner = chunk(runner, jt, ta)
+        if done_chunks % every == 0 or done_chunks == config.chunks:
+            seconds, ended = (np.asarray(x) for x in evaluate(runner.params, starts, jt, ta))
+            curve["steps"].append(done_chunks * steps_per_chunk)
+            curve["mean_s"].append(float(seconds[ended].mean()) if ended.any() else float("nan"))
+            curve["finished"].append(float(ended.mean()))
+        if progress is not None:
+            finished, makespans = int(runner.finished), float(runner.makespans)
+            recent = (makespans - spans) / (finished - seen) if finished > seen else float("nan")
+            seen, spans = finished, makespans
+            progress(TeamNeuralProgress(done_chunks * steps_per_chunk, config.chunks * steps_per_chunk,
+                                        curve["mean_s"][-1] if curve["mean_s"] else float("nan"),
+                                        curve["finished"][-1] if curve["finished"] else 0.0, recent,
+                                        int(runner.locks)))
+    return NeuralTeamLearner(config, jax.tree.map(lambda x: np.asarray(x, dtype=np.float32), runner.params),
+                             {k: np.asarray(v) for k, v in curve.items()})

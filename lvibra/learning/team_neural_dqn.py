@@ -1,0 +1,331 @@
+"""Double, n-step DQN of the two-arm game, compiled whole (the central neural learner's
+algorithm; :mod:`lvibra.learning.neural_dqn` is its one-arm twin).
+
+Top to bottom: the options (:class:`TeamNeuralConfig`), the runner state (parameters, target
+parameters, optimiser state, the replay buffer, the games in flight, the random key), one
+iteration (every game takes one decision, the buffer takes the row, then a few gradient
+updates), and a chunk of iterations under ``jax.lax.scan``.
+
+The game is a semi-Markov one: one network decides for whichever arm is on turn, and the
+reward of a decision is minus the seconds until the next decision of either arm (``ticks *
+period``), so with gamma = 1 the return is minus the makespan. A game ends when its task is
+done, at the team's decision limit (cut: the target still bootstraps), or when the arm on turn
+may do nothing (the arms' conflicts lock them): a lock is terminal and costs
+:attr:`TeamNeuralConfig.lock_s`, so that the learned play learns to keep clear of it.
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import asdict, dataclass
+from typing import Any, NamedTuple
+
+import jax
+import jax.numpy as jnp
+import optax
+
+from lvibra.errors import ParameterError
+from lvibra.learning import team_jax as tj
+from lvibra.learning.identity import is_int
+from lvibra.learning.neural_net import REWARD_SCALE
+from lvibra.learning.team_jax import JaxState, JaxTeam
+from lvibra.learning.team_neural_net import (
+    TeamArrays,
+    TeamQNet,
+    features,
+    masked_argmax,
+    q_values,
+)
+
+
+@dataclass(frozen=True)
+class TeamNeuralConfig:
+    """Options of a central neural learner's run (each docstring is the CLI help)."""
+
+    steps: int = 1_000_000
+    """Decisions of the run, all games together (rounded up to whole chunks)."""
+    envs: int = 256
+    """Games played at once."""
+    batch: int = 512
+    """Decisions per gradient update."""
+    updates: int = 4
+    """Gradient updates per iteration (each iteration takes one decision in every game)."""
+    n_step: int = 8
+    """Decisions of the return before the target network's estimate is used."""
+    buffer_rows: int = 256
+    """Replay rows kept (each holds one decision of every game)."""
+    learning_rate: float = 1e-3
+    """Adam's step size at the start; it falls linearly to 5% of it at the end."""
+    tau: float = 0.01
+    """Polyak rate of the target network per update."""
+    epsilon_start: float = 1.0
+    """Exploration at the start (a uniform choice among the allowed actions)."""
+    epsilon_end: float = 0.02
+    """Exploration after the exploration phase."""
+    explore_fraction: float = 0.3
+    """Share of the run over which exploration falls from start to end."""
+    hidden: int = 64
+    """Width of the network's hidden layers."""
+    lock_s: float = 30.0
+    """What a lock of the arms costs [s] (a game where the arm on turn may do nothing)."""
+    chunk: int = 50
+    """Iterations per compiled chunk (progress and evaluation come between chunks)."""
+    seed: int = 0
+    """Seed of parameters, tables and exploration."""
+
+    def __post_init__(self) -> None:
+        for name in ("steps", "envs", "batch", "updates", "n_step", "buffer_rows", "hidden", "chunk"):
+            value = getattr(self, name)
+            if not is_int(value) or value < 1:
+                raise ParameterError(name, f"= {value!r} must be an integer >= 1")
+        checks = (
+            ("steps", self.steps <= 10**10, "must be at most 10^10"),
+            ("seed", is_int(self.seed) and self.seed >= 0, "must be an integer >= 0"),
+            ("buffer_rows", self.buffer_rows > self.n_step, f"must exceed n_step = {self.n_step}"),
+            ("learning_rate", _number(self.learning_rate) and 0 < self.learning_rate < 1, "must be in (0, 1)"),
+            ("tau", _number(self.tau) and 0 < self.tau <= 1, "must be in (0, 1]"),
+            ("epsilon_start", _number(self.epsilon_start) and 0 <= self.epsilon_start <= 1, "must be in [0, 1]"),
+            ("epsilon_end", _number(self.epsilon_end) and 0 <= self.epsilon_end <= self.epsilon_start,
+             "must be in [0, epsilon_start]"),
+            ("explore_fraction", _number(self.explore_fraction) and 0 < self.explore_fraction <= 1, "must be in (0, 1]"),
+            ("lock_s", _number(self.lock_s) and 0 <= self.lock_s <= 1e4, "must be in [0, 10^4] s"),
+        )
+        for name, ok, bound in checks:
+            if not ok:
+                raise ParameterError(name, f"= {getattr(self, name)!r} {bound}")
+
+    @property
+    def iterations(self) -> int:
+        """Iterations of the run: the steps over the games, up to whole chunks."""
+        return math.ceil(self.steps / (self.envs * self.chunk)) * self.chunk
+
+    @property
+    def chunks(self) -> int:
+        """Chunks of the run."""
+        return self.iterations // self.chunk
+
+    def to_dict(self) -> dict[str, Any]:
+        """The options as JSON values."""
+        return asdict(self)
+
+
+def _number(value: object) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+class Buffer(NamedTuple):
+    """Replay rows ``(T, E, ...)``: one decision of every game per row. The mask of each state
+    is kept beside it (the arm on turn's, ``(T, E, N + 4)``): an update then computes no mask."""
+
+    state: JaxState
+    mask: jax.Array
+    action: jax.Array
+    reward: jax.Array
+    """Minus the seconds to the next decision (and the lock's cost), over REWARD_SCALE."""
+    after: JaxState
+    after_mask: jax.Array
+    terminal: jax.Array
+    """The task is done, or the arms are locked: nothing to bootstrap from."""
+    cut: jax.Array
+    """The game ended at this decision (terminal, or cut off at the decision limit)."""
+
+
+class Runner(NamedTuple):
+    """Everything a run carries from one iteration to the next."""
+
+    params: Any
+    target: Any
+    opt_state: Any
+    env: JaxState
+    decisions: jax.Array
+    """(E,) decisions of each game so far."""
+    elapsed: jax.Array
+    """(E,) ticks of each game so far."""
+    buffer: Buffer
+    head: jax.Array
+    filled: jax.Array
+    key: jax.Array
+    iteration: jax.Array
+    finished: jax.Array
+    """Training games whose task got done so far."""
+    makespans: jax.Array
+    """Their makespans summed [s] (float32: a figure to report, not to learn from)."""
+    locks: jax.Array
+    """Training games that ended in a lock so far."""
+
+
+def _optimizer(config: TeamNeuralConfig) -> optax.GradientTransformation:
+    total = config.iterations * config.updates
+    schedule = optax.linear_schedule(config.learning_rate, config.learning_rate * 0.05, total)
+    return optax.chain(optax.clip_by_global_norm(10.0), optax.adam(schedule))
+
+
+def _fresh(jt: JaxTeam, key: jax.Array, games: int) -> JaxState:
+    """``games`` start states over random tables with a piece, both arms at home."""
+    return jax.vmap(tj.start, in_axes=(None, 0))(jt, tj.random_table(key, jt.n_cells, (games,)))
+
+
+def _masks(jt: JaxTeam, states: JaxState) -> tuple[jax.Array, jax.Array]:
+    """(B,) the arm on turn (0 where none) and (B, N + 4) its mask."""
+    k = jnp.maximum(jax.vmap(tj.turn)(states), 0)
+    return k, jax.vmap(tj.mask, in_axes=(None, 0, 0))(jt, states, k)
+
+
+def init_runner(config: TeamNeuralConfig, jt: JaxTeam, ta: TeamArrays) -> Runner:
+    """A fresh run: parameters from the seed, every game at its start, an empty buffer."""
+    return _init(config, jt, ta)  # type: ignore[no-any-return]
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _init(config: TeamNeuralConfig, jt: JaxTeam, ta: TeamArrays) -> Runner:
+    # Jitted whole: op by op, the first call would compile each of its many small ops apart.
+    net = TeamQNet(config.hidden)
+    key = jax.random.PRNGKey(config.seed)
+    key, k_init, k_env = jax.random.split(key, 3)
+    probe = _fresh(jt, k_init, 1)
+    k0, mask0 = _masks(jt, probe)
+    params = net.init(k_init, *features(jt, ta, jax.tree.map(lambda x: x[0], probe), k0[0], mask0[0]))
+    E, T = config.envs, config.buffer_rows
+    env = _fresh(jt, k_env, E)
+    rows = jax.tree.map(lambda x: jnp.zeros((T, *x.shape), x.dtype), env)
+    masks = jnp.zeros((T, E, jt.n_actions), bool)
+    buffer = Buffer(rows, masks, jnp.zeros((T, E), jnp.int32), jnp.zeros((T, E), jnp.float32), rows, masks,
+                    jnp.zeros((T, E), bool), jnp.zeros((T, E), bool))
+    i32 = jnp.int32
+    zeros = jnp.zeros(E, i32)
+    return Runner(params, params, _optimizer(config).init(params), env, zeros, zeros, buffer, i32(0), i32(0), key,
+                  i32(0), i32(0), jnp.float32(0.0), i32(0))
+
+
+def _batch_features(jt: JaxTeam, ta: TeamArrays, states: JaxState, mask: jax.Array) -> tuple[jax.Array, ...]:
+    """The features of a batch of decision states with their masks (the network takes the
+    leading batch axis as it is)."""
+    k = jnp.maximum(jax.vmap(tj.turn)(states), 0)
+    return jax.vmap(features, in_axes=(None, None, 0, 0, 0))(jt, ta, states, k, mask)  # type: ignore[no-any-return]
+
+
+def _sample(config: TeamNeuralConfig, runner: Runner, key: jax.Array) -> tuple[Any, ...]:
+    """A batch of n-step windows: (states, their masks, actions, returns, bootstrap states, their
+    masks, bootstrap?)."""
+    k_age, k_env = jax.random.split(key)
+    n, T, B = config.n_step, config.buffer_rows, config.batch
+    age = jax.random.randint(k_age, (B,), n - 1, jnp.maximum(runner.filled, n))
+    col = jax.random.randint(k_env, (B,), 0, config.envs)
+    rows = (runner.head - 1 - age) % T
+    b = runner.buffer
+    window = (rows[:, None] + jnp.arange(n)[None, :]) % T  # (B, n): the next n decisions of that game
+    cut = b.cut[window, col[:, None]]
+    alive = jnp.concatenate([jnp.ones((B, 1), bool), ~jnp.cumsum(cut, 1)[:, :-1].astype(bool)], 1)
+    ret = jnp.sum(b.reward[window, col[:, None]] * alive, 1)
+    last = jnp.where(cut.any(1), jnp.argmax(cut, 1), n - 1)
+    end_row = window[jnp.arange(B), last]
+    state = jax.tree.map(lambda x: x[rows, col], b.state)
+    boot = jax.tree.map(lambda x: x[end_row, col], b.after)
+    return (state, b.mask[rows, col], b.action[rows, col], ret, boot, b.after_mask[end_row, col],
+            ~b.terminal[end_row, col])
+
+
+@functools.cache
+def make_chunk(config: TeamNeuralConfig) -> Any:
+    """The jitted function ``(Runner, JaxTeam, TeamArrays) -> Runner`` of one chunk of
+    ``config.chunk`` iterations (one compiled program per options and grid, shared by every
+    run of the process)."""
+    net = TeamQNet(config.hidden)
+    optimizer = _optimizer(config)
+    explore_iterations = max(1.0, config.explore_fraction * config.iterations)
+    E = config.envs
+
+    def env_step(runner: Runner, key: jax.Array, jt: JaxTeam, ta: TeamArrays) -> Runner:
+        k_u, k_explore, k_reset = jax.random.split(key, 3)
+        eps = jnp.maximum(config.epsilon_end, config.epsilon_start -
+                          (config.epsilon_start - config.epsilon_end) * runner.iteration / explore_iterations)
+        env = runner.env
+        _, mask = _masks(jt, env)
+        greedy = masked_argmax(q_values(net, runner.params, *_batch_features(jt, ta, env, mask)), mask)
+        uniform = masked_argmax(jax.random.uniform(k_u, mask.shape), mask)
+        action = jnp.where(jax.random.uniform(k_explore, (E,)) < eps, uniform, greedy)
+        after, ticks, done = jax.vmap(tj.step, in_axes=(None, 0, 0))(jt, env, action)
+        after_mask = _masks(jt, after)[1]
+        locked = ~done & ~after_mask.any(1)
+        decisions, elapsed = runner.decisions + 1, runner.elapsed + ticks
+        reward = -(ticks * ta.period + jnp.where(locked, config.lock_s, 0.0)) / REWARD_SCALE
+        terminal = done | locked
+        cut = terminal | (decisions >= ta.limit)
+        b, h = runner.buffer, runner.head
+        put = functools.partial(jax.tree.map, lambda rows, x: rows.at[h].set(x))
+        buffer = Buffer(put(b.state, env), b.mask.at[h].set(mask), b.action.at[h].set(action),
+                        b.reward.at[h].set(reward), put(b.after, after), b.after_mask.at[h].set(after_mask),
+                        b.terminal.at[h].set(terminal), b.cut.at[h].set(cut))
+        fresh = _fresh(jt, k_reset, E)
+        env = jax.tree.map(lambda new, old: jnp.where(cut.reshape(cut.shape + (1,) * (old.ndim - 1)), new, old),
+                           fresh, after)
+        return runner._replace(
+            env=env, decisions=jnp.where(cut, 0, decisions), elapsed=jnp.where(cut, 0, elapsed), buffer=buffer,
+            head=(h + 1) % config.buffer_rows, filled=jnp.minimum(runner.filled + 1, config.buffer_rows),
+            finished=runner.finished + done.sum(), makespans=runner.makespans + jnp.where(done, elapsed, 0).sum() * ta.period,
+            locks=runner.locks + locked.sum())
+
+    def loss(params: Any, target: Any, batch: tuple[Any, ...], jt: JaxTeam, ta: TeamArrays) -> jax.Array:
+        state, mask, action, ret, boot_state, boot_mask, bootstrap = batch
+        q = jnp.take_along_axis(q_values(net, params, *_batch_features(jt, ta, state, mask)), action[:, None], axis=1)[:, 0]
+        seen = _batch_features(jt, ta, boot_state, boot_mask)
+        best = masked_argmax(q_values(net, params, *seen), boot_mask)  # double DQN: online picks, target rates
+        boot = jnp.take_along_axis(q_values(net, target, *seen), best[:, None], axis=1)[:, 0]
+        goal = jax.lax.stop_gradient(ret + jnp.where(bootstrap, boot, 0.0))
+        return jnp.mean(optax.huber_loss(q, goal))
+
+    def update(runner: Runner, key: jax.Array, jt: JaxTeam, ta: TeamArrays) -> Runner:
+        grads = jax.grad(loss)(runner.params, runner.target, _sample(config, runner, key), jt, ta)
+        changes, opt_state = optimizer.update(grads, runner.opt_state, runner.params)
+        params = optax.apply_updates(runner.params, changes)
+        target = optax.incremental_update(params, runner.target, config.tau)
+        return runner._replace(params=params, target=target, opt_state=opt_state)
+
+    def chunk(runner: Runner, jt: JaxTeam, ta: TeamArrays) -> Runner:
+        def iteration(r: Runner, _: None) -> tuple[Runner, None]:
+            key, k_env, k_update = jax.random.split(r.key, 3)
+            r = env_step(r._replace(key=key), k_env, jt, ta)
+
+            def updates(rr: Runner) -> Runner:
+                return jax.lax.fori_loop(0, config.updates,
+                                         lambda i, x: update(x, jax.random.fold_in(k_update, i), jt, ta), rr)
+
+            r = jax.lax.cond(r.filled >= 2 * config.n_step, updates, lambda rr: rr, r)
+            return r._replace(iteration=r.iteration + 1), None
+
+        return jax.lax.scan(iteration, runner, None, length=config.chunk)[0]
+
+    return jax.jit(chunk)
+
+
+@functools.cache
+def make_evaluate(hidden: int) -> Any:
+    """The jitted greedy play ``(params, states, JaxTeam, TeamArrays) -> (makespan [s],
+    finished)`` of a batch of start states, each for at most the decision limit."""
+    net = TeamQNet(hidden)
+    return jax.jit(jax.vmap(lambda p, s, jt, ta: greedy_play(net, p, jt, ta, s), in_axes=(None, 0, None, None)))
+
+
+def greedy_play(net: TeamQNet, params: Any, jt: JaxTeam, ta: TeamArrays, state: JaxState) -> tuple[jax.Array, jax.Array]:
+    """Greedy play of one start state: (makespan [s], finished). A play that locks or reaches
+    the decision limit is unfinished (its time is where it stopped)."""
+
+    def allowed(s: JaxState) -> tuple[jax.Array, jax.Array]:
+        k = jnp.maximum(tj.turn(s), 0)
+        return k, tj.mask(jt, s, k)
+
+    Carry = tuple[JaxState, jax.Array, jax.Array, jax.Array, jax.Array]  # state, turn, mask, ticks, decisions
+
+    def body(carry: Carry) -> Carry:
+        s, k, mask, ticks, decisions = carry
+        action = masked_argmax(q_values(net, params, *features(jt, ta, s, k, mask)), mask)
+        s, dt, _ = tj.step(jt, s, action)
+        return (s, *allowed(s), ticks + dt, decisions + 1)  # the mask carried: computed once per decision
+
+    def going(carry: Carry) -> jax.Array:
+        s, _, mask, _, decisions = carry
+        return ~tj.done(s) & (decisions < ta.limit) & mask.any()
+
+    end, _, _, ticks, _ = jax.lax.while_loop(going, body, (state, *allowed(state), jnp.int32(0), jnp.int32(0)))
+    return ticks * ta.period, tj.done(end)

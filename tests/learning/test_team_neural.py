@@ -1,0 +1,76 @@
+"""The central neural learner of the two-arm game: a short run on panda2 2x2 finishes every
+table with a piece close to the exact makespan and never below it, the same seed gives the
+same parameters bit for bit, and the learner's arrays rebuild a learner that chooses the same."""
+
+from __future__ import annotations
+
+import jax
+import numpy as np
+import pytest
+
+from lvibra.errors import ParameterError
+from lvibra.learning.team_learner import LearnerKind, piece_tables
+from lvibra.learning.team_neural import NeuralTeamLearner, train_team_neural
+from lvibra.learning.team_neural_dqn import TeamNeuralConfig
+from lvibra.learning.team_plan import exact, run
+from tests.conftest import team_for
+
+CONFIG = TeamNeuralConfig(steps=64_000, envs=256, updates=4, chunk=25, seed=0)
+MEAN_BOUND = 1.03
+"""Measured with CONFIG: mean 1.017 over the 240 tables (worst 1.055)."""
+
+
+@pytest.fixture(scope="module")
+def trained():
+    team = team_for(2, 2)
+    return team, train_team_neural(team, CONFIG)
+
+
+@pytest.fixture(scope="module")
+def plans(trained):
+    team, learner = trained
+    tables = piece_tables(2, 2)
+    return [run(team, t, learner, "policy") for t in tables], [exact(team, t) for t in tables]
+
+
+def test_greedy_play_finishes_every_table_near_the_exact_makespan(plans):
+    learned, best = plans
+    assert len(learned) == 240 and all(p.done for p in learned)
+    ratio = np.array([p.total_s / b.total_s for p, b in zip(learned, best, strict=True)])
+    assert ratio.mean() <= MEAN_BOUND
+    assert np.all(ratio >= 1 - 1e-9)  # no plan beats the proven minimum
+
+
+def test_the_learner_is_a_team_learner(trained):
+    _, learner = trained
+    assert learner.kind is LearnerKind.NEURAL and learner.n_values > 1000
+    assert learner.curve["finished"][-1] == 1.0  # the held-out curve of its run
+
+
+def test_the_same_seed_gives_the_same_parameters(trained):
+    team, learner = trained
+    again = train_team_neural(team, CONFIG)
+    for a, b in zip(jax.tree.leaves(learner.params), jax.tree.leaves(again.params), strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_arrays_round_trip_to_the_same_choices(trained, plans):
+    team, learner = trained
+    arrays = learner.arrays()
+    assert all(v.dtype == np.float32 for k, v in arrays.items() if k.startswith("param/"))
+    rebuilt = NeuralTeamLearner.from_arrays(arrays)
+    assert rebuilt.config == CONFIG
+    for table, plan in zip(piece_tables(2, 2)[::8], plans[0][::8], strict=True):
+        again = run(team, table, rebuilt, "policy")
+        assert [(a.arm, a.action, a.cell, a.t0) for a in again.actions] == \
+               [(a.arm, a.action, a.cell, a.t0) for a in plan.actions]
+    del arrays["param/params/stay_1/bias"]
+    with pytest.raises(ValueError, match="do not fit a network of width 64"):
+        NeuralTeamLearner.from_arrays(arrays)
+
+
+def test_options_are_checked():
+    with pytest.raises(ParameterError, match="buffer_rows.*must exceed n_step = 8"):
+        TeamNeuralConfig(buffer_rows=8)
+    with pytest.raises(ParameterError, match="lock_s"):
+        TeamNeuralConfig(lock_s=-1.0)
