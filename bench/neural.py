@@ -101,11 +101,13 @@ def main() -> None:
     args = parser.parse_args()
     policy = load_neural_policy(args.policy)
     spec = load_cell(args.cell)
-    policy.check_cell(spec)
+    grids = [spec.with_grid(r, c) for r, c in parse_sizes(args.sizes)]
+    for grid in grids:
+        policy.check_cell(grid)
     print(f"policy {args.policy}: {policy.architecture.value} network, {policy.n_parameters:,} parameters, learned on "
           f"{policy.cell} {','.join(policy.sizes)} ({policy.config.iterations * policy.config.envs:,} steps, seed "
           f"{policy.config.seed}); yardstick: the closed-form optimum")
-    models = [build_motion_model(spec.with_grid(r, c)) for r, c in parse_sizes(args.sizes)]
+    models = [build_motion_model(grid) for grid in grids]
     for model in models:
         print(learned_figures(policy, model, args.tables, args.seed), flush=True)
     print(throughput(models[0]))

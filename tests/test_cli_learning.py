@@ -47,13 +47,13 @@ def test_fixed_cleans_trash_that_exact_leaves():
         (("train", "-o", "p.npz", "--resume"), r"--resume finds no checkpoint at p\.npz\.checkpoint\.npz; train afresh without it"),
         (("train", "-o", "p.npz", "--curve", "c.jpg"), r"--curve c\.jpg: use a \.png name"),
         (("paper", "table1", "--shaping", "mine"), r"Invalid value for '--shaping': 'mine' is not one of 'text', 'table1'"),
-        (("train", "-o", "p.npz", "--learner", "neural", "--sizes", "2x2,9x9"), r"--sizes = '2x2,9x9': each size is ROWSxCOLS"),
+        (("train", "-o", "p.npz", "--learner", "neural", "--sizes", "2x2,9x9"), r"--sizes '2x2,9x9': each size is ROWSxCOLS"),
         (("train", "-o", "p.npz", "--learner", "neural", "--sizes", "6x6"), r"the grid does not fit the table: grid\.rows = 6"),
-        (("train", "-o", "p.npz", "--learner", "neural", "--cell", "panda2"), r"--learner neural trains one-arm cells today"),
+        (("train", "-o", "p.npz", "--learner", "neural", "--cell", "panda2", "--sizes", "2x2"), r"--sizes is for single-arm training; cell panda2 has two arms, whose neural training takes --learner, --steps"),
         (("train", "-o", "p.npz", "--learner", "neural", "--episodes", "5"), r"--episodes is an option of the tabular learner"),
-        (("train", "-o", "p.npz", "--learner", "neural", "--net", "mlp", "--sizes", "2x2,3x3"), r"--sizes = 2x2,3x3: the paper's MLP learns one grid size"),
+        (("train", "-o", "p.npz", "--learner", "neural", "--net", "mlp", "--sizes", "2x2,3x3"), r"--sizes 2x2,3x3: the paper's MLP learns one grid size"),
         (("train", "-o", "p.npz", "--sizes", "2x2"), r"--sizes is for --learner neural"),
-        (("train", "-o", "p.npz", "--learner", "neural", "--steps", "0"), r"--steps = 0 must be an integer >= 1"),
+        (("train", "-o", "p.npz", "--learner", "neural", "--steps", "0"), r"--steps 0 must be an integer >= 1"),
     ],
 )
 def test_bad_learning_input_exits_2_with_one_line(tmp_path, args, message):

@@ -61,9 +61,9 @@ def train_command(
     gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount factor (time: 1.0, paper: 0.9).")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue the interrupted run from its checkpoint.")] = False,
     curve: Annotated[Optional[Path], typer.Option("--curve", help="Write the learning curve to this PNG.")] = None,
-    learner: Annotated[Optional[LearnerKind], typer.Option("--learner", help="Two-arm cells: independent (a Q-table per arm over its own observation) or central (one over the joint state; the default). One-arm cells: neural (the compact learner, any grid size; see --sizes).")] = None,
+    learner: Annotated[Optional[LearnerKind], typer.Option("--learner", help="Two-arm cells: independent (a Q-table per arm over its own observation) or central (one over the joint state; the default). neural (the compact learner, a network over the cells: on one-arm cells any grid size, see --sizes; on two-arm cells one network for both arms, see --steps).")] = None,
     sizes: Annotated[Optional[str], typer.Option("--sizes", help="--learner neural: the grid sizes to learn on together, e.g. 2x2,3x3,4x4 (default: the cell's grid).")] = None,
-    steps: Annotated[Optional[int], typer.Option("--steps", help="--learner neural: environment steps of the run (default 1,000,000).")] = None,
+    steps: Annotated[Optional[int], typer.Option("--steps", help="--learner neural: environment steps (two arms: decisions) of the run (default 1,000,000).")] = None,
     net: Annotated[Optional[Architecture], typer.Option("--net", help="--learner neural: cells (shared across cells, any grid; the default) or mlp (the paper's MLP over the state, one grid).")] = None,
     cache: CacheOption = True,
 ) -> None:
@@ -86,6 +86,15 @@ def train_command(
     check_distinct({"-o": output, "--curve": curve, "the checkpoint of -o": checkpoint_path(output),
                     "the lock of -o": lock_path(output)}, {"--cell": cell_file(cell)})
     neural_only = {"--sizes": sizes is not None, "--steps": steps is not None, "--net": net is not None}
+    if learner is LearnerKind.NEURAL and is_shared_cell(cell):
+        from lvibra.cli.team import train_team_command
+
+        flags = {"--reward": reward is not Reward.TIME, "--envs": envs is not None, "--alpha": alpha is not None,
+                 "--gamma": gamma is not None, "--resume": resume, "--curve": curve is not None,
+                 "--episodes": episodes is not None, "--sizes": sizes is not None, "--net": net is not None}
+        train_team_command(output, cell, rows, cols, learner, steps, seed, cache,
+                           [flag for flag, given in flags.items() if given])
+        return
     if learner is LearnerKind.NEURAL:
         from lvibra.cli.neural import train_neural_command
 

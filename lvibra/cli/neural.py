@@ -1,4 +1,4 @@
-"""``lvibra train --learner neural``: the compact learner on one-arm cells."""
+"""``lvibra train --learner neural`` on a one-arm cell (two-arm cells: :mod:`lvibra.cli.team`)."""
 
 from __future__ import annotations
 
@@ -21,7 +21,6 @@ def train_neural_command(output: Path, cell: str, sizes: str | None, steps: int 
         TimeElapsedColumn,
     )
 
-    from lvibra.cell.shared import is_shared_cell
     from lvibra.cell.spec import load_cell
     from lvibra.learning.checkpoint import checkpoint_path, output_lock
     from lvibra.learning.neural_dqn import NeuralConfig
@@ -35,9 +34,6 @@ def train_neural_command(output: Path, cell: str, sizes: str | None, steps: int 
     )
     from lvibra.motion.build import build_motion_model
 
-    if is_shared_cell(cell):
-        raise LvibraError(f"--learner neural trains one-arm cells today; cell {cell} has two arms: use --learner "
-                          "central or independent")
     if single_arm_tabular:
         raise LvibraError(f"{single_arm_tabular[0]} is an option of the tabular learner; --learner neural takes "
                           "--sizes, --steps, --net, --seed, --resume and --curve")

@@ -54,6 +54,12 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
     echo(f"{'done' if plan.done else 'NOT done'}: {end}" + (f"; {plan.reason}" if plan.reason else ""))
 
 
+NEURAL_STEPS = 1_000_000
+"""Decisions of a two-arm neural run when --steps is not given."""
+EVALUATED = 100
+"""Seeded random tables the end of a two-arm run plays on grids too large to play them all."""
+
+
 def train_team_command(output: Path, cell: str, rows: int | None, cols: int | None, learner: LearnerKind | None,
                        episodes: int | None, seed: int, cache: bool, single_arm_options: list[str]) -> None:
     """``lvibra train`` on a two-arm cell (its output paths checked already): train a learner,
@@ -66,16 +72,22 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
     from lvibra.learning.checkpoint import output_lock
     from lvibra.learning.game import build_team
     from lvibra.learning.team_learn import save_team_policy, train
-    from lvibra.learning.team_learner import TeamConfig, check_grid, piece_tables
+    from lvibra.learning.team_learner import TeamConfig, check_grid, piece_tables, random_piece_tables
     from lvibra.learning.team_plan import run
 
-    if single_arm_options:
-        raise LvibraError(f"{single_arm_options[0]} is for single-arm training; cell {cell} has two arms, whose "
-                          "training takes --learner, --episodes and --seed")
     kind = learner or LearnerKind.CENTRAL
-    config = TeamConfig(DEFAULT_EPISODES if episodes is None else episodes, seed=seed)
+    if single_arm_options:
+        takes = "neural training takes --learner, --steps" if kind is LearnerKind.NEURAL else \
+            "training takes --learner, --episodes"
+        raise LvibraError(f"{single_arm_options[0]} is for single-arm training; cell {cell} has two arms, whose "
+                          f"{takes} and --seed")
+    if kind is LearnerKind.NEURAL:  # its count is of decisions (--steps), the tabular ones' of episodes
+        config = TeamConfig(NEURAL_STEPS if episodes is None else episodes, seed=seed)
+    else:
+        config = TeamConfig(DEFAULT_EPISODES if episodes is None else episodes, seed=seed)
     spec = load_shared_cell(cell, rows, cols)
-    check_grid(spec.grid.rows, spec.grid.cols)  # before the team is built
+    if kind is not LearnerKind.NEURAL:
+        check_grid(spec.grid.rows, spec.grid.cols)  # before the team is built
     with output_lock(output):  # a second run on -o stops here, before any work
         team = build_team(spec, cache=cache)
         status(f"training the {kind} learner of {spec.name} {spec.grid.rows}x{spec.grid.cols} for "
@@ -87,8 +99,13 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
             trained = train(team, kind, config, lambda done: bar.update(task, completed=done))
         save_team_policy(output, trained, spec, team, config)
     status(f"wrote {output}")
-    plans = [run(team, t, trained, "policy") for t in piece_tables(spec.grid.rows, spec.grid.cols)]
+    tables = piece_tables(spec.grid.rows, spec.grid.cols) if spec.n_cells <= 4 else \
+        random_piece_tables(spec.grid.rows, spec.grid.cols, EVALUATED, seed=0)
+    plans = [run(team, t, trained, "policy") for t in tables]
     finished = [p.total_s for p in plans if p.done]
     mean = f"mean makespan {sum(finished) / len(finished):.3f} s" if finished else "none finished"
-    echo(f"{output}: {kind} learner, {trained.n_values:,} Q-values, {config.episodes:,} episodes (seed {seed}); "
-         f"greedy play finishes {len(finished)} of {len(plans)} tables with a piece, {mean}")
+    which = "tables with a piece" if spec.n_cells <= 4 else "seeded random tables with a piece"
+    count = "decisions" if kind is LearnerKind.NEURAL else "episodes"
+    values = "parameters" if kind is LearnerKind.NEURAL else "Q-values"
+    echo(f"{output}: {kind} learner, {trained.n_values:,} {values}, {config.episodes:,} {count} (seed {seed}); "
+         f"greedy play finishes {len(finished)} of {len(plans)} {which}, {mean}")

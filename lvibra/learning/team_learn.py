@@ -155,11 +155,35 @@ def _read_tabular(meta: TeamPolicyMeta, arrays: dict[str, np.ndarray]) -> Tabula
     return TabularLearner.from_arrays(meta.learner, meta.n_actions, width, arrays)
 
 
+def _read_neural(meta: TeamPolicyMeta, arrays: dict[str, np.ndarray]) -> TeamLearner:
+    from lvibra.learning.team_neural import NeuralTeamLearner
+
+    return NeuralTeamLearner.from_arrays(arrays)
+
+
+def _train_neural(team: Team, kind: LearnerKind, config: TeamConfig,
+                  progress: Callable[[int], None] | None) -> TeamLearner:
+    """The neural learner with its defaults and ``config``'s seed, ``config.episodes`` decisions
+    (its own options: :func:`lvibra.learning.team_neural.train_team_neural`)."""
+    from lvibra.learning.team_neural import train_team_neural
+    from lvibra.learning.team_neural_dqn import TeamNeuralConfig
+
+    report = None if progress is None else (lambda p: progress(p.steps))
+    return train_team_neural(team, TeamNeuralConfig(steps=config.episodes, seed=config.seed), report)
+
+
 LEARNERS: dict[LearnerKind, _Learner] = {
     LearnerKind.INDEPENDENT: _Learner(train_tabular, _read_tabular),
     LearnerKind.CENTRAL: _Learner(train_tabular, _read_tabular),
+    LearnerKind.NEURAL: _Learner(_train_neural, _read_neural),
 }
 """Each learner kind's trainer and reader."""
+
+
+def observation(kind: LearnerKind, n_cells: int, arms: tuple[str, ...]) -> tuple[str, ...]:
+    """What a policy file records of a learner's observation: a tabular learner's integers
+    (:func:`view_fields`); none for the neural learner, which reads the whole game."""
+    return () if kind is LearnerKind.NEURAL else view_fields(kind, n_cells, arms)
 
 
 def train(team: Team, kind: LearnerKind | str, config: TeamConfig = TeamConfig(),
@@ -176,9 +200,13 @@ def save_team_policy(path: Path | str, learner: TeamLearner, spec: SharedCellSpe
                      config: TeamConfig) -> None:
     """Write ``learner``, learned on ``team`` (built from ``spec``) with ``config``, to
     ``path`` atomically; the same learner and options give the same bytes."""
+    episodes, alpha, epsilon = config.episodes, config.alpha, config.epsilon
+    if learner.kind is LearnerKind.NEURAL:  # its own options (all of them are in its arrays too)
+        own = learner.config  # type: ignore[attr-defined]
+        episodes, alpha, epsilon = own.steps, own.learning_rate, own.epsilon_start
     meta = TeamPolicyMeta(TeamIdentity.of(spec, team), learner.kind, team.n_actions,
-                          view_fields(learner.kind, team.layout.n_cells, team.names), config.episodes,
-                          config.alpha, config.epsilon, config.seed, __version__)
+                          observation(learner.kind, team.layout.n_cells, team.names), episodes,
+                          alpha, epsilon, config.seed, __version__)
     atomic_write_bytes(path, deterministic_npz({"meta": np.array(json.dumps(meta.to_dict(), sort_keys=True)),
                                                 **learner.arrays()}))
 
@@ -240,10 +268,10 @@ def _meta(data: dict[str, Any]) -> TeamPolicyMeta:
         raise ValueError(f"learner {str(data['learner'])[:40]!r} is unknown; use one of: "
                          f"{', '.join(k.value for k in LEARNERS)}")
     kind = LearnerKind(data["learner"])
-    observation = tuple(map(str, data["observation"]))
-    if observation != view_fields(kind, data["rows"] * data["cols"], tuple(arms)):
-        raise ValueError(f"its observation {', '.join(observation)[:80]} is not the {kind} learner's on its grid")
+    observed = tuple(map(str, data["observation"]))
+    if observed != observation(kind, data["rows"] * data["cols"], tuple(arms)):
+        raise ValueError(f"its observation {', '.join(observed)[:80]} is not the {kind} learner's on its grid")
     identity = TeamIdentity(data["cell"], data["cell_digest"], data["rows"], data["cols"], (arms[0], arms[1]),
                             data["game_digest"])
-    return TeamPolicyMeta(identity, kind, data["n_actions"], observation, data["episodes"], data["alpha"],
+    return TeamPolicyMeta(identity, kind, data["n_actions"], observed, data["episodes"], data["alpha"],
                           data["epsilon"], data["seed"], data["lvibra_version"], data["format"])

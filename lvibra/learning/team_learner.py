@@ -30,8 +30,9 @@ class LearnerKind(StrEnum):
     CENTRAL = "central"
     """One Q-table over the joint state, choosing the acting arm's action."""
     NEURAL = "neural"
-    """The compact learner (lvibra.learning.neural_train): one network over the cells, for any
-    grid size. It trains on one-arm cells today; the two-arm game in JAX is its next step."""
+    """The compact learner: one network over the cells, parameters shared across cells (on the
+    two-arm game lvibra.learning.team_neural, one network deciding for the arm on turn; on
+    one-arm cells lvibra.learning.neural_train)."""
 
 
 class TeamLearner(Protocol):
@@ -103,6 +104,14 @@ def piece_tables(rows: int, cols: int) -> tuple[TableState, ...]:
     digits = itertools.product(range(len(Content)), repeat=rows * cols)
     return tuple(TableState(rows, cols, tuple(Content(d) for d in reversed(ds)))
                  for ds in digits if any(IS_PIECE[d] for d in ds))
+
+
+def random_piece_tables(rows: int, cols: int, count: int, seed: int = 0) -> tuple[TableState, ...]:
+    """``count`` seeded random tables of the grid, every cell *, P, T or PT alike, each with a
+    piece (a table without one gets a P in its first cell)."""
+    cells = np.random.default_rng([seed, rows, cols]).integers(0, len(Content), (count, rows * cols))
+    cells[~IS_PIECE[cells].any(axis=1), 0] = Content.PIECE
+    return tuple(TableState(rows, cols, tuple(Content(int(c)) for c in row)) for row in cells)
 
 
 def check_grid(rows: int, cols: int) -> None:

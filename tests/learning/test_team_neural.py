@@ -74,3 +74,26 @@ def test_options_are_checked():
         TeamNeuralConfig(buffer_rows=8)
     with pytest.raises(ParameterError, match="lock_s"):
         TeamNeuralConfig(lock_s=-1.0)
+
+
+def test_the_two_arm_policy_file_holds_it_and_refuses_another_game(trained, plans, tmp_path):
+    from lvibra.cell.shared import load_shared_cell
+    from lvibra.errors import PolicyFileError
+    from lvibra.learning.team_learn import (
+        load_team_policy,
+        read_team_policy,
+        save_team_policy,
+    )
+    from lvibra.learning.team_learner import TeamConfig
+
+    team, learner = trained
+    path = tmp_path / "neural2.npz"
+    save_team_policy(path, learner, load_shared_cell("panda2", 2, 2), team, TeamConfig(1, seed=CONFIG.seed))
+    policy = read_team_policy(path)
+    assert policy.meta.learner is LearnerKind.NEURAL and policy.meta.observation == ()
+    assert policy.meta.episodes == CONFIG.steps and policy.meta.alpha == CONFIG.learning_rate
+    loaded = load_team_policy(path, team)
+    for table, plan in zip(piece_tables(2, 2)[::16], plans[0][::16], strict=True):
+        assert run(team, table, loaded, "policy").total_s == plan.total_s
+    with pytest.raises(PolicyFileError, match="learned on a 2x2 grid, not 3x2"):
+        load_team_policy(path, team_for(3, 2))
