@@ -72,7 +72,6 @@ def train_command(
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 
-    from lvibra.cell.shared import is_shared_cell
     from lvibra.cell.spec import load_cell
     from lvibra.learning.checkpoint import checkpoint_path, lock_path, output_lock
     from lvibra.learning.figure import plot_curve
@@ -85,35 +84,12 @@ def train_command(
     check_output(checkpoint_path(output), "the checkpoint of -o")
     check_distinct({"-o": output, "--curve": curve, "the checkpoint of -o": checkpoint_path(output),
                     "the lock of -o": lock_path(output)}, {"--cell": cell_file(cell)})
-    neural_only = {"--sizes": sizes is not None, "--steps": steps is not None, "--net": net is not None}
-    if learner is LearnerKind.NEURAL and is_shared_cell(cell):
-        from lvibra.cli.team import train_team_command
-
-        flags = {"--reward": reward is not Reward.TIME, "--envs": envs is not None, "--alpha": alpha is not None,
-                 "--gamma": gamma is not None, "--resume": resume, "--curve": curve is not None,
-                 "--episodes": episodes is not None, "--sizes": sizes is not None, "--net": net is not None}
-        train_team_command(output, cell, rows, cols, learner, steps, seed, cache,
-                           [flag for flag, given in flags.items() if given])
-        return
-    if learner is LearnerKind.NEURAL:
-        from lvibra.cli.neural import train_neural_command
-
-        tabular = {"--reward": reward is not Reward.TIME, "--episodes": episodes is not None, "--envs": envs is not None,
-                   "--alpha": alpha is not None, "--gamma": gamma is not None, "--rows": rows is not None,
-                   "--cols": cols is not None}
-        train_neural_command(output, cell, sizes, steps, net, seed, resume, curve, cache,
-                             [flag for flag, given in tabular.items() if given])
-        return
-    given = [flag for flag, on in neural_only.items() if on]
-    if given:
-        raise LvibraError(f"{given[0]} is for --learner neural; leave it out or add --learner neural")
-    if is_shared_cell(cell):
-        from lvibra.cli.team import train_team_command
-
-        single_arm_only = {"--reward": reward is not Reward.TIME, "--envs": envs is not None, "--alpha": alpha is not None,
-                           "--gamma": gamma is not None, "--resume": resume, "--curve": curve is not None}
-        train_team_command(output, cell, rows, cols, learner, episodes, seed, cache,
-                           [flag for flag, given in single_arm_only.items() if given])
+    given = {"--reward": reward is not Reward.TIME, "--episodes": episodes is not None, "--envs": envs is not None,
+             "--alpha": alpha is not None, "--gamma": gamma is not None, "--resume": resume, "--curve": curve is not None,
+             "--rows": rows is not None, "--cols": cols is not None, "--sizes": sizes is not None,
+             "--steps": steps is not None, "--net": net is not None}
+    if _train_elsewhere(output, cell, rows, cols, learner, episodes, steps, sizes, net, seed, resume, curve, cache,
+                        {flag for flag, on in given.items() if on}):
         return
     if learner is not None:
         raise LvibraError(f"--learner is for two-arm cells; cell {cell} has one arm: leave --learner out")
@@ -151,3 +127,39 @@ def train_command(
     if curve is not None:
         plot_curve(curve, state, config, target)
         status(f"wrote {curve}")
+
+
+def _train_elsewhere(output: Path, cell: str, rows: int | None, cols: int | None, learner: LearnerKind | None,
+                     episodes: int | None, steps: int | None, sizes: str | None, net: Architecture | None, seed: int,
+                     resume: bool, curve: Path | None, cache: bool, given: set[str]) -> bool:
+    """Train with the neural learner or on a two-arm cell when that is what was asked for (True),
+    refusing the options that training does not take; False for single-arm tabular training."""
+    from lvibra.cell.shared import is_shared_cell
+
+    def refused(takes: set[str]) -> list[str]:
+        order = ["--reward", "--episodes", "--envs", "--alpha", "--gamma", "--resume", "--curve", "--rows", "--cols",
+                 "--sizes", "--steps", "--net"]
+        return [flag for flag in order if flag in given and flag not in takes]
+
+    shared = is_shared_cell(cell)
+    if learner is LearnerKind.NEURAL and shared:
+        from lvibra.cli.team import train_team_command
+
+        train_team_command(output, cell, rows, cols, learner, steps, seed, cache, refused({"--rows", "--cols", "--steps"}))
+        return True
+    if learner is LearnerKind.NEURAL:
+        from lvibra.cli.neural import train_neural_command
+
+        train_neural_command(output, cell, sizes, steps, net, seed, resume, curve, cache,
+                             refused({"--sizes", "--steps", "--net", "--resume", "--curve"}))
+        return True
+    neural_only = [flag for flag in ("--sizes", "--steps", "--net") if flag in given]
+    if neural_only:
+        raise LvibraError(f"{neural_only[0]} is for --learner neural; leave it out or add --learner neural")
+    if shared:
+        from lvibra.cli.team import train_team_command
+
+        train_team_command(output, cell, rows, cols, learner, episodes, seed, cache,
+                           refused({"--rows", "--cols", "--episodes"}))
+        return True
+    return False

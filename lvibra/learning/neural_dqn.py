@@ -17,8 +17,7 @@ along time of one episode's column.
 from __future__ import annotations
 
 import functools
-import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import jax
@@ -27,7 +26,7 @@ import optax
 
 from lvibra.errors import ParameterError
 from lvibra.learning import jax_cell
-from lvibra.learning.identity import is_int
+from lvibra.learning.dqn import DQNOptions, optimizer
 from lvibra.learning.jax_cell import CellArrays, CellState
 from lvibra.learning.modes import Architecture
 from lvibra.learning.neural_net import (
@@ -40,81 +39,22 @@ from lvibra.learning.neural_net import (
 
 
 @dataclass(frozen=True)
-class NeuralConfig:
-    """Options of a compact-learner run (each docstring is the CLI help)."""
+class NeuralConfig(DQNOptions):
+    """Options of a compact-learner run on one arm (each docstring is the CLI help): the DQN
+    options and these."""
 
-    steps: int = 1_000_000
-    """Environment steps of the run, all episodes together (rounded up to whole chunks)."""
-    envs: int = 256
-    """Episodes stepped at once."""
-    batch: int = 512
-    """Transitions per gradient update."""
-    updates: int = 4
-    """Gradient updates per iteration (each iteration steps every episode once)."""
-    n_step: int = 8
-    """Steps of the return before the target network's estimate is used."""
-    buffer_rows: int = 256
-    """Replay rows kept (each holds one step of every episode)."""
-    learning_rate: float = 1e-3
-    """Adam's step size at the start; it falls linearly to 5% of it at the end."""
-    tau: float = 0.01
-    """Polyak rate of the target network per update."""
-    epsilon_start: float = 1.0
-    """Exploration at the start (a uniform choice among the offered actions)."""
-    epsilon_end: float = 0.02
-    """Exploration after the exploration phase."""
-    explore_fraction: float = 0.3
-    """Share of the run over which exploration falls from start to end."""
     explore_first: float = 0.5
     """Exploration of an episode's first decision all run long (exploring starts: the first
     piece is the one-arm task's real choice, and the values of the moves not taken would go
     stale without it)."""
     architecture: Architecture = Architecture.CELLS
     """cells (shared across cells, any grid) or mlp (the paper's MLP over the state)."""
-    hidden: int = 64
-    """Width of the network's hidden layers."""
-    chunk: int = 100
-    """Iterations per compiled chunk (progress, evaluation and checkpoints come between chunks)."""
-    seed: int = 0
-    """Seed of parameters, tables and exploration."""
 
     def __post_init__(self) -> None:
+        super().__post_init__()
         object.__setattr__(self, "architecture", Architecture(self.architecture))
-        ints = ("steps", "envs", "batch", "updates", "n_step", "buffer_rows", "hidden", "chunk")
-        for name in ints:
-            value = getattr(self, name)
-            if not is_int(value) or value < 1:
-                raise ParameterError(name, f"= {value!r} must be an integer >= 1")
-        checks = (
-            ("steps", self.steps <= 10**10, "must be at most 10^10"),
-            ("seed", is_int(self.seed) and self.seed >= 0, "must be an integer >= 0"),
-            ("buffer_rows", self.buffer_rows > self.n_step, f"must exceed n_step = {self.n_step}"),
-            ("learning_rate", 0 < self.learning_rate < 1, "must be in (0, 1)"),
-            ("tau", 0 < self.tau <= 1, "must be in (0, 1]"),
-            ("epsilon_start", 0 <= self.epsilon_start <= 1, "must be in [0, 1]"),
-            ("epsilon_end", 0 <= self.epsilon_end <= self.epsilon_start, "must be in [0, epsilon_start]"),
-            ("explore_fraction", 0 < self.explore_fraction <= 1, "must be in (0, 1]"),
-            ("explore_first", 0 <= self.explore_first <= 1, "must be in [0, 1]"),
-        )
-        for name, ok, bound in checks:
-            if not ok:
-                raise ParameterError(name, f"= {getattr(self, name)!r} {bound}")
-
-    @property
-    def iterations(self) -> int:
-        """Iterations of the run: the steps over the episodes, up to whole chunks."""
-        return math.ceil(self.steps / (self.envs * self.chunk)) * self.chunk
-
-    @property
-    def chunks(self) -> int:
-        """Chunks of the run."""
-        return self.iterations // self.chunk
-
-    def to_dict(self) -> dict[str, Any]:
-        """The options as JSON values."""
-        out = asdict(self)
-        out["architecture"] = self.architecture.value
-        return out
+        if not (isinstance(self.explore_first, int | float) and 0 <= self.explore_first <= 1):
+            raise ParameterError("explore_first", f"= {self.explore_first!r} must be in [0, 1]")
 
 
 class Buffer(NamedTuple):
@@ -147,12 +87,6 @@ class Runner(NamedTuple):
     iteration: jax.Array
 
 
-def _optimizer(config: NeuralConfig) -> optax.GradientTransformation:
-    total = config.iterations * config.updates
-    schedule = optax.linear_schedule(config.learning_rate, config.learning_rate * 0.05, total)
-    return optax.chain(optax.clip_by_global_norm(10.0), optax.adam(schedule))
-
-
 def init_runner(config: NeuralConfig, arrays: CellArrays) -> Runner:
     """A fresh run: parameters from the seed, every episode reset, an empty buffer."""
     net = network(config.architecture, arrays.n_max, config.hidden)
@@ -166,7 +100,7 @@ def init_runner(config: NeuralConfig, arrays: CellArrays) -> Runner:
     buffer = Buffer(jnp.zeros((T, E), i32), jnp.zeros((T, E), i32), jnp.zeros((T, E, n), jnp.int8),
                     jnp.zeros((T, E), i32), jnp.zeros((T, E), jnp.float32), jnp.zeros((T, E), i32),
                     jnp.zeros((T, E, n), jnp.int8), jnp.zeros((T, E), bool), jnp.zeros((T, E), bool))
-    return Runner(params, params, _optimizer(config).init(params), env, jnp.zeros(E, i32), buffer,
+    return Runner(params, params, optimizer(config).init(params), env, jnp.zeros(E, i32), buffer,
                   i32(0), i32(0), key, i32(0))
 
 
@@ -176,17 +110,15 @@ def make_chunk(config: NeuralConfig, n_max: int) -> Any:
     iterations over grids padded to ``n_max`` cells (one compiled program per options and
     shapes, shared by every run of the process)."""
     net = network(config.architecture, n_max, config.hidden)
-    optimizer = _optimizer(config)
+    adam = optimizer(config)
     offered = jax.vmap(jax_cell.offered_mask, in_axes=(None, 0))
-    explore_iterations = max(1.0, config.explore_fraction * config.iterations)
     arrays: CellArrays
 
     def q_batch(params: Any, states: CellState) -> jax.Array:
         return jax.vmap(lambda s: q_values(net, params, arrays, s))(states)
 
     def act(runner: Runner, key: jax.Array) -> jax.Array:
-        eps = jnp.maximum(config.epsilon_end, config.epsilon_start -
-                          (config.epsilon_start - config.epsilon_end) * runner.iteration / explore_iterations)
+        eps = config.epsilon(runner.iteration)
         eps = jnp.where(runner.env_steps == 0, jnp.maximum(eps, config.explore_first), eps)
         mask = offered(arrays, runner.env)
         greedy = masked_argmax(q_batch(runner.params, runner.env), mask)
@@ -244,7 +176,7 @@ def make_chunk(config: NeuralConfig, n_max: int) -> Any:
 
     def update(runner: Runner, key: jax.Array) -> Runner:
         grads = jax.grad(loss)(runner.params, runner.target, sample(runner, key))
-        changes, opt_state = optimizer.update(grads, runner.opt_state, runner.params)
+        changes, opt_state = adam.update(grads, runner.opt_state, runner.params)
         params = optax.apply_updates(runner.params, changes)
         target = optax.incremental_update(params, runner.target, config.tau)
         return runner._replace(params=params, target=target, opt_state=opt_state)

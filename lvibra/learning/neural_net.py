@@ -19,13 +19,13 @@ Q-values are in units of :data:`REWARD_SCALE` seconds: a Q of -1 is 10 s of task
 
 from __future__ import annotations
 
-from collections.abc import Sequence
 from typing import Any
 
 import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
+from lvibra.learning.dqn import mlp
 from lvibra.learning.jax_cell import (
     EMPTY,
     PIECE,
@@ -65,14 +65,6 @@ def features(arrays: CellArrays, state: CellState) -> tuple[jax.Array, jax.Array
     return cell_x, glob, live, is_here
 
 
-def _mlp(widths: Sequence[int], x: jax.Array, name: str) -> jax.Array:
-    for i, width in enumerate(widths):
-        x = nn.Dense(width, name=f"{name}_{i}")(x)
-        if i < len(widths) - 1:
-            x = nn.relu(x)
-    return x
-
-
 class CellQNet(nn.Module):
     """Q over the padded actions from :func:`features`, parameters shared across cells."""
 
@@ -81,20 +73,20 @@ class CellQNet(nn.Module):
     @nn.compact
     def __call__(self, cell_x: jax.Array, glob: jax.Array, live: jax.Array, here: jax.Array) -> jax.Array:
         h = self.hidden
-        emb = nn.relu(_mlp((h, h), cell_x, "encode"))  # (..., n, h)
+        emb = nn.relu(mlp((h, h), cell_x, "encode"))  # (..., n, h)
         mean = (emb * live[..., None]).sum(-2) / jnp.maximum(live.sum(-1, keepdims=True), 1.0)
-        context = nn.relu(_mlp((h,), jnp.concatenate([mean, glob], -1), "context"))  # (..., h)
+        context = nn.relu(mlp((h,), jnp.concatenate([mean, glob], -1), "context"))  # (..., h)
         joined = jnp.concatenate([emb, jnp.broadcast_to(context[..., None, :], emb.shape)], -1)
         # Each cell's share of the value reads the cell alone: what a piece costs does not
         # depend on the others (once the first is packed, every piece starts from pack), and a
         # share that ignored the context keeps the targets of the moves consistent.
-        value = (_mlp((h, 1), emb, "value")[..., 0] * live).sum(-1)  # (...,)
+        value = (mlp((h, 1), emb, "value")[..., 0] * live).sum(-1)  # (...,)
         # A linear path from a cell's own features: the optimal advantages of the moves are
         # linear in them (from pack every piece is alike; from elsewhere they differ by
         # move(here -> c) - move(pack -> c)), so the ranking that matters needs no fine fit.
-        move = _mlp((h, 1), joined, "move")[..., 0] + nn.Dense(1, name="move_linear")(cell_x)[..., 0]
+        move = mlp((h, 1), joined, "move")[..., 0] + nn.Dense(1, name="move_linear")(cell_x)[..., 0]
         over = (emb * here[..., None]).sum(-2)  # the embedding of the cell the arm is over (0 off the grid)
-        work = _mlp((h, 2), jnp.concatenate([over, context], -1), "work")  # (..., 2)
+        work = mlp((h, 2), jnp.concatenate([over, context], -1), "work")  # (..., 2)
         return value[..., None] + jnp.concatenate([move, work], -1)
 
 
@@ -108,7 +100,7 @@ class FlatMLP(nn.Module):
     def __call__(self, cell_x: jax.Array, glob: jax.Array, live: jax.Array, here: jax.Array) -> jax.Array:
         content = cell_x[..., :4].reshape(*cell_x.shape[:-2], -1)
         x = jnp.concatenate([content, here, glob[..., :3]], -1)
-        return _mlp((self.hidden, self.hidden, self.n_max + 2), x, "mlp")
+        return mlp((self.hidden, self.hidden, self.n_max + 2), x, "mlp")
 
 
 def network(architecture: Architecture | str, n_max: int, hidden: int) -> nn.Module:

@@ -17,8 +17,7 @@ may do nothing (the arms' conflicts lock them): a lock is terminal and costs
 from __future__ import annotations
 
 import functools
-import math
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import jax
@@ -27,7 +26,7 @@ import optax
 
 from lvibra.errors import ParameterError
 from lvibra.learning import team_jax as tj
-from lvibra.learning.identity import is_int
+from lvibra.learning.dqn import DQNOptions, is_number, optimizer
 from lvibra.learning.neural_net import REWARD_SCALE
 from lvibra.learning.team_jax import JaxState, JaxTeam
 from lvibra.learning.team_neural_net import (
@@ -40,78 +39,19 @@ from lvibra.learning.team_neural_net import (
 
 
 @dataclass(frozen=True)
-class TeamNeuralConfig:
-    """Options of a central neural learner's run (each docstring is the CLI help)."""
+class TeamNeuralConfig(DQNOptions):
+    """Options of a central neural learner's run (each docstring is the CLI help): the DQN
+    options (counted in decisions, an episode being a game) and these."""
 
-    steps: int = 1_000_000
-    """Decisions of the run, all games together (rounded up to whole chunks)."""
-    envs: int = 256
-    """Games played at once."""
-    batch: int = 512
-    """Decisions per gradient update."""
-    updates: int = 4
-    """Gradient updates per iteration (each iteration takes one decision in every game)."""
-    n_step: int = 8
-    """Decisions of the return before the target network's estimate is used."""
-    buffer_rows: int = 256
-    """Replay rows kept (each holds one decision of every game)."""
-    learning_rate: float = 1e-3
-    """Adam's step size at the start; it falls linearly to 5% of it at the end."""
-    tau: float = 0.01
-    """Polyak rate of the target network per update."""
-    epsilon_start: float = 1.0
-    """Exploration at the start (a uniform choice among the allowed actions)."""
-    epsilon_end: float = 0.02
-    """Exploration after the exploration phase."""
-    explore_fraction: float = 0.3
-    """Share of the run over which exploration falls from start to end."""
-    hidden: int = 64
-    """Width of the network's hidden layers."""
     lock_s: float = 30.0
     """What a lock of the arms costs [s] (a game where the arm on turn may do nothing)."""
     chunk: int = 50
     """Iterations per compiled chunk (progress and evaluation come between chunks)."""
-    seed: int = 0
-    """Seed of parameters, tables and exploration."""
 
     def __post_init__(self) -> None:
-        for name in ("steps", "envs", "batch", "updates", "n_step", "buffer_rows", "hidden", "chunk"):
-            value = getattr(self, name)
-            if not is_int(value) or value < 1:
-                raise ParameterError(name, f"= {value!r} must be an integer >= 1")
-        checks = (
-            ("steps", self.steps <= 10**10, "must be at most 10^10"),
-            ("seed", is_int(self.seed) and self.seed >= 0, "must be an integer >= 0"),
-            ("buffer_rows", self.buffer_rows > self.n_step, f"must exceed n_step = {self.n_step}"),
-            ("learning_rate", _number(self.learning_rate) and 0 < self.learning_rate < 1, "must be in (0, 1)"),
-            ("tau", _number(self.tau) and 0 < self.tau <= 1, "must be in (0, 1]"),
-            ("epsilon_start", _number(self.epsilon_start) and 0 <= self.epsilon_start <= 1, "must be in [0, 1]"),
-            ("epsilon_end", _number(self.epsilon_end) and 0 <= self.epsilon_end <= self.epsilon_start,
-             "must be in [0, epsilon_start]"),
-            ("explore_fraction", _number(self.explore_fraction) and 0 < self.explore_fraction <= 1, "must be in (0, 1]"),
-            ("lock_s", _number(self.lock_s) and 0 <= self.lock_s <= 1e4, "must be in [0, 10^4] s"),
-        )
-        for name, ok, bound in checks:
-            if not ok:
-                raise ParameterError(name, f"= {getattr(self, name)!r} {bound}")
-
-    @property
-    def iterations(self) -> int:
-        """Iterations of the run: the steps over the games, up to whole chunks."""
-        return math.ceil(self.steps / (self.envs * self.chunk)) * self.chunk
-
-    @property
-    def chunks(self) -> int:
-        """Chunks of the run."""
-        return self.iterations // self.chunk
-
-    def to_dict(self) -> dict[str, Any]:
-        """The options as JSON values."""
-        return asdict(self)
-
-
-def _number(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+        super().__post_init__()
+        if not (is_number(self.lock_s) and 0 <= self.lock_s <= 1e4):
+            raise ParameterError("lock_s", f"= {self.lock_s!r} must be in [0, 10^4] s")
 
 
 class Buffer(NamedTuple):
@@ -155,12 +95,6 @@ class Runner(NamedTuple):
     """Training games that ended in a lock so far."""
 
 
-def _optimizer(config: TeamNeuralConfig) -> optax.GradientTransformation:
-    total = config.iterations * config.updates
-    schedule = optax.linear_schedule(config.learning_rate, config.learning_rate * 0.05, total)
-    return optax.chain(optax.clip_by_global_norm(10.0), optax.adam(schedule))
-
-
 def _fresh(jt: JaxTeam, key: jax.Array, games: int) -> JaxState:
     """``games`` start states over random tables with a piece, both arms at home."""
     return jax.vmap(tj.start, in_axes=(None, 0))(jt, tj.random_table(key, jt.n_cells, (games,)))
@@ -194,7 +128,7 @@ def _init(config: TeamNeuralConfig, jt: JaxTeam, ta: TeamArrays) -> Runner:
                     jnp.zeros((T, E), bool), jnp.zeros((T, E), bool))
     i32 = jnp.int32
     zeros = jnp.zeros(E, i32)
-    return Runner(params, params, _optimizer(config).init(params), env, zeros, zeros, buffer, i32(0), i32(0), key,
+    return Runner(params, params, optimizer(config).init(params), env, zeros, zeros, buffer, i32(0), i32(0), key,
                   i32(0), i32(0), jnp.float32(0.0), i32(0))
 
 
@@ -232,14 +166,12 @@ def make_chunk(config: TeamNeuralConfig) -> Any:
     ``config.chunk`` iterations (one compiled program per options and grid, shared by every
     run of the process)."""
     net = TeamQNet(config.hidden)
-    optimizer = _optimizer(config)
-    explore_iterations = max(1.0, config.explore_fraction * config.iterations)
+    adam = optimizer(config)
     E = config.envs
 
     def env_step(runner: Runner, key: jax.Array, jt: JaxTeam, ta: TeamArrays) -> Runner:
         k_u, k_explore, k_reset = jax.random.split(key, 3)
-        eps = jnp.maximum(config.epsilon_end, config.epsilon_start -
-                          (config.epsilon_start - config.epsilon_end) * runner.iteration / explore_iterations)
+        eps = config.epsilon(runner.iteration)
         env = runner.env
         _, mask = _masks(jt, env)
         greedy = masked_argmax(q_values(net, runner.params, *_batch_features(jt, ta, env, mask)), mask)
@@ -277,7 +209,7 @@ def make_chunk(config: TeamNeuralConfig) -> Any:
 
     def update(runner: Runner, key: jax.Array, jt: JaxTeam, ta: TeamArrays) -> Runner:
         grads = jax.grad(loss)(runner.params, runner.target, _sample(config, runner, key), jt, ta)
-        changes, opt_state = optimizer.update(grads, runner.opt_state, runner.params)
+        changes, opt_state = adam.update(grads, runner.opt_state, runner.params)
         params = optax.apply_updates(runner.params, changes)
         target = optax.incremental_update(params, runner.target, config.tau)
         return runner._replace(params=params, target=target, opt_state=opt_state)

@@ -35,6 +35,7 @@ import numpy as np
 
 from lvibra.cell.layout import ActionKind
 from lvibra.cell.table import N_CONTENTS, Content
+from lvibra.learning.dqn import mlp
 from lvibra.learning.game import Team
 from lvibra.learning.team_jax import JaxState, JaxTeam
 
@@ -140,14 +141,6 @@ def features(jt: JaxTeam, ta: TeamArrays, state: JaxState, k: jax.Array,
     return cell_x, glob, is_here
 
 
-def _mlp(widths: tuple[int, ...], x: jax.Array, name: str) -> jax.Array:
-    for i, width in enumerate(widths):
-        x = nn.Dense(width, name=f"{name}_{i}")(x)
-        if i < len(widths) - 1:
-            x = nn.relu(x)
-    return x
-
-
 class TeamQNet(nn.Module):
     """Q over the arm on turn's N + 4 actions from :func:`features`, parameters shared across
     cells (see the module docstring)."""
@@ -157,19 +150,19 @@ class TeamQNet(nn.Module):
     @nn.compact
     def __call__(self, cell_x: jax.Array, glob: jax.Array, here: jax.Array) -> jax.Array:
         h = self.hidden
-        emb = nn.relu(_mlp((h, h), cell_x, "encode"))  # (..., n, h)
+        emb = nn.relu(mlp((h, h), cell_x, "encode"))  # (..., n, h)
         # One round of messages: each cell sees the mean and the max of all cells (what the
         # other cells offer either arm), as the makespan is a max over the arms, not a sum.
         pooled = jnp.concatenate([emb.mean(-2), emb.max(-2)], -1)
-        emb = nn.relu(_mlp((h,), jnp.concatenate([emb, jnp.broadcast_to(pooled[..., None, :], emb.shape[:-1] + (2 * h,))],
+        emb = nn.relu(mlp((h,), jnp.concatenate([emb, jnp.broadcast_to(pooled[..., None, :], emb.shape[:-1] + (2 * h,))],
                                                  -1), "mix")) + emb
         pooled = jnp.concatenate([emb.mean(-2), emb.max(-2), glob], -1)
-        context = nn.relu(_mlp((h,), pooled, "context"))  # (..., h)
+        context = nn.relu(mlp((h,), pooled, "context"))  # (..., h)
         joined = jnp.concatenate([emb, jnp.broadcast_to(context[..., None, :], emb.shape)], -1)
-        value = _mlp((h, 1), joined, "value")[..., 0].sum(-1) + _mlp((h, 1), context, "spare")[..., 0]
-        move = _mlp((h, 1), joined, "move")[..., 0]  # (..., n)
+        value = mlp((h, 1), joined, "value")[..., 0].sum(-1) + mlp((h, 1), context, "spare")[..., 0]
+        move = mlp((h, 1), joined, "move")[..., 0]  # (..., n)
         over = (emb * here[..., None]).sum(-2)
-        stay = _mlp((h, 4), jnp.concatenate([over, context], -1), "stay")  # assemble, clean, home, wait
+        stay = mlp((h, 4), jnp.concatenate([over, context], -1), "stay")  # assemble, clean, home, wait
         return value[..., None] + jnp.concatenate([move, stay], -1)
 
 

@@ -1,0 +1,116 @@
+"""What the compact learners' DQN runs share: the options (:class:`DQNOptions`), the optimiser
+and the networks' dense stacks. One arm (:mod:`lvibra.learning.neural_dqn`) and two arms
+(:mod:`lvibra.learning.team_neural_dqn`) add their own options to these."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import flax.linen as nn
+import jax
+import optax
+
+from lvibra.errors import ParameterError
+from lvibra.learning.identity import is_int
+
+
+def is_number(value: object) -> bool:
+    """True for a finite int or float (not a bool)."""
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+@dataclass(frozen=True)
+class DQNOptions:
+    """Options of a double n-step DQN run over jitted episodes (each docstring is the CLI help)."""
+
+    steps: int = 1_000_000
+    """Environment steps (two arms: decisions) of the run, all episodes together (rounded up to
+    whole chunks)."""
+    envs: int = 256
+    """Episodes stepped at once."""
+    batch: int = 512
+    """Transitions per gradient update."""
+    updates: int = 4
+    """Gradient updates per iteration (each iteration steps every episode once)."""
+    n_step: int = 8
+    """Steps of the return before the target network's estimate is used."""
+    buffer_rows: int = 256
+    """Replay rows kept (each holds one step of every episode)."""
+    learning_rate: float = 1e-3
+    """Adam's step size at the start; it falls linearly to 5% of it at the end."""
+    tau: float = 0.01
+    """Polyak rate of the target network per update."""
+    epsilon_start: float = 1.0
+    """Exploration at the start (a uniform choice among the offered actions)."""
+    epsilon_end: float = 0.02
+    """Exploration after the exploration phase."""
+    explore_fraction: float = 0.3
+    """Share of the run over which exploration falls from start to end."""
+    hidden: int = 64
+    """Width of the network's hidden layers."""
+    chunk: int = 100
+    """Iterations per compiled chunk (progress, evaluation and checkpoints come between chunks)."""
+    seed: int = 0
+    """Seed of parameters, tables and exploration."""
+
+    def __post_init__(self) -> None:
+        for name in ("steps", "envs", "batch", "updates", "n_step", "buffer_rows", "hidden", "chunk"):
+            value = getattr(self, name)
+            if not is_int(value) or value < 1:
+                raise ParameterError(name, f"= {value!r} must be an integer >= 1")
+        checks = (
+            ("steps", self.steps <= 10**10, "must be at most 10^10"),
+            ("seed", is_int(self.seed) and self.seed >= 0, "must be an integer >= 0"),
+            ("buffer_rows", self.buffer_rows > self.n_step, f"must exceed n_step = {self.n_step}"),
+            ("learning_rate", is_number(self.learning_rate) and 0 < self.learning_rate < 1, "must be in (0, 1)"),
+            ("tau", is_number(self.tau) and 0 < self.tau <= 1, "must be in (0, 1]"),
+            ("epsilon_start", is_number(self.epsilon_start) and 0 <= self.epsilon_start <= 1, "must be in [0, 1]"),
+            ("epsilon_end", is_number(self.epsilon_end) and 0 <= self.epsilon_end <= self.epsilon_start,
+             "must be in [0, epsilon_start]"),
+            ("explore_fraction", is_number(self.explore_fraction) and 0 < self.explore_fraction <= 1,
+             "must be in (0, 1]"),
+        )
+        for name, ok, bound in checks:
+            if not ok:
+                raise ParameterError(name, f"= {getattr(self, name)!r} {bound}")
+
+    @property
+    def iterations(self) -> int:
+        """Iterations of the run: the steps over the episodes, up to whole chunks."""
+        return math.ceil(self.steps / (self.envs * self.chunk)) * self.chunk
+
+    @property
+    def chunks(self) -> int:
+        """Chunks of the run."""
+        return self.iterations // self.chunk
+
+    def epsilon(self, iteration: jax.Array) -> jax.Array:
+        """The exploration rate at ``iteration``: linear from start to end over the exploration
+        phase, then constant."""
+        phase = max(1.0, self.explore_fraction * self.iterations)
+        return jax.numpy.maximum(self.epsilon_end, self.epsilon_start -
+                                 (self.epsilon_start - self.epsilon_end) * iteration / phase)
+
+    def to_dict(self) -> dict[str, Any]:
+        """The options as JSON values."""
+        return {k: (v.value if hasattr(v, "value") else v) for k, v in asdict(self).items()}
+
+
+def optimizer(options: DQNOptions) -> optax.GradientTransformation:
+    """Adam on gradients clipped to norm 10, its step size falling linearly to 5% over the run."""
+    total = options.iterations * options.updates
+    schedule = optax.linear_schedule(options.learning_rate, options.learning_rate * 0.05, total)
+    return optax.chain(optax.clip_by_global_norm(10.0), optax.adam(schedule))
+
+
+def mlp(widths: Sequence[int], x: jax.Array, name: str) -> jax.Array:
+    """Dense layers of ``widths`` named ``name_0``, ``name_1``, ..., ReLU between them (a flax
+    submodule stack; call it inside an ``nn.compact`` method)."""
+    for i, width in enumerate(widths):
+        x = nn.Dense(width, name=f"{name}_{i}")(x)
+        if i < len(widths) - 1:
+            x = nn.relu(x)
+    return x
