@@ -26,7 +26,10 @@ from lvibra.learning.plan import run_controller
 from lvibra.learning.solve import plan_table
 from tests.conftest import model_for
 
-CONFIG = NeuralConfig(steps=150_000, updates=8, chunk=50, seed=0)
+CONFIG = NeuralConfig(steps=300_000, updates=8, chunk=50, seed=0)
+"""Measured: optimal on all 240 tables of 2x2 (66 s of training here)."""
+SHORT = NeuralConfig(steps=25_600, chunk=25, seed=1)
+"""A run short enough to train three times (for bytes and resume)."""
 
 
 @pytest.fixture(scope="module")
@@ -53,9 +56,7 @@ def test_a_short_run_learns_every_2x2_table(trained):
     seconds, finished = make_evaluate(CONFIG, arrays.n_max)(jax.tree.map(jnp.asarray, policy.params), states, arrays)
     ratio = np.asarray(seconds, dtype=np.float64) / optimum
     assert np.all(np.asarray(finished))
-    print(f"2x2: optimal on {np.sum(ratio < 1 + 1e-5)} of {len(ratio)}, mean {ratio.mean():.5f}, worst {ratio.max():.5f}")
-    assert ratio.mean() <= 1.003 and ratio.max() <= 1.02  # measured: 1.00092 and 1.01493, optimal on 220 of 240
-    assert np.all(ratio >= 1 - 1e-5)  # nothing beats the closed form
+    np.testing.assert_allclose(ratio, 1.0, rtol=0, atol=1e-5)  # the optimum on every table, within float32
 
 
 def test_the_file_round_trips_and_plans_as_the_library_plays(trained):
@@ -85,8 +86,9 @@ def test_it_is_refused_for_another_workplace_and_an_mlp_for_another_size(trained
 
 
 def test_same_seed_same_bytes_and_an_interrupted_run_resumes_to_them(trained, tmp_path):
-    _, target, path, _ = trained
-    again = tmp_path / "again.npz"
+    _, target, _, _ = trained
+    first, again = tmp_path / "first.npz", tmp_path / "again.npz"
+    train_neural(target, SHORT, first)
     calls = []
 
     def interrupt(progress):
@@ -94,12 +96,27 @@ def test_same_seed_same_bytes_and_an_interrupted_run_resumes_to_them(trained, tm
         if len(calls) == 2:
             os.kill(os.getpid(), signal.SIGINT)
 
-    with pytest.raises(TrainingInterrupted):
-        train_neural(target, CONFIG, again, progress=interrupt, checkpoint_every=0.0)
+    with pytest.raises(TrainingInterrupted, match="interrupted after 12800 of 25600 environment steps"):
+        train_neural(target, SHORT, again, progress=interrupt, checkpoint_every=0.0)
     assert not again.exists() and (tmp_path / "again.npz.checkpoint.npz").exists()
-    train_neural(target, CONFIG, again, resume=True)
-    assert again.read_bytes() == path.read_bytes()
+    train_neural(target, SHORT, again, resume=True)
+    assert again.read_bytes() == first.read_bytes()
     assert not (tmp_path / "again.npz.checkpoint.npz").exists()
+
+
+def test_a_checkpoint_resumes_only_its_own_run(trained, tmp_path):
+    _, target, _, _ = trained
+    path = tmp_path / "other.npz"
+
+    def stop_at_once(progress):
+        os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(TrainingInterrupted):
+        train_neural(target, SHORT, path, progress=stop_at_once, checkpoint_every=0.0)
+    with pytest.raises(PolicyFileError, match=r"checkpoint .* is of another run \(it differs in config\)"):
+        train_neural(target, NeuralConfig(steps=25_600, chunk=25, seed=2), path, resume=True)
+    with pytest.raises(Exception, match="finds no checkpoint"):
+        train_neural(target, SHORT, tmp_path / "none.npz", resume=True)
 
 
 def test_sizes_are_parsed_or_refused_in_one_line():
