@@ -112,23 +112,22 @@ def make_chunk(config: NeuralConfig, n_max: int) -> Any:
     net = network(config.architecture, n_max, config.hidden)
     adam = optimizer(config)
     offered = jax.vmap(jax_cell.offered_mask, in_axes=(None, 0))
-    arrays: CellArrays
 
-    def q_batch(params: Any, states: CellState) -> jax.Array:
+    def q_batch(arrays: CellArrays, params: Any, states: CellState) -> jax.Array:
         return jax.vmap(lambda s: q_values(net, params, arrays, s))(states)
 
-    def act(runner: Runner, key: jax.Array) -> jax.Array:
+    def act(arrays: CellArrays, runner: Runner, key: jax.Array) -> jax.Array:
         eps = config.epsilon(runner.iteration)
         eps = jnp.where(runner.env_steps == 0, jnp.maximum(eps, config.explore_first), eps)
         mask = offered(arrays, runner.env)
-        greedy = masked_argmax(q_batch(runner.params, runner.env), mask)
+        greedy = masked_argmax(q_batch(arrays, runner.params, runner.env), mask)
         k_u, k_explore = jax.random.split(key)
         uniform = masked_argmax(jax.random.uniform(k_u, mask.shape), mask)
         return jnp.where(jax.random.uniform(k_explore, greedy.shape) < eps, uniform, greedy)
 
-    def env_step(runner: Runner, key: jax.Array) -> Runner:
+    def env_step(arrays: CellArrays, runner: Runner, key: jax.Array) -> Runner:
         k_act, k_reset = jax.random.split(key)
-        action = act(runner, k_act)
+        action = act(arrays, runner, k_act)
         env = runner.env
         after, reward = jax.vmap(jax_cell.step, in_axes=(None, 0, 0))(arrays, env, action)
         finished = jax.vmap(jax_cell.done)(after)
@@ -147,12 +146,12 @@ def make_chunk(config: NeuralConfig, n_max: int) -> Any:
                                head=(h + 1) % config.buffer_rows,
                                filled=jnp.minimum(runner.filled + 1, config.buffer_rows))
 
-    def loss(params: Any, target: Any, batch: tuple[Any, ...]) -> jax.Array:
+    def loss(params: Any, target: Any, batch: tuple[Any, ...], arrays: CellArrays) -> jax.Array:
         state, action, ret, boot_state, bootstrap = batch
-        q = jnp.take_along_axis(q_batch(params, state), action[:, None], axis=1)[:, 0]
+        q = jnp.take_along_axis(q_batch(arrays, params, state), action[:, None], axis=1)[:, 0]
         mask = offered(arrays, boot_state)
-        best = masked_argmax(q_batch(params, boot_state), mask)  # double DQN: online picks, target rates
-        boot = jnp.take_along_axis(q_batch(target, boot_state), best[:, None], axis=1)[:, 0]
+        best = masked_argmax(q_batch(arrays, params, boot_state), mask)  # double DQN: online picks, target rates
+        boot = jnp.take_along_axis(q_batch(arrays, target, boot_state), best[:, None], axis=1)[:, 0]
         goal = jax.lax.stop_gradient(ret + jnp.where(bootstrap, boot, 0.0))
         return jnp.mean(optax.huber_loss(q, goal))
 
@@ -174,28 +173,27 @@ def make_chunk(config: NeuralConfig, n_max: int) -> Any:
         boot_state = CellState(size, b.next_location[end_row, col], b.next_cells[end_row, col].astype(jnp.int32))
         return state, b.action[rows, col], ret, boot_state, ~b.done[end_row, col]
 
-    def update(runner: Runner, key: jax.Array) -> Runner:
-        grads = jax.grad(loss)(runner.params, runner.target, sample(runner, key))
+    def update(arrays: CellArrays, runner: Runner, key: jax.Array) -> Runner:
+        grads = jax.grad(loss)(runner.params, runner.target, sample(runner, key), arrays)
         changes, opt_state = adam.update(grads, runner.opt_state, runner.params)
         params = optax.apply_updates(runner.params, changes)
         target = optax.incremental_update(params, runner.target, config.tau)
         return runner._replace(params=params, target=target, opt_state=opt_state)
 
-    def iteration(runner: Runner, _: None) -> tuple[Runner, None]:
+    def iteration(arrays: CellArrays, runner: Runner) -> Runner:
         key, k_env, k_update = jax.random.split(runner.key, 3)
-        runner = env_step(runner._replace(key=key), k_env)
+        runner = env_step(arrays, runner._replace(key=key), k_env)
         warm = runner.filled >= 2 * config.n_step
 
         def updates(r: Runner) -> Runner:
-            return jax.lax.fori_loop(0, config.updates, lambda i, rr: update(rr, jax.random.fold_in(k_update, i)), r)
+            return jax.lax.fori_loop(
+                0, config.updates, lambda i, rr: update(arrays, rr, jax.random.fold_in(k_update, i)), r)
 
         runner = jax.lax.cond(warm, updates, lambda r: r, runner)
-        return runner._replace(iteration=runner.iteration + 1), None
+        return runner._replace(iteration=runner.iteration + 1)
 
-    def chunk(runner: Runner, cell_arrays: CellArrays) -> Runner:
-        nonlocal arrays
-        arrays = cell_arrays  # traced: every closure above reads the durations of this call
-        return jax.lax.scan(iteration, runner, None, length=config.chunk)[0]
+    def chunk(runner: Runner, arrays: CellArrays) -> Runner:
+        return jax.lax.scan(lambda r, _: (iteration(arrays, r), None), runner, None, length=config.chunk)[0]
 
     return jax.jit(chunk)
 
