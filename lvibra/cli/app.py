@@ -33,7 +33,7 @@ FLAGS = {
     "rows": "--rows", "cols": "--cols", "solver": "--solver", "policy": "--policy", "reward": "--reward",
     "authority": "--authority", "episodes": "--episodes", "envs": "--envs", "alpha": "--alpha",
     "gamma": "--gamma", "shaping": "--shaping", "humans_per_min": "--humans", "time_limit_s": "--time-limit",
-    "resume": "--resume", "seed": "--seed", "sizes": "--sizes", "steps": "--steps", "architecture": "--net",
+    "resume": "--resume", "seed": "--seed", "sizes": "--sizes", "steps": "--steps", "architecture": "--net", "updates": "--updates",
 }
 """The library's parameter names as the CLI spells them (for ParameterError messages)."""
 

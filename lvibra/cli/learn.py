@@ -64,6 +64,7 @@ def train_command(
     learner: Annotated[Optional[LearnerKind], typer.Option("--learner", help="Two-arm cells: independent (a Q-table per arm over its own observation) or central (one over the joint state; the default). neural (the compact learner, a network over the cells: on one-arm cells any grid size, see --sizes; on two-arm cells one network for both arms, see --steps).")] = None,
     sizes: Annotated[Optional[str], typer.Option("--sizes", help="--learner neural: the grid sizes to learn on together, e.g. 2x2,3x3,4x4 (default: the cell's grid).")] = None,
     steps: Annotated[Optional[int], typer.Option("--steps", help="--learner neural: environment steps (two arms: decisions) of the run (default 1,000,000).")] = None,
+    updates: Annotated[Optional[int], typer.Option("--updates", help="--learner neural: gradient updates per step of every episode (default 4; 8 learns 4x4 to 6x6 closer to the optimum in about twice the time).")] = None,
     net: Annotated[Optional[Architecture], typer.Option("--net", help="--learner neural: cells (shared across cells, any grid; the default) or mlp (the paper's MLP over the state, one grid).")] = None,
     cache: CacheOption = True,
 ) -> None:
@@ -87,9 +88,9 @@ def train_command(
     given = {"--reward": reward is not Reward.TIME, "--episodes": episodes is not None, "--envs": envs is not None,
              "--alpha": alpha is not None, "--gamma": gamma is not None, "--resume": resume, "--curve": curve is not None,
              "--rows": rows is not None, "--cols": cols is not None, "--sizes": sizes is not None,
-             "--steps": steps is not None, "--net": net is not None}
-    if _train_elsewhere(output, cell, rows, cols, learner, episodes, steps, sizes, net, seed, resume, curve, cache,
-                        {flag for flag, on in given.items() if on}):
+             "--steps": steps is not None, "--net": net is not None, "--updates": updates is not None}
+    if _train_elsewhere(output, cell, rows, cols, learner, episodes, (steps, updates), sizes, net, seed, resume, curve,
+                        cache, {flag for flag, on in given.items() if on}):
         return
     if learner is not None:
         raise LvibraError(f"--learner is for two-arm cells; cell {cell} has one arm: leave --learner out")
@@ -130,15 +131,18 @@ def train_command(
 
 
 def _train_elsewhere(output: Path, cell: str, rows: int | None, cols: int | None, learner: LearnerKind | None,
-                     episodes: int | None, steps: int | None, sizes: str | None, net: Architecture | None, seed: int,
-                     resume: bool, curve: Path | None, cache: bool, given: set[str]) -> bool:
+                     episodes: int | None, run: tuple[int | None, int | None], sizes: str | None,
+                     net: Architecture | None, seed: int, resume: bool, curve: Path | None, cache: bool,
+                     given: set[str]) -> bool:
     """Train with the neural learner or on a two-arm cell when that is what was asked for (True),
-    refusing the options that training does not take; False for single-arm tabular training."""
+    refusing the options that training does not take; False for single-arm tabular training.
+    ``run``: the neural learner's --steps and --updates."""
+    steps, updates = run
     from lvibra.cell.shared import is_shared_cell
 
     def refused(takes: set[str]) -> list[str]:
         order = ["--reward", "--episodes", "--envs", "--alpha", "--gamma", "--resume", "--curve", "--rows", "--cols",
-                 "--sizes", "--steps", "--net"]
+                 "--sizes", "--steps", "--net", "--updates"]
         return [flag for flag in order if flag in given and flag not in takes]
 
     shared = is_shared_cell(cell)
@@ -150,10 +154,10 @@ def _train_elsewhere(output: Path, cell: str, rows: int | None, cols: int | None
     if learner is LearnerKind.NEURAL:
         from lvibra.cli.neural import train_neural_command
 
-        train_neural_command(output, cell, sizes, steps, net, seed, resume, curve, cache,
-                             refused({"--sizes", "--steps", "--net", "--resume", "--curve"}))
+        train_neural_command(output, cell, sizes, (steps, updates), net, seed, resume, curve, cache,
+                             refused({"--sizes", "--steps", "--updates", "--net", "--resume", "--curve"}))
         return True
-    neural_only = [flag for flag in ("--sizes", "--steps", "--net") if flag in given]
+    neural_only = [flag for flag in ("--sizes", "--steps", "--net", "--updates") if flag in given]
     if neural_only:
         raise LvibraError(f"{neural_only[0]} is for --learner neural; leave it out or add --learner neural")
     if shared:

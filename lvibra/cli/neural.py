@@ -8,10 +8,12 @@ from lvibra.cli.app import echo, status
 from lvibra.errors import LvibraError
 
 
-def train_neural_command(output: Path, cell: str, sizes: str | None, steps: int | None, net: str | None, seed: int,
-                         resume: bool, curve: Path | None, cache: bool, single_arm_tabular: list[str]) -> None:
+def train_neural_command(output: Path, cell: str, sizes: str | None, run: tuple[int | None, int | None],
+                         net: str | None, seed: int, resume: bool, curve: Path | None, cache: bool,
+                         single_arm_tabular: list[str]) -> None:
     """Train the compact learner on ``sizes`` of ``cell`` (its output paths checked already),
-    write the policy file and, with ``curve``, the learning-curve picture."""
+    write the policy file and, with ``curve``, the learning-curve picture. ``run``: --steps and
+    --updates (None: the defaults)."""
     from rich.console import Console
     from rich.progress import (
         BarColumn,
@@ -36,14 +38,17 @@ def train_neural_command(output: Path, cell: str, sizes: str | None, steps: int 
 
     if single_arm_tabular:
         raise LvibraError(f"{single_arm_tabular[0]} is an option of the tabular learner; --learner neural takes "
-                          "--sizes, --steps, --net, --seed, --resume and --curve")
+                          "--sizes, --steps, --updates, --net, --seed, --resume and --curve")
     spec = load_cell(cell)
     grid = parse_sizes(sizes) if sizes else ((spec.grid.rows, spec.grid.cols),)
     for rows, cols in grid:
         spec.with_grid(rows, cols)  # a grid that does not fit the table fails here, before any build
+    steps, updates = run
     options: dict[str, object] = {"seed": seed}
     if steps is not None:
         options["steps"] = steps
+    if updates is not None:
+        options["updates"] = updates
     if net is not None:
         options["architecture"] = net
     config = NeuralConfig(**options)  # type: ignore[arg-type]
