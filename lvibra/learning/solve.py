@@ -20,12 +20,17 @@ from lvibra.motion.model import MotionModel
 
 
 def _is_neural(path: Path | str) -> bool:
-    """Whether the npz at ``path`` says it is a neural policy file (without importing JAX)."""
+    """Whether the npz at ``path`` says it is a neural policy file (without importing JAX);
+    PolicyFileError when it says it is a two-arm one."""
     try:
         meta = json.loads(str(read_npz(path, "policy file")["meta"]))
     except (KeyError, ValueError):
         return False
-    return isinstance(meta, dict) and str(meta.get("format", "")).startswith("lvibra-neural-policy")
+    found = str(meta.get("format", "")) if isinstance(meta, dict) else ""
+    if found.startswith("lvibra-team-policy"):
+        raise PolicyFileError(f"policy file {str(path)!r} is a two-arm policy; a one-arm cell needs one written by "
+                              "lvibra train on that cell")
+    return found.startswith("lvibra-neural-policy")
 
 
 def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> Policy:
