@@ -97,7 +97,14 @@ class NeuralPolicy:
 
 class NeuralController:
     """``controller(location, table) -> action`` in the Layout's encoding, one jitted forward
-    pass per decision."""
+    pass per decision.
+
+    It never takes the arm back to a cell it has been over since the table last changed, unless
+    nothing else is offered: that would return the task to a state it was in, which is never
+    optimal (every action takes time and the cell is deterministic), and a greedy network that
+    does it once does it forever. The table only loses content, so a changed table starts a
+    fresh memory (a new task, or a person who changed it, starts one too).
+    """
 
     def __init__(self, policy: NeuralPolicy, model: MotionModel) -> None:
         import jax
@@ -115,19 +122,29 @@ class NeuralController:
         net = network(policy.architecture, width, policy.config.hidden)
         params = jax.tree.map(jnp.asarray, policy.params)
 
-        def decide(location: Any, cells: Any) -> Any:
+        def decide(location: Any, cells: Any, been: Any) -> Any:
             state = jax_cell.CellState(jnp.int32(0), location, cells)
-            return masked_argmax(q_values(net, params, arrays, state), jax_cell.offered_mask(arrays, state))
+            offered = jax_cell.offered_mask(arrays, state)
+            fresh = offered & ~jnp.concatenate([been, jnp.zeros(2, bool)])
+            return masked_argmax(q_values(net, params, arrays, state), jnp.where(fresh.any(), fresh, offered))
 
         self._decide = jax.jit(decide)
+        self._table: TableState | None = None
+        self._been = np.zeros(width, dtype=bool)
         self._padded_location = lambda loc: jax_cell.padded_location(self.layout, loc, width)
         self._layout_action = lambda a: jax_cell.layout_action(self.layout, a, width)
 
     def act(self, location: int, table: TableState) -> int:
-        """The greedy action with the arm at ``location`` over ``table``."""
+        """The greedy action with the arm at ``location`` over ``table`` (see the class
+        docstring for the cells it does not go back to)."""
+        if table != self._table:
+            self._table, self._been = table, np.zeros(self.n_max, dtype=bool)
+        here = self.layout.cell_at(location)
+        if here >= 0:
+            self._been[here] = True
         cells = np.zeros(self.n_max, dtype=np.int32)
         cells[: self.layout.n_cells] = [int(c) for c in table.cells]
-        padded = int(self._decide(np.int32(self._padded_location(location)), cells))
+        padded = int(self._decide(np.int32(self._padded_location(location)), cells, self._been.copy()))
         return self._layout_action(padded)  # type: ignore[no-any-return]
 
     __call__ = act

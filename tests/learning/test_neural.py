@@ -3,6 +3,7 @@ cell, is the same bytes for the same seed, and an interrupted run resumes to tho
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 import os
 import signal
@@ -124,3 +125,14 @@ def test_sizes_are_parsed_or_refused_in_one_line():
     for bad in ("2x", "0x2", "9x9", "2x2,2x2", "three"):
         with pytest.raises(Exception, match="ROWSxCOLS|twice"):
             parse_sizes(bad)
+
+
+def test_the_controller_never_takes_the_arm_back_to_a_state_it_was_in(trained):
+    # With every output zero all actions of a state tie and the lowest index wins, so a greedy
+    # network would go home -> c0 (T) -> c1 (P) -> c0 -> c1 ... for ever over "T,P;*,*".
+    _, target, _, policy = trained
+    flat = dataclasses.replace(policy, params=jax.tree.map(np.zeros_like, policy.params))
+    model = target.models[0]
+    plan = run_controller(model, TableState.parse("T,P;*,*", 2, 2), flat.controller(model), Solver.POLICY)
+    assert plan.done and [(s.action.value, s.cell) for s in plan.steps] == \
+        [("move", "c0"), ("move", "c1"), ("assemble", "c1")]
