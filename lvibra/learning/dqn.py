@@ -11,6 +11,8 @@ from typing import Any
 
 import flax.linen as nn
 import jax
+import jax.numpy as jnp
+import numpy as np
 import optax
 
 from lvibra.errors import ParameterError
@@ -114,3 +116,39 @@ def mlp(widths: Sequence[int], x: jax.Array, name: str) -> jax.Array:
         if i < len(widths) - 1:
             x = nn.relu(x)
     return x
+
+
+def masked_argmax(q: jax.Array, mask: jax.Array) -> jax.Array:
+    """The best action among ``mask`` (the lowest index among ties)."""
+    return jnp.argmax(jnp.where(mask, q, -jnp.inf), axis=-1)
+
+
+PARAM = "param/"
+"""Prefix of the arrays of a policy file that hold the network's parameters."""
+
+
+def param_arrays(params: Any) -> dict[str, np.ndarray]:
+    """A network's parameters as float32 arrays named ``param/<module>/<leaf>``."""
+    from flax import traverse_util
+
+    return {PARAM + key: np.asarray(value, dtype=np.float32)
+            for key, value in traverse_util.flatten_dict(params, sep="/").items()}
+
+
+def params_of(arrays: dict[str, np.ndarray]) -> Any:
+    """The parameters held by :func:`param_arrays`' arrays; ValueError when there are none or
+    any is not finite float32."""
+    from flax import traverse_util
+
+    flat = {k[len(PARAM):]: v for k, v in arrays.items() if k.startswith(PARAM)}
+    if not flat or any(v.dtype != np.float32 or not np.all(np.isfinite(v)) for v in flat.values()):
+        raise ValueError("its parameters are missing or not finite float32")
+    return traverse_util.unflatten_dict(flat, sep="/")
+
+
+def params_fit(want: Any, params: Any) -> bool:
+    """Whether ``params`` have the tree, shapes and dtypes of ``want`` (e.g. a network's
+    ``jax.eval_shape`` of its ``init``)."""
+    shapes = [(v.shape, v.dtype) for v in jax.tree.leaves(want)]
+    return str(jax.tree.structure(want)) == str(jax.tree.structure(params)) and \
+        shapes == [(v.shape, v.dtype) for v in jax.tree.leaves(params)]

@@ -26,13 +26,12 @@ import optax
 
 from lvibra.errors import ParameterError
 from lvibra.learning import jax_cell
-from lvibra.learning.dqn import DQNOptions, optimizer
+from lvibra.learning.dqn import DQNOptions, masked_argmax, optimizer
 from lvibra.learning.jax_cell import CellArrays, CellState
 from lvibra.learning.modes import Architecture
 from lvibra.learning.neural_net import (
     REWARD_SCALE,
     features,
-    masked_argmax,
     network,
     q_values,
 )

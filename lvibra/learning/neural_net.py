@@ -121,9 +121,6 @@ def q_values(net: nn.Module, params: Any, arrays: CellArrays, state: CellState) 
     return q - bound(arrays, state) / REWARD_SCALE
 
 
-def masked_argmax(q: jax.Array, mask: jax.Array) -> jax.Array:
-    """The best action among ``mask`` (the lowest index among ties)."""
-    return jnp.argmax(jnp.where(mask, q, -jnp.inf), axis=-1)
 
 
 def empty_cells(n_max: int) -> jax.Array:

@@ -25,15 +25,14 @@ from lvibra.cell.spec import CellSpec, motion_digest
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError, PolicyFileError
 from lvibra.io import atomic_write_bytes, deterministic_npz
+from lvibra.learning.dqn import param_arrays, params_fit, params_of
 from lvibra.learning.mdp import ActionTimes
 from lvibra.learning.modes import Architecture
 from lvibra.learning.neural_dqn import NeuralConfig
-from lvibra.learning.policy import read_npz
+from lvibra.learning.policy import NEURAL_FORMAT, read_npz
 from lvibra.motion.model import MotionModel
 
-FORMAT = "lvibra-neural-policy-1"
-PARAM = "param/"
-"""Prefix of the arrays that hold the network's parameters."""
+FORMAT = NEURAL_FORMAT
 
 
 def workplace_digest(spec: CellSpec) -> str:
@@ -111,7 +110,8 @@ class NeuralController:
         import jax.numpy as jnp
 
         from lvibra.learning import jax_cell
-        from lvibra.learning.neural_net import masked_argmax, network, q_values
+        from lvibra.learning.dqn import masked_argmax
+        from lvibra.learning.neural_net import network, q_values
 
         self.policy, self.layout = policy, model.layout
         width = policy.n_max if policy.architecture is Architecture.MLP else model.layout.n_cells
@@ -152,14 +152,10 @@ class NeuralController:
 
 def save_neural_policy(path: Path | str, policy: NeuralPolicy) -> None:
     """Write ``policy`` to ``path`` atomically (the same bytes for the same policy)."""
-    from flax import traverse_util
-
     meta = {"format": FORMAT, "learner": "neural", "cell": policy.cell, "workplace_digest": policy.workplace,
             "sizes": list(policy.sizes), "n_max": policy.n_max, "config": policy.config.to_dict(),
             "lvibra_version": policy.lvibra_version}
-    arrays = {"meta": np.array(json.dumps(meta, sort_keys=True))}
-    for key, value in traverse_util.flatten_dict(policy.params, sep="/").items():
-        arrays[PARAM + key] = np.asarray(value, dtype=np.float32)
+    arrays = {"meta": np.array(json.dumps(meta, sort_keys=True)), **param_arrays(policy.params)}
     arrays.update({f"curve/{k}": np.asarray(v) for k, v in policy.curve.items()})
     atomic_write_bytes(path, deterministic_npz(arrays))
 
@@ -179,8 +175,6 @@ def load_neural_policy(path: Path | str) -> NeuralPolicy:
 
 def neural_policy_of(arrays: dict[str, np.ndarray], path: Path | str) -> NeuralPolicy:
     """The neural policy held by the arrays of the npz at ``path`` (PolicyFileError naming it)."""
-    from flax import traverse_util
-
     def damaged(what: str) -> PolicyFileError:
         return PolicyFileError(f"policy file {str(path)!r} is not a usable neural policy ({what}); train it again")
 
@@ -193,10 +187,10 @@ def neural_policy_of(arrays: dict[str, np.ndarray], path: Path | str) -> NeuralP
         cell, workplace, version = str(meta["cell"]), str(meta["workplace_digest"]), str(meta["lvibra_version"])
     except (KeyError, TypeError, ValueError, LvibraError) as exc:
         raise damaged(f"its metadata: {exc}") from None
-    flat = {k[len(PARAM):]: v for k, v in arrays.items() if k.startswith(PARAM)}
-    if not flat or any(v.dtype != np.float32 or not np.all(np.isfinite(v)) for v in flat.values()):
-        raise damaged("its parameters are missing or not finite float32")
-    params = traverse_util.unflatten_dict(flat, sep="/")
+    try:
+        params = params_of(arrays)
+    except ValueError as exc:
+        raise damaged(str(exc)) from None
     policy = NeuralPolicy(cell, workplace, sizes, n_max, config, params,
                           {k[len("curve/"):]: v for k, v in arrays.items() if k.startswith("curve/")}, version)
     _check_shapes(policy, damaged)
@@ -218,7 +212,5 @@ def _check_shapes(policy: NeuralPolicy, damaged: Any) -> None:
     net = network(policy.architecture, policy.n_max, policy.config.hidden)
     state = CellState(jnp.int32(0), jnp.int32(0), empty_cells(policy.n_max))
     want = jax.eval_shape(lambda: net.init(jax.random.PRNGKey(0), *features(arrays, state)))
-    got = jax.tree.map(lambda v: (v.shape, v.dtype), policy.params)
-    if str(jax.tree.structure(want)) != str(jax.tree.structure(policy.params)) or \
-            jax.tree.leaves(jax.tree.map(lambda v: (v.shape, v.dtype), want)) != jax.tree.leaves(got):
+    if not params_fit(want, policy.params):
         raise damaged(f"its parameters do not fit a {policy.architecture.value} network of width {policy.config.hidden}")

@@ -26,6 +26,9 @@ from lvibra.learning.identity import KEYS, RunIdentity, is_int
 from lvibra.learning.state import q_table_problem
 
 FORMAT = "lvibra-policy-1"
+NEURAL_FORMAT = "lvibra-neural-policy-1"
+"""The format of a neural policy file (lvibra.learning.neural_policy), named here so that a
+reader can tell the two apart without importing JAX."""
 
 
 def _fraction(value: Any) -> bool:
@@ -184,7 +187,11 @@ def _check_tables(path: Path | str, meta: PolicyMeta, greedy: np.ndarray, q: np.
 
 def load_policy(path: Path | str) -> Policy:
     """Read a policy file; PolicyFileError when it is damaged or not a policy."""
-    arrays = read_npz(path, "policy file")
+    return policy_of(read_npz(path, "policy file"), path)
+
+
+def policy_of(arrays: dict[str, Any], path: Path | str) -> Policy:
+    """The policy held by the arrays of the npz at ``path`` (PolicyFileError naming it)."""
     missing = [name for name in ("meta", "greedy", "q") if name not in arrays]
     if missing:
         raise PolicyFileError(f"policy file {str(path)!r} is not an lvibra policy (it has no {', '.join(missing)})")

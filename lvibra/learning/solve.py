@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import json
 from pathlib import Path
+from typing import Any
 
 from lvibra.cell.layout import Controller
 from lvibra.cell.spec import CellSpec
@@ -15,22 +16,18 @@ from lvibra.learning.exact import solve_table
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.modes import Reward, Solver, choose
 from lvibra.learning.plan import Plan, execute, run_controller
-from lvibra.learning.policy import Policy, load_policy, read_npz
+from lvibra.learning.policy import NEURAL_FORMAT, Policy, policy_of, read_npz
+from lvibra.learning.team_learn import FORMAT as TEAM_FORMAT
 from lvibra.motion.model import MotionModel
 
 
-def _is_neural(path: Path | str) -> bool:
-    """Whether the npz at ``path`` says it is a neural policy file (without importing JAX);
-    PolicyFileError when it says it is a two-arm one."""
+def _format(arrays: dict[str, Any]) -> str:
+    """The format a policy file's metadata names ("" when it names none)."""
     try:
-        meta = json.loads(str(read_npz(path, "policy file")["meta"]))
+        meta = json.loads(str(arrays["meta"]))
     except (KeyError, ValueError):
-        return False
-    found = str(meta.get("format", "")) if isinstance(meta, dict) else ""
-    if found.startswith("lvibra-team-policy"):
-        raise PolicyFileError(f"policy file {str(path)!r} is a two-arm policy; a one-arm cell needs one written by "
-                              "lvibra train on that cell")
-    return found.startswith("lvibra-neural-policy")
+        return ""
+    return str(meta.get("format", "")) if isinstance(meta, dict) else ""
 
 
 def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> Policy:
@@ -38,13 +35,18 @@ def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> P
     checked against cell ``spec`` and its motion model (PolicyFileError when it was learned for
     another cell, grid or reward, or a neural one for another workplace). Both are controllers:
     ``policy(location, table)`` and ``policy.act(location, table)`` give the action."""
-    if _is_neural(path):
-        from lvibra.learning.neural_policy import load_neural_policy
+    arrays = read_npz(path, "policy file")  # read once, whichever kind it is
+    found = _format(arrays)
+    if found == NEURAL_FORMAT:  # JAX is imported only for a neural policy
+        from lvibra.learning.neural_policy import neural_policy_of
 
-        neural = load_neural_policy(path)
+        neural = neural_policy_of(arrays, path)
         neural.check_cell(spec)
         return neural.controller(model)  # type: ignore[return-value]
-    policy = load_policy(path)
+    if found == TEAM_FORMAT:
+        raise PolicyFileError(f"policy file {str(path)!r} is a two-arm policy; a one-arm cell needs one written by "
+                              "lvibra train on that cell")
+    policy = policy_of(arrays, path)
     policy.check_matches(RunIdentity.of(spec, Reward.TIME))
     if policy.meta.n_states != model.layout.n_states:
         raise PolicyFileError(

@@ -25,8 +25,6 @@ from lvibra.learning.game import GameState, Team
 from lvibra.learning.team_learner import LearnerKind
 from lvibra.learning.team_neural_dqn import TeamNeuralConfig
 
-PARAM = "param/"
-"""Prefix of the arrays that hold the network's parameters."""
 OPTIONS = "options"
 """Name of the array that holds the run's options (JSON text)."""
 EVAL_TABLES = 256
@@ -87,12 +85,12 @@ class NeuralTeamLearner:
         import jax
         import jax.numpy as jnp
 
+        from lvibra.learning.dqn import masked_argmax
         from lvibra.learning.team_jax import JaxTeam
         from lvibra.learning.team_neural_net import (
             TeamArrays,
             TeamQNet,
             features,
-            masked_argmax,
             q_values,
         )
 
@@ -121,17 +119,16 @@ class NeuralTeamLearner:
     def arrays(self) -> dict[str, np.ndarray]:
         """The parameters as float32 arrays named ``param/<module>/<leaf>``, and ``options``:
         the run's options as JSON text (a 0-d string array)."""
-        from flax import traverse_util
+        from lvibra.learning.dqn import param_arrays
 
-        out = {PARAM + key: np.asarray(value, dtype=np.float32)
-               for key, value in traverse_util.flatten_dict(self.params, sep="/").items()}
+        out = param_arrays(self.params)
         out[OPTIONS] = np.array(json.dumps(self.config.to_dict(), sort_keys=True))
         return out
 
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray]) -> NeuralTeamLearner:
         """The learner of :meth:`arrays`; ValueError saying what is wrong with them."""
-        from flax import traverse_util
+        from lvibra.learning.dqn import params_of
 
         if OPTIONS not in arrays or arrays[OPTIONS].dtype.kind != "U" or arrays[OPTIONS].shape != ():
             raise ValueError(f"it has no {OPTIONS} text, which a neural two-arm policy holds")
@@ -139,10 +136,7 @@ class NeuralTeamLearner:
             config = TeamNeuralConfig(**json.loads(str(arrays[OPTIONS])))
         except (TypeError, ValueError, LvibraError) as exc:
             raise ValueError(f"its {OPTIONS} are not a run's options ({exc})") from None
-        flat = {k[len(PARAM):]: v for k, v in arrays.items() if k.startswith(PARAM)}
-        if not flat or any(v.dtype != np.float32 or not np.all(np.isfinite(v)) for v in flat.values()):
-            raise ValueError("its parameters are missing or not finite float32")
-        learner = cls(config, traverse_util.unflatten_dict(flat, sep="/"))
+        learner = cls(config, params_of(arrays))
         _check_shapes(learner)
         return learner
 
@@ -153,15 +147,14 @@ def _check_shapes(learner: NeuralTeamLearner) -> None:
     import jax
     import jax.numpy as jnp
 
+    from lvibra.learning.dqn import params_fit
     from lvibra.learning.team_neural_net import CELL_FEATURES, GLOBAL_FEATURES, TeamQNet
 
     net = TeamQNet(learner.config.hidden)
     n = 1
     want = jax.eval_shape(lambda: net.init(jax.random.PRNGKey(0), jnp.zeros((n, CELL_FEATURES)),
                                            jnp.zeros(GLOBAL_FEATURES), jnp.zeros(n)))
-    same_tree = str(jax.tree.structure(want)) == str(jax.tree.structure(learner.params))
-    shapes = [(v.shape, v.dtype) for v in jax.tree.leaves(want)]
-    if not same_tree or shapes != [(v.shape, v.dtype) for v in jax.tree.leaves(learner.params)]:
+    if not params_fit(want, learner.params):
         raise ValueError(f"its parameters do not fit a network of width {learner.config.hidden}")
 
 

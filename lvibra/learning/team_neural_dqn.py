@@ -26,14 +26,13 @@ import optax
 
 from lvibra.errors import ParameterError
 from lvibra.learning import team_jax as tj
-from lvibra.learning.dqn import DQNOptions, is_number, optimizer
+from lvibra.learning.dqn import DQNOptions, is_number, masked_argmax, optimizer
 from lvibra.learning.neural_net import REWARD_SCALE
 from lvibra.learning.team_jax import JaxState, JaxTeam
 from lvibra.learning.team_neural_net import (
     TeamArrays,
     TeamQNet,
     features,
-    masked_argmax,
     q_values,
 )
 

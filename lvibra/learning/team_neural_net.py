@@ -169,8 +169,3 @@ class TeamQNet(nn.Module):
 def q_values(net: nn.Module, params: Any, cell_x: jax.Array, glob: jax.Array, here: jax.Array) -> jax.Array:
     """(..., N + 4) the Q-values of :func:`features` (any leading batch axes)."""
     return net.apply(params, cell_x, glob, here)  # type: ignore[return-value]
-
-
-def masked_argmax(q: jax.Array, mask: jax.Array) -> jax.Array:
-    """The best action among ``mask`` (the lowest index among ties)."""
-    return jnp.argmax(jnp.where(mask, q, -jnp.inf), axis=-1)
