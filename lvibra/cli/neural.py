@@ -29,6 +29,7 @@ def train_neural_command(output: Path, cell: str, sizes: str | None, run: tuple[
     from lvibra.learning.neural_figure import plot_neural_curve
     from lvibra.learning.neural_policy import size_name
     from lvibra.learning.neural_train import (
+        EVAL_TABLES,
         NeuralProgress,
         neural_target,
         parse_sizes,
@@ -73,7 +74,7 @@ def train_neural_command(output: Path, cell: str, sizes: str | None, run: tuple[
     figures = "; ".join(f"{size}: mean {m:.4f}, worst {w:.4f}, {f:.0%} finished" for size, (m, w, f) in last.items())
     echo(f"{output}: neural learner ({policy.architecture.value}), {policy.n_parameters:,} parameters, "
          f"{size_name(*grid[0]) if len(grid) == 1 else 'sizes ' + ','.join(policy.sizes)}; greedy task time over the "
-         f"optimum on {len(target.held_out()[1][0])} held-out tables per size: {figures}")
+         f"optimum on {EVAL_TABLES} held-out tables per size: {figures}")
     if curve is not None:
         plot_neural_curve(curve, policy)
         status(f"wrote {curve}")

@@ -65,14 +65,16 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
     """``lvibra train`` on a two-arm cell (its output paths checked already): train a learner,
     write its policy file, and print how its greedy play does on every table with a piece.
     ``single_arm_options``: the options given that only single-arm training takes (refused)."""
+    import numpy as np
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from lvibra.cell.shared import load_shared_cell
+    from lvibra.cell.table import TableState
     from lvibra.learning.checkpoint import output_lock
     from lvibra.learning.game import build_team
     from lvibra.learning.team_learn import save_team_policy, train
-    from lvibra.learning.team_learner import TeamConfig, check_grid, piece_tables, random_piece_tables
+    from lvibra.learning.team_learner import TeamConfig, check_grid, piece_tables
     from lvibra.learning.team_plan import run
 
     kind = learner or LearnerKind.CENTRAL
@@ -81,10 +83,8 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
             "training takes --learner, --episodes"
         raise LvibraError(f"{single_arm_options[0]} is for single-arm training; cell {cell} has two arms, whose "
                           f"{takes} and --seed")
-    if kind is LearnerKind.NEURAL:  # its count is of decisions (--steps), the tabular ones' of episodes
-        config = TeamConfig(NEURAL_STEPS if episodes is None else episodes, seed=seed)
-    else:
-        config = TeamConfig(DEFAULT_EPISODES if episodes is None else episodes, seed=seed)
+    default = NEURAL_STEPS if kind is LearnerKind.NEURAL else DEFAULT_EPISODES  # decisions, or episodes
+    config = TeamConfig(default if episodes is None else episodes, seed=seed)
     spec = load_shared_cell(cell, rows, cols)
     if kind is not LearnerKind.NEURAL:
         check_grid(spec.grid.rows, spec.grid.cols)  # before the team is built
@@ -99,8 +99,9 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
             trained = train(team, kind, config, lambda done: bar.update(task, completed=done))
         save_team_policy(output, trained, spec, team, config)
     status(f"wrote {output}")
+    rng = np.random.default_rng(0)
     tables = piece_tables(spec.grid.rows, spec.grid.cols) if spec.n_cells <= 4 else \
-        random_piece_tables(spec.grid.rows, spec.grid.cols, EVALUATED, seed=0)
+        [TableState.random(spec.grid.rows, spec.grid.cols, rng) for _ in range(EVALUATED)]
     plans = [run(team, t, trained, "policy") for t in tables]
     finished = [p.total_s for p in plans if p.done]
     mean = f"mean makespan {sum(finished) / len(finished):.3f} s" if finished else "none finished"

@@ -106,14 +106,6 @@ def piece_tables(rows: int, cols: int) -> tuple[TableState, ...]:
                  for ds in digits if any(IS_PIECE[d] for d in ds))
 
 
-def random_piece_tables(rows: int, cols: int, count: int, seed: int = 0) -> tuple[TableState, ...]:
-    """``count`` seeded random tables of the grid, every cell *, P, T or PT alike, each with a
-    piece (a table without one gets a P in its first cell)."""
-    cells = np.random.default_rng([seed, rows, cols]).integers(0, len(Content), (count, rows * cols))
-    cells[~IS_PIECE[cells].any(axis=1), 0] = Content.PIECE
-    return tuple(TableState(rows, cols, tuple(Content(int(c)) for c in row)) for row in cells)
-
-
 def check_grid(rows: int, cols: int) -> None:
     """ParameterError unless the tabular learners take a ``rows`` x ``cols`` grid."""
     if rows * cols > MAX_CELLS:

@@ -13,7 +13,7 @@ import jax
 import numpy as np
 import pytest
 
-from lvibra.cell.table import IS_PIECE, Content, TableState
+from lvibra.cell.table import Content, TableState
 from lvibra.errors import LvibraError
 from lvibra.learning import team_jax as tj
 from lvibra.learning.game import GameState, Team
@@ -53,14 +53,6 @@ class Plays:
     """How often each rule came into play."""
 
 
-def _random_table(rng: np.random.Generator, team: Team) -> TableState:
-    layout = team.layout
-    while True:
-        digits = rng.integers(0, 4, layout.n_cells)
-        if IS_PIECE[digits].any():
-            return TableState(layout.rows, layout.cols, tuple(Content(int(d)) for d in digits))
-
-
 def _note_rules(team: Team, decision: Decision, seen: Counter[str]) -> None:
     """Count the rules this decision met; replay Team.step with Team's public parts to see
     its advances."""
@@ -83,7 +75,7 @@ def _play(grid: tuple[int, int], games: int, seed: int) -> Plays:
     plays = Plays(team, tj.JaxTeam.of(team))
     rng = np.random.default_rng(seed)
     for _ in range(games):
-        state = team.start(_random_table(rng, team))
+        state = team.start(TableState.random(team.layout.rows, team.layout.cols, rng))
         for _ in range(team.decision_limit()):
             k = team.turn(state)
             allowed = team.mask(state, k)
