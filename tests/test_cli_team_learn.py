@@ -59,7 +59,7 @@ def test_train_then_plan_with_the_policy(capsys, policies):
 @pytest.mark.parametrize(("args", "message"), [
     (("train", "-o", "{out}", "--learner", "central"), "--learner is for two-arm cells; cell panda has one arm"),
     (("train", *CELL, "-o", "{out}", "--reward", "paper"), "--reward is for single-arm training; cell panda2 has two arms"),
-    (("train", *CELL, "-o", "{out}", "--resume"), "--resume is for single-arm training"),
+    (("train", *CELL, "-o", "{out}", "--resume"), "--resume: the central learner of a two-arm cell keeps no checkpoint"),
     (("train", *CELL, "-o", "{out}", "--envs", "4"), "--envs is for single-arm training"),
     (("train", *CELL, "-o", "{out}", "--alpha", "0.5"), "--alpha is for single-arm training"),
     (("train", *CELL, "-o", "{out}", "--curve", "{tmp}/c.png"), "--curve is for single-arm training"),

@@ -149,7 +149,8 @@ def _train_elsewhere(output: Path, cell: str, rows: int | None, cols: int | None
     if learner is LearnerKind.NEURAL and shared:
         from lvibra.cli.team import train_team_command
 
-        train_team_command(output, cell, rows, cols, learner, steps, seed, cache, refused({"--rows", "--cols", "--steps"}))
+        train_team_command(output, cell, rows, cols, learner, steps, seed, cache,
+                           refused({"--rows", "--cols", "--steps", "--resume"}), resume)
         return True
     if learner is LearnerKind.NEURAL:
         from lvibra.cli.neural import train_neural_command

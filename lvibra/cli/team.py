@@ -61,43 +61,54 @@ EVALUATED = 100
 
 
 def train_team_command(output: Path, cell: str, rows: int | None, cols: int | None, learner: LearnerKind | None,
-                       episodes: int | None, seed: int, cache: bool, single_arm_options: list[str]) -> None:
+                       episodes: int | None, seed: int, cache: bool, single_arm_options: list[str],
+                       resume: bool = False) -> None:
     """``lvibra train`` on a two-arm cell (its output paths checked already): train a learner,
     write its policy file, and print how its greedy play does on every table with a piece.
-    ``single_arm_options``: the options given that only single-arm training takes (refused)."""
+    ``single_arm_options``: the options given that only single-arm training takes (refused).
+    A neural run checkpoints next to ``output`` and continues from there with ``resume``."""
     import numpy as np
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
     from lvibra.cell.shared import load_shared_cell
     from lvibra.cell.table import TableState
-    from lvibra.learning.checkpoint import output_lock
+    from lvibra.learning.checkpoint import checkpoint_path, output_lock
     from lvibra.learning.game import build_team
     from lvibra.learning.team_learn import save_team_policy, train
     from lvibra.learning.team_learner import TeamConfig, check_grid, piece_tables
     from lvibra.learning.team_plan import run
 
     kind = learner or LearnerKind.CENTRAL
+    if "--resume" in single_arm_options and kind is not LearnerKind.NEURAL:
+        raise LvibraError(f"--resume: the {kind} learner of a two-arm cell keeps no checkpoint (a run is minutes); "
+                          "train afresh without it, or use --learner neural")
     if single_arm_options:
-        takes = "neural training takes --learner, --steps" if kind is LearnerKind.NEURAL else \
+        takes = "neural training takes --learner, --steps, --resume" if kind is LearnerKind.NEURAL else \
             "training takes --learner, --episodes"
         raise LvibraError(f"{single_arm_options[0]} is for single-arm training; cell {cell} has two arms, whose "
                           f"{takes} and --seed")
-    default = NEURAL_STEPS if kind is LearnerKind.NEURAL else DEFAULT_EPISODES  # decisions, or episodes
+    default = NEURAL_STEPS if kind is LearnerKind.NEURAL else DEFAULT_EPISODES
+    count = "decisions" if kind is LearnerKind.NEURAL else "episodes"
     config = TeamConfig(default if episodes is None else episodes, seed=seed)
     spec = load_shared_cell(cell, rows, cols)
     if kind is not LearnerKind.NEURAL:
         check_grid(spec.grid.rows, spec.grid.cols)  # before the team is built
     with output_lock(output):  # a second run on -o stops here, before any work
+        ckpt = checkpoint_path(output) if kind is LearnerKind.NEURAL else None
+        if resume and (ckpt is None or not ckpt.is_file()):
+            raise LvibraError(f"--resume finds no checkpoint at {checkpoint_path(output)}; train afresh without it")
         team = build_team(spec, cache=cache)
         status(f"training the {kind} learner of {spec.name} {spec.grid.rows}x{spec.grid.cols} for "
-               f"{config.episodes:,} episodes")
-        bar = Progress(TextColumn("training"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),
+               f"{config.episodes:,} {count}" + (" (resumed from its checkpoint)" if resume else ""))
+        bar = Progress(TextColumn("training"), BarColumn(), MofNCompleteColumn(), TextColumn(count),
                        TimeElapsedColumn(), console=Console(stderr=True))
         with bar:
             task = bar.add_task("train", total=config.episodes)
-            trained = train(team, kind, config, lambda done: bar.update(task, completed=done))
+            trained = train(team, kind, config, lambda done: bar.update(task, completed=done), ckpt, resume)
         save_team_policy(output, trained, spec, team, config)
+        if ckpt is not None:
+            ckpt.unlink(missing_ok=True)
     status(f"wrote {output}")
     rng = np.random.default_rng(0)
     tables = piece_tables(spec.grid.rows, spec.grid.cols) if spec.n_cells <= 4 else \
@@ -106,7 +117,6 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
     finished = [p.total_s for p in plans if p.done]
     mean = f"mean makespan {sum(finished) / len(finished):.3f} s" if finished else "none finished"
     which = "tables with a piece" if spec.n_cells <= 4 else "seeded random tables with a piece"
-    count = "decisions" if kind is LearnerKind.NEURAL else "episodes"
     values = "parameters" if kind is LearnerKind.NEURAL else "Q-values"
     echo(f"{output}: {kind} learner, {trained.n_values:,} {values}, {config.episodes:,} {count} (seed {seed}); "
          f"greedy play finishes {len(finished)} of {len(plans)} {which}, {mean}")

@@ -11,8 +11,6 @@ uninterrupted run writes. The run holds the output's lock throughout.
 
 from __future__ import annotations
 
-import json
-import signal
 import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
@@ -24,8 +22,8 @@ import numpy as np
 from lvibra._version import __version__
 from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import Content
-from lvibra.errors import ParameterError, PolicyFileError, TrainingInterrupted
-from lvibra.io import atomic_write_bytes, check_writable, deterministic_npz
+from lvibra.errors import ParameterError, TrainingInterrupted
+from lvibra.io import check_writable
 from lvibra.learning.checkpoint import checkpoint_path, output_lock
 from lvibra.learning.closed_form import Distances, optimal_time
 from lvibra.learning.mdp import ActionTimes
@@ -37,7 +35,11 @@ from lvibra.learning.neural_policy import (
     size_name,
     workplace_digest,
 )
-from lvibra.learning.policy import read_npz
+from lvibra.learning.run_control import (
+    load_tree_checkpoint,
+    save_tree_checkpoint,
+    stop_signals,
+)
 from lvibra.motion.model import MotionModel
 
 EVAL_TABLES = 200
@@ -113,40 +115,6 @@ def neural_target(spec: CellSpec, sizes: Sequence[tuple[int, int]], build: Calla
     return NeuralTarget(spec, tuple(build(spec.with_grid(r, c)) for r, c in sizes))
 
 
-def _leaves(runner: Any) -> list[np.ndarray]:
-    import jax
-
-    return [np.asarray(leaf) for leaf in jax.tree.leaves(runner)]
-
-
-def _save_checkpoint(path: Path, identity: dict[str, Any], runner: Any, curve: dict[str, list[Any]]) -> None:
-    arrays = {f"leaf/{i:04d}": leaf for i, leaf in enumerate(_leaves(runner))}
-    arrays["identity"] = np.array(json.dumps(identity, sort_keys=True))
-    arrays["curve"] = np.array(json.dumps(curve))
-    atomic_write_bytes(path, deterministic_npz(arrays))
-
-
-def _load_checkpoint(path: Path, identity: dict[str, Any], fresh: Any) -> tuple[Any, dict[str, list[Any]]]:
-    """The runner and curve of the checkpoint at ``path``, checked against this run."""
-    import jax
-
-    arrays = read_npz(path, "checkpoint")
-    try:
-        recorded = json.loads(str(arrays["identity"]))
-        curve = json.loads(str(arrays["curve"]))
-    except (KeyError, ValueError) as exc:
-        raise PolicyFileError(f"checkpoint {path} is damaged ({exc}); remove it and train afresh") from None
-    if recorded != identity:
-        differ = sorted(k for k in set(identity) | set(recorded) if identity.get(k) != recorded.get(k))
-        raise PolicyFileError(f"checkpoint {path} is of another run (it differs in {', '.join(differ)}); train without "
-                              "resume, or with the options it was written with")
-    want = _leaves(fresh)
-    leaves = [arrays.get(f"leaf/{i:04d}") for i in range(len(want))]
-    if any(got is None or got.shape != w.shape or got.dtype != w.dtype for got, w in zip(leaves, want)):
-        raise PolicyFileError(f"checkpoint {path} is damaged (its arrays do not fit this run); remove it and train afresh")
-    return jax.tree.unflatten(jax.tree.structure(fresh), leaves), curve
-
-
 @dataclass(frozen=True)
 class NeuralProgress:
     """A snapshot of a running compact-learner run."""
@@ -181,19 +149,16 @@ def _train_locked(target: NeuralTarget, config: NeuralConfig, output: Path, resu
     if resume:
         if not ckpt.is_file():
             raise ParameterError("resume", f"finds no checkpoint at {ckpt}; train afresh without it")
-        runner, curve = _load_checkpoint(ckpt, identity, runner)
+        runner, curve = load_tree_checkpoint(ckpt, identity, runner)
     chunk, evaluate = make_chunk(config, arrays.n_max), make_evaluate(config, arrays.n_max)
     states, optima = target.held_out()
     done_chunks = int(runner.iteration) // config.chunk
-    stop: dict[str, int] = {}
-    caught = [s for s in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP) if signal.getsignal(s) is not signal.SIG_IGN]
-    previous = {s: signal.signal(s, lambda signum, _frame: stop.setdefault("signum", signum)) for s in caught}
     steps_per_chunk = config.chunk * config.envs
     last_save = time.monotonic()
-    try:
+    with stop_signals() as stop:
         while done_chunks < config.chunks:
             if stop:
-                _save_checkpoint(ckpt, identity, runner, curve)
+                save_tree_checkpoint(ckpt, identity, runner, curve)
                 raise TrainingInterrupted(ckpt, done_chunks * steps_per_chunk, config.iterations * config.envs,
                                           stop["signum"], "environment steps")
             runner = chunk(runner, arrays)
@@ -205,11 +170,8 @@ def _train_locked(target: NeuralTarget, config: NeuralConfig, output: Path, resu
                 progress(NeuralProgress(done_chunks * steps_per_chunk, config.chunks * steps_per_chunk,
                                         dict(zip(target.sizes, curve["mean"][-1])) if curve["mean"] else {}))
             if time.monotonic() - last_save >= checkpoint_every and done_chunks < config.chunks:
-                _save_checkpoint(ckpt, identity, runner, curve)
+                save_tree_checkpoint(ckpt, identity, runner, curve)
                 last_save = time.monotonic()
-    finally:
-        for s, handler in previous.items():
-            signal.signal(s, handler)
     import jax
 
     policy = NeuralPolicy(target.spec.name, workplace_digest(target.spec), target.sizes,

@@ -130,9 +130,13 @@ class TeamPolicy(NamedTuple):
 
 
 class _Learner(NamedTuple):
-    train: Callable[[Team, LearnerKind, TeamConfig, Callable[[int], None] | None], TeamLearner]
+    train: Callable[[Team, LearnerKind, TeamConfig, Callable[[int], None] | None, Path | None, bool], TeamLearner]
+    """Trains; its last two arguments: the run's checkpoint path (or None) and whether to resume
+    from it (only where ``resumes``)."""
     read: Callable[[TeamPolicyMeta, dict[str, np.ndarray]], TeamLearner]
     """Builds the learner from a file's arrays; ValueError says what is wrong with them."""
+    resumes: bool = False
+    """The trainer checkpoints its run and resumes it."""
 
 
 def _read_tabular(meta: TeamPolicyMeta, arrays: dict[str, np.ndarray]) -> TabularLearner:
@@ -161,21 +165,28 @@ def _read_neural(meta: TeamPolicyMeta, arrays: dict[str, np.ndarray]) -> TeamLea
     return NeuralTeamLearner.from_arrays(arrays)
 
 
-def _train_neural(team: Team, kind: LearnerKind, config: TeamConfig,
-                  progress: Callable[[int], None] | None) -> TeamLearner:
+def _train_tabular(team: Team, kind: LearnerKind, config: TeamConfig, progress: Callable[[int], None] | None,
+                   _checkpoint: Path | None, _resume: bool) -> TeamLearner:
+    """The tabular learners keep no checkpoint (a run is minutes)."""
+    return train_tabular(team, kind, config, progress)
+
+
+def _train_neural(team: Team, kind: LearnerKind, config: TeamConfig, progress: Callable[[int], None] | None,
+                  checkpoint: Path | None, resume: bool) -> TeamLearner:
     """The neural learner with its defaults and ``config``'s seed, ``config.episodes`` decisions
     (its own options: :func:`lvibra.learning.team_neural.train_team_neural`)."""
     from lvibra.learning.team_neural import train_team_neural
     from lvibra.learning.team_neural_dqn import TeamNeuralConfig
 
     report = None if progress is None else (lambda p: progress(p.steps))
-    return train_team_neural(team, TeamNeuralConfig(steps=config.episodes, seed=config.seed), report)
+    return train_team_neural(team, TeamNeuralConfig(steps=config.episodes, seed=config.seed), report,
+                             checkpoint=checkpoint, resume=resume)
 
 
 LEARNERS: dict[LearnerKind, _Learner] = {
-    LearnerKind.INDEPENDENT: _Learner(train_tabular, _read_tabular),
-    LearnerKind.CENTRAL: _Learner(train_tabular, _read_tabular),
-    LearnerKind.NEURAL: _Learner(_train_neural, _read_neural),
+    LearnerKind.INDEPENDENT: _Learner(_train_tabular, _read_tabular),
+    LearnerKind.CENTRAL: _Learner(_train_tabular, _read_tabular),
+    LearnerKind.NEURAL: _Learner(_train_neural, _read_neural, resumes=True),
 }
 """Each learner kind's trainer and reader."""
 
@@ -187,13 +198,20 @@ def observation(kind: LearnerKind, n_cells: int, arms: tuple[str, ...]) -> tuple
 
 
 def train(team: Team, kind: LearnerKind | str, config: TeamConfig = TeamConfig(),
-          progress: Callable[[int], None] | None = None) -> TeamLearner:
-    """Train a learner of ``kind`` on ``team``; ``progress(episodes done)`` now and then."""
+          progress: Callable[[int], None] | None = None, checkpoint: Path | None = None,
+          resume: bool = False) -> TeamLearner:
+    """Train a learner of ``kind`` on ``team``; ``progress(episodes done)`` now and then. The
+    neural learner checkpoints its run at ``checkpoint`` (when given) and resumes from it with
+    ``resume``; the caller holds the output's lock
+    (:func:`lvibra.learning.checkpoint.output_lock`)."""
     kind = choose(LearnerKind, kind, "learner")
     if kind not in LEARNERS:
         raise ParameterError("learner", f"{kind.value!r} does not learn the two-arm game yet; use one of: "
                              f"{', '.join(k.value for k in LEARNERS)}")
-    return LEARNERS[kind].train(team, kind, config, progress)
+    if resume and not LEARNERS[kind].resumes:
+        raise ParameterError("resume", f"is for the neural learner: the {kind} learner keeps no checkpoint "
+                             "(train it afresh)")
+    return LEARNERS[kind].train(team, kind, config, progress, checkpoint, resume)
 
 
 def save_team_policy(path: Path | str, learner: TeamLearner, spec: SharedCellSpec, team: Team,

@@ -14,14 +14,22 @@ gives the same parameters, bit for bit.
 from __future__ import annotations
 
 import json
+import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from lvibra.errors import LvibraError
+from lvibra._version import __version__
+from lvibra.errors import LvibraError, ParameterError, TrainingInterrupted
 from lvibra.learning.game import GameState, Team
+from lvibra.learning.run_control import (
+    load_tree_checkpoint,
+    save_tree_checkpoint,
+    stop_signals,
+)
 from lvibra.learning.team_learner import LearnerKind
 from lvibra.learning.team_neural_dqn import TeamNeuralConfig
 
@@ -170,37 +178,74 @@ def held_out_starts(team: Team, count: int = EVAL_TABLES, seed: int = EVAL_SEED)
 
 
 def train_team_neural(team: Team, config: TeamNeuralConfig,
-                      progress: Callable[[TeamNeuralProgress], None] | None = None) -> NeuralTeamLearner:
+                      progress: Callable[[TeamNeuralProgress], None] | None = None,
+                      checkpoint: Path | None = None, resume: bool = False,
+                      checkpoint_every: float = 30.0) -> NeuralTeamLearner:
     """Train the central neural learner on ``team``'s game with ``config``; ``progress`` after
-    every chunk (with the latest held-out evaluation, some 20 of them per run)."""
+    every chunk (with the latest held-out evaluation, some 20 of them per run).
+
+    With a ``checkpoint`` path the run writes its whole state there every ``checkpoint_every``
+    seconds and, on a stopping signal, at the next chunk boundary before it raises
+    TrainingInterrupted; ``resume`` continues from that file (checked to be of this game and
+    these options) to the same parameters an uninterrupted run learns. The caller holds the
+    output's lock (:func:`lvibra.learning.checkpoint.output_lock`) and removes the checkpoint
+    once the policy is written."""
     import jax
 
     from lvibra.learning.team_jax import JaxTeam
     from lvibra.learning.team_neural_dqn import init_runner, make_chunk, make_evaluate
     from lvibra.learning.team_neural_net import TeamArrays
 
+    if resume and checkpoint is None:
+        raise ParameterError("resume", "needs the checkpoint path of the run to continue")
     jt, ta = JaxTeam.of(team), TeamArrays.of(team)
     runner = init_runner(config, jt, ta)
+    curve: dict[str, list[float]] = {"steps": [], "mean_s": [], "finished": []}
+    identity = _run_identity(team, config)
+    if resume:
+        assert checkpoint is not None
+        if not checkpoint.is_file():
+            raise ParameterError("resume", f"finds no checkpoint at {checkpoint}; train afresh without it")
+        runner, curve = load_tree_checkpoint(checkpoint, identity, runner)
     chunk, evaluate = make_chunk(config), make_evaluate(config.hidden)
     starts = held_out_starts(team)
-    curve: dict[str, list[float]] = {"steps": [], "mean_s": [], "finished": []}
     steps_per_chunk = config.chunk * config.envs
     every = max(1, config.chunks // 20)
-    seen, spans = 0, 0.0
-    for done_chunks in range(1, config.chunks + 1):
-        runner = chunk(runner, jt, ta)
-        if done_chunks % every == 0 or done_chunks == config.chunks:
-            seconds, ended = (np.asarray(x) for x in evaluate(runner.params, starts, jt, ta))
-            curve["steps"].append(done_chunks * steps_per_chunk)
-            curve["mean_s"].append(float(seconds[ended].mean()) if ended.any() else float("nan"))
-            curve["finished"].append(float(ended.mean()))
-        if progress is not None:
-            finished, makespans = int(runner.finished), float(runner.makespans)
-            recent = (makespans - spans) / (finished - seen) if finished > seen else float("nan")
-            seen, spans = finished, makespans
-            progress(TeamNeuralProgress(done_chunks * steps_per_chunk, config.chunks * steps_per_chunk,
-                                        curve["mean_s"][-1] if curve["mean_s"] else float("nan"),
-                                        curve["finished"][-1] if curve["finished"] else 0.0, recent,
-                                        int(runner.locks)))
+    seen, spans = int(runner.finished), float(runner.makespans)
+    done_chunks, last_save = int(runner.iteration) // config.chunk, time.monotonic()
+    with stop_signals(catch=checkpoint is not None) as stop:
+        while done_chunks < config.chunks:
+            if stop:
+                assert checkpoint is not None
+                save_tree_checkpoint(checkpoint, identity, runner, curve)
+                raise TrainingInterrupted(checkpoint, done_chunks * steps_per_chunk, config.chunks * steps_per_chunk,
+                                          stop["signum"], "decisions")
+            runner = chunk(runner, jt, ta)
+            done_chunks += 1
+            if done_chunks % every == 0 or done_chunks == config.chunks:
+                seconds, ended = (np.asarray(x) for x in evaluate(runner.params, starts, jt, ta))
+                curve["steps"].append(done_chunks * steps_per_chunk)
+                curve["mean_s"].append(float(seconds[ended].mean()) if ended.any() else float("nan"))
+                curve["finished"].append(float(ended.mean()))
+            if progress is not None:
+                finished, makespans = int(runner.finished), float(runner.makespans)
+                recent = (makespans - spans) / (finished - seen) if finished > seen else float("nan")
+                seen, spans = finished, makespans
+                progress(TeamNeuralProgress(done_chunks * steps_per_chunk, config.chunks * steps_per_chunk,
+                                            curve["mean_s"][-1] if curve["mean_s"] else float("nan"),
+                                            curve["finished"][-1] if curve["finished"] else 0.0, recent,
+                                            int(runner.locks)))
+            if checkpoint is not None and time.monotonic() - last_save >= checkpoint_every \
+                    and done_chunks < config.chunks:
+                save_tree_checkpoint(checkpoint, identity, runner, curve)
+                last_save = time.monotonic()
     return NeuralTeamLearner(config, jax.tree.map(lambda x: np.asarray(x, dtype=np.float32), runner.params),
                              {k: np.asarray(v) for k, v in curve.items()})
+
+
+def _run_identity(team: Team, config: TeamNeuralConfig) -> dict[str, Any]:
+    """What a checkpoint of a run on ``team`` with ``config`` must record to resume it."""
+    from lvibra.learning.team_learn import game_digest
+
+    return {"game_digest": game_digest(team), "arms": list(team.names), "cells": team.layout.n_cells,
+            "config": config.to_dict(), "lvibra_version": __version__}

@@ -10,7 +10,6 @@ a checkpoint until it has written its policy: a second run on the same output st
 
 from __future__ import annotations
 
-import signal
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -34,6 +33,7 @@ from lvibra.learning.modes import Reward, ShapingName
 from lvibra.learning.policy import Policy, PolicyMeta, save_policy
 from lvibra.learning.progress import TrainingProgress
 from lvibra.learning.qlearning import greedy_policy, train
+from lvibra.learning.run_control import stop_signals
 from lvibra.learning.state import TrainState
 from lvibra.learning.tables import check_size
 from lvibra.motion.model import MotionModel
@@ -120,25 +120,15 @@ def _train_locked(
         state = TrainState.fresh(target.mdp, config)
     report(state)  # the run starts: its first snapshot
 
-    stop: dict[str, int] = {}
-
-    def on_signal(signum: int, _frame: object) -> None:
-        stop.setdefault("signum", signum)
-
-    # A signal the caller ignores (a shell's background job ignores SIGINT) stays ignored.
-    caught = [sig for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGHUP) if signal.getsignal(sig) is not signal.SIG_IGN]
-    previous = {sig: signal.signal(sig, on_signal) for sig in caught}
-    try:
-        state = train(
-            target.mdp, config, state, report if progress is not None else None, should_stop=lambda: bool(stop),
-            checkpoint=lambda st: save_checkpoint(ckpt, target.identity, config, st),
-        )
-    except StopRequested as stopped:
-        started = stopped.state.started if stopped.state is not None else 0
-        raise TrainingInterrupted(ckpt, started, config.episodes, stop["signum"]) from None
-    finally:
-        for sig, handler in previous.items():
-            signal.signal(sig, handler)
+    with stop_signals() as stop:
+        try:
+            state = train(
+                target.mdp, config, state, report if progress is not None else None, should_stop=lambda: bool(stop),
+                checkpoint=lambda st: save_checkpoint(ckpt, target.identity, config, st),
+            )
+        except StopRequested as stopped:
+            started = stopped.state.started if stopped.state is not None else 0
+            raise TrainingInterrupted(ckpt, started, config.episodes, stop["signum"]) from None
 
     policy = Policy(meta, greedy_policy(state.q), state.q.astype(np.float32))
     save_policy(output, policy)

@@ -4,11 +4,14 @@ same parameters bit for bit, and the learner's arrays rebuild a learner that cho
 
 from __future__ import annotations
 
+import os
+import signal
+
 import jax
 import numpy as np
 import pytest
 
-from lvibra.errors import ParameterError
+from lvibra.errors import ParameterError, PolicyFileError, TrainingInterrupted
 from lvibra.learning.team_learner import LearnerKind, piece_tables
 from lvibra.learning.team_neural import NeuralTeamLearner, train_team_neural
 from lvibra.learning.team_neural_dqn import TeamNeuralConfig
@@ -78,7 +81,6 @@ def test_options_are_checked():
 
 def test_the_two_arm_policy_file_holds_it_and_refuses_another_game(trained, plans, tmp_path):
     from lvibra.cell.shared import load_shared_cell
-    from lvibra.errors import PolicyFileError
     from lvibra.learning.team_learn import (
         load_team_policy,
         read_team_policy,
@@ -97,3 +99,33 @@ def test_the_two_arm_policy_file_holds_it_and_refuses_another_game(trained, plan
         assert run(team, table, loaded, "policy").total_s == plan.total_s
     with pytest.raises(PolicyFileError, match="learned on a 2x2 grid, not 3x2"):
         load_team_policy(path, team_for(3, 2))
+
+
+SHORT = TeamNeuralConfig(steps=25_600, envs=256, updates=2, chunk=25, seed=3)
+"""Four chunks: short enough to train three times (for the resume checks)."""
+
+
+def test_an_interrupted_run_resumes_to_the_same_parameters(trained, tmp_path):
+    team, _ = trained
+    whole = train_team_neural(team, SHORT)
+    ckpt, calls = tmp_path / "team.npz.checkpoint.npz", []
+
+    def interrupt(progress):
+        calls.append(progress.steps)
+        if len(calls) == 2:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    with pytest.raises(TrainingInterrupted, match="interrupted after 12800 of 25600 decisions"):
+        train_team_neural(team, SHORT, interrupt, checkpoint=ckpt, checkpoint_every=0.0)
+    assert ckpt.is_file()
+    resumed = train_team_neural(team, SHORT, checkpoint=ckpt, resume=True)
+    for a, b in zip(jax.tree.leaves(whole.params), jax.tree.leaves(resumed.params), strict=True):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(whole.curve["mean_s"], resumed.curve["mean_s"])
+    with pytest.raises(PolicyFileError, match=r"is of another run \(it differs in config\)"):
+        train_team_neural(team, TeamNeuralConfig(steps=25_600, envs=256, updates=2, chunk=25, seed=4),
+                          checkpoint=ckpt, resume=True)
+    with pytest.raises(PolicyFileError, match=r"is of another run \(it differs in cells, game_digest\)"):
+        train_team_neural(team_for(3, 2), SHORT, checkpoint=ckpt, resume=True)
+    with pytest.raises(ParameterError, match="resume finds no checkpoint"):
+        train_team_neural(team, SHORT, checkpoint=tmp_path / "none.npz", resume=True)

@@ -1,0 +1,84 @@
+"""What every training run does around its loop: catch the stopping signals (:func:`stop_signals`)
+and, for the compiled learners, keep their whole runner state as a checkpoint
+(:func:`save_tree_checkpoint`, :func:`load_tree_checkpoint`).
+
+A compiled learner's runner is a pytree of arrays (parameters, optimiser state, replay buffer,
+games in flight, random key, counters). Its checkpoint is one deterministic npz: the leaves in
+tree order (``leaf/0000`` ...), the run's ``identity`` (JSON: what it learns on and with which
+options) and its learning ``curve`` so far (JSON). A checkpoint resumes only the run whose
+identity it records, and only when every leaf has the shape and type the run's fresh runner
+has; the random key is a leaf, so the resumed run goes on exactly where the stopped one was.
+"""
+
+from __future__ import annotations
+
+import json
+import signal
+from collections.abc import Iterator
+from contextlib import contextmanager
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from lvibra.errors import PolicyFileError
+from lvibra.io import atomic_write_bytes, deterministic_npz
+from lvibra.learning.policy import read_npz
+
+STOPPING = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+"""The signals a training run stops on, after its checkpoint."""
+
+
+@contextmanager
+def stop_signals(catch: bool = True) -> Iterator[dict[str, int]]:
+    """For the ``with`` block, catch the stopping signals into the yielded dict (``"signum"``:
+    the first one caught), so the loop can stop at a clean boundary; the previous handlers come
+    back after it. A signal the caller ignores (a shell's background job ignores SIGINT) stays
+    ignored; with ``catch`` false (a run with nowhere to save its state) none is caught."""
+    stop: dict[str, int] = {}
+    caught = [s for s in STOPPING if catch and signal.getsignal(s) is not signal.SIG_IGN]
+    previous = {s: signal.signal(s, lambda signum, _frame: stop.setdefault("signum", signum)) for s in caught}
+    try:
+        yield stop
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+
+
+def _leaves(tree: Any) -> list[np.ndarray]:
+    import jax
+
+    return [np.asarray(leaf) for leaf in jax.tree.leaves(tree)]
+
+
+def save_tree_checkpoint(path: Path, identity: dict[str, Any], tree: Any, curve: dict[str, list[Any]]) -> None:
+    """Write ``tree``'s leaves, ``identity`` and ``curve`` to ``path`` atomically."""
+    arrays = {f"leaf/{i:04d}": leaf for i, leaf in enumerate(_leaves(tree))}
+    arrays["identity"] = np.array(json.dumps(identity, sort_keys=True))
+    arrays["curve"] = np.array(json.dumps(curve))
+    atomic_write_bytes(path, deterministic_npz(arrays))
+
+
+def load_tree_checkpoint(path: Path, identity: dict[str, Any], fresh: Any) -> tuple[Any, dict[str, list[Any]]]:
+    """The tree and curve of the checkpoint at ``path``, shaped like ``fresh``; PolicyFileError
+    when it is of another run (naming the identity keys that differ) or damaged."""
+    import jax
+
+    arrays = read_npz(path, "checkpoint")
+    try:
+        recorded = json.loads(str(arrays["identity"]))
+        curve = json.loads(str(arrays["curve"]))
+    except (KeyError, ValueError) as exc:
+        raise PolicyFileError(f"checkpoint {path} is damaged ({exc}); remove it and train afresh") from None
+    if not isinstance(recorded, dict) or not isinstance(curve, dict):
+        raise PolicyFileError(f"checkpoint {path} is damaged (its identity or curve is not a JSON object); remove it "
+                              "and train afresh")
+    if recorded != identity:
+        differ = sorted(k for k in set(identity) | set(recorded) if identity.get(k) != recorded.get(k))
+        raise PolicyFileError(f"checkpoint {path} is of another run (it differs in {', '.join(differ)}); train without "
+                              "resume, or with the options it was written with")
+    want = _leaves(fresh)
+    leaves = [arrays.get(f"leaf/{i:04d}") for i in range(len(want))]
+    if any(got is None or got.shape != w.shape or got.dtype != w.dtype for got, w in zip(leaves, want, strict=True)):
+        raise PolicyFileError(f"checkpoint {path} is damaged (its arrays do not fit this run); remove it and train afresh")
+    return jax.tree.unflatten(jax.tree.structure(fresh), leaves), curve
