@@ -139,9 +139,10 @@ class TrainingInterrupted(LvibraError):
 
     Attributes:
         checkpoint: the checkpoint file written before stopping.
-        started: episodes started by then.
-        episodes: episodes the run was asked for.
+        started: episodes (or ``unit``) started by then.
+        episodes: episodes (or ``unit``) the run was asked for.
         signum: the signal (SIGINT or SIGTERM).
+        unit: what the run counts: episodes, environment steps, decisions.
     """
 
     def __init__(self, checkpoint: Any, started: int, episodes: int, signum: int, unit: str = "episodes") -> None:
@@ -149,6 +150,7 @@ class TrainingInterrupted(LvibraError):
         self.started = started
         self.episodes = episodes
         self.signum = signum
+        self.unit = unit
         super().__init__(
             f"interrupted after {started} of {episodes} {unit}; checkpoint saved to "
             f"{checkpoint}; run the same training again with resume to continue"

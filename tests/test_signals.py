@@ -122,3 +122,19 @@ def test_a_signal_while_lvibra_io_is_being_imported_stops_cleanly():
             "from lvibra.cli.launch import _stop; _stop(15, None)")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
     assert (done.returncode, done.stderr) == (143, "lvibra: terminated\n")
+
+
+def test_a_stopped_run_says_what_it_counts(monkeypatch, capsys):
+    # The neural runs count environment steps or decisions, not episodes: the line says so.
+    from lvibra.cli import entry
+    from lvibra.errors import TrainingInterrupted
+
+    def interrupted(**_kwargs):
+        raise TrainingInterrupted("p.npz.checkpoint.npz", 12800, 64000, signal.SIGTERM, "decisions")
+
+    monkeypatch.setattr(entry, "app", interrupted)
+    with pytest.raises(SystemExit) as stopped:
+        entry.main([])
+    assert stopped.value.code == 128 + signal.SIGTERM
+    assert capsys.readouterr().err == ("lvibra: stopped: interrupted after 12800 of 64000 decisions; checkpoint saved "
+                                       "to p.npz.checkpoint.npz; run the same command with --resume to continue\n")

@@ -49,7 +49,7 @@ def main(argv: list[str] | None = None) -> None:
             _say("error", message)
         sys.exit(exc.exit_code)
     except TrainingInterrupted as exc:
-        _say("stopped", f"interrupted after {exc.started} of {exc.episodes} episodes; checkpoint saved to "
+        _say("stopped", f"interrupted after {exc.started} of {exc.episodes} {exc.unit}; checkpoint saved to "
              f"{exc.checkpoint}; run the same command with --resume to continue")
         sys.exit(128 + exc.signum)
     except ParameterError as exc:

@@ -327,11 +327,13 @@ def fixed(team: Team, state: GameState, k: int, mask: np.ndarray) -> int:
 
 
 def one_arm(team: Team, table: TableState) -> TeamPlan:
-    """The faster arm alone with its single-arm optimum; the other waits at home throughout."""
-    from lvibra.learning.exact import solve_table
+    """The faster arm alone with its single-arm optimum (the closed form, at any grid size);
+    the other waits at home throughout."""
+    from lvibra.learning.closed_form import closed_form_plan
 
-    best = min(range(2), key=lambda k: (solve_table(team.models[k], table).total_s, k))
-    actions = iter(solve_table(team.models[best], table).actions)
+    plans = [closed_form_plan(team.models[k], table) for k in range(2)]
+    best = min(range(2), key=lambda k: (plans[k].total_s, k))
+    actions = iter(plans[best].actions)
 
     def choose(team: Team, state: GameState, k: int, mask: np.ndarray) -> int:
         return next(actions, team.wait_action) if k == best else team.wait_action
