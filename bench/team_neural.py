@@ -1,17 +1,25 @@
-"""Two Pandas on one table (panda2): the central neural learner (lvibra.learning.team_neural)
-against the exact two-arm makespan (A*, the peer) and the greedy rule, on seeded tables.
+"""Two Pandas on one table: the central neural learner (lvibra.learning.team_neural) against
+the exact two-arm makespan (A*, the peer), the greedy rule, the faster arm alone, and a proven
+lower bound, on seeded tables.
 
-    python bench/team_neural.py [--grid 3x3] [--steps 1000000] [--seed 0] [--tables 100]
-                                [--envs 256 --updates 4 --batch 512 --n-step 8 --hidden 64]
-                                [--save LEARNER.npz | --load LEARNER.npz]
+    python bench/team_neural.py [--cell panda2] [--grid 3x3] [--steps 1000000] [--seed 0]
+                                [--tables 100] [--envs 256 --updates 4 --batch 512 --n-step 8
+                                --hidden 64] [--save LEARNER.npz | --load LEARNER.npz]
+    python bench/team_neural.py --cell panda2_dense --grid 4x4 --steps 1500000
 
 Trains on the grid with the given decisions and seed (or loads a learner saved by ``--save``),
-then plans every table with greedy play of the learner (``team_plan.run``), with the greedy rule
-and with ``exact``: on 2x2 all 240 tables with a piece, on a larger grid ``--tables`` seeded
-random tables with a piece (each cell uniform over *, P, T, PT; seed 1). Printed: learned /
-exact and greedy / exact makespan ratios (mean and worst over the tables both finish), the
-tables each finishes, the training wall time [s], and the learner's time per decision [ms]
-(one ``act`` call: the state to arrays, the jitted network, the choice; compilation apart).
+then plans every table with greedy play of the learner (``team_plan.run``), with the greedy
+rule, with the faster arm alone (its single-arm optimum, the other arm at home: what a second
+arm has to beat) and, up to 3x3, with ``exact``: on 2x2 all 240 tables with a piece, on a larger
+grid ``--tables`` seeded random tables with a piece (each cell uniform over *, P, T, PT; seed
+1). Beyond 3x3 the A* search is out of reach and the yardstick is the admissible bound of
+``team_bound.TeamBound`` at the start state (never above the minimum makespan; its argument is
+in its docstring, its checks in tests/learning/test_game.py); on grids where ``exact`` runs,
+exact / bound says how far below the minimum that bound lies. Printed: each plan's makespan
+over the yardstick (mean and worst over the tables it finishes), the tables each finishes, the
+learner against greedy table by table, the training wall time [s], and the learner's time per
+decision [ms] (one ``act`` call: the state to arrays, the jitted network, the choice;
+compilation apart).
 """
 
 from __future__ import annotations
@@ -24,10 +32,14 @@ import numpy as np
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import IS_PIECE, Content, TableState
 from lvibra.learning.game import Team, build_team
+from lvibra.learning.team_bound import bound_for
 from lvibra.learning.team_learner import piece_tables
 from lvibra.learning.team_neural import NeuralTeamLearner, train_team_neural
 from lvibra.learning.team_neural_dqn import TeamNeuralConfig
-from lvibra.learning.team_plan import RULES, exact, run
+from lvibra.learning.team_plan import RULES, exact, one_arm, run
+
+EXACT_CELLS = 9
+"""The largest grid (in cells) the A* search is run on."""
 
 
 def tables_for(rows: int, cols: int, count: int, seed: int = 1) -> list[TableState]:
@@ -55,12 +67,19 @@ class TimedChooser:
         return action
 
 
-def _ratios(plans, best) -> np.ndarray:  # type: ignore[no-untyped-def]
-    return np.array([p.total_s / b.total_s for p, b in zip(plans, best, strict=True) if p.done and b.done])
+def _ratios(plans, yardstick: list[float]) -> np.ndarray:  # type: ignore[no-untyped-def]
+    return np.array([p.total_s / y for p, y in zip(plans, yardstick, strict=True) if p.done])
+
+
+def _line(name: str, plans, yardstick: list[float], peer: str) -> str:  # type: ignore[no-untyped-def]
+    r = _ratios(plans, yardstick)
+    return (f"{name:<10} / {peer}: mean {r.mean():.4f} worst {r.max():.4f}; finished "
+            f"{sum(p.done for p in plans)} of {len(plans)}")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--cell", default="panda2", help="a two-arm cell (panda2, panda2_dense)")
     parser.add_argument("--grid", default="3x3")
     parser.add_argument("--steps", type=int, default=1_000_000, help="training decisions, all games together")
     parser.add_argument("--seed", type=int, default=0)
@@ -75,8 +94,8 @@ def main() -> None:
     parser.add_argument("--load", help="evaluate the learner in this npz instead of training")
     args = parser.parse_args()
     rows, cols = (int(x) for x in args.grid.lower().split("x"))
-    team = build_team(load_shared_cell("panda2", rows, cols))
-    print(f"panda2 {rows}x{cols}: {team.n_actions} actions per arm, decision limit {team.decision_limit()}")
+    team = build_team(load_shared_cell(args.cell, rows, cols))
+    print(f"{args.cell} {rows}x{cols}: {team.n_actions} actions per arm, decision limit {team.decision_limit()}")
     t0 = time.perf_counter()
     if args.load:
         with np.load(args.load) as data:
@@ -99,22 +118,36 @@ def main() -> None:
             np.savez(args.save, **learner.arrays())
     tables = tables_for(rows, cols, args.tables)
     t1 = time.perf_counter()
-    best = [exact(team, t) for t in tables]
-    exact_s = time.perf_counter() - t1
+    bound = [bound_for(team)(team.start(t)) * team.period for t in tables]
+    bound_s = time.perf_counter() - t1
     chooser = TimedChooser(learner)
     learner.act(team, team.start(tables[0]), 0, team.mask(team.start(tables[0]), 0))  # compiles the decision
     learned = [run(team, t, chooser, "policy") for t in tables]
     greedy = [run(team, t, RULES["greedy"], "greedy") for t in tables]
-    lr, gr = _ratios(learned, best), _ratios(greedy, best)
+    alone = [one_arm(team, t) for t in tables]
     n = len(tables)
-    print(f"{n} tables; peer: exact (A*), {exact_s:.1f} s for all, mean makespan "
-          f"{np.mean([b.total_s for b in best]):.3f} s")
-    print(f"learned / exact: mean {lr.mean():.4f} worst {lr.max():.4f} (equal within 1 ms on "
-          f"{np.sum([abs(p.total_s - b.total_s) <= 1e-3 for p, b in zip(learned, best) if p.done])}); "
-          f"finished {sum(p.done for p in learned)} of {n}; below exact: {np.sum(lr < 1 - 1e-9)}")
-    print(f"greedy / exact:  mean {gr.mean():.4f} worst {gr.max():.4f}; finished {sum(p.done for p in greedy)} of {n}")
-    print(f"learned better than greedy on {sum(p.total_s < g.total_s - 1e-3 for p, g in zip(learned, greedy) if p.done and g.done)}"
-          f", worse on {sum(p.total_s > g.total_s + 1e-3 for p, g in zip(learned, greedy) if p.done and g.done)} tables")
+    if rows * cols <= EXACT_CELLS:
+        t1 = time.perf_counter()
+        best = [exact(team, t) for t in tables]
+        exact_s = time.perf_counter() - t1
+        assert all(b.done for b in best)
+        yardstick, peer = [b.total_s for b in best], "exact"
+        print(f"{n} tables; peer: exact (A*), {exact_s:.1f} s for all, mean makespan {np.mean(yardstick):.3f} s; "
+              f"exact / bound: mean {np.mean(np.array(yardstick) / bound):.4f} worst "
+              f"{np.max(np.array(yardstick) / bound):.4f}")
+        print(f"learned equal to exact within 1 ms on "
+              f"{sum(abs(p.total_s - y) <= 1e-3 for p, y in zip(learned, yardstick) if p.done)}; below exact on "
+              f"{int(np.sum(_ratios(learned, yardstick) < 1 - 1e-9))} (never, if the bench is sound)")
+    else:
+        yardstick, peer = bound, "bound"
+        print(f"{n} tables; peer: the admissible lower bound at the start ({bound_s:.1f} s for all), mean "
+              f"{np.mean(bound):.3f} s; exact A* is out of reach beyond {EXACT_CELLS} cells")
+    for name, plans in (("learned", learned), ("greedy", greedy), ("one arm", alone)):
+        print(_line(name, plans, yardstick, peer))
+    both = [(p, g) for p, g in zip(learned, greedy) if p.done and g.done]
+    print(f"learned / greedy: mean {np.mean([p.total_s / g.total_s for p, g in both]):.4f}; better on "
+          f"{sum(p.total_s < g.total_s - 1e-3 for p, g in both)}, worse on "
+          f"{sum(p.total_s > g.total_s + 1e-3 for p, g in both)} of {len(both)} tables both finish")
     print(f"training wall time {train_s:.1f} s ({learner.n_values:,} parameters); decision time "
           f"{1e3 * np.median(chooser.seconds):.3f} ms per call (median of {len(chooser.seconds)}), "
           f"{1e3 * np.mean(chooser.seconds):.3f} ms mean")
