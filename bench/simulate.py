@@ -1,19 +1,26 @@
-"""Simulated seconds per wall second of the cell simulation, and where the wall time goes.
+"""The cell simulation with people: how much longer tasks take under each safety mode, where
+the time goes, and simulated seconds per wall second.
 
-Runs the society on random seeded tables of the Panda 3x3 cell with people coming in at a
-high rate, then once more without people (the peer: the same tasks, no collision checks), and
-reports simulated seconds per wall second for both (aim: at least 100x real time with people).
-A second pass with light timers on the library calls splits the wall time into FCL (distance
-queries and the person's collision objects), Ruckig (planning, brakes, evaluating segments),
-Pinocchio (the robot speeds and stopping paths of S_p), the society (message delivery and the
-agents' decisions) and the rest (the human model, the event loop, bookkeeping).
+Runs the society on seeded random tables of the Panda 3x3 cell with people coming in at 6 and
+12 per minute, under ``[safety] mode = "stop"`` (stop, hold until nobody is in the cell) and
+``"ssm"`` (slow so S_p at the arm's speed stays within the separation, stop only when no speed
+does, restart on its own), and once without people (the peer: the same tasks, no collision
+checks). Reports for each: task time with people over without (aim at 12/min under ssm: at most
+1.25), the shares of the task time the arm ran slowed and stood stopped (braking or holding),
+restarts with a person in the cell, and simulated seconds per wall second (aim: 500x). A last
+pass with light timers on the library calls splits the wall time of the ssm run at the highest
+rate into FCL (distance queries and the person's collision objects), Ruckig (planning, brakes,
+retiming, evaluating segments), Pinocchio (the robot speeds and stopping paths of S_p), the
+society (message delivery and the agents' decisions) and the rest (the human model, the event
+loop, bookkeeping).
 
-    python bench/simulate.py [--rows 3 --cols 3] [--episodes 30] [--humans 12]
+    python bench/simulate.py [--rows 3 --cols 3] [--episodes 30] [--humans 6 12]
 """
 
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import functools
 import time
 from collections import defaultdict
@@ -30,23 +37,29 @@ from lvibra.sim.human import Human
 from lvibra.sim.simulator import CellSimulator
 from lvibra.society import camera, control, society, workers
 
-AIM = 100.0
+AIM = 500.0
+"""Simulated seconds per wall second with people (issue: at least 500x)."""
+RATIO_AIM = 1.25
+"""Task time with people over without, at 12 people per minute under ssm."""
 
 
 def tables(rows: int, cols: int, episodes: int) -> list[TableState]:
     return [TableState.random(rows, cols, np.random.default_rng(1000 + episode)) for episode in range(episodes)]
 
 
-def run(sim: CellSimulator, starts: list[TableState], humans: float) -> tuple[float, float, int, int]:
-    """(simulated s, wall s, preemptions, people) over all episodes."""
-    simulated, preemptions, people = 0.0, 0, 0
+def run(sim: CellSimulator, starts: list[TableState], humans: float) -> dict[str, float]:
+    """Sums over all episodes: simulated s, wall s, slowed s, stopped s, restarts, preemptions,
+    people."""
+    sums: dict[str, float] = defaultdict(float)
     t0 = time.perf_counter()
     for seed, table in enumerate(starts):
         result = sim.run(table, "fixed", humans_per_min=humans, seed=seed, time_limit_s=600.0)
-        simulated += result.total_s
-        preemptions += result.preemptions
-        people += result.human_events
-    return simulated, time.perf_counter() - t0, preemptions, people
+        figures = result.to_json()
+        sums["simulated"] += result.total_s
+        for key in ("slowed_s", "stopped_s", "restarts", "preemptions", "human_events"):
+            sums[key] += figures[key]
+    sums["wall"] = time.perf_counter() - t0
+    return sums
 
 
 def timed(category: str, totals: dict[str, float], depth: list[int], fn):
@@ -73,6 +86,7 @@ def instrument(totals: dict[str, float]) -> list[tuple[object, str, object]]:
         ("FCL", Human, "collision_objects"),
         ("Ruckig", arm, "plan_segment"),
         ("Ruckig", arm, "plan_path_brake"),
+        ("Ruckig", arm, "plan_path_retime"),
         ("Ruckig", ruckig_adapter.Segment, "at"),
         ("Ruckig", ruckig_adapter.Segment, "path_state"),
         ("Ruckig", ruckig_adapter.Segment, "sample"),
@@ -102,34 +116,39 @@ def main() -> None:
     parser.add_argument("--rows", type=int, default=3)
     parser.add_argument("--cols", type=int, default=3)
     parser.add_argument("--episodes", type=int, default=30)
-    parser.add_argument("--humans", type=float, default=12.0, help="people per minute")
+    parser.add_argument("--humans", type=float, nargs="+", default=[6.0, 12.0], help="people per minute")
     args = parser.parse_args()
     spec = load_cell("panda", args.rows, args.cols)
-    sim = CellSimulator(spec, build_motion_model(spec))
+    model = build_motion_model(spec)
+    sims = {mode: CellSimulator(dataclasses.replace(spec, safety=dataclasses.replace(spec.safety, mode=mode)), model)
+            for mode in ("stop", "ssm")}
     starts = tables(args.rows, args.cols, args.episodes)
     print(f"Panda {args.rows}x{args.cols}, {args.episodes} random tables, fixed authority, control tick "
-          f"{spec.safety.control_tick * 1000:.0f} ms")
-
-    simulated, wall, preemptions, people = run(sim, starts, args.humans)
-    speed = simulated / wall
-    print(f"with people ({args.humans:g}/min): {simulated:8.1f} simulated s in {wall:6.2f} wall s = "
-          f"{speed:7.1f}x real time ({people} people, {preemptions} preemptions)")
-    quiet_sim, quiet_wall, _, _ = run(sim, starts, 0.0)
-    print(f"without people (peer):  {quiet_sim:8.1f} simulated s in {quiet_wall:6.2f} wall s = "
-          f"{quiet_sim / quiet_wall:7.1f}x real time")
-    print(f"aim >= {AIM:.0f}x real time with people: {'met' if speed >= AIM else 'MISSED'}; "
-          f"people cost {wall / quiet_wall:.1f}x the wall time of the same tasks alone "
-          f"(their tasks also take {simulated / quiet_sim:.2f}x as long)")
+          f"{spec.safety.control_tick * 1000:.0f} ms; ssm restarts at S_p + {spec.safety.restart_margin:g} m held "
+          f"{spec.safety.restart_delay:g} s")
+    quiet = run(sims["ssm"], starts, 0.0)
+    print(f"without people (peer): {quiet['simulated']:8.1f} simulated s in {quiet['wall']:6.2f} wall s = "
+          f"{quiet['simulated'] / quiet['wall']:7.1f}x real time")
+    print(f"{'people/min':>10} {'mode':>4}  {'time / alone':>12}  {'slowed':>6}  {'stopped':>7}  {'restarts':>8}  "
+          f"{'stops':>5}  {'people':>6}  {'sim s / wall s':>14}")
+    for humans in args.humans:
+        for mode, sim in sims.items():
+            sums = run(sim, starts, humans)
+            print(f"{humans:10g} {mode:>4}  {sums['simulated'] / quiet['simulated']:12.3f}  "
+                  f"{sums['slowed_s'] / sums['simulated']:6.1%}  {sums['stopped_s'] / sums['simulated']:7.1%}  "
+                  f"{sums['restarts']:8.0f}  {sums['preemptions']:5.0f}  {sums['human_events']:6.0f}  "
+                  f"{sums['simulated'] / sums['wall']:13.1f}x", flush=True)
+    print(f"aims: time with people / alone <= {RATIO_AIM} at 12/min under ssm; >= {AIM:.0f}x real time with people")
 
     totals: dict[str, float] = defaultdict(float)
     saved = instrument(totals)
     try:
-        _, timed_wall, _, _ = run(sim, starts, args.humans)
+        timed_wall = run(sims["ssm"], starts, max(args.humans))["wall"]
     finally:
         for owner, name, original in saved:
             setattr(owner, name, original)
     rest = timed_wall - sum(totals.values())
-    print(f"share of wall time with people (timed pass, {timed_wall:.2f} s):")
+    print(f"share of wall time under ssm at {max(args.humans):g}/min (timed pass, {timed_wall:.2f} s):")
     for category in ("FCL", "Ruckig", "Pinocchio", "society"):
         print(f"  {category:<10} {totals[category] / timed_wall:6.1%}  ({totals[category]:.2f} s)")
     print(f"  {'rest':<10} {rest / timed_wall:6.1%}  ({rest:.2f} s: human model, event loop, timeline)")

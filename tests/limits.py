@@ -21,16 +21,21 @@ def finite_difference_violations(q: np.ndarray, dt: float, vmax, amax, jmax) -> 
     }
 
 
-def assert_within_limits(trajectory, limits, lower, upper) -> None:
+def assert_within_limits(trajectory, limits, lower, upper, resolution: float = 0.0) -> None:
     """Positions inside [lower, upper]; velocity, acceleration, jerk inside their limits, both
-    from the reported qd/qdd and from finite differences of q."""
+    from the reported qd/qdd and from finite differences of q. ``resolution``: the step q was
+    rounded to (a file's digits; 0 for a trajectory in memory)."""
     q, dt = trajectory.q, trajectory.dt
     assert np.all(q >= lower - 1e-9) and np.all(q <= upper + 1e-9), "position limit"
     assert np.all(np.abs(trajectory.qd) <= limits.velocity * (1 + SLACK)), "reported velocity"
     assert np.all(np.abs(trajectory.qdd) <= limits.acceleration * (1 + SLACK)), "reported acceleration"
-    worst = finite_difference_violations(q, dt, limits.velocity, limits.acceleration, limits.jerk)
+    # Rounding each q to half a resolution step moves its k-th difference by at most 2^(k-1)
+    # steps: that much over a limit is the file's digits, not the motion.
+    worst = finite_difference_violations(q, dt, limits.velocity + resolution / dt,
+                                         limits.acceleration + 2 * resolution / dt**2,
+                                         limits.jerk + 4 * resolution / dt**3)
     # A forward difference of q averages the true derivative over one period, so it can only be
-    # smaller than the true maximum; 1e-6 covers round-off of the differences of q.
+    # smaller than the true maximum; 1e-5 covers round-off of the differences of q.
     for name, ratio in worst.items():
         assert ratio <= 1 + 1e-5, f"{name} {ratio:.6f} x limit"
     # qd and qdd are consistent with q: the differences agree with the reported derivatives.

@@ -5,7 +5,9 @@ every solver, ``simulate --json`` without people and with people, ``paper table1
 ``cell export-model``) for panda 2x2 and 3x3 and ur5 2x2 tables; each test recomputes a part
 through the library and compares.
 
-One fix since: v0.1.0 cleaned a cell twice when a brake brought the wipe's last step to rest
+Since then the simulation's default safety mode slows the arm and restarts it on its own
+(speed and separation monitoring); v0.1.0's stop-and-hold is ``[safety] mode = "stop"``, and the
+simulations with people are compared in that mode. One fix since: v0.1.0 cleaned a cell twice when a brake brought the wipe's last step to rest
 exactly at its end (the step's effect was dropped). The two simulations with people where that
 happened (``PT,T;P,*`` seed 2, fixed and dynamic) hold the fixed result: the same actions but
 the repeated clean, 1.453 s and 1.761 s sooner.
@@ -13,6 +15,7 @@ the repeated clean, 1.453 s and 1.761 s sooner.
 
 from __future__ import annotations
 
+import dataclasses
 import json
 from pathlib import Path
 
@@ -62,21 +65,33 @@ def test_plans_are_unchanged(case):
     _close(_json(plan_table(spec, model, table, case["solver"]).to_dict()), case["out"])
 
 
+def _as_v0_1_0(summary: dict) -> dict:
+    """A ``simulate --json`` summary without what came after v0.1.0: the collision agent's
+    ``slowed_s``, ``stopped_s`` and ``restarts``, and the safety mode and restart rule in ``ssm``."""
+    out = {k: v for k, v in summary.items() if k not in ("slowed_s", "stopped_s", "restarts")}
+    out["ssm"] = {k: v for k, v in summary["ssm"].items() if k not in ("mode", "restart_margin", "restart_delay")}
+    return out
+
+
 @pytest.mark.parametrize("case", GOLDEN["simulate"], ids=lambda c: f"{c['cell']}{c['rows']}x{c['cols']}-{c['table']}-{c['authority']}")
 def test_simulations_without_people_are_unchanged(case):
     spec, model, table = _setup(case)
     policy = greedy_controller(model) if case["authority"] == "dynamic" else None
-    result = CellSimulator(spec, model).run(table, case["authority"], policy, 0.0, 0, 600.0)
-    _close(_json(result.to_json()), case["out"])
+    result = _json(CellSimulator(spec, model).run(table, case["authority"], policy, 0.0, 0, 600.0).to_json())
+    assert (result["slowed_s"], result["stopped_s"], result["restarts"]) == (0.0, 0.0, 0)
+    _close(_as_v0_1_0(result), case["out"])
 
 
 @pytest.mark.parametrize("case", GOLDEN["simulate_people"][::3], ids=lambda c: f"{c['table']}-seed{c['seed']}-{c['authority']}")
-def test_simulations_with_people_are_unchanged(case):
+def test_simulations_with_people_stop_and_hold_as_they_did(case):
+    """v0.1.0 stopped the arm and held it until the person had gone: ``[safety] mode = "stop"``."""
     case = dict(case, cell="panda", rows=2, cols=2)
     spec, model, table = _setup(case)
+    spec = dataclasses.replace(spec, safety=dataclasses.replace(spec.safety, mode="stop"))
     policy = greedy_controller(model) if case["authority"] == "dynamic" else None
-    result = CellSimulator(spec, model).run(table, case["authority"], policy, 12.0, case["seed"], 600.0)
-    _close(_json(result.to_json()), case["out"])
+    result = _json(CellSimulator(spec, model).run(table, case["authority"], policy, 12.0, case["seed"], 600.0).to_json())
+    assert result["slowed_s"] == 0.0 and result["restarts"] == 0
+    _close(_as_v0_1_0(result), case["out"])
 
 
 @pytest.mark.parametrize("key", sorted(GOLDEN["export_model"]))

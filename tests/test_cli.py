@@ -9,6 +9,7 @@ import sys
 import numpy as np
 import pytest
 
+from lvibra.io import JSON_DIGITS
 from lvibra.motion.trajectory import read_trajectory
 from tests.limits import assert_within_limits
 
@@ -68,7 +69,7 @@ def test_export_model_json_and_trajectories(tmp_path):
     from lvibra.motion.ruckig_adapter import RuckigLimits
 
     limits = RuckigLimits(*(np.array(data["limits"][k]) for k in ("velocity", "acceleration", "jerk")))
-    assert_within_limits(trajectory, limits, -np.inf, np.inf)
+    assert_within_limits(trajectory, limits, -np.inf, np.inf, resolution=10.0**-JSON_DIGITS)
 
 
 def test_export_trajectories_as_csv(tmp_path):

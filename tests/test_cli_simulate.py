@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from lvibra.cell.spec import load_cell
+from lvibra.io import JSON_DIGITS
 from lvibra.motion.trajectory import read_trajectory
 from tests.limits import assert_within_limits
 from tests.test_cli import run
@@ -110,7 +111,7 @@ def test_export_is_the_executed_trajectory_with_its_brakes(outputs):
     from tests.conftest import model_for
 
     model = model_for("panda", 2, 2)
-    assert_within_limits(trajectory, model.limits, *model.position_limits)
+    assert_within_limits(trajectory, model.limits, *model.position_limits, resolution=10.0**-JSON_DIGITS)
     assert len(model_limits.acceleration) == trajectory.q.shape[1]
 
 
@@ -118,7 +119,7 @@ def test_csv_export_and_text_report(tmp_path):
     path = tmp_path / "run.csv"
     result = run(*ARGS, "--export", str(path))
     assert result.returncode == 0, result.stderr
-    assert "done (no piece left)" in result.stdout and "preemptions" in result.stdout
+    assert "done (no piece left)" in result.stdout and "1 preemption" in result.stdout
     lines = path.read_text().splitlines()
     header = lines[0].split(",")
     assert header[:3] == ["t", "segment", "q_panda_joint1"] and len(header) == 2 + 3 * 7

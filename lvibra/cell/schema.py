@@ -192,6 +192,17 @@ def _side(name: str, value: Any) -> str:
     return str(value)
 
 
+SAFETY_MODES = ("ssm", "stop")
+"""safety.mode: slow, stop and restart on its own; or stop and hold until the cell is empty."""
+
+
+def _safety_mode(name: str, value: Any) -> str:
+    if value not in SAFETY_MODES:
+        raise fail(name, value, "one of 'ssm' (slow before stopping, restart on its own) or 'stop' (stop and hold "
+                   "until nobody is in the cell)")
+    return str(value)
+
+
 def _robots_file(optional: bool) -> Callable[[str, Any], str]:
     """A path inside example-robot-data's ``robots/`` folder: relative, without ``..``."""
     def check(name: str, value: Any) -> str:
@@ -322,6 +333,9 @@ SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]
             "human_position_uncertainty": (ranged(CLEARANCE), True),
             "robot_position_uncertainty": (ranged(CLEARANCE), True),
             "control_tick": (ranged(CONTROL_TICK), False),
+            "mode": (_safety_mode, False),
+            "restart_margin": (ranged(CLEARANCE), False),
+            "restart_delay": (ranged(DWELL), False),
         },
     ),
     "humans": (

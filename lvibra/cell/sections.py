@@ -134,6 +134,19 @@ class SafetySpec:
     """Z_r, position uncertainty of the robot [m]."""
     control_tick: float = 0.01
     """Period at which the collision-avoidance agent checks the separation [s]."""
+    mode: str = "ssm"
+    """``"ssm"``: the arm slows so that S_p at its speed stays within the separation, stops only
+    when no speed does, and restarts on its own (:attr:`restart_margin`, :attr:`restart_delay`);
+    ``"stop"``: it stops when a person comes within reach of S_p and holds until nobody is in
+    the cell."""
+    restart_margin: float = 0.35
+    """A stopped arm restarts once the separation exceeds S_p at the nominal speed of what it
+    resumes by this much [m] (SICK safeRS3 operating instructions 8027489, 2022, section 5.8:
+    automatic restart once nothing moves within 35 cm beyond the protective field)."""
+    restart_delay: float = 0.5
+    """... and has done so for this long [s]: longer than T_r + T_s, so that a person passing
+    by does not set the arm going and stopping again (the separation is monitored every tick
+    after the restart all the same)."""
 
 
 @dataclass(frozen=True)

@@ -135,3 +135,7 @@ def simulate_command(
           f"{count(result.human_events, 'person', 'people')} came in, {count(result.preemptions, 'preemption')}")
     if s.distance is not None:
         echo(f"closest a person came to the arm in motion: {s.distance:.3f} m (S_p there {s.protective:.3f} m)")
+    speed = result.to_json()
+    if speed["slowed_s"] or speed["stopped_s"]:
+        echo(f"{spec.safety.mode}: slowed {speed['slowed_s']:.3f} s, stopped {speed['stopped_s']:.3f} s, "
+             f"{count(speed['restarts'], 'restart')} with a person still in the cell")

@@ -69,3 +69,8 @@ def simulate_team_command(cell: str, rows: int | None, cols: int | None, table: 
     if moving:
         s = min(moving, key=lambda s: s.margin)
         echo(f"closest a person came to an arm in motion: {s.distance:.3f} m (S_p there {s.protective:.3f} m)")
+    speed = result.to_json()
+    for arm in team.names:
+        if speed["slowed_s"][arm] or speed["stopped_s"][arm]:
+            echo(f"{arm}: slowed {speed['slowed_s'][arm]:.3f} s, stopped {speed['stopped_s'][arm]:.3f} s, "
+                 f"{count(speed['restarts'][arm], 'restart')} with a person still in the cell")

@@ -36,6 +36,7 @@ from lvibra.learning.neural_policy import (
     workplace_digest,
 )
 from lvibra.learning.run_control import (
+    check_tree_checkpoint,
     load_tree_checkpoint,
     save_tree_checkpoint,
     stop_signals,
@@ -143,12 +144,14 @@ def _train_locked(target: NeuralTarget, config: NeuralConfig, output: Path, resu
     ckpt = checkpoint_path(output)
     identity = {"cell": target.spec.name, "workplace_digest": workplace_digest(target.spec),
                 "sizes": list(target.sizes), "config": config.to_dict(), "lvibra_version": __version__}
+    if resume:
+        if not ckpt.is_file():
+            raise ParameterError("resume", f"finds no checkpoint at {ckpt}; train afresh without it")
+        check_tree_checkpoint(ckpt, identity)  # before anything is compiled
     arrays = target.arrays()
     runner = init_runner(config, arrays)
     curve: dict[str, list[Any]] = {"steps": [], "mean": [], "worst": [], "finished": []}
     if resume:
-        if not ckpt.is_file():
-            raise ParameterError("resume", f"finds no checkpoint at {ckpt}; train afresh without it")
         runner, curve = load_tree_checkpoint(ckpt, identity, runner)
     chunk, evaluate = make_chunk(config, arrays.n_max), make_evaluate(config, arrays.n_max)
     states, optima = target.held_out()

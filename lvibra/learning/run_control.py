@@ -59,12 +59,28 @@ def save_tree_checkpoint(path: Path, identity: dict[str, Any], tree: Any, curve:
     atomic_write_bytes(path, deterministic_npz(arrays))
 
 
+def check_tree_checkpoint(path: Path, identity: dict[str, Any]) -> None:
+    """PolicyFileError unless the checkpoint at ``path`` is of the run ``identity`` names (a
+    run checks this before it builds anything)."""
+    _identity_checked(read_npz(path, "checkpoint"), path, identity)
+
+
 def load_tree_checkpoint(path: Path, identity: dict[str, Any], fresh: Any) -> tuple[Any, dict[str, list[Any]]]:
     """The tree and curve of the checkpoint at ``path``, shaped like ``fresh``; PolicyFileError
     when it is of another run (naming the identity keys that differ) or damaged."""
     import jax
 
     arrays = read_npz(path, "checkpoint")
+    curve = _identity_checked(arrays, path, identity)
+    want = _leaves(fresh)
+    leaves = [arrays.get(f"leaf/{i:04d}") for i in range(len(want))]
+    if any(got is None or got.shape != w.shape or got.dtype != w.dtype for got, w in zip(leaves, want, strict=True)):
+        raise PolicyFileError(f"checkpoint {path} is damaged (its arrays do not fit this run); remove it and train afresh")
+    return jax.tree.unflatten(jax.tree.structure(fresh), leaves), curve
+
+
+def _identity_checked(arrays: dict[str, np.ndarray], path: Path, identity: dict[str, Any]) -> dict[str, list[Any]]:
+    """The curve of a checkpoint's ``arrays`` once its identity is ``identity``."""
     try:
         recorded = json.loads(str(arrays["identity"]))
         curve = json.loads(str(arrays["curve"]))
@@ -77,8 +93,4 @@ def load_tree_checkpoint(path: Path, identity: dict[str, Any], fresh: Any) -> tu
         differ = sorted(k for k in set(identity) | set(recorded) if identity.get(k) != recorded.get(k))
         raise PolicyFileError(f"checkpoint {path} is of another run (it differs in {', '.join(differ)}); train without "
                               "resume, or with the options it was written with")
-    want = _leaves(fresh)
-    leaves = [arrays.get(f"leaf/{i:04d}") for i in range(len(want))]
-    if any(got is None or got.shape != w.shape or got.dtype != w.dtype for got, w in zip(leaves, want, strict=True)):
-        raise PolicyFileError(f"checkpoint {path} is damaged (its arrays do not fit this run); remove it and train afresh")
-    return jax.tree.unflatten(jax.tree.structure(fresh), leaves), curve
+    return curve

@@ -16,7 +16,6 @@ compact learner) adds its entry and the CLI takes it as it is.
 
 from __future__ import annotations
 
-import hashlib
 import json
 from collections.abc import Callable
 from dataclasses import asdict, dataclass
@@ -32,20 +31,11 @@ from lvibra.io import atomic_write_bytes, deterministic_npz
 from lvibra.learning.game import Team
 from lvibra.learning.modes import choose
 from lvibra.learning.policy import read_npz
-from lvibra.learning.team_learner import LearnerKind, TeamConfig, TeamLearner
+from lvibra.learning.team_learner import LearnerKind, TeamConfig, TeamLearner, game_digest
 from lvibra.learning.team_tabular import TabularLearner, n_tables, train_tabular, view_fields
 
 FORMAT = "lvibra-team-policy-1"
 SINGLE_ARM_FORMAT = "lvibra-policy-1"
-
-
-def game_digest(team: Team) -> str:
-    """SHA-256 of what the game's values depend on: the sampling period, every activity's
-    duration of each arm and the conflict table."""
-    digest = hashlib.sha256(f"{team.period!r} {team.durations.shape} {team.conflicts.table.shape}".encode())
-    digest.update(team.durations.astype("<i8").tobytes())
-    digest.update(np.ascontiguousarray(team.conflicts.table, dtype=np.bool_).tobytes())
-    return digest.hexdigest()
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,7 @@ the CLI's ``--learner`` takes it from there.
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -111,3 +112,12 @@ def check_grid(rows: int, cols: int) -> None:
     if rows * cols > MAX_CELLS:
         raise ParameterError("rows", f"x cols = {rows}x{cols} is {rows * cols} cells; the tabular two-arm learners "
                              f"take at most {MAX_CELLS} (a 2x2 grid)")
+
+
+def game_digest(team: Team) -> str:
+    """SHA-256 of what the game's values depend on: the sampling period, every activity's
+    duration of each arm and the conflict table."""
+    digest = hashlib.sha256(f"{team.period!r} {team.durations.shape} {team.conflicts.table.shape}".encode())
+    digest.update(team.durations.astype("<i8").tobytes())
+    digest.update(np.ascontiguousarray(team.conflicts.table, dtype=np.bool_).tobytes())
+    return digest.hexdigest()

@@ -26,11 +26,12 @@ from lvibra._version import __version__
 from lvibra.errors import LvibraError, ParameterError, TrainingInterrupted
 from lvibra.learning.game import GameState, Team
 from lvibra.learning.run_control import (
+    check_tree_checkpoint,
     load_tree_checkpoint,
     save_tree_checkpoint,
     stop_signals,
 )
-from lvibra.learning.team_learner import LearnerKind
+from lvibra.learning.team_learner import LearnerKind, game_digest
 from lvibra.learning.team_neural_dqn import TeamNeuralConfig
 
 OPTIONS = "options"
@@ -198,14 +199,17 @@ def train_team_neural(team: Team, config: TeamNeuralConfig,
 
     if resume and checkpoint is None:
         raise ParameterError("resume", "needs the checkpoint path of the run to continue")
-    jt, ta = JaxTeam.of(team), TeamArrays.of(team)
-    runner = init_runner(config, jt, ta)
-    curve: dict[str, list[float]] = {"steps": [], "mean_s": [], "finished": []}
     identity = _run_identity(team, config)
     if resume:
         assert checkpoint is not None
         if not checkpoint.is_file():
             raise ParameterError("resume", f"finds no checkpoint at {checkpoint}; train afresh without it")
+        check_tree_checkpoint(checkpoint, identity)  # before anything is compiled
+    jt, ta = JaxTeam.of(team), TeamArrays.of(team)
+    runner = init_runner(config, jt, ta)
+    curve: dict[str, list[float]] = {"steps": [], "mean_s": [], "finished": []}
+    if resume:
+        assert checkpoint is not None
         runner, curve = load_tree_checkpoint(checkpoint, identity, runner)
     chunk, evaluate = make_chunk(config), make_evaluate(config.hidden)
     starts = held_out_starts(team)
@@ -245,7 +249,5 @@ def train_team_neural(team: Team, config: TeamNeuralConfig,
 
 def _run_identity(team: Team, config: TeamNeuralConfig) -> dict[str, Any]:
     """What a checkpoint of a run on ``team`` with ``config`` must record to resume it."""
-    from lvibra.learning.team_learn import game_digest
-
     return {"game_digest": game_digest(team), "arms": list(team.names), "cells": team.layout.n_cells,
             "config": config.to_dict(), "lvibra_version": __version__}

@@ -200,6 +200,35 @@ def plan_path_brake(segment: Segment, t: float, period: float) -> Segment:
     return Segment(brake._trajectory, brake.duration, segment.line, limits)
 
 
+def plan_path_retime(segment: Segment, t: float, period: float, override: float) -> Segment:
+    """The rest of a line segment from its state at time ``t`` [s], retimed with the speed
+    override ``override`` in (0, 1]: Ruckig's position interface takes s to 1 at rest under the
+    segment's path limits with the velocity limit scaled by ``override`` (acceleration and
+    jerk keep theirs, so the arm slows as fast as it may brake). From a state faster than the
+    new limit Ruckig first brakes into it. The path stays the checked line: s never leaves
+    [0, 1]. The returned segment's s is absolute and it keeps the nominal path limits, so a
+    brake or a later retime starts from the full limits. MotionError where Ruckig finds no
+    such trajectory or its s would leave the line."""
+    if segment.line is None or segment.path_limits is None:
+        raise MotionError("retime: only a straight joint-line segment can be retimed on its path")
+    if not 0.0 < override <= 1.0:
+        raise MotionError(f"retime: the speed override is {override!r}; it must be in (0, 1]")
+    s, sd, sdd = segment.path_state(t)
+    limits = segment.path_limits
+    inp = _input(np.zeros(1), RuckigLimits(limits.velocity * override, limits.acceleration, limits.jerk))
+    inp.current_position, inp.current_velocity, inp.current_acceleration = [s], [sd], [sdd]
+    inp.target_position, inp.target_velocity, inp.target_acceleration = [1.0], [0.0], [0.0]
+    inp.duration_discretization = ruckig.DurationDiscretization.Continuous
+    try:
+        retimed = _calculate(inp, period, "retime")
+    except MotionError as exc:
+        raise MotionError(f"{exc} (path state s = {s!r}, s' = {sd!r}, s'' = {sdd!r})") from None
+    extrema = retimed._trajectory.position_extrema[0]
+    if extrema.max > 1.0 + 1e-9 or extrema.min < -1e-9:
+        raise MotionError(f"retime: the path would leave the line (s from {extrema.min:.6f} to {extrema.max:.6f})")
+    return Segment(retimed._trajectory, retimed.duration, segment.line, limits)
+
+
 def plan_brake(
     q: np.ndarray, qd: np.ndarray, qdd: np.ndarray, limits: RuckigLimits, period: float
 ) -> Segment:

@@ -18,12 +18,17 @@ from lvibra.cell.layout import ActionKind, cell_name
 from lvibra.errors import MotionError
 from lvibra.motion.model import MotionModel
 from lvibra.motion.primitive import Primitive, Step, StepKind
-from lvibra.motion.ruckig_adapter import Segment, plan_path_brake, plan_segment
+from lvibra.motion.ruckig_adapter import (
+    Segment,
+    plan_path_brake,
+    plan_path_retime,
+    plan_segment,
+)
 from lvibra.motion.trajectory import TrajectoryBuilder
 from lvibra.sim.clock import Clock, TimeLimitReached
 from lvibra.sim.timeline import EventKind, Timeline
 from lvibra.society.cell import CellState
-from lvibra.society.collision import Proximity
+from lvibra.society.collision import Order, Proximity
 from lvibra.society.workers import Work
 
 BRAKE = "brake"
@@ -49,7 +54,11 @@ class Piece:
     segment: Segment | None
     q: np.ndarray
     """The configuration held when ``segment`` is None [rad]."""
+    override: float = 1.0
+    """The speed override the segment was retimed with (1: the nominal motion)."""
     _stops: dict[int, Segment | None] = field(default_factory=dict, init=False, repr=False, compare=False)
+    looks: dict[int, object] = field(default_factory=dict, init=False, repr=False, compare=False)
+    """What the collision agent's monitor measured of this stretch, per time step."""
 
     def state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """(q, qd, qdd) at local time ``t`` [s]."""
@@ -148,9 +157,9 @@ class Surroundings(Protocol):
     """What the arm meets at a control tick (the episode wires it to the collision agent and
     its monitor)."""
 
-    def watch(self) -> Proximity | None:
-        """The collision agent at a tick of the working arm: the measurement that made it stop
-        the arm, None while the arm may go on."""
+    def watch(self) -> Order | None:
+        """The collision agent at a tick of the working arm: its order (slow, speed up or
+        stop), None while the arm may go on as it moves."""
 
     def braking(self, piece: Piece, t: float) -> None:
         """A tick while the arm brakes in ``piece`` at its local time ``t`` [s]."""
@@ -184,6 +193,10 @@ class Arm:
         """Every stretch executed, in time order."""
         self.packed = 0
         """Pieces placed in the pack bin so far."""
+        self.resume: Segment | None = None
+        """While the arm is stopped: the motion it will resume (None: a dwell, or nothing)."""
+        self._retimed: tuple[int, dict[float, Piece | None]] = (-1, {})
+        """The retimed candidates of the current tick, by override."""
 
     # --- decisions into jobs ------------------------------------------------------------------
 
@@ -221,8 +234,7 @@ class Arm:
         i = 0
         while i < len(job.steps):
             step = job.steps[i]
-            q_stop = yield from self._play(step, job)
-            rest = [] if q_stop is None else self._replan(step, q_stop, job)
+            rest = yield from self._play(step, job)
             if rest:
                 job.steps[i:] = rest + job.steps[i + 1:]
                 timeline.add(clock.now(), EventKind.REPLAN, job.agent, job=job.label, steps=len(job.steps) - i)
@@ -267,35 +279,79 @@ class Arm:
         elif job.action is ActionKind.CLEAN and step is job.steps[-1]:
             cell.table = layout.apply(at, cell.table, layout.clean_action).table
 
-    def _play(self, step: Step, job: Job) -> Generator[Wake, None, np.ndarray | None]:
-        """Execute one step from rest; None when it finished, else where the arm stopped."""
+    def retimed(self, override: float) -> Piece | None:
+        """The rest of the current stretch from the current tick, retimed with the speed
+        ``override`` on its path (a candidate: the arm runs it only when told to); None where
+        no such motion exists. Planned once per tick and override."""
+        k, known = self._retimed
+        if k != self.clock.k:
+            k, known = self._retimed = (self.clock.k, {})
+        if override not in known:
+            piece = self.piece
+            candidate = None
+            if piece is not None and piece.segment is not None and piece.segment.line is not None:
+                try:
+                    segment = plan_path_retime(piece.segment, self.t, self.clock.period, override)
+                except MotionError:
+                    segment = None
+                if segment is not None:
+                    candidate = Piece(self.clock.k, round(segment.duration / self.clock.period), piece.agent,
+                                      piece.action, piece.label, piece.start, piece.end, segment, self.q, override)
+            known[override] = candidate
+        return known[override]
+
+    def _play(self, step: Step, job: Job) -> Generator[Wake, None, list[Step] | None]:
+        """Execute one step from rest, slowed or sped up as the collision agent orders; None
+        when it finished, else what is left of it once the stopped arm may go on."""
         clock, period = self.clock, self.clock.period
         segment = self.model.segment(step)
         n = round((step.duration if segment is None else segment.duration) / period)
-        k0 = clock.k
-        piece = Piece(k0, n, job.agent, job.action.value, job.label, job.start, job.end, segment, step.q0)
+        piece = Piece(clock.k, n, job.agent, job.action.value, job.label, job.start, job.end, segment, step.q0)
         # The tick at the start (the arm at rest) and every tick inside the step.
-        for kt in [k0, *clock.ticks(k0, k0 + n)]:
+        ticks = [piece.k0, *clock.ticks(piece.k0, piece.k0 + n)]
+        i = 0
+        while i < len(ticks):
+            kt = ticks[i]
+            i += 1
             if clock.reached(kt):
                 self._cut(piece, kt)
             yield Wake(kt, True)
             self.current = self.piece = piece
-            self.t = (kt - k0) * period
+            self.t = (kt - piece.k0) * period
             self.q = piece.state(self.t)[0]
-            proximity = self.surroundings.watch()
-            if proximity is not None:
-                piece.n = kt - k0
-                if piece.n:
-                    self.pieces.append(piece)
-                return (yield from self._stop(piece, self.t, job, proximity))
+            order = self.surroundings.watch()
+            if order is None:
+                continue
+            piece.n = kt - piece.k0
+            if piece.n:
+                self.pieces.append(piece)
+            if order.stop:
+                return (yield from self._stop(piece, self.t, step, job, order.proximity))
+            piece = self._speed(order.override, order.proximity)
+            ticks, i = clock.ticks(kt, piece.k0 + piece.n), 0
         self.q = step.q1
         self.pieces.append(piece)
-        yield Wake(k0 + n, False)
+        yield Wake(piece.k0 + piece.n, False)
+        if piece.override < 1.0:  # at rest at the step's end: the next one starts at nominal speed
+            self.timeline.add(clock.now(), EventKind.SPEED, "collision", **({"arm": self.name} if self.name else {}),
+                              override=1.0, separation_m=None, protective_m=None)
         return None
 
-    def _stop(self, piece: Piece, t: float, job: Job, proximity: Proximity) -> Generator[Wake, None, np.ndarray]:
+    def _speed(self, override: float, proximity: Proximity) -> Piece:
+        """Go on from the current tick with the motion retimed at ``override``."""
+        piece = self.retimed(override)
+        assert piece is not None, "the monitor orders only an override it found a motion for"
+        arm = {"arm": self.name} if self.name else {}
+        self.timeline.add(self.clock.now(), EventKind.SPEED, "collision", **arm, override=override,
+                          separation_m=proximity.distance, protective_m=proximity.protective)
+        self.current = self.piece = piece
+        self.t = 0.0
+        return piece
+
+    def _stop(self, piece: Piece, t: float, step: Step, job: Job,
+              proximity: Proximity) -> Generator[Wake, None, list[Step]]:
         """Brake the arm on its path from local time ``t`` of ``piece``, hold until the
-        collision agent gives it back. Returns the configuration it stopped at."""
+        collision agent gives it back. Returns what is left of ``step`` from where it stopped."""
         clock, period = self.clock, self.clock.period
         arm = {"arm": self.name} if self.name else {}
         self.timeline.add(clock.now(), EventKind.BRAKE, "collision", **arm, separation_m=proximity.distance,
@@ -316,6 +372,8 @@ class Arm:
             q = rest.state(rest.n * period)[0]
             yield Wake(k_end, False)
         self.q = q
+        left = self._replan(step, q, job)
+        self.resume = left[0].segment if left and not left[0].dwell else None
         hold = Piece(clock.k, 0, "collision", HOLD, f"hold: {job.label}", job.start, job.end, None, q)
         self.current = hold
         while self.surroundings.hold():
@@ -323,10 +381,11 @@ class Arm:
             if clock.reached(k):
                 self._cut(hold, clock.limit_k)
             yield Wake(k, True)
+        self.resume = None
         hold.n = clock.k - hold.k0
         if hold.n:
             self.pieces.append(hold)
-        return q
+        return left
 
     def _cut(self, piece: Piece, k: int) -> None:
         """The time limit has come at time step ``k`` inside ``piece``: keep it up to there and

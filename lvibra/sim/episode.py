@@ -19,7 +19,7 @@ from lvibra.cell.table import TableState
 from lvibra.sim.arm import Arm, Motion, Piece
 from lvibra.sim.clock import Clock, TimeLimitReached
 from lvibra.sim.human import Intrusion
-from lvibra.sim.monitor import Monitor
+from lvibra.sim.monitor import Monitor, restart_rule
 from lvibra.sim.people import People
 from lvibra.sim.result import SimResult, actions_of, ssm_parameters
 from lvibra.sim.scene import Scene
@@ -27,7 +27,7 @@ from lvibra.sim.timeline import EventKind, Timeline
 from lvibra.society.authority import CAMERA, MANIPULATOR, Authority, fixed_authority
 from lvibra.society.camera import CameraAgent
 from lvibra.society.cell import CellState
-from lvibra.society.collision import CollisionAgent, Proximity
+from lvibra.society.collision import CollisionAgent, Order
 from lvibra.society.control import ControlAgent
 from lvibra.society.messages import Message
 from lvibra.society.society import SpecialAgent
@@ -56,7 +56,8 @@ class Episode:
         dynamic = authority is Authority.DYNAMIC
         self.workers = {name: WorkerAgent(name, self.cell, dynamic) for name in WORKERS}
         self.camera = CameraAgent(self.cell)
-        self.collision = CollisionAgent(self.monitor.measure, self.people.present)
+        self.collision = CollisionAgent(self.monitor.measure, self.people.present, self.monitor.clearance,
+                                        restart_rule(scene.spec.safety))
         self.control = ControlAgent(self.cell, policy) if dynamic and policy is not None else None
         for agent in (*self.workers.values(), self.camera, self.collision, self.control):
             if agent is not None:
@@ -131,13 +132,13 @@ class Episode:
 
     # --- what the arm meets at a control tick (arm.Surroundings) --------------------------------
 
-    def watch(self) -> Proximity | None:
+    def watch(self) -> Order | None:
         """The collision agent watches the working arm; when it stops it, the society hands it
         the arm at once."""
-        proximity = self.collision.watch()
-        if proximity is not None:
+        order = self.collision.watch()
+        if order is not None and order.stop:
             self.society.deliver()
-        return proximity
+        return order
 
     def braking(self, piece: Piece, t: float) -> None:
         """The monitor keeps the separation while the arm brakes."""
@@ -147,6 +148,6 @@ class Episode:
         """The collision agent keeps the stopped arm, or gives it back (resume)."""
         if self.collision.hold():
             return True
-        self.timeline.add(self.clock.now(), EventKind.RESUME, "collision")
+        self.timeline.add(self.clock.now(), EventKind.RESUME, "collision", restart=self.people.present())
         self.society.deliver()
         return False

@@ -1,15 +1,18 @@
 """The collision agent's sensing: the FCL distance between the robot's links and the person in
-the cell, and the protective separation distance S_p of the arm as it moves (ISO/TS 15066).
+the cell, the protective separation distance S_p of the arm as it moves (ISO/TS 15066), the
+highest speed override that keeps S_p within the separation, and a stopped arm's clearance.
 
-At a control tick the agent must stop the arm when the distance is within reach of S_p before
-the next tick:
+At a control tick the arm may go on as it moves only while the distance is out of reach of
+S_p before the next tick:
 
-    d - (v_h + v_r_max) * tick <= max(S_p now, S_p at the next tick)
+    d - (v_h + v_r_max) * tick > max(S_p now, S_p at the next tick)
 
 where v_r_max bounds the speed of the robot's points over the tick, so the separation stays
 above S_p at every instant between ticks, not only at the ticks. S_p's stopping distance S_s
 is the path of the stop the arm would make there (:meth:`Piece.stop`), measured along the
-robot's surface.
+robot's surface. Under speed and separation monitoring (``[safety] mode = "ssm"``) the monitor
+also looks, where the arm may not go on as it is or runs slowed, for the highest speed override
+of :data:`OVERRIDES` whose retimed motion (:meth:`Arm.retimed`) passes the same test.
 """
 
 from __future__ import annotations
@@ -19,13 +22,14 @@ from dataclasses import dataclass, replace
 
 import numpy as np
 
+from lvibra.cell.sections import SafetySpec
 from lvibra.collision.ssm import protective_separation_distance
 from lvibra.collision.surface import surface_path_length, surface_speed
 from lvibra.sim.arm import Arm, Piece
 from lvibra.sim.clock import Clock
 from lvibra.sim.people import People
 from lvibra.sim.scene import Scene
-from lvibra.society.collision import Proximity
+from lvibra.society.collision import Clearance, Proximity, Restart
 
 SLACK = 0.002
 """Added to the collision agent's look-ahead [m]: the chord of a point's path between two
@@ -35,6 +39,19 @@ STOP_SAMPLES = 3
 straight: the chords fall short of the arcs by far less than SLACK)."""
 SPEED_MARGIN = 1.1
 """Bound on how much faster a robot point can move inside a tick than at either end of it."""
+OVERRIDES = (1.0, 0.8, 0.6, 0.45, 0.3, 0.2, 0.12, 0.06)
+"""The speed overrides the monitor tries, fastest first (a slowed arm speeds up one rung per
+tick; slowing, it goes down as far as it must at once)."""
+RESUME_SAMPLE = 0.025
+"""Spacing of the samples along a resumed motion whose largest S_p a restart must clear [s]."""
+
+
+def restart_rule(safety: SafetySpec) -> Restart | None:
+    """The collision agent's restart rule of ``[safety]``: under ``mode = "ssm"`` the margin and
+    the delay in control ticks; None under ``mode = "stop"`` (stop and hold, never slow)."""
+    if safety.mode != "ssm":
+        return None
+    return Restart(safety.restart_margin, max(1, math.ceil(safety.restart_delay / safety.control_tick - 1e-9)))
 
 
 @dataclass(frozen=True)
@@ -69,8 +86,10 @@ class Monitor:
         self.people = people
         self.clock = clock
         self.separation = Separation()
-        self._piece: Piece | None = None
-        self._looks: dict[int, _Look] = {}
+        self.slows = scene.spec.safety.mode == "ssm"
+        """True when it looks for speed overrides (speed and separation monitoring)."""
+        self._resume: tuple[object, float] | None = None
+        """The resumed motion last asked about and its largest S_p."""
 
     def measure(self) -> Proximity | None:
         """The collision agent's sensor at the current tick: d, S_p and the look-ahead
@@ -83,16 +102,62 @@ class Monitor:
         assert piece is not None, "the arm senses only while it executes a piece"
         d = self.scene.world.distance_to_group(arm.q, body)
         moving = piece.segment is not None and 0.0 < t < piece.segment.duration
+        now, threshold = self._threshold(piece, t)
+        if moving and d - now.protective < self.separation.margin:
+            self.separation = replace(self.separation, margin=d - now.protective, distance=d,
+                                      protective=now.protective)
+        override = self._override(d, d <= threshold) if self.slows and piece.segment is not None else None
+        return Proximity(d, now.protective, threshold, moving, piece.override, override)
+
+    def _threshold(self, piece: Piece, t: float) -> tuple[_Look, float]:
+        """The look of ``piece`` at local time ``t`` and the separation it needs to go on for
+        one more tick [m]."""
         now = self._look(piece, t)
         tick = self.clock.tick_s
         # S_p and the robot speed over the coming tick: a dwell stays as it is; a segment (also
         # one about to start from rest) is looked up where it will be at the next tick.
         after = now if piece.segment is None else self._look(piece, min(t + tick, piece.segment.duration))
         reach = (self.scene.spec.safety.human_speed + SPEED_MARGIN * max(now.speed, after.speed)) * tick + SLACK
-        if moving and d - now.protective < self.separation.margin:
-            self.separation = replace(self.separation, margin=d - now.protective, distance=d,
-                                      protective=now.protective)
-        return Proximity(d, now.protective, max(now.protective, after.protective) + reach, moving)
+        return now, max(now.protective, after.protective) + reach
+
+    def _override(self, d: float, too_close: bool) -> float | None:
+        """The speed override the arm should run at: where it is too close as it moves, the
+        highest lower one whose retimed motion may go on (0.0: none); where it runs slowed and
+        the next rung up may go on, that one; else None (as it is)."""
+        speed = self.arm.piece.override if self.arm.piece is not None else 1.0
+        if too_close:
+            for override in (o for o in OVERRIDES if o < speed):
+                candidate = self.arm.retimed(override)
+                if candidate is not None and d > self._threshold(candidate, 0.0)[1]:
+                    return override
+            return 0.0
+        faster = [o for o in OVERRIDES if o > speed]
+        if faster:
+            candidate = self.arm.retimed(faster[-1])
+            if candidate is not None and d > self._threshold(candidate, 0.0)[1]:
+                return faster[-1]
+        return None
+
+    def clearance(self) -> Clearance | None:
+        """The stopped arm's separation and the largest S_p of the motion it would resume at
+        its nominal speed (sampled every RESUME_SAMPLE; at rest where it resumes a dwell or
+        nothing); None with nobody in the cell."""
+        body = self.people.body(self.clock.k)
+        if body is None:
+            return None
+        return Clearance(self.scene.world.distance_to_group(self.arm.q, body), self._resumed_protective())
+
+    def _resumed_protective(self) -> float:
+        segment = self.arm.resume
+        if self._resume is not None and self._resume[0] is segment:
+            return self._resume[1]
+        worst = protective_separation_distance(self.scene.spec.safety, 0.0, 0.0)
+        if segment is not None:
+            probe = Piece(0, round(segment.duration / self.clock.period), "", "", "", "", "", segment, self.arm.q)
+            for t in np.arange(0.0, segment.duration, RESUME_SAMPLE):
+                worst = max(worst, self._look_at(probe, float(t)).protective)
+        self._resume = (segment, worst)
+        return worst
 
     def record_braking(self, piece: Piece, t: float) -> None:
         """A tick while the arm brakes in ``piece`` at its local time ``t`` [s]: keep the
@@ -104,13 +169,12 @@ class Monitor:
 
     def _look(self, piece: Piece, t: float) -> _Look:
         """S_p and speed of ``piece`` at local time ``t`` [s], computed once per time step (the
-        look-ahead of one tick is the value of the next)."""
-        if piece is not self._piece:
-            self._piece, self._looks = piece, {}
+        look-ahead of one tick is the value of the next) and kept with the piece."""
         k = round(t / self.clock.period)
-        if k not in self._looks:
-            self._looks[k] = self._look_at(piece, t)
-        return self._looks[k]
+        looks = piece.looks
+        if k not in looks:
+            looks[k] = self._look_at(piece, t)
+        return looks[k]  # type: ignore[return-value]
 
     def _look_at(self, piece: Piece, t: float) -> _Look:
         safety, world = self.scene.spec.safety, self.scene.world

@@ -9,7 +9,7 @@ from typing import Any
 from lvibra.cell.sections import SafetySpec
 from lvibra.cell.table import TableState
 from lvibra.motion.trajectory import Trajectory, TrajectoryBuilder
-from lvibra.sim.arm import Piece
+from lvibra.sim.arm import BRAKE, HOLD, Piece
 from lvibra.sim.human import Intrusion
 from lvibra.sim.monitor import Separation
 from lvibra.sim.timeline import EventKind, Timeline
@@ -23,13 +23,26 @@ def actions_of(timeline: Timeline) -> list[dict[str, Any]]:
     ]
 
 
-def ssm_parameters(safety: SafetySpec) -> dict[str, float]:
-    """The speed-and-separation parameters the run used (SI units), by their ISO/TS 15066 names."""
+def ssm_parameters(safety: SafetySpec) -> dict[str, Any]:
+    """The speed-and-separation parameters the run used (SI units), by their ISO/TS 15066 names,
+    and the mode with its restart rule."""
     return {
         "v_h": safety.human_speed, "T_r": safety.reaction_time, "T_s": safety.stopping_time,
         "C": safety.intrusion_distance, "Z_d": safety.human_position_uncertainty,
         "Z_r": safety.robot_position_uncertainty, "control_tick": safety.control_tick,
+        "mode": safety.mode, "restart_margin": safety.restart_margin, "restart_delay": safety.restart_delay,
     }
+
+
+def speed_figures(pieces: list[Piece], timeline: Timeline, period: float, arm: str = "") -> dict[str, Any]:
+    """How the collision agent dealt with one arm: ``slowed_s``, the time it moved below its
+    nominal speed; ``stopped_s``, the time it braked or held; ``restarts``, the times it went
+    on with a person still in the cell [s, s, count]."""
+    slowed = sum(p.n for p in pieces if p.override < 1.0 and p.action not in (BRAKE, HOLD))
+    stopped = sum(p.n for p in pieces if p.action in (BRAKE, HOLD))
+    restarts = sum(1 for e in timeline.events if e.kind is EventKind.RESUME and e.detail.get("restart")
+                   and e.detail.get("arm", "") == arm)
+    return {"slowed_s": round(slowed * period, 9), "stopped_s": round(stopped * period, 9), "restarts": restarts}
 
 
 @dataclass(frozen=True)
@@ -47,7 +60,7 @@ class SimResult:
     preemptions: int
     intrusions: list[Intrusion]
     separation: Separation
-    ssm: dict[str, float]
+    ssm: dict[str, Any]
     pieces: list[Piece] = field(repr=False)
     joint_names: tuple[str, ...]
     period: float
@@ -72,6 +85,7 @@ class SimResult:
             "min_separation_moving_m": s.distance,
             "protective_distance_m": s.protective,
             "min_separation_braking_m": None if math.isinf(s.braking) else s.braking,
+            **speed_figures(self.pieces, self.timeline, self.period),
             "ssm": self.ssm,
         }
 

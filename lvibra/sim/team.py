@@ -34,17 +34,17 @@ from lvibra.learning.team_plan import Chooser
 from lvibra.sim.arm import HOLD, Arm, Job, Motion, Piece, Wake
 from lvibra.sim.clock import Clock, TimeLimitReached
 from lvibra.sim.human import Intrusion, intrusion_schedule
-from lvibra.sim.monitor import Monitor
+from lvibra.sim.monitor import Monitor, restart_rule
 from lvibra.sim.people import People
 from lvibra.sim.result import ssm_parameters
 from lvibra.sim.team_result import ArmSeparation, TeamResult
 from lvibra.sim.team_scene import TeamScene
 from lvibra.sim.timeline import EventKind, Timeline
+from lvibra.society.agent import AutonomousAgent
 from lvibra.society.authority import CAMERA, manipulator_of, team_authority
 from lvibra.society.camera import CameraAgent
 from lvibra.society.cell import ArmCell, CellState
-from lvibra.society.agent import AutonomousAgent
-from lvibra.society.collision import CollisionAgent, Proximity
+from lvibra.society.collision import CollisionAgent, Order, Proximity
 from lvibra.society.messages import Kind, Message
 from lvibra.society.society import SpecialAgent
 from lvibra.society.workers import Work, WorkerAgent
@@ -74,14 +74,14 @@ class _ArmWatch:
         self.episode, self.k = episode, k
         self.manipulator = manipulator_of(episode.team.names[k])
 
-    def watch(self) -> Proximity | None:
+    def watch(self) -> Order | None:
         episode = self.episode
         if episode.protective is not None:  # both arms stop where they are
-            return Proximity(episode.protective[0], ARM_STOP, ARM_STOP, True)
-        proximity = episode.collision.watch(self.manipulator)
-        if proximity is not None:
+            return Order(Proximity(episode.protective[0], ARM_STOP, ARM_STOP, True), 0.0)
+        order = episode.collision.watch(self.manipulator)
+        if order is not None and order.stop:
             episode.society.deliver()
-        return proximity
+        return order
 
     def braking(self, piece: Piece, t: float) -> None:
         self.episode.monitors[self.k].record_braking(piece, t)
@@ -90,7 +90,8 @@ class _ArmWatch:
         episode = self.episode
         if episode.protective is not None or episode.collision.hold(self.manipulator):
             return True
-        episode.timeline.add(episode.clock.now(), EventKind.RESUME, "collision", arm=episode.team.names[self.k])
+        episode.timeline.add(episode.clock.now(), EventKind.RESUME, "collision", arm=episode.team.names[self.k],
+                             restart=episode.people.present())
         episode.society.deliver()
         return False
 
@@ -124,7 +125,9 @@ class TeamEpisode:
         self.controls = [_Control(f"control.{n}") for n in names]
         self.camera = CameraAgent(self.board)
         self.collision = CollisionAgent({manipulator_of(n): m.measure for n, m in zip(names, self.monitors)},
-                                        self.people.present)
+                                        self.people.present,
+                                        {manipulator_of(n): m.clearance for n, m in zip(names, self.monitors)},
+                                        restart_rule(scene.scenes[0].spec.safety))
         for agent in (*self.workers.values(), *self.controls, self.camera, self.collision):
             self.special.add(agent)
         self.society.on_deliver = self._record

@@ -13,6 +13,7 @@ from lvibra.motion.trajectory import Trajectory, TrajectoryBuilder
 from lvibra.sim.arm import Piece
 from lvibra.sim.human import Intrusion
 from lvibra.sim.monitor import Separation
+from lvibra.sim.result import speed_figures
 from lvibra.sim.team_scene import TeamScene
 from lvibra.sim.timeline import Timeline
 
@@ -50,7 +51,7 @@ class TeamResult:
     arm_separation: ArmSeparation
     held_by_both: int
     """Decisions at which one cell was held by both arms (the rules make it 0)."""
-    ssm: dict[str, float]
+    ssm: dict[str, Any]
     pieces: tuple[list[Piece], list[Piece]] = field(repr=False)
     scene: TeamScene = field(repr=False)
 
@@ -72,6 +73,8 @@ class TeamResult:
             "min_separation_moving_m": closest.distance, "protective_distance_m": closest.protective,
             "min_separation_braking_m": None if math.isinf(braking) else braking,
             "min_arm_separation_m": None if math.isinf(a.distance) else a.distance, "arm_separation_t": a.t,
+            **{key: {arm: speed_figures(self.pieces[k], self.timeline, self.scene.team.period, arm)[key]
+                     for k, arm in enumerate(self.arms)} for key in ("slowed_s", "stopped_s", "restarts")},
             "ssm": self.ssm,
         }
 

@@ -43,7 +43,13 @@ class EventKind(StrEnum):
     BRAKE = "brake"
     """The collision agent stopped the arm (``separation_m``, ``protective_m``, ``moving``)."""
     RESUME = "resume"
-    """The collision agent gave the stopped arm back."""
+    """The collision agent gave the stopped arm back (``restart``: with a person still in the
+    cell, the separation clear for the restart delay)."""
+    SPEED = "speed"
+    """The arm's speed override changed (``override``; ``separation_m`` and ``protective_m``
+    where the collision agent set it): slower where S_p at its speed would not stay within the
+    separation, faster once it would, and back to 1 where a slowed step ends at rest (the next
+    one starts at nominal speed)."""
     REPLAN = "replan"
     """The interrupted job goes on from where the arm stopped (``job``, ``steps`` left)."""
     WORLD_UPDATE = "world_update"
@@ -172,6 +178,20 @@ class Timeline:
             out.append((t0, self.events[-1].t))
         return out
 
+    def slowed(self) -> list[tuple[str, float, float]]:
+        """(arm, from, to) spans in which an arm ran below its nominal speed ("" for the arm of
+        a single-arm cell): from a speed event below 1 to the next one at 1, or to its brake."""
+        out: list[tuple[str, float, float]] = []
+        since: dict[str, float] = {}
+        for e in self.events:
+            arm = e.detail.get("arm", "")
+            if e.kind is EventKind.SPEED and e.detail["override"] < 1.0:
+                since.setdefault(arm, e.t)
+            elif (e.kind is EventKind.SPEED or e.kind is EventKind.BRAKE) and arm in since:
+                out.append((arm, since.pop(arm), e.t))
+        end = self.events[-1].t if self.events else 0.0
+        return out + [(arm, t0, end) for arm, t0 in since.items()]
+
     def to_dict(self) -> dict[str, Any]:
         """The timeline JSON."""
         return {"events": [e.to_dict() for e in self.events], "humans": [h.to_dict() for h in self.humans]}
@@ -209,7 +229,25 @@ class Timeline:
             ax.axvspan(t0, t1, color="tab:red", alpha=0.12, label="human in the cell" if i == 0 else None)
         if not arms:  # with several arms the collision agent's own rows show its brakes and holds
             for i, (t0, t1) in enumerate(self.intervals(EventKind.BRAKE, EventKind.RESUME)):
-                ax.axvspan(t0, t1, color="k", alpha=0.15, hatch="//", label="preempted: brake and hold" if i == 0 else None)
+                ax.axvspan(t0, t1, facecolor="none", edgecolor="0.3", hatch="//", linewidth=0,
+                           label="preempted: brake and hold" if i == 0 else None)
+        for i, (arm, t0, t1) in enumerate(self.slowed()):
+            on = [r for r, key in enumerate(keys) if key[0] == arm and key[1] == "collision"] if arm else []
+            span = (on[0] - 0.35, 0.7) if on else (-0.5, len(labels))
+            ax.broken_barh([(t0, t1 - t0)], span, facecolor="gold", alpha=0.6, edgecolor="none",
+                           label="slowed (speed and separation monitoring)" if i == 0 else None)
+        # Each block names the action and cell it worked on, where there is room.
+        done = [e for e in self.events if e.kind is EventKind.ACTION_END]
+        per_char = 0.0055 * (self.events[-1].t if self.events else 1.0)  # a 6 pt character on a 10 in axis [s]
+        for row, (arm, agent) in enumerate(keys):
+            name = f"{agent}.{arm}" if arm else agent
+            for t0, width in rows.get((arm, agent), []):
+                for e in (e for e in done if e.agent == name):
+                    a, b = max(t0, e.detail["t0"]), min(t0 + width, e.t)
+                    text = f"{e.detail['action']} {e.detail['cell']}"
+                    if b - a >= per_char * len(text):
+                        ax.text(0.5 * (a + b), row, text, ha="center", va="center", fontsize=6, color="white",
+                                clip_on=True)
         ax.set_yticks(range(len(labels)), labels)
         if arms:
             ax.invert_yaxis()  # the first arm's rows on top

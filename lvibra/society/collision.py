@@ -1,11 +1,18 @@
 """The collision-avoidance agent: it watches the separation between each arm and people and
-takes that arm's manipulator (rule 2: it outranks everyone) when a person comes within reach of
-the protective separation distance S_p; it gives the arm back when nobody is in the cell.
+keeps it above the protective separation distance S_p (ISO/TS 15066 clause 5.5.4).
+
+Under speed and separation monitoring proper (``mode = "ssm"``) it slows the arm to the highest
+speed override at which S_p stays within the separation over the next tick; only when no speed
+does it takes that arm's manipulator (rule 2: it outranks everyone) and the arm stops, and it
+gives the arm back once the separation exceeds S_p at the nominal speed of what the arm resumes
+by a margin for a dwell time, or once nobody is in the cell. Under ``mode = "stop"`` it stops
+the arm when a person comes within reach of S_p and gives it back when nobody is in the cell.
 
 Its primitive agents are sensors: one per manipulator measures the separation
 (:class:`Proximity`, or None with nobody in the cell; ``sense`` for the one arm of a single-arm
-cell) and ``present`` tells whether a person is in the cell. Whoever runs the cell supplies
-them (the simulator's monitors) and calls the agent at every control tick; the decision is the
+cell), one per manipulator measures a stopped arm's clearance (:class:`Clearance`) and
+``present`` tells whether a person is in the cell. Whoever runs the cell supplies them (the
+simulator's monitors) and calls the agent at every control tick; the decisions are the
 agent's. In a cell with several arms it also takes every manipulator at once when two arms come
 too close to each other (:meth:`CollisionAgent.protect`).
 """
@@ -32,43 +39,112 @@ class Proximity:
     and the arm can close in before the next tick [m]."""
     moving: bool
     """True when the arm is inside a task motion (not at its ends, not dwelling)."""
+    speed: float = 1.0
+    """The speed override the arm runs at now, in (0, 1] (1: the nominal motion)."""
+    override: float | None = None
+    """The highest speed override in (0, 1] at which the arm may go on for one more tick, where
+    the monitor looked for one (the arm too close at its speed, or slowed and perhaps free to
+    speed up); 0.0 where none is, None where it did not look (the arm fine as it goes)."""
 
     @property
     def too_close(self) -> bool:
-        """True when the arm must stop now."""
+        """True when the arm may not go on as it moves now."""
         return self.distance <= self.threshold
 
 
+@dataclass(frozen=True)
+class Clearance:
+    """A stopped arm's separation against what it needs to restart."""
+
+    distance: float
+    """d, the distance between the robot's links and the person [m]."""
+    protective: float
+    """S_p of the motion the arm would resume, at its nominal speed (the largest along it) [m]."""
+
+
+@dataclass(frozen=True)
+class Order:
+    """What the collision agent tells a working arm at a control tick, when it acts."""
+
+    proximity: Proximity
+    override: float
+    """The speed override to run at from now on, in (0, 1]; 0.0: stop (the agent has taken
+    the arm)."""
+
+    @property
+    def stop(self) -> bool:
+        """True when the arm must stop."""
+        return self.override == 0.0
+
+
+@dataclass(frozen=True)
+class Restart:
+    """When a stopped arm restarts on its own (``[safety] mode = "ssm"``)."""
+
+    margin: float
+    """d must exceed the resumed motion's S_p by this much [m] ..."""
+    ticks: int
+    """... at this many control ticks in a row."""
+
+
 class CollisionAgent(AutonomousAgent):
-    """Stops an arm when a person comes within reach of S_p, releases it when they have gone."""
+    """Slows or stops an arm when a person comes near, releases it when the separation is back
+    or the cell is empty (see the module docstring)."""
 
     def __init__(self, sense: Callable[[], Proximity | None] | Mapping[str, Callable[[], Proximity | None]],
-                 present: Callable[[], bool]) -> None:
+                 present: Callable[[], bool],
+                 clearance: Callable[[], Clearance | None] | Mapping[str, Callable[[], Clearance | None]] | None = None,
+                 restart: Restart | None = None) -> None:
         sensors = {MANIPULATOR: sense} if callable(sense) else dict(sense)
+        clear = {} if clearance is None else {MANIPULATOR: clearance} if callable(clearance) else dict(clearance)
         super().__init__("collision", primitives={"present": present,
-                                                  **{_sensor(r): f for r, f in sensors.items()}})
+                                                  **{_sensor(r): f for r, f in sensors.items()},
+                                                  **{_clearance(r): f for r, f in clear.items()}})
+        self.restart = restart
+        """The restart rule of speed and separation monitoring; None: stop and hold until nobody
+        is in the cell (and never slow)."""
         self.stops = 0
         """How often it has taken an arm."""
+        self.restarts = 0
+        """How often it gave a stopped arm back with a person still in the cell."""
+        self._clear: dict[str, int] = {}
+        """Per stopped manipulator: control ticks in a row its clearance allowed a restart."""
 
-    def watch(self, manipulator: str = MANIPULATOR) -> Proximity | None:
-        """A control tick of a working arm: sense; when the person is too close take the arm
-        (rule 2). Returns the measurement that made it stop, None while the arm may go on."""
+    def watch(self, manipulator: str = MANIPULATOR) -> Order | None:
+        """A control tick of a working arm: sense; slow it, speed it up, or (too close at any
+        speed) take the arm (rule 2). Returns the order, None while the arm may go on as it is."""
         proximity: Proximity | None = self.primitives[_sensor(manipulator)]()
-        if proximity is None or not proximity.too_close:
+        if proximity is None:
+            return None
+        override = proximity.override if self.restart is not None else None
+        if override is not None and override > 0.0 and override != proximity.speed:
+            return Order(proximity, override)  # slower (too close at this speed), or faster
+        if not proximity.too_close:
             return None
         self.world.update({"human_near": True, "separation_m": proximity.distance})
         self.request(manipulator)
         self.stops += 1
-        return proximity
+        self._clear[manipulator] = 0
+        return Order(proximity, 0.0)
 
     def hold(self, manipulator: str = MANIPULATOR) -> bool:
-        """A control tick of a stopped arm: True while a person is in the cell; once nobody is,
-        give the arm back (the interrupted worker gets it again) and return False."""
+        """A control tick of a stopped arm: True while it keeps the arm. It gives the arm back
+        (the interrupted worker gets it again) and returns False once nobody is in the cell, or
+        under the restart rule once the clearance has allowed a restart long enough."""
         if self.primitives["present"]():
-            return True
+            if self.restart is None or not self._clear_to_restart(manipulator):
+                return True
+            self.restarts += 1
         self.world.update({"human_near": False})
         self.release(manipulator)
         return False
+
+    def _clear_to_restart(self, manipulator: str) -> bool:
+        assert self.restart is not None
+        clearance: Clearance | None = self.primitives[_clearance(manipulator)]()
+        ok = clearance is None or clearance.distance >= clearance.protective + self.restart.margin
+        self._clear[manipulator] = self._clear.get(manipulator, 0) + 1 if ok else 0
+        return self._clear[manipulator] >= self.restart.ticks
 
     def protect(self, manipulators: list[str], distance: float) -> None:
         """Two arms came within ``distance`` [m] of each other, closer than they ever should:
@@ -82,3 +158,8 @@ class CollisionAgent(AutonomousAgent):
 def _sensor(manipulator: str) -> str:
     """The primitive that senses the people near ``manipulator``."""
     return "sense" if manipulator == MANIPULATOR else f"sense {manipulator}"
+
+
+def _clearance(manipulator: str) -> str:
+    """The primitive that measures ``manipulator``'s clearance while it is stopped."""
+    return "clearance" if manipulator == MANIPULATOR else f"clearance {manipulator}"

@@ -65,6 +65,8 @@ RANGES: dict[str, tuple[str, list, list]] = {
     "safety.human_position_uncertainty": (CLEARANCE, [-0.1, 1e300], [0, 2]),
     "safety.robot_position_uncertainty": (CLEARANCE, [3, 1e300], [0, 2]),
     "safety.control_tick": (r"\[0\.001, 1\] \[s\]", [0, 0.0005, 2, 1e300], [0.001, 1]),
+    "safety.restart_margin": (CLEARANCE, [-0.1, 2.5, 1e300], [0, 2]),
+    "safety.restart_delay": (DWELL, [-0.1, 61, 1e300], [0, 60]),
     "humans.rate_per_min": (r"\[0, 600\] \[1/min\]", [-2, 601, 1e300], [0, 600]),
     "humans.approach_distance": (r"> 0 \[m\], at most 10 \[m\]", [0, 11, 1e300], [10]),
     "humans.dwell": (DWELL, [-1, 1e300], [0, 60]),
@@ -72,6 +74,7 @@ RANGES: dict[str, tuple[str, list, list]] = {
 NOT_RANGED = {
     "robot.urdf", "robot.srdf", "robot.tool_frame", "grid.rows", "grid.cols", "clean.strokes",
     "humans.place_P", "humans.place_T", "humans.place_PT", "humans.remove", "humans.side",
+    "safety.mode",
 }
 """Strings, counts and probabilities: checked, but not by a physical range."""
 
@@ -238,3 +241,13 @@ def test_a_side_that_is_no_table_edge_names_the_edges(value):
         CellSpec.from_dict(data, source="cell.toml")
     assert caught.value.field == "humans.side"
     assert "'+x', '-x', '+y', '-y'" in str(caught.value)
+
+
+@pytest.mark.parametrize("value", ["slow", "", 1, "SSM"])
+def test_a_safety_mode_that_is_none_names_the_modes(value):
+    data = panda()
+    data["safety"]["mode"] = value
+    with pytest.raises(CellSpecError) as caught:
+        CellSpec.from_dict(data, source="cell.toml")
+    assert caught.value.field == "safety.mode"
+    assert "one of 'ssm' (slow before stopping, restart on its own) or 'stop'" in str(caught.value)

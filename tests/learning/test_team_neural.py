@@ -101,8 +101,8 @@ def test_the_two_arm_policy_file_holds_it_and_refuses_another_game(trained, plan
         load_team_policy(path, team_for(3, 2))
 
 
-SHORT = TeamNeuralConfig(steps=25_600, envs=256, updates=2, chunk=25, seed=3)
-"""Four chunks: short enough to train three times (for the resume checks)."""
+SHORT = TeamNeuralConfig(steps=12_800, envs=256, updates=2, chunk=25, seed=3)
+"""Two chunks: short enough to train three times (for the resume checks)."""
 
 
 def test_an_interrupted_run_resumes_to_the_same_parameters(trained, tmp_path):
@@ -112,10 +112,10 @@ def test_an_interrupted_run_resumes_to_the_same_parameters(trained, tmp_path):
 
     def interrupt(progress):
         calls.append(progress.steps)
-        if len(calls) == 2:
+        if len(calls) == 1:
             os.kill(os.getpid(), signal.SIGINT)
 
-    with pytest.raises(TrainingInterrupted, match="interrupted after 12800 of 25600 decisions"):
+    with pytest.raises(TrainingInterrupted, match="interrupted after 6400 of 12800 decisions"):
         train_team_neural(team, SHORT, interrupt, checkpoint=ckpt, checkpoint_every=0.0)
     assert ckpt.is_file()
     resumed = train_team_neural(team, SHORT, checkpoint=ckpt, resume=True)
@@ -123,7 +123,7 @@ def test_an_interrupted_run_resumes_to_the_same_parameters(trained, tmp_path):
         np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(whole.curve["mean_s"], resumed.curve["mean_s"])
     with pytest.raises(PolicyFileError, match=r"is of another run \(it differs in config\)"):
-        train_team_neural(team, TeamNeuralConfig(steps=25_600, envs=256, updates=2, chunk=25, seed=4),
+        train_team_neural(team, TeamNeuralConfig(steps=12_800, envs=256, updates=2, chunk=25, seed=4),
                           checkpoint=ckpt, resume=True)
     with pytest.raises(PolicyFileError, match=r"is of another run \(it differs in cells, game_digest\)"):
         train_team_neural(team_for(3, 2), SHORT, checkpoint=ckpt, resume=True)

@@ -23,6 +23,9 @@ class ArmIn:
     def __init__(self, piece, t):
         self.piece, self.t, self.q = piece, t, piece.state(t)[0]
 
+    def retimed(self, override):
+        return None  # no slower motion to offer: the monitor can only order a stop
+
 
 class PersonAt:
     """A person standing still in the middle of a visit (or nobody)."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import dataclasses
+
 import pytest
 
 from lvibra.cell.spec import load_cell
@@ -16,12 +18,20 @@ def sim():
     return CellSimulator(load_cell("panda"), model_for("panda", 2, 2))
 
 
+@pytest.fixture(scope="module")
+def stop_sim():
+    """The cell under ``[safety] mode = "stop"``: stop, and hold until nobody is in the cell."""
+    spec = load_cell("panda")
+    return CellSimulator(dataclasses.replace(spec, safety=dataclasses.replace(spec.safety, mode="stop")),
+                         model_for("panda", 2, 2))
+
+
 def kinds(result, kind):
     return [e for e in result.timeline.events if e.kind == kind]
 
 
-def test_a_piece_taken_while_the_arm_moves_to_it_is_not_assembled(sim):
-    result = sim.run(TableState.parse("T,*;*,P"), "fixed", intrusions=[sim.visit(0.8, 3, "remove")])
+def test_a_piece_taken_while_the_arm_moves_to_it_is_not_assembled(stop_sim):
+    result = stop_sim.run(TableState.parse("T,*;*,P"), "fixed", intrusions=[stop_sim.visit(0.8, 3, "remove")])
     # The person stopped the arm on its way to c3, took the piece, and left; the assembly agent
     # finished its move from where the arm stopped, saw the empty cell and did not grasp.
     assert [e.detail["job"] for e in kinds(result, "replan")] == ["move c0->c3"]
@@ -39,6 +49,23 @@ def test_a_piece_taken_while_the_arm_moves_to_it_is_not_assembled(sim):
     # The camera told everyone about the empty cell before the arm was handed back.
     update = [e for e in kinds(result, "world_update") if e.agent == "camera" and e.t <= resume.t][-1]
     assert update.detail["table"] == "*,*;*,*"
+
+
+def test_under_ssm_the_arm_slows_first_and_restarts_before_the_person_has_gone(sim, stop_sim):
+    visit = [sim.visit(0.8, 3, "remove")]
+    result = sim.run(TableState.parse("T,*;*,P"), "fixed", intrusions=visit)
+    held = stop_sim.run(TableState.parse("T,*;*,P"), "fixed", intrusions=visit)
+    assert result.done and result.packed == 0 and str(result.table) == "*,*;*,*"
+    speed, brake = kinds(result, "speed")[0], kinds(result, "brake")[0]
+    assert 0 < speed.detail["override"] < 1 and speed.t < brake.t  # slowed before it had to stop
+    # The person still in the cell (they walk the same way in both runs; this one ends first).
+    resume, leave = kinds(result, "resume")[0], kinds(held, "human_leave")[0]
+    assert resume.detail["restart"] and resume.t < leave.t and result.total_s < leave.t
+    assert result.total_s < held.total_s
+    # It restarted once the separation had exceeded the resumed move's S_p by the margin for the
+    # whole delay: the monitor's own clearance, checked at the restart.
+    safety = sim.spec.safety
+    assert result.separation.margin >= 0.0 and resume.t - brake.t >= safety.restart_delay
 
 
 def test_a_dirty_piece_put_down_where_the_arm_took_one_is_cleaned_and_packed(sim):

@@ -1,11 +1,12 @@
-"""The collision agent decides from what its sensors say: stop when too close, release when
-nobody is in the cell."""
+"""The collision agent decides from what its sensors say: slow the arm where a lower speed
+keeps S_p within the separation, stop it when none does, release it when nobody is in the cell
+or (under SSM) when its clearance has held for the restart delay."""
 
 from __future__ import annotations
 
 from lvibra.society.agent import AutonomousAgent
 from lvibra.society.authority import MANIPULATOR, fixed_authority
-from lvibra.society.collision import CollisionAgent, Proximity
+from lvibra.society.collision import Clearance, CollisionAgent, Order, Proximity, Restart
 from lvibra.society.society import SpecialAgent
 
 
@@ -24,7 +25,8 @@ def test_it_stops_the_arm_only_when_the_distance_reaches_the_threshold():
     far, near = Proximity(1.0, 0.5, 0.9, True), Proximity(0.9, 0.5, 0.9, True)
     special, agent, worker = setup([None, far, near], [True])
     assert agent.watch() is None and agent.watch() is None  # nobody; then far enough
-    assert agent.watch() == near and agent.stops == 1
+    order = agent.watch()
+    assert order.stop and order.proximity == near and agent.stops == 1
     special.society.deliver()
     assert agent.held == {MANIPULATOR} and worker.held == set()  # rule 2: the worker is preempted
     assert agent.world.facts["separation_m"] == 0.9
@@ -40,3 +42,41 @@ def test_it_keeps_the_arm_while_someone_is_in_the_cell_then_hands_it_back():
     assert not agent.hold()
     special.society.deliver()
     assert worker.held == {MANIPULATOR} and agent.held == set()  # the interrupted agent again
+
+
+def restart_setup(readings, clearances, present):
+    special = SpecialAgent(fixed_authority(), {MANIPULATOR: True})
+    agent = CollisionAgent(lambda: readings.pop(0), lambda: present[0], lambda: clearances.pop(0),
+                           Restart(margin=0.35, ticks=3))
+    worker = AutonomousAgent("assembly")
+    special.add(agent)
+    special.add(worker)
+    worker.request(MANIPULATOR)
+    special.society.deliver()
+    return special, agent, worker
+
+
+def test_under_ssm_it_slows_the_arm_and_stops_it_only_when_no_speed_will_do():
+    slower = Proximity(0.9, 0.5, 0.95, True, speed=1.0, override=0.45)
+    faster = Proximity(2.0, 0.5, 0.6, True, speed=0.45, override=0.6)
+    as_is = Proximity(2.0, 0.5, 0.6, True, speed=0.45, override=None)
+    none = Proximity(0.6, 0.5, 0.7, True, speed=0.45, override=0.0)
+    special, agent, worker = restart_setup([slower, faster, as_is, none], [], [True])
+    assert agent.watch() == Order(slower, 0.45) and agent.watch() == Order(faster, 0.6)
+    assert agent.watch() is None and worker.held == {MANIPULATOR} and agent.stops == 0  # slowing takes nothing
+    assert agent.watch() == Order(none, 0.0) and agent.stops == 1
+    special.society.deliver()
+    assert agent.held == {MANIPULATOR} and worker.held == set()
+
+
+def test_a_stopped_arm_restarts_once_the_clearance_holds_for_the_delay():
+    stop = Proximity(0.6, 0.5, 0.7, True, override=0.0)
+    # Needed: S_p 1.0 + margin 0.35. Clear twice, then not, then three times in a row.
+    clear, short = Clearance(1.36, 1.0), Clearance(1.34, 1.0)
+    special, agent, worker = restart_setup([stop], [clear, clear, short, clear, clear, clear], [True])
+    agent.watch()
+    special.society.deliver()
+    assert [agent.hold() for _ in range(5)] == [True] * 5
+    assert not agent.hold() and agent.restarts == 1  # the sixth tick: three clear ones in a row
+    special.society.deliver()
+    assert worker.held == {MANIPULATOR} and agent.held == set()
