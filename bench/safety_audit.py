@@ -1,16 +1,17 @@
 """The full safety audit of the single-arm cell simulation: seeded episodes with people coming in
-at a high rate on the Panda 2x2 and 3x3 cells, each checked at every 1 ms sample by the
-suite's independent audit (tests/sim/audit.py: the robot-person distance from Pinocchio's
-geometry placements, S_p from central differences and a separate Ruckig stop), and for limits,
-brakes, swept lines, cleans and collisions (tests.sim.test_simulator.check_episode). The suite
-runs the first 30 episodes per grid; this runs as many as asked (default 100 per grid, the
+at a high rate on the Panda 2x2 and 3x3 cells (or the UR5's, whose collision model is meshes),
+each checked at every 1 ms sample by the suite's independent audit (tests/sim/audit.py: the
+robot-person distance from Pinocchio's geometry placements, with coal for meshes; S_p from
+central differences and a separate Ruckig stop), and for limits, brakes, swept lines, cleans
+and collisions (tests.sim.test_simulator.check_episode). The suite runs the first 30 episodes
+per Panda grid and three on the UR5; this runs as many as asked (default 100 per grid, the
 audit the suite once ran whole).
 
 Prints, per grid, the episodes checked, the smallest d - S_p of the arm in task motion [m], the
 smallest robot-person distance [m], the stops, and the simulated seconds per wall second (the
 peer: real time).
 
-    python bench/safety_audit.py [--episodes 100] [--grids 2 3]
+    python bench/safety_audit.py [--cell panda|ur5] [--episodes 100] [--grids 2 3]
 """
 
 from __future__ import annotations
@@ -32,10 +33,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=100, help="episodes per grid")
     parser.add_argument("--grids", type=int, nargs="+", default=[2, 3], help="grid sizes (square)")
+    parser.add_argument("--cell", default="panda", help="a single-arm cell: panda (spheres and cylinders) or ur5 "
+                        "(meshes: audited with coal, some 10x slower)")
     args = parser.parse_args()
+    print(f"cell {args.cell}, safety mode {load_cell(args.cell).safety.mode}")
     print(f"{'grid':<5} {'episodes':>8} {'min d-S_p [m]':>14} {'min d [m]':>10} {'stops':>6} {'sim s / wall s':>15}")
     for size in args.grids:
-        spec = load_cell("panda", size, size)
+        spec = load_cell(args.cell, size, size)
         sim = CellSimulator(spec, build_motion_model(spec))
         margin, distance, stops, simulated = float("inf"), float("inf"), 0, 0.0
         start = time.perf_counter()

@@ -7,11 +7,18 @@ model, and their distance is the closest distance between two line segments minu
 robot speed v_r comes from central differences of the executed samples (the fastest point of
 any shape), the stopping distance S_s from a separate Ruckig stop rebuilt from one sample.
 Nothing of python-fcl or of the simulator's collision agent is used.
+
+Robots whose collision model is meshes (UR5) are audited the same way: a mesh (or box) is the
+hull of its vertices, its distance to a person's capsule is coal's (Pinocchio's own FCL fork,
+BVH against capsule), and its points' speeds and stopping paths are those of its vertices (a
+point's speed and path length are convex in where the point lies on the body, so over the
+hull they are largest at a vertex).
 """
 
 from __future__ import annotations
 
 import itertools
+from typing import NamedTuple
 
 import fcl
 import numpy as np
@@ -44,34 +51,55 @@ def segment_distances(p1, q1, p2, q2) -> np.ndarray:
     return np.linalg.norm(c1 - c2, axis=-1)
 
 
-_STATIC: dict[int, tuple[list[int], np.ndarray, np.ndarray]] = {}
+_STATIC: dict[int, tuple[list[int], np.ndarray, np.ndarray, list[tuple[int, np.ndarray, object]]]] = {}
 
 
-def _static(world) -> tuple[list[int], np.ndarray, np.ndarray]:
-    """Geometry indices, half lengths and radii of the moving shapes (a sphere: no length; a
-    cylinder becomes the capsule around it, which can only make the audit stricter)."""
+def _static(world) -> tuple[list[int], np.ndarray, np.ndarray, list[tuple[int, np.ndarray, object]]]:
+    """Geometry indices, half lengths and radii of the moving round shapes (a sphere: no
+    length; a cylinder becomes the capsule around it, which can only make the audit stricter),
+    and (geometry index, local vertices, coal geometry) of the moving meshes and boxes."""
     if id(world) not in _STATIC:
-        half, radius = [], []
+        half, radius, index, hulls = [], [], [], []
+        objects = world.robot.collision_model.geometryObjects
         for shape in world.moving:
             g = shape.geometry
-            if isinstance(g, fcl.Capsule | fcl.Cylinder):
-                half.append(0.5 * g.lz)
-            elif isinstance(g, fcl.Sphere):
-                half.append(0.0)
+            if isinstance(g, fcl.Capsule | fcl.Cylinder | fcl.Sphere):
+                half.append(0.5 * g.lz if not isinstance(g, fcl.Sphere) else 0.0)
+                radius.append(g.radius)
+                index.append(shape.geometry_index)
+                continue
+            geometry = objects[shape.geometry_index].geometry
+            if isinstance(g, fcl.BVHModel):
+                points = np.asarray(geometry.vertices(), dtype=float)
+            elif isinstance(g, fcl.Box):
+                points = np.array(list(itertools.product(*[(-h, h) for h in geometry.halfSide])))
             else:
-                raise TypeError(f"the audit handles capsules and spheres, not {type(g).__name__}")
-            radius.append(g.radius)
-        _STATIC[id(world)] = ([s.geometry_index for s in world.moving], np.array(half), np.array(radius))
+                raise TypeError(f"the audit handles capsules, spheres, meshes and boxes, not {type(g).__name__}")
+            hulls.append((shape.geometry_index, points, geometry))
+        _STATIC[id(world)] = (index, np.array(half), np.array(radius), hulls)
     return _STATIC[id(world)]
 
 
-_POSES: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]] = {}
+class Poses(NamedTuple):
+    """The moving robot shapes at one configuration."""
+
+    a: np.ndarray
+    """(M, 3) one end of each round shape's segment."""
+    b: np.ndarray
+    radius: np.ndarray
+    rotation: np.ndarray
+    """(M, 3, 3) each round shape's orientation."""
+    hulls: list[tuple[np.ndarray, np.ndarray, np.ndarray]]
+    """Each mesh or box: its vertices (V, 3), rotation and translation in the world."""
+
+
+_POSES: dict[bytes, Poses] = {}
 """Shape poses of recent configurations (neighbouring samples share them)."""
 
 
-def shape_poses(world, q) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    """(a, b, radius, rotation) of every moving robot shape at ``q``: the segment a-b swept
-    by a sphere of the radius is the shape."""
+def shape_poses(world, q) -> Poses:
+    """Every moving robot shape at ``q``: a round one is the segment a-b swept by a sphere of
+    its radius, a mesh or box the hull of its vertices."""
     key = q.tobytes() + id(world).to_bytes(8, "little")
     if key not in _POSES:
         if len(_POSES) > 50_000:
@@ -80,19 +108,21 @@ def shape_poses(world, q) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarra
     return _POSES[key]
 
 
-def _shape_poses(world, q) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
-    index, half, radius = _static(world)
+def _shape_poses(world, q) -> Poses:
+    index, half, radius, hulls = _static(world)
     robot = world.robot
     pin.updateGeometryPlacements(robot.model, robot.data, robot.collision_model, robot.geometry_data, q)
     placements = robot.geometry_data.oMg
-    rotation = np.array([placements[i].rotation for i in index])
-    center = np.array([placements[i].translation for i in index])
+    rotation = np.array([placements[i].rotation for i in index]).reshape(-1, 3, 3)
+    center = np.array([placements[i].translation for i in index]).reshape(-1, 3)
     offset = half[:, None] * rotation[:, :, 2]
-    return center - offset, center + offset, radius, rotation
+    placed = [(points @ placements[i].rotation.T + placements[i].translation, placements[i].rotation.copy(),
+               placements[i].translation.copy()) for i, points, _ in hulls]
+    return Poses(center - offset, center + offset, radius, rotation, placed)
 
 
 def robot_capsules(world, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(a, b, radius) of every moving robot shape at ``q``."""
+    """(a, b, radius) of every moving round robot shape at ``q``."""
     return shape_poses(world, q)[:3]
 
 
@@ -102,42 +132,86 @@ def angle_between(r0: np.ndarray, r1: np.ndarray) -> np.ndarray:
     return np.arccos(np.clip((trace - 1.0) / 2.0, -1.0, 1.0))
 
 
+def _travel(p0: Poses, p1: Poses) -> float:
+    """The longest chord any robot point moves along between two poses [m]: segment ends plus
+    rotation angle times radius for round shapes, vertices for hulls."""
+    round_ = np.maximum(np.linalg.norm(p1.a - p0.a, axis=1), np.linalg.norm(p1.b - p0.b, axis=1)) \
+        + angle_between(p0.rotation, p1.rotation) * p0.radius
+    hull = [float(np.max(np.linalg.norm(h1[0] - h0[0], axis=1))) for h0, h1 in zip(p0.hulls, p1.hulls, strict=True)]
+    return max(float(np.max(round_, initial=0.0)), max(hull, default=0.0))
+
+
 def surface_speed_fd(world, q_before, q_after, dt: float) -> float:
     """Fastest speed [m/s] of any point of the robot's shapes between two samples 2 dt apart:
-    central differences of the segment ends, plus the rotation rate times the radius."""
-    a0, b0, r, rot0 = shape_poses(world, q_before)
-    a1, b1, _, rot1 = shape_poses(world, q_after)
-    ends = np.maximum(np.linalg.norm(a1 - a0, axis=1), np.linalg.norm(b1 - b0, axis=1))
-    return float(np.max((ends + angle_between(rot0, rot1) * r) / (2 * dt)))
+    central differences of the segment ends, plus the rotation rate times the radius, and of
+    the hulls' vertices."""
+    return _travel(shape_poses(world, q_before), shape_poses(world, q_after)) / (2 * dt)
+
+
+def _capsule_transform(a: np.ndarray, b: np.ndarray):
+    """coal's pose of a capsule along a-b (its axis is its local z)."""
+    import coal
+
+    axis = b - a
+    length = float(np.linalg.norm(axis))
+    z = axis / length if length > 1e-12 else np.array([0.0, 0.0, 1.0])
+    x = np.cross(z, [1.0, 0.0, 0.0] if abs(z[0]) < 0.9 else [0.0, 1.0, 0.0])
+    x /= np.linalg.norm(x)
+    return coal.Transform3s(np.column_stack([x, np.cross(z, x), z]), 0.5 * (a + b)), length
+
+
+def _point_segment(c: np.ndarray, a: np.ndarray, b: np.ndarray) -> float:
+    ab = b - a
+    t = float(np.clip((c - a) @ ab / max(float(ab @ ab), 1e-24), 0.0, 1.0))
+    return float(np.linalg.norm(a + t * ab - c))
+
+
+def _hull_distance(poses: Poses, hulls, posture, radii) -> float:
+    """The smallest coal distance between the robot's hulls and a person's capsules [m]; a
+    pair whose bounding spheres are farther apart than the best so far is not asked."""
+    import coal
+
+    capsules = []
+    for name, r in radii.items():
+        a, b = posture[name]
+        pose, length = _capsule_transform(a, b)
+        capsules.append((coal.Capsule(r, length), pose, a, b, r))
+    best = np.inf
+    request = coal.DistanceRequest()
+    for (_, points, geometry), (_, rotation, translation) in zip(hulls, poses.hulls, strict=True):
+        centre = points.mean(axis=0)
+        bound = float(np.max(np.linalg.norm(points - centre, axis=1)))
+        centre = rotation @ centre + translation
+        placed = coal.Transform3s(rotation, translation)
+        for capsule, pose, a, b, r in capsules:
+            if _point_segment(centre, a, b) - bound - r >= best:
+                continue  # the sphere around the hull is already farther than the best
+            best = min(best, coal.distance(geometry, placed, capsule, pose, request, coal.DistanceResult()))
+    return float(best)
 
 
 def separation(world, q, posture, radii) -> float:
     """Distance [m] between the robot at ``q`` and a person's capsules (negative: overlap)."""
-    ra, rb, rr = robot_capsules(world, q)
-    ha = np.array([posture[n][0] for n in radii])
-    hb = np.array([posture[n][1] for n in radii])
-    hr = np.array(list(radii.values()))
-    d = segment_distances(ra[:, None], rb[:, None], ha[None], hb[None]) - rr[:, None] - hr[None]
-    return float(d.min())
+    return float(separations(world, [q], [posture], radii)[0])
 
 
 def separations(world, qs, postures, radii) -> np.ndarray:
-    """:func:`separation` for many samples at once, (K,)."""
-    cache: dict[bytes, tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
-    ra, rb = [], []
-    for q in qs:
-        key = q.tobytes()
-        if key not in cache:
-            cache[key] = robot_capsules(world, q)
-        a, b, rr = cache[key]
-        ra.append(a)
-        rb.append(b)
-    ra, rb = np.array(ra)[:, :, None], np.array(rb)[:, :, None]
-    ha = np.array([[p[n][0] for n in radii] for p in postures])[:, None]
-    hb = np.array([[p[n][1] for n in radii] for p in postures])[:, None]
-    hr = np.array(list(radii.values()))
-    d = segment_distances(ra, rb, ha, hb) - rr[None, :, None] - hr[None, None, :]
-    return d.min(axis=(1, 2))
+    """The distance [m] between the robot and a person's capsules for many samples at once, (K,)."""
+    poses = [shape_poses(world, q) for q in qs]
+    hulls = _static(world)[3]
+    out = np.full(len(poses), np.inf)
+    if len(poses[0].a):
+        ra = np.array([p.a for p in poses])[:, :, None]
+        rb = np.array([p.b for p in poses])[:, :, None]
+        rr = poses[0].radius
+        ha = np.array([[p[n][0] for n in radii] for p in postures])[:, None]
+        hb = np.array([[p[n][1] for n in radii] for p in postures])[:, None]
+        hr = np.array(list(radii.values()))
+        d = segment_distances(ra, rb, ha, hb) - rr[None, :, None] - hr[None, None, :]
+        out = d.min(axis=(1, 2))
+    if hulls:
+        out = np.minimum(out, [_hull_distance(p, hulls, posture, radii) for p, posture in zip(poses, postures, strict=True)])
+    return out
 
 
 def path_stopping_distance(world, limits, q, qd, qdd, future: np.ndarray) -> float:
@@ -171,11 +245,16 @@ def path_stopping_distance(world, limits, q, qd, qdd, future: np.ndarray) -> flo
     else:
         configurations = list(future)
     poses = [shape_poses(world, c) for c in configurations]
-    travelled = np.zeros(len(world.moving))
-    for (a0, b0, r, rot0), (a1, b1, _, rot1) in itertools.pairwise(poses):
-        travelled += np.maximum(np.linalg.norm(a1 - a0, axis=1), np.linalg.norm(b1 - b0, axis=1))
-        travelled += angle_between(rot0, rot1) * r
-    return float(travelled.max(initial=0.0))
+    # Per point, the sum of its chords; the longest over the round shapes' ends (with their
+    # turning) and over the hulls' vertices.
+    round_ = np.zeros(len(poses[0].a))
+    hull = [np.zeros(len(h[0])) for h in poses[0].hulls]
+    for p0, p1 in itertools.pairwise(poses):
+        round_ += np.maximum(np.linalg.norm(p1.a - p0.a, axis=1), np.linalg.norm(p1.b - p0.b, axis=1)) \
+            + angle_between(p0.rotation, p1.rotation) * p0.radius
+        for total, h0, h1 in zip(hull, p0.hulls, p1.hulls, strict=True):
+            total += np.linalg.norm(h1[0] - h0[0], axis=1)
+    return max(float(round_.max(initial=0.0)), max((float(t.max()) for t in hull), default=0.0))
 
 
 def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, float]:

@@ -140,6 +140,28 @@ def test_episodes_with_people_at_a_high_rate(simulator, chunk):
     assert preemptions >= CHUNK // 3  # people did stop the arm, often
 
 
+UR5_EPISODES = (0, 1, 3)
+"""Seeded UR5 episodes in the suite, 0 among them for the collision check of every 5th (its
+mesh collision model makes the audit some 10x slower per sample; ``python
+bench/safety_audit.py --cell ur5`` runs more)."""
+
+
+@pytest.fixture(scope="module")
+def ur5():
+    return CellSimulator(load_cell("ur5"), model_for("ur5", 2, 2))
+
+
+def test_ur5_episodes_are_audited_with_its_meshes(ur5):
+    """The same checks on the UR5, whose collision model is meshes: coal distances and vertex
+    speeds in the audit (tests/sim/audit.py)."""
+    checked = preemptions = 0
+    for episode in UR5_EPISODES:
+        figures = check_episode(ur5, episode)
+        checked += figures["checked"]
+        preemptions += figures["preemptions"]
+    assert checked > 0 and preemptions >= 1  # S_p was checked at speed, and people did stop the arm
+
+
 def test_same_seed_same_timeline_bit_for_bit(simulator):
     table = random_table(np.random.default_rng(7), simulator.model.n_cells)
     a = simulator.run(table, "fixed", humans_per_min=HIGH_RATE, seed=11)
