@@ -42,7 +42,7 @@ SPEED_MARGIN = 1.1
 OVERRIDES = (1.0, 0.8, 0.6, 0.45, 0.3, 0.2, 0.12, 0.06)
 """The speed overrides the monitor tries, fastest first (a slowed arm speeds up one rung per
 tick; slowing, it goes down as far as it must at once)."""
-RESUME_SAMPLE = 0.025
+RESUME_SAMPLE = 0.05
 """Spacing of the samples along a resumed motion whose largest S_p a restart must clear [s]."""
 
 
@@ -90,6 +90,9 @@ class Monitor:
         """True when it looks for speed overrides (speed and separation monitoring)."""
         self._resume: tuple[object, float] | None = None
         """The resumed motion last asked about and its largest S_p."""
+        self._measured: tuple[object, object, int, float] | None = None
+        """The last clearance measurement: the hold and the person it was of, the time step and
+        d [m]."""
 
     def measure(self) -> Proximity | None:
         """The collision agent's sensor at the current tick: d, S_p and the look-ahead
@@ -141,11 +144,25 @@ class Monitor:
     def clearance(self) -> Clearance | None:
         """The stopped arm's separation and the largest S_p of the motion it would resume at
         its nominal speed (sampled every RESUME_SAMPLE; at rest where it resumes a dwell or
-        nothing); None with nobody in the cell."""
+        nothing); None with nobody in the cell.
+
+        While the arm stands still no point of the person moves faster than v_h (the human
+        model keeps to it), so d grows by at most v_h per second: until d at the last
+        measurement plus that much reaches S_p + the restart margin, no restart can be due and
+        the separation is not measured again. The distance is then that upper bound, which
+        leads to the same decision as d itself."""
         body = self.people.body(self.clock.k)
         if body is None:
             return None
-        return Clearance(self.scene.world.distance_to_group(self.arm.q, body), self._resumed_protective())
+        protective, safety, k = self._resumed_protective(), self.scene.spec.safety, self.clock.k
+        last = self._measured
+        if last is not None and last[0] is self.arm.current and last[1] is self.people.active:
+            bound = last[3] + safety.human_speed * (k - last[2]) * self.clock.period
+            if bound < protective + safety.restart_margin:
+                return Clearance(bound, protective)
+        d = self.scene.world.distance_to_group(self.arm.q, body)
+        self._measured = (self.arm.current, self.people.active, k, d)
+        return Clearance(d, protective)
 
     def _resumed_protective(self) -> float:
         segment = self.arm.resume
