@@ -10,9 +10,10 @@ from lvibra.society.collision import Clearance, CollisionAgent, Order, Proximity
 from lvibra.society.society import SpecialAgent
 
 
-def setup(readings, present):
+def setup(readings, present, clearances=None, restart=None):
     special = SpecialAgent(fixed_authority(), {MANIPULATOR: True})
-    agent = CollisionAgent(lambda: readings.pop(0), lambda: present[0])
+    clearance = None if clearances is None else (lambda: clearances.pop(0))
+    agent = CollisionAgent(lambda: readings.pop(0), lambda: present[0], clearance, restart)
     worker = AutonomousAgent("assembly")
     special.add(agent)
     special.add(worker)
@@ -44,16 +45,7 @@ def test_it_keeps_the_arm_while_someone_is_in_the_cell_then_hands_it_back():
     assert worker.held == {MANIPULATOR} and agent.held == set()  # the interrupted agent again
 
 
-def restart_setup(readings, clearances, present):
-    special = SpecialAgent(fixed_authority(), {MANIPULATOR: True})
-    agent = CollisionAgent(lambda: readings.pop(0), lambda: present[0], lambda: clearances.pop(0),
-                           Restart(margin=0.35, ticks=3))
-    worker = AutonomousAgent("assembly")
-    special.add(agent)
-    special.add(worker)
-    worker.request(MANIPULATOR)
-    special.society.deliver()
-    return special, agent, worker
+RESTART = Restart(margin=0.35, ticks=3)
 
 
 def test_under_ssm_it_slows_the_arm_and_stops_it_only_when_no_speed_will_do():
@@ -61,7 +53,7 @@ def test_under_ssm_it_slows_the_arm_and_stops_it_only_when_no_speed_will_do():
     faster = Proximity(2.0, 0.5, 0.6, True, speed=0.45, override=0.6)
     as_is = Proximity(2.0, 0.5, 0.6, True, speed=0.45, override=None)
     none = Proximity(0.6, 0.5, 0.7, True, speed=0.45, override=0.0)
-    special, agent, worker = restart_setup([slower, faster, as_is, none], [], [True])
+    special, agent, worker = setup([slower, faster, as_is, none], [True], [], RESTART)
     assert agent.watch() == Order(slower, 0.45) and agent.watch() == Order(faster, 0.6)
     assert agent.watch() is None and worker.held == {MANIPULATOR} and agent.stops == 0  # slowing takes nothing
     assert agent.watch() == Order(none, 0.0) and agent.stops == 1
@@ -73,7 +65,7 @@ def test_a_stopped_arm_restarts_once_the_clearance_holds_for_the_delay():
     stop = Proximity(0.6, 0.5, 0.7, True, override=0.0)
     # Needed: S_p 1.0 + margin 0.35. Clear twice, then not, then three times in a row.
     clear, short = Clearance(1.36, 1.0), Clearance(1.34, 1.0)
-    special, agent, worker = restart_setup([stop], [clear, clear, short, clear, clear, clear], [True])
+    special, agent, worker = setup([stop], [True], [clear, clear, short, clear, clear, clear], RESTART)
     agent.watch()
     special.society.deliver()
     assert [agent.hold() for _ in range(5)] == [True] * 5
