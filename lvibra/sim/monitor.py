@@ -151,8 +151,7 @@ class Monitor:
         measurement plus that much reaches S_p + the restart margin, no restart can be due and
         the separation is not measured again. The distance is then that upper bound, which
         leads to the same decision as d itself."""
-        body = self.people.body(self.clock.k)
-        if body is None:
+        if self.people.active is None:
             return None
         protective, safety, k = self._resumed_protective(), self.scene.spec.safety, self.clock.k
         last = self._measured
@@ -160,6 +159,8 @@ class Monitor:
             bound = last[3] + safety.human_speed * (k - last[2]) * self.clock.period
             if bound < protective + safety.restart_margin:
                 return Clearance(bound, protective)
+        body = self.people.body(k)
+        assert body is not None, "a person in the cell has a body"
         d = self.scene.world.distance_to_group(self.arm.q, body)
         self._measured = (self.arm.current, self.people.active, k, d)
         return Clearance(d, protective)
