@@ -7,7 +7,8 @@ through the library and compares.
 
 Since then the simulation's default safety mode slows the arm and restarts it on its own
 (speed and separation monitoring); v0.1.0's stop-and-hold is ``[safety] mode = "stop"``, and the
-simulations with people are compared in that mode. One fix since: v0.1.0 cleaned a cell twice when a brake brought the wipe's last step to rest
+simulations with people are compared in that mode. The UR5's T_s went from 0.3 s to 0.4 s (a
+stop under its own limits takes up to 0.37 s). One fix since: v0.1.0 cleaned a cell twice when a brake brought the wipe's last step to rest
 exactly at its end (the step's effect was dropped). The two simulations with people where that
 happened (``PT,T;P,*`` seed 2, fixed and dynamic) hold the fixed result: the same actions but
 the repeated clean, 1.453 s and 1.761 s sooner.
@@ -32,6 +33,8 @@ from tests.conftest import model_for
 
 GOLDEN = json.loads((Path(__file__).parent / "data" / "behaviour_v0_1_0.json").read_text())
 TOLERANCE_S = 1e-6
+UR5_STOPPING_TIME = 0.4
+"""robots/ur5.toml's T_s since v0.1.0's 0.3 s, which some of its own brakes outlasted."""
 
 
 def _close(a, b, path=""):
@@ -79,7 +82,10 @@ def test_simulations_without_people_are_unchanged(case):
     policy = greedy_controller(model) if case["authority"] == "dynamic" else None
     result = _json(CellSimulator(spec, model).run(table, case["authority"], policy, 0.0, 0, 600.0).to_json())
     assert (result["slowed_s"], result["stopped_s"], result["restarts"]) == (0.0, 0.0, 0)
-    _close(_as_v0_1_0(result), case["out"])
+    expected = case["out"]
+    if case["cell"] == "ur5":  # its T_s is now what a stop under its own limits takes
+        expected = dict(expected, ssm=dict(expected["ssm"], T_s=UR5_STOPPING_TIME))
+    _close(_as_v0_1_0(result), expected)
 
 
 @pytest.mark.parametrize("case", GOLDEN["simulate_people"][::3], ids=lambda c: f"{c['table']}-seed{c['seed']}-{c['authority']}")
