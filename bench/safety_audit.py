@@ -3,7 +3,7 @@ at a high rate on the Panda 2x2 and 3x3 cells (or the UR5's, whose collision mod
 each checked at every 1 ms sample by the suite's independent audit (tests/sim/audit.py: the
 robot-person distance from Pinocchio's geometry placements, with coal for meshes; S_p from
 central differences and a separate Ruckig stop), and for limits, brakes, swept lines, cleans
-and collisions (tests.sim.test_simulator.check_episode). The suite runs the first 30 episodes
+and collisions (tests.sim.test_simulator.check_episode). The suite runs the first 24 episodes
 per Panda grid and three on the UR5; this runs as many as asked (default 100 per grid, the
 audit the suite once ran whole).
 
