@@ -195,8 +195,8 @@ class Arm:
         """Pieces placed in the pack bin so far."""
         self.resume: Segment | None = None
         """While the arm is stopped: the motion it will resume (None: a dwell, or nothing)."""
-        self._retimed: tuple[int, dict[float, Piece | None]] = (-1, {})
-        """The retimed candidates of the current tick, by override."""
+        self._retimed: tuple[tuple[int, int, float], dict[float, Piece | None]] = ((-1, 0, 0.0), {})
+        """The retimed candidates of the current tick, piece and local time, by override."""
 
     # --- decisions into jobs ------------------------------------------------------------------
 
@@ -283,9 +283,9 @@ class Arm:
         """The rest of the current stretch from the current tick, retimed with the speed
         ``override`` on its path (a candidate: the arm runs it only when told to); None where
         no such motion exists. Planned once per tick and override."""
-        k, known = self._retimed
-        if k != self.clock.k:
-            k, known = self._retimed = (self.clock.k, {})
+        key, known = self._retimed
+        if key != (self.clock.k, id(self.piece), self.t):  # the piece is held by self.piece meanwhile
+            key, known = self._retimed = ((self.clock.k, id(self.piece), self.t), {})
         if override not in known:
             piece = self.piece
             candidate = None

@@ -43,15 +43,16 @@ OVERRIDES = (1.0, 0.8, 0.6, 0.45, 0.3, 0.2, 0.12, 0.06)
 """The speed overrides the monitor tries, fastest first (a slowed arm speeds up one rung per
 tick; slowing, it goes down as far as it must at once)."""
 RESUME_SAMPLE = 0.05
-"""Spacing of the samples along a resumed motion whose largest S_p a restart must clear [s]."""
+"""Spacing of the samples along a resumed motion whose largest one-tick threshold a restart
+must clear [s]."""
 
 
 def restart_rule(safety: SafetySpec) -> Restart | None:
     """The collision agent's restart rule of ``[safety]``: under ``mode = "ssm"`` the margin and
-    the delay in control ticks; None under ``mode = "stop"`` (stop and hold, never slow)."""
+    the delay; None under ``mode = "stop"`` (stop and hold, never slow)."""
     if safety.mode != "ssm":
         return None
-    return Restart(safety.restart_margin, max(1, math.ceil(safety.restart_delay / safety.control_tick - 1e-9)))
+    return Restart(safety.restart_margin, safety.restart_delay)
 
 
 @dataclass(frozen=True)
@@ -89,7 +90,7 @@ class Monitor:
         self.slows = scene.spec.safety.mode == "ssm"
         """True when it looks for speed overrides (speed and separation monitoring)."""
         self._resume: tuple[object, float] | None = None
-        """The resumed motion last asked about and its largest S_p."""
+        """The resumed motion last asked about and the largest one-tick threshold along it."""
         self._measured: tuple[object, object, int, float] | None = None
         """The last clearance measurement: the hold and the person it was of, the time step and
         d [m]."""
@@ -142,38 +143,42 @@ class Monitor:
         return None
 
     def clearance(self) -> Clearance | None:
-        """The stopped arm's separation and the largest S_p of the motion it would resume at
-        its nominal speed (sampled every RESUME_SAMPLE; at rest where it resumes a dwell or
+        """The stopped arm's separation and what the motion it would resume needs to go on at
+        its nominal speed: the largest one-tick threshold along it (sampled every
+        RESUME_SAMPLE, at one tick and at its end; at rest where it resumes a dwell or
         nothing); None with nobody in the cell.
 
         While the arm stands still no point of the person moves faster than v_h (the human
         model keeps to it), so d grows by at most v_h per second: until d at the last
-        measurement plus that much reaches S_p + the restart margin, no restart can be due and
-        the separation is not measured again. The distance is then that upper bound, which
-        leads to the same decision as d itself."""
+        measurement plus that much exceeds what a restart needs with its margin, no restart
+        can be due and the separation is not measured again. The distance is then that upper
+        bound, which leads to the same decision as d itself."""
         if self.people.active is None:
             return None
-        protective, safety, k = self._resumed_protective(), self.scene.spec.safety, self.clock.k
+        needed, safety, k = self._resumed_threshold(), self.scene.spec.safety, self.clock.k
+        now = self.clock.now()
         last = self._measured
         if last is not None and last[0] is self.arm.current and last[1] is self.people.active:
             bound = last[3] + safety.human_speed * (k - last[2]) * self.clock.period
-            if bound < protective + safety.restart_margin:
-                return Clearance(bound, protective)
+            if bound <= needed + safety.restart_margin:
+                return Clearance(bound, needed, now)
         body = self.people.body(k)
         assert body is not None, "a person in the cell has a body"
         d = self.scene.world.distance_to_group(self.arm.q, body)
         self._measured = (self.arm.current, self.people.active, k, d)
-        return Clearance(d, protective)
+        return Clearance(d, needed, now)
 
-    def _resumed_protective(self) -> float:
+    def _resumed_threshold(self) -> float:
         segment = self.arm.resume
         if self._resume is not None and self._resume[0] is segment:
             return self._resume[1]
-        worst = protective_separation_distance(self.scene.spec.safety, 0.0, 0.0)
-        if segment is not None:
+        if segment is None:  # a dwell (or nothing) next: at rest, as a dwell piece looks
+            probe = Piece(0, 0, "", "", "", "", "", None, self.arm.q)
+            worst = self._threshold(probe, 0.0)[1]
+        else:
             probe = Piece(0, round(segment.duration / self.clock.period), "", "", "", "", "", segment, self.arm.q)
-            for t in np.arange(0.0, segment.duration, RESUME_SAMPLE):
-                worst = max(worst, self._look_at(probe, float(t)).protective)
+            times = {*np.arange(0.0, segment.duration, RESUME_SAMPLE).tolist(), self.clock.tick_s, segment.duration}
+            worst = max(self._threshold(probe, min(float(t), segment.duration))[1] for t in times)
         self._resume = (segment, worst)
         return worst
 

@@ -57,9 +57,14 @@ class Clearance:
     """A stopped arm's separation against what it needs to restart."""
 
     distance: float
-    """d, the distance between the robot's links and the person [m]."""
-    protective: float
-    """S_p of the motion the arm would resume, at its nominal speed (the largest along it) [m]."""
+    """d, the distance between the robot's links and the person [m] (or an upper bound of it
+    that is still short of a restart)."""
+    needed: float
+    """The separation the motion the arm would resume needs to go on at its nominal speed: the
+    largest along it of S_p looked one tick ahead plus what person and arm can close in over
+    that tick [m]."""
+    t: float
+    """When it was read [s]."""
 
 
 @dataclass(frozen=True)
@@ -82,9 +87,9 @@ class Restart:
     """When a stopped arm restarts on its own (``[safety] mode = "ssm"``)."""
 
     margin: float
-    """d must exceed the resumed motion's S_p by this much [m] ..."""
-    ticks: int
-    """... at this many control ticks in a row."""
+    """d must exceed what the resumed motion needs by this much [m] ..."""
+    delay: float
+    """... at every reading for this long [s] (and at one reading after the stop, at least)."""
 
 
 class CollisionAgent(AutonomousAgent):
@@ -107,8 +112,9 @@ class CollisionAgent(AutonomousAgent):
         """How often it has taken an arm."""
         self.restarts = 0
         """How often it gave a stopped arm back with a person still in the cell."""
-        self._clear: dict[str, int] = {}
-        """Per stopped manipulator: control ticks in a row its clearance allowed a restart."""
+        self._clear: dict[str, tuple[float | None, float | None]] = {}
+        """Per stopped manipulator: when its first clearance of this stop was read, and since when
+        its clearance has allowed a restart at every reading (None: not so now) [s]."""
 
     def watch(self, manipulator: str = MANIPULATOR) -> Order | None:
         """A control tick of a working arm: sense; slow it, speed it up, or (too close at any
@@ -124,7 +130,7 @@ class CollisionAgent(AutonomousAgent):
         self.world.update({"human_near": True, "separation_m": proximity.distance})
         self.request(manipulator)
         self.stops += 1
-        self._clear[manipulator] = 0
+        self._clear[manipulator] = (None, None)
         return Order(proximity, 0.0)
 
     def hold(self, manipulator: str = MANIPULATOR) -> bool:
@@ -140,11 +146,20 @@ class CollisionAgent(AutonomousAgent):
         return False
 
     def _clear_to_restart(self, manipulator: str) -> bool:
+        """True once the clearance has allowed a restart (d > needed + margin) at every reading
+        for the restart delay, and never at the first reading after the stop."""
         assert self.restart is not None
         clearance: Clearance | None = self.primitives[_clearance(manipulator)]()
-        ok = clearance is None or clearance.distance >= clearance.protective + self.restart.margin
-        self._clear[manipulator] = self._clear.get(manipulator, 0) + 1 if ok else 0
-        return self._clear[manipulator] >= self.restart.ticks
+        if clearance is None:
+            return False
+        first, since = self._clear.get(manipulator, (None, None))
+        first = clearance.t if first is None else first
+        if clearance.distance > clearance.needed + self.restart.margin:
+            since = clearance.t if since is None else since
+        else:
+            since = None
+        self._clear[manipulator] = (first, since)
+        return since is not None and clearance.t > first and clearance.t - since >= self.restart.delay - 1e-9
 
     def protect(self, manipulators: list[str], distance: float) -> None:
         """Two arms came within ``distance`` [m] of each other, closer than they ever should:

@@ -45,7 +45,7 @@ def test_it_keeps_the_arm_while_someone_is_in_the_cell_then_hands_it_back():
     assert worker.held == {MANIPULATOR} and agent.held == set()  # the interrupted agent again
 
 
-RESTART = Restart(margin=0.35, ticks=3)
+RESTART = Restart(margin=0.35, delay=0.02)
 
 
 def test_under_ssm_it_slows_the_arm_and_stops_it_only_when_no_speed_will_do():
@@ -63,12 +63,25 @@ def test_under_ssm_it_slows_the_arm_and_stops_it_only_when_no_speed_will_do():
 
 def test_a_stopped_arm_restarts_once_the_clearance_holds_for_the_delay():
     stop = Proximity(0.6, 0.5, 0.7, True, override=0.0)
-    # Needed: S_p 1.0 + margin 0.35. Clear twice, then not, then three times in a row.
-    clear, short = Clearance(1.36, 1.0), Clearance(1.34, 1.0)
-    special, agent, worker = setup([stop], [True], [clear, clear, short, clear, clear, clear], RESTART)
+    # Needed: 1.0 + margin 0.35. Clear twice, then not, then three times in a row (0.02 s).
+    readings = [1.36, 1.36, 1.34, 1.36, 1.36, 1.36]
+    clearances = [Clearance(d, 1.0, 0.01 * k) for k, d in enumerate(readings)]
+    special, agent, worker = setup([stop], [True], clearances, RESTART)
     agent.watch()
     special.society.deliver()
     assert [agent.hold() for _ in range(5)] == [True] * 5
-    assert not agent.hold() and agent.restarts == 1  # the sixth tick: three clear ones in a row
+    assert not agent.hold() and agent.restarts == 1  # at 0.05 s: clear since 0.03 s
     special.society.deliver()
     assert worker.held == {MANIPULATOR} and agent.held == set()
+
+
+def test_a_restart_needs_a_reading_after_the_stop_and_more_than_the_need():
+    # No delay: still not at the first reading after the stop; exactly what is needed is not
+    # enough (the first tick of the resumed motion would stop it again).
+    stop = Proximity(0.6, 0.5, 0.7, True, override=0.0)
+    clearances = [Clearance(2.0, 1.0, 0.0), Clearance(1.0, 1.0, 0.01), Clearance(1.01, 1.0, 0.02)]
+    special, agent, worker = setup([stop], [True], clearances, Restart(margin=0.0, delay=0.0))
+    agent.watch()
+    special.society.deliver()
+    assert agent.hold() and agent.hold()
+    assert not agent.hold() and agent.restarts == 1
