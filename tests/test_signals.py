@@ -27,11 +27,14 @@ pytestmark = pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason=
 COMMANDS = {
     # A cold cache each: the signal lands in imports, IK, Ruckig, FCL or the cache write.
     "cell show": (["cell", "show", "--rows", "4", "--cols", "4"], True),
-    "train": (["train", "--episodes", "300000", "-o", "{out}/p.npz", "--curve", "{out}/c.png"], True),
+    # Work for several seconds even on a fast machine: the signal comes within 1.2 s.
+    "train": (["train", "--episodes", "3000000", "-o", "{out}/p.npz", "--curve", "{out}/c.png"], True),
     "export-model": (["cell", "export-model", "-o", "{out}/m.json", "--trajectories", "{out}/t.csv"], True),
     # A warm cache: the signal lands in the society's simulation or the exports.
-    "simulate": (["simulate", "--table", "PT,T;P,PT", "--humans", "60", "--seed", "3", "--timeline",
-                  "{out}/t.json", "--gantt", "{out}/g.png", "--export", "{out}/x.csv"], False),
+    # 3x3, so that it runs for seconds even on a fast machine (the signal comes within 1.2 s).
+    "simulate": (["simulate", "--rows", "3", "--cols", "3", "--table", "PT,T,PT;P,PT,P;T,P,PT", "--humans", "60",
+                  "--seed", "3", "--timeline", "{out}/t.json", "--gantt", "{out}/g.png", "--export", "{out}/x.csv"],
+                 False),
 }
 STOPPED = {signal.SIGINT: (130, "lvibra: interrupted"), signal.SIGTERM: (143, "lvibra: terminated"),
            signal.SIGHUP: (129, "lvibra: hung up")}
@@ -60,7 +63,9 @@ def _snapshot(folder: Path) -> dict[str, bytes]:
 def warm_cache(tmp_path_factory):
     cache = tmp_path_factory.mktemp("warm-cache")
     env = {**os.environ, "LVIBRA_CACHE_DIR": str(cache)}
-    subprocess.run([sys.executable, "-m", "lvibra.cli", "cell", "show"], env=env, check=True, capture_output=True)
+    for grid in (["--rows", "2", "--cols", "2"], ["--rows", "3", "--cols", "3"]):
+        subprocess.run([sys.executable, "-m", "lvibra.cli", "cell", "show", *grid], env=env, check=True,
+                       capture_output=True)
     return cache
 
 
