@@ -73,7 +73,7 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
 
     from lvibra.cell.shared import load_shared_cell
     from lvibra.cell.table import TableState
-    from lvibra.learning.checkpoint import checkpoint_path, output_lock
+    from lvibra.learning.checkpoint import checkpoint_path, output_lock, require_checkpoint
     from lvibra.learning.game import build_team
     from lvibra.learning.team_learn import save_team_policy, train
     from lvibra.learning.team_learner import TeamConfig, check_grid, piece_tables
@@ -96,8 +96,8 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
         check_grid(spec.grid.rows, spec.grid.cols)  # before the team is built
     with output_lock(output):  # a second run on -o stops here, before any work
         ckpt = checkpoint_path(output) if kind is LearnerKind.NEURAL else None
-        if resume and (ckpt is None or not ckpt.is_file()):
-            raise LvibraError(f"--resume finds no checkpoint at {checkpoint_path(output)}; train afresh without it")
+        if resume and ckpt is not None:  # before the team is built (a tabular --resume is refused above)
+            require_checkpoint(ckpt)
         team = build_team(spec, cache=cache)
         status(f"training the {kind} learner of {spec.name} {spec.grid.rows}x{spec.grid.cols} for "
                f"{config.episodes:,} {count}" + (" (resumed from its checkpoint)" if resume else ""))

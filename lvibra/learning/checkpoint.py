@@ -22,7 +22,7 @@ from typing import Any
 
 import numpy as np
 
-from lvibra.errors import OutputError, OutputInUseError, PolicyFileError
+from lvibra.errors import OutputError, OutputInUseError, ParameterError, PolicyFileError
 from lvibra.io import atomic_write_bytes, deterministic_npz, temporary
 from lvibra.learning.config import QConfig
 from lvibra.learning.curve import LearningCurve, curve_stride
@@ -44,6 +44,14 @@ def checkpoint_path(output: Path | str) -> Path:
     """Where the checkpoint of a run writing ``output`` lives: ``<output>.checkpoint.npz``."""
     output = Path(output)
     return output.with_name(output.name + ".checkpoint.npz")
+
+
+def require_checkpoint(path: Path) -> Path:
+    """``path``, once a checkpoint to resume is there; ParameterError naming ``resume`` when
+    none is (every trainer's resume starts here)."""
+    if not path.is_file():
+        raise ParameterError("resume", f"finds no checkpoint at {path}; train afresh without it")
+    return path
 
 
 def lock_path(output: Path | str) -> Path:

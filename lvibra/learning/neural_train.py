@@ -24,7 +24,7 @@ from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import Content
 from lvibra.errors import ParameterError, TrainingInterrupted
 from lvibra.io import check_writable
-from lvibra.learning.checkpoint import checkpoint_path, output_lock
+from lvibra.learning.checkpoint import checkpoint_path, output_lock, require_checkpoint
 from lvibra.learning.closed_form import Distances, optimal_time
 from lvibra.learning.mdp import ActionTimes
 from lvibra.learning.modes import Architecture
@@ -145,9 +145,7 @@ def _train_locked(target: NeuralTarget, config: NeuralConfig, output: Path, resu
     identity = {"cell": target.spec.name, "workplace_digest": workplace_digest(target.spec),
                 "sizes": list(target.sizes), "config": config.to_dict(), "lvibra_version": __version__}
     if resume:
-        if not ckpt.is_file():
-            raise ParameterError("resume", f"finds no checkpoint at {ckpt}; train afresh without it")
-        check_tree_checkpoint(ckpt, identity)  # before anything is compiled
+        check_tree_checkpoint(require_checkpoint(ckpt), identity)  # before anything is compiled
     arrays = target.arrays()
     runner = init_runner(config, arrays)
     curve: dict[str, list[Any]] = {"steps": [], "mean": [], "worst": [], "finished": []}

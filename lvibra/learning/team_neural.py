@@ -24,6 +24,7 @@ import numpy as np
 
 from lvibra._version import __version__
 from lvibra.errors import LvibraError, ParameterError, TrainingInterrupted
+from lvibra.learning.checkpoint import require_checkpoint
 from lvibra.learning.game import GameState, Team
 from lvibra.learning.run_control import (
     check_tree_checkpoint,
@@ -202,9 +203,7 @@ def train_team_neural(team: Team, config: TeamNeuralConfig,
     identity = _run_identity(team, config)
     if resume:
         assert checkpoint is not None
-        if not checkpoint.is_file():
-            raise ParameterError("resume", f"finds no checkpoint at {checkpoint}; train afresh without it")
-        check_tree_checkpoint(checkpoint, identity)  # before anything is compiled
+        check_tree_checkpoint(require_checkpoint(checkpoint), identity)  # before anything is compiled
     jt, ta = JaxTeam.of(team), TeamArrays.of(team)
     runner = init_runner(config, jt, ta)
     curve: dict[str, list[float]] = {"steps": [], "mean_s": [], "finished": []}

@@ -18,12 +18,13 @@ import numpy as np
 
 from lvibra._version import __version__
 from lvibra.cell.spec import CellSpec
-from lvibra.errors import ParameterError, StopRequested, TrainingInterrupted
+from lvibra.errors import StopRequested, TrainingInterrupted
 from lvibra.io import check_writable
 from lvibra.learning.checkpoint import (
     checkpoint_path,
     load_checkpoint,
     output_lock,
+    require_checkpoint,
     save_checkpoint,
 )
 from lvibra.learning.config import QConfig, config_for
@@ -108,9 +109,7 @@ def _train_locked(
     )  # checked before any work
     state = None
     if resume:
-        if not ckpt.is_file():
-            raise ParameterError("resume", f"finds no checkpoint at {ckpt}; train afresh without it")
-        state = load_checkpoint(ckpt, target.identity, config, target.mdp)
+        state = load_checkpoint(require_checkpoint(ckpt), target.identity, config, target.mdp)
 
     def report(st: TrainState) -> None:
         if progress is not None:
