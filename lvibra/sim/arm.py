@@ -333,17 +333,15 @@ class Arm:
         self.pieces.append(piece)
         yield Wake(piece.k0 + piece.n, False)
         if piece.override < 1.0:  # at rest at the step's end: the next one starts at nominal speed
-            self.timeline.add(clock.now(), EventKind.SPEED, "collision", **({"arm": self.name} if self.name else {}),
-                              override=1.0, separation_m=None, protective_m=None)
+            self._collision_event(EventKind.SPEED, override=1.0, separation_m=None, protective_m=None)
         return None
 
     def _speed(self, override: float, proximity: Proximity) -> Piece:
         """Go on from the current tick with the motion retimed at ``override``."""
         piece = self.retimed(override)
         assert piece is not None, "the monitor orders only an override it found a motion for"
-        arm = {"arm": self.name} if self.name else {}
-        self.timeline.add(self.clock.now(), EventKind.SPEED, "collision", **arm, override=override,
-                          separation_m=proximity.distance, protective_m=proximity.protective)
+        self._collision_event(EventKind.SPEED, override=override, separation_m=proximity.distance,
+                              protective_m=proximity.protective)
         self.current = self.piece = piece
         self.t = 0.0
         return piece
@@ -353,9 +351,8 @@ class Arm:
         """Brake the arm on its path from local time ``t`` of ``piece``, hold until the
         collision agent gives it back. Returns what is left of ``step`` from where it stopped."""
         clock, period = self.clock, self.clock.period
-        arm = {"arm": self.name} if self.name else {}
-        self.timeline.add(clock.now(), EventKind.BRAKE, "collision", **arm, separation_m=proximity.distance,
-                          protective_m=proximity.protective, moving=proximity.moving)
+        self._collision_event(EventKind.BRAKE, separation_m=proximity.distance, protective_m=proximity.protective,
+                              moving=proximity.moving)
         q = piece.state(t)[0]
         brake = piece.stop(t, period)
         if brake is not None:
@@ -386,6 +383,11 @@ class Arm:
         if hold.n:
             self.pieces.append(hold)
         return left
+
+    def _collision_event(self, kind: EventKind, **detail: object) -> None:
+        """A timeline event of the collision agent's about this arm, now (named by the arm in a
+        cell with several)."""
+        self.timeline.add(self.clock.now(), kind, "collision", **({"arm": self.name} if self.name else {}), **detail)
 
     def _cut(self, piece: Piece, k: int) -> None:
         """The time limit has come at time step ``k`` inside ``piece``: keep it up to there and

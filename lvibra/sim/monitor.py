@@ -110,7 +110,7 @@ class Monitor:
         if moving and d - now.protective < self.separation.margin:
             self.separation = replace(self.separation, margin=d - now.protective, distance=d,
                                       protective=now.protective)
-        override = self._override(d, d <= threshold) if self.slows and piece.segment is not None else None
+        override = self._override(d, d <= threshold, piece.override) if self.slows and piece.segment is not None else None
         return Proximity(d, now.protective, threshold, moving, piece.override, override)
 
     def _threshold(self, piece: Piece, t: float) -> tuple[_Look, float]:
@@ -124,11 +124,10 @@ class Monitor:
         reach = (self.scene.spec.safety.human_speed + SPEED_MARGIN * max(now.speed, after.speed)) * tick + SLACK
         return now, max(now.protective, after.protective) + reach
 
-    def _override(self, d: float, too_close: bool) -> float | None:
-        """The speed override the arm should run at: where it is too close as it moves, the
-        highest lower one whose retimed motion may go on (0.0: none); where it runs slowed and
-        the next rung up may go on, that one; else None (as it is)."""
-        speed = self.arm.piece.override if self.arm.piece is not None else 1.0
+    def _override(self, d: float, too_close: bool, speed: float) -> float | None:
+        """The speed override the arm, running at ``speed``, should run at: where it is too
+        close as it moves, the highest lower one whose retimed motion may go on (0.0: none);
+        where it runs slowed and the next rung up may go on, that one; else None (as it is)."""
         if too_close:
             for override in (o for o in OVERRIDES if o < speed):
                 candidate = self.arm.retimed(override)

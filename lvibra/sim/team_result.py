@@ -66,6 +66,8 @@ class TeamResult:
         closest = min(moving, key=lambda s: s.margin) if moving else Separation()
         braking = min(s.braking for s in self.separation)
         a = self.arm_separation
+        speed = {arm: speed_figures(self.pieces[k], self.timeline, self.scene.team.period, arm)
+                 for k, arm in enumerate(self.arms)}
         return {
             "done": self.done, "reason": self.reason, "total_s": self.total_s, "end_s": self.end_s,
             "table": str(self.table), "packed": dict(zip(self.arms, self.packed)), "actions": self.actions,
@@ -73,8 +75,7 @@ class TeamResult:
             "min_separation_moving_m": closest.distance, "protective_distance_m": closest.protective,
             "min_separation_braking_m": None if math.isinf(braking) else braking,
             "min_arm_separation_m": None if math.isinf(a.distance) else a.distance, "arm_separation_t": a.t,
-            **{key: {arm: speed_figures(self.pieces[k], self.timeline, self.scene.team.period, arm)[key]
-                     for k, arm in enumerate(self.arms)} for key in ("slowed_s", "stopped_s", "restarts")},
+            **{key: {arm: figures[key] for arm, figures in speed.items()} for key in ("slowed_s", "stopped_s", "restarts")},
             "ssm": self.ssm,
         }
 

@@ -4,8 +4,9 @@ keeps it above the protective separation distance S_p (ISO/TS 15066 clause 5.5.4
 Under speed and separation monitoring proper (``mode = "ssm"``) it slows the arm to the highest
 speed override at which S_p stays within the separation over the next tick; only when no speed
 does it takes that arm's manipulator (rule 2: it outranks everyone) and the arm stops, and it
-gives the arm back once the separation exceeds S_p at the nominal speed of what the arm resumes
-by a margin for a dwell time, or once nobody is in the cell. Under ``mode = "stop"`` it stops
+gives the arm back once the separation exceeds what the motion the arm resumes needs at its
+nominal speed (S_p over the next tick and the reach of that tick) by a margin for a dwell time,
+or once nobody is in the cell. Under ``mode = "stop"`` it stops
 the arm when a person comes within reach of S_p and gives it back when nobody is in the cell.
 
 Its primitive agents are sensors: one per manipulator measures the separation

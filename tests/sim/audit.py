@@ -51,10 +51,25 @@ def segment_distances(p1, q1, p2, q2) -> np.ndarray:
     return np.linalg.norm(c1 - c2, axis=-1)
 
 
-_STATIC: dict[int, tuple[list[int], np.ndarray, np.ndarray, list[tuple[int, np.ndarray, object]]]] = {}
+class Hull(NamedTuple):
+    """A moving mesh or box of the robot."""
+
+    index: int
+    """Its geometry index in the collision model."""
+    points: np.ndarray
+    """(V, 3) its vertices in its own frame."""
+    geometry: object
+    """coal's geometry of it."""
+    centre: np.ndarray
+    """The centre of a sphere around it, in its own frame ..."""
+    bound: float
+    """... and that sphere's radius [m]."""
 
 
-def _static(world) -> tuple[list[int], np.ndarray, np.ndarray, list[tuple[int, np.ndarray, object]]]:
+_STATIC: dict[int, tuple[list[int], np.ndarray, np.ndarray, list[Hull]]] = {}
+
+
+def _static(world) -> tuple[list[int], np.ndarray, np.ndarray, list[Hull]]:
     """Geometry indices, half lengths and radii of the moving round shapes (a sphere: no
     length; a cylinder becomes the capsule around it, which can only make the audit stricter),
     and (geometry index, local vertices, coal geometry) of the moving meshes and boxes."""
@@ -75,7 +90,9 @@ def _static(world) -> tuple[list[int], np.ndarray, np.ndarray, list[tuple[int, n
                 points = np.array(list(itertools.product(*[(-h, h) for h in geometry.halfSide])))
             else:
                 raise TypeError(f"the audit handles capsules, spheres, meshes and boxes, not {type(g).__name__}")
-            hulls.append((shape.geometry_index, points, geometry))
+            centre = points.mean(axis=0)
+            hulls.append(Hull(shape.geometry_index, points, geometry, centre,
+                              float(np.max(np.linalg.norm(points - centre, axis=1)))))
         _STATIC[id(world)] = (index, np.array(half), np.array(radius), hulls)
     return _STATIC[id(world)]
 
@@ -117,7 +134,7 @@ def _shape_poses(world, q) -> Poses:
     center = np.array([placements[i].translation for i in index]).reshape(-1, 3)
     offset = half[:, None] * rotation[:, :, 2]
     placed = [(points @ placements[i].rotation.T + placements[i].translation, placements[i].rotation.copy(),
-               placements[i].translation.copy()) for i, points, _ in hulls]
+               placements[i].translation.copy()) for i, points, *_ in hulls]
     return Poses(center - offset, center + offset, radius, rotation, placed)
 
 
@@ -178,15 +195,13 @@ def _hull_distance(poses: Poses, hulls, posture, radii) -> float:
         capsules.append((coal.Capsule(r, length), pose, a, b, r))
     best = np.inf
     request = coal.DistanceRequest()
-    for (_, points, geometry), (_, rotation, translation) in zip(hulls, poses.hulls, strict=True):
-        centre = points.mean(axis=0)
-        bound = float(np.max(np.linalg.norm(points - centre, axis=1)))
-        centre = rotation @ centre + translation
+    for hull, (_, rotation, translation) in zip(hulls, poses.hulls, strict=True):
+        centre = rotation @ hull.centre + translation
         placed = coal.Transform3s(rotation, translation)
         for capsule, pose, a, b, r in capsules:
-            if _point_segment(centre, a, b) - bound - r >= best:
+            if _point_segment(centre, a, b) - hull.bound - r >= best:
                 continue  # the sphere around the hull is already farther than the best
-            best = min(best, coal.distance(geometry, placed, capsule, pose, request, coal.DistanceResult()))
+            best = min(best, coal.distance(hull.geometry, placed, capsule, pose, request, coal.DistanceResult()))
     return float(best)
 
 
