@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import functools
 import os
+import signal
 import tempfile
 
 import pytest
@@ -71,3 +72,16 @@ class ArmDistance:
             for gb, tb in zip(self.geometries[1], tfs[1]):
                 best = min(best, coal.distance(ga, ta, gb, tb, request, coal.DistanceResult()))
         return best
+
+
+def interrupt_at(report: int):
+    """A training run's progress callback that sends this process SIGINT (what Ctrl-C does) at
+    its ``report``-th call."""
+    calls = []
+
+    def progress(_snapshot) -> None:
+        calls.append(None)
+        if len(calls) == report:
+            os.kill(os.getpid(), signal.SIGINT)
+
+    return progress

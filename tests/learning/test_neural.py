@@ -6,7 +6,6 @@ from __future__ import annotations
 import dataclasses
 import itertools
 import os
-import signal
 
 import jax
 import jax.numpy as jnp
@@ -25,7 +24,7 @@ from lvibra.learning.neural_policy import load_neural_policy
 from lvibra.learning.neural_train import neural_target, parse_sizes, train_neural
 from lvibra.learning.plan import run_controller
 from lvibra.learning.solve import plan_table
-from tests.conftest import model_for
+from tests.conftest import interrupt_at, model_for
 
 CONFIG = NeuralConfig(steps=300_000, updates=8, chunk=50, seed=0)
 """Measured: optimal on all 240 tables of 2x2 (66 s of training here)."""
@@ -90,15 +89,8 @@ def test_same_seed_same_bytes_and_an_interrupted_run_resumes_to_them(trained, tm
     _, target, _, _ = trained
     first, again = tmp_path / "first.npz", tmp_path / "again.npz"
     train_neural(target, SHORT, first)
-    calls = []
-
-    def interrupt(progress):
-        calls.append(progress.steps)
-        if len(calls) == 2:
-            os.kill(os.getpid(), signal.SIGINT)
-
     with pytest.raises(TrainingInterrupted, match="interrupted after 12800 of 25600 environment steps"):
-        train_neural(target, SHORT, again, progress=interrupt, checkpoint_every=0.0)
+        train_neural(target, SHORT, again, progress=interrupt_at(2), checkpoint_every=0.0)
     assert not again.exists() and (tmp_path / "again.npz.checkpoint.npz").exists()
     train_neural(target, SHORT, again, resume=True)
     assert again.read_bytes() == first.read_bytes()
@@ -108,12 +100,8 @@ def test_same_seed_same_bytes_and_an_interrupted_run_resumes_to_them(trained, tm
 def test_a_checkpoint_resumes_only_its_own_run(trained, tmp_path):
     _, target, _, _ = trained
     path = tmp_path / "other.npz"
-
-    def stop_at_once(progress):
-        os.kill(os.getpid(), signal.SIGINT)
-
     with pytest.raises(TrainingInterrupted):
-        train_neural(target, SHORT, path, progress=stop_at_once, checkpoint_every=0.0)
+        train_neural(target, SHORT, path, progress=interrupt_at(1), checkpoint_every=0.0)
     with pytest.raises(PolicyFileError, match=r"checkpoint .* is of another run \(it differs in config\)"):
         train_neural(target, NeuralConfig(steps=25_600, chunk=25, seed=2), path, resume=True)
     with pytest.raises(Exception, match="finds no checkpoint"):

@@ -4,9 +4,6 @@ same parameters bit for bit, and the learner's arrays rebuild a learner that cho
 
 from __future__ import annotations
 
-import os
-import signal
-
 import jax
 import numpy as np
 import pytest
@@ -16,7 +13,7 @@ from lvibra.learning.team_learner import LearnerKind, piece_tables
 from lvibra.learning.team_neural import NeuralTeamLearner, train_team_neural
 from lvibra.learning.team_neural_dqn import TeamNeuralConfig
 from lvibra.learning.team_plan import exact, run
-from tests.conftest import team_for
+from tests.conftest import interrupt_at, team_for
 
 CONFIG = TeamNeuralConfig(steps=64_000, envs=256, updates=4, chunk=25, seed=0)
 MEAN_BOUND = 1.03
@@ -108,15 +105,9 @@ SHORT = TeamNeuralConfig(steps=12_800, envs=256, updates=2, chunk=25, seed=3)
 def test_an_interrupted_run_resumes_to_the_same_parameters(trained, tmp_path):
     team, _ = trained
     whole = train_team_neural(team, SHORT)
-    ckpt, calls = tmp_path / "team.npz.checkpoint.npz", []
-
-    def interrupt(progress):
-        calls.append(progress.steps)
-        if len(calls) == 1:
-            os.kill(os.getpid(), signal.SIGINT)
-
+    ckpt = tmp_path / "team.npz.checkpoint.npz"
     with pytest.raises(TrainingInterrupted, match="interrupted after 6400 of 12800 decisions"):
-        train_team_neural(team, SHORT, interrupt, checkpoint=ckpt, checkpoint_every=0.0)
+        train_team_neural(team, SHORT, interrupt_at(1), checkpoint=ckpt, checkpoint_every=0.0)
     assert ckpt.is_file()
     resumed = train_team_neural(team, SHORT, checkpoint=ckpt, resume=True)
     for a, b in zip(jax.tree.leaves(whole.params), jax.tree.leaves(resumed.params), strict=True):
