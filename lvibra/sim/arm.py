@@ -1,6 +1,8 @@
 """The arm: it turns a worker's decision into jobs of the motion model and executes their steps
 tick by tick; when the collision agent stops it, it brakes on its path, holds, and replans the
-rest of the job from where it stopped.
+rest of the job from where it stopped. When its worker gives up a move on the way (the camera
+saw the table change), it brakes on its path and stays there, off the path between locations;
+the next job starts with a move from there, planned and swept for collisions when it is due.
 
 Every executed stretch is kept as a :class:`Piece` (a segment of a step, a dwell, a brake or a
 hold), from which the result samples the executed trajectory.
@@ -15,8 +17,9 @@ from typing import NamedTuple, Protocol
 import numpy as np
 
 from lvibra.cell.layout import ActionKind, cell_name
-from lvibra.errors import MotionError
+from lvibra.errors import LvibraError, MotionError
 from lvibra.motion.model import MotionModel
+from lvibra.motion.planner import MotionPlanner
 from lvibra.motion.primitive import Primitive, Step, StepKind
 from lvibra.motion.ruckig_adapter import (
     Segment,
@@ -35,6 +38,9 @@ BRAKE = "brake"
 """The action of a piece in which the arm brakes."""
 HOLD = "hold"
 """The action of a piece in which the stopped arm waits for the person to go."""
+OFF_PATH = "off-path"
+"""The name of where the arm stopped when its worker gave up a move (the start of the next
+move's label: ``move off-path->c4``)."""
 
 
 @dataclass
@@ -124,6 +130,8 @@ class Job:
     end_location: int
     failed: bool = False
     """True once an assemble found no piece (the rest of its steps are dropped)."""
+    diverted: bool = False
+    """True once its worker gave the move up on the way (the arm stopped off the path)."""
 
     @classmethod
     def of(cls, agent: str, primitive: Primitive, cell: int, end_location: int) -> Job:
@@ -167,15 +175,23 @@ class Surroundings(Protocol):
     def hold(self) -> bool:
         """A tick of the stopped arm: True while the collision agent keeps it."""
 
+    def diverts(self, job: Job) -> bool:
+        """A tick of ``job``, a move, after the world moved on (and before the collision agent
+        senses), and the moment a stopped move would resume: True when its worker gives the
+        move up there."""
+
 
 class Arm:
     """The manipulator in one episode: where it is, what it has done."""
 
     def __init__(self, model: MotionModel, cell: CellState, clock: Clock, timeline: Timeline,
-                 surroundings: Surroundings, name: str = "") -> None:
+                 surroundings: Surroundings, name: str = "", planner: MotionPlanner | None = None) -> None:
         self.name = name
         """The arm's name in a cell with several ("" with one)."""
         self.model = model
+        self.planner = planner
+        """Plans and sweeps the moves from off the path (a cell whose moves are never given up
+        needs none)."""
         self.cell = cell
         self.clock = clock
         self.timeline = timeline
@@ -197,6 +213,9 @@ class Arm:
         """While the arm is stopped: the motion it will resume (None: a dwell, or nothing)."""
         self._retimed: tuple[tuple[int, int, float], dict[float, Piece | None]] = ((-1, 0, 0.0), {})
         """The retimed candidates of the current tick, piece and local time, by override."""
+        self._given_up: list[Step] = []
+        """While the arm stands off the path: the rest of the move given up, from there (to
+        :attr:`CellState.location`)."""
 
     # --- decisions into jobs ------------------------------------------------------------------
 
@@ -207,13 +226,54 @@ class Arm:
         layout, model, here = self.cell.layout, self.model, self.cell.location
         c = work.cell
         jobs = []
-        if here != layout.location_of(c):
+        if self.cell.off_path is not None:
+            jobs.append(self._move_from_off_path(work))
+        elif here != layout.location_of(c):
             jobs.append(Job.of(work.agent, model.moves[here][c], c, layout.location_of(c)))
         if work.action is ActionKind.ASSEMBLE:
             jobs.append(Job.of(work.agent, model.assembles[c], c, layout.pack_location))
         else:
             jobs.append(Job.of(work.agent, model.cleans[c], c, layout.location_of(c)))
         return jobs
+
+    def _move_from_off_path(self, work: Work) -> Job:
+        """The move from where the arm stopped off the path to ``work``'s cell: straight or
+        through via poses, swept for collisions (:meth:`MotionPlanner.transfer`); where neither
+        is free, the rest of the move it gave up and the modelled move on from its end."""
+        layout, model, c = self.cell.layout, self.model, work.cell
+        at = layout.location_of(c)
+        name = layout.locations[at]
+        what = f"move {OFF_PATH}->{name}"
+        assert self.planner is not None, "an arm that gives up moves has a planner"
+        try:
+            xyz = self.planner.robot.tool_pose(self.q).translation
+            steps = list(self.planner.transfer(what, self.q, model.location_q[at], xyz, model.location_xyz[at]))
+        except LvibraError:
+            steps = list(self._given_up)
+            if self.cell.location != at:
+                steps += model.moves[self.cell.location][c].steps
+        return Job(work.agent, ActionKind.MOVE, c, steps, OFF_PATH, name, at)
+
+    def _give_up(self, job: Job, left: list[Step]) -> None:
+        """``job``'s worker gave its move up: the arm stays where it stopped, off the path (or
+        at the move's start, where it had not left it); ``left`` is the rest of the move from
+        there."""
+        layout = self.cell.layout
+        start = None if job.start == OFF_PATH else layout.locations.index(job.start)
+        if start is not None and np.array_equal(self.q, self.model.location_q[start]):
+            self.cell.arrive(start)
+            return
+        if not left:  # it stopped where the move ends
+            self.cell.arrive(job.end_location)
+            return
+        self._given_up = left
+        self.cell.location = job.end_location
+        limits, period = self.model.limits, self.clock.period
+        self.cell.off_path = self.q.copy()
+        self.cell.off_path_s = np.array([
+            plan_segment(self.q, self.model.location_q[layout.location_of(i)], limits, period, "off-path estimate").duration
+            for i in range(layout.n_cells)
+        ])
 
     def q_at(self, k: int) -> np.ndarray:
         """The configuration at time step ``k`` within the stretch the arm is in (the cell
@@ -235,6 +295,11 @@ class Arm:
         while i < len(job.steps):
             step = job.steps[i]
             rest = yield from self._play(step, job)
+            if job.diverted:  # given up on the way (braked there) or while the stopped arm held
+                self._give_up(job, (rest or self._replan(step, self.q, job)) + job.steps[i + 1:])
+                timeline.add(clock.now(), EventKind.ACTION_END, job.agent, action=job.action.value,
+                             cell=cell_name(job.cell), t0=t0, duration_s=round(clock.now() - t0, 9), diverted=True)
+                return
             if rest:
                 job.steps[i:] = rest + job.steps[i + 1:]
                 timeline.add(clock.now(), EventKind.REPLAN, job.agent, job=job.label, steps=len(job.steps) - i)
@@ -245,7 +310,7 @@ class Arm:
                 job.steps[i + 2:] = []  # the lift back to the approach pose, then nothing more
             i += 1
         action = ActionKind.ASSEMBLE_FAIL if job.failed else job.action
-        self.cell.location = job.end_location
+        self.cell.arrive(job.end_location)
         timeline.add(clock.now(), EventKind.ACTION_END, job.agent, action=action.value, cell=cell_name(job.cell),
                      t0=t0, duration_s=round(clock.now() - t0, 9))
 
@@ -319,6 +384,13 @@ class Arm:
             self.current = self.piece = piece
             self.t = (kt - piece.k0) * period
             self.q = piece.state(self.t)[0]
+            if job.action is ActionKind.MOVE and self.surroundings.diverts(job):
+                piece.n = kt - piece.k0
+                if piece.n:
+                    self.pieces.append(piece)
+                yield from self._brake(piece, self.t, job, job.agent, f"divert: {job.label}")
+                job.diverted = True
+                return None
             order = self.surroundings.watch()
             if order is None:
                 continue
@@ -350,14 +422,50 @@ class Arm:
               proximity: Proximity) -> Generator[Wake, None, list[Step]]:
         """Brake the arm on its path from local time ``t`` of ``piece``, hold until the
         collision agent gives it back. Returns what is left of ``step`` from where it stopped."""
-        clock, period = self.clock, self.clock.period
+        clock = self.clock
         self._collision_event(EventKind.BRAKE, separation_m=proximity.distance, protective_m=proximity.protective,
                               moving=proximity.moving)
+        yield from self._brake(piece, t, job, "collision", f"brake: {job.label}")
+        q = self.q
+        left = self._replan(step, q, job)
+        self.resume = left[0].segment if left and not left[0].dwell else None
+        yield from self._hold(Piece(clock.k, 0, "collision", HOLD, f"hold: {job.label}", job.start, job.end, None, q),
+                              job)
+        return left
+
+    def stand(self) -> Motion:
+        """Stand still while the collision agent keeps the arm between jobs (a worker gave its
+        move up while the arm was stopped), until it gives the arm back."""
+        here = OFF_PATH if self.cell.off_path is not None else self.cell.layout.locations[self.cell.location]
+        yield from self._hold(Piece(self.clock.k, 0, "collision", HOLD, "hold", here, here, None, self.q))
+
+    def _hold(self, hold: Piece, job: Job | None = None) -> Generator[Wake, None, None]:
+        """Hold at rest while the collision agent keeps the arm; a move's worker may give it
+        up meanwhile (then the collision agent keeps the arm after the job)."""
+        clock = self.clock
+        self.current = hold
+        while self.surroundings.hold():
+            k = clock.next_tick(clock.k)
+            if clock.reached(k):
+                self._cut(hold, clock.limit_k)
+            yield Wake(k, True)
+            if job is not None and job.action is ActionKind.MOVE and self.surroundings.diverts(job):
+                job.diverted = True
+                break
+        self.resume = None
+        hold.n = clock.k - hold.k0
+        if hold.n:
+            self.pieces.append(hold)
+
+    def _brake(self, piece: Piece, t: float, job: Job, agent: str, label: str) -> Generator[Wake, None, None]:
+        """Brake on the path from local time ``t`` of ``piece`` (the stop of S_p,
+        :meth:`Piece.stop`), sensed at every tick like a collision stop; the arm ends at rest
+        there (:attr:`q`)."""
+        clock, period = self.clock, self.clock.period
         q = piece.state(t)[0]
         brake = piece.stop(t, period)
         if brake is not None:
-            rest = Piece(clock.k, round(brake.duration / period), "collision", BRAKE, f"brake: {job.label}",
-                         job.start, job.end, brake, q)
+            rest = Piece(clock.k, round(brake.duration / period), agent, BRAKE, label, job.start, job.end, brake, q)
             k_end = clock.k + rest.n
             self.current = rest
             for kt in clock.ticks(clock.k, k_end):
@@ -369,20 +477,6 @@ class Arm:
             q = rest.state(rest.n * period)[0]
             yield Wake(k_end, False)
         self.q = q
-        left = self._replan(step, q, job)
-        self.resume = left[0].segment if left and not left[0].dwell else None
-        hold = Piece(clock.k, 0, "collision", HOLD, f"hold: {job.label}", job.start, job.end, None, q)
-        self.current = hold
-        while self.surroundings.hold():
-            k = clock.next_tick(clock.k)
-            if clock.reached(k):
-                self._cut(hold, clock.limit_k)
-            yield Wake(k, True)
-        self.resume = None
-        hold.n = clock.k - hold.k0
-        if hold.n:
-            self.pieces.append(hold)
-        return left
 
     def _collision_event(self, kind: EventKind, **detail: object) -> None:
         """A timeline event of the collision agent's about this arm, now (named by the arm in a

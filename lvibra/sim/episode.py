@@ -7,16 +7,26 @@ instant, and the protocol settles who holds it; the holder decides where to act,
 executes that as jobs of the motion model, and the worker tells everyone the new table. While
 the arm moves, the collision agent is called at every control tick (10 ms by default, on a
 global grid); when it stops the arm (rule 2 of the society: it requests the manipulator and the
-holder is preempted) the arm brakes on its path, holds until the person has gone, and the
-collision agent releases: the protocol hands the arm back to the interrupted worker, whose job
-goes on from where the arm stopped.
+holder is preempted) the arm brakes on its path, holds until it may restart, and the collision
+agent releases: the protocol hands the arm back to the interrupted worker, whose job goes on
+from where the arm stopped.
+
+The camera reads the table the moment a person changes it. A move under way is then reviewed
+at its next control tick, also while the collision agent holds the stopped arm: under dynamic
+authority the control agent asks its policy again, from where the move leads; then both
+workers ask for the arm, so a cleaning agent with new work preempts the assembly agent (rule
+2). The move goes on when its cell is still work of whoever holds the arm (or, while the
+collision agent holds it, of whoever gets it back); else the worker gives it up: a moving arm
+brakes on its path, a held one stays held, and the next round decides from where it stopped
+(:mod:`lvibra.sim.arm`). An assemble or a clean under way is never given up: a person never
+reaches into the cell the arm works at.
 """
 
 from __future__ import annotations
 
-from lvibra.cell.layout import ActionKind, AnyPolicy
+from lvibra.cell.layout import ActionKind, AnyPolicy, cell_name
 from lvibra.cell.table import TableState
-from lvibra.sim.arm import Arm, Motion, Piece
+from lvibra.sim.arm import Arm, Job, Motion, Piece
 from lvibra.sim.clock import Clock, TimeLimitReached
 from lvibra.sim.human import Intrusion
 from lvibra.sim.monitor import Monitor, restart_rule
@@ -49,7 +59,7 @@ class Episode:
         self.special = SpecialAgent(fixed_authority(), {MANIPULATOR: True, CAMERA: False})
         self.society = self.special.society
         self.clock = Clock(scene.period, scene.tick_k, self.society, round(time_limit_s / scene.period))
-        self.arm = Arm(model, self.cell, self.clock, self.timeline, self)
+        self.arm = Arm(model, self.cell, self.clock, self.timeline, self, planner=scene.planner)
         self.people = People(scene, visits, self.cell, [(scene, self.arm)], self.clock, self.timeline,
                              self._camera_look)
         self.monitor = Monitor(scene, self.arm, self.people, self.clock)
@@ -63,6 +73,10 @@ class Episode:
             if agent is not None:
                 self.special.add(agent)
         self.society.on_deliver = self._record
+        self._looks = 0
+        """Camera readings so far."""
+        self._reviewed = 0
+        """Camera readings the move under way has been reviewed against."""
 
     def _record(self, message: Message) -> None:
         self.timeline.record(self.clock.now(), message, message.receiver in self.society.enabled)
@@ -70,6 +84,7 @@ class Episode:
     def _camera_look(self) -> None:
         self.camera.look()
         self.society.deliver()
+        self._looks += 1
 
     # --- the loop -----------------------------------------------------------------------------
 
@@ -95,7 +110,10 @@ class Episode:
                 reason = "no agent has work it can do, yet pieces are left"
                 break
             try:
-                self._work(self.workers[holder])
+                if holder in self.workers:
+                    self._work(self.workers[holder])
+                else:  # a worker gave its move up while the collision agent held the arm
+                    self._run(self.arm.stand())
             except TimeLimitReached:  # in the middle of an action: the episode ends right there
                 reason = self._out_of_time()
                 break
@@ -115,11 +133,14 @@ class Episode:
         """The holder's turn: it decides, the arm executes, it reports and releases."""
         seen = worker.world.facts.get("table")
         work = worker.decide()
+        self._reviewed = self._looks
         if work is not None:
             for job in self.arm.jobs(work):
                 if job.action is not ActionKind.MOVE and not worker.keeps(work, seen):
                     break
                 self._run(self.arm.execute(job))
+                if job.diverted:
+                    break
         worker.report()
         self.society.deliver()
 
@@ -143,6 +164,31 @@ class Episode:
     def braking(self, piece: Piece, t: float) -> None:
         """The monitor keeps the separation while the arm brakes."""
         self.monitor.record_braking(piece, t)
+
+    def diverts(self, job: Job) -> bool:
+        """Review the move ``job`` when the camera has read the table since the last review:
+        True when its worker gives it up (see the module docstring)."""
+        if self._reviewed == self._looks:
+            return False
+        self._reviewed = self._looks
+        if self.control is not None and not self.cell.table.done:
+            if self.control.choice(job.end_location) == (job.agent, job.cell):
+                return False
+            self.control.decide(job.end_location)
+            self.society.deliver()
+        for name in ("assembly", "cleaning"):
+            self.workers[name].want_arm()
+        self.society.deliver()
+        protocol = self.society.protocol
+        holder = protocol.holder(MANIPULATOR)
+        if holder not in self.workers:  # the collision agent holds the stopped arm: who gets it back
+            holder = protocol.next_holder(MANIPULATOR)
+        goes_on = holder is not None and job.cell in self.workers[holder].work()
+        if not goes_on:
+            action = self.workers[job.agent].action.value
+            reason = f"no {action} at {cell_name(job.cell)}" if holder in (job.agent, None) else f"preempted by {holder}"
+            self.timeline.add(self.clock.now(), EventKind.DIVERT, job.agent, job=job.label, reason=reason)
+        return not goes_on
 
     def hold(self) -> bool:
         """The collision agent keeps the stopped arm, or gives it back (resume)."""

@@ -1,6 +1,6 @@
 """The people who visit the cell, one at a time: each walks up, reaches into a cell, puts
 something down or takes it away at the end of the dwell, withdraws and walks away
-(:class:`Phase`). The camera agent reads the table when the hand is out of the cell again.
+(:class:`Phase`). The camera agent reads the table the moment a person has changed it.
 
 A person who sees the arm at the cell, or in the way of the reach, keeps the hand back.
 """
@@ -39,9 +39,9 @@ class Phase(Enum):
     WALKING_IN = "walking in"
     """Until the table edge (``t_arrive``), where the reach starts or the hand stays back."""
     REACHING = "reaching"
-    """Reach and dwell, until the deed (``t_deed``)."""
+    """Reach and dwell, until the deed (``t_deed``): the camera looks."""
     WITHDRAWING = "withdrawing"
-    """Until the hand is out of the cell (``t_withdrawn``): the camera looks."""
+    """Until the hand is out of the cell (``t_withdrawn``)."""
     WALKING_AWAY = "walking away"
     """Until the person has gone (``t1``)."""
 
@@ -61,7 +61,7 @@ class People:
     """The visits of one episode, in order, and the person in the cell now."""
 
     def __init__(self, scene: Scene, visits: list[Intrusion], cell: CellState, arms: Sequence[tuple[Scene, Arm]],
-                 clock: Clock, timeline: Timeline, on_withdrawn: Callable[[], None]) -> None:
+                 clock: Clock, timeline: Timeline, on_change: Callable[[], None]) -> None:
         self.scene = scene
         self.visits = visits
         """Every visit; one that did not reach is replaced by its ``reaches=False`` form."""
@@ -71,8 +71,8 @@ class People:
         """Each arm a person sees, with the scene of its robot."""
         self.clock = clock
         self.timeline = timeline
-        self.on_withdrawn = on_withdrawn
-        """Called when the hand is out of the cell again (the camera looks)."""
+        self.on_change = on_change
+        """Called the moment a person has changed the table (the camera looks)."""
         self.active: Intrusion | None = None
         """The person in the cell, if any."""
         self.phase = Phase.WALKING_IN
@@ -114,11 +114,9 @@ class People:
                 continue
             if phase is Phase.WALKING_IN:
                 self._reach()
-            elif phase is Phase.REACHING:
-                if self.active.reaches:
-                    self._deed()
-            else:
-                self.on_withdrawn()
+            elif phase is Phase.REACHING and self.active.reaches:
+                self._deed()
+                self.on_change()
             self.phase = _NEXT[phase]
 
     def tracks(self, end: int) -> list[HumanTrack]:

@@ -39,7 +39,7 @@ def speed_figures(pieces: list[Piece], timeline: Timeline, period: float, arm: s
     nominal speed; ``stopped_s``, the time it braked or held; ``restarts``, the times it went
     on with a person still in the cell [s, s, count]."""
     slowed = sum(p.n for p in pieces if p.override < 1.0 and p.action not in (BRAKE, HOLD))
-    stopped = sum(p.n for p in pieces if p.action in (BRAKE, HOLD))
+    stopped = sum(p.n for p in pieces if p.action in (BRAKE, HOLD) and p.agent == "collision")
     restarts = sum(1 for e in timeline.events if e.kind is EventKind.RESUME and e.detail.get("restart")
                    and e.detail.get("arm", "") == arm)
     return {"slowed_s": round(slowed * period, 9), "stopped_s": round(stopped * period, 9), "restarts": restarts}

@@ -4,6 +4,7 @@ file, the motion model, the robot and its collision world, the people's bodies."
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -13,6 +14,7 @@ from lvibra.collision.world import CollisionWorld
 from lvibra.errors import LvibraError
 from lvibra.kinematics.robot import Robot
 from lvibra.motion.model import MotionModel
+from lvibra.motion.planner import MotionPlanner
 from lvibra.sim.human import CAPSULES, Human
 
 TARGET_ABOVE_PART = 0.03
@@ -55,6 +57,12 @@ class Scene:
             [Human(spec, target) for target in targets], dict(CAPSULES),
             round(spec.safety.control_tick / model.period),
         )
+
+    @cached_property
+    def planner(self) -> MotionPlanner:
+        """Plans and sweeps the moves the motion model does not hold (from where an arm
+        stopped off its path)."""
+        return MotionPlanner(self.robot, self.world, self.spec)
 
     @property
     def period(self) -> float:

@@ -86,6 +86,11 @@ class _ArmWatch:
     def braking(self, piece: Piece, t: float) -> None:
         self.episode.monitors[self.k].record_braking(piece, t)
 
+    def diverts(self, job: Job) -> bool:
+        """Two arms never give a move up on the way: their moves are reserved against each
+        other's in the conflict table, and a move from off the path has no entry there."""
+        return False
+
     def hold(self) -> bool:
         episode = self.episode
         if episode.protective is not None or episode.collision.hold(self.manipulator):

@@ -50,6 +50,9 @@ class EventKind(StrEnum):
     where the collision agent set it): slower where S_p at its speed would not stay within the
     separation, faster once it would, and back to 1 where a slowed step ends at rest (the next
     one starts at nominal speed)."""
+    DIVERT = "divert"
+    """A worker gave up its move on the way (``job``, ``reason``): the table changed, the
+    arm brakes on its path and the next decision starts from where it stopped."""
     REPLAN = "replan"
     """The interrupted job goes on from where the arm stopped (``job``, ``steps`` left)."""
     WORLD_UPDATE = "world_update"

@@ -41,12 +41,13 @@ class ControlAgent(AutonomousAgent):
         self.cell = cell
         self.policy = as_controller(policy)
 
-    def decide(self) -> str:
-        """Pick the next work action from the policy (following its moves on paper: the worker
-        moves itself); give that worker authority over the other and its GOAL. Returns its
-        name."""
+    def choice(self, location: int | None = None) -> tuple[str, int]:
+        """The next work action the policy picks with the arm at ``location`` (by default
+        where the cell state has it), following its moves on paper (the worker moves itself):
+        the worker that does it and the cell."""
         layout = self.cell.layout
-        location, table = self.cell.location, self.cell.table
+        table = self.cell.table
+        location = self.cell.location if location is None else location
         # A policy that only ever moves would loop forever; any sensible one acts well within
         # an episode's step limit.
         for _ in range(layout.step_limit):
@@ -58,11 +59,16 @@ class ControlAgent(AutonomousAgent):
             here = layout.cell_at(location)
             if here < 0:
                 raise LvibraError(f"control: the policy chose a work action away from the cells (location {location})")
-            worker = _DOER[kind]
-            other = next(name for name in WORKERS if name != worker)
-            assert self.authority is not None
-            self.authority.set(MANIPULATOR, worker, 2)
-            self.authority.set(MANIPULATOR, other, 1)
-            self.communicator.send(Kind.GOAL, worker, cell=here)
-            return worker
+            return _DOER[kind], here
         raise LvibraError("control: the policy keeps moving without acting")
+
+    def decide(self, location: int | None = None) -> str:
+        """Act on :meth:`choice`: give its worker authority over the other and its GOAL.
+        Returns the worker's name."""
+        worker, here = self.choice(location)
+        other = next(name for name in WORKERS if name != worker)
+        assert self.authority is not None
+        self.authority.set(MANIPULATOR, worker, 2)
+        self.authority.set(MANIPULATOR, other, 1)
+        self.communicator.send(Kind.GOAL, worker, cell=here)
+        return worker

@@ -94,12 +94,19 @@ class ResourceManager:
             out += self._grant_next(r, time)
         return out
 
-    def _grant_next(self, r: Resource, time: float) -> list[Message]:
+    def next_holder(self, resource: str) -> str | None:
+        """Who gets ``resource`` when its holder releases it: the waiting agent of highest
+        authority (among equals, the one that asked first), or None."""
+        r = self._resource(resource)
         candidates = [a for a in r.waiting if a in self.enabled]
         if not candidates:
+            return None
+        return max(candidates, key=lambda a: (self.authority.priority(r.name, a), -r.waiting.index(a)))
+
+    def _grant_next(self, r: Resource, time: float) -> list[Message]:
+        best = self.next_holder(r.name)
+        if best is None:
             return []
-        # Highest authority first; among equals, the one that asked first.
-        best = max(candidates, key=lambda a: (self.authority.priority(r.name, a), -r.waiting.index(a)))
         r.waiting.remove(best)
         r.holders.append(best)
         return [Message(Kind.GRANT, PROTOCOL, best, r.name, {"after_release": True}, time)]

@@ -46,7 +46,7 @@ class WorkerAgent(AutonomousAgent):
 
     def __init__(self, name: str, cell: CellState, on_goals_only: bool = False,
                  manipulator: str = MANIPULATOR, action: ActionKind | None = None) -> None:
-        super().__init__(name, primitives={"where": lambda: cell.location})
+        super().__init__(name, primitives={"seconds_to": cell.seconds_to})
         self.cell = cell
         self.action = WORKERS[name] if action is None else action
         """The action this agent does (by default, the one its name says)."""
@@ -75,9 +75,11 @@ class WorkerAgent(AutonomousAgent):
         return table is not None and self._wants(table.cells[cell])
 
     def keeps(self, work: Work, seen: TableState | None) -> bool:
-        """After moving to ``work``'s cell: go on acting there? Yes unless the world model has
-        changed since it showed ``seen`` and no longer shows the work there (the camera saw a
-        person change the cell during the move: decide again)."""
+        """After moving to ``work``'s cell: go on acting there? Yes while it holds the arm,
+        unless the world model has changed since it showed ``seen`` and no longer shows the work
+        there (the camera saw a person change the cell during the move: decide again)."""
+        if self.manipulator not in self.held:  # preempted during the move: the preemptor acts
+            return False
         return self.world.facts.get("table") == seen or self.still_wanted(work.cell)
 
     def on_message(self, message: Message) -> None:
@@ -91,17 +93,21 @@ class WorkerAgent(AutonomousAgent):
         if self.work() and self.manipulator not in self.held:
             self.request(self.manipulator)
 
-    def decide(self) -> Work | None:
-        """Holding the arm: the nearest work cell (where the arm is costs nothing; ties go to
-        the lower index), or None when there is no work."""
+    def target(self) -> int | None:
+        """The cell it would act on now: the nearest work cell (where the arm is costs nothing;
+        ties go to the lower index), or None when there is no work."""
         todo = self.work()
-        self.goal = None
         if not todo:
             return None
-        here = self.primitives["where"]()
-        layout, move_s = self.cell.layout, self.cell.move_s
-        target = min(todo, key=lambda i: (0.0 if here == layout.location_of(i) else move_s[here][i], i))
-        return Work(self.name, self.action, target)
+        seconds_to = self.primitives["seconds_to"]
+        return min(todo, key=lambda i: (seconds_to(i), i))
+
+    def decide(self) -> Work | None:
+        """Holding the arm: act on :meth:`target` (the goal is used up), or None when there is
+        no work."""
+        target = self.target()
+        self.goal = None
+        return None if target is None else Work(self.name, self.action, target)
 
     def report(self) -> None:
         """After its work: tell everyone the table as the arm left it, give the arm back."""

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 
 from lvibra.cell.spec import load_cell
@@ -53,7 +55,8 @@ def test_a_visit_enters_reaches_acts_looks_and_leaves(sim, deed):
     assert [e.kind for e in timeline.events] == [EventKind.HUMAN_ENTER, EventKind.HUMAN_REACH,
                                                   EventKind.HUMAN_DEED, EventKind.HUMAN_LEAVE]
     assert cell.table.cells[0] == deed.after(TableState.parse("T,*;*,*").cells[0])
-    assert looks == [round(visit.t_withdrawn / model.period)]
+    # The camera looks at once: at the first tick at or after the deed.
+    assert looks == [math.ceil(visit.t_deed / model.period / scene.tick_k - 1e-9) * scene.tick_k]
     seen = [p for i, p in enumerate(phases) if p is not None and (i == 0 or phases[i - 1] != p)]
     assert seen == list(Phase) and phases[-1] is None and people.next == 1
     assert len(people.tracks(clock.k)[0].t) == round(visit.t1 / scene.tick_k / model.period) + 1

@@ -4,13 +4,18 @@ from __future__ import annotations
 
 import dataclasses
 
+import numpy as np
 import pytest
 
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
+from lvibra.learning.baselines import greedy_controller
+from lvibra.sim.episode import Episode
 from lvibra.sim.simulator import CellSimulator
 from tests.conftest import model_for
+from tests.limits import assert_within_limits
+from tests.sim.test_simulator import assert_on_swept_lines, model_lines
 
 
 @pytest.fixture(scope="module")
@@ -32,10 +37,13 @@ def kinds(result, kind):
 
 def test_a_piece_taken_while_the_arm_moves_to_it_is_not_assembled(stop_sim):
     result = stop_sim.run(TableState.parse("T,*;*,P"), "fixed", intrusions=[stop_sim.visit(0.8, 3, "remove")])
-    # The person stopped the arm on its way to c3, took the piece, and left; the assembly agent
-    # finished its move from where the arm stopped, saw the empty cell and did not grasp.
-    assert [e.detail["job"] for e in kinds(result, "replan")] == ["move c0->c3"]
-    assert [e.detail["deed"] for e in kinds(result, "human_deed")] == ["remove"]
+    # The person stopped the arm on its way to c3 and took the piece; the camera saw it at once
+    # and the assembly agent gave the move up where the arm stood: the task was done right then.
+    deed = kinds(result, "human_deed")[0]
+    assert deed.detail["deed"] == "remove"
+    assert [(e.t, e.detail["job"], e.detail["reason"]) for e in kinds(result, "divert")] == [
+        (deed.t, "move c0->c3", "no assemble at c3")]
+    assert kinds(result, "replan") == [] and result.total_s == deed.t
     assert [(a["agent"], a["action"], a["cell"]) for a in result.actions] == [
         ("cleaning", "move", "c0"), ("cleaning", "clean", "c0"), ("assembly", "move", "c3")]
     assert result.done and result.packed == 0 and str(result.table) == "*,*;*,*"
@@ -43,24 +51,75 @@ def test_a_piece_taken_while_the_arm_moves_to_it_is_not_assembled(stop_sim):
     # preempted the assembly agent's move.
     preempts = [(e.agent, e.detail["by"]) for e in kinds(result, "preempt")]
     assert preempts == [("assembly", "cleaning"), ("assembly", "collision")]
-    preempt = kinds(result, "preempt")[1]
-    brake, resume = kinds(result, "brake")[0], kinds(result, "resume")[0]
-    assert brake.t == preempt.t and resume.t == kinds(result, "human_leave")[0].t
-    # The camera told everyone about the empty cell before the arm was handed back.
-    update = [e for e in kinds(result, "world_update") if e.agent == "camera" and e.t <= resume.t][-1]
-    assert update.detail["table"] == "*,*;*,*"
+    preempt, brake = kinds(result, "preempt")[1], kinds(result, "brake")[0]
+    assert brake.t == preempt.t < deed.t
+    # The camera told everyone about the empty cell at the deed.
+    update = [e for e in kinds(result, "world_update") if e.agent == "camera"][-1]
+    assert update.t == deed.t and update.detail["table"] == "*,*;*,*"
+
+
+def finishing_every_move(sim, *args, **kwargs):
+    """The run of ``sim`` in which no worker gives a move up (the behaviour before the camera
+    looked at once): the peer of the scenarios below."""
+    with pytest.MonkeyPatch.context() as patch:
+        patch.setattr(Episode, "diverts", lambda self, job: False)
+        return sim.run(*args, **kwargs)
+
+
+@pytest.mark.parametrize("authority", ["fixed", "dynamic"])
+def test_a_worker_gives_up_a_move_to_a_piece_a_person_took_and_goes_on_from_where_the_arm_stopped(sim, authority):
+    policy = greedy_controller(sim.model) if authority == "dynamic" else None
+    args = (TableState.parse("P,P;P,*"), authority, policy)
+    result = sim.run(*args, intrusions=[sim.visit(1.5, 2, "remove")])
+    peer = finishing_every_move(sim, *args, intrusions=[sim.visit(1.5, 2, "remove")])
+    deed = kinds(result, "human_deed")[0]
+    assert [(e.t, e.detail["reason"]) for e in kinds(result, "divert")] == [(deed.t, "no assemble at c2")]
+    # The collision agent held the arm on its way from the pack bin to c2; the next decision
+    # (c1) started from there, with a move planned at run time and swept for collisions.
+    labels = [p.label for p in result.pieces]
+    hold = labels.index("hold: move pack->c2")
+    assert labels[hold + 1:hold + 3] == ["hold", "move off-path->c1"]
+    assert_on_swept_lines(result, model_lines(sim.model), sim.scene.world)
+    trajectory = result.trajectory()
+    assert_within_limits(trajectory, sim.model.limits, *sim.model.position_limits)
+    # The move starts where the hold was, at rest, and ends at c1's approach pose.
+    move = result.pieces[hold + 2]
+    assert np.array_equal(move.segment.at(0.0)[0], result.pieces[hold].q)
+    np.testing.assert_allclose(move.state(move.n * result.period)[0],
+                               sim.model.location_q[sim.model.layout.location_of(1)], atol=1e-9)
+    assert result.done and result.packed == 2 and peer.done and peer.packed == 2
+    assert result.total_s < peer.total_s  # the peer first finished the pointless move to c2
+
+
+def test_trash_put_down_while_the_assembly_agent_moves_lets_cleaning_preempt_it(sim):
+    args = (TableState.parse("P,*;*,P"), "fixed")
+    result = sim.run(*args, intrusions=[sim.visit(1.5, 0, "T")])
+    deed = kinds(result, "human_deed")[0]
+    assert [(e.t, e.agent, e.detail["reason"]) for e in kinds(result, "divert")] == [
+        (deed.t, "assembly", "preempted by cleaning")]
+    # Rule 2: cleaning outranks assembly, so it took the arm once the collision agent gave it
+    # back, and cleaned before the assembly agent went on.
+    assert [(a["agent"], a["action"], a["cell"]) for a in result.actions][-5:] == [
+        ("assembly", "move", "c3"), ("cleaning", "move", "c0"), ("cleaning", "clean", "c0"),
+        ("assembly", "move", "c3"), ("assembly", "assemble", "c3")]
+    assert result.actions[-4]["t0"] == kinds(result, "resume")[0].t
+    assert "move off-path->c0" in [p.label for p in result.pieces]
+    assert_on_swept_lines(result, model_lines(sim.model), sim.scene.world)
+    assert result.done and result.packed == 2
 
 
 def test_under_ssm_the_arm_slows_first_and_restarts_before_the_person_has_gone(sim, stop_sim):
-    visit = [sim.visit(0.8, 3, "remove")]
+    # The person walks up to c1 and keeps the hand back: the arm is on its way to c3.
+    visit = [sim.visit(0.8, 1, "P")]
     result = sim.run(TableState.parse("T,*;*,P"), "fixed", intrusions=visit)
     held = stop_sim.run(TableState.parse("T,*;*,P"), "fixed", intrusions=visit)
-    assert result.done and result.packed == 0 and str(result.table) == "*,*;*,*"
+    assert [e.detail["reaches"] for e in kinds(result, "human_reach")] == [False]
+    assert result.done and result.packed == 1 and str(result.table) == "*,*;*,*"
     speed, brake = kinds(result, "speed")[0], kinds(result, "brake")[0]
     assert 0 < speed.detail["override"] < 1 and speed.t < brake.t  # slowed before it had to stop
     # The person still in the cell (they walk the same way in both runs; this one ends first).
     resume, leave = kinds(result, "resume")[0], kinds(held, "human_leave")[0]
-    assert resume.detail["restart"] and resume.t < leave.t and result.total_s < leave.t
+    assert resume.detail["restart"] and resume.t < leave.t
     assert result.total_s < held.total_s
     # It restarted once the separation had exceeded the resumed move's S_p by the margin for the
     # whole delay: the monitor's own clearance, checked at the restart.

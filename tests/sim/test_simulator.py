@@ -52,9 +52,16 @@ def model_lines(model) -> np.ndarray:
     return np.array([(s.q0, s.q1) for s in steps])
 
 
-def assert_on_swept_lines(result, lines: np.ndarray) -> None:
+OFF_PATH_SAMPLES = 200
+"""Configurations along each executed stretch of a move from off the path checked for
+collisions (the simulation swept its line when it planned it)."""
+
+
+def assert_on_swept_lines(result, lines: np.ndarray, world=None) -> None:
     """Every executed motion, brakes included, runs along a stretch of a line the motion model
-    swept: its start and end lie on one such line."""
+    swept: its start and end lie on one such line. A move from where the arm stopped off the
+    path (its worker gave a move up) was planned during the run: with ``world``, each of its
+    stretches is checked here, at OFF_PATH_SAMPLES configurations, for collisions."""
     a, b = lines[:, 0], lines[:, 1]
     ab = b - a
     for piece in result.pieces:
@@ -67,7 +74,13 @@ def assert_on_swept_lines(result, lines: np.ndarray) -> None:
             s = np.einsum("ij,ij->i", q - a, ab) / np.einsum("ij,ij->i", ab, ab)
             off = np.linalg.norm(a + s[:, None] * ab - q, axis=1)
             ok &= (s > -1e-9) & (s < 1 + 1e-9) & (off < 1e-9)
-        assert ok.any(), f"{piece.label} at {piece.k0 * result.period} s leaves the swept lines"
+        if ok.any():
+            continue
+        where = f"{piece.label} at {piece.k0 * result.period} s"
+        assert "off-path->" in piece.label and world is not None, f"{where} leaves the swept lines"
+        for u in np.linspace(0.0, 1.0, OFF_PATH_SAMPLES):
+            contact = world.collision(ends[0] + u * (ends[1] - ends[0]))
+            assert contact is None, f"{where}: {contact} at {u:.3f} of the stretch"
 
 
 def assert_no_clean_repeated(result, what: str) -> None:
@@ -123,7 +136,7 @@ def check_episode(simulator, episode: int) -> dict[str, float]:
     # Every stop takes no longer than the cell file's stopping time T_s.
     brakes = [p.n * result.period for p in result.pieces if p.action == "brake"]
     assert max(brakes, default=0.0) <= simulator.spec.safety.stopping_time, what
-    assert_on_swept_lines(result, model_lines(model))
+    assert_on_swept_lines(result, model_lines(model), simulator.scene.world)
     assert_no_clean_repeated(result, what)
     if episode % 5 == 0:
         assert_collision_free(simulator, trajectory)

@@ -36,6 +36,7 @@ def test_rules_hold_over_random_sequences(priorities, ops):
     pending: set[str] = set()  # denied manipulator requests not withdrawn since (the spec's view)
     for kind, agent, resource in ops:
         before = rm.holder(MANIPULATOR)
+        successor = rm.next_holder(MANIPULATOR)
         enabled_before = set(rm.enabled)
         if kind == "request":
             messages = rm.request(agent, resource)
@@ -71,6 +72,7 @@ def test_rules_hold_over_random_sequences(priorities, ops):
                 # Rule 3: an equal or higher holder keeps it; the requester is denied and waits.
                 assert after == before and any(m.kind is Kind.DENY for m in messages)
         if holder_left:
+            assert after == successor  # next_holder said who would get it
             waiting = [a for a in pending if a in rm.enabled and a != agent]
             if waiting:
                 best = max(authority.priority(MANIPULATOR, a) for a in waiting)

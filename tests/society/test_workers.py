@@ -68,6 +68,8 @@ def test_a_worker_keeps_its_work_unless_the_camera_showed_it_gone():
     cell = cell_state("P,*;*,*")
     special, w = society_with(cell, "assembly")
     worker = w["assembly"]
+    worker.want_arm()
+    special.society.deliver()
     seen = worker.world.facts["table"]
     work = worker.decide()
     assert worker.keeps(work, seen)
@@ -77,6 +79,29 @@ def test_a_worker_keeps_its_work_unless_the_camera_showed_it_gone():
     special.communicator.send(Kind.INFORM, "*", table=TableState.parse("*,P;*,*"))
     special.society.deliver()
     assert not worker.keeps(work, seen)
+
+
+def test_a_preempted_worker_does_not_act_after_its_move():
+    cell = cell_state("P,T;*,*")
+    special, w = society_with(cell, "assembly", "cleaning")
+    w["assembly"].want_arm()
+    special.society.deliver()
+    seen = w["assembly"].world.facts["table"]
+    work = w["assembly"].decide()
+    w["cleaning"].want_arm()  # cleaning outranks assembly: rule 2
+    special.society.deliver()
+    assert special.society.protocol.holder(MANIPULATOR) == "cleaning"
+    assert not w["assembly"].keeps(work, seen)
+
+
+def test_off_the_path_the_nearest_cell_is_by_the_moves_from_where_the_arm_stopped():
+    cell = cell_state("P,*;P,P", LAYOUT.location_of(0))
+    _, w = society_with(cell, "assembly")
+    assert w["assembly"].target() == 0  # at c0's location: no move
+    cell.off_path, cell.off_path_s = np.zeros(7), np.array([0.9, 0.5, 0.7, 0.4])
+    assert w["assembly"].target() == 3 and cell.seconds_to(0) == 0.9
+    cell.arrive(cell.layout.location_of(2))
+    assert cell.off_path is None and w["assembly"].target() == 2
 
 
 def test_the_report_tells_the_table_and_gives_the_arm_back():
