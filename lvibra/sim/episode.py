@@ -26,11 +26,12 @@ from __future__ import annotations
 
 from lvibra.cell.layout import ActionKind, AnyPolicy, cell_name
 from lvibra.cell.table import TableState
-from lvibra.sim.arm import Arm, Job, Motion, Piece
+from lvibra.sim.arm import Arm, Motion
 from lvibra.sim.clock import Clock, TimeLimitReached
 from lvibra.sim.human import Intrusion
 from lvibra.sim.monitor import Monitor, restart_rule
 from lvibra.sim.people import People
+from lvibra.sim.piece import Job, Piece
 from lvibra.sim.result import SimResult, actions_of, ssm_parameters
 from lvibra.sim.scene import Scene
 from lvibra.sim.timeline import EventKind, Timeline

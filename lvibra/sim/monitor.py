@@ -25,9 +25,10 @@ import numpy as np
 from lvibra.cell.sections import SafetySpec
 from lvibra.collision.ssm import protective_separation_distance
 from lvibra.collision.surface import surface_path_length, surface_speed
-from lvibra.sim.arm import Arm, Piece
+from lvibra.sim.arm import Arm
 from lvibra.sim.clock import Clock
 from lvibra.sim.people import People
+from lvibra.sim.piece import Piece
 from lvibra.sim.scene import Scene
 from lvibra.society.collision import Clearance, Proximity, Restart
 

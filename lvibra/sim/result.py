@@ -9,9 +9,9 @@ from typing import Any
 from lvibra.cell.sections import SafetySpec
 from lvibra.cell.table import TableState
 from lvibra.motion.trajectory import Trajectory, TrajectoryBuilder
-from lvibra.sim.arm import BRAKE, HOLD, Piece
 from lvibra.sim.human import Intrusion
 from lvibra.sim.monitor import Separation
+from lvibra.sim.piece import BRAKE, HOLD, Piece
 from lvibra.sim.timeline import EventKind, Timeline
 
 

@@ -31,11 +31,12 @@ from lvibra.cell.table import Content, TableState
 from lvibra.errors import ParameterError
 from lvibra.learning.game import ArmState, GameState
 from lvibra.learning.team_plan import Chooser
-from lvibra.sim.arm import HOLD, Arm, Job, Motion, Piece, Wake
+from lvibra.sim.arm import Arm, Motion, Wake
 from lvibra.sim.clock import Clock, TimeLimitReached
 from lvibra.sim.human import Intrusion, intrusion_schedule
 from lvibra.sim.monitor import Monitor, restart_rule
 from lvibra.sim.people import People
+from lvibra.sim.piece import HOLD, Job, Piece
 from lvibra.sim.result import ssm_parameters
 from lvibra.sim.team_result import ArmSeparation, TeamResult
 from lvibra.sim.team_scene import TeamScene

@@ -10,9 +10,9 @@ from typing import Any
 from lvibra.cell.table import TableState
 from lvibra.learning.team_plan import paths_dict
 from lvibra.motion.trajectory import Trajectory, TrajectoryBuilder
-from lvibra.sim.arm import Piece
 from lvibra.sim.human import Intrusion
 from lvibra.sim.monitor import Separation
+from lvibra.sim.piece import Piece
 from lvibra.sim.result import speed_figures
 from lvibra.sim.team_scene import TeamScene
 from lvibra.sim.timeline import Timeline

@@ -8,8 +8,9 @@ import pytest
 
 from lvibra.cell.layout import ActionKind
 from lvibra.cell.table import TableState
-from lvibra.sim.arm import Arm, Job, Piece
+from lvibra.sim.arm import Arm
 from lvibra.sim.clock import Clock
+from lvibra.sim.piece import Job, Piece
 from lvibra.sim.timeline import Timeline
 from lvibra.society.cell import CellState
 from lvibra.society.workers import Work

@@ -7,9 +7,9 @@ import pytest
 
 from lvibra.cell.spec import load_cell
 from lvibra.collision.ssm import protective_separation_distance
-from lvibra.sim.arm import Piece
 from lvibra.sim.clock import Clock
 from lvibra.sim.monitor import SLACK, Monitor
+from lvibra.sim.piece import Piece
 from lvibra.sim.simulator import CellSimulator
 
 
