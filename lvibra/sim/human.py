@@ -124,6 +124,8 @@ class Human:
         """The direction the elbow points to, world frame."""
         self._body: fcl.DynamicAABBTreeCollisionManager | None = None
         self._objects: dict[str, fcl.CollisionObject] = {}
+        self._placed: tuple[Postures, int] | None = None
+        """The row of postures the capsules stand at now (None: placed some other way)."""
 
     def hand_position(self, intrusion: Intrusion, t: float) -> np.ndarray:
         """Fingertip position at time ``t`` [s], relative to a person standing at the edge."""
@@ -177,18 +179,82 @@ class Human:
             "hand": (wrist, fingertip),
         }
 
+    def postures(self, intrusion: Intrusion, times: np.ndarray) -> Postures:
+        """The capsules of :meth:`posture` at every time of ``times`` [s], in one vectorised
+        pass: the same floating-point operations in the same order, so every end point is
+        bit for bit the one :meth:`posture` gives (3-vector norms and dot products are summed
+        left to right, as numpy's BLAS ddot does them on 3-vectors)."""
+        t = np.asarray(times, dtype=float)
+        rest = self.rest
+        if intrusion.reaches:
+            out = _min_jerk((t - intrusion.t_arrive) / intrusion.reach_s)
+            back = _min_jerk((t - intrusion.t_arrive - intrusion.reach_s - intrusion.dwell_s) / intrusion.reach_s)
+            weight = out - back
+            fingertip = rest + weight[:, None] * (intrusion.target - rest)
+        else:
+            fingertip = np.broadcast_to(rest, (len(t), 3)).copy()
+        reach = fingertip - self.shoulder
+        direction = reach / np.maximum(_norms(reach), 1e-9)[:, None]
+        wrist = fingertip - HAND * direction
+        d_vec = wrist - self.shoulder
+        d = _norms(d_vec)
+        reachable = ~(d > UPPER_ARM + FOREARM - 1e-6)
+        with np.errstate(invalid="ignore", divide="ignore"):  # unreachable rows are refused on use
+            along = (UPPER_ARM**2 - FOREARM**2 + d * d) / (2 * d)
+            # Python's ** (libm pow) is not always x * x to the last bit, and posture uses it.
+            height = np.sqrt(np.maximum(UPPER_ARM**2 - np.array([a**2 for a in along.tolist()]), 0.0))
+            unit = d_vec / d[:, None]
+            pole = self.pole
+            down = pole - (pole[0] * unit[:, 0] + pole[1] * unit[:, 1] + pole[2] * unit[:, 2])[:, None] * unit
+            down /= _norms(down)[:, None]
+            elbow = self.shoulder + along[:, None] * unit + height[:, None] * down
+        if intrusion.walk_s <= 0:
+            shift = np.broadcast_to(0.0 * self.outward, (len(t), 3))  # as posture's 0.0 * outward
+        else:
+            come = _min_jerk((t - intrusion.t0) / intrusion.walk_s)
+            go = _min_jerk((t - intrusion.t_withdrawn) / intrusion.walk_s)
+            shift = (intrusion.approach * (1.0 - come + go))[:, None] * self.outward
+        ends = {
+            "torso": (self.hip + shift, self.neck + shift),
+            "upper_arm": (self.shoulder + shift, elbow + shift),
+            "forearm": (elbow + shift, wrist + shift),
+            "hand": (wrist + shift, fingertip + shift),
+        }
+        return Postures(ends, reachable, fingertip, d)
+
     def body(self, segments: dict[str, tuple[np.ndarray, np.ndarray]]) -> fcl.DynamicAABBTreeCollisionManager:
         """This person's capsules placed along ``segments``, as a broadphase group. The
         capsules are built once (the limbs keep their lengths); later calls move them."""
         if self._body is None:
-            self._objects = self.collision_objects(segments)
-            self._body = fcl.DynamicAABBTreeCollisionManager()
-            self._body.registerObjects(list(self._objects.values()))
-            self._body.setup()
-            return self._body
+            return self._build(segments)
+        self._placed = None
         for name, obj in self._objects.items():
             obj.setTransform(_capsule_pose(*segments[name])[0])
         self._body.update()
+        return self._body
+
+    def body_at(self, postures: Postures, i: int) -> fcl.DynamicAABBTreeCollisionManager:
+        """:meth:`body` of row ``i`` of ``postures``: the same placement, from capsule poses
+        computed for all rows at once; nothing moves when that row is placed already."""
+        postures.check(i)
+        if self._body is None:
+            self._build(postures.segments(i))
+            self._placed = (postures, i)
+            return self._body
+        if self._placed is not None and self._placed[0] is postures and self._placed[1] == i:
+            return self._body
+        for obj, pose in zip(self._objects.values(), postures.poses(i), strict=True):
+            obj.setTransform(pose)
+        self._body.update()
+        self._placed = (postures, i)
+        return self._body
+
+    def _build(self, segments: dict[str, tuple[np.ndarray, np.ndarray]]) -> fcl.DynamicAABBTreeCollisionManager:
+        self._objects = self.collision_objects(segments)
+        self._body = fcl.DynamicAABBTreeCollisionManager()
+        self._body.registerObjects(list(self._objects.values()))
+        self._body.setup()
+        self._placed = None
         return self._body
 
     @staticmethod
@@ -199,6 +265,78 @@ class Human:
             pose, length = _capsule_pose(*segments[name])
             out[name] = fcl.CollisionObject(fcl.Capsule(radius, length), pose)
         return out
+
+
+class Postures:
+    """A person's capsules at a run of times, as arrays (see :meth:`Human.postures`); the
+    capsule poses for FCL are computed for all rows at first use, the fcl transforms of a row
+    when it is placed."""
+
+    def __init__(self, ends: dict[str, tuple[np.ndarray, np.ndarray]], reachable: np.ndarray,
+                 fingertip: np.ndarray, reach: np.ndarray) -> None:
+        self.ends = ends
+        """(K, 3) end points a and b of each capsule, by name, world frame [m]."""
+        self._reachable, self._fingertip, self._reach = reachable, fingertip, reach
+        self._rotations: list[tuple[np.ndarray, np.ndarray]] | None = None
+        self._poses: dict[int, list[fcl.Transform]] = {}
+
+    def __len__(self) -> int:
+        return len(self._reachable)
+
+    def check(self, i: int) -> None:
+        """LvibraError, as :meth:`Human.segments` raises it, where row ``i``'s fingertips are out
+        of the arm's reach."""
+        if not self._reachable[i]:
+            raise LvibraError(
+                f"a human cannot reach {np.round(self._fingertip[i], 3).tolist()}: "
+                f"{float(self._reach[i]) + HAND:.3f} m from the shoulder, arm length {UPPER_ARM + FOREARM + HAND:.2f} m"
+            )
+
+    def segments(self, i: int) -> dict[str, tuple[np.ndarray, np.ndarray]]:
+        """Capsule end points of row ``i``, by name (views into the arrays: read only)."""
+        self.check(i)
+        return {name: (a[i], b[i]) for name, (a, b) in self.ends.items()}
+
+    def poses(self, i: int) -> list[fcl.Transform]:
+        """The fcl poses of row ``i``'s capsules, in :data:`CAPSULES` order (those of
+        :func:`_capsule_pose`, bit for bit)."""
+        pose = self._poses.get(i)
+        if pose is None:
+            if self._rotations is None:
+                self._rotations = [_capsule_poses(*self.ends[name]) for name, _ in CAPSULES]
+            pose = self._poses[i] = [fcl.Transform(r[i], c[i]) for r, c in self._rotations]
+        return pose
+
+
+def _min_jerk(s: np.ndarray) -> np.ndarray:
+    """:func:`min_jerk` of every element of ``s``."""
+    inside = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s)
+    return np.where(s <= 0.0, 0.0, np.where(s >= 1.0, 1.0, inside))
+
+
+def _norms(v: np.ndarray) -> np.ndarray:
+    """Norms of the rows of a (K, 3) array, summed left to right."""
+    return np.sqrt(v[:, 0] * v[:, 0] + v[:, 1] * v[:, 1] + v[:, 2] * v[:, 2])
+
+
+def _crosses(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Row-wise a x b of (K, 3) arrays, as :func:`_cross` computes it."""
+    return np.column_stack([a[:, 1] * b[:, 2] - a[:, 2] * b[:, 1], a[:, 2] * b[:, 0] - a[:, 0] * b[:, 2],
+                            a[:, 0] * b[:, 1] - a[:, 1] * b[:, 0]])
+
+
+def _capsule_poses(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """:func:`_capsule_pose` of every row of (K, 3) end points: rotations (K, 3, 3) and centres
+    (K, 3)."""
+    axis = b - a
+    length = _norms(axis)
+    long = length > 1e-12
+    with np.errstate(invalid="ignore", divide="ignore"):
+        z = np.where(long[:, None], axis / length[:, None], np.array([0.0, 0.0, 1.0]))
+    helper = np.where((np.abs(z[:, 0]) < 0.9)[:, None], np.array([1.0, 0.0, 0.0]), np.array([0.0, 1.0, 0.0]))
+    x = _crosses(helper, z)
+    x /= _norms(x)[:, None]
+    return np.stack([x, _crosses(z, x), z], axis=2), 0.5 * (a + b)
 
 
 def _planar(point: np.ndarray) -> np.ndarray:

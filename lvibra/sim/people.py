@@ -17,7 +17,7 @@ import numpy as np
 from lvibra.cell.layout import cell_name
 from lvibra.sim.arm import Arm
 from lvibra.sim.clock import Clock
-from lvibra.sim.human import Intrusion
+from lvibra.sim.human import Intrusion, Postures
 from lvibra.sim.scene import Scene
 from lvibra.sim.timeline import EventKind, HumanTrack, Timeline
 from lvibra.society.cell import CellState
@@ -78,7 +78,7 @@ class People:
         self.phase = Phase.WALKING_IN
         self.next = 0
         """Index of the person in the cell, or of the next to come."""
-        self._postures: dict[tuple[float, int], Posture] = {}
+        self._postures: dict[tuple[float, bool], tuple[int, Postures, dict[int, Postures]]] = {}
 
     def present(self) -> bool:
         """True while a person is in the cell."""
@@ -88,14 +88,32 @@ class People:
         """The person in the cell at time step ``k`` as a broadphase group, or None."""
         if self.active is None:
             return None
-        return self.scene.humans[self.active.cell].body(self.posture(self.active, k))
+        postures, i = self._row(self.active, k)
+        return self.scene.humans[self.active.cell].body_at(postures, i)
 
     def posture(self, visit: Intrusion, k: int) -> Posture:
         """The capsules of ``visit``'s person at time step ``k``, computed once."""
-        key = (visit.t0, k)
-        if key not in self._postures:
-            self._postures[key] = self.scene.humans[visit.cell].posture(visit, k * self.clock.period)
-        return self._postures[key]
+        postures, i = self._row(visit, k)
+        return postures.segments(i)
+
+    def _row(self, visit: Intrusion, k: int) -> tuple[Postures, int]:
+        """The postures of ``visit`` at every control tick from its start to its end, computed
+        in one pass when first asked for, and the row of time step ``k`` (a time step off the
+        tick grid gets a row of its own)."""
+        key = (visit.t0, visit.reaches)
+        known = self._postures.get(key)
+        period, tick_k = self.clock.period, self.clock.tick_k
+        if known is None:
+            k0 = round(visit.t0 / period)
+            ks = np.arange(k0, round(visit.t1 / period) + 1, tick_k)
+            known = self._postures[key] = (k0, self.scene.humans[visit.cell].postures(visit, ks * period), {})
+        k0, postures, off_grid = known
+        i, r = divmod(k - k0, tick_k)
+        if r == 0 and 0 <= i < len(postures):
+            return postures, i
+        if k not in off_grid:
+            off_grid[k] = self.scene.humans[visit.cell].postures(visit, np.array([k * period]))
+        return off_grid[k], 0
 
     def advance(self, k: int) -> None:
         """Move the people on to time step ``k``: arrivals, reaches, deeds, departures."""
@@ -128,9 +146,12 @@ class People:
             k0 = round(h.t0 / self.clock.period)
             if k0 > end:
                 break
+            ks = range(k0, min(round(h.t1 / self.clock.period), end) + 1, self.clock.tick_k)
+            postures, first = self._row(h, k0)  # row 0: the ticks of the visit follow one another
             track = HumanTrack(i)
-            for k in range(k0, min(round(h.t1 / self.clock.period), end) + 1, self.clock.tick_k):
-                track.add(self.clock.now(k), self.posture(h, k), self.scene.radii)
+            track.extend([self.clock.now(k) for k in ks],
+                         {name: (a[first:first + len(ks)], b[first:first + len(ks)])
+                          for name, (a, b) in postures.ends.items()}, self.scene.radii)
             out.append(track)
         return out
 

@@ -107,6 +107,15 @@ class HumanTrack:
             aa.append([float(v) for v in a])
             bb.append([float(v) for v in b])
 
+    def extend(self, t: list[float], ends: dict[str, tuple[np.ndarray, np.ndarray]], radii: dict[str, float]) -> None:
+        """Record the capsules at the times ``t`` [s]: ``ends`` holds each capsule's (K, 3) end
+        points a and b, one row per time (what :meth:`add` records row by row)."""
+        self.t.extend(t)
+        for name, (a, b) in ends.items():
+            _, aa, bb = self.capsules.setdefault(name, (radii[name], [], []))
+            aa.extend(np.asarray(a, dtype=float).tolist())
+            bb.extend(np.asarray(b, dtype=float).tolist())
+
     def to_dict(self) -> dict[str, Any]:
         """The ``humans[i]`` JSON form."""
         return {
