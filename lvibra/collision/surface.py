@@ -89,6 +89,35 @@ def surface_path_length(world: CollisionWorld, configurations: Iterable[np.ndarr
     return float(travelled.max(initial=0.0))
 
 
+def lever_arms(world: CollisionWorld) -> np.ndarray | None:
+    """(nv,) for every joint, an upper bound l_j [m] of the distance from its origin to any point
+    of the moving collision shapes it carries (on its link and every link after it), in every
+    configuration: a shape's reach from its own joint (the farther end of its segment plus its
+    radius) plus the lengths of the joint offsets back along the chain to j. None for a robot
+    with joints other than revolute ones.
+
+    With revolute joints a point p of link i moves at sum_j qd_j a_j x (p - o_j) over the joints
+    j up to i, so no point moves faster than sum_j |qd_j| l_j, nor, between two configurations,
+    farther than sum_j |dq_j| l_j (along the joint-space line between them); and the rotation
+    angle of a link is at most sum_j |dq_j|. So :func:`surface_speed` is at most
+    sum_j |qd_j| l_j and :func:`surface_path_length` through configurations on one joint-space
+    line at most sum_j |q_last,j - q_first,j| l_j (its chords run one way along the line)."""
+    model = world.robot.model
+    if any(joint.nq != 1 or joint.nv != 1 or not joint.shortname().startswith("JointModelR")
+           or joint.shortname().startswith("JointModelRUB") for joint in list(model.joints)[1:]):
+        return None
+    arms = np.zeros(model.nv)
+    for shape in world.moving:
+        reach = float(np.max(np.linalg.norm(shape.axis, axis=1))) + shape.radius
+        j = shape.joint
+        while j > 0:
+            v = model.joints[j].idx_v
+            arms[v] = max(arms[v], reach)
+            reach += float(np.linalg.norm(model.jointPlacements[j].translation))
+            j = model.parents[j]
+    return arms
+
+
 def robot_speed(robot: Robot, q: np.ndarray, qd: np.ndarray) -> float:
     """v_r: the fastest point among the joint frames and the tool [m/s]."""
     return float(np.max(point_speeds(robot, q, qd)))

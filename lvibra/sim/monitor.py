@@ -24,7 +24,7 @@ import numpy as np
 
 from lvibra.cell.sections import SafetySpec
 from lvibra.collision.ssm import protective_separation_distance
-from lvibra.collision.surface import surface_path_length, surface_speed
+from lvibra.collision.surface import lever_arms, surface_path_length, surface_speed
 from lvibra.sim.arm import Arm, Piece
 from lvibra.sim.clock import Clock
 from lvibra.sim.people import People
@@ -42,6 +42,14 @@ SPEED_MARGIN = 1.1
 OVERRIDES = (1.0, 0.8, 0.6, 0.45, 0.3, 0.2, 0.12, 0.06)
 """The speed overrides the monitor tries, fastest first (a slowed arm speeds up one rung per
 tick; slowing, it goes down as far as it must at once)."""
+BOUND_PAD = 1.0 + 1e-9
+"""Relative pad on the bounds of the robot speed and the stopping path: what rounding could
+add to the exact figures is far below it."""
+STOP_PAD = 1e-6
+"""Absolute pad on the bound of the stopping path [m]: its exact figure takes each link's
+rotation angle as arccos((trace - 1) / 2), which reads up to sqrt(2 eps) ~ 5e-8 rad for a link
+that does not turn (eps ~ 1e-15, the rounding of the trace); times radii below 1 m and over the
+two chords, below 1e-7 m."""
 RESUME_SAMPLE = 0.05
 """Spacing of the samples along a resumed motion whose largest one-tick threshold a restart
 must clear [s]."""
@@ -87,6 +95,8 @@ class Monitor:
         self.people = people
         self.clock = clock
         self.separation = Separation()
+        self._arms = lever_arms(scene.world)
+        """Upper bounds of the robot's lever arms about each joint [m] (None: no bound)."""
         self.slows = scene.spec.safety.mode == "ssm"
         """True when it looks for speed overrides (speed and separation monitoring)."""
         self._resume: tuple[object, float] | None = None
@@ -97,7 +107,14 @@ class Monitor:
 
     def measure(self) -> Proximity | None:
         """The collision agent's sensor at the current tick: d, S_p and the look-ahead
-        threshold of the arm in its current piece; None with nobody in the cell."""
+        threshold of the arm in its current piece; None with nobody in the cell.
+
+        Where d exceeds an upper bound of the threshold (:meth:`_threshold_bound`), the arm
+        may go on as it moves whatever S_p is exactly; when also d less the bound of S_p is no
+        closer than the closest approach kept (or the arm is not in task motion) and no faster
+        speed is to be tried (the arm runs at its nominal speed, or the mode does not slow),
+        nothing the exact S_p would decide or record depends on it, and the reading carries the
+        bounds as its S_p and threshold instead (``d > threshold`` all the same)."""
         body = self.people.body(self.clock.k)
         if body is None:
             return None
@@ -106,6 +123,10 @@ class Monitor:
         assert piece is not None, "the arm senses only while it executes a piece"
         d = self.scene.world.distance_to_group(arm.q, body)
         moving = piece.segment is not None and 0.0 < t < piece.segment.duration
+        if not (self.slows and piece.segment is not None and piece.override < 1.0):  # no faster rung to try
+            bound = self._threshold_bound(piece, t)
+            if bound is not None and d > bound[1] and (not moving or d - bound[0] >= self.separation.margin):
+                return Proximity(d, bound[0], bound[1], moving, piece.override, None)
         now, threshold = self._threshold(piece, t)
         if moving and d - now.protective < self.separation.margin:
             self.separation = replace(self.separation, margin=d - now.protective, distance=d,
@@ -123,6 +144,45 @@ class Monitor:
         after = now if piece.segment is None else self._look(piece, min(t + tick, piece.segment.duration))
         reach = (self.scene.spec.safety.human_speed + SPEED_MARGIN * max(now.speed, after.speed)) * tick + SLACK
         return now, max(now.protective, after.protective) + reach
+
+    def _threshold_bound(self, piece: Piece, t: float) -> tuple[float, float] | None:
+        """Upper bounds of S_p now and of the threshold of :meth:`_threshold` at local time
+        ``t`` of ``piece`` [m], from the same stops (their durations and path lengths in s) and
+        the lever arms of :func:`~lvibra.collision.surface.lever_arms` in place of the robot's
+        surface speed and stopping path; None where there is no such bound (a robot with other
+        than revolute joints, a segment off a joint line) or no need (a dwell)."""
+        if self._arms is None or piece.segment is None or piece.segment.line is None:
+            return None
+        now = self._look_bound(piece, t)
+        after = self._look_bound(piece, min(t + self.clock.tick_s, piece.segment.duration))
+        tick = self.clock.tick_s
+        reach = (self.scene.spec.safety.human_speed + SPEED_MARGIN * max(now.speed, after.speed)) * tick + SLACK
+        return now.protective, max(now.protective, after.protective) + reach
+
+    def _look_bound(self, piece: Piece, t: float) -> _Look:
+        """A look of ``piece`` at local time ``t`` [s] no smaller than :meth:`_look` in S_p and
+        speed: the exact one where it is known or at rest, else S_p of the same stop with the
+        robot speed bounded by sum_j |qd_j| l_j and the stopping path by |s_end - s_now| sum_j
+        |d_j| l_j (the chords of :meth:`_look_at` run along the line ``q0 + s d``), both
+        padded against rounding (:data:`BOUND_PAD`, :data:`STOP_PAD`). S_p grows with both, so it bounds S_p from above."""
+        period = self.clock.period
+        known = piece.looks.get(round(t / period))
+        if known is not None:
+            return known  # type: ignore[return-value]
+        stop = piece.stop(t, period)
+        if stop is None:
+            return self._look(piece, t)
+        arms = self._arms
+        assert arms is not None and piece.segment is not None
+        _, qd, _ = piece.state(t)
+        s_now = piece.segment.path_state(t)[0]
+        s_end = stop.path_state(stop.duration)[0]
+        line = piece.line()[1]
+        speed = float(np.abs(qd) @ arms) * BOUND_PAD + 1e-9
+        stopping = abs(s_end - s_now) * float(np.abs(line) @ arms) * BOUND_PAD + STOP_PAD
+        safety = self.scene.spec.safety
+        t_s = max(safety.stopping_time, stop.duration)
+        return _Look(protective_separation_distance(safety, speed, stopping, t_s), speed)
 
     def _override(self, d: float, too_close: bool, speed: float) -> float | None:
         """The speed override the arm, running at ``speed``, should run at: where it is too

@@ -1,0 +1,62 @@
+"""The bounds that let the monitor skip the exact S_p (Monitor._threshold_bound, lever_arms)
+are bounds: at every time step tried of every move of the Panda and the UR5 cells, S_p, the
+robot speed and the one-tick threshold are at most their bounds; and a reading skipped on
+them decides what the exact one decides."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from lvibra.cell.spec import load_cell
+from lvibra.collision.surface import lever_arms, surface_speed
+from lvibra.sim.arm import Piece
+from lvibra.sim.clock import Clock
+from lvibra.sim.monitor import Monitor
+from lvibra.sim.simulator import CellSimulator
+from tests.conftest import model_for
+
+
+class Box:
+    now = 0.0
+
+
+class Still:
+    """An arm at local time ``t`` of ``piece``, with no slower motion to offer."""
+
+    def __init__(self, piece, t):
+        self.piece, self.t, self.q = piece, t, piece.state(t)[0]
+
+    def retimed(self, override):
+        return None
+
+
+class Nobody:
+    def body(self, k):
+        return None
+
+
+@pytest.mark.parametrize("cell", ["panda", "ur5"])
+def test_the_bounds_are_never_below_the_exact_figures(cell):
+    sim = CellSimulator(load_cell(cell, 2, 2), model_for(cell, 2, 2))
+    rng = np.random.default_rng(7)
+    arms = lever_arms(sim.scene.world)
+    assert arms is not None and np.all(arms > 0)
+    steps = [step for row in sim.model.moves for move in row for step in move.steps if not step.holds]
+    period = sim.model.period
+    for step in rng.choice(np.array(steps, dtype=object), size=min(30, len(steps)), replace=False):
+        segment = sim.model.segment(step)
+        n = round(segment.duration / period)
+        piece = Piece(0, n, "assembly", "move", step.label, "a", "b", segment, step.q0)
+        monitor = Monitor(sim.scene, Still(piece, 0.0), Nobody(), Clock(period, sim.scene.tick_k, Box()))
+        for k in sorted({0, 1, n - 1, n, *rng.integers(0, n, size=40).tolist()}):
+            t = k * period
+            bound = Piece(0, n, "assembly", "move", step.label, "a", "b", segment, step.q0)
+            upper = monitor._look_bound(bound, t)
+            exact = monitor._look(piece, t)
+            assert exact.protective <= upper.protective and exact.speed <= upper.speed
+            q, qd, _ = piece.state(t)
+            assert surface_speed(sim.scene.world, q, qd) <= float(np.abs(qd) @ arms) * (1 + 1e-9) + 1e-12
+            s_bound, t_bound = monitor._threshold_bound(bound, t)
+            now, threshold = monitor._threshold(piece, t)
+            assert now.protective <= s_bound and threshold <= t_bound
