@@ -50,6 +50,9 @@ STOP_PAD = 1e-6
 rotation angle as arccos((trace - 1) / 2), which reads up to sqrt(2 eps) ~ 5e-8 rad for a link
 that does not turn (eps ~ 1e-15, the rounding of the trace); times radii below 1 m and over the
 two chords, below 1e-7 m."""
+DISTANCE_PAD = 1e-3
+"""Taken off a lower bound of d [m]: FCL's distances are exact between capsules and spheres
+and within its GJK tolerance (1e-6 m) for the other shapes, far below it."""
 RESUME_SAMPLE = 0.05
 """Spacing of the samples along a resumed motion whose largest one-tick threshold a restart
 must clear [s]."""
@@ -101,6 +104,9 @@ class Monitor:
         """True when it looks for speed overrides (speed and separation monitoring)."""
         self._resume: tuple[object, float] | None = None
         """The resumed motion last asked about and the largest one-tick threshold along it."""
+        self._seen: tuple[object, int, np.ndarray, float] | None = None
+        """The last d measured: the person it was of, the time step, the robot's configuration
+        and d [m]."""
         self._measured: tuple[object, object, int, float] | None = None
         """The last clearance measurement: the hold and the person it was of, the time step and
         d [m]."""
@@ -114,25 +120,61 @@ class Monitor:
         closer than the closest approach kept (or the arm is not in task motion) and no faster
         speed is to be tried (the arm runs at its nominal speed, or the mode does not slow),
         nothing the exact S_p would decide or record depends on it, and the reading carries the
-        bounds as its S_p and threshold instead (``d > threshold`` all the same)."""
+        bounds as its S_p and threshold instead (``d > threshold`` all the same). Where a lower
+        bound of d (:meth:`_distance_floor`) passes that test already, the separation is not
+        measured either and the reading carries that bound as d."""
         body = self.people.body(self.clock.k)
         if body is None:
             return None
         arm = self.arm
         piece, t = arm.piece, arm.t
         assert piece is not None, "the arm senses only while it executes a piece"
-        d = self.scene.world.distance_to_group(arm.q, body)
         moving = piece.segment is not None and 0.0 < t < piece.segment.duration
-        if not (self.slows and piece.segment is not None and piece.override < 1.0):  # no faster rung to try
-            bound = self._threshold_bound(piece, t)
-            if bound is not None and d > bound[1] and (not moving or d - bound[0] >= self.separation.margin):
-                return Proximity(d, bound[0], bound[1], moving, piece.override, None)
+        searching = self.slows and piece.segment is not None and piece.override < 1.0  # a faster rung to try
+        bound = None if searching else self._threshold_bound(piece, t)
+        if bound is not None:
+            floor = self._distance_floor(arm.q)
+            if floor is not None and self._clear(floor, bound, moving):
+                return Proximity(floor, bound[0], bound[1], moving, piece.override, None)
+        d = self._distance(arm.q, body)
+        if bound is not None and self._clear(d, bound, moving):
+            return Proximity(d, bound[0], bound[1], moving, piece.override, None)
         now, threshold = self._threshold(piece, t)
         if moving and d - now.protective < self.separation.margin:
             self.separation = replace(self.separation, margin=d - now.protective, distance=d,
                                       protective=now.protective)
         override = self._override(d, d <= threshold, piece.override) if self.slows and piece.segment is not None else None
         return Proximity(d, now.protective, threshold, moving, piece.override, override)
+
+    def _clear(self, d: float, bound: tuple[float, float], moving: bool) -> bool:
+        """True where a separation of (at least) ``d`` [m] exceeds the threshold bound and, in
+        task motion, d less the S_p bound is no closer than the closest approach kept."""
+        return d > bound[1] and (not moving or d - bound[0] >= self.separation.margin)
+
+    def _distance(self, q: np.ndarray, body: object) -> float:
+        """d between the robot at ``q`` and the person's ``body`` [m], kept for
+        :meth:`_distance_floor`."""
+        d = self.scene.world.distance_to_group(q, body)  # type: ignore[arg-type]
+        self._seen = (getattr(self.people, "active", None), self.clock.k, q.copy(), d)
+        return d
+
+    def _distance_floor(self, q: np.ndarray) -> float | None:
+        """A lower bound of d with the robot at ``q`` now [m], from the last measured d of the
+        same person (None: none, or the people do not tell who is in the cell).
+
+        Since then no end point of the person's capsules moved faster than v_h (the human
+        model keeps to it), so no point of them moved farther than v_h times the time passed
+        (a capsule's points follow its end points); no point of the robot moved farther than
+        sum_j |q_j - q_then,j| l_j (:func:`~lvibra.collision.surface.lever_arms`, whatever
+        path it took). d shrank by at most the sum, padded against rounding and FCL's own
+        tolerance (:data:`DISTANCE_PAD`)."""
+        seen, person = self._seen, getattr(self.people, "active", None)
+        if seen is None or person is None or seen[0] is not person or self._arms is None:
+            return None
+        _, k, q_then, d = seen
+        closing = self.scene.spec.safety.human_speed * (self.clock.k - k) * self.clock.period
+        closing += float(np.abs(q - q_then) @ self._arms)
+        return d - closing * BOUND_PAD - DISTANCE_PAD
 
     def _threshold(self, piece: Piece, t: float) -> tuple[_Look, float]:
         """The look of ``piece`` at local time ``t`` and the separation it needs to go on for
@@ -149,9 +191,12 @@ class Monitor:
         """Upper bounds of S_p now and of the threshold of :meth:`_threshold` at local time
         ``t`` of ``piece`` [m], from the same stops (their durations and path lengths in s) and
         the lever arms of :func:`~lvibra.collision.surface.lever_arms` in place of the robot's
-        surface speed and stopping path; None where there is no such bound (a robot with other
-        than revolute joints, a segment off a joint line) or no need (a dwell)."""
-        if self._arms is None or piece.segment is None or piece.segment.line is None:
+        surface speed and stopping path (in a dwell, the exact ones); None where there is no
+        such bound (a robot with other than revolute joints, a segment off a joint line)."""
+        if piece.segment is None:
+            now, threshold = self._threshold(piece, t)  # at rest: exact, and as cheap
+            return now.protective, threshold
+        if self._arms is None or piece.segment.line is None:
             return None
         now = self._look_bound(piece, t)
         after = self._look_bound(piece, min(t + self.clock.tick_s, piece.segment.duration))
@@ -223,7 +268,7 @@ class Monitor:
                 return Clearance(bound, needed, now)
         body = self.people.body(k)
         assert body is not None, "a person in the cell has a body"
-        d = self.scene.world.distance_to_group(self.arm.q, body)
+        d = self._distance(self.arm.q, body)
         self._measured = (self.arm.current, self.people.active, k, d)
         return Clearance(d, needed, now)
 
@@ -246,7 +291,7 @@ class Monitor:
         smallest distance to the person, if one is in the cell."""
         body = self.people.body(self.clock.k)
         if body is not None:
-            d = self.scene.world.distance_to_group(piece.state(t)[0], body)
+            d = self._distance(piece.state(t)[0], body)
             self.separation = replace(self.separation, braking=min(self.separation.braking, d))
 
     def _look(self, piece: Piece, t: float) -> _Look:
