@@ -32,14 +32,23 @@ def point_speeds(robot: Robot, q: np.ndarray, qd: np.ndarray) -> np.ndarray:
 
 def _joint_frames(world: CollisionWorld, joints: list[int]) -> tuple[np.ndarray, np.ndarray]:
     """Rotations (J, 3, 3) and origins (J, 3) of ``joints`` after forward kinematics."""
-    data = world.robot.data
-    return np.array([data.oMi[j].rotation for j in joints]), np.array([data.oMi[j].translation for j in joints])
+    oMi = world.robot.data.oMi
+    frames = np.array([oMi[j].homogeneous for j in joints])  # one read per joint, not two
+    return np.ascontiguousarray(frames[:, :3, :3]), np.ascontiguousarray(frames[:, :3, 3])
 
 
 def _ends(world: CollisionWorld, rotations: np.ndarray, origins: np.ndarray) -> np.ndarray:
     """(M, 2, 3) world positions of the ends of every moving shape's segment."""
     row = world.moving_rows
     return np.matmul(world.moving_axes, rotations[row].transpose(0, 2, 1)) + origins[row][:, None, :]
+
+
+def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """a x b over the last axis, broadcast: numpy's cross, term for term, without its
+    argument handling (most of its cost on small arrays)."""
+    a0, a1, a2 = a[..., 0], a[..., 1], a[..., 2]
+    b0, b1, b2 = b[..., 0], b[..., 1], b[..., 2]
+    return np.stack([a1 * b2 - a2 * b1, a2 * b0 - a0 * b2, a0 * b1 - a1 * b0], axis=-1)
 
 
 def shape_segments(world: CollisionWorld, q: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -56,26 +65,51 @@ def surface_speed(world: CollisionWorld, q: np.ndarray, qd: np.ndarray) -> float
     inside a sphere swept along a segment on its link; a point p of that link moves at
     v_j + w_j x (p - o_j) (the twist of its joint j through the Jacobian), whose norm is
     largest at an end of the segment, plus |w_j| times the radius."""
+    return _surface_speed(world, q, qd)[0]
+
+
+def _surface_speed(world: CollisionWorld, q: np.ndarray, qd: np.ndarray) -> tuple[float, np.ndarray, np.ndarray]:
+    """:func:`surface_speed`, and the joints' rotations and the shapes' segment ends at ``q``
+    (the forward kinematics it did)."""
     robot = world.robot
     model, data = robot.model, robot.data
     pin.computeJointJacobians(model, data, q)
     joints, row = world.moving_joints, world.moving_rows
-    twists = np.array([pin.getJointJacobian(model, data, j, pin.ReferenceFrame.LOCAL_WORLD_ALIGNED) @ qd for j in joints])
+    frame = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    twists = np.array([pin.getJointJacobian(model, data, j, frame) @ qd for j in joints])
     rotations, origins = _joint_frames(world, joints)
     ends = _ends(world, rotations, origins)
     v, w = twists[row, :3], twists[row, 3:]
-    speeds = np.linalg.norm(v[:, None, :] + np.cross(w[:, None, :], ends - origins[row][:, None, :]), axis=2).max(axis=1)
-    return float(np.max(speeds + np.linalg.norm(w, axis=1) * world.moving_radii))
+    speeds = np.linalg.norm(v[:, None, :] + _cross(w[:, None, :], ends - origins[row][:, None, :]), axis=2).max(axis=1)
+    return float(np.max(speeds + np.linalg.norm(w, axis=1) * world.moving_radii)), rotations, ends
 
 
 def surface_path_length(world: CollisionWorld, configurations: Iterable[np.ndarray]) -> float:
     """The longest polyline path [m] of any point of the robot's moving collision shapes
     through ``configurations``: between two of them a point moves at most as far as the
     farther end of its shape's segment plus the rotation angle times the radius."""
+    return _path_length(world, configurations, None)
+
+
+def surface_speed_and_path_length(world: CollisionWorld, q: np.ndarray, qd: np.ndarray,
+                                  configurations: list[np.ndarray]) -> tuple[float, float]:
+    """:func:`surface_speed` at (``q``, ``qd``) and :func:`surface_path_length` through
+    ``configurations``, the same figures bit for bit; the path's forward kinematics at its
+    first configuration is the speed's where that is ``q`` (S_p's stop starts where the arm
+    is)."""
+    speed, rotations, ends = _surface_speed(world, q, qd)
+    if configurations and np.array_equal(configurations[0], q):
+        return speed, _path_length(world, configurations[1:], (rotations, ends))
+    return speed, _path_length(world, configurations, None)
+
+
+def _path_length(world: CollisionWorld, configurations: Iterable[np.ndarray],
+                 previous: tuple[np.ndarray, np.ndarray] | None) -> float:
+    """:func:`surface_path_length` through ``configurations``, after the one whose rotations
+    and segment ends are ``previous`` (None: none before them)."""
     model, data = world.robot.model, world.robot.data
     joints, row = world.moving_joints, world.moving_rows
     travelled = np.zeros(len(world.moving))
-    previous = None
     for q in configurations:
         pin.forwardKinematics(model, data, q)
         rotations, origins = _joint_frames(world, joints)

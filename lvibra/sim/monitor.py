@@ -24,7 +24,7 @@ import numpy as np
 
 from lvibra.cell.sections import SafetySpec
 from lvibra.collision.ssm import protective_separation_distance
-from lvibra.collision.surface import lever_arms, surface_path_length, surface_speed
+from lvibra.collision.surface import lever_arms, surface_speed_and_path_length
 from lvibra.sim.arm import Arm, Piece
 from lvibra.sim.clock import Clock
 from lvibra.sim.people import People
@@ -309,11 +309,11 @@ class Monitor:
         if stop is None or piece.segment is None:
             return _Look(protective_separation_distance(safety, 0.0, 0.0), 0.0)
         q, qd, _ = piece.state(t)
-        v_r = surface_speed(world, q, qd)
         s_now = piece.segment.path_state(t)[0]
         s_end = stop.path_state(stop.duration)[0]
         q0, d = piece.line()
-        stopping = surface_path_length(world, [q0 + s * d for s in np.linspace(s_now, s_end, STOP_SAMPLES)])
+        stop_path = [q0 + s * d for s in np.linspace(s_now, s_end, STOP_SAMPLES)]
+        v_r, stopping = surface_speed_and_path_length(world, q, qd, stop_path)
         # T_s is the cell file's stopping time, or this stop's own when it takes longer.
         t_s = max(safety.stopping_time, stop.duration)
         return _Look(protective_separation_distance(safety, v_r, stopping, t_s), v_r)
