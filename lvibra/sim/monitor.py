@@ -20,6 +20,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+import fcl
 import numpy as np
 
 from lvibra.cell.sections import SafetySpec
@@ -50,6 +51,9 @@ STOP_PAD = 1e-6
 rotation angle as arccos((trace - 1) / 2), which reads up to sqrt(2 eps) ~ 5e-8 rad for a link
 that does not turn (eps ~ 1e-15, the rounding of the trace); times radii below 1 m and over the
 two chords, below 1e-7 m."""
+_UNTOLD = object()
+"""Who is in the cell, for people that only give the body there (a stand-in in a test): each
+reading measures d afresh."""
 DISTANCE_PAD = 1e-3
 """Taken off a lower bound of d [m]: FCL's distances are exact between capsules and spheres
 and within its GJK tolerance (1e-6 m) for the other shapes, far below it."""
@@ -104,6 +108,8 @@ class Monitor:
         """True when it looks for speed overrides (speed and separation monitoring)."""
         self._resume: tuple[object, float] | None = None
         """The resumed motion last asked about and the largest one-tick threshold along it."""
+        self._gains: dict[int, tuple[np.ndarray, float]] = {}
+        """:meth:`_gain` of each joint line met, by the identity of its direction."""
         self._seen: tuple[object, int, np.ndarray, float] | None = None
         """The last d measured: the person it was of, the time step, the robot's configuration
         and d [m]."""
@@ -123,8 +129,8 @@ class Monitor:
         bounds as its S_p and threshold instead (``d > threshold`` all the same). Where a lower
         bound of d (:meth:`_distance_floor`) passes that test already, the separation is not
         measured either and the reading carries that bound as d."""
-        body = self.people.body(self.clock.k)
-        if body is None:
+        person = getattr(self.people, "active", _UNTOLD)
+        if person is None or person is _UNTOLD and self.people.body(self.clock.k) is None:
             return None
         arm = self.arm
         piece, t = arm.piece, arm.t
@@ -136,7 +142,7 @@ class Monitor:
             floor = self._distance_floor(arm.q)
             if floor is not None and self._clear(floor, bound, moving):
                 return Proximity(floor, bound[0], bound[1], moving, piece.override, None)
-        d = self._distance(arm.q, body)
+        d = self._distance(arm.q)
         if bound is not None and self._clear(d, bound, moving):
             return Proximity(d, bound[0], bound[1], moving, piece.override, None)
         now, threshold = self._threshold(piece, t)
@@ -151,10 +157,12 @@ class Monitor:
         task motion, d less the S_p bound is no closer than the closest approach kept."""
         return d > bound[1] and (not moving or d - bound[0] >= self.separation.margin)
 
-    def _distance(self, q: np.ndarray, body: object) -> float:
-        """d between the robot at ``q`` and the person's ``body`` [m], kept for
-        :meth:`_distance_floor`."""
-        d = self.scene.world.distance_to_group(q, body)  # type: ignore[arg-type]
+    def _distance(self, q: np.ndarray, body: fcl.DynamicAABBTreeCollisionManager | None = None) -> float:
+        """d between the robot at ``q`` and the person in the cell (their ``body`` now, if
+        known) [m], kept for :meth:`_distance_floor`."""
+        body = body or self.people.body(self.clock.k)
+        assert body is not None, "a person in the cell has a body"
+        d = self.scene.world.distance_to_group(q, body)
         self._seen = (getattr(self.people, "active", None), self.clock.k, q.copy(), d)
         return d
 
@@ -207,9 +215,10 @@ class Monitor:
     def _look_bound(self, piece: Piece, t: float) -> _Look:
         """A look of ``piece`` at local time ``t`` [s] no smaller than :meth:`_look` in S_p and
         speed: the exact one where it is known or at rest, else S_p of the same stop with the
-        robot speed bounded by sum_j |qd_j| l_j and the stopping path by |s_end - s_now| sum_j
-        |d_j| l_j (the chords of :meth:`_look_at` run along the line ``q0 + s d``), both
-        padded against rounding (:data:`BOUND_PAD`, :data:`STOP_PAD`). S_p grows with both, so it bounds S_p from above."""
+        robot speed bounded by sum_j |qd_j| l_j = |s'| sum_j |d_j| l_j and the stopping path by
+        |s_end - s_now| sum_j |d_j| l_j (the chords of :meth:`_look_at` run along the line
+        ``q0 + s d``), both padded against rounding (:data:`BOUND_PAD`, :data:`STOP_PAD`). S_p
+        grows with both, so this one bounds it from above."""
         period = self.clock.period
         known = piece.looks.get(round(t / period))
         if known is not None:
@@ -217,17 +226,25 @@ class Monitor:
         stop = piece.stop(t, period)
         if stop is None:
             return self._look(piece, t)
-        arms = self._arms
-        assert arms is not None and piece.segment is not None
-        _, qd, _ = piece.state(t)
-        s_now = piece.segment.path_state(t)[0]
+        assert piece.segment is not None
+        s_now, sd, _ = piece.segment.path_state(t)
         s_end = stop.path_state(stop.duration)[0]
-        line = piece.line()[1]
-        speed = float(np.abs(qd) @ arms) * BOUND_PAD + 1e-9
-        stopping = abs(s_end - s_now) * float(np.abs(line) @ arms) * BOUND_PAD + STOP_PAD
+        gain = self._gain(piece)  # qd = s' d on the line
+        speed = abs(sd) * gain * BOUND_PAD + 1e-9
+        stopping = abs(s_end - s_now) * gain * BOUND_PAD + STOP_PAD
         safety = self.scene.spec.safety
         t_s = max(safety.stopping_time, stop.duration)
         return _Look(protective_separation_distance(safety, speed, stopping, t_s), speed)
+
+    def _gain(self, piece: Piece) -> float:
+        """sum_j |d_j| l_j of the joint line ``q0 + s d`` ``piece`` runs on [m]: no point of
+        the robot moves faster than |s'| times it, nor farther than |ds| times it."""
+        line = piece.line()[1]
+        known = self._gains.get(id(line))
+        if known is None or known[0] is not line:
+            assert self._arms is not None
+            known = self._gains[id(line)] = (line, float(np.abs(line) @ self._arms))
+        return known[1]
 
     def _override(self, d: float, too_close: bool, speed: float) -> float | None:
         """The speed override the arm, running at ``speed``, should run at: where it is too
