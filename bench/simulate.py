@@ -90,8 +90,7 @@ def instrument(totals: dict[str, float]) -> list[tuple[object, str, object]]:
         ("Ruckig", ruckig_adapter.Segment, "at"),
         ("Ruckig", ruckig_adapter.Segment, "path_state"),
         ("Ruckig", ruckig_adapter.Segment, "sample"),
-        ("Pinocchio", monitor, "surface_speed"),
-        ("Pinocchio", monitor, "surface_path_length"),
+        ("Pinocchio", monitor, "surface_speed_and_path_length"),
         # The collision agent's watch and hold are not timed here: they wrap its sensing, which
         # the FCL, Ruckig and Pinocchio rows count.
         ("society", society.Society, "deliver"),

@@ -179,6 +179,9 @@ class CollisionWorld:
         self._robot_manager = fcl.DynamicAABBTreeCollisionManager()
         self._robot_manager.registerObjects([s.obj for s in self.moving])
         self._robot_manager.setup()
+        self._moving_objects = [(s.geometry_index, s.obj) for s in self.moving]
+        self._placed_q: np.ndarray | None = None
+        """The configuration the moving shapes stand at (None: not placed yet)."""
         self._request = fcl.CollisionRequest()
         self._broad_request = fcl.CollisionRequest(num_max_contacts=_MAX_CONTACTS)
         self.checks = 0
@@ -282,7 +285,22 @@ class CollisionWorld:
             shape.obj.setTransform(fcl.Transform(m.rotation, m.translation))
             centers[k] = m.translation
         self._robot_manager.update()
+        self._placed_q = np.array(q, dtype=float)
         return centers
+
+    def _place(self, q: np.ndarray) -> None:
+        """:meth:`place` without the centres, and nothing to do where the shapes stand at
+        ``q`` already (only these two methods move them)."""
+        if self._placed_q is not None and np.array_equal(q, self._placed_q):
+            return
+        robot = self.robot
+        pin.updateGeometryPlacements(robot.model, robot.data, robot.collision_model, robot.geometry_data, q)
+        placements = robot.geometry_data.oMg
+        for index, obj in self._moving_objects:
+            m = placements[index]
+            obj.setTransform(fcl.Transform(m.rotation, m.translation))
+        self._robot_manager.update()
+        self._placed_q = np.array(q, dtype=float)
 
     def collision(self, q: np.ndarray, exempt: frozenset[str] = frozenset()) -> Contact | None:
         """The first collision at ``q`` (with a fixture or the robot itself), or None.
@@ -339,7 +357,7 @@ class CollisionWorld:
     def distance_to_group(self, q: np.ndarray, group: fcl.DynamicAABBTreeCollisionManager) -> float:
         """Smallest distance [m] from the robot's moving links at ``q`` to the objects of a
         set-up broadphase ``group`` (one C++ query for all pairs); <= 0 when they touch."""
-        self.place(q)
+        self._place(q)
         data = fcl.DistanceData(request=fcl.DistanceRequest())
         self._robot_manager.distance(group, data, fcl.defaultDistanceCallback)
         return float(data.result.min_distance)
