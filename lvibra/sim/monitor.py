@@ -101,7 +101,15 @@ class Monitor:
         self.arm = arm
         self.people = people
         self.clock = clock
-        self.separation = Separation()
+        self._separation = Separation()
+        """The closest approaches, up to the candidates not yet weighed."""
+        self._candidates: list[tuple[float, int, Piece, float, float, float | None]] = []
+        """Readings in task motion that may be closer approaches than the one kept: a lower
+        bound of d - S_p, their order, the piece and its local time, d [m], and S_p where it
+        was computed (None: not yet)."""
+        self._margin_ub = math.inf
+        """An upper bound of the smallest d - S_p so far [m] (the kept one and the
+        candidates')."""
         self._arms = lever_arms(scene.world)
         """Upper bounds of the robot's lever arms about each joint [m] (None: no bound)."""
         self.slows = scene.spec.safety.mode == "ssm"
@@ -117,6 +125,36 @@ class Monitor:
         """The last clearance measurement: the hold and the person it was of, the time step and
         d [m]."""
 
+    @property
+    def separation(self) -> Separation:
+        """The closest approaches so far (:class:`Separation`).
+
+        A reading in task motion whose d less an upper bound of S_p is below an upper bound
+        of the smallest d - S_p so far (:attr:`_margin_ub`) may be a closer approach: it is
+        kept as a candidate, with its exact d, and its exact S_p is computed only here, in
+        order of the candidates' lower bounds and only while one may still beat the closest
+        found. A reading that is no candidate cannot be closer than the closest approach
+        before it, so the one kept is the exact minimum of d - S_p over the readings in task
+        motion, the first one on a tie, as if every reading had been measured exactly."""
+        if self._candidates:
+            self._weigh()
+        return self._separation
+
+    def _weigh(self) -> None:
+        kept = self._separation
+        best = None if kept.distance is None else (kept.margin, -1, kept.distance, kept.protective)
+        for low, order, piece, t, d, protective in sorted(self._candidates, key=lambda c: (c[0], c[1])):
+            if best is not None and low > best[0]:
+                break
+            if protective is None:
+                protective = self._look(piece, t).protective
+            if best is None or (d - protective, order) < best[:2]:
+                best = (d - protective, order, d, protective)
+        self._candidates.clear()
+        assert best is not None
+        self._separation = replace(kept, margin=best[0], distance=best[2], protective=best[3])
+        self._margin_ub = best[0]
+
     def measure(self) -> Proximity | None:
         """The collision agent's sensor at the current tick: d, S_p and the look-ahead
         threshold of the arm in its current piece; None with nobody in the cell.
@@ -128,7 +166,9 @@ class Monitor:
         nothing the exact S_p would decide or record depends on it, and the reading carries the
         bounds as its S_p and threshold instead (``d > threshold`` all the same). Where a lower
         bound of d (:meth:`_distance_floor`) passes that test already, the separation is not
-        measured either and the reading carries that bound as d."""
+        measured either and the reading carries that bound as d. Where only the closest
+        approach may depend on S_p, d is measured and the reading kept as a candidate for it
+        (:attr:`separation`); the first reading in task motion is measured exactly."""
         person = getattr(self.people, "active", _UNTOLD)
         if person is None or person is _UNTOLD and self.people.body(self.clock.k) is None:
             return None
@@ -145,17 +185,23 @@ class Monitor:
         d = self._distance(arm.q)
         if bound is not None and self._clear(d, bound, moving):
             return Proximity(d, bound[0], bound[1], moving, piece.override, None)
+        first = self._separation.distance is None and not self._candidates
+        if bound is not None and d > bound[1] and not first:  # only the closest approach may need S_p
+            self._candidates.append((d - bound[0], len(self._candidates), piece, t, d, None))
+            self._margin_ub = min(self._margin_ub, d - bound[2])
+            return Proximity(d, bound[0], bound[1], moving, piece.override, None)
         now, threshold = self._threshold(piece, t)
-        if moving and d - now.protective < self.separation.margin:
-            self.separation = replace(self.separation, margin=d - now.protective, distance=d,
-                                      protective=now.protective)
+        if moving and d - now.protective < self._margin_ub:
+            self._candidates.append((d - now.protective, len(self._candidates), piece, t, d, now.protective))
+            self._margin_ub = d - now.protective
         override = self._override(d, d <= threshold, piece.override) if self.slows and piece.segment is not None else None
         return Proximity(d, now.protective, threshold, moving, piece.override, override)
 
     def _clear(self, d: float, bound: tuple[float, float], moving: bool) -> bool:
         """True where a separation of (at least) ``d`` [m] exceeds the threshold bound and, in
-        task motion, d less the S_p bound is no closer than the closest approach kept."""
-        return d > bound[1] and (not moving or d - bound[0] >= self.separation.margin)
+        task motion, d less the S_p bound is no smaller than an upper bound of the smallest
+        d - S_p so far (then it cannot be a closer approach)."""
+        return d > bound[1] and (not moving or d - bound[0] >= self._margin_ub)
 
     def _distance(self, q: np.ndarray, body: fcl.DynamicAABBTreeCollisionManager | None = None) -> float:
         """d between the robot at ``q`` and the person in the cell (their ``body`` now, if
@@ -195,26 +241,27 @@ class Monitor:
         reach = (self.scene.spec.safety.human_speed + SPEED_MARGIN * max(now.speed, after.speed)) * tick + SLACK
         return now, max(now.protective, after.protective) + reach
 
-    def _threshold_bound(self, piece: Piece, t: float) -> tuple[float, float] | None:
+    def _threshold_bound(self, piece: Piece, t: float) -> tuple[float, float, float] | None:
         """Upper bounds of S_p now and of the threshold of :meth:`_threshold` at local time
-        ``t`` of ``piece`` [m], from the same stops (their durations and path lengths in s) and
+        ``t`` of ``piece``, and a lower bound of S_p now [m]; the upper ones from the same stops (their durations and path lengths in s) and
         the lever arms of :func:`~lvibra.collision.surface.lever_arms` in place of the robot's
         surface speed and stopping path (in a dwell, the exact ones); None where there is no
         such bound (a robot with other than revolute joints, a segment off a joint line)."""
         if piece.segment is None:
             now, threshold = self._threshold(piece, t)  # at rest: exact, and as cheap
-            return now.protective, threshold
+            return now.protective, threshold, now.protective
         if self._arms is None or piece.segment.line is None:
             return None
-        now = self._look_bound(piece, t)
-        after = self._look_bound(piece, min(t + self.clock.tick_s, piece.segment.duration))
+        now, least = self._look_bound(piece, t)
+        after = self._look_bound(piece, min(t + self.clock.tick_s, piece.segment.duration))[0]
         tick = self.clock.tick_s
         reach = (self.scene.spec.safety.human_speed + SPEED_MARGIN * max(now.speed, after.speed)) * tick + SLACK
-        return now.protective, max(now.protective, after.protective) + reach
+        return now.protective, max(now.protective, after.protective) + reach, least
 
-    def _look_bound(self, piece: Piece, t: float) -> _Look:
+    def _look_bound(self, piece: Piece, t: float) -> tuple[_Look, float]:
         """A look of ``piece`` at local time ``t`` [s] no smaller than :meth:`_look` in S_p and
-        speed: the exact one where it is known or at rest, else S_p of the same stop with the
+        speed, and a lower bound of its S_p [m] (the S_p of that stop's time with no robot
+        speed and no stopping path). The look is the exact one where it is known or at rest, else S_p of the same stop with the
         robot speed bounded by sum_j |qd_j| l_j = |s'| sum_j |d_j| l_j and the stopping path by
         |s_end - s_now| sum_j |d_j| l_j (the chords of :meth:`_look_at` run along the line
         ``q0 + s d``), both padded against rounding (:data:`BOUND_PAD`, :data:`STOP_PAD`). S_p
@@ -222,10 +269,11 @@ class Monitor:
         period = self.clock.period
         known = piece.looks.get(round(t / period))
         if known is not None:
-            return known  # type: ignore[return-value]
+            return known, known.protective  # type: ignore[return-value, attr-defined]
         stop = piece.stop(t, period)
         if stop is None:
-            return self._look(piece, t)
+            look = self._look(piece, t)
+            return look, look.protective
         assert piece.segment is not None
         s_now, sd, _ = piece.segment.path_state(t)
         s_end = stop.path_state(stop.duration)[0]
@@ -234,7 +282,8 @@ class Monitor:
         stopping = abs(s_end - s_now) * gain * BOUND_PAD + STOP_PAD
         safety = self.scene.spec.safety
         t_s = max(safety.stopping_time, stop.duration)
-        return _Look(protective_separation_distance(safety, speed, stopping, t_s), speed)
+        return (_Look(protective_separation_distance(safety, speed, stopping, t_s), speed),
+                protective_separation_distance(safety, 0.0, 0.0, t_s))
 
     def _gain(self, piece: Piece) -> float:
         """sum_j |d_j| l_j of the joint line ``q0 + s d`` ``piece`` runs on [m]: no point of
@@ -309,7 +358,7 @@ class Monitor:
         body = self.people.body(self.clock.k)
         if body is not None:
             d = self._distance(piece.state(t)[0], body)
-            self.separation = replace(self.separation, braking=min(self.separation.braking, d))
+            self._separation = replace(self._separation, braking=min(self._separation.braking, d))
 
     def _look(self, piece: Piece, t: float) -> _Look:
         """S_p and speed of ``piece`` at local time ``t`` [s], computed once per time step (the

@@ -1,7 +1,7 @@
 """The bounds that let the monitor skip the exact S_p (Monitor._threshold_bound, lever_arms)
-are bounds: at every time step tried of every move of the Panda and the UR5 cells, S_p, the
-robot speed and the one-tick threshold are at most their bounds; and a reading skipped on
-them decides what the exact one decides."""
+are bounds: at every time step tried of moves of the Panda and the UR5 cells, S_p, the
+robot speed and the one-tick threshold are at most their upper bounds, and S_p at least its
+lower bound."""
 
 from __future__ import annotations
 
@@ -52,11 +52,11 @@ def test_the_bounds_are_never_below_the_exact_figures(cell):
         for k in sorted({0, 1, n - 1, n, *rng.integers(0, n, size=40).tolist()}):
             t = k * period
             bound = Piece(0, n, "assembly", "move", step.label, "a", "b", segment, step.q0)
-            upper = monitor._look_bound(bound, t)
+            upper, least = monitor._look_bound(bound, t)
             exact = monitor._look(piece, t)
-            assert exact.protective <= upper.protective and exact.speed <= upper.speed
+            assert least <= exact.protective <= upper.protective and exact.speed <= upper.speed
             q, qd, _ = piece.state(t)
             assert surface_speed(sim.scene.world, q, qd) <= float(np.abs(qd) @ arms) * (1 + 1e-9) + 1e-12
-            s_bound, t_bound = monitor._threshold_bound(bound, t)
+            s_bound, t_bound, s_least = monitor._threshold_bound(bound, t)
             now, threshold = monitor._threshold(piece, t)
-            assert now.protective <= s_bound and threshold <= t_bound
+            assert s_least <= now.protective <= s_bound and threshold <= t_bound
