@@ -20,11 +20,12 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
+import fcl
 import numpy as np
 
 from lvibra.cell.sections import SafetySpec
 from lvibra.collision.ssm import protective_separation_distance
-from lvibra.collision.surface import surface_path_length, surface_speed
+from lvibra.collision.surface import lever_arms, surface_speed_and_path_length
 from lvibra.sim.arm import Arm
 from lvibra.sim.clock import Clock
 from lvibra.sim.people import People
@@ -43,6 +44,20 @@ SPEED_MARGIN = 1.1
 OVERRIDES = (1.0, 0.8, 0.6, 0.45, 0.3, 0.2, 0.12, 0.06)
 """The speed overrides the monitor tries, fastest first (a slowed arm speeds up one rung per
 tick; slowing, it goes down as far as it must at once)."""
+BOUND_PAD = 1.0 + 1e-9
+"""Relative pad on the bounds of the robot speed and the stopping path: what rounding could
+add to the exact figures is far below it."""
+STOP_PAD = 1e-6
+"""Absolute pad on the bound of the stopping path [m]: its exact figure takes each link's
+rotation angle as arccos((trace - 1) / 2), which reads up to sqrt(2 eps) ~ 5e-8 rad for a link
+that does not turn (eps ~ 1e-15, the rounding of the trace); times radii below 1 m and over the
+two chords, below 1e-7 m."""
+_UNTOLD = object()
+"""Who is in the cell, for people that only give the body there (a stand-in in a test): each
+reading measures d afresh."""
+DISTANCE_PAD = 1e-3
+"""Taken off a lower bound of d [m]: FCL's distances are exact between capsules and spheres
+and within its GJK tolerance (1e-6 m) for the other shapes, far below it."""
 RESUME_SAMPLE = 0.05
 """Spacing of the samples along a resumed motion whose largest one-tick threshold a restart
 must clear [s]."""
@@ -87,32 +102,134 @@ class Monitor:
         self.arm = arm
         self.people = people
         self.clock = clock
-        self.separation = Separation()
+        self._separation = Separation()
+        """The closest approaches, up to the candidates not yet weighed."""
+        self._candidates: list[tuple[float, int, Piece, float, float, float | None]] = []
+        """Readings in task motion that may be closer approaches than the one kept: a lower
+        bound of d - S_p, their order, the piece and its local time, d [m], and S_p where it
+        was computed (None: not yet)."""
+        self._margin_ub = math.inf
+        """An upper bound of the smallest d - S_p so far [m] (the kept one and the
+        candidates')."""
+        self._arms = lever_arms(scene.world)
+        """Upper bounds of the robot's lever arms about each joint [m] (None: no bound)."""
         self.slows = scene.spec.safety.mode == "ssm"
         """True when it looks for speed overrides (speed and separation monitoring)."""
         self._resume: tuple[object, float] | None = None
         """The resumed motion last asked about and the largest one-tick threshold along it."""
+        self._gains: dict[int, tuple[np.ndarray, float]] = {}
+        """:meth:`_gain` of each joint line met, by the identity of its direction."""
+        self._seen: tuple[object, int, np.ndarray, float] | None = None
+        """The last d measured: the person it was of, the time step, the robot's configuration
+        and d [m]."""
         self._measured: tuple[object, object, int, float] | None = None
         """The last clearance measurement: the hold and the person it was of, the time step and
         d [m]."""
 
+    @property
+    def separation(self) -> Separation:
+        """The closest approaches so far (:class:`Separation`).
+
+        A reading in task motion whose d less an upper bound of S_p is below an upper bound
+        of the smallest d - S_p so far (:attr:`_margin_ub`) may be a closer approach: it is
+        kept as a candidate, with its exact d, and its exact S_p is computed only here, in
+        order of the candidates' lower bounds and only while one may still beat the closest
+        found. A reading that is no candidate cannot be closer than the closest approach
+        before it, so the one kept is the exact minimum of d - S_p over the readings in task
+        motion, the first one on a tie, as if every reading had been measured exactly."""
+        if self._candidates:
+            self._weigh()
+        return self._separation
+
+    def _weigh(self) -> None:
+        kept = self._separation
+        best = None if kept.distance is None else (kept.margin, -1, kept.distance, kept.protective)
+        for low, order, piece, t, d, protective in sorted(self._candidates, key=lambda c: (c[0], c[1])):
+            if best is not None and low > best[0]:
+                break
+            if protective is None:
+                protective = self._look(piece, t).protective
+            if best is None or (d - protective, order) < best[:2]:
+                best = (d - protective, order, d, protective)
+        self._candidates.clear()
+        assert best is not None
+        self._separation = replace(kept, margin=best[0], distance=best[2], protective=best[3])
+        self._margin_ub = best[0]
+
     def measure(self) -> Proximity | None:
         """The collision agent's sensor at the current tick: d, S_p and the look-ahead
-        threshold of the arm in its current piece; None with nobody in the cell."""
-        body = self.people.body(self.clock.k)
-        if body is None:
+        threshold of the arm in its current piece; None with nobody in the cell.
+
+        Where d exceeds an upper bound of the threshold (:meth:`_threshold_bound`), the arm
+        may go on as it moves whatever S_p is exactly; when also d less the bound of S_p is no
+        closer than the closest approach kept (or the arm is not in task motion) and no faster
+        speed is to be tried (the arm runs at its nominal speed, or the mode does not slow),
+        nothing the exact S_p would decide or record depends on it, and the reading carries the
+        bounds as its S_p and threshold instead (``d > threshold`` all the same). Where a lower
+        bound of d (:meth:`_distance_floor`) passes that test already, the separation is not
+        measured either and the reading carries that bound as d. Where only the closest
+        approach may depend on S_p, d is measured and the reading kept as a candidate for it
+        (:attr:`separation`); the first reading in task motion is measured exactly."""
+        person = getattr(self.people, "active", _UNTOLD)
+        if person is None or person is _UNTOLD and self.people.body(self.clock.k) is None:
             return None
         arm = self.arm
         piece, t = arm.piece, arm.t
         assert piece is not None, "the arm senses only while it executes a piece"
-        d = self.scene.world.distance_to_group(arm.q, body)
         moving = piece.segment is not None and 0.0 < t < piece.segment.duration
+        searching = self.slows and piece.segment is not None and piece.override < 1.0  # a faster rung to try
+        bound = None if searching else self._threshold_bound(piece, t)
+        if bound is not None:
+            floor = self._distance_floor(arm.q)
+            if floor is not None and self._clear(floor, bound, moving):
+                return Proximity(floor, bound[0], bound[1], moving, piece.override, None)
+        d = self._distance(arm.q)
+        if bound is not None and self._clear(d, bound, moving):
+            return Proximity(d, bound[0], bound[1], moving, piece.override, None)
+        first = self._separation.distance is None and not self._candidates
+        if bound is not None and d > bound[1] and not first:  # only the closest approach may need S_p
+            self._candidates.append((d - bound[0], len(self._candidates), piece, t, d, None))
+            self._margin_ub = min(self._margin_ub, d - bound[2])
+            return Proximity(d, bound[0], bound[1], moving, piece.override, None)
         now, threshold = self._threshold(piece, t)
-        if moving and d - now.protective < self.separation.margin:
-            self.separation = replace(self.separation, margin=d - now.protective, distance=d,
-                                      protective=now.protective)
+        if moving and d - now.protective < self._margin_ub:
+            self._candidates.append((d - now.protective, len(self._candidates), piece, t, d, now.protective))
+            self._margin_ub = d - now.protective
         override = self._override(d, d <= threshold, piece.override) if self.slows and piece.segment is not None else None
         return Proximity(d, now.protective, threshold, moving, piece.override, override)
+
+    def _clear(self, d: float, bound: tuple[float, float], moving: bool) -> bool:
+        """True where a separation of (at least) ``d`` [m] exceeds the threshold bound and, in
+        task motion, d less the S_p bound is no smaller than an upper bound of the smallest
+        d - S_p so far (then it cannot be a closer approach)."""
+        return d > bound[1] and (not moving or d - bound[0] >= self._margin_ub)
+
+    def _distance(self, q: np.ndarray, body: fcl.DynamicAABBTreeCollisionManager | None = None) -> float:
+        """d between the robot at ``q`` and the person in the cell (their ``body`` now, if
+        known) [m], kept for :meth:`_distance_floor`."""
+        body = body or self.people.body(self.clock.k)
+        assert body is not None, "a person in the cell has a body"
+        d = self.scene.world.distance_to_group(q, body)
+        self._seen = (getattr(self.people, "active", None), self.clock.k, q.copy(), d)
+        return d
+
+    def _distance_floor(self, q: np.ndarray) -> float | None:
+        """A lower bound of d with the robot at ``q`` now [m], from the last measured d of the
+        same person (None: none, or the people do not tell who is in the cell).
+
+        Since then no end point of the person's capsules moved faster than v_h (the human
+        model keeps to it), so no point of them moved farther than v_h times the time passed
+        (a capsule's points follow its end points); no point of the robot moved farther than
+        sum_j |q_j - q_then,j| l_j (:func:`~lvibra.collision.surface.lever_arms`, whatever
+        path it took). d shrank by at most the sum, padded against rounding and FCL's own
+        tolerance (:data:`DISTANCE_PAD`)."""
+        seen, person = self._seen, getattr(self.people, "active", None)
+        if seen is None or person is None or seen[0] is not person or self._arms is None:
+            return None
+        _, k, q_then, d = seen
+        closing = self.scene.spec.safety.human_speed * (self.clock.k - k) * self.clock.period
+        closing += float(np.abs(q - q_then) @ self._arms)
+        return d - closing * BOUND_PAD - DISTANCE_PAD
 
     def _threshold(self, piece: Piece, t: float) -> tuple[_Look, float]:
         """The look of ``piece`` at local time ``t`` and the separation it needs to go on for
@@ -124,6 +241,60 @@ class Monitor:
         after = now if piece.segment is None else self._look(piece, min(t + tick, piece.segment.duration))
         reach = (self.scene.spec.safety.human_speed + SPEED_MARGIN * max(now.speed, after.speed)) * tick + SLACK
         return now, max(now.protective, after.protective) + reach
+
+    def _threshold_bound(self, piece: Piece, t: float) -> tuple[float, float, float] | None:
+        """Upper bounds of S_p now and of the threshold of :meth:`_threshold` at local time
+        ``t`` of ``piece``, and a lower bound of S_p now [m]; the upper ones from the same stops (their durations and path lengths in s) and
+        the lever arms of :func:`~lvibra.collision.surface.lever_arms` in place of the robot's
+        surface speed and stopping path (in a dwell, the exact ones); None where there is no
+        such bound (a robot with other than revolute joints, a segment off a joint line)."""
+        if piece.segment is None:
+            now, threshold = self._threshold(piece, t)  # at rest: exact, and as cheap
+            return now.protective, threshold, now.protective
+        if self._arms is None or piece.segment.line is None:
+            return None
+        now, least = self._look_bound(piece, t)
+        after = self._look_bound(piece, min(t + self.clock.tick_s, piece.segment.duration))[0]
+        tick = self.clock.tick_s
+        reach = (self.scene.spec.safety.human_speed + SPEED_MARGIN * max(now.speed, after.speed)) * tick + SLACK
+        return now.protective, max(now.protective, after.protective) + reach, least
+
+    def _look_bound(self, piece: Piece, t: float) -> tuple[_Look, float]:
+        """A look of ``piece`` at local time ``t`` [s] no smaller than :meth:`_look` in S_p and
+        speed, and a lower bound of its S_p [m] (the S_p of that stop's time with no robot
+        speed and no stopping path). The look is the exact one where it is known or at rest, else S_p of the same stop with the
+        robot speed bounded by sum_j |qd_j| l_j = |s'| sum_j |d_j| l_j and the stopping path by
+        |s_end - s_now| sum_j |d_j| l_j (the chords of :meth:`_look_at` run along the line
+        ``q0 + s d``), both padded against rounding (:data:`BOUND_PAD`, :data:`STOP_PAD`). S_p
+        grows with both, so this one bounds it from above."""
+        period = self.clock.period
+        known = piece.looks.get(round(t / period))
+        if known is not None:
+            return known, known.protective  # type: ignore[return-value, attr-defined]
+        stop = piece.stop(t, period)
+        if stop is None:
+            look = self._look(piece, t)
+            return look, look.protective
+        assert piece.segment is not None
+        s_now, sd, _ = piece.segment.path_state(t)
+        s_end = stop.path_state(stop.duration)[0]
+        gain = self._gain(piece)  # qd = s' d on the line
+        speed = abs(sd) * gain * BOUND_PAD + 1e-9
+        stopping = abs(s_end - s_now) * gain * BOUND_PAD + STOP_PAD
+        safety = self.scene.spec.safety
+        t_s = max(safety.stopping_time, stop.duration)
+        return (_Look(protective_separation_distance(safety, speed, stopping, t_s), speed),
+                protective_separation_distance(safety, 0.0, 0.0, t_s))
+
+    def _gain(self, piece: Piece) -> float:
+        """sum_j |d_j| l_j of the joint line ``q0 + s d`` ``piece`` runs on [m]: no point of
+        the robot moves faster than |s'| times it, nor farther than |ds| times it."""
+        line = piece.line()[1]
+        known = self._gains.get(id(line))
+        if known is None or known[0] is not line:
+            assert self._arms is not None
+            known = self._gains[id(line)] = (line, float(np.abs(line) @ self._arms))
+        return known[1]
 
     def _override(self, d: float, too_close: bool, speed: float) -> float | None:
         """The speed override the arm, running at ``speed``, should run at: where it is too
@@ -164,7 +335,7 @@ class Monitor:
                 return Clearance(bound, needed, now)
         body = self.people.body(k)
         assert body is not None, "a person in the cell has a body"
-        d = self.scene.world.distance_to_group(self.arm.q, body)
+        d = self._distance(self.arm.q, body)
         self._measured = (self.arm.current, self.people.active, k, d)
         return Clearance(d, needed, now)
 
@@ -187,8 +358,8 @@ class Monitor:
         smallest distance to the person, if one is in the cell."""
         body = self.people.body(self.clock.k)
         if body is not None:
-            d = self.scene.world.distance_to_group(piece.state(t)[0], body)
-            self.separation = replace(self.separation, braking=min(self.separation.braking, d))
+            d = self._distance(piece.state(t)[0], body)
+            self._separation = replace(self._separation, braking=min(self._separation.braking, d))
 
     def _look(self, piece: Piece, t: float) -> _Look:
         """S_p and speed of ``piece`` at local time ``t`` [s], computed once per time step (the
@@ -205,11 +376,11 @@ class Monitor:
         if stop is None or piece.segment is None:
             return _Look(protective_separation_distance(safety, 0.0, 0.0), 0.0)
         q, qd, _ = piece.state(t)
-        v_r = surface_speed(world, q, qd)
         s_now = piece.segment.path_state(t)[0]
         s_end = stop.path_state(stop.duration)[0]
         q0, d = piece.line()
-        stopping = surface_path_length(world, [q0 + s * d for s in np.linspace(s_now, s_end, STOP_SAMPLES)])
+        stop_path = [q0 + s * d for s in np.linspace(s_now, s_end, STOP_SAMPLES)]
+        v_r, stopping = surface_speed_and_path_length(world, q, qd, stop_path)
         # T_s is the cell file's stopping time, or this stop's own when it takes longer.
         t_s = max(safety.stopping_time, stop.duration)
         return _Look(protective_separation_distance(safety, v_r, stopping, t_s), v_r)
