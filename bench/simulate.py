@@ -32,7 +32,7 @@ from lvibra.cell.table import TableState
 from lvibra.collision.world import CollisionWorld
 from lvibra.motion import ruckig_adapter
 from lvibra.motion.build import build_motion_model
-from lvibra.sim import arm, monitor
+from lvibra.sim import arm, monitor, piece
 from lvibra.sim.human import Human
 from lvibra.sim.simulator import CellSimulator
 from lvibra.society import camera, control, society, workers
@@ -85,7 +85,7 @@ def instrument(totals: dict[str, float]) -> list[tuple[object, str, object]]:
         ("FCL", CollisionWorld, "distance_to_group"),
         ("FCL", Human, "collision_objects"),
         ("Ruckig", arm, "plan_segment"),
-        ("Ruckig", arm, "plan_path_brake"),
+        ("Ruckig", piece, "plan_path_brake"),
         ("Ruckig", arm, "plan_path_retime"),
         ("Ruckig", ruckig_adapter.Segment, "at"),
         ("Ruckig", ruckig_adapter.Segment, "path_state"),
