@@ -248,6 +248,11 @@ class Timeline:
             span = (on[0] - 0.35, 0.7) if on else (-0.5, len(labels))
             ax.broken_barh([(t0, t1 - t0)], span, facecolor="gold", alpha=0.6, edgecolor="none",
                            label="slowed (speed and separation monitoring)" if i == 0 else None)
+        # A move given up on the way: a marker on its worker's row where it gave it up.
+        for i, e in enumerate(e for e in self.events if e.kind is EventKind.DIVERT):
+            on = [r for r, key in enumerate(keys) if (f"{key[1]}.{key[0]}" if key[0] else key[1]) == e.agent]
+            ax.plot([e.t], [on[0] if on else 0], marker="X", markersize=8, color="black", linestyle="none",
+                    label="move given up (the table changed)" if i == 0 else None)
         # Each block names the action and cell it worked on, where there is room.
         done = [e for e in self.events if e.kind is EventKind.ACTION_END]
         per_char = 0.0055 * (self.events[-1].t if self.events else 1.0)  # a 6 pt character on a 10 in axis [s]
