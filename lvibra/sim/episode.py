@@ -24,6 +24,8 @@ reaches into the cell the arm works at.
 
 from __future__ import annotations
 
+import functools
+
 from lvibra.cell.layout import ActionKind, AnyPolicy, cell_name
 from lvibra.cell.table import TableState
 from lvibra.sim.arm import Arm, Motion
@@ -118,7 +120,7 @@ class Episode:
             except TimeLimitReached:  # in the middle of an action: the episode ends right there
                 reason = self._out_of_time()
                 break
-        self.timeline.humans.extend(self.people.tracks(clock.k))
+        self.timeline.record_humans(functools.partial(self.people.tracks, clock.k))
         total = clock.now()
         self.special.destroy()
         return SimResult(

@@ -198,7 +198,7 @@ class Monitor:
         override = self._override(d, d <= threshold, piece.override) if self.slows and piece.segment is not None else None
         return Proximity(d, now.protective, threshold, moving, piece.override, override)
 
-    def _clear(self, d: float, bound: tuple[float, float], moving: bool) -> bool:
+    def _clear(self, d: float, bound: tuple[float, float, float], moving: bool) -> bool:
         """True where a separation of (at least) ``d`` [m] exceeds the threshold bound and, in
         task motion, d less the S_p bound is no smaller than an upper bound of the smallest
         d - S_p so far (then it cannot be a closer approach)."""

@@ -84,9 +84,16 @@ class Piece:
         return self._stops[k]
 
     def _plan_stop(self, t: float, period: float) -> Segment | None:
-        _, qd, qdd = self.state(t)
-        if self.segment is None or not np.any(qd) and not np.any(qdd):
+        if self.segment is None:
             return None
+        if self.segment.line is not None:  # q' = s' d and q'' = s'' d with d != 0
+            _, sd, sdd = self.segment.path_state(t)
+            if sd == 0.0 and sdd == 0.0:
+                return None
+        else:
+            _, qd, qdd = self.segment.at(t)
+            if not np.any(qd) and not np.any(qdd):
+                return None
         try:
             brake = plan_path_brake(self.segment, t, period)
         except MotionError:

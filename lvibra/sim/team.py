@@ -21,6 +21,7 @@ collision agent takes both (a protective stop), the arms brake and the episode e
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 from typing import Any
 
@@ -188,7 +189,7 @@ class TeamEpisode:
             self._cut_all()
         done = done_k is not None
         reason = "no piece left" if done else reason or self.stopped
-        self.timeline.humans.extend(self.people.tracks(clock.k))
+        self.timeline.record_humans(functools.partial(self.people.tracks, clock.k))
         end_s = clock.now()
         self.special.destroy()
         team = self.team

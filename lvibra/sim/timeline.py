@@ -12,6 +12,7 @@ that anyone can audit the safety distance with their own tools:
 from __future__ import annotations
 
 import io
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from enum import StrEnum
 from pathlib import Path
@@ -133,7 +134,21 @@ class Timeline:
 
     def __init__(self) -> None:
         self.events: list[Event] = []
-        self.humans: list[HumanTrack] = []
+        self._humans: list[HumanTrack] = []
+        self._later: list[Callable[[], list[HumanTrack]]] = []
+
+    @property
+    def humans(self) -> list[HumanTrack]:
+        """The people's capsules at every tick of their visits, one track per visit (computed
+        when first read, from what :meth:`record_humans` was handed)."""
+        while self._later:
+            self._humans.extend(self._later.pop(0)())
+        return self._humans
+
+    def record_humans(self, tracks: Callable[[], list[HumanTrack]]) -> None:
+        """Record the tracks ``tracks()`` returns, when :attr:`humans` is first read (a run
+        whose timeline is never written spends nothing on them)."""
+        self._later.append(tracks)
 
     def add(self, t: float, kind: EventKind | str, agent: str = "", **detail: Any) -> None:
         """Record an event; times never go backwards."""
