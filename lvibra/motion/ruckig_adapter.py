@@ -142,6 +142,11 @@ def _input(q0: np.ndarray, limits: RuckigLimits) -> ruckig.InputParameter:
     return inp
 
 
+TINY_MOVE = 1e-2
+"""Largest joint span [rad] of a move that :func:`plan_segment` may time under the path limits
+of a move this long, where Ruckig fails on its own (far smaller) span's."""
+
+
 def plan_segment(
     q0: np.ndarray, q1: np.ndarray, limits: RuckigLimits, period: float, what: str = "segment"
 ) -> Segment:
@@ -171,7 +176,21 @@ def plan_segment(
     inp = _input(np.zeros(1), path_limits)
     inp.current_position = [0.0]
     inp.target_position = [1.0]
-    segment = _calculate(inp, period, what)
+    try:
+        segment = _calculate(inp, period, what)
+    except MotionError:
+        if span.max() >= TINY_MOVE:
+            raise
+        # A move of a fraction of a milliradian (the rest of a step braked just short of its
+        # end) gives path limits of 1e4 and more, on which Ruckig's synchronisation fails: time
+        # it under the path limits of a TINY_MOVE move instead, slower, on the same line, and
+        # inside every joint's limits.
+        path_limits = RuckigLimits(*(np.array([np.min(lim[moving] / TINY_MOVE)]) for lim in
+                                     (limits.velocity, limits.acceleration, limits.jerk)))
+        inp = _input(np.zeros(1), path_limits)
+        inp.current_position = [0.0]
+        inp.target_position = [1.0]
+        segment = _calculate(inp, period, what)
     return Segment(segment._trajectory, segment.duration, (q0, d), path_limits)
 
 

@@ -62,9 +62,9 @@ class Surroundings(Protocol):
         """A tick of the stopped arm: True while the collision agent keeps it."""
 
     def diverts(self, job: Job) -> bool:
-        """A tick of ``job``, a move, after the world moved on (and before the collision agent
-        senses), and the moment a stopped move would resume: True when its worker gives the
-        move up there."""
+        """A tick of ``job``, a move, after the world moved on: while it moves (before the
+        collision agent senses) and while the collision agent holds it stopped. True when its
+        worker gives the move up there."""
 
 
 class Arm:
@@ -156,9 +156,10 @@ class Arm:
         self.cell.location = job.end_location
         limits, period = self.model.limits, self.clock.period
         self.cell.off_path = self.q.copy()
+        targets = [self.model.location_q[layout.location_of(i)] for i in range(layout.n_cells)]
         self.cell.off_path_s = np.array([
-            plan_segment(self.q, self.model.location_q[layout.location_of(i)], limits, period, "off-path estimate").duration
-            for i in range(layout.n_cells)
+            0.0 if np.array_equal(self.q, q) else plan_segment(self.q, q, limits, period, "off-path estimate").duration
+            for q in targets
         ])
 
     def q_at(self, k: int) -> np.ndarray:
@@ -275,6 +276,8 @@ class Arm:
                 if piece.n:
                     self.pieces.append(piece)
                 yield from self._brake(piece, self.t, job, job.agent, f"divert: {job.label}")
+                if piece.override < 1.0:  # at rest: whatever moves next starts at nominal speed
+                    self._collision_event(EventKind.SPEED, override=1.0, separation_m=None, protective_m=None)
                 job.diverted = True
                 return None
             order = self.surroundings.watch()
@@ -321,7 +324,9 @@ class Arm:
 
     def stand(self) -> Motion:
         """Stand still while the collision agent keeps the arm between jobs (a worker gave its
-        move up while the arm was stopped), until it gives the arm back."""
+        move up while the arm was stopped), until it gives the arm back. No motion is to resume
+        (:attr:`resume` is None), so the restart asks for the separation at rest; the next
+        worker's move is then sensed from its first tick, at rest, like any other."""
         here = OFF_PATH if self.cell.off_path is not None else self.cell.layout.locations[self.cell.location]
         yield from self._hold(Piece(self.clock.k, 0, "collision", HOLD, "hold", here, here, None, self.q))
 

@@ -142,7 +142,7 @@ class Episode:
                 if job.action is not ActionKind.MOVE and not worker.keeps(work, seen):
                     break
                 self._run(self.arm.execute(job))
-                if job.diverted:
+                if job.diverted or self.cell.table.done:
                     break
         worker.report()
         self.society.deliver()
@@ -174,11 +174,19 @@ class Episode:
         if self._reviewed == self._looks:
             return False
         self._reviewed = self._looks
-        if self.control is not None and not self.cell.table.done:
-            if self.control.choice(job.end_location) == (job.agent, job.cell):
+        if self.cell.table.done:  # the last piece was taken: nothing is left to move for
+            self.timeline.add(self.clock.now(), EventKind.DIVERT, job.agent, job=job.label, reason="no piece left")
+            return True
+        if self.control is not None:
+            choice = self.control.choice(job.end_location)
+            if choice == (job.agent, job.cell):
                 return False
             self.control.decide(job.end_location)
             self.society.deliver()
+            if choice[0] == job.agent:
+                self.timeline.add(self.clock.now(), EventKind.DIVERT, job.agent, job=job.label,
+                                  reason=f"the control agent chose {cell_name(choice[1])}")
+                return True
         for name in ("assembly", "cleaning"):
             self.workers[name].want_arm()
         self.society.deliver()

@@ -16,9 +16,11 @@ from lvibra.sim.timeline import EventKind, Timeline
 
 
 def actions_of(timeline: Timeline) -> list[dict[str, Any]]:
-    """Every finished action: agent, action, cell, start ``t0`` and end ``t1`` [s]."""
+    """Every finished action: agent, action, cell, start ``t0`` and end ``t1`` [s]; a move its
+    worker gave up on the way also has ``"diverted": True``."""
     return [
-        {"agent": e.agent, "action": e.detail["action"], "cell": e.detail["cell"], "t0": e.detail["t0"], "t1": e.t}
+        {"agent": e.agent, "action": e.detail["action"], "cell": e.detail["cell"], "t0": e.detail["t0"], "t1": e.t,
+         **({"diverted": True} if e.detail.get("diverted") else {})}
         for e in timeline.events if e.kind is EventKind.ACTION_END
     ]
 

@@ -8,7 +8,9 @@ import numpy as np
 import pytest
 
 from lvibra.errors import MotionError
+from lvibra.motion import ruckig_adapter
 from lvibra.motion.ruckig_adapter import RuckigLimits, plan_path_retime, plan_segment
+from tests.conftest import model_for
 from tests.limits import finite_difference_violations
 
 PERIOD = 0.001
@@ -57,3 +59,30 @@ def test_a_bad_override_is_refused():
     for bad in (0.0, -0.5, 1.5):
         with pytest.raises(MotionError, match=r"override is .*; it must be in \(0, 1\]"):
             plan_path_retime(segment, 0.1, PERIOD, bad)
+
+
+def test_moves_of_a_fraction_of_a_milliradian_are_planned_on_their_line_within_the_limits(monkeypatch):
+    """The rest of a step braked just short of its end can be far below a milliradian: Ruckig
+    fails on such a move's path limits (1e4 and more), so plan_segment times it under those
+    of a TINY_MOVE move. Seeded moves of 1e-6 to 1e-2 rad, some of which Ruckig fails on
+    without that."""
+    limits = model_for("panda", 2, 2).limits
+    rng = np.random.default_rng(0)
+    q0 = np.zeros(7)
+    moves = [rng.normal(size=7) * 10 ** rng.uniform(-6, -2) for _ in range(300)]
+    for d in moves:
+        segment = plan_segment(q0, q0 + d, limits, PERIOD)
+        q = segment.sample(PERIOD)[0]
+        s = q @ d / (d @ d)
+        assert np.allclose(np.outer(s, d), q, atol=1e-15) and s.min() >= -1e-12 and s.max() <= 1 + 1e-12
+        np.testing.assert_allclose(q[-1], d, atol=1e-15)
+        worst = finite_difference_violations(q, PERIOD, limits.velocity, limits.acceleration, limits.jerk)
+        assert max(worst.values()) <= 1 + 1e-5, worst
+    monkeypatch.setattr(ruckig_adapter, "TINY_MOVE", 0.0)
+    failed = 0
+    for d in moves:
+        try:
+            plan_segment(q0, q0 + d, limits, PERIOD)
+        except MotionError:
+            failed += 1
+    assert failed > 0  # the moves include some Ruckig cannot time on their own path limits

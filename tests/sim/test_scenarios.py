@@ -42,7 +42,7 @@ def test_a_piece_taken_while_the_arm_moves_to_it_is_not_assembled(stop_sim):
     deed = kinds(result, "human_deed")[0]
     assert deed.detail["deed"] == "remove"
     assert [(e.t, e.detail["job"], e.detail["reason"]) for e in kinds(result, "divert")] == [
-        (deed.t, "move c0->c3", "no assemble at c3")]
+        (deed.t, "move c0->c3", "no piece left")]
     assert kinds(result, "replan") == [] and result.total_s == deed.t
     assert [(a["agent"], a["action"], a["cell"]) for a in result.actions] == [
         ("cleaning", "move", "c0"), ("cleaning", "clean", "c0"), ("assembly", "move", "c3")]
@@ -73,7 +73,9 @@ def test_a_worker_gives_up_a_move_to_a_piece_a_person_took_and_goes_on_from_wher
     result = sim.run(*args, intrusions=[sim.visit(1.5, 2, "remove")])
     peer = finishing_every_move(sim, *args, intrusions=[sim.visit(1.5, 2, "remove")])
     deed = kinds(result, "human_deed")[0]
-    assert [(e.t, e.detail["reason"]) for e in kinds(result, "divert")] == [(deed.t, "no assemble at c2")]
+    # Under dynamic authority the control agent's policy chose again (c1) for the same worker.
+    reason = "no assemble at c2" if authority == "fixed" else "the control agent chose c1"
+    assert [(e.t, e.detail["reason"]) for e in kinds(result, "divert")] == [(deed.t, reason)]
     # The collision agent held the arm on its way from the pack bin to c2; the next decision
     # (c1) started from there, with a move planned at run time and swept for collisions.
     labels = [p.label for p in result.pieces]
@@ -185,3 +187,35 @@ def test_any_object_with_an_act_method_is_a_policy(sim):
     assert policy.calls > 0 and as_object.total_s == as_function.total_s
     with pytest.raises(LvibraError, match="act\\(location, table\\)"):
         sim.run(table, "dynamic", object(), humans_per_min=0.0)
+
+
+def test_taking_the_last_piece_ends_the_task_even_during_a_move_to_trash(stop_sim):
+    # Fixed authority cleans first: the cleaning agent's move to c1 is held when the person
+    # takes the last piece, at c3. Nothing is left to do: the task ends there.
+    result = stop_sim.run(TableState.parse("T,T;T,P"), "fixed", intrusions=[stop_sim.visit(0.8, 3, "remove")])
+    deed = kinds(result, "human_deed")[0]
+    assert [(e.t, e.agent, e.detail["reason"]) for e in kinds(result, "divert")] == [
+        (deed.t, "cleaning", "no piece left")]
+    assert result.done and result.total_s == deed.t and str(result.table) == "*,T;T,*"
+    assert result.actions[-1]["diverted"] is True
+
+
+def test_a_move_given_up_on_the_way_brakes_on_its_path_and_the_next_one_starts_there(sim, monkeypatch):
+    # With the collision agent blind (a person is near whenever the table changes, and it
+    # would have stopped the arm first), the review is what stops the moving arm.
+    monkeypatch.setattr(Episode, "watch", lambda self: None)
+    result = sim.run(TableState.parse("P,P;P,P"), "fixed", intrusions=[sim.visit(-4.4, 0, "remove")])
+    deed = kinds(result, "human_deed")[0]
+    assert [(e.t, e.detail["reason"]) for e in kinds(result, "divert")] == [(deed.t, "no assemble at c0")]
+    labels = [p.label for p in result.pieces]
+    assert labels[:3] == ["move home->c0", "divert: move home->c0", "move off-path->c1"]
+    _, brake, after = result.pieces[:3]
+    assert brake.action == "brake" and brake.agent == "assembly" and brake.k0 * result.period == deed.t
+    assert 0 < brake.n * result.period <= sim.spec.safety.stopping_time
+    # The brake stays on the move's line and ends at rest, where the next move starts.
+    assert_on_swept_lines(result, model_lines(sim.model), sim.scene.world)
+    q_stop, qd_stop, _ = brake.state(brake.n * result.period)
+    assert np.allclose(qd_stop, 0.0, atol=1e-12) and np.array_equal(after.state(0.0)[0], q_stop)
+    assert_within_limits(result.trajectory(), sim.model.limits, *sim.model.position_limits)
+    assert result.to_json()["stopped_s"] == 0.0  # a worker's brake is not a collision stop
+    assert result.done and result.packed == 3
