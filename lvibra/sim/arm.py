@@ -61,6 +61,11 @@ class Surroundings(Protocol):
     def hold(self) -> bool:
         """A tick of the stopped arm: True while the collision agent keeps it."""
 
+    def still(self, k: int) -> int:
+        """How many control ticks from time step ``k`` on (``k`` a tick) the stopped arm may
+        skip: at none of them would anything happen (nobody arrives, reaches, acts or leaves,
+        no restart is due), so the collision agent would keep it at each."""
+
     def diverts(self, job: Job) -> bool:
         """A tick of ``job``, a move, after the world moved on: while it moves (before the
         collision agent senses) and while the collision agent holds it stopped. True when its
@@ -337,6 +342,7 @@ class Arm:
         self.current = hold
         while self.surroundings.hold():
             k = clock.next_tick(clock.k)
+            k += self.surroundings.still(k) * clock.tick_k
             if clock.reached(k):
                 self._cut(hold, clock.limit_k)
             yield Wake(k, True)

@@ -201,6 +201,14 @@ class Episode:
             self.timeline.add(self.clock.now(), EventKind.DIVERT, job.agent, job=job.label, reason=reason)
         return not goes_on
 
+    def still(self, k: int) -> int:
+        """Ticks from ``k`` on with nothing to decide for the stopped arm: before the people's
+        next milestone, and, under the restart rule, while no restart can be due."""
+        quiet = self.people.still(k, self.clock.tick_k)
+        if quiet and self.collision.restart is not None:
+            quiet = min(quiet, self.monitor.still(k, self.clock.tick_k))
+        return quiet
+
     def hold(self) -> bool:
         """The collision agent keeps the stopped arm, or gives it back (resume)."""
         if self.collision.hold():

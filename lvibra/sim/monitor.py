@@ -339,6 +339,27 @@ class Monitor:
         self._measured = (self.arm.current, self.people.active, k, d)
         return Clearance(d, needed, now)
 
+    def still(self, k: int, step: int) -> int:
+        """How many of the time steps k, k + step, ... :meth:`clearance` would answer, for the
+        stopped arm as it stands, with the upper bound of d at or below what a restart needs
+        with its margin (no restart due, nothing measured): 0 where it would measure."""
+        last, safety = self._measured, self.scene.spec.safety
+        if self.people.active is None or last is None or last[0] is not self.arm.current \
+                or last[1] is not self.people.active:
+            return 0
+        needed, period = self._resumed_threshold(), self.clock.period
+
+        def quiet(i: int) -> bool:  # clearance()'s own test, term for term
+            return last[3] + safety.human_speed * (k + i * step - last[2]) * period <= needed + safety.restart_margin
+
+        n = max(int((needed + safety.restart_margin - last[3]) / (safety.human_speed * period * step)
+                    - (k - last[2]) / step), 0)
+        while n > 0 and not quiet(n - 1):
+            n -= 1
+        while quiet(n):
+            n += 1
+        return n
+
     def _resumed_threshold(self) -> float:
         segment = self.arm.resume
         if self._resume is not None and self._resume[0] is segment:

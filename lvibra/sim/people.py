@@ -7,6 +7,7 @@ A person who sees the arm at the cell, or in the way of the reach, keeps the han
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable, Sequence
 from dataclasses import replace
 from enum import Enum
@@ -136,6 +137,28 @@ class People:
                 self._deed()
                 self.on_change()
             self.phase = _NEXT[phase]
+
+    def still(self, k: int, step: int) -> int:
+        """How many of the time steps k, k + step, k + 2 step, ... come before the next
+        milestone of the people (an arrival, a phase's end): :meth:`advance` does nothing at
+        them (the same test it makes)."""
+        if self.active is None:
+            if self.next >= len(self.visits):
+                return sys.maxsize
+            due = self.visits[self.next].t0
+        else:
+            due = self.phase.ends(self.active)
+        period = self.clock.period
+
+        def quiet(i: int) -> bool:
+            return (k + i * step) * period + EPSILON_S < due
+
+        n = max(int((due - EPSILON_S - k * period) / (step * period)), 0)
+        while n > 0 and not quiet(n - 1):
+            n -= 1
+        while quiet(n):
+            n += 1
+        return n
 
     def tracks(self, end: int) -> list[HumanTrack]:
         """The capsules of every person who came in up to time step ``end``, at every tick."""

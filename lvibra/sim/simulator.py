@@ -23,7 +23,6 @@ from lvibra.sim.result import SimResult
 from lvibra.sim.scene import Scene
 from lvibra.society.authority import Authority
 
-
 TIME_LIMIT_S = 600.0
 """Simulated seconds after which a task stops unfinished, by default."""
 MAX_TIME_LIMIT_S = 86_400.0

@@ -88,6 +88,10 @@ class _ArmWatch:
     def braking(self, piece: Piece, t: float) -> None:
         self.episode.monitors[self.k].record_braking(piece, t)
 
+    def still(self, k: int) -> int:
+        """None: the arms' wakes interleave on one clock, every tick of each."""
+        return 0
+
     def diverts(self, job: Job) -> bool:
         """Two arms never give a move up on the way: their moves are reserved against each
         other's in the conflict table, and a move from off the path has no entry there."""
