@@ -3,14 +3,17 @@ authority with the greedy policy leaves trash that blocks nothing; both finish e
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 
+import numpy as np
 import pytest
 
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import TableState
 from lvibra.learning.baselines import greedy_controller
 from lvibra.learning.solve import plan_table
+from lvibra.sim.episode import Episode
 from lvibra.sim.simulator import CellSimulator
 
 
@@ -62,3 +65,28 @@ def test_fixed_authority_matches_the_fixed_plan(simulator, panda_model):
     fixed = plan_table(load_cell("panda"), panda_model, table, "fixed")
     assert result.total_s == pytest.approx(fixed.total_s, abs=1e-9)
     assert result.packed == 3 and result.preemptions == 0
+
+
+@pytest.mark.parametrize("mode", ["ssm", "stop"])
+def test_a_stopped_arm_skipping_its_quiet_ticks_changes_nothing(panda_model, monkeypatch, mode):
+    """Episode.still lets a held arm jump over ticks at which nothing can happen; run tick by
+    tick instead, seeded episodes with people give the same results, timelines and
+    trajectories bit for bit."""
+    spec = load_cell("panda")
+    sim = CellSimulator(dataclasses.replace(spec, safety=dataclasses.replace(spec.safety, mode=mode)), panda_model)
+    tables = [TableState.random(2, 2, np.random.default_rng(seed)) for seed in range(4)]
+
+    def runs():
+        out = []
+        for seed, table in enumerate(tables):
+            result = sim.run(table, "fixed", humans_per_min=12.0, seed=seed)
+            out.append((result.to_json(), result.timeline.to_dict(), result.trajectory().q.tobytes()))
+        return out
+
+    skipped: list[int] = []
+    still = Episode.still
+    monkeypatch.setattr(Episode, "still", lambda self, k: skipped.append(still(self, k)) or skipped[-1])
+    skipping = runs()
+    assert sum(skipped) > 100  # ticks jumped over
+    monkeypatch.setattr(Episode, "still", lambda self, k: 0)
+    assert runs() == skipping

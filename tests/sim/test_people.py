@@ -60,3 +60,31 @@ def test_a_visit_enters_reaches_acts_looks_and_leaves(sim, deed):
     seen = [p for i, p in enumerate(phases) if p is not None and (i == 0 or phases[i - 1] != p)]
     assert seen == list(Phase) and phases[-1] is None and people.next == 1
     assert len(people.tracks(clock.k)[0].t) == round(visit.t1 / scene.tick_k / model.period) + 1
+
+
+def test_still_counts_the_ticks_before_the_next_milestone(sim):
+    """People.still(k, tick) is the number of ticks from k at which advance would do nothing:
+    advanced tick by tick, the first event comes exactly after that many."""
+    scene: Scene = sim.scene
+    model = sim.model
+    visits = [sim.visit(0.5, 0, "P"), sim.visit(9.0, 1, "T")]
+
+    def people():
+        cell = CellState(model.layout, model.move_s, 0, TableState.parse("*,*;*,*"))
+        clock, timeline = Clock(model.period, scene.tick_k, Box()), Timeline()
+        return People(scene, list(visits), cell, [(scene, ArmAt(model.location_q[0]))], clock, timeline,
+                      lambda: None), clock, timeline
+
+    probe, clock, timeline = people()
+    end = round(visits[-1].t1 / model.period) + scene.tick_k
+    counted = 0
+    for k in range(0, end, scene.tick_k):
+        clock.set(k)
+        quiet = probe.still(k, scene.tick_k)
+        before = (probe.active, probe.phase, probe.next, len(timeline.events))
+        probe.advance(k)
+        # The people move on to a new phase exactly where no tick is quiet.
+        assert ((probe.active, probe.phase, probe.next, len(timeline.events)) == before) == (quiet > 0), k
+        counted += quiet == 0
+    assert counted == 10  # two visits: they come in, reach, act, are out of the cell, leave
+    assert probe.still(end, scene.tick_k) > 10**9  # nobody left to come
