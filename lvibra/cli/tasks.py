@@ -128,7 +128,8 @@ def simulate_command(
     echo(f"simulated [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, {authority} authority, "
           f"{rate:g} people per minute, seed {seed}")
     for k, a in enumerate(result.actions, 1):
-        echo(f"{k:3d}. {a['agent']:<9} {a['action']:<13} {a['cell']:<4} {a['t0']:8.3f} -> {a['t1']:8.3f} s")
+        given_up = "  (given up on the way)" if a.get("diverted") else ""
+        echo(f"{k:3d}. {a['agent']:<9} {a['action']:<13} {a['cell']:<4} {a['t0']:8.3f} -> {a['t1']:8.3f} s{given_up}")
     s = result.separation
     echo(f"{'done' if result.done else 'NOT done'} ({result.reason}) at {result.total_s:.3f} s: "
           f"{count(result.packed, 'piece')} packed, table [{result.table}]; "
