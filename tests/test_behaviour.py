@@ -7,8 +7,8 @@ through the library and compares.
 
 Since then the simulation's default safety mode slows the arm and restarts it on its own
 (speed and separation monitoring); v0.1.0's stop-and-hold is ``[safety] mode = "stop"``, and the
-simulations with people are compared in that mode. The UR5's T_s went from 0.3 s to 0.4 s (a
-stop under its own limits takes up to 0.37 s). One fix since: v0.1.0 cleaned a cell twice when a brake brought the wipe's last step to rest
+simulations with people are compared in that mode. The UR5's T_s went from 0.3 s to 0.42 s (a
+stop under its own limits takes up to v/a + 2a/j = 0.42 s). One fix since: v0.1.0 cleaned a cell twice when a brake brought the wipe's last step to rest
 exactly at its end (the step's effect was dropped). The two simulations with people where that
 happened (``PT,T;P,*`` seed 2, fixed and dynamic) hold the fixed result: the same actions but
 the repeated clean, 1.453 s and 1.761 s sooner.
@@ -33,7 +33,7 @@ from tests.conftest import model_for
 
 GOLDEN = json.loads((Path(__file__).parent / "data" / "behaviour_v0_1_0.json").read_text())
 TOLERANCE_S = 1e-6
-UR5_STOPPING_TIME = 0.4
+UR5_STOPPING_TIME = 0.42
 """robots/ur5.toml's T_s since v0.1.0's 0.3 s, which some of its own brakes outlasted."""
 
 
