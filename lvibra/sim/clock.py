@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from collections.abc import Callable
 
 from lvibra.society.messages import Postbox
 
@@ -58,3 +59,15 @@ class Clock:
     def next_tick(self, k: int) -> int:
         """The first control tick after time step ``k``."""
         return (k // self.tick_k + 1) * self.tick_k
+
+
+def leading(quiet: Callable[[int], bool], estimate: float) -> int:
+    """How many of i = 0, 1, 2, ... ``quiet(i)`` holds for before it first fails (it holds for
+    a run of them, then never again), found from ``estimate`` (a rough count, any float) with
+    the test itself deciding at the boundary."""
+    n = max(int(estimate), 0)
+    while n > 0 and not quiet(n - 1):
+        n -= 1
+    while quiet(n):
+        n += 1
+    return n

@@ -27,7 +27,7 @@ from lvibra.cell.sections import SafetySpec
 from lvibra.collision.ssm import protective_separation_distance
 from lvibra.collision.surface import lever_arms, surface_speed_and_path_length
 from lvibra.sim.arm import Arm
-from lvibra.sim.clock import Clock
+from lvibra.sim.clock import Clock, leading
 from lvibra.sim.people import People
 from lvibra.sim.piece import Piece
 from lvibra.sim.scene import Scene
@@ -235,12 +235,17 @@ class Monitor:
         """The look of ``piece`` at local time ``t`` and the separation it needs to go on for
         one more tick [m]."""
         now = self._look(piece, t)
-        tick = self.clock.tick_s
         # S_p and the robot speed over the coming tick: a dwell stays as it is; a segment (also
         # one about to start from rest) is looked up where it will be at the next tick.
-        after = now if piece.segment is None else self._look(piece, min(t + tick, piece.segment.duration))
+        after = now if piece.segment is None else self._look(piece, min(t + self.clock.tick_s, piece.segment.duration))
+        return now, self._needs(now, after)
+
+    def _needs(self, now: _Look, after: _Look) -> float:
+        """The separation to go on for one more tick from the looks at its start and its end
+        [m]: the larger S_p plus what person and arm can close in over the tick."""
+        tick = self.clock.tick_s
         reach = (self.scene.spec.safety.human_speed + SPEED_MARGIN * max(now.speed, after.speed)) * tick + SLACK
-        return now, max(now.protective, after.protective) + reach
+        return max(now.protective, after.protective) + reach
 
     def _threshold_bound(self, piece: Piece, t: float) -> tuple[float, float, float] | None:
         """Upper bounds of S_p now and of the threshold of :meth:`_threshold` at local time
@@ -255,9 +260,7 @@ class Monitor:
             return None
         now, least = self._look_bound(piece, t)
         after = self._look_bound(piece, min(t + self.clock.tick_s, piece.segment.duration))[0]
-        tick = self.clock.tick_s
-        reach = (self.scene.spec.safety.human_speed + SPEED_MARGIN * max(now.speed, after.speed)) * tick + SLACK
-        return now.protective, max(now.protective, after.protective) + reach, least
+        return now.protective, self._needs(now, after), least
 
     def _look_bound(self, piece: Piece, t: float) -> tuple[_Look, float]:
         """A look of ``piece`` at local time ``t`` [s] no smaller than :meth:`_look` in S_p and
@@ -328,11 +331,9 @@ class Monitor:
             return None
         needed, safety, k = self._resumed_threshold(), self.scene.spec.safety, self.clock.k
         now = self.clock.now()
-        last = self._measured
-        if last is not None and last[0] is self.arm.current and last[1] is self.people.active:
-            bound = last[3] + safety.human_speed * (k - last[2]) * self.clock.period
-            if bound <= needed + safety.restart_margin:
-                return Clearance(bound, needed, now)
+        bound = self._held_bound(k)
+        if bound is not None and bound <= needed + safety.restart_margin:
+            return Clearance(bound, needed, now)
         body = self.people.body(k)
         assert body is not None, "a person in the cell has a body"
         d = self._distance(self.arm.q, body)
@@ -344,21 +345,25 @@ class Monitor:
         stopped arm as it stands, with the upper bound of d at or below what a restart needs
         with its margin (no restart due, nothing measured): 0 where it would measure."""
         last, safety = self._measured, self.scene.spec.safety
-        if self.people.active is None or last is None or last[0] is not self.arm.current \
-                or last[1] is not self.people.active:
+        if self.people.active is None or self._held_bound(k) is None:
             return 0
-        needed, period = self._resumed_threshold(), self.clock.period
+        assert last is not None
+        limit = self._resumed_threshold() + safety.restart_margin
 
-        def quiet(i: int) -> bool:  # clearance()'s own test, term for term
-            return last[3] + safety.human_speed * (k + i * step - last[2]) * period <= needed + safety.restart_margin
+        def quiet(i: int) -> bool:  # clearance()'s own test
+            bound = self._held_bound(k + i * step)
+            return bound is not None and bound <= limit
 
-        n = max(int((needed + safety.restart_margin - last[3]) / (safety.human_speed * period * step)
-                    - (k - last[2]) / step), 0)
-        while n > 0 and not quiet(n - 1):
-            n -= 1
-        while quiet(n):
-            n += 1
-        return n
+        return leading(quiet, (limit - last[3]) / (safety.human_speed * self.clock.period * step) - (k - last[2]) / step)
+
+    def _held_bound(self, k: int) -> float | None:
+        """An upper bound of d at time step ``k`` for the stopped arm as it stands [m]: d at the
+        last measurement of this hold and person, plus v_h times the time since; None where
+        there is no such measurement."""
+        last = self._measured
+        if last is None or last[0] is not self.arm.current or last[1] is not self.people.active:
+            return None
+        return last[3] + self.scene.spec.safety.human_speed * (k - last[2]) * self.clock.period
 
     def _resumed_threshold(self) -> float:
         segment = self.arm.resume

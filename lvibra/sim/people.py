@@ -17,7 +17,7 @@ import numpy as np
 
 from lvibra.cell.layout import cell_name
 from lvibra.sim.arm import Arm
-from lvibra.sim.clock import Clock
+from lvibra.sim.clock import Clock, leading
 from lvibra.sim.human import Intrusion, Postures
 from lvibra.sim.scene import Scene
 from lvibra.sim.timeline import EventKind, HumanTrack, Timeline
@@ -149,16 +149,8 @@ class People:
         else:
             due = self.phase.ends(self.active)
         period = self.clock.period
-
-        def quiet(i: int) -> bool:
-            return (k + i * step) * period + EPSILON_S < due
-
-        n = max(int((due - EPSILON_S - k * period) / (step * period)), 0)
-        while n > 0 and not quiet(n - 1):
-            n -= 1
-        while quiet(n):
-            n += 1
-        return n
+        return leading(lambda i: (k + i * step) * period + EPSILON_S < due,
+                       (due - EPSILON_S - k * period) / (step * period))
 
     def tracks(self, end: int) -> list[HumanTrack]:
         """The capsules of every person who came in up to time step ``end``, at every tick."""
