@@ -188,7 +188,8 @@ class Arm:
             step = job.steps[i]
             rest = yield from self._play(step, job)
             if job.diverted:  # given up on the way (braked there) or while the stopped arm held
-                self._give_up(job, (rest or self._replan(step, self.q, job)) + job.steps[i + 1:])
+                left = self._replan(step, self.q, job) if rest is None else rest
+                self._give_up(job, left + job.steps[i + 1:])
                 timeline.add(clock.now(), EventKind.ACTION_END, job.agent, action=job.action.value,
                              cell=cell_name(job.cell), t0=t0, duration_s=round(clock.now() - t0, 9), diverted=True)
                 return
@@ -281,8 +282,7 @@ class Arm:
                 if piece.n:
                     self.pieces.append(piece)
                 yield from self._brake(piece, self.t, job, job.agent, f"divert: {job.label}")
-                if piece.override < 1.0:  # at rest: whatever moves next starts at nominal speed
-                    self._collision_event(EventKind.SPEED, override=1.0, separation_m=None, protective_m=None)
+                self._at_rest(piece)
                 job.diverted = True
                 return None
             order = self.surroundings.watch()
@@ -298,9 +298,14 @@ class Arm:
         self.q = step.q1
         self.pieces.append(piece)
         yield Wake(piece.k0 + piece.n, False)
-        if piece.override < 1.0:  # at rest at the step's end: the next one starts at nominal speed
-            self._collision_event(EventKind.SPEED, override=1.0, separation_m=None, protective_m=None)
+        self._at_rest(piece)
         return None
+
+    def _at_rest(self, piece: Piece) -> None:
+        """The arm came to rest at the end of ``piece`` (a step's end, or a move given up):
+        whatever moves next starts at nominal speed, so a slowed piece's override ends here."""
+        if piece.override < 1.0:
+            self._collision_event(EventKind.SPEED, override=1.0, separation_m=None, protective_m=None)
 
     def _speed(self, override: float, proximity: Proximity) -> Piece:
         """Go on from the current tick with the motion retimed at ``override``."""

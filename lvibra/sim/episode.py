@@ -104,10 +104,7 @@ class Episode:
             if self.control is not None:
                 self.control.decide()
                 self.society.deliver()
-            # Everyone with work asks at the same instant; the protocol settles who holds it.
-            for name in ("assembly", "cleaning"):
-                self.workers[name].want_arm()
-            self.society.deliver()
+            self._everyone_asks()
             holder = society.protocol.holder(MANIPULATOR)
             if holder is None:
                 reason = "no agent has work it can do, yet pieces are left"
@@ -131,6 +128,13 @@ class Episode:
 
     def _out_of_time(self) -> str:
         return f"time limit {self.clock.now(self.clock.limit_k):g} s reached with pieces left"
+
+    def _everyone_asks(self) -> None:
+        """Every worker with work asks for the arm at the same instant; the protocol settles
+        who holds it."""
+        for name in ("assembly", "cleaning"):
+            self.workers[name].want_arm()
+        self.society.deliver()
 
     def _work(self, worker: WorkerAgent) -> None:
         """The holder's turn: it decides, the arm executes, it reports and releases."""
@@ -174,32 +178,33 @@ class Episode:
         if self._reviewed == self._looks:
             return False
         self._reviewed = self._looks
+        reason = self._why_give_up(job)
+        if reason is not None:
+            self.timeline.add(self.clock.now(), EventKind.DIVERT, job.agent, job=job.label, reason=reason)
+        return reason is not None
+
+    def _why_give_up(self, job: Job) -> str | None:
+        """Why ``job``'s worker gives its move up now, or None where the move goes on."""
         if self.cell.table.done:  # the last piece was taken: nothing is left to move for
-            self.timeline.add(self.clock.now(), EventKind.DIVERT, job.agent, job=job.label, reason="no piece left")
-            return True
+            return "no piece left"
         if self.control is not None:
             choice = self.control.choice(job.end_location)
             if choice == (job.agent, job.cell):
-                return False
+                return None
             self.control.decide(job.end_location)
             self.society.deliver()
             if choice[0] == job.agent:
-                self.timeline.add(self.clock.now(), EventKind.DIVERT, job.agent, job=job.label,
-                                  reason=f"the control agent chose {cell_name(choice[1])}")
-                return True
-        for name in ("assembly", "cleaning"):
-            self.workers[name].want_arm()
-        self.society.deliver()
+                return f"the control agent chose {cell_name(choice[1])}"
+        self._everyone_asks()
         protocol = self.society.protocol
         holder = protocol.holder(MANIPULATOR)
         if holder not in self.workers:  # the collision agent holds the stopped arm: who gets it back
             holder = protocol.next_holder(MANIPULATOR)
-        goes_on = holder is not None and job.cell in self.workers[holder].work()
-        if not goes_on:
-            action = self.workers[job.agent].action.value
-            reason = f"no {action} at {cell_name(job.cell)}" if holder in (job.agent, None) else f"preempted by {holder}"
-            self.timeline.add(self.clock.now(), EventKind.DIVERT, job.agent, job=job.label, reason=reason)
-        return not goes_on
+        if holder is not None and job.cell in self.workers[holder].work():
+            return None
+        if holder in (job.agent, None):
+            return f"no {self.workers[job.agent].action.value} at {cell_name(job.cell)}"
+        return f"preempted by {holder}"
 
     def still(self, k: int) -> int:
         """Ticks from ``k`` on with nothing to decide for the stopped arm: before the people's
