@@ -278,19 +278,12 @@ class CollisionWorld:
 
     def place(self, q: np.ndarray) -> np.ndarray:
         """Move the robot's shapes to configuration ``q``; returns their centres, (M, 3) [m]."""
-        placements = self.robot.geometry_placements(q)
-        centers = np.empty((len(self.moving), 3))
-        for k, shape in enumerate(self.moving):
-            m = placements[shape.geometry_index]
-            shape.obj.setTransform(fcl.Transform(m.rotation, m.translation))
-            centers[k] = m.translation
-        self._robot_manager.update()
-        self._placed_q = np.array(q, dtype=float)
-        return centers
+        self._place(q)
+        return np.array([shape.obj.getTranslation() for shape in self.moving]).reshape(len(self.moving), 3)
 
     def _place(self, q: np.ndarray) -> None:
-        """:meth:`place` without the centres, and nothing to do where the shapes stand at
-        ``q`` already (only these two methods move them)."""
+        """Move the robot's shapes to configuration ``q``; nothing to do where they stand there
+        already (only this method moves them)."""
         if self._placed_q is not None and np.array_equal(q, self._placed_q):
             return
         robot = self.robot

@@ -166,18 +166,21 @@ def plan_segment(
     moving = span > 0
     if not moving.any():
         raise MotionError(f"{what}: start and end are the same configuration")
-    path_limits = RuckigLimits(
-        np.array([np.min(limits.velocity[moving] / span[moving])]),
-        np.array([np.min(limits.acceleration[moving] / span[moving])]),
-        np.array([np.min(limits.jerk[moving] / span[moving])]),
-    )
     if not np.all(np.isfinite(np.concatenate([q0, d]))):
         raise MotionError(f"{what}: configurations must be finite, got {q0} -> {q0 + d} rad")
-    inp = _input(np.zeros(1), path_limits)
-    inp.current_position = [0.0]
-    inp.target_position = [1.0]
-    try:
+
+    def timed(spans: np.ndarray) -> Segment:
+        """s from 0 to 1 at rest under the joints' limits divided by ``spans``."""
+        path_limits = RuckigLimits(*(np.array([np.min(lim[moving] / spans[moving])]) for lim in
+                                     (limits.velocity, limits.acceleration, limits.jerk)))
+        inp = _input(np.zeros(1), path_limits)
+        inp.current_position = [0.0]
+        inp.target_position = [1.0]
         segment = _calculate(inp, period, what)
+        return Segment(segment._trajectory, segment.duration, (q0, d), path_limits)
+
+    try:
+        return timed(span)
     except MotionError:
         if span.max() >= TINY_MOVE:
             raise
@@ -185,13 +188,7 @@ def plan_segment(
         # end) gives path limits of 1e4 and more, on which Ruckig's synchronisation fails: time
         # it under the path limits of a TINY_MOVE move instead, slower, on the same line, and
         # inside every joint's limits.
-        path_limits = RuckigLimits(*(np.array([np.min(lim[moving] / TINY_MOVE)]) for lim in
-                                     (limits.velocity, limits.acceleration, limits.jerk)))
-        inp = _input(np.zeros(1), path_limits)
-        inp.current_position = [0.0]
-        inp.target_position = [1.0]
-        segment = _calculate(inp, period, what)
-    return Segment(segment._trajectory, segment.duration, (q0, d), path_limits)
+        return timed(np.full_like(span, TINY_MOVE))
 
 
 def plan_path_brake(segment: Segment, t: float, period: float) -> Segment:

@@ -245,6 +245,7 @@ class Timeline:
                     rows.setdefault((arm, agent.removesuffix(f".{arm}") if arm else agent), []).append((t0, t1 - t0))
         keys = sorted(rows, key=lambda key: ((arms or ("",)).index(key[0]), key[1])) or [("", "(none)")]
         labels = [f"{arm}: {agent}" if arm else agent for arm, agent in keys]
+        names = [f"{agent}.{arm}" if arm else agent for arm, agent in keys]  # as the timeline names the agents
         roles = sorted({agent for _, agent in keys})
         fig, ax = plt.subplots(figsize=(10, 1.9 + 0.5 * len(labels)), dpi=110)
         colours = plt.get_cmap("tab10")
@@ -265,15 +266,13 @@ class Timeline:
                            label="slowed (speed and separation monitoring)" if i == 0 else None)
         # A move given up on the way: a marker on its worker's row where it gave it up.
         for i, e in enumerate(e for e in self.events if e.kind is EventKind.DIVERT):
-            on = [r for r, key in enumerate(keys) if (f"{key[1]}.{key[0]}" if key[0] else key[1]) == e.agent]
-            ax.plot([e.t], [on[0] if on else 0], marker="X", markersize=8, color="black", linestyle="none",
+            ax.plot([e.t], [names.index(e.agent) if e.agent in names else 0], marker="X", markersize=8, color="black", linestyle="none",
                     label="move given up (the table changed)" if i == 0 else None)
         # Each block names the action and cell it worked on, where there is room.
         done = [e for e in self.events if e.kind is EventKind.ACTION_END]
         per_char = 0.0055 * (self.events[-1].t if self.events else 1.0)  # a 6 pt character on a 10 in axis [s]
-        for row, (arm, agent) in enumerate(keys):
-            name = f"{agent}.{arm}" if arm else agent
-            for t0, width in rows.get((arm, agent), []):
+        for row, (key, name) in enumerate(zip(keys, names, strict=True)):
+            for t0, width in rows.get(key, []):
                 for e in (e for e in done if e.agent == name):
                     a, b = max(t0, e.detail["t0"]), min(t0 + width, e.t)
                     text = f"{e.detail['action']} {e.detail['cell']}"
