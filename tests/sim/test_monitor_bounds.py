@@ -10,25 +10,12 @@ import pytest
 
 from lvibra.cell.spec import load_cell
 from lvibra.collision.surface import lever_arms, surface_speed
-from lvibra.sim.arm import Piece
 from lvibra.sim.clock import Clock
 from lvibra.sim.monitor import Monitor
+from lvibra.sim.piece import Piece
 from lvibra.sim.simulator import CellSimulator
 from tests.conftest import model_for
-
-
-class Box:
-    now = 0.0
-
-
-class Still:
-    """An arm at local time ``t`` of ``piece``, with no slower motion to offer."""
-
-    def __init__(self, piece, t):
-        self.piece, self.t, self.q = piece, t, piece.state(t)[0]
-
-    def retimed(self, override):
-        return None
+from tests.sim.test_monitor import ArmIn, Box
 
 
 class Nobody:
@@ -48,7 +35,7 @@ def test_the_bounds_are_never_below_the_exact_figures(cell):
         segment = sim.model.segment(step)
         n = round(segment.duration / period)
         piece = Piece(0, n, "assembly", "move", step.label, "a", "b", segment, step.q0)
-        monitor = Monitor(sim.scene, Still(piece, 0.0), Nobody(), Clock(period, sim.scene.tick_k, Box()))
+        monitor = Monitor(sim.scene, ArmIn(piece, 0.0), Nobody(), Clock(period, sim.scene.tick_k, Box()))
         for k in sorted({0, 1, n - 1, n, *rng.integers(0, n, size=40).tolist()}):
             t = k * period
             bound = Piece(0, n, "assembly", "move", step.label, "a", "b", segment, step.q0)
