@@ -203,15 +203,42 @@ def _safety_mode(name: str, value: Any) -> str:
     return str(value)
 
 
-def _robots_file(optional: bool) -> Callable[[str, Any], str]:
-    """A path inside example-robot-data's ``robots/`` folder: relative, without ``..``."""
+MAX_PACKAGE_DIRS = 16
+"""Most folders in robot.package_dirs."""
+
+
+def _robot_path(optional: bool) -> Callable[[str, Any], str]:
+    """A robot file's path: absolute, relative to the cell file's folder, or inside
+    example-robot-data's ``robots/`` folder (tried in that order when the robot is loaded,
+    :mod:`lvibra.kinematics.urdf`)."""
     def check(name: str, value: Any) -> str:
         path = (_optional_string if optional else _string)(name, value)
-        if path and (path.startswith("/") or ".." in path.split("/") or "\0" in path):
-            raise fail(name, value, "a path inside example-robot-data's robots/ folder (relative, without ..)")
+        if "\0" in path or len(path) > MAX_PATH_CHARS:
+            raise fail(name, value, f"a path of at most {MAX_PATH_CHARS} characters without NUL: absolute, relative "
+                       "to the cell file's folder, or inside example-robot-data's robots/ folder")
         return path
 
     return check
+
+
+MAX_PATH_CHARS = 4096
+"""Longest path a robot file or package folder may have (Linux's PATH_MAX)."""
+
+
+def _folders(name: str, value: Any) -> tuple[str, ...]:
+    """robot.package_dirs: folders (absolute or relative to the cell file's folder) whose
+    packages ``package://`` mesh names start with; each is checked to exist when the robot is
+    loaded."""
+    expected = (f"a list of at most {MAX_PACKAGE_DIRS} folder paths (absolute or relative to the cell "
+                "file's folder)")
+    if not isinstance(value, list | tuple) or len(value) > MAX_PACKAGE_DIRS:
+        raise fail(name, value, expected)
+    check = _robot_path(optional=False)
+    for k, folder in enumerate(value):
+        if not isinstance(folder, str) or not folder:
+            raise fail(f"{name}[{k}]", folder, "a non-empty string: a folder path")
+        check(f"{name}[{k}]", folder)
+    return tuple(value)
 
 
 def _optional_string(name: str, value: Any) -> str:
@@ -260,8 +287,9 @@ SCHEMA: dict[str, tuple[type, dict[str, tuple[Callable[[str, Any], Any], bool]]]
     "robot": (
         sections.RobotSpec,
         {
-            "urdf": (_robots_file(optional=False), True),
-            "srdf": (_robots_file(optional=True), False),
+            "urdf": (_robot_path(optional=False), True),
+            "srdf": (_robot_path(optional=True), False),
+            "package_dirs": (_folders, False),
             "tool_frame": (_string, True),
             "base_pose": (_pose, True),
             "home": (_vector(JOINT), True),

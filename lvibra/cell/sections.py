@@ -17,7 +17,8 @@ class RobotSpec:
     """Which robot and how it is mounted."""
 
     urdf: str
-    """URDF path inside example-robot-data's ``robots/`` folder."""
+    """URDF path: absolute, relative to the cell file's folder, or inside example-robot-data's
+    ``robots/`` folder (tried in that order)."""
     tool_frame: str
     """Frame whose pose the actions place (the tool centre point)."""
     base_pose: Vec
@@ -25,9 +26,13 @@ class RobotSpec:
     home: Vec
     """Home joint configuration [rad]; every task starts here."""
     srdf: str = ""
-    """SRDF path inside ``robots/`` whose disabled collision pairs are honoured ("" for none)."""
+    """SRDF path, found as ``urdf`` is, whose disabled collision pairs are honoured ("" for
+    none)."""
     locked_joints: tuple[tuple[str, float], ...] = ()
     """Joints held fixed (e.g. the gripper fingers) and their positions [rad or m]."""
+    package_dirs: tuple[str, ...] = ()
+    """Folders (absolute or relative to the cell file's folder) where ``package://`` mesh names
+    resolve, before example-robot-data's own."""
 
 
 @dataclass(frozen=True)

@@ -34,6 +34,7 @@ from lvibra.cell.spec import (
     DEFAULT_CELL,
     CellSpec,
     cell_path,
+    drop_robot_defaults,
     load_cell,
     motion_digest,
     read_cell_file,
@@ -143,6 +144,7 @@ class SharedCellSpec:
         data.pop("source")
         for arm, spec in zip(data["arms"], self.arms):
             arm["robot"]["locked_joints"] = dict(spec.robot.locked_joints)
+            drop_robot_defaults(arm["robot"])
         return data
 
     def digest(self) -> str:

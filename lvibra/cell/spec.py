@@ -94,6 +94,7 @@ class CellSpec:
         if not self.other_bins:  # a single-arm cell's data (and digest) is what it always was
             data.pop("other_bins")
         data["robot"]["locked_joints"] = dict(self.robot.locked_joints)
+        drop_robot_defaults(data["robot"])
         return data
 
     def digest(self) -> str:
@@ -101,6 +102,13 @@ class CellSpec:
         whenever a value changes that motion models and policies depend on (separation
         monitoring and people only enter simulations)."""
         return motion_digest(self.to_dict())
+
+
+def drop_robot_defaults(robot: dict[str, Any]) -> None:
+    """Leave out the robot fields added since cells were first digested while they keep their
+    default, so a cell that does not use them keeps its digest (and its policy files)."""
+    if not robot["package_dirs"]:
+        robot.pop("package_dirs")
 
 
 def motion_digest(data: dict[str, Any]) -> str:

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import sys
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from functools import cached_property
@@ -13,25 +12,12 @@ import pinocchio as pin
 
 from lvibra.cell.spec import CellSpec
 from lvibra.errors import CellSpecError, RobotModelError
-
-ERD_RELATIVE = Path("share") / "example-robot-data" / "robots"
-
-
-def example_robot_data_dir() -> Path:
-    """The ``robots/`` folder of the installed example-robot-data.
-
-    The PyPI wheel installs it under ``<site-packages>/cmeel.prefix/share/example-robot-data``
-    and ships no Python loader, so it is looked up on ``sys.path``.
-    """
-    candidates = [Path(p) / "cmeel.prefix" / ERD_RELATIVE for p in sys.path if p]
-    candidates += [Path(sys.prefix) / ERD_RELATIVE, Path("/opt/openrobots") / ERD_RELATIVE]
-    for candidate in candidates:
-        if candidate.is_dir():
-            return candidate
-    raise RobotModelError(
-        "example-robot-data is not installed (no share/example-robot-data/robots on sys.path); "
-        "install it with: pip install example-robot-data"
-    )
+from lvibra.kinematics.urdf import (
+    example_robot_data_dir,
+    load_urdf,
+    package_dirs,
+    robot_file,
+)
 
 
 @dataclass(frozen=True)
@@ -72,22 +58,10 @@ class Robot:
     def __init__(self, spec: CellSpec) -> None:
         self.spec = spec
         self.robots_dir = example_robot_data_dir()
-        urdf = self.robots_dir / spec.robot.urdf
-        if not urdf.is_file():
-            raise CellSpecError(
-                f"robot.urdf = {spec.robot.urdf!r} is not a file in {self.robots_dir}; give a "
-                "path inside example-robot-data's robots/ folder, e.g. "
-                "'panda_description/urdf/panda_collision.urdf'",
-                field="robot.urdf",
-                source=spec.source or None,
-            )
-        package_dir = str(self.robots_dir.parent.parent)
-        try:
-            model, collision = pin.buildModelsFromUrdf(
-                str(urdf), package_dirs=[package_dir], geometry_types=pin.GeometryType.COLLISION
-            )
-        except (RuntimeError, ValueError) as exc:
-            raise RobotModelError(f"Pinocchio cannot load {urdf}: {exc}") from None
+        urdf = robot_file(spec, "urdf")
+        self.urdf_path: Path = urdf
+        """The URDF file ``robot.urdf`` resolved to (see :mod:`lvibra.kinematics.urdf`)."""
+        model, collision = load_urdf(spec, urdf, package_dirs(spec))
         _apply_base_pose(model, collision, pose_to_se3(spec.robot.base_pose))
         model, collision = _lock_joints(model, collision, spec)
         self.model: pin.Model = model
@@ -96,9 +70,12 @@ class Robot:
         self.geometry_data = pin.GeometryData(collision)
 
         if model.nq != model.nv:
+            odd = [f"{model.names[j]} ({model.joints[j].shortname()})" for j in range(1, model.njoints)
+                   if model.joints[j].nq != model.joints[j].nv]
             raise RobotModelError(
-                f"{urdf.name} has continuous or free joints (nq={model.nq}, nv={model.nv}); "
-                "lvibra supports revolute and prismatic joints only"
+                f"{urdf.name} has joints that are not one number each: {', '.join(odd)}; lvibra "
+                "takes revolute, continuous and prismatic joints: make the others fixed "
+                "(type=\"fixed\") in the URDF"
             )
         self._check_joint_counts(urdf.name)
         if not model.existFrame(spec.robot.tool_frame):
@@ -187,7 +164,7 @@ class Robot:
 
     @property
     def urdf(self) -> str:
-        """The URDF path inside example-robot-data's ``robots/`` folder."""
+        """The URDF path as the cell file gives it (:attr:`urdf_path` is where it was found)."""
         return self.spec.robot.urdf
 
     def tool_pose(self, q: np.ndarray) -> pin.SE3:
@@ -221,7 +198,7 @@ class Robot:
         """Link pairs the SRDF says never need a self-collision check."""
         if not self.spec.robot.srdf:
             return frozenset()
-        path = self.robots_dir / self.spec.robot.srdf
+        path = robot_file(self.spec, "srdf")
         try:
             root = ET.parse(path).getroot()
         except (OSError, ET.ParseError) as exc:

@@ -72,7 +72,7 @@ RANGES: dict[str, tuple[str, list, list]] = {
     "humans.dwell": (DWELL, [-1, 1e300], [0, 60]),
 }
 NOT_RANGED = {
-    "robot.urdf", "robot.srdf", "robot.tool_frame", "grid.rows", "grid.cols", "clean.strokes",
+    "robot.urdf", "robot.srdf", "robot.package_dirs", "robot.tool_frame", "grid.rows", "grid.cols", "clean.strokes",
     "humans.place_P", "humans.place_T", "humans.place_PT", "humans.remove", "humans.side",
     "safety.mode",
 }
@@ -219,7 +219,7 @@ def test_hostile_cell_file_ends_in_one_line_and_status_2(tmp_path, line, replace
     assert len(lines) == 1 and lines[0].startswith("lvibra: error: ") and f"{field} = " in lines[0]
 
 
-@pytest.mark.parametrize("cell", ["panda", "ur5"])
+@pytest.mark.parametrize("cell", ["panda", "ur5", "xarm7"])
 def test_a_spec_as_plain_data_reads_back_as_itself(cell):
     spec = load_cell(cell)
     assert CellSpec.from_dict(spec.to_dict()) == spec

@@ -58,7 +58,7 @@ def reference_path_length(world, configurations):
     return float(travelled.max(initial=0.0))
 
 
-@pytest.mark.parametrize("cell", ["panda", "ur5"])
+@pytest.mark.parametrize("cell", ["panda", "ur5", "xarm7"])
 def test_the_surface_figures_are_the_reference_bit_for_bit(cell):
     robot = robot_for(cell, 2, 2)
     world = CollisionWorld(robot)

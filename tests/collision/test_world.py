@@ -32,7 +32,7 @@ def panda():
 
 
 def test_shipped_cells_are_collision_free_at_home():
-    for cell in ("panda", "ur5"):
+    for cell in ("panda", "ur5", "xarm7"):
         robot = robot_for(cell, 2, 2)
         assert CollisionWorld(robot).collision(robot.home) is None
 
@@ -113,7 +113,7 @@ def coal_self_collision(robot: Robot, world: CollisionWorld, q: np.ndarray) -> b
     return bool(pin.computeCollisions(robot.model, robot.data, model, data, q, True))
 
 
-@pytest.mark.parametrize("cell", ["panda", "ur5"])
+@pytest.mark.parametrize("cell", ["panda", "ur5", "xarm7"])
 def test_self_collision_agrees_with_coal(cell):
     robot = robot_for(cell, 2, 2)
     world = CollisionWorld(robot)
@@ -132,7 +132,7 @@ def test_self_collision_agrees_with_coal(cell):
     assert 0 < hits < 150  # the sample covers both verdicts
 
 
-@pytest.mark.parametrize("cell", ["panda", "ur5"])
+@pytest.mark.parametrize("cell", ["panda", "ur5", "xarm7"])
 def test_distance_to_an_obstacle_agrees_with_coal(cell):
     robot = robot_for(cell, 2, 2)
     world = CollisionWorld(robot)

@@ -31,7 +31,7 @@ def expected_pose(spec, name: str) -> pin.SE3:
     return pin.SE3(rotation, xyz)
 
 
-@pytest.mark.parametrize("cell", ["panda", "ur5"])
+@pytest.mark.parametrize("cell", ["panda", "ur5", "xarm7"])
 @pytest.mark.parametrize("size", [2, 3])
 def test_every_location_fk_within_1mm_and_0_01rad(cell, size):
     robot = robot_for(cell, size, size)

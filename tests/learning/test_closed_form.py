@@ -14,7 +14,7 @@ from lvibra.learning.plan import execute
 from tests.conftest import model_for
 
 
-@pytest.mark.parametrize("cell", ["panda", "ur5"])
+@pytest.mark.parametrize("cell", ["panda", "ur5", "xarm7"])
 def test_equals_value_iteration_in_every_state_of_2x2(cell):
     model = model_for(cell, 2, 2)
     mdp = time_mdp(model)

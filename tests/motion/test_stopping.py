@@ -30,7 +30,7 @@ def test_stopping_distance_is_zero_at_rest_and_grows_with_speed():
     assert stopping_distance(robot, q, qd, np.zeros(7), limits, 0.001) == pytest.approx(expected, rel=0.01)
 
 
-@pytest.mark.parametrize("cell", ["panda", "ur5"])
+@pytest.mark.parametrize("cell", ["panda", "ur5", "xarm7"])
 def test_the_cell_files_stopping_time_bounds_every_brake_on_a_path(cell):
     """T_s of the cell file is at least the longest brake the arm can make on any of its lines.
 

@@ -15,7 +15,7 @@ from tests.conftest import model_for, robot_for
 from tests.limits import assert_within_limits, finite_difference_violations
 
 
-@pytest.mark.parametrize(("cell", "size"), [("panda", 2), ("panda", 3), ("ur5", 2)])
+@pytest.mark.parametrize(("cell", "size"), [("panda", 2), ("panda", 3), ("ur5", 2), ("xarm7", 2)])
 def test_every_primitive_within_all_four_limits(cell, size):
     model = model_for(cell, size, size)
     lower, upper = model.position_limits
@@ -26,7 +26,7 @@ def test_every_primitive_within_all_four_limits(cell, size):
         assert np.all(trajectory.qd[-1] == 0) or np.allclose(trajectory.qd[-1], 0, atol=1e-9)
 
 
-@pytest.mark.parametrize("cell", ["panda", "ur5"])
+@pytest.mark.parametrize("cell", ["panda", "ur5", "xarm7"])
 def test_every_primitive_ends_at_its_location(cell):
     model = model_for(cell, 2, 2)
     robot = robot_for(cell, 2, 2)
