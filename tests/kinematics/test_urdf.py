@@ -23,7 +23,7 @@ ERD_UR = "package://example-robot-data/robots/ur_description/meshes"
 def _ur5_cell(folder: Path, robot_lines: str) -> Path:
     """ur5.toml in ``folder`` with its urdf line replaced by ``robot_lines``."""
     text = (robots_dir() / "ur5.toml").read_text()
-    text = re.sub(r'^urdf = .*$', robot_lines, text, count=1, flags=re.M)
+    text = re.sub(r'^urdf = .*$', robot_lines, text, count=1, flags=re.MULTILINE)
     folder.mkdir(parents=True, exist_ok=True)
     path = folder / "my_ur5.toml"
     path.write_text(text)
@@ -132,7 +132,7 @@ home = [0.0, 0.5]
 acceleration = [10.0, 10.0]
 jerk = [200.0, 200.0]
 
-[table]""", text, flags=re.S)
+[table]""", text, flags=re.DOTALL)
     (tmp_path / "two.toml").write_text(text)
     return tmp_path / "two.toml"
 
