@@ -24,6 +24,7 @@ from lvibra.cell.schema import DWELL
 from lvibra.cell.spec import CellSpec
 from lvibra.errors import CacheError
 from lvibra.io import atomic_write_bytes, read_npz
+from lvibra.kinematics.urdf import robot_file
 from lvibra.motion.model import MotionModel
 from lvibra.motion.primitive import Primitive, Step
 from lvibra.motion.ruckig_adapter import RuckigLimits
@@ -43,9 +44,19 @@ def _code_fingerprint() -> str:
     return digest.hexdigest()
 
 
+def _robot_files(spec: CellSpec) -> str:
+    """SHA-256 of the URDF and SRDF the cell names: a cell file of one's own keeps its paths
+    when its robot changes, and two folders may hold different robots under the same name."""
+    digest = hashlib.sha256()
+    for key in ("urdf", "srdf"):
+        if getattr(spec.robot, key):
+            digest.update(robot_file(spec, key).read_bytes())
+    return digest.hexdigest()
+
+
 def cache_key(spec: CellSpec) -> str:
-    """SHA-256 over the cell's values (grid included), lvibra's version and sources, and the
-    versions of the libraries that compute the model."""
+    """SHA-256 over the cell's values (grid included), the contents of its URDF and SRDF,
+    lvibra's version and sources, and the versions of the libraries that compute the model."""
     versions = {}
     for name in _LIBRARIES:
         try:
@@ -53,7 +64,7 @@ def cache_key(spec: CellSpec) -> str:
         except metadata.PackageNotFoundError:
             versions[name] = "?"
     text = json.dumps(
-        {"cell": spec.digest(), "lvibra": __version__, "code": _code_fingerprint(), "libs": versions,
+        {"cell": spec.digest(), "robot": _robot_files(spec), "lvibra": __version__, "code": _code_fingerprint(), "libs": versions,
          "format": CACHE_FORMAT},
         sort_keys=True,
     )

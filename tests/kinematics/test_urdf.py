@@ -15,6 +15,7 @@ from lvibra.cell.spec import load_cell, robots_dir
 from lvibra.errors import CellSpecError, RobotModelError
 from lvibra.kinematics.robot import Robot
 from lvibra.kinematics.urdf import CONTINUOUS_RANGE, example_robot_data_dir
+from lvibra.motion.cache import cache_key
 from tests.conftest import robot_for
 
 ERD_UR = "package://example-robot-data/robots/ur_description/meshes"
@@ -156,3 +157,11 @@ def test_a_floating_joint_is_rejected_by_name(tmp_path):
     with pytest.raises(RobotModelError, match=r"two\.urdf has joints that are not one number each: turn \(JointModelFreeFlyer\); "
                        r"lvibra takes revolute, continuous and prismatic joints"):
         Robot(load_cell(_two_joint_cell(tmp_path, "floating", "")))
+
+
+def test_the_motion_cache_key_follows_the_urdf_file(own_ur5):
+    cell = _ur5_cell(own_ur5 / "cells", 'urdf = "../robot/ur5.urdf"\npackage_dirs = ["../pkgs"]')
+    before = cache_key(load_cell(cell))
+    urdf = own_ur5 / "robot" / "ur5.urdf"
+    urdf.write_text(urdf.read_text().replace('velocity="3.15"', 'velocity="2.0"', 1))
+    assert cache_key(load_cell(cell)) != before  # same cell file, another robot: rebuilt
