@@ -11,7 +11,7 @@ Prints, per grid, the episodes checked, the smallest d - S_p of the arm in task 
 smallest robot-person distance [m], the stops, and the simulated seconds per wall second (the
 peer: real time).
 
-    python bench/safety_audit.py [--cell panda|ur5] [--episodes 100] [--grids 2 3]
+    python bench/safety_audit.py [--cell panda|ur5|xarm7|PATH] [--episodes 100] [--grids 2 3]
 """
 
 from __future__ import annotations
@@ -33,7 +33,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--episodes", type=int, default=100, help="episodes per grid")
     parser.add_argument("--grids", type=int, nargs="+", default=[2, 3], help="grid sizes (square)")
-    parser.add_argument("--cell", default="panda", help="a single-arm cell: panda (spheres and cylinders) or ur5 "
+    parser.add_argument("--cell", default="panda", help="a single-arm cell: panda (spheres and cylinders), ur5 or xarm7 "
                         "(meshes: audited with coal, some 10x slower)")
     args = parser.parse_args()
     print(f"cell {args.cell}, safety mode {load_cell(args.cell).safety.mode}")

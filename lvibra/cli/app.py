@@ -53,7 +53,7 @@ def _root(
     """L-VIBRA: plan, learn and simulate a robot assembly cell with real kinematics."""
 
 CellOption = Annotated[
-    str, typer.Option("--cell", help="Shipped cell name (panda, ur5) or path to a cell .toml.")
+    str, typer.Option("--cell", help="Shipped cell name (panda, ur5, xarm7; lvibra robots lists them) or path to a cell .toml.")
 ]
 RowsOption = Annotated[Optional[int], typer.Option("--rows", help="Grid rows (overrides the file).")]
 ColsOption = Annotated[Optional[int], typer.Option("--cols", help="Grid columns (overrides the file).")]
