@@ -109,6 +109,10 @@ class TrajectoryFormatError(LvibraError):
     """A trajectory file does not follow lvibra's trajectory JSON/CSV format."""
 
 
+class TimelineFormatError(LvibraError):
+    """A file is not a timeline JSON lvibra wrote."""
+
+
 class PolicyFileError(LvibraError):
     """A policy file or a training checkpoint is damaged or does not match its use."""
 

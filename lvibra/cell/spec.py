@@ -321,3 +321,12 @@ def unusable(path: Path, exc: ValueError | RecursionError) -> CellSpecError:
     what = "its values are nested thousands deep" if isinstance(exc, RecursionError) else \
         "it holds a number of thousands of digits"
     return CellSpecError(f"{path}: not a usable cell file: {what}")
+
+
+def cell_reference(spec: Any) -> str:
+    """What loads ``spec`` (a one- or several-arm cell) again: a shipped cell's name, or the
+    absolute path of the file it was read from ("" when it was built in code)."""
+    if not spec.source:
+        return ""
+    path = Path(spec.source).resolve()
+    return spec.name if path == (robots_dir() / f"{spec.name}.toml").resolve() else str(path)

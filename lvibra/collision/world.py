@@ -21,8 +21,7 @@ import fcl
 import numpy as np
 import pinocchio as pin
 
-from lvibra.cell.grid import Grid
-from lvibra.cell.layout import cell_name
+from lvibra.cell.fixtures import fixture_boxes
 from lvibra.cell.spec import CellSpec
 from lvibra.errors import CellSpecError, LvibraError, RobotModelError
 from lvibra.kinematics.robot import Robot
@@ -153,22 +152,7 @@ class CollisionWorld:
         """(M,) their radii [m]."""
         self.self_pairs = self._self_pairs(robot)
 
-        grid = Grid.from_spec(spec)
-        t, g, p = spec.table, spec.grid, spec.pack
-        boxes = {
-            "table": _box((*t.size, t.thickness), (*t.center, t.height - t.thickness / 2)),
-            "pack bin": _box(
-                p.bin_size, (p.position[0], p.position[1], t.height + p.bin_size[2] / 2)
-            ),
-        }
-        for arm, station in spec.other_bins:
-            boxes[f"pack bin of {arm}"] = _box(
-                station.bin_size, (station.position[0], station.position[1], t.height + station.bin_size[2] / 2)
-            )
-        for i, center in enumerate(grid.centers):
-            boxes[f"part {cell_name(i)}"] = _box(
-                g.part_size, center + np.array([0.0, 0.0, g.part_size[2] / 2])
-            )
+        boxes = {b.name: _box(b.size, b.center) for b in fixture_boxes(spec)}
         self._env_geometry = {name: geometry for name, (geometry, _) in boxes.items()}
         self.environment: dict[str, fcl.CollisionObject] = {n: o for n, (_, o) in boxes.items()}
         self._geometry_owner: dict[int, RobotShape | str] = {id(s.geometry): s for s in self.moving}

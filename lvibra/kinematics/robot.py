@@ -213,6 +213,15 @@ class Robot:
         )
 
 
+    def visual_model(self) -> pin.GeometryModel:
+        """The URDF's visual geometry (meshes as the maker drew them), placed like
+        :attr:`collision_model`: the base pose baked in, the locked joints removed, so its
+        placements follow :attr:`model`'s configurations."""
+        model, visual = load_urdf(self.spec, self.urdf_path, package_dirs(self.spec), pin.GeometryType.VISUAL)
+        _apply_base_pose(model, visual, pose_to_se3(self.spec.robot.base_pose))
+        return _lock_joints(model, visual, self.spec)[1]
+
+
 def _apply_base_pose(model: pin.Model, collision: pin.GeometryModel, world_T_base: pin.SE3) -> None:
     """Move everything attached to the universe by ``world_T_base``."""
     for j in range(1, model.njoints):

@@ -94,19 +94,20 @@ def package_dirs(spec: CellSpec) -> list[Path]:
     return [*dirs, example_robot_data_dir().parent.parent]
 
 
-def load_urdf(spec: CellSpec, urdf: Path, dirs: list[Path]) -> tuple[pin.Model, pin.GeometryModel]:
-    """The kinematic and collision models of ``urdf``, its continuous joints read as revolute
-    ones over :data:`CONTINUOUS_RANGE`; CellSpecError naming ``robot.urdf`` when Pinocchio
-    cannot read it."""
+def load_urdf(spec: CellSpec, urdf: Path, dirs: list[Path],
+              kind: pin.GeometryType = pin.GeometryType.COLLISION) -> tuple[pin.Model, pin.GeometryModel]:
+    """The kinematic model of ``urdf`` and its collision (or ``kind``) geometry, its continuous
+    joints read as revolute ones over :data:`CONTINUOUS_RANGE`; CellSpecError naming
+    ``robot.urdf`` when Pinocchio cannot read it."""
     packages = [str(d) for d in dirs]
     try:
         xml = _continuous_as_revolute(urdf)
         if xml is None:
             return pin.buildModelsFromUrdf(
-                str(urdf), package_dirs=packages, geometry_types=pin.GeometryType.COLLISION
+                str(urdf), package_dirs=packages, geometry_types=kind
             )
         model = pin.buildModelFromXML(xml)
-        return model, pin.buildGeomFromUrdfString(model, xml, pin.GeometryType.COLLISION, package_dirs=packages)
+        return model, pin.buildGeomFromUrdfString(model, xml, kind, package_dirs=packages)
     except (RuntimeError, ValueError, ET.ParseError) as exc:
         reason = " ".join(str(exc).split())[:300]
         hint = ("; a package:// mesh is found in the folders of robot.package_dirs (each holding the "

@@ -27,6 +27,7 @@ from __future__ import annotations
 import functools
 
 from lvibra.cell.layout import ActionKind, AnyPolicy, cell_name
+from lvibra.cell.spec import cell_reference
 from lvibra.cell.table import TableState
 from lvibra.sim.arm import Arm, Motion
 from lvibra.sim.clock import Clock, TimeLimitReached
@@ -36,7 +37,7 @@ from lvibra.sim.people import People
 from lvibra.sim.piece import Job, Piece
 from lvibra.sim.result import SimResult, actions_of, ssm_parameters
 from lvibra.sim.scene import Scene
-from lvibra.sim.timeline import EventKind, Timeline
+from lvibra.sim.timeline import ArmTrack, EventKind, Timeline
 from lvibra.society.authority import CAMERA, MANIPULATOR, Authority, fixed_authority
 from lvibra.society.camera import CameraAgent
 from lvibra.society.cell import CellState
@@ -120,11 +121,15 @@ class Episode:
         self.timeline.record_humans(functools.partial(self.people.tracks, clock.k))
         total = clock.now()
         self.special.destroy()
-        return SimResult(
+        spec = self.scene.spec
+        result = SimResult(
             cell.table.done, reason, total, cell.table, self.arm.packed, self.timeline, actions_of(self.timeline),
             self.collision.stops, self.people.visits, self.monitor.separation,
-            ssm_parameters(self.scene.spec.safety), self.arm.pieces, self.scene.model.joint_names, self.scene.period,
+            ssm_parameters(spec.safety), self.arm.pieces, self.scene.model.joint_names, self.scene.period,
         )
+        self.timeline.cell = {"cell": cell_reference(spec), "rows": spec.grid.rows, "cols": spec.grid.cols}
+        self.timeline.record_arms(lambda: [ArmTrack.of("", result.trajectory(), spec.safety.control_tick)])
+        return result
 
     def _out_of_time(self) -> str:
         return f"time limit {self.clock.now(self.clock.limit_k):g} s reached with pieces left"

@@ -28,6 +28,7 @@ from typing import Any
 import numpy as np
 
 from lvibra.cell.layout import ActionKind
+from lvibra.cell.spec import cell_reference
 from lvibra.cell.table import Content, TableState
 from lvibra.errors import ParameterError
 from lvibra.learning.game import ArmState, GameState
@@ -41,7 +42,7 @@ from lvibra.sim.piece import HOLD, Job, Piece
 from lvibra.sim.result import ssm_parameters
 from lvibra.sim.team_result import ArmSeparation, TeamResult
 from lvibra.sim.team_scene import TeamScene
-from lvibra.sim.timeline import EventKind, Timeline
+from lvibra.sim.timeline import ArmTrack, EventKind, Timeline
 from lvibra.society.agent import AutonomousAgent
 from lvibra.society.authority import CAMERA, manipulator_of, team_authority
 from lvibra.society.camera import CameraAgent
@@ -197,7 +198,7 @@ class TeamEpisode:
         end_s = clock.now()
         self.special.destroy()
         team = self.team
-        return TeamResult(
+        result = TeamResult(
             team.names, done, reason or "no arm can act, yet pieces are left",
             clock.now(done_k) if done_k is not None else end_s, end_s, self.board.table,
             (self.arms[0].packed, self.arms[1].packed), self.timeline, self._actions(), self.collision.stops,
@@ -205,6 +206,11 @@ class TeamEpisode:
             self.held_by_both, ssm_parameters(self.scene.spec.safety), (self.arms[0].pieces, self.arms[1].pieces),
             self.scene,
         )
+        spec, tick = self.scene.spec, self.scene.spec.safety.control_tick
+        self.timeline.cell = {"cell": cell_reference(spec), "rows": spec.grid.rows, "cols": spec.grid.cols}
+        self.timeline.record_arms(lambda: [ArmTrack.of(name, trajectory, tick)
+                                           for name, trajectory in zip(team.names, result.trajectories())])
+        return result
 
     def _packed_all(self) -> bool:
         """No piece is left on the table, and none is on its way to a pack bin."""

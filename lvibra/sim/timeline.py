@@ -6,7 +6,11 @@ agents themselves write nothing here.
 The JSON carries, for every intrusion, the human's capsules sampled at the control tick, so
 that anyone can audit the safety distance with their own tools:
 ``"humans": [{"id": 0, "t": [...], "capsules": [{"name": "hand", "radius": 0.05,
-"a": [[x, y, z], ...], "b": [[x, y, z], ...]}, ...]}, ...]`` (world frame [m]).
+"a": [[x, y, z], ...], "b": [[x, y, z], ...]}, ...]}, ...]`` (world frame [m]); and every
+arm's joint positions at the control tick, so that the run can be replayed (``lvibra replay``)
+and its arm placed again: ``"arms": [{"name": "", "joint_names": [...], "t": [...],
+"q": [[...], ...]}]`` ([s], [rad]; the name is "" on a one-arm cell). ``"cell"`` names the cell
+file and grid of the run: ``{"cell": "panda", "rows": 2, "cols": 2}``.
 """
 
 from __future__ import annotations
@@ -20,8 +24,9 @@ from typing import Any
 
 import numpy as np
 
-from lvibra.errors import LvibraError, ParameterError
+from lvibra.errors import LvibraError, ParameterError, TimelineFormatError
 from lvibra.io import atomic_write_bytes, write_json
+from lvibra.motion.trajectory import Trajectory
 from lvibra.society.authority import MANIPULATOR, is_manipulator, manipulator_of
 from lvibra.society.messages import Kind, Message
 
@@ -129,6 +134,32 @@ class HumanTrack:
         }
 
 
+@dataclass(frozen=True)
+class ArmTrack:
+    """One arm's joint positions, sampled at the control tick: where the arm was."""
+
+    name: str
+    """The arm ("" on a one-arm cell)."""
+    joint_names: tuple[str, ...]
+    t: np.ndarray
+    """(K,) sample times [s]."""
+    q: np.ndarray
+    """(K, n) joint positions [rad]."""
+
+    @classmethod
+    def of(cls, name: str, trajectory: Trajectory, tick: float) -> ArmTrack:
+        """Every sample of ``trajectory`` on the ``tick`` [s] grid, and its last one."""
+        step = max(1, round(tick / trajectory.dt))
+        rows = list(range(0, len(trajectory.t), step))
+        if rows and rows[-1] != len(trajectory.t) - 1:
+            rows.append(len(trajectory.t) - 1)
+        return cls(name, trajectory.joint_names, trajectory.t[rows], trajectory.q[rows])
+
+    def to_dict(self) -> dict[str, Any]:
+        """The ``arms[i]`` JSON form."""
+        return {"name": self.name, "joint_names": list(self.joint_names), "t": self.t.tolist(), "q": self.q.tolist()}
+
+
 class Timeline:
     """Events in time order, plus the human tracks."""
 
@@ -136,6 +167,9 @@ class Timeline:
         self.events: list[Event] = []
         self._humans: list[HumanTrack] = []
         self._later: list[Callable[[], list[HumanTrack]]] = []
+        self._arms: Callable[[], list[ArmTrack]] = list
+        self.cell: dict[str, Any] = {}
+        """The run's cell file and grid (``cell``, ``rows``, ``cols``), when the run says."""
 
     @property
     def humans(self) -> list[HumanTrack]:
@@ -149,6 +183,15 @@ class Timeline:
         """Record the tracks ``tracks()`` returns, when :attr:`humans` is first read (a run
         whose timeline is never written spends nothing on them)."""
         self._later.append(tracks)
+
+    @property
+    def arms(self) -> list[ArmTrack]:
+        """Every arm's track (computed when read, from what :meth:`record_arms` was handed)."""
+        return self._arms()
+
+    def record_arms(self, tracks: Callable[[], list[ArmTrack]]) -> None:
+        """Record the arm tracks ``tracks()`` returns, when :attr:`arms` is read."""
+        self._arms = tracks
 
     def add(self, t: float, kind: EventKind | str, agent: str = "", **detail: Any) -> None:
         """Record an event; times never go backwards."""
@@ -221,7 +264,35 @@ class Timeline:
 
     def to_dict(self) -> dict[str, Any]:
         """The timeline JSON."""
-        return {"events": [e.to_dict() for e in self.events], "humans": [h.to_dict() for h in self.humans]}
+        head = {"cell": self.cell} if self.cell else {}
+        return {**head, "events": [e.to_dict() for e in self.events], "humans": [h.to_dict() for h in self.humans],
+                "arms": [a.to_dict() for a in self.arms]}
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> Timeline:
+        """Read the timeline JSON back; raises TimelineFormatError when it is not one."""
+        timeline = cls()
+        try:
+            timeline.cell = dict(data.get("cell", {}))
+            for e in data["events"]:
+                detail = {k: v for k, v in e.items() if k not in ("t", "kind", "agent")}
+                timeline.events.append(Event(float(e["t"]), EventKind(e["kind"]), str(e.get("agent", "")), detail))
+            for h in data["humans"]:
+                track = HumanTrack(int(h["id"]), [float(t) for t in h["t"]])
+                for c in h["capsules"]:
+                    a, b = (np.asarray(c[k], dtype=float).reshape(len(track.t), 3).tolist() for k in "ab")
+                    track.capsules[str(c["name"])] = (float(c["radius"]), a, b)
+                timeline._humans.append(track)
+            arms = []
+            for a in data.get("arms", []):
+                names, t = tuple(str(n) for n in a["joint_names"]), np.asarray(a["t"], dtype=float).reshape(-1)
+                arms.append(ArmTrack(str(a["name"]), names, t, np.asarray(a["q"], dtype=float).reshape(len(t), len(names))))
+        except (KeyError, TypeError, ValueError, AttributeError) as exc:
+            raise TimelineFormatError(
+                f"not an lvibra timeline: {type(exc).__name__}: {exc}; expected the JSON "
+                "`lvibra simulate --timeline` writes (events, humans, arms)") from None
+        timeline.record_arms(lambda: arms)
+        return timeline
 
     def write_json(self, path: Path | str) -> None:
         """Write the timeline JSON atomically."""
