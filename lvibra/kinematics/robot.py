@@ -203,6 +203,15 @@ class Robot:
             out[k] = pin.updateFramePlacement(self.model, self.data, self.tool_frame_id).translation
         return out
 
+    def tool_poses(self, qs: np.ndarray) -> np.ndarray:
+        """(K, 7) world_T_tool for a (K, n) array of configurations: x, y, z [m], then the unit
+        quaternion qx, qy, qz, qw (Pinocchio's ``SE3ToXYZQUAT``)."""
+        out = np.empty((len(qs), 7))
+        for k, q in enumerate(qs):
+            pin.forwardKinematics(self.model, self.data, q)
+            out[k] = pin.SE3ToXYZQUAT(pin.updateFramePlacement(self.model, self.data, self.tool_frame_id))
+        return out
+
     def tool_jacobian(self, q: np.ndarray) -> np.ndarray:
         """(6, n) tool Jacobian in the world-aligned tool frame (linear rows first)."""
         return pin.computeFrameJacobian(

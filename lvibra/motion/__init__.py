@@ -5,7 +5,16 @@ from lvibra.motion.model import MotionModel
 from lvibra.motion.primitive import Primitive, Step
 from lvibra.motion.ruckig_adapter import RuckigLimits, Segment, plan_brake, plan_path_brake, plan_segment
 from lvibra.motion.stats import BuildStats
-from lvibra.motion.trajectory import SegmentSpan, Trajectory, TrajectoryBuilder, read_trajectory, write_trajectory
+from lvibra.motion.trajectory import (
+    SegmentSpan,
+    Trajectory,
+    TrajectoryBuilder,
+    read_trajectories,
+    read_trajectory,
+    with_tool_path,
+    write_trajectories,
+    write_trajectory,
+)
 
 __all__ = [
     "BuildStats",
@@ -21,6 +30,9 @@ __all__ = [
     "plan_brake",
     "plan_path_brake",
     "plan_segment",
+    "read_trajectories",
     "read_trajectory",
+    "with_tool_path",
+    "write_trajectories",
     "write_trajectory",
 ]
