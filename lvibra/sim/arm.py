@@ -264,7 +264,10 @@ class Arm:
         clock, period = self.clock, self.clock.period
         segment = self.model.segment(step)
         n = round((step.duration if segment is None else segment.duration) / period)
-        piece = Piece(clock.k, n, job.agent, job.action.value, job.label, job.start, job.end, segment, step.q0)
+        # A dwell (the gripper closing or opening) is a span of its own, labelled as in a plan
+        # ("assemble c0: grasp"), so that the gripper's events can be read from the trajectory.
+        label = f"{job.label}: {step.label}" if step.dwell else job.label
+        piece = Piece(clock.k, n, job.agent, job.action.value, label, job.start, job.end, segment, step.q0)
         # The tick at the start (the arm at rest) and every tick inside the step.
         ticks = [piece.k0, *clock.ticks(piece.k0, piece.k0 + n)]
         i = 0

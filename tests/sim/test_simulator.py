@@ -103,7 +103,8 @@ def assert_collision_free(sim, trajectory, stride: int = 10) -> None:
     index = trajectory.segment_index()
     for k in range(0, len(trajectory.t), stride):
         label = trajectory.segments[index[k]].label
-        cell = label.split()[-1] if label.split()[-1].startswith("c") and "->" not in label else None
+        job = label.removeprefix("brake: ").removeprefix("hold: ").split(": ")[0]  # "assemble c0: grasp" is at c0
+        cell = job.split()[-1] if job.split()[-1].startswith("c") and "->" not in job else None
         exempt = frozenset({f"part {cell}"}) if cell else frozenset()
         contact = sim.scene.world.collision(trajectory.q[k], exempt)
         assert contact is None, f"{label} at t = {trajectory.t[k]} s: {contact}"
