@@ -87,7 +87,7 @@ def test_export_trajectories_as_csv(tmp_path):
         (("cell", "show", "--cols", "8"), r"the grid does not fit the table: grid\.cols = 8"),
         (("cell", "show", "--cell", "kuka"), r"unknown cell 'kuka'; shipped cells: panda, panda2, panda2_dense, panda_dense, ur5"),
         (("cell", "export-model", "-o", "/nonexistent/dir/m.json"), r"cannot write /nonexistent/dir/m\.json: folder /nonexistent/dir does not exist"),
-        (("cell", "export-model", "-o", "m.json", "--trajectories", "t.txt"), r"--trajectories t\.txt: use a \.json or \.csv name"),
+        (("cell", "export-model", "-o", "m.json", "--trajectories", "t.txt"), r"--trajectories t\.txt: use a \.json or \.csv or \.mcap name"),
     ],
 )
 def test_bad_input_exits_2_with_one_line(tmp_path, args, message):

@@ -81,6 +81,12 @@ def check_output(path: Path | None, option: str, suffixes: tuple[str, ...] = ())
     check_writable(path)
 
 
+def check_tool_path(tool_path: bool, export: Path | None) -> None:
+    """--tool-path only adds to an --export."""
+    if tool_path and export is None:
+        raise LvibraError("--tool-path adds the tool's poses to the exported trajectory; give --export FILE too")
+
+
 def cell_file(cell: str) -> Path | None:
     """The file --cell names, when it is a path (a shipped cell's name is not)."""
     return None if names_shipped_cell(cell) else Path(cell)
@@ -95,7 +101,10 @@ app.add_typer(paper_app, name="paper")
 
 
 TableOption = Annotated[str, typer.Option("--table", help='Start table, rows ";" cells ",": e.g. "PT,T;P,*".')]
-ExportOption = Annotated[Optional[Path], typer.Option("--export", help="Write the executed trajectory (.json or .csv).")]
+ExportOption = Annotated[Optional[Path], typer.Option(
+    "--export", help="Write the executed trajectory (.json, .csv, or .mcap: ROS 2 messages).")]
+ToolPathOption = Annotated[bool, typer.Option(
+    "--tool-path", help="Add the tool frame's pose (world frame) at every sample to --export.")]
 JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON.")]
 
 

@@ -7,6 +7,7 @@ from typing import Annotated, Optional
 
 import typer
 
+from lvibra.cell.spec import CellSpec
 from lvibra.cli.app import (
     CacheOption,
     CellOption,
@@ -15,19 +16,33 @@ from lvibra.cli.app import (
     JsonOption,
     RowsOption,
     TableOption,
+    ToolPathOption,
     app,
     cell_and_table,
     cell_file,
     check_output,
+    check_tool_path,
     count,
     echo,
     status,
 )
 from lvibra.io import check_distinct, dumps_json
 from lvibra.learning.modes import Solver
-from lvibra.motion.trajectory import FORMATS
+from lvibra.motion.trajectory import FORMATS, Trajectory
 from lvibra.sim.simulator import TIME_LIMIT_S
 from lvibra.society.authority import Authority
+
+
+def export_trajectory(path: Path, trajectory: Trajectory, spec: CellSpec, tool_path: bool) -> None:
+    """Write --export (with the tool's poses for --tool-path)."""
+    from lvibra.motion.trajectory import with_tool_path, write_trajectory
+
+    if tool_path:
+        from lvibra.kinematics.robot import Robot
+
+        trajectory = with_tool_path(trajectory, Robot(spec))
+    write_trajectory(path, trajectory)
+    status(f"wrote {path}")
 
 
 @app.command("plan")
@@ -39,27 +54,27 @@ def plan_command(
     solver: Annotated[Solver, typer.Option("--solver", help="Who plans the task.")] = Solver.EXACT,
     policy: Annotated[Optional[Path], typer.Option("--policy", help="Policy file for --solver policy.")] = None,
     export: ExportOption = None,
+    tool_path: ToolPathOption = False,
     json_output: JsonOption = False,
     cache: CacheOption = True,
 ) -> None:
     """Plan the task for a start table and print the actions with their real durations."""
     from lvibra.learning.solve import plan_table
-    from lvibra.motion.trajectory import write_trajectory
 
     from lvibra.cell.shared import is_shared_cell
 
     check_output(export, "--export", FORMATS)
+    check_tool_path(tool_path, export)
     check_distinct({"--export": export}, {"--cell": cell_file(cell), "--policy": policy})
     if is_shared_cell(cell):
         from lvibra.cli.team import plan_team_command
 
-        plan_team_command(cell, rows, cols, table, solver, policy, export, json_output, cache)
+        plan_team_command(cell, rows, cols, table, solver, policy, export, json_output, cache, tool_path)
         return
     spec, start, model = cell_and_table(cell, rows, cols, table, cache)
     plan = plan_table(spec, model, start, solver, policy)
     if export is not None:
-        write_trajectory(export, plan.trajectory(model))
-        status(f"wrote {export}")
+        export_trajectory(export, plan.trajectory(model), spec, tool_path)
     if json_output:
         echo(dumps_json(plan.to_dict()))
         return
@@ -85,15 +100,16 @@ def simulate_command(
     timeline: Annotated[Optional[Path], typer.Option("--timeline", help="Write the timeline JSON.")] = None,
     gantt: Annotated[Optional[Path], typer.Option("--gantt", help="Write the Gantt chart PNG.")] = None,
     export: ExportOption = None,
+    tool_path: ToolPathOption = False,
     json_output: JsonOption = False,
     cache: CacheOption = True,
 ) -> None:
     """Run the agent society on a start table in the simulated cell, people coming in."""
     from lvibra.learning.solve import controller_for
-    from lvibra.motion.trajectory import write_trajectory
     from lvibra.sim.simulator import CellSimulator, check_run
 
     check_output(export, "--export", FORMATS)
+    check_tool_path(tool_path, export)
     check_output(timeline, "--timeline", (".json",))
     check_output(gantt, "--gantt", (".png",))
     check_distinct({"--export": export, "--timeline": timeline, "--gantt": gantt},
@@ -107,7 +123,7 @@ def simulate_command(
         from lvibra.cli.team_sim import simulate_team_command
 
         simulate_team_command(cell, rows, cols, table, authority, policy, humans, seed, time_limit, timeline, gantt,
-                              export, json_output, cache)
+                              export, json_output, cache, tool_path)
         return
     spec, start, model = cell_and_table(cell, rows, cols, table, cache)
     controller = None if chosen is None else controller_for(spec, model, chosen)
@@ -119,8 +135,7 @@ def simulate_command(
         result.timeline.write_gantt(gantt, f"{spec.name} {spec.grid.rows}x{spec.grid.cols} [{start}], {authority} authority, seed {seed}")
         status(f"wrote {gantt}")
     if export is not None:
-        write_trajectory(export, result.trajectory())
-        status(f"wrote {export}")
+        export_trajectory(export, result.trajectory(), spec, tool_path)
     if json_output:
         echo(dumps_json(result.to_json()))
         return

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 from lvibra.cli.app import echo, status
 from lvibra.errors import LvibraError
@@ -10,15 +11,48 @@ from lvibra.io import dumps_json
 from lvibra.learning.modes import Solver
 from lvibra.learning.team_learner import DEFAULT_EPISODES, LearnerKind
 
+if TYPE_CHECKING:
+    from lvibra.cell.shared import SharedCellSpec
+    from lvibra.learning.game import Team
+    from lvibra.motion.trajectory import Trajectory
+
+
+TEAM_FORMATS = (".json", ".mcap")
+"""The --export names of a two-arm cell: its JSON, or MCAP with each arm's topics."""
+
+
+def check_team_export(export: Path | None) -> None:
+    """A two-arm --export is JSON or MCAP."""
+    if export is not None and export.suffix.lower() not in TEAM_FORMATS:
+        raise LvibraError(f"--export {export}: a two-arm trajectory is written as JSON or MCAP; use a .json or "
+                          ".mcap name")
+
+
+def export_team(path: Path, spec: SharedCellSpec, team: Team, paths: tuple[Trajectory, ...], tool_path: bool) -> None:
+    """Write a two-arm --export: the JSON of :func:`paths_dict`, or MCAP with each arm's
+    topics under ``/<arm>``; with the tool's poses for --tool-path."""
+    from lvibra.io import write_json
+    from lvibra.learning.team_plan import paths_dict
+    from lvibra.motion.trajectory import with_tool_path, write_trajectories
+
+    if tool_path:
+        from lvibra.kinematics.robot import Robot
+
+        paths = tuple(with_tool_path(p, Robot(c)) for p, c in zip(paths, spec.arm_cells, strict=True))
+    if path.suffix.lower() == ".mcap":
+        write_trajectories(path, dict(zip(team.names, paths, strict=True)))
+    else:
+        write_json(path, paths_dict(team, paths))
+    status(f"wrote {path}")
+
 
 def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str, solver: Solver, policy: Path | None,
-               export: Path | None, json_output: bool, cache: bool) -> None:
+               export: Path | None, json_output: bool, cache: bool, tool_path: bool = False) -> None:
     """``lvibra plan`` on a two-arm cell."""
     from lvibra.cell.shared import load_shared_cell
     from lvibra.cell.table import TableState
-    from lvibra.io import write_json
     from lvibra.learning.game import build_team
-    from lvibra.learning.team_plan import export_dict, plan_team, run
+    from lvibra.learning.team_plan import plan_team, run, trajectories
     from lvibra.learning.team_learn import read_team_policy
 
     if solver is Solver.POLICY and policy is None:
@@ -26,8 +60,7 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
                           f"--cell {cell}")
     if solver is not Solver.POLICY and policy is not None:
         raise LvibraError(f"--policy is only used by --solver policy, not by {solver.value}")
-    if export is not None and export.suffix.lower() != ".json":
-        raise LvibraError(f"--export {export}: a two-arm trajectory is written as JSON; use a .json name")
+    check_team_export(export)
     spec = load_shared_cell(cell, rows, cols)
     start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
     learned = read_team_policy(policy) if policy is not None else None
@@ -40,8 +73,7 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
     else:
         plan = plan_team(team, start, solver.value)
     if export is not None:
-        write_json(export, export_dict(team, plan))
-        status(f"wrote {export}")
+        export_team(export, spec, team, trajectories(team, plan), tool_path)
     if json_output:
         echo(dumps_json(plan.to_dict()))
         return

@@ -5,15 +5,16 @@ from __future__ import annotations
 from pathlib import Path
 
 from lvibra.cli.app import count, echo, status
-from lvibra.errors import LvibraError
-from lvibra.io import dumps_json, write_json
+from lvibra.cli.team import check_team_export, export_team
+from lvibra.io import dumps_json
 from lvibra.learning.modes import Solver
 from lvibra.society.authority import Authority
 
 
 def simulate_team_command(cell: str, rows: int | None, cols: int | None, table: str, authority: Authority,
                           policy: str, humans: float | None, seed: int, time_limit: float, timeline: Path | None,
-                          gantt: Path | None, export: Path | None, json_output: bool, cache: bool) -> None:
+                          gantt: Path | None, export: Path | None, json_output: bool, cache: bool,
+                          tool_path: bool = False) -> None:
     """Both arms' societies on one table: under fixed authority each arm follows VIBRA's order
     (the ``fixed`` rule), under dynamic authority its control agent plays ``--policy`` (greedy,
     or a two-arm policy file from ``lvibra train``)."""
@@ -23,8 +24,7 @@ def simulate_team_command(cell: str, rows: int | None, cols: int | None, table: 
     from lvibra.learning.team_plan import Chooser, fixed, greedy
     from lvibra.sim.team import TeamScene, simulate_team
 
-    if export is not None and export.suffix.lower() != ".json":
-        raise LvibraError(f"--export {export}: a two-arm trajectory is written as JSON; use a .json name")
+    check_team_export(export)
     spec = load_shared_cell(cell, rows, cols)
     start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
     team = build_team(spec, cache=cache)
@@ -46,8 +46,7 @@ def simulate_team_command(cell: str, rows: int | None, cols: int | None, table: 
                                            f"seed {seed}", arms=team.names)
         status(f"wrote {gantt}")
     if export is not None:
-        write_json(export, result.export_dict())
-        status(f"wrote {export}")
+        export_team(export, spec, team, result.trajectories(), tool_path)
     if json_output:
         echo(dumps_json(result.to_json()))
         return

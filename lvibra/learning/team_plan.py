@@ -115,12 +115,15 @@ def export_dict(team: Team, plan: TeamPlan) -> dict[str, object]:
 def paths_dict(team: Team, paths: tuple[Trajectory, Trajectory]) -> dict[str, object]:
     """The two-arm trajectory JSON: ``{"dt", "t", "arms": [{"name", "robot_urdf",
     "base_pose", "joint_names", "q", "qd", "qdd"}], "segments": [{"arm", "label", "action",
-    "from", "to", "t0", "t1"}]}``, both arms' ``paths`` on one time base."""
+    "from", "to", "t0", "t1"}]}``, both arms' ``paths`` on one time base; an arm whose path
+    carries its tool poses has ``"tool_pose"`` too (as in the one-arm JSON)."""
     arms, segments = [], []
     for name, model, path in zip(team.names, team.models, paths, strict=True):
         arms.append({"name": name, "robot_urdf": model.robot_urdf, "base_pose": list(model.base_pose),
                      "joint_names": list(model.joint_names), "q": path.q.tolist(), "qd": path.qd.tolist(),
                      "qdd": path.qdd.tolist()})
+        if path.tool is not None:
+            arms[-1]["tool_pose"] = path.tool.tolist()
         segments += [{"arm": name, **span.to_dict()} for span in path.segments]
     segments.sort(key=lambda s: (s["t0"], team.names.index(str(s["arm"]))))
     return {"dt": team.period, "t": paths[0].t.tolist(), "arms": arms, "segments": segments}
