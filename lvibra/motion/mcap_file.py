@@ -190,9 +190,12 @@ def _read(data: bytes, path: Path) -> dict[str, dict[str, Any]]:
         tool = tools.get(arm)
         if tool is not None and len(tool) != len(t):
             raise ValueError(f"{len(tool)} tool poses for {len(t)} samples")
-        known = extra.get(arm, {})
-        dt = known.get("dt") or (round(float(t[1] - t[0]), JSON_DIGITS) if len(t) > 1 else 1.0)
-        segments = known.get("segments") or _spans(labels.get(arm, []), float(t[-1]) if len(t) else 0.0)
+        known = extra.get(arm)
+        if known is not None:  # lvibra wrote it
+            dt, segments = known["dt"], known["segments"]
+        else:
+            dt = round(float(t[1] - t[0]), JSON_DIGITS) if len(t) > 1 else 1.0
+            segments = _spans(labels.get(arm, []), float(t[-1]) if len(t) else 0.0)
         trajectory.update(dt=dt, segments=segments, tool_pose=tool)
     return arms
 
@@ -217,6 +220,6 @@ def _tool(decoded: Any) -> np.ndarray:
 def _spans(labels: list[tuple[float, str]], end: float) -> list[dict[str, object]]:
     """Segments from the segment topic alone (a file another tool wrote): each label until the
     next one starts; their action and locations come back empty."""
-    ends = [t for t, _ in labels[1:]] + [end]
+    ends = [t for t, _ in labels[1:]] + [end] * bool(labels)
     return [{"label": label, "action": "", "from": "", "to": "", "t0": t0, "t1": t1}
             for (t0, label), t1 in zip(labels, ends, strict=True)]

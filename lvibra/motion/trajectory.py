@@ -321,7 +321,7 @@ def _from_csv(text: str, path: Path) -> Trajectory:
     n = joints // 3
     names = tuple(h.removeprefix("q_") for h in rows[0][2 : 2 + n])
     samples = [(line, r) for line, r in enumerate(rows[1:], 2) if r]  # blank lines carry nothing
-    values = np.empty((len(samples), 1 + 3 * n))
+    values = np.empty((len(samples), len(rows[0]) - 1))
     for k, (line, r) in enumerate(samples):
         try:
             if len(r) != len(rows[0]):

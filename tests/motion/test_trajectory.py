@@ -135,6 +135,50 @@ def test_trajectory_json_and_csv_round_trip(tmp_path, panda_model):
     assert rows[-1].split(",")[1].startswith("assemble c3")
 
 
+def test_the_tool_path_rides_along_in_json_and_csv(tmp_path, panda_model, panda_robot):
+    from lvibra.motion.trajectory import TOOL_COLUMNS, with_tool_path
+
+    trajectory = with_tool_path(panda_model.trajectory([panda_model.move("home", "c3")]), panda_robot)
+    assert np.array_equal(trajectory.tool[:, :3], panda_robot.tool_positions(trajectory.q))
+    assert np.allclose(np.linalg.norm(trajectory.tool[:, 3:], axis=1), 1.0, rtol=0, atol=1e-12)
+    path, csv_path = tmp_path / "t.json", tmp_path / "t.csv"
+    write_trajectory(path, trajectory)
+    write_trajectory(csv_path, trajectory)
+    assert np.shape(json.loads(path.read_text())["tool_pose"]) == (len(trajectory.t), 7)
+    assert np.allclose(read_trajectory(path).tool, trajectory.tool, rtol=0, atol=1e-9)
+    header = csv_path.read_text().splitlines()[0].split(",")
+    assert tuple(header[-7:]) == TOOL_COLUMNS == ("tool_x", "tool_y", "tool_z", "tool_qx", "tool_qy", "tool_qz", "tool_qw")
+    from_csv = read_trajectory(csv_path)
+    assert np.array_equal(from_csv.tool, trajectory.tool) and np.array_equal(from_csv.qdd, trajectory.qdd)
+    with pytest.raises(TrajectoryFormatError, match=r"tool poses of shape \(2, 3\); expected"):
+        Trajectory(("a",), 0.001, np.zeros(2), *(np.zeros((2, 1)),) * 3, (), np.zeros((2, 3)))
+
+
+def test_the_gripper_events_come_from_the_grasp_and_release_spans():
+    from lvibra.motion.trajectory import SegmentSpan
+
+    def events(*spans: tuple[str, str, float, float]):
+        segments = tuple(SegmentSpan(label, action, "", "", t0, t1) for label, action, t0, t1 in spans)
+        return Trajectory(("a",), 0.001, np.zeros(0), *(np.zeros((0, 1)),) * 3, segments).gripper_events()
+
+    # A plan: every step a span.
+    assert events(("assemble c0: descend", "assemble", 0, 1), ("assemble c0: grasp", "assemble", 1, 1.3),
+                  ("assemble c0: carry", "assemble", 1.3, 2), ("assemble c0: release", "assemble", 2, 2.2),
+                  ("assemble c0: lift", "assemble", 2.2, 2.5)) == ((1, True), (2, False))
+    # A failed attempt opens the empty gripper at the end of its grasp.
+    assert events(("assemble_fail c1: grasp", "assemble_fail", 1, 1.3),
+                  ("assemble_fail c1: lift", "assemble_fail", 1.3, 2)) == ((1, True), (1.3, False))
+    # A simulation: the dwells are spans inside the action's; a hold keeps the piece.
+    assert events(("assemble c1", "assemble", 0, 1), ("assemble c1: grasp", "assemble", 1, 1.3),
+                  ("assemble c1", "assemble", 1.3, 2), ("hold: assemble c1", "hold", 2, 3),
+                  ("assemble c1: release", "assemble", 3, 3.2), ("assemble c1", "assemble", 3.2, 4)) == \
+        ((1, True), (3, False))
+    # ... found no piece (the next action begins before any release), or ends with the piece held.
+    assert events(("assemble c1: grasp", "assemble", 1, 1.3), ("assemble c1", "assemble", 1.3, 2),
+                  ("move c1->c2", "move", 2, 3), ("assemble c2: grasp", "assemble", 3, 3.3),
+                  ("assemble c2", "assemble", 3.3, 4)) == ((1, True), (1.3, False), (3, True))
+
+
 def test_reading_a_bad_trajectory_file_says_what_is_expected(tmp_path):
     path = tmp_path / "bad.json"
     path.write_text('{"joint_names": ["a"], "dt": 0.001}')
