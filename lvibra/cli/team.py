@@ -28,7 +28,8 @@ def check_team_export(export: Path | None) -> None:
                           ".mcap name")
 
 
-def export_team(path: Path, spec: SharedCellSpec, team: Team, paths: tuple[Trajectory, ...], tool_path: bool) -> None:
+def export_team(path: Path, spec: SharedCellSpec, team: Team, paths: tuple[Trajectory, Trajectory],
+                tool_path: bool) -> None:
     """Write a two-arm --export: the JSON of :func:`paths_dict`, or MCAP with each arm's
     topics under ``/<arm>``; with the tool's poses for --tool-path."""
     from lvibra.io import write_json
@@ -38,7 +39,8 @@ def export_team(path: Path, spec: SharedCellSpec, team: Team, paths: tuple[Traje
     if tool_path:
         from lvibra.kinematics.robot import Robot
 
-        paths = tuple(with_tool_path(p, Robot(c)) for p, c in zip(paths, spec.arm_cells, strict=True))
+        first, second = (with_tool_path(p, Robot(c)) for p, c in zip(paths, spec.arm_cells, strict=True))
+        paths = (first, second)
     if path.suffix.lower() == ".mcap":
         write_trajectories(path, dict(zip(team.names, paths, strict=True)))
     else:

@@ -43,23 +43,45 @@ TOPICS = ("joint_trajectory", "gripper/closed", "segment", "tool_path")
 
 
 class Span(Protocol):
-    label: str
-    t0: float
+    """What the writer reads of a segment (:class:`lvibra.motion.trajectory.SegmentSpan`)."""
+
+    @property
+    def label(self) -> str: ...
+
+    @property
+    def t0(self) -> float: ...
 
     def to_dict(self) -> dict[str, object]: ...
 
 
 class Track(Protocol):
-    """What the writer reads of a trajectory (:class:`lvibra.motion.trajectory.Trajectory`)."""
+    """What the writer reads of a trajectory (:class:`lvibra.motion.trajectory.Trajectory`):
+    this module knows the trajectory by its fields only, so that the trajectory module can
+    write MCAP through it."""
 
-    joint_names: tuple[str, ...]
-    dt: float
-    t: np.ndarray
-    q: np.ndarray
-    qd: np.ndarray
-    qdd: np.ndarray
-    segments: Sequence[Span]
-    tool: np.ndarray | None
+    @property
+    def joint_names(self) -> tuple[str, ...]: ...
+
+    @property
+    def dt(self) -> float: ...
+
+    @property
+    def t(self) -> np.ndarray: ...
+
+    @property
+    def q(self) -> np.ndarray: ...
+
+    @property
+    def qd(self) -> np.ndarray: ...
+
+    @property
+    def qdd(self) -> np.ndarray: ...
+
+    @property
+    def segments(self) -> Sequence[Span]: ...
+
+    @property
+    def tool(self) -> np.ndarray | None: ...
 
     def gripper_events(self) -> tuple[tuple[float, bool], ...]: ...
 
