@@ -106,6 +106,8 @@ ExportOption = Annotated[Optional[Path], typer.Option(
 ToolPathOption = Annotated[bool, typer.Option(
     "--tool-path", help="Add the tool frame's pose (world frame) at every sample to --export.")]
 JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON.")]
+HtmlOption = Annotated[Optional[Path], typer.Option(
+    "--html", help="Write the 3D replay: one HTML page that plays offline in a browser.")]
 
 
 def cell_and_table(cell: str, rows: int | None, cols: int | None, table: str,

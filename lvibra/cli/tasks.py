@@ -13,6 +13,7 @@ from lvibra.cli.app import (
     CellOption,
     ColsOption,
     ExportOption,
+    HtmlOption,
     JsonOption,
     RowsOption,
     TableOption,
@@ -55,6 +56,7 @@ def plan_command(
     policy: Annotated[Optional[Path], typer.Option("--policy", help="Policy file for --solver policy.")] = None,
     export: ExportOption = None,
     tool_path: ToolPathOption = False,
+    html: HtmlOption = None,
     json_output: JsonOption = False,
     cache: CacheOption = True,
 ) -> None:
@@ -65,16 +67,22 @@ def plan_command(
 
     check_output(export, "--export", FORMATS)
     check_tool_path(tool_path, export)
-    check_distinct({"--export": export}, {"--cell": cell_file(cell), "--policy": policy})
+    check_output(html, "--html", (".html",))
+    check_distinct({"--export": export, "--html": html}, {"--cell": cell_file(cell), "--policy": policy})
     if is_shared_cell(cell):
         from lvibra.cli.team import plan_team_command
 
-        plan_team_command(cell, rows, cols, table, solver, policy, export, json_output, cache, tool_path)
+        plan_team_command(cell, rows, cols, table, solver, policy, export, json_output, cache, tool_path, html)
         return
     spec, start, model = cell_and_table(cell, rows, cols, table, cache)
     plan = plan_table(spec, model, start, solver, policy)
     if export is not None:
         export_trajectory(export, plan.trajectory(model), spec, tool_path)
+    if html is not None:
+        from lvibra.cli.replay import write_html
+        from lvibra.viz.replay import replay_of_plan
+
+        write_html(html, replay_of_plan(spec, model, plan, f"plan [{start}] on {spec.name}, solver {solver}"))
     if json_output:
         echo(dumps_json(plan.to_dict()))
         return
@@ -101,6 +109,7 @@ def simulate_command(
     gantt: Annotated[Optional[Path], typer.Option("--gantt", help="Write the Gantt chart PNG.")] = None,
     export: ExportOption = None,
     tool_path: ToolPathOption = False,
+    html: HtmlOption = None,
     json_output: JsonOption = False,
     cache: CacheOption = True,
 ) -> None:
@@ -112,7 +121,8 @@ def simulate_command(
     check_tool_path(tool_path, export)
     check_output(timeline, "--timeline", (".json",))
     check_output(gantt, "--gantt", (".png",))
-    check_distinct({"--export": export, "--timeline": timeline, "--gantt": gantt},
+    check_output(html, "--html", (".html",))
+    check_distinct({"--export": export, "--timeline": timeline, "--gantt": gantt, "--html": html},
                    {"--cell": cell_file(cell), "--policy": None if policy == Solver.GREEDY else Path(policy)})
     # --policy greedy is the default under either authority; any other value asks for dynamic.
     chosen = policy if authority is Authority.DYNAMIC or policy != Solver.GREEDY else None
@@ -123,7 +133,7 @@ def simulate_command(
         from lvibra.cli.team_sim import simulate_team_command
 
         simulate_team_command(cell, rows, cols, table, authority, policy, humans, seed, time_limit, timeline, gantt,
-                              export, json_output, cache, tool_path)
+                              export, json_output, cache, tool_path, html)
         return
     spec, start, model = cell_and_table(cell, rows, cols, table, cache)
     controller = None if chosen is None else controller_for(spec, model, chosen)
@@ -136,6 +146,11 @@ def simulate_command(
         status(f"wrote {gantt}")
     if export is not None:
         export_trajectory(export, result.trajectory(), spec, tool_path)
+    if html is not None:
+        from lvibra.cli.replay import write_html
+        from lvibra.viz.replay import replay_of_sim
+
+        write_html(html, replay_of_sim(spec, result, start, f"simulate [{start}] on {spec.name}, seed {seed}"))
     if json_output:
         echo(dumps_json(result.to_json()))
         return

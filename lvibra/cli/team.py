@@ -49,7 +49,8 @@ def export_team(path: Path, spec: SharedCellSpec, team: Team, paths: tuple[Traje
 
 
 def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str, solver: Solver, policy: Path | None,
-               export: Path | None, json_output: bool, cache: bool, tool_path: bool = False) -> None:
+               export: Path | None, json_output: bool, cache: bool, tool_path: bool = False,
+               html: Path | None = None) -> None:
     """``lvibra plan`` on a two-arm cell."""
     from lvibra.cell.shared import load_shared_cell
     from lvibra.cell.table import TableState
@@ -76,6 +77,12 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
         plan = plan_team(team, start, solver.value)
     if export is not None:
         export_team(export, spec, team, trajectories(team, plan), tool_path)
+    if html is not None:
+        from lvibra.cli.replay import write_html
+        from lvibra.viz.replay import replay_of_paths
+
+        write_html(html, replay_of_paths(spec.arm_cells, trajectories(team, plan), start, team.names,
+                                         f"plan [{start}] on {spec.name}, solver {solver}"))
     if json_output:
         echo(dumps_json(plan.to_dict()))
         return

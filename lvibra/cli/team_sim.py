@@ -14,7 +14,7 @@ from lvibra.society.authority import Authority
 def simulate_team_command(cell: str, rows: int | None, cols: int | None, table: str, authority: Authority,
                           policy: str, humans: float | None, seed: int, time_limit: float, timeline: Path | None,
                           gantt: Path | None, export: Path | None, json_output: bool, cache: bool,
-                          tool_path: bool = False) -> None:
+                          tool_path: bool = False, html: Path | None = None) -> None:
     """Both arms' societies on one table: under fixed authority each arm follows VIBRA's order
     (the ``fixed`` rule), under dynamic authority its control agent plays ``--policy`` (greedy,
     or a two-arm policy file from ``lvibra train``)."""
@@ -47,6 +47,11 @@ def simulate_team_command(cell: str, rows: int | None, cols: int | None, table: 
         status(f"wrote {gantt}")
     if export is not None:
         export_team(export, spec, team, result.trajectories(), tool_path)
+    if html is not None:
+        from lvibra.cli.replay import write_html
+        from lvibra.viz.replay import replay_of_team
+
+        write_html(html, replay_of_team(spec, result, start, f"simulate [{start}] on {spec.name}, seed {seed}"))
     if json_output:
         echo(dumps_json(result.to_json()))
         return

@@ -72,6 +72,8 @@ class _Recorder:
         # laptop without a GPU) most of its frame time; plain lights show the cell as well.
         scene.configure_environment_map(hdri=None)
         scene.configure_default_lights(enabled=True, cast_shadow=False)
+        scene.add_light_ambient("/lights/ambient", intensity=1.2)
+        scene.add_light_hemisphere("/lights/sky", intensity=0.8)
         _add_box(scene, "/fixtures/table", table_box(spec), TABLE_RGB)
         for k, cell in enumerate(replay.cells):
             _add_box(scene, f"/fixtures/pack_bin_{k}", bin_box(cell, cell.pack), BIN_RGB)
@@ -100,11 +102,11 @@ class _Recorder:
         (cx, cy), (sx, sy), z0 = spec.table.center, spec.table.size, spec.table.height
         rows = ("time", *replay.rows)
         self.labels = {row: scene.add_label(f"/captions/{i:02d}", row, anchor="center-left",
-                                            position=(cx - sx / 2, cy + sy / 2 + 0.1, z0 + 0.9 - 0.07 * i))
+                                            position=(cx - sx / 2, cy + sy / 2 + 0.1, z0 + 1.0 - 0.09 * i))
                        for i, row in enumerate(rows)}
         self.shown: dict[str, Any] = {}
-        server.initial_camera.position = (cx - 0.2, cy - 1.9, z0 + 1.2)
-        server.initial_camera.look_at = (cx - 0.1, cy, z0 + 0.25)
+        server.initial_camera.position = (cx - 0.1, cy - 1.5, z0 + 0.9)
+        server.initial_camera.look_at = (cx - 0.15, cy, z0 + 0.3)
 
     def _add_human(self, hid: int, capsules: dict[str, tuple[float, list[list[float]], list[list[float]]]]) -> list[Any]:
         import trimesh

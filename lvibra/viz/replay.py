@@ -178,46 +178,51 @@ def replay_of_sim(spec: CellSpec, result: SimResult, start: TableState, title: s
 
 def replay_of_team(spec: SharedCellSpec, result: TeamResult, start: TableState, title: str = "") -> Replay:
     """The replay of a two-arm ``lvibra simulate`` run."""
-    return replay_of_timeline(spec.arm_cells(), result.timeline, start, title)
+    return replay_of_timeline(spec.arm_cells, result.timeline, start, title)
 
 
-def replay_of_trajectory(spec: CellSpec, trajectory: Trajectory, start: TableState, title: str = "") -> Replay:
-    """The replay of one arm's trajectory from ``start``: the table changes where the
-    trajectory's assemble and clean segments end (what the arm itself does; a trajectory file
-    does not know what people did: replay the timeline for that)."""
-    _check_joints(spec, trajectory.joint_names, "trajectory")
-    names = [cell_name(i) for i in range(start.rows * start.cols)]
+def replay_of_paths(cells: tuple[CellSpec, ...], trajectories: tuple[Trajectory, ...], start: TableState,
+                    names: tuple[str, ...] = ("",), title: str = "") -> Replay:
+    """The replay of the arms' trajectories (one per cell, named ``names``) from ``start``:
+    the table changes where their assemble and clean segments do (what the arms themselves
+    do; a trajectory does not know what people did: replay the timeline for that)."""
+    cell_names = [cell_name(i) for i in range(start.rows * start.cols)]
+    captions, effects, tracks = [], [], []
+    for cell, trajectory, name in zip(cells, trajectories, names, strict=True):
+        _check_joints(cell, trajectory.joint_names, "trajectory")
+        captions += [Caption(name or ARM_ROW, s.t0, s.t1, s.label) for s in trajectory.segments]
+        effects += _job_effects(trajectory)
+        tracks.append(ArmTrack(name, trajectory.joint_names, trajectory.t, trajectory.q))
     tables = [(0.0, start)]
-    captions = [Caption(ARM_ROW, s.t0, s.t1, s.label) for s in trajectory.segments]
-    for kind, t, cell in _job_effects(trajectory):
-        if cell in names:
-            cells = list(tables[-1][1].cells)
-            i = names.index(cell)
-            cells[i] = after_assemble(cells[i]) if kind is ActionKind.ASSEMBLE else after_clean(cells[i])
-            tables.append((t, TableState(start.rows, start.cols, tuple(cells))))
-    track = ArmTrack("", trajectory.joint_names, trajectory.t, trajectory.q)
-    return Replay((spec,), (track,), tuple(tables), tuple(captions), (ARM_ROW,), (), title)
+    for t, kind, cell in sorted(effects):
+        if cell in cell_names:
+            cells_now = list(tables[-1][1].cells)
+            i = cell_names.index(cell)
+            cells_now[i] = after_assemble(cells_now[i]) if kind is ActionKind.ASSEMBLE else after_clean(cells_now[i])
+            tables.append((t, TableState(start.rows, start.cols, tuple(cells_now))))
+    rows = tuple(n or ARM_ROW for n in names)
+    return Replay(tuple(cells), tuple(tracks), tuple(tables), tuple(captions), rows, (), title)
 
 
-def _job_effects(trajectory: Trajectory) -> list[tuple[ActionKind, float, str]]:
+def _job_effects(trajectory: Trajectory) -> list[tuple[float, ActionKind, str]]:
     """Where the trajectory's own jobs change the table: a clean when its last stretch ends,
-    an assemble when its grasp ends (the piece leaves the table), (kind, t [s], cell)."""
-    out: list[tuple[ActionKind, float, str]] = []
+    an assemble when its grasp ends (the piece leaves the table), (t [s], kind, cell)."""
+    out: list[tuple[float, ActionKind, str]] = []
     segments = trajectory.segments
     for k, s in enumerate(segments):
         job = s.label.split(":")[0]
         last = k + 1 == len(segments) or segments[k + 1].label.split(":")[0] != job
         if s.action == ActionKind.CLEAN and last:
-            out.append((ActionKind.CLEAN, s.t1, s.start))
+            out.append((s.t1, ActionKind.CLEAN, s.start))
         elif s.action == ActionKind.ASSEMBLE and (s.label.endswith(": grasp") or last and ": grasp" not in s.label
                                                   and not any(g.label == f"{job}: grasp" for g in segments)):
-            out.append((ActionKind.ASSEMBLE, s.t1, s.start))
+            out.append((s.t1, ActionKind.ASSEMBLE, s.start))
     return out
 
 
 def replay_of_plan(spec: CellSpec, model: MotionModel, plan: Plan, title: str = "") -> Replay:
     """The replay of a one-arm plan: its executed trajectory from the plan's start table."""
-    return replay_of_trajectory(spec, plan.trajectory(model), plan.start, title)
+    return replay_of_paths((spec,), (plan.trajectory(model),), plan.start, title=title)
 
 
 def _check_joints(spec: CellSpec, names: tuple[str, ...], what: str) -> None:
@@ -243,7 +248,7 @@ def read_replay(path: Path | str, cell: str | None = None, rows: int | None = No
         header = timeline.cell
         spec = load_any_cell(cell or header.get("cell") or "panda", rows or header.get("rows"),
                              cols or header.get("cols"))
-        cells = spec.arm_cells() if isinstance(spec, SharedCellSpec) else (spec,)
+        cells = spec.arm_cells if isinstance(spec, SharedCellSpec) else (spec,)
         start = _start_table(timeline, spec.grid.rows, spec.grid.cols, table)
         return replay_of_timeline(cells, timeline, start, f"{path.name}: {spec.name}")
     trajectory = read_trajectory(path)
@@ -253,8 +258,8 @@ def read_replay(path: Path | str, cell: str | None = None, rows: int | None = No
                           "(lvibra simulate --cell ... --timeline FILE.json) or with --html")
     if table is None:
         raise LvibraError(f"{path.name} is a trajectory: give its start table with --table, e.g. --table \"PT,T;P,*\"")
-    return replay_of_trajectory(spec, trajectory, TableState.parse(table, spec.grid.rows, spec.grid.cols),
-                                f"{path.name}: {spec.name}")
+    return replay_of_paths((spec,), (trajectory,), TableState.parse(table, spec.grid.rows, spec.grid.cols),
+                           title=f"{path.name}: {spec.name}")
 
 
 def _read_json(path: Path) -> Any:
