@@ -14,6 +14,8 @@ def test_registered_and_passes_check_env(panda_model):
     assert lvibra.envs.ENV_ID == "lvibra/AssemblyCell-v0"
     env = gym.make("lvibra/AssemblyCell-v0", model=panda_model)
     check_env(env.unwrapped, skip_render_check=False)
+    check_env(gym.make("lvibra/AssemblyCell-v0", model=panda_model, render_mode="rgb_array").unwrapped,
+              skip_render_check=False)
     assert env.observation_space == gym.spaces.MultiDiscrete([6, 4, 4, 4, 4])
     assert env.action_space == gym.spaces.Discrete(6)
 
@@ -37,19 +39,45 @@ def test_reset_is_seeded_and_steps_cost_real_time(panda_model):
     assert term and list(obs[1:]) == [0, 2, 0, 0]  # trash that blocks nothing may stay
 
 
-def test_mask_and_step_limit_come_from_the_layout(panda_model):
+def test_masks_come_from_the_layout(panda_model):
     layout = panda_model.layout
     env = AssemblyCellEnv(model=panda_model)
-    assert env.max_steps == layout.step_limit
     env.reset(options={"table": "P,*;*,*"})
     for location in range(layout.n_locations):
         env._location = location
-        assert np.array_equal(env.action_mask(), layout.valid_mask(location).astype(np.int8))
-    short = AssemblyCellEnv(model=panda_model, max_steps=2)
-    short.reset(options={"table": "P,*;*,*"})
-    assert short.step(1)[3] is False  # home -> c1
-    _, _, term, trunc, _ = short.step(2)  # c1 -> c2: the second and last step
-    assert trunc and not term
+        assert env.action_masks().dtype == bool and np.array_equal(env.action_masks(), layout.valid_mask(location))
+        assert env.action_mask().dtype == np.int8 and np.array_equal(env.action_mask(), env.action_masks())
+
+
+def _dawdle(env, steps: int) -> list[bool]:
+    """Move back and forth between c0 and c1 for ``steps`` steps; each step's truncated flag."""
+    env.reset(options={"table": "P,*;*,*"})
+    return [env.step(k % 2)[3] for k in range(steps)]
+
+
+def test_the_class_never_truncates_the_registered_id_does_at_its_limit(panda_model):
+    assert not any(_dawdle(AssemblyCellEnv(model=panda_model), 300))
+    env = gym.make(lvibra.envs.ENV_ID, model=panda_model)
+    assert env.spec.max_episode_steps == lvibra.envs.MAX_EPISODE_STEPS == 100
+    flags = _dawdle(env, lvibra.envs.MAX_EPISODE_STEPS)
+    assert flags[-1] and not any(flags[:-1])
+    short = gym.make(lvibra.envs.ENV_ID, model=panda_model, max_episode_steps=3)
+    assert _dawdle(short, 3) == [False, False, True]
+
+
+def test_the_registered_limit_leaves_nothing_to_gain_by_dawdling(panda_model):
+    """Any K >= min_time_limit steps cost more than the slowest optimal task; K - 1 may not."""
+    from lvibra.cell.table import TableState
+    from lvibra.learning.closed_form import closed_form_plan
+
+    env = AssemblyCellEnv(model=panda_model)
+    slowest = closed_form_plan(panda_model, TableState.parse("PT,PT;PT,PT")).total_s
+    valid = panda_model.layout.valid_masks()[:, :4]  # the moves that go somewhere
+    m = panda_model
+    cheapest = min(np.min(m.move_s[valid]), np.min(m.assemble_s), np.min(m.assemble_fail_s), np.min(m.clean_s))
+    k = env.min_time_limit
+    assert k * cheapest > slowest >= (k - 1) * cheapest and k == 77
+    assert lvibra.envs.MAX_EPISODE_STEPS >= k
 
 
 def test_bad_parameters_are_named(panda_model):
@@ -57,7 +85,7 @@ def test_bad_parameters_are_named(panda_model):
 
     from lvibra.errors import ParameterError
 
-    with pytest.raises(ParameterError, match=r"^render_mode 'human' is not supported; use None or 'ansi'$"):
+    with pytest.raises(ParameterError, match=r"^render_mode 'human' is not supported; use None, 'ansi', 'rgb_array'$"):
         AssemblyCellEnv(model=panda_model, render_mode="human")
     env = AssemblyCellEnv(model=panda_model, render_mode="ansi")
     env.reset(options={"table": "P,*;*,*"})
