@@ -33,6 +33,8 @@ def replay_command(
     cols: ColsOption = None,
     table: Annotated[Optional[str], typer.Option(
         "--table", help='Start table of a trajectory file, e.g. "PT,T;P,*" (a timeline knows its own).')] = None,
+    start: Annotated[float, typer.Option("--start", help="Replay from this time of the run [s].")] = 0.0,
+    end: Annotated[Optional[float], typer.Option("--end", help="Replay up to this time of the run [s] (default: its end).")] = None,
 ) -> None:
     """Write the 3D replay of a run or a plan from the file it wrote: one HTML page with the
     robot, the table and its parts, the people, and what every agent does over time."""
@@ -40,4 +42,5 @@ def replay_command(
 
     check_output(output, "--output", (".html",))
     check_distinct({"--output": output}, {"SOURCE": source})
-    write_html(output, read_replay(source, cell, rows, cols, table))
+    replay = read_replay(source, cell, rows, cols, table)
+    write_html(output, replay if start == 0 and end is None else replay.clip(start, end))

@@ -31,9 +31,11 @@ from lvibra.viz.replay import Replay
 
 FPS = 30
 """Frames recorded per second of task time."""
+# No fixture is grey: the arms' meshes are (white, grey and black), so a test can tell them apart.
 PIECE_RGB = (40, 110, 210)
 TRASH_RGB = (120, 85, 50)
-TABLE_RGB = (205, 200, 190)
+TABLE_RGB = (210, 180, 135)
+GRID_RGB = (130, 95, 50)
 BIN_RGB = (90, 160, 90)
 HUMAN_RGB = (230, 150, 110)
 TRASH_SCALE = (0.7, 0.7, 0.5)
@@ -61,7 +63,7 @@ def _add_box(scene: Any, name: str, box: Box, rgb: tuple[int, int, int], scale: 
 class _Recorder:
     """The scene's nodes and how they change, on a viser server that records what it sends."""
 
-    def __init__(self, server: Any, replay: Replay) -> None:
+    def __init__(self, server: Any, replay: Replay, captions: bool) -> None:
         from pinocchio.visualize import ViserVisualizer
 
         self.server, self.replay = server, replay
@@ -81,7 +83,7 @@ class _Recorder:
         top = spec.table.height + 5e-4
         scene.add_grid("/fixtures/grid", width=g.cols * g.pitch, height=g.rows * g.pitch, cell_size=g.pitch,
                        plane="xy", position=(g.center[0], g.center[1], top), section_size=g.pitch,
-                       cell_color=(60, 60, 60), section_color=(60, 60, 60), infinite_grid=False, fade_distance=100.0)
+                       cell_color=GRID_RGB, section_color=GRID_RGB, infinite_grid=False, fade_distance=100.0)
         self.pieces, self.trash_on_table, self.trash_on_piece = [], [], []
         for i, box in enumerate(part_boxes(spec)):
             self.pieces.append(_add_box(scene, f"/parts/c{i}/piece", box, PIECE_RGB))
@@ -100,7 +102,7 @@ class _Recorder:
         # The captions stand in a column over the far table edge, the camera looks from the
         # table's -y side, so the arm, the grid and the people walking in from +x stay clear.
         (cx, cy), (sx, sy), z0 = spec.table.center, spec.table.size, spec.table.height
-        rows = ("time", *replay.rows)
+        rows = ("time", *replay.rows) if captions else ()
         self.labels = {row: scene.add_label(f"/captions/{i:02d}", row, anchor="center-left",
                                             position=(cx - sx / 2, cy + sy / 2 + 0.1, z0 + 1.0 - 0.09 * i))
                        for i, row in enumerate(rows)}
@@ -136,7 +138,7 @@ class _Recorder:
             for handle, (_, a, b) in zip(handles, track.capsules.values()):
                 self._show(handle, inside)
                 if inside:
-                    k = min(int(np.searchsorted(track.t, t)), len(track.t) - 1)
+                    k = max(int(np.searchsorted(track.t, t + 1e-9, side="right")) - 1, 0)
                     self._place_capsule(handle, np.asarray(a[k]), np.asarray(b[k]))
         captions = replay.captions_at(t)
         self._say("time", f"t = {t:6.2f} s   table {table}")
@@ -148,7 +150,7 @@ class _Recorder:
             handle.visible = visible
 
     def _say(self, row: str, text: str) -> None:
-        if self.shown.get(row) != text:
+        if row in self.labels and self.shown.get(row) != text:
             self.labels[row].text = text
             self.shown[row] = text
 
@@ -162,8 +164,9 @@ class _Recorder:
         handle.wxyz = tuple(_wxyz(rotation))
 
 
-def replay_html(replay: Replay, fps: int = FPS) -> str:
-    """The replay as one self-contained HTML page (the same page for the same replay)."""
+def replay_html(replay: Replay, fps: int = FPS, captions: bool = True) -> str:
+    """The replay as one self-contained HTML page (the same page for the same replay);
+    ``captions``: the task time and every agent's doing beside the table."""
     try:
         import viser
     except ImportError:  # pragma: no cover - viser is a dependency
@@ -173,7 +176,7 @@ def replay_html(replay: Replay, fps: int = FPS) -> str:
     with _quiet():
         server = viser.ViserServer(host="127.0.0.1", port=8765, verbose=False)
         try:
-            recorder = _Recorder(server, replay)
+            recorder = _Recorder(server, replay, captions)
             serializer = server.get_scene_serializer()
             frames = int(np.floor(replay.duration * fps + 1e-9)) + 1
             for k in range(frames):
@@ -185,9 +188,9 @@ def replay_html(replay: Replay, fps: int = FPS) -> str:
     return html
 
 
-def write_replay_html(path: Path | str, replay: Replay, fps: int = FPS) -> None:
+def write_replay_html(path: Path | str, replay: Replay, fps: int = FPS, captions: bool = True) -> None:
     """Write :func:`replay_html` to ``path`` atomically."""
-    atomic_write_text(path, replay_html(replay, fps))
+    atomic_write_text(path, replay_html(replay, fps, captions))
 
 
 __all__ = ["FPS", "replay_html", "write_replay_html"]

@@ -21,6 +21,7 @@ from lvibra.cell.shared import SharedCellSpec, load_any_cell
 from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import TableState, after_assemble, after_clean
 from lvibra.errors import LvibraError, TimelineFormatError, TrajectoryFormatError
+from lvibra.io import dumps_json
 from lvibra.learning.plan import Plan
 from lvibra.motion.model import MotionModel
 from lvibra.motion.trajectory import Trajectory, read_trajectory
@@ -75,6 +76,33 @@ class Replay:
         """The table's content at time ``t`` [s]."""
         times = [s for s, _ in self.tables]
         return self.tables[max(0, int(np.searchsorted(times, t + 1e-9, side="right")) - 1)][1]
+
+    def clip(self, start: float, end: float | None = None) -> Replay:
+        """The part from ``start`` to ``end`` [s] (default: the end), its time starting at 0."""
+        end = self.duration if end is None else end
+        if not 0 <= start < end:
+            raise LvibraError(f"a clip from {start:g} s to {end:g} s: give 0 <= start < end (the replay lasts "
+                              f"{self.duration:g} s)")
+
+        def window(t: np.ndarray) -> np.ndarray:  # the samples inside, and the one before start
+            i = max(int(np.searchsorted(t, start, side="right")) - 1, 0)
+            return np.arange(i, int(np.searchsorted(t, end, side="right")))
+
+        arms = []
+        for a in self.arms:
+            rows = window(a.t)
+            arms.append(ArmTrack(a.name, a.joint_names, np.maximum(a.t[rows] - start, 0.0), a.q[rows]))
+        tables = [(0.0, self.table_at(start))] + [(t - start, s) for t, s in self.tables if start < t <= end]
+        captions = [Caption(c.row, max(c.t0, start) - start, min(c.t1, end) - start, c.text)
+                    for c in self.captions if c.t1 > start and c.t0 < end]
+        humans = []
+        for h in self.humans:
+            keep = [k for k, t in enumerate(h.t) if start <= t <= end]
+            if keep:
+                track = HumanTrack(h.id, [h.t[k] - start for k in keep])
+                track.capsules = {n: (r, [a[k] for k in keep], [b[k] for k in keep]) for n, (r, a, b) in h.capsules.items()}
+                humans.append(track)
+        return Replay(self.cells, tuple(arms), tuple(tables), tuple(captions), self.rows, tuple(humans), self.title)
 
     def captions_at(self, t: float) -> dict[str, str]:
         """Every row's caption at time ``t`` [s] ("" where the agent does nothing then)."""
@@ -171,14 +199,20 @@ def replay_of_timeline(cells: tuple[CellSpec, ...], timeline: Timeline, start: T
                   tuple(timeline.humans), title)
 
 
+def _as_written(timeline: Timeline) -> Timeline:
+    """The timeline as its JSON file holds it (floats rounded), so that a run's ``--html``
+    and the replay of its ``--timeline`` are the same page, byte for byte."""
+    return Timeline.from_dict(json.loads(dumps_json(timeline.to_dict())))
+
+
 def replay_of_sim(spec: CellSpec, result: SimResult, start: TableState, title: str = "") -> Replay:
     """The replay of a one-arm ``lvibra simulate`` run."""
-    return replay_of_timeline((spec,), result.timeline, start, title)
+    return replay_of_timeline((spec,), _as_written(result.timeline), start, title)
 
 
 def replay_of_team(spec: SharedCellSpec, result: TeamResult, start: TableState, title: str = "") -> Replay:
     """The replay of a two-arm ``lvibra simulate`` run."""
-    return replay_of_timeline(spec.arm_cells, result.timeline, start, title)
+    return replay_of_timeline(spec.arm_cells, _as_written(result.timeline), start, title)
 
 
 def replay_of_paths(cells: tuple[CellSpec, ...], trajectories: tuple[Trajectory, ...], start: TableState,
