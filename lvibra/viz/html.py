@@ -107,8 +107,8 @@ class _Recorder:
                                             position=(cx - sx / 2, cy + sy / 2 + 0.1, z0 + 1.0 - 0.09 * i))
                        for i, row in enumerate(rows)}
         self.shown: dict[str, Any] = {}
-        server.initial_camera.position = (cx - 0.1, cy - 1.5, z0 + 0.9)
-        server.initial_camera.look_at = (cx - 0.15, cy, z0 + 0.3)
+        server.initial_camera.position = (cx + 0.1, cy - 1.6, z0 + 0.9)
+        server.initial_camera.look_at = (cx + 0.05, cy, z0 + 0.3)
 
     def _add_human(self, hid: int, capsules: dict[str, tuple[float, list[list[float]], list[list[float]]]]) -> list[Any]:
         import trimesh

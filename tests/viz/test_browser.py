@@ -1,0 +1,87 @@
+"""The replay page in a real browser: headless Chromium (Debian's ``chromium``) draws the robot,
+the robot moves between two moments, and the person of the run is drawn.
+
+The page's fixtures are never grey and the arm's meshes are (Panda: white, grey, black), so the
+arm's pixels are the grey ones outside the page's chrome (the playback bar and, in a software
+renderer, viser's notice); the people are skin-coloured. Skipped, saying why, where no Chromium
+is on PATH outside CI; in CI (``CI`` set) it must run.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+
+import numpy as np
+import pytest
+from matplotlib import image
+
+from lvibra.cell.spec import load_cell
+from lvibra.cell.table import TableState
+from lvibra.sim.simulator import CellSimulator
+from lvibra.society.authority import Authority
+from lvibra.viz.html import write_replay_html
+from lvibra.viz.replay import replay_of_sim
+from tests.conftest import model_for
+
+WIDTH, HEIGHT = 640, 400
+CHROME = {"bar": 45, "notice": (290, 140)}
+"""Page chrome to leave out [px]: the playback bar's height, the notice's width and height."""
+CHROMIUM = shutil.which("chromium") or shutil.which("chromium-browser")
+
+
+@pytest.fixture(scope="module")
+def browser():
+    if CHROMIUM is None:
+        if os.environ.get("CI"):
+            pytest.fail("CI must run the browser test: .ci/run installs Debian's chromium when it is missing")
+        pytest.skip("no chromium on PATH (apt-get install chromium); CI installs it and runs this test")
+    return CHROMIUM
+
+
+def screenshot(chromium: str, page, at_ms: int, out) -> np.ndarray:
+    """The page after ``at_ms`` of (virtual) time, as (H, W, 3) floats in [0, 1]."""
+    subprocess.run(
+        [chromium, "--headless", "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
+         f"--window-size={WIDTH},{HEIGHT}", f"--screenshot={out}", f"--virtual-time-budget={at_ms}",
+         page.as_uri()],
+        capture_output=True, timeout=400, check=True)
+    return image.imread(out)[..., :3]
+
+
+def content(shot: np.ndarray) -> np.ndarray:
+    """A mask of the scene's own pixels: everything but the page chrome."""
+    mask = np.ones(shot.shape[:2], dtype=bool)
+    mask[-CHROME["bar"]:, :] = False
+    mask[: CHROME["notice"][1], : CHROME["notice"][0]] = False
+    return mask
+
+
+def arm_pixels(shot: np.ndarray) -> np.ndarray:
+    spread = shot.max(axis=2) - shot.min(axis=2)
+    return content(shot) & (spread < 0.06) & (shot.max(axis=2) < 0.93)
+
+
+def person_pixels(shot: np.ndarray) -> np.ndarray:
+    r, g, b = shot[..., 0], shot[..., 1], shot[..., 2]
+    return content(shot) & (r - g > 0.2) & (g - b > 0.08)
+
+
+def test_chromium_draws_the_robot_moving_and_the_person(browser, tmp_path):
+    spec = load_cell("panda")
+    start = TableState.parse("PT,T;P,*")
+    result = CellSimulator(spec, model_for("panda", 2, 2)).run(start, Authority.FIXED, None, 12.0, 2, 60.0)
+    # 7.5 s to 9 s: the arm restarts while the person who stopped it still stands at the table.
+    replay = replay_of_sim(spec, result, start).clip(7.5, 9.0)
+    person = replay.humans[0]
+    assert person.t[0] == 0 and person.t[-1] > 0.4
+    page = tmp_path / "replay.html"
+    write_replay_html(page, replay, captions=False)
+    first = screenshot(browser, page, 300, tmp_path / "first.png")
+    second = screenshot(browser, page, 1100, tmp_path / "second.png")
+    arm_a, arm_b = arm_pixels(first), arm_pixels(second)
+    assert arm_a.sum() > 800 and arm_b.sum() > 800, "the arm is not drawn"
+    moved = (arm_a ^ arm_b).sum()
+    assert moved > 0.1 * min(arm_a.sum(), arm_b.sum()), f"the arm has not moved: {moved} pixels differ"
+    assert person_pixels(first).sum() > 100, "the person in the cell is not drawn"
