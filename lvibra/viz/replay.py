@@ -276,6 +276,10 @@ def read_replay(path: Path | str, cell: str | None = None, rows: int | None = No
     ``rows`` and ``cols`` override them. A trajectory needs ``table``, the start table (and
     ``cell``/``rows``/``cols`` unless it was made on the default cell and grid)."""
     path = Path(path)
+    if not path.is_file():
+        what = "is a folder" if path.is_dir() else "does not exist"
+        raise LvibraError(f"{path} {what}; give a timeline JSON (lvibra simulate --timeline) or a trajectory "
+                          "file (plan or simulate --export, .json or .csv)")
     data = _read_json(path) if path.suffix.lower() == ".json" else None
     if isinstance(data, dict) and "events" in data:
         timeline = Timeline.from_dict(data)
