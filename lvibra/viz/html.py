@@ -31,12 +31,14 @@ from lvibra.viz.replay import Replay
 
 FPS = 30
 """Frames recorded per second of task time."""
-# No fixture is grey: the arms' meshes are (white, grey and black), so a test can tell them apart.
-PIECE_RGB = (40, 110, 210)
+# The colours of the env's top view (lvibra.envs.top_view): a piece green, trash brown, the
+# bins blue. No fixture is grey: the arms' meshes are (white, grey and black), so a test can
+# tell them apart; the people are skin-coloured.
+PIECE_RGB = (40, 160, 70)
 TRASH_RGB = (120, 85, 50)
-TABLE_RGB = (210, 180, 135)
-GRID_RGB = (130, 95, 50)
-BIN_RGB = (90, 160, 90)
+TABLE_RGB = (190, 170, 130)
+GRID_RGB = (120, 90, 50)
+BIN_RGB = (60, 100, 200)
 HUMAN_RGB = (230, 150, 110)
 TRASH_SCALE = (0.7, 0.7, 0.5)
 """A trash item's box relative to a part's box (x, y, z)."""

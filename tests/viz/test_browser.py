@@ -79,7 +79,7 @@ def test_chromium_draws_the_robot_moving_and_the_person(browser, tmp_path):
     page = tmp_path / "replay.html"
     write_replay_html(page, replay, captions=False)
     first = screenshot(browser, page, 300, tmp_path / "first.png")
-    second = screenshot(browser, page, 1100, tmp_path / "second.png")
+    second = screenshot(browser, page, 800, tmp_path / "second.png")
     arm_a, arm_b = arm_pixels(first), arm_pixels(second)
     assert arm_a.sum() > 800 and arm_b.sum() > 800, "the arm is not drawn"
     moved = (arm_a ^ arm_b).sum()
