@@ -143,7 +143,7 @@ class _Recorder:
                     k = max(int(np.searchsorted(track.t, t + 1e-9, side="right")) - 1, 0)
                     self._place_capsule(handle, np.asarray(a[k]), np.asarray(b[k]))
         captions = replay.captions_at(t)
-        self._say("time", f"t = {t:6.2f} s   table {table}")
+        self._say("time", f"t = {t + replay.offset:6.2f} s   table {table}")
         for row, text in captions.items():
             self._say(row, f"{row}: {text}" if text else f"{row}: -")
 

@@ -58,6 +58,8 @@ class Replay:
     """The caption rows (agents) in the order shown."""
     humans: tuple[HumanTrack, ...] = ()
     title: str = ""
+    offset: float = 0.0
+    """The run's time at the replay's 0 [s] (a clip's start), for the time shown."""
 
     def __post_init__(self) -> None:
         if len(self.cells) != len(self.arms) or not self.arms:
@@ -102,7 +104,8 @@ class Replay:
                 track = HumanTrack(h.id, [h.t[k] - start for k in keep])
                 track.capsules = {n: (r, [a[k] for k in keep], [b[k] for k in keep]) for n, (r, a, b) in h.capsules.items()}
                 humans.append(track)
-        return Replay(self.cells, tuple(arms), tuple(tables), tuple(captions), self.rows, tuple(humans), self.title)
+        return Replay(self.cells, tuple(arms), tuple(tables), tuple(captions), self.rows, tuple(humans), self.title,
+                      self.offset + start)
 
     def captions_at(self, t: float) -> dict[str, str]:
         """Every row's caption at time ``t`` [s] ("" where the agent does nothing then)."""

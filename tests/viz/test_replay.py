@@ -81,6 +81,7 @@ def test_a_clip_starts_at_zero_from_the_state_at_its_start(run):
     t0, t1 = 2.0, 4.5
     clip = replay.clip(t0, t1)
     assert clip.duration == pytest.approx(t1 - t0, abs=0.011)
+    assert clip.offset == t0 and clip.clip(0.5, 1.0).offset == t0 + 0.5  # the time shown is the run's
     assert str(clip.table_at(0.0)) == str(replay.table_at(t0))
     assert clip.captions_at(0.5) == replay.captions_at(t0 + 0.5)
     a, b = clip.arms[0], replay.arms[0]
