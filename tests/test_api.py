@@ -20,7 +20,7 @@ def test_every_name_in_all_resolves():
 def test_every_sub_package_all_resolves():
     import importlib
 
-    for package in ("cell", "kinematics", "collision", "motion", "learning", "society", "sim", "envs"):
+    for package in ("cell", "kinematics", "collision", "motion", "learning", "society", "sim", "viz", "envs"):
         module = importlib.import_module(f"lvibra.{package}")
         assert len(set(module.__all__)) == len(module.__all__), package
         for name in module.__all__:

@@ -41,10 +41,13 @@ def test_a_plan_replays_from_html_and_from_its_trajectory_file(tmp_path):
 
 
 def test_two_arms_are_both_drawn(tmp_path):
-    page = tmp_path / "two.html"
-    result = run("plan", *TWO_ARMS, "--table", "P,T;PT,P", "--html", str(page))
+    page, export, replayed = tmp_path / "two.html", tmp_path / "two.mcap", tmp_path / "replayed.html"
+    result = run("plan", *TWO_ARMS, "--table", "P,T;PT,P", "--html", str(page), "--export", str(export))
     assert result.returncode == 0, result.stderr
     assert robots(page.read_text()) == {"west", "east"}
+    result = run("replay", str(export), *TWO_ARMS, "--table", "P,T;PT,P", "-o", str(replayed))
+    assert result.returncode == 0, result.stderr
+    assert robots(replayed.read_text()) == {"west", "east"}
 
 
 def test_bad_replay_input_exits_2_with_one_line(tmp_path):

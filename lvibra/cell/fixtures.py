@@ -68,3 +68,6 @@ def fixture_boxes(spec: CellSpec) -> tuple[Box, ...]:
     bins = [bin_box(spec, spec.pack)]
     bins += [bin_box(spec, station, f"{PACK_BIN} of {arm}") for arm, station in spec.other_bins]
     return (table_box(spec), *bins, *part_boxes(spec))
+
+
+__all__ = ["PACK_BIN", "TABLE", "Box", "bin_box", "fixture_boxes", "part_boxes", "table_box"]

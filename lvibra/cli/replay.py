@@ -25,7 +25,7 @@ def write_html(path: Path, replay: Replay) -> None:
 @app.command("replay")
 def replay_command(
     source: Annotated[Path, typer.Argument(help="A timeline JSON (simulate --timeline) or a trajectory "
-                                                "(plan/simulate --export, .json or .csv).")],
+                                                "(plan/simulate --export: .json, .csv or .mcap).")],
     output: Annotated[Path, typer.Option("--output", "-o", help="The replay page to write (.html).")],
     cell: Annotated[Optional[str], typer.Option(
         "--cell", help="The cell the file was made on (default: the one a timeline names, else panda).")] = None,

@@ -150,7 +150,7 @@ def simulate_command(
         from lvibra.cli.replay import write_html
         from lvibra.viz.replay import replay_of_sim
 
-        write_html(html, replay_of_sim(spec, result, start, f"simulate [{start}] on {spec.name}, seed {seed}"))
+        write_html(html, replay_of_sim(spec, result, start))
     if json_output:
         echo(dumps_json(result.to_json()))
         return

@@ -51,7 +51,7 @@ def simulate_team_command(cell: str, rows: int | None, cols: int | None, table: 
         from lvibra.cli.replay import write_html
         from lvibra.viz.replay import replay_of_team
 
-        write_html(html, replay_of_team(spec, result, start, f"simulate [{start}] on {spec.name}, seed {seed}"))
+        write_html(html, replay_of_team(spec, result, start))
     if json_output:
         echo(dumps_json(result.to_json()))
         return

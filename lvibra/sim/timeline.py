@@ -291,6 +291,18 @@ class Timeline:
             raise TimelineFormatError(
                 f"not an lvibra timeline: {type(exc).__name__}: {exc}; expected the JSON "
                 "`lvibra simulate --timeline` writes (events, humans, arms)") from None
+        _check_order("events", [e.t for e in timeline.events])
+        for h in timeline._humans:
+            _check_order(f"humans[{h.id}].t", h.t)
+        for a in arms:
+            _check_order(f"arms[{a.name!r}].t", a.t.tolist())
+            if not np.isfinite(a.q).all():
+                raise TimelineFormatError(f"the timeline's arms[{a.name!r}].q holds a value that is not finite")
+        header = timeline.cell
+        if not isinstance(header.get("cell", ""), str) or any(
+                not isinstance(header.get(k, 1), int) or isinstance(header.get(k), bool) for k in ("rows", "cols")):
+            raise TimelineFormatError(f"the timeline's cell header {header!r} is not {{\"cell\": name or path, "
+                                      "\"rows\": int, \"cols\": int}")
         timeline.record_arms(lambda: arms)
         return timeline
 
@@ -361,3 +373,10 @@ class Timeline:
         fig.savefig(buffer, format="png")
         plt.close(fig)
         atomic_write_bytes(path, buffer.getvalue())
+
+
+def _check_order(what: str, times: list[float]) -> None:
+    """Times [s] of a timeline file: finite, never going backwards."""
+    t = np.asarray(times, dtype=float)
+    if not np.isfinite(t).all() or (np.diff(t) < -1e-12).any():
+        raise TimelineFormatError(f"the timeline's {what} times are not finite and in time order")

@@ -104,7 +104,7 @@ class _Recorder:
         # The captions stand in a column over the far table edge, the camera looks from the
         # table's -y side, so the arm, the grid and the people walking in from +x stay clear.
         (cx, cy), (sx, sy), z0 = spec.table.center, spec.table.size, spec.table.height
-        rows = ("time", *replay.rows) if captions else ()
+        rows = ("title", "time", *replay.rows) if captions else ()
         self.labels = {row: scene.add_label(f"/captions/{i:02d}", row, anchor="center-left",
                                             position=(cx - sx / 2, cy + sy / 2 + 0.1, z0 + 1.0 - 0.09 * i))
                        for i, row in enumerate(rows)}
@@ -143,6 +143,7 @@ class _Recorder:
                     k = max(int(np.searchsorted(track.t, t + 1e-9, side="right")) - 1, 0)
                     self._place_capsule(handle, np.asarray(a[k]), np.asarray(b[k]))
         captions = replay.captions_at(t)
+        self._say("title", replay.title)
         self._say("time", f"t = {t + replay.offset:6.2f} s   table {table}")
         for row, text in captions.items():
             self._say(row, f"{row}: {text}" if text else f"{row}: -")
@@ -166,6 +167,22 @@ class _Recorder:
         handle.wxyz = tuple(_wxyz(rotation))
 
 
+MAX_FRAMES = 200_000
+"""Frames a page may hold (about 1.9 h of task time at 30 frames/s). Measured: a Panda page
+is 4.9 MB for a 13 s run with people and 5.1 MB for a 37 s one (about 0.01 MB per second
+beyond the meshes and viser's client)."""
+
+
+def frame_times(duration: float, fps: int = FPS) -> list[float]:
+    """The times [s] a page draws: every 1/fps from 0, and the end (the run's last state)."""
+    frames = int(np.floor(duration * fps + 1e-9)) + 1
+    if frames > MAX_FRAMES:
+        raise LvibraError(f"a replay of {duration:g} s at {fps} frames/s is {frames} frames, over {MAX_FRAMES}; "
+                          "replay a stretch of it (--start, --end)")
+    times = [k / fps for k in range(frames)]
+    return times + [duration] if duration - times[-1] > 1e-9 else times
+
+
 def replay_html(replay: Replay, fps: int = FPS, captions: bool = True) -> str:
     """The replay as one self-contained HTML page (the same page for the same replay);
     ``captions``: the task time and every agent's doing beside the table."""
@@ -175,15 +192,15 @@ def replay_html(replay: Replay, fps: int = FPS, captions: bool = True) -> str:
         raise LvibraError("the browser replay needs viser: pip install viser") from None
     if not 1 <= fps <= 120:
         raise LvibraError(f"fps = {fps} must be in [1, 120] frames per second")
+    times = frame_times(replay.duration, fps)
     with _quiet():
         server = viser.ViserServer(host="127.0.0.1", port=8765, verbose=False)
         try:
             recorder = _Recorder(server, replay, captions)
             serializer = server.get_scene_serializer()
-            frames = int(np.floor(replay.duration * fps + 1e-9)) + 1
-            for k in range(frames):
-                recorder.frame(k / fps)
-                serializer.insert_sleep(1.0 / fps)
+            for t, later in zip(times, [*times[1:], times[-1] + 1.0 / fps]):
+                recorder.frame(t)
+                serializer.insert_sleep(later - t)
             html = serializer.as_html()
         finally:
             server.stop()
@@ -195,4 +212,4 @@ def write_replay_html(path: Path | str, replay: Replay, fps: int = FPS, captions
     atomic_write_text(path, replay_html(replay, fps, captions))
 
 
-__all__ = ["FPS", "replay_html", "write_replay_html"]
+__all__ = ["FPS", "MAX_FRAMES", "frame_times", "replay_html", "write_replay_html"]

@@ -9,7 +9,9 @@ plan (:func:`replay_of_plan`), or read back from a timeline or trajectory file
 
 from __future__ import annotations
 
+import contextlib
 import json
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -24,11 +26,14 @@ from lvibra.errors import LvibraError, TimelineFormatError, TrajectoryFormatErro
 from lvibra.io import dumps_json
 from lvibra.learning.plan import Plan
 from lvibra.motion.model import MotionModel
-from lvibra.motion.trajectory import Trajectory, read_trajectory
+from lvibra.motion.trajectory import Trajectory, read_trajectories, read_trajectory
 from lvibra.sim.result import SimResult
 from lvibra.sim.team_result import TeamResult
-from lvibra.sim.timeline import ArmTrack, EventKind, HumanTrack, Timeline
+from lvibra.sim.timeline import ArmTrack, Event, EventKind, HumanTrack, Timeline
+from lvibra.society.workers import WORKERS
 
+COLLISION = "collision"
+"""The collision agent (one for every arm of a cell; see :mod:`lvibra.society.authority`)."""
 ARM_ROW = "arm"
 """The caption row of a plan, which has no society: the arm's own segments."""
 
@@ -119,14 +124,32 @@ class Replay:
 def _tables_of(timeline: Timeline, start: TableState) -> tuple[tuple[float, TableState], ...]:
     """The table at 0 and after every world update (the camera's or an agent's)."""
     out = [(0.0, start)]
-    for e in timeline.events:
+    for i, e in enumerate(timeline.events):
         if e.kind is EventKind.WORLD_UPDATE:
-            table = TableState.parse(str(e.detail["table"]), start.rows, start.cols)
+            with _event(i, e):
+                table = TableState.parse(_text(e.detail["table"]), start.rows, start.cols)
             if out[-1][0] == e.t:
                 out[-1] = (e.t, table)
             else:
                 out.append((e.t, table))
     return tuple(out)
+
+
+def _text(value: Any) -> str:
+    if not isinstance(value, str):
+        raise TypeError(f"{value!r} is not a string")
+    return value
+
+
+@contextlib.contextmanager
+def _event(i: int, e: Event) -> Iterator[None]:
+    """Name the event whose details are not what lvibra writes."""
+    try:
+        yield
+    except (KeyError, TypeError, ValueError, LvibraError) as exc:
+        what = f"no {exc}" if isinstance(exc, KeyError) else str(exc)
+        raise TimelineFormatError(f"timeline event {i} ({e.kind.value} at {e.t:g} s): {what}; expected the events "
+                                  "`lvibra simulate --timeline` writes") from None
 
 
 def _captions_of(timeline: Timeline, end: float) -> tuple[list[Caption], list[str]]:
@@ -147,44 +170,56 @@ def _captions_of(timeline: Timeline, end: float) -> tuple[list[Caption], list[st
                 out.append(Caption(row, t0, t, said))
         open_[row] = (t, text)
 
-    for e in timeline.events:
-        d, agent = e.detail, e.agent
-        arm = f" ({d['arm']})" if d.get("arm") else ""
-        if e.kind is EventKind.ACTION_START:
-            jobs[agent] = f"{d['action']} {d.get('cell', '')}".strip()
-            say(agent, e.t, jobs[agent])
-        elif e.kind is EventKind.ACTION_END:
-            jobs.pop(agent, None)
-            say(agent, e.t, "")
-        elif e.kind is EventKind.PREEMPT and agent in jobs:
-            say(agent, e.t, f"{jobs[agent]}: arm taken by {d.get('by', 'a higher authority')}")
-        elif e.kind in (EventKind.REPLAN, EventKind.DIVERT) and agent in jobs:
-            say(agent, e.t, jobs[agent] if e.kind is EventKind.REPLAN else f"{jobs[agent]}: given up")
-        elif e.kind is EventKind.BRAKE:
-            say(agent, e.t, f"stops the arm{arm}: d {d['separation_m']:.2f} m, S_p {d['protective_m']:.2f} m")
-        elif e.kind is EventKind.RESUME:
-            say(agent, e.t, "")
-        elif e.kind is EventKind.SPEED and "separation_m" in d:
-            slow = float(d["override"]) < 1
-            say(agent, e.t, f"slows the arm{arm} to {100 * float(d['override']):.0f} %" if slow else "")
-        elif e.kind is EventKind.HUMAN_ENTER:
-            say(f"person {d['id']}", e.t, f"walks to {d['cell']} ({d['deed']})")
-        elif e.kind is EventKind.HUMAN_REACH:
-            say(f"person {d['id']}", e.t, f"reaches into {d['cell']}" if d.get("reaches") else "waits at the edge")
-        elif e.kind is EventKind.HUMAN_DEED:
-            say(f"person {d['id']}", e.t, f"{d['deed']} at {d['cell']}, walks away")
-        elif e.kind is EventKind.HUMAN_LEAVE:
-            say(f"person {d['id']}", e.t, "")
+    for i, e in enumerate(timeline.events):
+        with _event(i, e):
+            _caption(e, jobs, say)
     for row in list(open_):
         say(row, end, "")
     return out, rows
 
 
-def _ordered(rows: list[str]) -> tuple[str, ...]:
-    """Collision first, then the workers (by arm), then the people."""
-    def key(row: str) -> tuple[int, str]:
-        return (0 if row == "collision" else 2 if row.startswith("person") else 1, row)
-    return tuple(sorted(rows, key=key))
+def _caption(e: Event, jobs: dict[str, str], say: Callable[[str, float, str], None]) -> None:
+    """What event ``e`` says of its agent's doing (``jobs``: each worker's job under way)."""
+    d, agent = e.detail, e.agent
+    if agent == COLLISION and d.get("arm"):  # the collision agent watches every arm: a row each
+        agent = f"{COLLISION}.{_text(d['arm'])}"
+    if e.kind is EventKind.ACTION_START:
+        jobs[agent] = f"{_text(d['action'])} {_text(d.get('cell', ''))}".strip()
+        say(agent, e.t, jobs[agent])
+    elif e.kind is EventKind.ACTION_END:
+        jobs.pop(agent, None)
+        say(agent, e.t, "")
+    elif e.kind is EventKind.PREEMPT and agent in jobs:
+        say(agent, e.t, f"{jobs[agent]}: arm taken by {d.get('by', 'a higher authority')}")
+    elif e.kind in (EventKind.REPLAN, EventKind.DIVERT) and agent in jobs:
+        say(agent, e.t, jobs[agent] if e.kind is EventKind.REPLAN else f"{jobs[agent]}: given up")
+    elif e.kind is EventKind.BRAKE:
+        say(agent, e.t, f"stops the arm: d {float(d['separation_m']):.2f} m, S_p {float(d['protective_m']):.2f} m")
+    elif e.kind is EventKind.RESUME:
+        say(agent, e.t, "")
+    elif e.kind is EventKind.SPEED:  # the collision agent's (separation_m None: back to 1 at rest)
+        slow = float(d["override"]) < 1
+        say(agent, e.t, f"slows the arm to {100 * float(d['override']):.0f} %" if slow else "")
+    elif e.kind is EventKind.HUMAN_ENTER:
+        deed = _text(d["deed"])
+        why = "to take away what lies there" if deed == "remove" else f"to put down {deed}"
+        say(f"person {int(d['id'])}", e.t, f"walks to {_text(d['cell'])} {why}")
+    elif e.kind is EventKind.HUMAN_REACH:
+        say(f"person {int(d['id'])}", e.t, f"reaches into {_text(d['cell'])}" if d.get("reaches") else "waits at the edge")
+    elif e.kind is EventKind.HUMAN_DEED:
+        deed, cell = _text(d["deed"]), _text(d["cell"])
+        done = f"took away what lay at {cell}" if deed == "remove" else f"put down {deed} at {cell}"
+        say(f"person {int(d['id'])}", e.t, f"{done}, walks away")
+    elif e.kind is EventKind.HUMAN_LEAVE:
+        say(f"person {int(d['id'])}", e.t, "")
+
+
+def _ordered(rows: list[str], arms: tuple[str, ...]) -> tuple[str, ...]:
+    """Every agent of the society, whether or not it acted: the collision agent first, then the
+    workers (by arm), then the people who came."""
+    society = [COLLISION] if arms == ("",) else [f"{COLLISION}.{a}" for a in arms]
+    society += [f"{w}.{a}" if a else w for a in arms for w in WORKERS]
+    return tuple(society + sorted(r for r in rows if r not in society))
 
 
 def replay_of_timeline(cells: tuple[CellSpec, ...], timeline: Timeline, start: TableState, title: str = "") -> Replay:
@@ -196,9 +231,12 @@ def replay_of_timeline(cells: tuple[CellSpec, ...], timeline: Timeline, start: T
             "written by this version of lvibra simulate --timeline, with its own cell")
     for cell, arm in zip(cells, arms):
         _check_joints(cell, arm.joint_names, "timeline")
+        if not len(arm.t):
+            raise TimelineFormatError(f"the timeline's track of arm {arm.name!r} has no sample")
     end = max(float(a.t[-1]) for a in arms)
     captions, rows = _captions_of(timeline, end)
-    return Replay(cells, arms, _tables_of(timeline, start), tuple(captions), _ordered(rows),
+    title = title or f"{cells[0].name.split('.')[0]} {start.rows}x{start.cols} [{start}]"
+    return Replay(cells, arms, _tables_of(timeline, start), tuple(captions), _ordered(rows, tuple(a.name for a in arms)),
                   tuple(timeline.humans), title)
 
 
@@ -236,24 +274,45 @@ def replay_of_paths(cells: tuple[CellSpec, ...], trajectories: tuple[Trajectory,
             cells_now = list(tables[-1][1].cells)
             i = cell_names.index(cell)
             cells_now[i] = after_assemble(cells_now[i]) if kind is ActionKind.ASSEMBLE else after_clean(cells_now[i])
-            tables.append((t, TableState(start.rows, start.cols, tuple(cells_now))))
+            table = TableState(start.rows, start.cols, tuple(cells_now))
+            if table != tables[-1][1]:  # a failed attempt, a clean of a clean cell: nothing changes
+                tables.append((t, table))
     rows = tuple(n or ARM_ROW for n in names)
     return Replay(tuple(cells), tuple(tracks), tuple(tables), tuple(captions), rows, (), title)
 
 
+INTERRUPTIONS = ("brake: ", "hold: ", "divert: ")
+"""Labels of the stretches that stop a job on the way, followed by the job's label."""
+
+
+def _job_of(label: str) -> str:
+    """The job a segment belongs to: ``"clean c0"`` for ``"clean c0: wipe"`` and for
+    ``"brake: clean c0"``."""
+    for prefix in INTERRUPTIONS:
+        if label.startswith(prefix):
+            label = label[len(prefix):]
+    return label.split(":")[0]
+
+
 def _job_effects(trajectory: Trajectory) -> list[tuple[float, ActionKind, str]]:
-    """Where the trajectory's own jobs change the table: a clean when its last stretch ends,
-    an assemble when its grasp ends (the piece leaves the table), (t [s], kind, cell)."""
-    out: list[tuple[float, ActionKind, str]] = []
+    """Where the trajectory's own jobs change the table, read from its segments' labels (so
+    JSON, CSV and MCAP alike): a clean where its last stretch ends (its brakes and holds are
+    its own: the society takes it as done when its hold ends), an assemble when its grasp
+    ends (the piece leaves the table), or where it ends when it has no grasp; (t [s], kind,
+    cell)."""
     segments = trajectory.segments
+    out: list[tuple[float, ActionKind, str]] = []
     for k, s in enumerate(segments):
-        job = s.label.split(":")[0]
-        last = k + 1 == len(segments) or segments[k + 1].label.split(":")[0] != job
-        if s.action == ActionKind.CLEAN and last:
-            out.append((s.t1, ActionKind.CLEAN, s.start))
-        elif s.action == ActionKind.ASSEMBLE and (s.label.endswith(": grasp") or last and ": grasp" not in s.label
-                                                  and not any(g.label == f"{job}: grasp" for g in segments)):
-            out.append((s.t1, ActionKind.ASSEMBLE, s.start))
+        job = _job_of(s.label)
+        words = job.split()
+        if len(words) != 2 or words[0] not in (ActionKind.CLEAN, ActionKind.ASSEMBLE):
+            continue
+        kind, cell = ActionKind(words[0]), words[1]
+        last = k + 1 == len(segments) or _job_of(segments[k + 1].label) != job
+        grasps = any(g.label == f"{job}: grasp" for g in segments)
+        if kind is ActionKind.CLEAN and last or kind is ActionKind.ASSEMBLE and (
+                s.label == f"{job}: grasp" or last and not grasps):
+            out.append((s.t1, kind, cell))
     return out
 
 
@@ -275,14 +334,14 @@ def _check_joints(spec: CellSpec, names: tuple[str, ...], what: str) -> None:
 def read_replay(path: Path | str, cell: str | None = None, rows: int | None = None, cols: int | None = None,
                 table: str | None = None) -> Replay:
     """The replay of a timeline JSON (``simulate --timeline``) or a trajectory file (``plan``
-    or ``simulate --export``, JSON or CSV). A timeline names its cell and grid; ``cell``,
+    or ``simulate --export``: JSON, CSV or MCAP; a two-arm cell's MCAP holds both arms). A timeline names its cell and grid; ``cell``,
     ``rows`` and ``cols`` override them. A trajectory needs ``table``, the start table (and
     ``cell``/``rows``/``cols`` unless it was made on the default cell and grid)."""
     path = Path(path)
     if not path.is_file():
         what = "is a folder" if path.is_dir() else "does not exist"
         raise LvibraError(f"{path} {what}; give a timeline JSON (lvibra simulate --timeline) or a trajectory "
-                          "file (plan or simulate --export, .json or .csv)")
+                          "file (plan or simulate --export: .json, .csv or .mcap)")
     data = _read_json(path) if path.suffix.lower() == ".json" else None
     if isinstance(data, dict) and "events" in data:
         timeline = Timeline.from_dict(data)
@@ -291,16 +350,22 @@ def read_replay(path: Path | str, cell: str | None = None, rows: int | None = No
                              cols or header.get("cols"))
         cells = spec.arm_cells if isinstance(spec, SharedCellSpec) else (spec,)
         start = _start_table(timeline, spec.grid.rows, spec.grid.cols, table)
-        return replay_of_timeline(cells, timeline, start, f"{path.name}: {spec.name}")
-    trajectory = read_trajectory(path)
+        return replay_of_timeline(cells, timeline, start)
     spec = load_any_cell(cell or "panda", rows, cols)
-    if isinstance(spec, SharedCellSpec):
-        raise LvibraError(f"{path.name} is one arm's trajectory; a two-arm cell replays from its timeline "
-                          "(lvibra simulate --cell ... --timeline FILE.json) or with --html")
     if table is None:
         raise LvibraError(f"{path.name} is a trajectory: give its start table with --table, e.g. --table \"PT,T;P,*\"")
-    return replay_of_paths((spec,), (trajectory,), TableState.parse(table, spec.grid.rows, spec.grid.cols),
-                           title=f"{path.name}: {spec.name}")
+    start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
+    title = f"{path.name}: {spec.name}"
+    if isinstance(spec, SharedCellSpec):
+        if path.suffix.lower() != ".mcap":
+            raise LvibraError(f"{path.name}: a two-arm cell replays from its MCAP export (--export F.mcap), its "
+                              "timeline (simulate --timeline), or with --html on plan and simulate")
+        paths = read_trajectories(path)
+        if sorted(paths) != sorted(spec.arm_names):
+            raise LvibraError(f"{path.name} holds the arms {sorted(paths)}, cell {spec.name!r} has {list(spec.arm_names)}; "
+                              "give the cell it was made on with --cell")
+        return replay_of_paths(spec.arm_cells, tuple(paths[a] for a in spec.arm_names), start, spec.arm_names, title)
+    return replay_of_paths((spec,), (read_trajectory(path),), start, title=title)
 
 
 def _read_json(path: Path) -> Any:

@@ -15,7 +15,7 @@ from lvibra.cell.table import Content, TableState
 from lvibra.kinematics.robot import Robot
 from lvibra.sim.simulator import CellSimulator
 from lvibra.society.authority import Authority
-from lvibra.viz.html import FPS, replay_html
+from lvibra.viz.html import FPS, frame_times, replay_html
 from lvibra.viz.replay import replay_of_sim
 from tests.conftest import model_for
 from tests.viz.recording import recording, state_at, timed
@@ -44,8 +44,9 @@ def test_the_page_is_self_contained_and_the_same_replay_gives_the_same_bytes(pag
 def test_the_robot_is_drawn_where_forward_kinematics_puts_it(page):
     spec, replay, html = page
     doc = recording(html)
-    frames = int(np.floor(replay.duration * FPS + 1e-9)) + 1
-    assert doc["durationSeconds"] == pytest.approx(frames / FPS)
+    times = frame_times(replay.duration)
+    assert times[-1] == replay.duration and times[:2] == [0.0, 1 / FPS]  # the last state is drawn too
+    assert doc["durationSeconds"] == pytest.approx(replay.duration + 1 / FPS)
     robot = Robot(spec)
     visual = robot.visual_model()
     data, geometry = robot.model.createData(), pin.GeometryData(visual)

@@ -75,6 +75,23 @@ def test_a_run_replays_the_same_from_memory_and_from_its_timeline_file(run, tmp_
     assert live.humans and all(row in live.rows for row in (f"person {h.id}" for h in live.humans))
 
 
+def test_a_runs_trajectory_file_changes_the_table_where_its_jobs_end_in_any_format(run, tmp_path):
+    spec, start, result = run
+    executed = result.trajectory()
+    brake = next(s for s in executed.segments if s.label == "brake: clean c0")  # a person came: braked, held
+    ends = [s.t1 for s in executed.segments if s.label == "hold: clean c0"]  # the clean ends with its hold
+    tables = {}
+    for suffix in (".json", ".csv", ".mcap"):
+        path = tmp_path / f"run{suffix}"
+        write_trajectory(path, executed)
+        tables[suffix] = [(round(t, 6), str(table)) for t, table in read_replay(path, table=START).tables]
+    assert tables[".json"] == tables[".csv"] == tables[".mcap"]
+    cleaned = next(t for t, table in tables[".json"] if table.startswith("P,"))
+    assert cleaned == round(ends[-1], 6) and cleaned > brake.t1  # at the clean's end, not at its brake
+    # VIBRA's fixed order: clean c0, clean the trash at c1, then pack c0 and c2.
+    assert [table for _, table in tables[".json"]] == ["PT,T;P,*", "P,T;P,*", "P,*;P,*", "*,*;P,*", "*,*;*,*"]
+
+
 def test_a_clip_starts_at_zero_from_the_state_at_its_start(run):
     spec, start, result = run
     replay = replay_of_sim(spec, result, start)
@@ -112,4 +129,14 @@ def test_files_that_cannot_be_replayed_say_what_would_be_right(run, panda, tmp_p
     broken = tmp_path / "broken.json"
     broken.write_text('{"events": [{"t": "soon"}], "humans": []}')
     with pytest.raises(TimelineFormatError, match=r"not an lvibra timeline"):
+        read_replay(broken)
+    events = [e for e in data["events"] if e["kind"] == "world_update"]
+    events[1].pop("table")
+    data["arms"] = run[2].timeline.to_dict()["arms"]
+    broken.write_text(json.dumps(data))
+    with pytest.raises(TimelineFormatError, match=r"timeline event \d+ \(world_update at [\d.]+ s\): no 'table'"):
+        read_replay(broken)
+    data["arms"][0]["t"] = data["arms"][0]["t"][::-1]
+    broken.write_text(json.dumps(data))
+    with pytest.raises(TimelineFormatError, match=r"arms\[''\]\.t times are not finite and in time order"):
         read_replay(broken)
