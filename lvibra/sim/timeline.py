@@ -283,10 +283,11 @@ class Timeline:
                     a, b = (np.asarray(c[k], dtype=float).reshape(len(track.t), 3).tolist() for k in "ab")
                     track.capsules[str(c["name"])] = (float(c["radius"]), a, b)
                 timeline._humans.append(track)
-            arms = []
-            for a in data.get("arms", []):
-                names, t = tuple(str(n) for n in a["joint_names"]), np.asarray(a["t"], dtype=float).reshape(-1)
-                arms.append(ArmTrack(str(a["name"]), names, t, np.asarray(a["q"], dtype=float).reshape(len(t), len(names))))
+            arms: list[ArmTrack] = []
+            for arm in data.get("arms", []):
+                names, t = tuple(str(n) for n in arm["joint_names"]), np.asarray(arm["t"], dtype=float).reshape(-1)
+                q = np.asarray(arm["q"], dtype=float).reshape(len(t), len(names))
+                arms.append(ArmTrack(str(arm["name"]), names, t, q))
         except (KeyError, TypeError, ValueError, AttributeError) as exc:
             raise TimelineFormatError(
                 f"not an lvibra timeline: {type(exc).__name__}: {exc}; expected the JSON "
@@ -294,10 +295,10 @@ class Timeline:
         _check_order("events", [e.t for e in timeline.events])
         for h in timeline._humans:
             _check_order(f"humans[{h.id}].t", h.t)
-        for a in arms:
-            _check_order(f"arms[{a.name!r}].t", a.t.tolist())
-            if not np.isfinite(a.q).all():
-                raise TimelineFormatError(f"the timeline's arms[{a.name!r}].q holds a value that is not finite")
+        for arm_track in arms:
+            _check_order(f"arms[{arm_track.name!r}].t", arm_track.t.tolist())
+            if not np.isfinite(arm_track.q).all():
+                raise TimelineFormatError(f"the timeline's arms[{arm_track.name!r}].q holds a value that is not finite")
         header = timeline.cell
         if not isinstance(header.get("cell", ""), str) or any(
                 not isinstance(header.get(k, 1), int) or isinstance(header.get(k), bool) for k in ("rows", "cols")):

@@ -34,6 +34,8 @@ from lvibra.society.workers import WORKERS
 
 COLLISION = "collision"
 """The collision agent (one for every arm of a cell; see :mod:`lvibra.society.authority`)."""
+PEOPLE = "people"
+"""The caption row of the people (they come one at a time; each caption names the person)."""
 ARM_ROW = "arm"
 """The caption row of a plan, which has no society: the arm's own segments."""
 
@@ -203,23 +205,24 @@ def _caption(e: Event, jobs: dict[str, str], say: Callable[[str, float, str], No
     elif e.kind is EventKind.HUMAN_ENTER:
         deed = _text(d["deed"])
         why = "to take away what lies there" if deed == "remove" else f"to put down {deed}"
-        say(f"person {int(d['id'])}", e.t, f"walks to {_text(d['cell'])} {why}")
+        say(PEOPLE, e.t, f"person {int(d['id'])} walks to {_text(d['cell'])} {why}")
     elif e.kind is EventKind.HUMAN_REACH:
-        say(f"person {int(d['id'])}", e.t, f"reaches into {_text(d['cell'])}" if d.get("reaches") else "waits at the edge")
+        does = f"reaches into {_text(d['cell'])}" if d.get("reaches") else "waits at the edge"
+        say(PEOPLE, e.t, f"person {int(d['id'])} {does}")
     elif e.kind is EventKind.HUMAN_DEED:
         deed, cell = _text(d["deed"]), _text(d["cell"])
         done = f"took away what lay at {cell}" if deed == "remove" else f"put down {deed} at {cell}"
-        say(f"person {int(d['id'])}", e.t, f"{done}, walks away")
+        say(PEOPLE, e.t, f"person {int(d['id'])} {done}, walks away")
     elif e.kind is EventKind.HUMAN_LEAVE:
-        say(f"person {int(d['id'])}", e.t, "")
+        say(PEOPLE, e.t, "")
 
 
 def _ordered(rows: list[str], arms: tuple[str, ...]) -> tuple[str, ...]:
     """Every agent of the society, whether or not it acted: the collision agent first, then the
-    workers (by arm), then the people who came."""
+    workers (by arm), then the people's row where people came."""
     society = [COLLISION] if arms == ("",) else [f"{COLLISION}.{a}" for a in arms]
     society += [f"{w}.{a}" if a else w for a in arms for w in WORKERS]
-    return tuple(society + sorted(r for r in rows if r not in society))
+    return tuple(society + sorted(r for r in rows if r not in society))  # the people's row, where they came
 
 
 def replay_of_timeline(cells: tuple[CellSpec, ...], timeline: Timeline, start: TableState, title: str = "") -> Replay:
@@ -269,10 +272,10 @@ def replay_of_paths(cells: tuple[CellSpec, ...], trajectories: tuple[Trajectory,
         effects += _job_effects(trajectory)
         tracks.append(ArmTrack(name, trajectory.joint_names, trajectory.t, trajectory.q))
     tables = [(0.0, start)]
-    for t, kind, cell in sorted(effects):
-        if cell in cell_names:
+    for t, kind, where in sorted(effects):
+        if where in cell_names:
             cells_now = list(tables[-1][1].cells)
-            i = cell_names.index(cell)
+            i = cell_names.index(where)
             cells_now[i] = after_assemble(cells_now[i]) if kind is ActionKind.ASSEMBLE else after_clean(cells_now[i])
             table = TableState(start.rows, start.cols, tuple(cells_now))
             if table != tables[-1][1]:  # a failed attempt, a clean of a clean cell: nothing changes
@@ -289,8 +292,7 @@ def _job_of(label: str) -> str:
     """The job a segment belongs to: ``"clean c0"`` for ``"clean c0: wipe"`` and for
     ``"brake: clean c0"``."""
     for prefix in INTERRUPTIONS:
-        if label.startswith(prefix):
-            label = label[len(prefix):]
+        label = label.removeprefix(prefix)
     return label.split(":")[0]
 
 

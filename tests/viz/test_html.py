@@ -94,5 +94,5 @@ def test_fixtures_parts_people_and_captions_follow_the_replay(page):
     texts = [m["text"] for _, m in doc["messages"] if m["type"] == "SceneNodeUpdateMessage" and "text" in m.get("updates", {})
              for m in [{"text": m["updates"]["text"]}]]
     assert any(text.startswith("collision: stops the arm") for text in texts)
-    assert any(text.startswith(f"person {person.id}: ") for text in texts)
+    assert any(text.startswith(f"people: person {person.id} ") for text in texts)
     assert timed(doc, "LabelMessage", "/captions/00")

@@ -72,7 +72,9 @@ def test_a_run_replays_the_same_from_memory_and_from_its_timeline_file(run, tmp_
         mid = (action["t0"] + action["t1"]) / 2
         assert live.captions_at(mid)[action["agent"]].startswith(f"{action['action'].split('_')[0]}")
     assert any(text.startswith("stops the arm") for text in (c.text for c in live.captions if c.row == "collision"))
-    assert live.humans and all(row in live.rows for row in (f"person {h.id}" for h in live.humans))
+    assert live.rows == ("collision", "cleaning", "assembly", "people")
+    said = {c.text.split(" ")[1] for c in live.captions if c.row == "people"}
+    assert live.humans and said == {str(h.id) for h in live.humans if h.t[0] < live.duration}
 
 
 def test_a_runs_trajectory_file_changes_the_table_where_its_jobs_end_in_any_format(run, tmp_path):
