@@ -127,7 +127,8 @@ class Episode:
             self.collision.stops, self.people.visits, self.monitor.separation,
             ssm_parameters(spec.safety), self.arm.pieces, self.scene.model.joint_names, self.scene.period,
         )
-        self.timeline.cell = {"cell": cell_reference(spec), "rows": spec.grid.rows, "cols": spec.grid.cols}
+        self.timeline.cell = {"cell": cell_reference(spec), "rows": spec.grid.rows, "cols": spec.grid.cols,
+                              "digest": spec.digest()}
         self.timeline.record_arms(lambda: [ArmTrack.of("", result.trajectory(), spec.safety.control_tick)])
         return result
 

@@ -207,7 +207,8 @@ class TeamEpisode:
             self.scene,
         )
         spec, tick = self.scene.spec, self.scene.spec.safety.control_tick
-        self.timeline.cell = {"cell": cell_reference(spec), "rows": spec.grid.rows, "cols": spec.grid.cols}
+        self.timeline.cell = {"cell": cell_reference(spec), "rows": spec.grid.rows, "cols": spec.grid.cols,
+                              "digest": spec.digest()}
         self.timeline.record_arms(lambda: [ArmTrack.of(name, trajectory, tick)
                                            for name, trajectory in zip(team.names, result.trajectories())])
         return result

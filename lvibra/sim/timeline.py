@@ -10,7 +10,8 @@ that anyone can audit the safety distance with their own tools:
 arm's joint positions at the control tick, so that the run can be replayed (``lvibra replay``)
 and its arm placed again: ``"arms": [{"name": "", "joint_names": [...], "t": [...],
 "q": [[...], ...]}]`` ([s], [rad]; the name is "" on a one-arm cell). ``"cell"`` names the cell
-file and grid of the run: ``{"cell": "panda", "rows": 2, "cols": 2}``.
+file and grid of the run and the cell's digest: ``{"cell": "panda", "rows": 2, "cols": 2,
+"digest": "..."}``.
 """
 
 from __future__ import annotations
@@ -264,7 +265,7 @@ class Timeline:
 
     def to_dict(self) -> dict[str, Any]:
         """The timeline JSON."""
-        head = {"cell": self.cell} if self.cell else {}
+        head = {"cell": dict(self.cell)} if self.cell else {}
         return {**head, "events": [e.to_dict() for e in self.events], "humans": [h.to_dict() for h in self.humans],
                 "arms": [a.to_dict() for a in self.arms]}
 

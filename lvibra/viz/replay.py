@@ -337,7 +337,8 @@ def read_replay(path: Path | str, cell: str | None = None, rows: int | None = No
                 table: str | None = None) -> Replay:
     """The replay of a timeline JSON (``simulate --timeline``) or a trajectory file (``plan``
     or ``simulate --export``: JSON, CSV or MCAP; a two-arm cell's MCAP holds both arms). A timeline names its cell and grid; ``cell``,
-    ``rows`` and ``cols`` override them. A trajectory needs ``table``, the start table (and
+    ``rows`` and ``cols`` override them (without them, the cell must be the run's: the same
+    digest). A trajectory needs ``table``, the start table (and
     ``cell``/``rows``/``cols`` unless it was made on the default cell and grid)."""
     path = Path(path)
     if not path.is_file():
@@ -350,6 +351,11 @@ def read_replay(path: Path | str, cell: str | None = None, rows: int | None = No
         header = timeline.cell
         spec = load_any_cell(cell or header.get("cell") or "panda", rows or header.get("rows"),
                              cols or header.get("cols"))
+        if cell is None and rows is None and cols is None and header.get("digest", spec.digest()) != spec.digest():
+            raise TimelineFormatError(
+                f"cell {header.get('cell')!r} is not the one of the run in {path.name} (its geometry, robot or limits "
+                "changed since: the digests differ); replay with the cell file of the run, or give --cell to draw "
+                "the run on this one")
         cells = spec.arm_cells if isinstance(spec, SharedCellSpec) else (spec,)
         start = _start_table(timeline, spec.grid.rows, spec.grid.cols, table)
         return replay_of_timeline(cells, timeline, start)

@@ -122,6 +122,14 @@ def test_files_that_cannot_be_replayed_say_what_would_be_right(run, panda, tmp_p
     assert len(read_replay(path, table=START).tables) == 4
     with pytest.raises(LvibraError, match=r"the trajectory's joints \(panda_joint1.*\) are not those of cell 'ur5'"):
         read_replay(path, cell="ur5", table=START)
+    moved = tmp_path / "moved.json"
+    data = run[2].timeline.to_dict()
+    assert data["cell"] == {"cell": "panda", "rows": 2, "cols": 2, "digest": spec.digest()}
+    data["cell"]["digest"] = "0" * 64  # as if the cell file changed since the run
+    moved.write_text(json.dumps(data))
+    with pytest.raises(TimelineFormatError, match=r"cell 'panda' is not the one of the run in moved.json"):
+        read_replay(moved)
+    assert read_replay(moved, cell="panda").cells[0].name == "panda"  # drawn on the cell the user names
     old = tmp_path / "old.json"
     data = run[2].timeline.to_dict()
     data.pop("arms")
