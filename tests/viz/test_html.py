@@ -33,7 +33,7 @@ def page():
 
 
 def test_the_page_is_self_contained_and_the_same_replay_gives_the_same_bytes(page):
-    spec, replay, html = page
+    _, replay, html = page
     assert html.startswith("<!doctype html>") and "__VISER_EMBED_DATA__" in html
     assert "http://" not in html.split("__VISER_EMBED_DATA__")[1][:200]
     for needle in ('src="http', "src='http", 'href="http'):
@@ -88,7 +88,7 @@ def test_fixtures_parts_people_and_captions_follow_the_replay(page):
     assert state_at(doc, "SetSceneNodeVisibilityMessage", name, "visible", person.t[0] + 0.05) is True
     t = round(person.t[len(person.t) // 2] * FPS) / FPS  # a frame while the person walks
     k = int(np.searchsorted(person.t, t + 1e-9, side="right")) - 1
-    radius, a, b = person.capsules["hand"]
+    _, a, b = person.capsules["hand"]
     drawn = state_at(doc, "SetPositionMessage", name, "position", t)
     assert np.allclose(drawn, (np.array(a[k]) + np.array(b[k])) / 2, atol=1e-6)
     texts = [m["text"] for _, m in doc["messages"] if m["type"] == "SceneNodeUpdateMessage" and "text" in m.get("updates", {})

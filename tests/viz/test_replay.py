@@ -78,7 +78,7 @@ def test_a_run_replays_the_same_from_memory_and_from_its_timeline_file(run, tmp_
 
 
 def test_a_runs_trajectory_file_changes_the_table_where_its_jobs_end_in_any_format(run, tmp_path):
-    spec, start, result = run
+    _, _, result = run
     executed = result.trajectory()
     brake = next(s for s in executed.segments if s.label == "brake: clean c0")  # a person came: braked, held
     ends = [s.t1 for s in executed.segments if s.label == "hold: clean c0"]  # the clean ends with its hold
