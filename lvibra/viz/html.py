@@ -27,7 +27,7 @@ from lvibra.cell.table import Content
 from lvibra.errors import LvibraError
 from lvibra.io import atomic_write_text
 from lvibra.kinematics.robot import Robot
-from lvibra.viz.replay import Replay
+from lvibra.viz.replay import Replay, sample_at
 
 FPS = 30
 """Frames recorded per second of task time."""
@@ -128,8 +128,7 @@ class _Recorder:
         """Put everything where it is at time ``t`` [s]."""
         replay = self.replay
         for vis, arm in zip(self.visualizers, replay.arms):
-            i = min(int(np.searchsorted(arm.t, t + 1e-9, side="right")) - 1, len(arm.t) - 1)
-            vis.display(arm.q[max(i, 0)])
+            vis.display(arm.q[sample_at(arm.t, t)])
         table = replay.table_at(t)
         for i, content in enumerate(table.cells):
             self._show(self.pieces[i], content in (Content.PIECE, Content.PIECE_TRASH))
@@ -140,7 +139,7 @@ class _Recorder:
             for handle, (_, a, b) in zip(handles, track.capsules.values()):
                 self._show(handle, inside)
                 if inside:
-                    k = max(int(np.searchsorted(track.t, t + 1e-9, side="right")) - 1, 0)
+                    k = sample_at(track.t, t)
                     self._place_capsule(handle, np.asarray(a[k]), np.asarray(b[k]))
         captions = replay.captions_at(t)
         self._say("title", replay.title)

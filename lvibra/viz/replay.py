@@ -18,10 +18,11 @@ from typing import Any
 
 import numpy as np
 
-from lvibra.cell.layout import ActionKind, cell_name
+from lvibra.cell.grid import Grid
+from lvibra.cell.layout import ActionKind
 from lvibra.cell.shared import SharedCellSpec, load_any_cell
 from lvibra.cell.spec import CellSpec
-from lvibra.cell.table import TableState, after_assemble, after_clean
+from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError, TimelineFormatError, TrajectoryFormatError
 from lvibra.io import dumps_json
 from lvibra.learning.plan import Plan
@@ -38,6 +39,11 @@ PEOPLE = "people"
 """The caption row of the people (they come one at a time; each caption names the person)."""
 ARM_ROW = "arm"
 """The caption row of a plan, which has no society: the arm's own segments."""
+
+
+def sample_at(times: np.ndarray | list[float], t: float) -> int:
+    """The index of the last sample at or before ``t`` [s] (the first one before them all)."""
+    return max(int(np.searchsorted(times, t + 1e-9, side="right")) - 1, 0)
 
 
 @dataclass(frozen=True)
@@ -83,8 +89,7 @@ class Replay:
 
     def table_at(self, t: float) -> TableState:
         """The table's content at time ``t`` [s]."""
-        times = [s for s, _ in self.tables]
-        return self.tables[max(0, int(np.searchsorted(times, t + 1e-9, side="right")) - 1)][1]
+        return self.tables[sample_at([s for s, _ in self.tables], t)][1]
 
     def clip(self, start: float, end: float | None = None) -> Replay:
         """The part from ``start`` to ``end`` [s] (default: the end), its time starting at 0."""
@@ -264,7 +269,7 @@ def replay_of_paths(cells: tuple[CellSpec, ...], trajectories: tuple[Trajectory,
     """The replay of the arms' trajectories (one per cell, named ``names``) from ``start``:
     the table changes where their assemble and clean segments do (what the arms themselves
     do; a trajectory does not know what people did: replay the timeline for that)."""
-    cell_names = [cell_name(i) for i in range(start.rows * start.cols)]
+    layout = Grid.from_spec(cells[0]).layout
     captions, effects, tracks = [], [], []
     for cell, trajectory, name in zip(cells, trajectories, names, strict=True):
         _check_joints(cell, trajectory.joint_names, "trajectory")
@@ -273,11 +278,9 @@ def replay_of_paths(cells: tuple[CellSpec, ...], trajectories: tuple[Trajectory,
         tracks.append(ArmTrack(name, trajectory.joint_names, trajectory.t, trajectory.q))
     tables = [(0.0, start)]
     for t, kind, where in sorted(effects):
-        if where in cell_names:
-            cells_now = list(tables[-1][1].cells)
-            i = cell_names.index(where)
-            cells_now[i] = after_assemble(cells_now[i]) if kind is ActionKind.ASSEMBLE else after_clean(cells_now[i])
-            table = TableState(start.rows, start.cols, tuple(cells_now))
+        if where in layout.cell_names:
+            action = layout.assemble_action if kind is ActionKind.ASSEMBLE else layout.clean_action
+            table = layout.apply(layout.location_of(layout.cell_names.index(where)), tables[-1][1], action).table
             if table != tables[-1][1]:  # a failed attempt, a clean of a clean cell: nothing changes
                 tables.append((t, table))
     rows = tuple(n or ARM_ROW for n in names)
@@ -373,7 +376,8 @@ def read_replay(path: Path | str, cell: str | None = None, rows: int | None = No
             raise LvibraError(f"{path.name} holds the arms {sorted(paths)}, cell {spec.name!r} has {list(spec.arm_names)}; "
                               "give the cell it was made on with --cell")
         return replay_of_paths(spec.arm_cells, tuple(paths[a] for a in spec.arm_names), start, spec.arm_names, title)
-    return replay_of_paths((spec,), (read_trajectory(path),), start, title=title)
+    trajectory = Trajectory.from_dict(data) if isinstance(data, dict) else read_trajectory(path)  # JSON read once
+    return replay_of_paths((spec,), (trajectory,), start, title=title)
 
 
 def _read_json(path: Path) -> Any:
