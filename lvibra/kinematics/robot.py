@@ -221,7 +221,6 @@ class Robot:
             for e in root.iter("disable_collisions")
         )
 
-
     def visual_model(self) -> pin.GeometryModel:
         """The URDF's visual geometry (meshes as the maker drew them), placed like
         :attr:`collision_model`: the base pose baked in, the locked joints removed, so its
