@@ -1,6 +1,6 @@
 """The full safety audit of the single-arm cell simulation: seeded episodes with people coming in
 at a high rate on the Panda 2x2 and 3x3 cells (or the UR5's, whose collision model is meshes),
-each checked at every 1 ms sample by the suite's independent audit (tests/sim/audit.py: the
+each checked at every 1 ms sample by the suite's independent audit (lvibra/audit/separation.py: the
 robot-person distance from Pinocchio's geometry placements, with coal for meshes; S_p from
 central differences and a separate Ruckig stop), and for limits, brakes, swept lines, cleans
 and collisions (tests.sim.test_simulator.check_episode). The suite runs the first 24 episodes

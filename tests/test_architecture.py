@@ -1,7 +1,7 @@
 """The package's shape, read from its source with ``ast``: layers, no import circles, sizes.
 
 Layers, bottom to top: errors / io / _version, cell, kinematics, collision, motion, learning,
-society, sim, viz, envs, cli. A module imports only from its own package or a lower layer (imports
+society, sim, audit, viz, scale, envs, cli. A module imports only from its own package or a lower layer (imports
 inside functions and under ``TYPE_CHECKING`` count too); the society does not import learning;
 nothing imports the package root or a sub-package's ``__init__`` (they only re-export).
 """
@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent / "lvibra"
-LAYERS = ["", "cell", "kinematics", "collision", "motion", "learning", "society", "sim", "viz", "envs", "cli"]
+LAYERS = ["", "cell", "kinematics", "collision", "motion", "learning", "society", "sim", "audit", "viz", "scale", "envs", "cli"]
 """Layer of each top-level name under lvibra ("" for errors, io and _version)."""
 BASE = {"errors", "io", "_version"}
 MAX_FILE_LINES = 450

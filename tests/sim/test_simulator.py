@@ -6,16 +6,12 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from lvibra.audit.episode import HIGH_RATE, audit_episode, pieces, pieces_added_by_people, run_episode
 from lvibra.cell.spec import load_cell
-from lvibra.cell.table import Content, TableState
-from lvibra.learning.baselines import greedy_controller
+from lvibra.cell.table import TableState
 from lvibra.sim.simulator import CellSimulator
 from tests.conftest import model_for
-from tests.limits import assert_within_limits
-from tests.sim.audit import audit
 
-HIGH_RATE = 12.0
-"""People per minute: one arrives every 5 s on average, each stays about 8 s."""
 EPISODES = 24
 """Seeded episodes per grid in the suite."""
 CHUNK = 12
@@ -30,19 +26,6 @@ def simulator(request):
 def random_table(rng: np.random.Generator, n: int) -> TableState:
     side = round(np.sqrt(n))
     return TableState.random(side, side, rng)
-
-
-def pieces(cells) -> int:
-    return sum(c in (Content.PIECE, Content.PIECE_TRASH) for c in cells)
-
-
-def pieces_added_by_people(result) -> int:
-    """Pieces people put down minus pieces they took away, from the timeline."""
-    out = 0
-    for e in result.timeline.events:
-        if e.kind == "human_deed":
-            out += pieces([Content[e.detail["after"]]]) - pieces([Content[e.detail["before"]]])
-    return out
 
 
 def model_lines(model) -> np.ndarray:
@@ -111,37 +94,22 @@ def assert_collision_free(sim, trajectory, stride: int = 10) -> None:
 
 
 def check_episode(simulator, episode: int) -> dict[str, float]:
-    """Run seeded episode ``episode`` with people at a high rate and check it: every piece is
-    packed, or taken away by a person, or the episode says why not; the arm never moves in a
-    task motion closer to a person than S_p at any 1 ms sample; nobody is touched; limits hold
-    through every brake; every 5th episode, no sample collides. Returns the audit's figures and
-    the preemptions (``bench/safety_audit.py`` runs many more of these)."""
-    model = simulator.model
-    rng = np.random.default_rng(1000 + episode)
-    table = random_table(rng, model.n_cells)
-    dynamic = episode % 2 == 1
-    result = simulator.run(
-        table, "dynamic" if dynamic else "fixed", greedy_controller(model) if dynamic else None,
-        humans_per_min=HIGH_RATE, seed=episode, time_limit_s=240.0,
-    )
-    what = f"episode {episode} [{table}]"
-    assert result.done or result.reason.startswith("time limit"), f"{what}: {result.reason}"
-    if result.done:
-        assert result.table.done
-    assert result.packed == pieces(table.cells) + pieces_added_by_people(result) - pieces(result.table.cells), what
-    trajectory = result.trajectory()
-    checks = audit(simulator, result, trajectory)
-    assert checks["margin"] >= 0.0, f"{what}: the arm moved {-checks['margin']:.4f} m inside S_p"
-    assert checks["distance"] > 0.0, f"{what}: the arm touched a person"
-    assert_within_limits(trajectory, model.limits, *model.position_limits)
-    # Every stop takes no longer than the cell file's stopping time T_s.
-    brakes = [p.n * result.period for p in result.pieces if p.action == "brake"]
-    assert max(brakes, default=0.0) <= simulator.spec.safety.stopping_time, what
-    assert_on_swept_lines(result, model_lines(model), simulator.scene.world)
+    """Run seeded episode ``episode`` with people at a high rate and check it: the safety
+    audit of ``lvibra audit`` (lvibra.audit.episode: no task motion inside S_p at any 1 ms
+    sample, nobody touched, limits by finite differences, stops within T_s, every piece
+    accounted for), and beside it every motion on a swept line, no clean repeated and, every
+    5th episode, no sample colliding. Returns the audit's figures and the preemptions
+    (``lvibra audit`` and ``bench/safety_audit.py`` run many more of these)."""
+    result = run_episode(simulator, episode, HIGH_RATE)
+    record = audit_episode(simulator, episode, HIGH_RATE, result=result)
+    what = f"episode {episode} [{record.table}]"
+    assert not record.violations, f"{what}: {'; '.join(record.violations)}"
+    assert_on_swept_lines(result, model_lines(simulator.model), simulator.scene.world)
     assert_no_clean_repeated(result, what)
     if episode % 5 == 0:
-        assert_collision_free(simulator, trajectory)
-    return {**checks, "preemptions": result.preemptions, "simulated_s": result.total_s}
+        assert_collision_free(simulator, result.trajectory())
+    return {"margin": record.margin, "distance": record.distance, "checked": record.checked,
+            "preemptions": record.preemptions, "simulated_s": record.simulated_s}
 
 
 @pytest.mark.parametrize("chunk", range(EPISODES // CHUNK))
@@ -167,7 +135,7 @@ def ur5():
 
 def test_ur5_episodes_are_audited_with_its_meshes(ur5):
     """The same checks on the UR5, whose collision model is meshes: coal distances and vertex
-    speeds in the audit (tests/sim/audit.py)."""
+    speeds in the audit (lvibra/audit/separation.py)."""
     checked = preemptions = 0
     for episode in UR5_EPISODES:
         figures = check_episode(ur5, episode)

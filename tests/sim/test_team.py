@@ -15,14 +15,14 @@ import numpy as np
 import pytest
 
 import lvibra.sim.team as team_module
+from lvibra.audit.episode import pieces, pieces_added_by_people
+from lvibra.audit.separation import MAX_SPEED, audit, robot_capsules, segment_distances
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import TableState
 from lvibra.learning.team_plan import fixed, greedy, run
 from lvibra.sim.team import TeamScene, simulate_team
 from tests.conftest import team_for
 from tests.limits import assert_within_limits
-from tests.sim.audit import MAX_SPEED, audit, robot_capsules, segment_distances
-from tests.sim.test_simulator import pieces, pieces_added_by_people
 
 EPISODES = 50
 RATE = 6.0
