@@ -6,7 +6,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lvibra.audit.episode import HIGH_RATE, audit_episode, pieces, pieces_added_by_people, run_episode
+from lvibra.audit.episode import (
+    HIGH_RATE,
+    audit_episode,
+    run_episode,
+)
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import TableState
 from lvibra.sim.simulator import CellSimulator
