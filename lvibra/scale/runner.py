@@ -1,0 +1,201 @@
+"""Where the chunks of a distributed job run: Ray tasks, a local process pool, or this process.
+
+A job is a list of chunks and one function; ``fn(shared, chunk)`` computes a chunk's result
+from the job's ``shared`` payload (a policy file's bytes, a cell's name) and the chunk alone.
+Chunks are fixed by the job (their size and seeds never depend on the workers), results come
+back in chunk order, so a job gives the same bytes with Ray, with the pool, in this process and
+with any number of workers.
+
+- **Ray** (``pip install "lvibra[ray]"``): each chunk is a Ray task of one CPU, retried by Ray
+  when its worker dies (``max_retries``); ``shared`` is put in the object store once. Without an
+  address, ``ray.init`` starts Ray on this machine with ``workers`` CPUs; with one (``auto`` or
+  ``ray://head:10001``), it joins that cluster, whose nodes must have lvibra installed.
+- **Pool**: ``workers`` processes (spawned: JAX and Pinocchio do not survive a fork), each given
+  ``shared`` once. When a worker dies the pool breaks; its unfinished chunks run again on a new
+  pool, up to ``retries`` times.
+- **Local**: this process, one chunk after the other (the peer the benchmarks measure against).
+"""
+
+from __future__ import annotations
+
+import logging
+import multiprocessing
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass
+from enum import StrEnum
+from typing import Any
+
+from lvibra.errors import LvibraError, ParameterError
+
+RETRIES = 3
+"""Times a chunk runs again after its worker died."""
+
+
+class Backend(StrEnum):
+    """Where a job's chunks run."""
+
+    AUTO = "auto"
+    """Ray when it is installed, else the process pool."""
+    RAY = "ray"
+    POOL = "pool"
+    LOCAL = "local"
+    """This process, no workers."""
+
+
+class WorkerLost(LvibraError):
+    """Workers kept dying: a chunk could not be computed within its retries."""
+
+
+def ray_installed() -> bool:
+    try:
+        import ray  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+@dataclass(frozen=True)
+class Runner:
+    """How to run a job's chunks (see the module docstring)."""
+
+    backend: Backend | str = Backend.AUTO
+    workers: int | None = None
+    """Processes or Ray CPUs on this machine (default: every CPU); with a Ray address, the
+    cluster's CPUs and this is ignored."""
+    address: str | None = None
+    """A Ray cluster to join (``auto``, ``ray://head:10001``); None starts Ray here."""
+    retries: int = RETRIES
+
+    def __post_init__(self) -> None:
+        try:
+            backend = Backend(self.backend)
+        except ValueError:
+            raise ParameterError("backend", f"must be one of {', '.join(b.value for b in Backend)}, "
+                                 f"not {self.backend!r}") from None
+        if backend is Backend.AUTO:
+            backend = Backend.RAY if (self.address is not None or ray_installed()) else Backend.POOL
+        if backend is Backend.RAY and not ray_installed():
+            raise ParameterError("backend", 'ray needs Ray: pip install "lvibra[ray]" (or use the pool backend)')
+        if self.address is not None and backend is not Backend.RAY:
+            raise ParameterError("address", f"is a Ray cluster's; the {backend.value} backend runs on this machine")
+        if self.workers is not None and (isinstance(self.workers, bool) or not isinstance(self.workers, int)
+                                         or self.workers < 1):
+            raise ParameterError("workers", f"must be a whole number >= 1, not {self.workers!r}")
+        if isinstance(self.retries, bool) or not isinstance(self.retries, int) or self.retries < 0:
+            raise ParameterError("retries", f"must be a whole number >= 0, not {self.retries!r}")
+        object.__setattr__(self, "backend", backend)
+
+    @property
+    def n_workers(self) -> int:
+        """Workers on this machine (1 for the local backend)."""
+        if self.backend is Backend.LOCAL:
+            return 1
+        return self.workers if self.workers is not None else (os.cpu_count() or 1)
+
+    def describe(self) -> str:
+        """One line for the status output: where the chunks run."""
+        if self.backend is Backend.RAY:
+            return f"Ray cluster at {self.address}" if self.address else f"Ray on this machine, {self.n_workers} CPUs"
+        if self.backend is Backend.POOL:
+            return f"a pool of {self.n_workers} processes"
+        return "this process"
+
+    def map(self, fn: Callable[[Any, Any], Any], shared: Any, chunks: Sequence[Any],
+            progress: Callable[[int, Any], None] | None = None) -> list[Any]:
+        """``[fn(shared, c) for c in chunks]``, run where this runner says; ``progress(i,
+        result)`` is called in this process as chunk i finishes (in any order)."""
+        if not chunks:
+            return []
+        if self.backend is Backend.RAY:
+            return _map_ray(self, fn, shared, chunks, progress)
+        if self.backend is Backend.POOL:
+            return _map_pool(self, fn, shared, chunks, progress)
+        results = []
+        for i, chunk in enumerate(chunks):
+            results.append(fn(shared, chunk))
+            if progress is not None:
+                progress(i, results[-1])
+        return results
+
+
+_SHARED: list[Any] = []
+"""A pool worker's copy of its job's shared payload."""
+
+
+def _set_shared(shared: Any) -> None:
+    _SHARED[:] = [shared]
+
+
+def _call_shared(fn: Callable[[Any, Any], Any], chunk: Any) -> Any:
+    return fn(_SHARED[0], chunk)
+
+
+def _map_pool(runner: Runner, fn: Callable[[Any, Any], Any], shared: Any, chunks: Sequence[Any],
+              progress: Callable[[int, Any], None] | None) -> list[Any]:
+    results: dict[int, Any] = {}
+    context = multiprocessing.get_context("spawn")
+    for attempt in range(runner.retries + 1):
+        todo = [i for i in range(len(chunks)) if i not in results]
+        pool = ProcessPoolExecutor(min(runner.n_workers, len(todo)), context, _set_shared, (shared,))
+        try:
+            futures = {pool.submit(_call_shared, fn, chunks[i]): i for i in todo}
+            pending = set(futures)
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    results[futures[future]] = future.result()  # a chunk's own error propagates
+                    if progress is not None:
+                        progress(futures[future], results[futures[future]])
+            break
+        except BrokenProcessPool:
+            if attempt == runner.retries:
+                raise WorkerLost(f"pool workers died {runner.retries + 1} times; {len(chunks) - len(results)} "
+                                 f"of {len(chunks)} chunks were not computed") from None
+        finally:
+            pool.shutdown(wait=True, cancel_futures=True)
+    return [results[i] for i in range(len(chunks))]
+
+
+def _ray_call(fn: Callable[[Any, Any], Any], shared: Any, chunk: Any) -> Any:
+    return fn(shared, chunk)
+
+
+def _map_ray(runner: Runner, fn: Callable[[Any, Any], Any], shared: Any, chunks: Sequence[Any],
+             progress: Callable[[int, Any], None] | None) -> list[Any]:
+    import ray
+
+    started = not ray.is_initialized()
+    if started:
+        options: dict[str, Any] = {"include_dashboard": False, "logging_level": logging.WARNING,
+                                   "log_to_driver": False, "configure_logging": True}
+        if runner.address is None:
+            ray.init(num_cpus=runner.n_workers, **options)
+        else:
+            ray.init(address=runner.address, **options)
+    try:
+        task = ray.remote(num_cpus=1, max_retries=runner.retries, retry_exceptions=False)(_ray_call)
+        fn_ref, shared_ref = ray.put(fn), ray.put(shared)
+        refs = [task.remote(fn_ref, shared_ref, chunk) for chunk in chunks]
+        index = {ref: i for i, ref in enumerate(refs)}
+        results: dict[int, Any] = {}
+        pending = list(refs)
+        while pending:
+            finished, pending = ray.wait(pending, num_returns=1)
+            for ref in finished:
+                try:
+                    results[index[ref]] = ray.get(ref)
+                except ray.exceptions.RayTaskError as error:  # the chunk's own error, raised again here
+                    cause = getattr(error, "cause", None)
+                    raise (cause if isinstance(cause, Exception) else error) from None
+                except (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError) as error:
+                    raise WorkerLost(f"chunk {index[ref]}: its worker died {runner.retries + 1} times "
+                                     f"({type(error).__name__})") from None
+                if progress is not None:
+                    progress(index[ref], results[index[ref]])
+        return [results[i] for i in range(len(chunks))]
+    finally:
+        if started:
+            ray.shutdown()
