@@ -47,6 +47,10 @@ class EpisodeAudit:
     reason: str
     simulated_s: float
     preemptions: int
+    samples: int
+    """1 ms samples of the executed trajectory, every one checked for its limits."""
+    measured: int
+    """Samples at which the robot-person distance was measured (a person in the cell)."""
     checked: int
     """Samples of task motion checked against S_p (those near enough a person to matter)."""
     margin: float
@@ -123,7 +127,8 @@ def audit_episode(sim: CellSimulator, episode: int, humans_per_min: float = HIGH
         found.append(f"a stop took {max(brakes):.3f} s, more than T_s = {sim.spec.safety.stopping_time} s")
     return EpisodeAudit(
         episode, str(start), str(episode_authority(episode)), bool(result.done), result.reason, float(result.total_s),
-        int(result.preemptions), int(checks["checked"]), float(checks["margin"]), float(checks["distance"]),
+        int(result.preemptions), len(trajectory.t), int(checks["measured"]), int(checks["checked"]),
+        float(checks["margin"]), float(checks["distance"]),
         tuple(found),
     )
 

@@ -278,7 +278,8 @@ def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, f
     Returns the smallest d - S_p over the samples at which the arm moves in a task motion
     (not braking, not holding) while a person is in the cell [m], which must be >= 0; the
     smallest d at any time a person is in the cell, checked every ``contact_stride`` samples
-    [m], which must be > 0; and how many samples were checked against S_p.
+    [m], which must be > 0; how many samples were checked against S_p (``checked``); and at how
+    many the robot-person distance was measured (``measured``).
     """
     trajectory = trajectory if trajectory is not None else result.trajectory()
     world = sim.scene.world
@@ -287,7 +288,7 @@ def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, f
     kinds = np.array([s.action for s in trajectory.segments])[index]
     moving = np.any(trajectory.qd != 0.0, axis=1) & ~np.isin(kinds, ["brake", "hold"])
     at_rest = ~np.any(trajectory.qd != 0.0, axis=1)
-    worst_margin, worst_distance, checked = np.inf, np.inf, 0
+    worst_margin, worst_distance, checked, measured = np.inf, np.inf, 0, 0
     period = result.period
     s_p_rest = protective_separation_distance(safety, 0.0, 0.0)
     for intrusion in result.intrusions:
@@ -306,6 +307,7 @@ def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, f
         # together close in at under CLOSING_SPEED).
         coarse = list(range(k0, k1 + 1, contact_stride)) + [k1]
         d_coarse = distances(coarse)
+        measured += len(coarse)
         worst_distance = min(worst_distance, float(d_coarse.min()))
         near = d_coarse <= MAX_STOPPING_DISTANCE + MAX_SPEED * safety.reaction_time + s_p_rest \
             + CLOSING_SPEED * contact_stride * period
@@ -317,6 +319,7 @@ def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, f
         if not fine:
             continue
         d_fine = distances(fine)
+        measured += len(fine)
         worst_distance = min(worst_distance, float(d_fine.min()))
         for k, dk in zip(fine, d_fine, strict=True):
             if dk - s_p_rest > MAX_STOPPING_DISTANCE + MAX_SPEED * safety.reaction_time:
@@ -331,7 +334,7 @@ def audit(sim, result, trajectory=None, contact_stride: int = 10) -> dict[str, f
             s_s = path_stopping_distance(world, sim.model.limits, q, qd, qdd, trajectory.q[k : rest + 1])
             worst_margin = min(worst_margin, float(dk) - (s_p0 + s_s))
             checked += 1
-    return {"margin": float(worst_margin), "distance": float(worst_distance), "checked": checked}
+    return {"margin": float(worst_margin), "distance": float(worst_distance), "checked": checked, "measured": measured}
 
 
 MAX_STOPPING_DISTANCE = 0.6

@@ -1,0 +1,158 @@
+"""A safety campaign: many seeded episodes with people, each run and audited, in chunks.
+
+Episode ``e`` is fixed by its number (:mod:`lvibra.audit.episode`); a campaign of ``episodes``
+episodes from ``seed`` runs episodes seed, seed + 1, ..., so two campaigns that do not overlap
+add up to a bigger one, and the figures do not depend on where or how many at a time the
+chunks run.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import math
+import tempfile
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from lvibra.audit.episode import HIGH_RATE, EpisodeAudit, replay_command
+from lvibra.errors import ParameterError
+from lvibra.scale.runner import Runner
+
+CHUNK = 4
+"""Episodes per chunk (one episode with its audit takes seconds)."""
+
+
+@dataclass(frozen=True)
+class CampaignJob:
+    """What every chunk of a campaign shares."""
+
+    cell: str
+    rows: int
+    cols: int
+    humans_per_min: float = HIGH_RATE
+    policy: bytes | None = None
+    """The dynamic episodes' policy file contents (None: the greedy baseline)."""
+    cache: bool = True
+
+    @property
+    def key(self) -> str:
+        head = repr((self.cell, self.rows, self.cols, self.cache)).encode()
+        return hashlib.sha256(head + (self.policy or b"")).hexdigest()
+
+
+_LOADED: dict[str, tuple[Any, Any]] = {}
+"""A worker's simulator and controller per job."""
+
+
+def _simulator(job: CampaignJob) -> tuple[Any, Any]:
+    if job.key not in _LOADED:
+        from lvibra.cell.spec import load_cell
+        from lvibra.learning.solve import policy_controller
+        from lvibra.motion.build import build_motion_model
+        from lvibra.sim.simulator import CellSimulator
+
+        spec = load_cell(job.cell, job.rows, job.cols)
+        model = build_motion_model(spec, cache=job.cache)
+        controller = None
+        if job.policy is not None:
+            with tempfile.TemporaryDirectory() as tmp:
+                path = Path(tmp) / "policy.npz"
+                path.write_bytes(job.policy)
+                controller = policy_controller(spec, model, path)
+        _LOADED.clear()
+        _LOADED[job.key] = (CellSimulator(spec, model), controller)
+    return _LOADED[job.key]
+
+
+def audit_chunk(job: CampaignJob, episodes: list[int]) -> list[EpisodeAudit]:
+    """Run and audit ``episodes``."""
+    from lvibra.audit.episode import audit_episode
+
+    sim, controller = _simulator(job)
+    return [audit_episode(sim, e, job.humans_per_min, controller) for e in episodes]
+
+
+@dataclass(frozen=True)
+class Campaign:
+    """What a safety campaign found."""
+
+    cell: str
+    rows: int
+    cols: int
+    humans_per_min: float
+    policy: str
+    records: tuple[EpisodeAudit, ...]
+
+    @property
+    def violating(self) -> list[EpisodeAudit]:
+        return [r for r in self.records if r.violations]
+
+    def replay(self, record: EpisodeAudit) -> str:
+        """The command that runs ``record``'s episode again and writes its replay page."""
+        return replay_command(self.cell, self.rows, self.cols, record, self.humans_per_min, self.policy)
+
+    def summary(self) -> dict[str, Any]:
+        records = self.records
+        worst = min(records, key=lambda r: (r.margin, r.episode))
+        closest = min(records, key=lambda r: (r.distance, r.episode))
+        return {
+            "cell": self.cell, "rows": self.rows, "cols": self.cols, "humans_per_min": self.humans_per_min,
+            "policy": self.policy, "episodes": len(records),
+            "first_episode": records[0].episode, "last_episode": records[-1].episode,
+            "samples": sum(r.samples for r in records),
+            "distance_samples": sum(r.measured for r in records),
+            "sp_samples": sum(r.checked for r in records),
+            "simulated_s": sum(r.simulated_s for r in records),
+            "stops": sum(r.preemptions for r in records),
+            "finished": sum(r.done for r in records),
+            "worst_margin_m": _finite(worst.margin), "worst_margin_episode": worst.episode,
+            "worst_margin_replay": self.replay(worst) if math.isfinite(worst.margin) else None,
+            "min_distance_m": _finite(closest.distance), "min_distance_episode": closest.episode,
+            "violations": [{"episode": r.episode, "table": r.table, "authority": r.authority,
+                            "what": list(r.violations), "replay": self.replay(r)} for r in self.violating],
+        }
+
+
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
+
+
+def run_campaign(cell: str, rows: int | None, cols: int | None, episodes: int, seed: int = 0,
+                 humans_per_min: float = HIGH_RATE, policy: Path | str | None = None, runner: Runner | None = None,
+                 chunk: int = CHUNK, cache: bool = True,
+                 progress: Callable[[int, int], None] | None = None) -> Campaign:
+    """Run and audit episodes ``seed`` .. ``seed + episodes - 1`` on ``cell`` (its default grid
+    unless ``rows``/``cols``) with ``humans_per_min`` people per minute, chunked by ``runner``;
+    ``policy``: the dynamic episodes' policy file (None: greedy). ``progress(done, total)``
+    counts episodes as chunks finish."""
+    from lvibra.cell.spec import load_cell
+    from lvibra.learning.solve import policy_controller
+    from lvibra.motion.build import build_motion_model
+    from lvibra.sim.simulator import check_run
+    from lvibra.society.authority import Authority
+
+    for name, value, least in (("episodes", episodes, 1), ("chunk", chunk, 1), ("seed", seed, 0)):
+        if isinstance(value, bool) or not isinstance(value, int) or value < least:
+            raise ParameterError(name, f"must be a whole number >= {least}, not {value!r}")
+    check_run(Authority.FIXED, None, humans_per_min, 1.0, seed)
+    spec = load_cell(cell, rows, cols)
+    model = build_motion_model(spec, cache=cache)
+    if policy is not None:
+        policy_controller(spec, model, policy)  # checked here, once, before any worker
+    job = CampaignJob(cell, spec.grid.rows, spec.grid.cols, float(humans_per_min),
+                      None if policy is None else Path(policy).read_bytes(), cache)
+    numbers = list(range(seed, seed + episodes))
+    chunks = [numbers[i:i + chunk] for i in range(0, len(numbers), chunk)]
+    done = [0]
+
+    def finished(i: int, _result: Any) -> None:
+        done[0] += len(chunks[i])
+        if progress is not None:
+            progress(done[0], episodes)
+
+    runner = runner if runner is not None else Runner()
+    parts = runner.map(audit_chunk, job, chunks, finished)
+    records = tuple(r for part in parts for r in part)
+    return Campaign(cell, job.rows, job.cols, float(humans_per_min), "greedy" if policy is None else str(policy), records)
