@@ -153,6 +153,8 @@ def run_campaign(cell: str, rows: int | None, cols: int | None, episodes: int, s
             progress(done[0], episodes)
 
     runner = runner if runner is not None else Runner()
+    if progress is not None:
+        progress(0, episodes)
     parts = runner.map(audit_chunk, job, chunks, finished)
     records = tuple(r for part in parts for r in part)
     return Campaign(cell, job.rows, job.cols, float(humans_per_min), "greedy" if policy is None else str(policy), records)

@@ -171,6 +171,8 @@ def evaluate_policy(cell: str, rows: int, cols: int, policy: Path | str, tables:
             progress(done[0], len(cells))
 
     runner = runner if runner is not None else Runner()
+    if progress is not None:
+        progress(0, len(cells))
     parts = runner.map(evaluate_chunk, job, chunks, finished)
     joined = {k: np.concatenate([p[k] for p in parts]) for k in ("learned_s", "optimum_s", "steps")}
     return Evaluation(spec.name, job.rows, job.cols, str(policy), str(tables), seed, cells, **joined)
