@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import json
 import signal
+import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from pathlib import Path
@@ -34,8 +35,10 @@ def stop_signals(catch: bool = True) -> Iterator[dict[str, int]]:
     """For the ``with`` block, catch the stopping signals into the yielded dict (``"signum"``:
     the first one caught), so the loop can stop at a clean boundary; the previous handlers come
     back after it. A signal the caller ignores (a shell's background job ignores SIGINT) stays
-    ignored; with ``catch`` false (a run with nowhere to save its state) none is caught."""
+    ignored; with ``catch`` false (a run with nowhere to save its state) none is caught, and
+    none is off the main thread (a Ray Tune trial's thread), where Python lets no handler be set."""
     stop: dict[str, int] = {}
+    catch = catch and threading.current_thread() is threading.main_thread()
     caught = [s for s in STOPPING if catch and signal.getsignal(s) is not signal.SIG_IGN]
     previous = {s: signal.signal(s, lambda signum, _frame: stop.setdefault("signum", signum)) for s in caught}
     try:
