@@ -1,0 +1,106 @@
+"""A sweep's runs as Ray Tune trials: one trial per run, one CPU each, retried when its worker dies.
+
+Each trial calls the sweep's task (:func:`lvibra.scale.sweep.run_one`), which writes the run's
+policy and row in the sweep's folder and resumes the checkpoint a dead attempt left, and reports
+the row's figures with ``tune.report``. Tune keeps its own records under ``DIR/tune``; the rows
+are read back from ``DIR/runs`` (:func:`lvibra.scale.sweep.run_sweep`). Tune's console output
+goes to stderr: stdout is for results.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import sys
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from lvibra.errors import LvibraError
+from lvibra.scale.runner import Runner, WorkerLost
+from lvibra.scale.sweep import Run, SweepJob, Task
+
+METRICS = ("finished", "ratio_mean", "ratio_worst", "optimal_share", "q_updates", "wall_s")
+"""The row's fields a trial reports to Tune."""
+EXPERIMENT = "sweep"
+"""The name of Tune's experiment under ``DIR/tune``."""
+
+
+def _trainable(task: Task, job: SweepJob, runs: dict[str, Run]) -> Callable[[dict[str, Any]], None]:
+    """Tune's function trainable: the run its config names, through ``task``."""
+
+    def trial(config: dict[str, Any]) -> None:
+        from ray import tune
+
+        row = task(job, runs[config["run"]])
+        tune.report({key: row.get(key) for key in METRICS if row.get(key) is not None})
+
+    return trial
+
+
+def tune_runs(job: SweepJob, runs: Sequence[Run], runner: Runner, task: Task,
+              finished: Callable[[int, Any], None] | None = None) -> None:
+    """Run ``runs`` as Tune trials on Ray (started here with the runner's CPUs, or joined at
+    its address); ``finished(i, None)`` as run i's trial completes. WorkerLost when a trial
+    failed more than ``runner.retries`` times on dead workers; a run's own error is raised again."""
+    import ray
+    from ray import tune
+
+    started = not ray.is_initialized()
+    if started:
+        options: dict[str, Any] = {"include_dashboard": False, "logging_level": logging.WARNING,
+                                   "log_to_driver": False, "configure_logging": True}
+        if runner.address is None:
+            ray.init(num_cpus=runner.n_workers, **options)
+        else:
+            ray.init(address=runner.address, **options)
+    try:
+        by_id = {run.id: run for run in runs}
+        index = {run.id: i for i, run in enumerate(runs)}
+        tuner = tune.Tuner(
+            tune.with_resources(_trainable(task, job, by_id), {"cpu": 1}),
+            param_space={"run": tune.grid_search(list(by_id))},
+            tune_config=tune.TuneConfig(max_concurrent_trials=runner.n_workers),
+            run_config=tune.RunConfig(
+                storage_path=str(job.directory / "tune"), name=EXPERIMENT, verbose=0,
+                failure_config=tune.FailureConfig(max_failures=runner.retries),
+                callbacks=[_Finished(index, finished)],
+            ),
+        )
+        with contextlib.redirect_stdout(sys.stderr):
+            results = tuner.fit()
+        for result in results:
+            if result.error is not None:
+                raise _error_of(result.error, result.config.get("run", "?"), runner.retries)
+    finally:
+        if started:
+            ray.shutdown()
+
+
+def _error_of(error: BaseException, run: str, retries: int) -> BaseException:
+    """The error to raise for a failed trial: the run's own (an LvibraError), else WorkerLost."""
+    cause = error
+    while cause is not None and not isinstance(cause, LvibraError):
+        cause = getattr(cause, "cause", None) or cause.__cause__
+    if cause is not None:
+        return cause
+    return WorkerLost(f"run {run}: its trial failed {retries + 1} times ({type(error).__name__}: "
+                      f"{str(error).splitlines()[0] if str(error) else ''})")
+
+
+def _callback_base() -> type:
+    from ray import tune
+
+    return tune.Callback
+
+
+class _Finished(_callback_base()):  # type: ignore[misc]
+    """Tune callback: ``finished(i, None)`` in the driver as run i's trial completes."""
+
+    def __init__(self, index: dict[str, int], finished: Callable[[int, Any], None] | None) -> None:
+        self.index = index
+        self.finished = finished
+
+    def on_trial_complete(self, iteration: int, trials: list[Any], trial: Any, **info: Any) -> None:
+        """Tell ``finished`` (Tune calls this in the driver)."""
+        if self.finished is not None:
+            self.finished(self.index[trial.config["run"]], None)
