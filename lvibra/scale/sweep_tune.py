@@ -17,7 +17,6 @@ from typing import Any
 
 from lvibra.errors import LvibraError
 from lvibra.scale.runner import Runner, WorkerLost
-from lvibra.scale.sweep import Run, SweepJob, Task
 
 METRICS = ("finished", "ratio_mean", "ratio_worst", "optimal_share", "q_updates", "wall_s")
 """The row's fields a trial reports to Tune."""
@@ -25,7 +24,7 @@ EXPERIMENT = "sweep"
 """The name of Tune's experiment under ``DIR/tune``."""
 
 
-def _trainable(task: Task, job: SweepJob, runs: dict[str, Run]) -> Callable[[dict[str, Any]], None]:
+def _trainable(task: Callable[[Any, Any], dict[str, Any]], job: Any, runs: dict[str, Any]) -> Callable[[dict[str, Any]], None]:
     """Tune's function trainable: the run its config names, through ``task``."""
 
     def trial(config: dict[str, Any]) -> None:
@@ -37,9 +36,9 @@ def _trainable(task: Task, job: SweepJob, runs: dict[str, Run]) -> Callable[[dic
     return trial
 
 
-def tune_runs(job: SweepJob, runs: Sequence[Run], runner: Runner, task: Task,
+def tune_runs(job: Any, runs: Sequence[Any], runner: Runner, task: Callable[[Any, Any], dict[str, Any]],
               finished: Callable[[int, Any], None] | None = None) -> None:
-    """Run ``runs`` as Tune trials on Ray (started here with the runner's CPUs, or joined at
+    """``task(job, run)`` for each of ``runs`` (each named by its ``id``), as Tune trials on Ray (started here with the runner's CPUs, or joined at
     its address); ``finished(i, None)`` as run i's trial completes. WorkerLost when a trial
     failed more than ``runner.retries`` times on dead workers; a run's own error is raised again."""
     import ray
