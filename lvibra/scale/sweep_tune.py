@@ -99,6 +99,11 @@ class _Finished(_callback_base()):  # type: ignore[misc]
         self.index = index
         self.finished = finished
 
+    def __getstate__(self) -> dict[str, Any]:
+        """Tune pickles its callbacks with the experiment (tuner.pkl); ``finished`` may hold a
+        progress bar (a lock), and is only the live driver's: it is left out."""
+        return {"index": self.index, "finished": None}
+
     def on_trial_complete(self, iteration: int, trials: list[Any], trial: Any, **info: Any) -> None:
         """Tell ``finished`` (Tune calls this in the driver)."""
         if self.finished is not None:

@@ -98,8 +98,15 @@ def test_ray_tune_gives_the_same_rows_and_policies_and_survives_a_killed_trial(l
     directory, rows = local
     marker = tmp_path / "killed"
     task = KillOnce(marker, rows[1]["run"])
-    got = run_sweep(SPEC, tmp_path / "sweep", Runner("ray", workers=2, retries=2), task=task)
+    lock, seen = threading.Lock(), []  # a progress bar holds a lock: Tune must not need to pickle it
+
+    def progress(done, total):
+        with lock:
+            seen.append((done, total))
+
+    got = run_sweep(SPEC, tmp_path / "sweep", Runner("ray", workers=2, retries=2), progress=progress, task=task)
     assert marker.exists()  # the trial's worker did die once
+    assert seen[0] == (0, 2) and seen[-1] == (2, 2)
     assert _comparable(got) == _comparable(rows)
     assert _policies(tmp_path / "sweep") == _policies(directory)
     assert (tmp_path / "sweep" / "tune").is_dir()
