@@ -6,7 +6,7 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -27,11 +27,11 @@ from lvibra.io import atomic_write_text, check_distinct, dumps_json
 BackendOption = Annotated[str, typer.Option(
     "--backend", help="Where the chunks run: auto (Ray when installed, else pool), ray, pool (local processes) or "
                       "local (this process).")]
-WorkersOption = Annotated[Optional[int], typer.Option(
+WorkersOption = Annotated[int | None, typer.Option(
     "--workers", help="Processes or Ray CPUs on this machine (default: every CPU).")]
-AddressOption = Annotated[Optional[str], typer.Option(
+AddressOption = Annotated[str | None, typer.Option(
     "--address", help="A Ray cluster to join (auto, or ray://HEAD:10001); its nodes need lvibra and the same files.")]
-ChunkOption = Annotated[Optional[int], typer.Option("--chunk", help="Tables (evaluate) or episodes (audit) per chunk.")]
+ChunkOption = Annotated[int | None, typer.Option("--chunk", help="Tables (evaluate) or episodes (audit) per chunk.")]
 
 
 def runner_of(backend: str, workers: int | None, address: str | None):  # -> Runner
@@ -80,7 +80,7 @@ def evaluate_command(
     cols: ColsOption = None,
     tables: Annotated[str, typer.Option("--tables", help="all (every table with a piece) or a count of seeded random tables.")] = "all",
     seed: Annotated[int, typer.Option("--seed", help="Seed of the random tables.")] = 0,
-    output: Annotated[Optional[Path], typer.Option("-o", "--output", help="Write every table's figures to this CSV.")] = None,
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="Write every table's figures to this CSV.")] = None,
     chunk: ChunkOption = None,
     backend: BackendOption = "auto",
     workers: WorkersOption = None,
@@ -130,7 +130,7 @@ def audit_command(
     humans: Annotated[float, typer.Option("--humans", help="People per minute.")] = 12.0,
     seed: Annotated[int, typer.Option("--seed", help="The first episode: the campaign runs episodes SEED, SEED+1, ...")] = 0,
     policy: Annotated[str, typer.Option("--policy", help="The dynamic-authority episodes' policy: greedy, or a policy file.")] = "greedy",
-    output: Annotated[Optional[Path], typer.Option("-o", "--output", help="Write every episode's audit to this JSON file.")] = None,
+    output: Annotated[Path | None, typer.Option("-o", "--output", help="Write every episode's audit to this JSON file.")] = None,
     chunk: ChunkOption = None,
     backend: BackendOption = "auto",
     workers: WorkersOption = None,

@@ -18,12 +18,16 @@ with any number of workers.
 
 from __future__ import annotations
 
+import ctypes
 import logging
 import multiprocessing
 import os
-from collections.abc import Callable, Sequence
+import signal
+import sys
+from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
+from contextlib import contextmanager
 from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
@@ -126,7 +130,22 @@ _SHARED: list[Any] = []
 
 
 def _set_shared(shared: Any) -> None:
+    """A pool worker's start: keep the job's payload; end with the process that started it."""
     _SHARED[:] = [shared]
+    # Ctrl-C reaches the whole process group: the coordinator ends the job, not its workers.
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    if sys.platform.startswith("linux"):  # SIGTERM when the coordinator dies, however it dies
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+        if os.getppid() == 1:  # it died before the line above
+            os._exit(1)
+
+
+TRACKER_QUIET = "ignore::UserWarning:multiprocessing.resource_tracker"
+"""The warning filter the resource tracker is started with (it takes this process's -W options)."""
+PR_SET_PDEATHSIG = 1
+"""prctl(2): the signal a process gets when its parent ends."""
+PR_SET_CHILD_SUBREAPER = 36
+"""prctl(2): orphaned descendants are reparented to this process, not to init."""
 
 
 def _call_shared(fn: Callable[[Any, Any], Any], chunk: Any) -> Any:
@@ -137,6 +156,11 @@ def _map_pool(runner: Runner, fn: Callable[[Any, Any], Any], shared: Any, chunks
               progress: Callable[[int, Any], None] | None) -> list[Any]:
     results: dict[int, Any] = {}
     context = multiprocessing.get_context("spawn")
+    # The pool's queues register semaphores with multiprocessing's resource tracker, which
+    # removes them and warns about them when this process is stopped by a signal; the removal
+    # is the point, the warning only noise after lvibra's one line.
+    if TRACKER_QUIET not in sys.warnoptions:
+        sys.warnoptions.append(TRACKER_QUIET)
     for attempt in range(runner.retries + 1):
         todo = [i for i in range(len(chunks)) if i not in results]
         pool = ProcessPoolExecutor(min(runner.n_workers, len(todo)), context, _set_shared, (shared,))
@@ -167,15 +191,7 @@ def _map_ray(runner: Runner, fn: Callable[[Any, Any], Any], shared: Any, chunks:
              progress: Callable[[int, Any], None] | None) -> list[Any]:
     import ray
 
-    started = not ray.is_initialized()
-    if started:
-        options: dict[str, Any] = {"include_dashboard": False, "logging_level": logging.WARNING,
-                                   "log_to_driver": False, "configure_logging": True}
-        if runner.address is None:
-            ray.init(num_cpus=runner.n_workers, **options)
-        else:
-            ray.init(address=runner.address, **options)
-    try:
+    with ray_session(runner):
         task = ray.remote(num_cpus=1, max_retries=runner.retries, retry_exceptions=False)(_ray_call)
         fn_ref, shared_ref = ray.put(fn), ray.put(shared)
         refs = [task.remote(fn_ref, shared_ref, chunk) for chunk in chunks]
@@ -196,6 +212,97 @@ def _map_ray(runner: Runner, fn: Callable[[Any, Any], Any], shared: Any, chunks:
                 if progress is not None:
                     progress(index[ref], results[index[ref]])
         return [results[i] for i in range(len(chunks))]
+
+
+STOPPING = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
+"""The signals whose handlers Ray's start replaces (with its C++ failure handler)."""
+
+
+@contextmanager
+def ray_session(runner: Runner) -> Iterator[None]:
+    """Ray for the ``with`` block: the session already running, or one started here (on this
+    machine with the runner's CPUs, or joining its address) and shut down after. This process's
+    handlers of the stopping signals are put back once Ray has started (it installs its own),
+    so Ctrl-C and SIGTERM still end a command with one line and its files whole; a signal
+    shuts a Ray started here down first (a handler that exits at once would leave its agent
+    processes running)."""
+    import ray
+
+    started = not ray.is_initialized()
+    if started:
+        handlers = {s: signal.getsignal(s) for s in STOPPING}
+        ours = {s: _shutting_ray_down(h) if callable(h) else h for s, h in handlers.items()}
+        _install(ours)  # a signal while Ray starts shuts down what has started
+        if sys.platform.startswith("linux"):  # orphans of Ray's processes come to this one
+            ctypes.CDLL(None, use_errno=True).prctl(PR_SET_CHILD_SUBREAPER, 1)
+        options: dict[str, Any] = {"include_dashboard": False, "logging_level": logging.WARNING,
+                                   "log_to_driver": False, "configure_logging": True}
+        if runner.address is None:
+            options["num_cpus"] = runner.n_workers
+        else:
+            options["address"] = runner.address
+        # Ray's start sets a SIGTERM handler that raises SystemExit, and its C++ core one that
+        # dumps a stack trace; the first is undone below, the second is not installed.
+        os.environ.setdefault("RAY_DISABLE_FAILURE_SIGNAL_HANDLER", "1")
+        try:
+            ray.init(**options)
+        except SystemExit as stop:
+            if stop.code == signal.SIGTERM and callable(ours[signal.SIGTERM]):
+                ours[signal.SIGTERM](signal.SIGTERM, None)
+            raise
+        _install(ours)
+    try:
+        yield
     finally:
         if started:
             ray.shutdown()
+            _install(handlers)
+
+
+def _install(handlers: dict[signal.Signals, Any]) -> None:
+    for s, handler in handlers.items():
+        if handler is not None:
+            signal.signal(s, handler)
+
+
+def _shutting_ray_down(handler: Callable[..., Any]) -> Callable[..., Any]:
+    """``handler``, after shutting down the Ray started here: Ray's own shutdown, then whatever
+    it started that is still there (a signal while Ray starts finds it half set up; what the
+    dead processes started was handed to this one, a subreaper while Ray runs)."""
+
+    def stop(signum: int, frame: Any) -> None:
+        import ray
+
+        for s in STOPPING:  # a second signal must not cut the shutdown short
+            signal.signal(s, signal.SIG_IGN)
+        try:
+            ray.shutdown()
+        finally:
+            for pid in _descendants(os.getpid()):
+                try:
+                    os.kill(pid, signal.SIGKILL)
+                except OSError:  # gone already
+                    pass
+            handler(signum, frame)
+
+    return stop
+
+
+def _descendants(root: int) -> list[int]:
+    """The processes below ``root`` (from /proc; none where there is no /proc)."""
+    children: dict[int, list[int]] = {}
+    for entry in os.scandir("/proc") if os.path.isdir("/proc") else ():
+        if not entry.name.isdigit():
+            continue
+        try:
+            with open(f"/proc/{entry.name}/stat", "rb") as stat:
+                ppid = int(stat.read().rsplit(b")", 1)[1].split()[1])
+        except (OSError, ValueError, IndexError):
+            continue
+        children.setdefault(ppid, []).append(int(entry.name))
+    out, todo = [], [root]
+    while todo:
+        for child in children.get(todo.pop(), []):
+            out.append(child)
+            todo.append(child)
+    return out

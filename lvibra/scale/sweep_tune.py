@@ -10,13 +10,13 @@ goes to stderr: stdout is for results.
 from __future__ import annotations
 
 import contextlib
-import logging
+import os
 import sys
 from collections.abc import Callable, Sequence
 from typing import Any
 
 from lvibra.errors import LvibraError
-from lvibra.scale.runner import Runner, WorkerLost
+from lvibra.scale.runner import Runner, WorkerLost, ray_session
 
 METRICS = ("finished", "ratio_mean", "ratio_worst", "optimal_share", "q_updates", "wall_s")
 """The row's fields a trial reports to Tune."""
@@ -41,18 +41,12 @@ def tune_runs(job: Any, runs: Sequence[Any], runner: Runner, task: Callable[[Any
     """``task(job, run)`` for each of ``runs`` (each named by its ``id``), as Tune trials on Ray (started here with the runner's CPUs, or joined at
     its address); ``finished(i, None)`` as run i's trial completes. WorkerLost when a trial
     failed more than ``runner.retries`` times on dead workers; a run's own error is raised again."""
-    import ray
     from ray import tune
 
-    started = not ray.is_initialized()
-    if started:
-        options: dict[str, Any] = {"include_dashboard": False, "logging_level": logging.WARNING,
-                                   "log_to_driver": False, "configure_logging": True}
-        if runner.address is None:
-            ray.init(num_cpus=runner.n_workers, **options)
-        else:
-            ray.init(address=runner.address, **options)
-    try:
+    # Tune's own Ctrl-C handler would stop the trials and return as if done; lvibra's stops the
+    # command (the finished runs' rows are kept; the rest resume).
+    os.environ.setdefault("TUNE_DISABLE_SIGINT_HANDLER", "1")
+    with ray_session(runner):
         by_id = {run.id: run for run in runs}
         index = {run.id: i for i, run in enumerate(runs)}
         tuner = tune.Tuner(
@@ -70,9 +64,6 @@ def tune_runs(job: Any, runs: Sequence[Any], runner: Runner, task: Callable[[Any
         for result in results:
             if result.error is not None:
                 raise _error_of(result.error, result.config.get("run", "?"), runner.retries)
-    finally:
-        if started:
-            ray.shutdown()
 
 
 def _error_of(error: BaseException, run: str, retries: int) -> BaseException:

@@ -5,7 +5,6 @@ iteration, bad input is one line."""
 from __future__ import annotations
 
 import json
-import logging
 import os
 import shutil
 import signal
@@ -39,15 +38,6 @@ def local(tmp_path_factory):
     """The sweep in this process: its folder and rows (the reference every backend must match)."""
     directory = tmp_path_factory.mktemp("local")
     return directory, run_sweep(SPEC, directory, Runner("local"))
-
-
-@pytest.fixture(scope="module")
-def ray_session():
-    import ray
-
-    ray.init(num_cpus=2, include_dashboard=False, logging_level=logging.WARNING, log_to_driver=False)
-    yield ray
-    ray.shutdown()
 
 
 class KillOnce:
@@ -94,7 +84,7 @@ def test_the_pool_gives_the_same_rows_and_policies(local, tmp_path, workers):
     assert _policies(tmp_path) == _policies(directory)
 
 
-def test_ray_tune_gives_the_same_rows_and_policies_and_survives_a_killed_trial(local, tmp_path, ray_session):
+def test_ray_tune_gives_the_same_rows_and_policies_and_survives_a_killed_trial(local, tmp_path, ray_local):
     directory, rows = local
     marker = tmp_path / "killed"
     task = KillOnce(marker, rows[1]["run"])
