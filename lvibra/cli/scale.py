@@ -1,5 +1,6 @@
 """``lvibra evaluate`` and ``lvibra audit``: a policy over many tables, and a safety campaign,
-in chunks on Ray, a local process pool or this process (``--backend``)."""
+in chunks on Ray, a local process pool or this process; the options every scale-out command
+shares (``--backend``, ``--workers``, ``--address``; ``lvibra sweep`` takes them too)."""
 
 from __future__ import annotations
 
@@ -25,8 +26,8 @@ from lvibra.cli.app import (
 from lvibra.io import atomic_write_text, check_distinct, dumps_json
 
 BackendOption = Annotated[str, typer.Option(
-    "--backend", help="Where the chunks run: auto (Ray when installed, else pool), ray, pool (local processes) or "
-                      "local (this process).")]
+    "--backend", help="Where the chunks (sweep: the runs) run: auto (Ray when installed, else pool), ray (tasks; "
+                      "sweep: Ray Tune trials), pool (local processes) or local (this process).")]
 WorkersOption = Annotated[int | None, typer.Option(
     "--workers", help="Processes or Ray CPUs on this machine (default: every CPU).")]
 AddressOption = Annotated[str | None, typer.Option(

@@ -8,9 +8,9 @@ from typing import Annotated, Any
 import typer
 
 from lvibra.cli.app import CacheOption, JsonOption, app, echo, status
+from lvibra.cli.scale import AddressOption, BackendOption, WorkersOption, runner_of
 from lvibra.errors import LvibraError, ParameterError
 from lvibra.io import dumps_json
-from lvibra.scale.runner import Backend
 
 SWEEP_FLAGS = {
     "cells": "--cells", "sizes": "--sizes", "seeds": "--seeds", "episodes": "--episodes", "alpha": "--alpha",
@@ -32,22 +32,21 @@ def sweep_command(
     gamma: Annotated[str | None, typer.Option("--gamma", help="Discount factors (default 1).")] = None,
     envs: Annotated[str | None, typer.Option("--envs", help="Parallel episodes (default 256, 4096 above 100 000 states).")] = None,
     tables: Annotated[str | None, typer.Option("--tables", help="Evaluation tables per run: a count or all (default 200).")] = None,
-    backend: Annotated[Backend, typer.Option("--backend", help="ray (Ray Tune trials), pool (local processes), local (this process), auto (Ray when installed).")] = Backend.AUTO,
-    workers: Annotated[int | None, typer.Option("--workers", help="Processes or Ray CPUs on this machine (default: every CPU).")] = None,
-    address: Annotated[str | None, typer.Option("--address", help="A Ray cluster to join (auto, ray://head:10001).")] = None,
+    backend: BackendOption = "auto",
+    workers: WorkersOption = None,
+    address: AddressOption = None,
     json_output: JsonOption = False,
     cache: CacheOption = True,
 ) -> None:
     """Train the one-arm Q-learner for every combination of the settings, evaluate each policy
     against the closed-form optimum, and write DIR/policies, DIR/runs and DIR/results.csv."""
-    from lvibra.scale.runner import Runner
     from lvibra.scale.sweep import check_cells, run_sweep
 
     if output.exists() and not output.is_dir():
         raise LvibraError(f"-o {output} is a file; give the sweep's folder")
     try:
         spec = _spec(config, cells, sizes, seeds, episodes, alpha, gamma, envs, tables)
-        runner = Runner(backend, workers, address)
+        runner = runner_of(backend, workers, address)
     except ParameterError as exc:
         raise LvibraError(f"{SWEEP_FLAGS.get(exc.parameter, exc.parameter)} {exc.detail.removeprefix('= ')}") from None
     check_cells(spec)
