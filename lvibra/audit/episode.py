@@ -14,6 +14,7 @@ longer than the cell file's T_s, and that every piece is accounted for.
 
 from __future__ import annotations
 
+import math
 import shlex
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -61,8 +62,12 @@ class EpisodeAudit:
     """What the episode broke; empty when it passed."""
 
     def to_dict(self) -> dict[str, Any]:
+        """The record as JSON values: a margin or distance of nothing measured (inf) is None."""
         out = asdict(self)
         out["violations"] = list(self.violations)
+        for key in ("margin", "distance"):
+            if not math.isfinite(out[key]):
+                out[key] = None
         return out
 
 

@@ -76,9 +76,21 @@ def test_cli_audit_prints_the_campaign_and_writes_every_record(tmp_path, referen
     assert result.returncode == 0, result.stderr
     assert f"audited {EPISODES} episodes ({FIRST}..{FIRST + EPISODES - 1}) on panda 2x2" in result.stdout
     assert "every episode passed" in result.stdout
-    written = json.loads(out.read_text())
+    written = json.loads(out.read_text(), parse_constant=_not_json)  # strict JSON: no Infinity, no NaN
     assert [e["episode"] for e in written["episodes_audited"]] == list(range(FIRST, FIRST + EPISODES))
     assert written["worst_margin_m"] == pytest.approx(reference.summary()["worst_margin_m"], abs=1e-9)
+
+
+def _not_json(constant: str):
+    raise AssertionError(f"{constant} is not JSON")
+
+
+def test_a_record_of_nothing_measured_is_json_null():
+    from lvibra.audit.episode import EpisodeAudit
+
+    record = EpisodeAudit(1, "P,*;*,*", "dynamic", True, "no piece left", 3.0, 0, 3001, 0, 0, float("inf"),
+                          float("inf"), ())
+    assert record.to_dict()["margin"] is None and record.to_dict()["distance"] is None
 
 
 def test_cli_audit_exits_1_and_names_the_failing_episode(monkeypatch, capsys):
