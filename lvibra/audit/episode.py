@@ -60,13 +60,15 @@ class EpisodeAudit:
     """The smallest robot-person distance while a person was in the cell [m]; must be > 0."""
     violations: tuple[str, ...]
     """What the episode broke; empty when it passed."""
+    arm_distance: float | None = None
+    """Two-arm cells: the smallest distance between the arms [m], must be > 0; None with one arm."""
 
     def to_dict(self) -> dict[str, Any]:
         """The record as JSON values: a margin or distance of nothing measured (inf) is None."""
         out = asdict(self)
         out["violations"] = list(self.violations)
-        for key in ("margin", "distance"):
-            if not math.isfinite(out[key]):
+        for key in ("margin", "distance", "arm_distance"):
+            if out[key] is not None and not math.isfinite(out[key]):
                 out[key] = None
         return out
 

@@ -130,7 +130,7 @@ def audit_command(
     cols: ColsOption = None,
     humans: Annotated[float, typer.Option("--humans", help="People per minute.")] = 12.0,
     seed: Annotated[int, typer.Option("--seed", help="The first episode: the campaign runs episodes SEED, SEED+1, ...")] = 0,
-    policy: Annotated[str, typer.Option("--policy", help="The dynamic-authority episodes' policy: greedy, or a policy file.")] = "greedy",
+    policy: Annotated[str, typer.Option("--policy", help="The dynamic-authority episodes' policy: greedy, or a policy file (two-arm cells: a two-arm one).")] = "greedy",
     output: Annotated[Path | None, typer.Option("-o", "--output", help="Write every episode's audit to this JSON file.")] = None,
     chunk: ChunkOption = None,
     backend: BackendOption = "auto",
@@ -178,8 +178,11 @@ def _print_campaign(s: dict) -> None:
              f"{s['worst_margin_replay']})")
     if s["min_distance_m"] is not None:
         echo(f"  closest robot-person distance: {s['min_distance_m']:.4f} m (episode {s['min_distance_episode']})")
+    if "min_arm_distance_m" in s:
+        echo(f"  closest the two arms came: {s['min_arm_distance_m']:.4f} m (episode {s['min_arm_distance_episode']})")
     if not s["violations"]:
-        echo("  every episode passed: no task motion inside S_p, nobody touched, limits kept, stops within T_s")
+        arms = ", the arms never touched" if "min_arm_distance_m" in s else ""
+        echo(f"  every episode passed: no task motion inside S_p, nobody touched, limits kept, stops within T_s{arms}")
     for v in s["violations"]:
         echo(f"  FAILED episode {v['episode']} [{v['table']}], {v['authority']}: {'; '.join(v['what'])}")
         echo(f"    replay: {v['replay']}")

@@ -47,31 +47,50 @@ _LOADED: dict[str, tuple[Any, Any]] = {}
 
 
 def _simulator(job: CampaignJob) -> tuple[Any, Any]:
+    """The job's simulator (a one-arm CellSimulator, or a two-arm TeamScene) and the dynamic
+    episodes' policy (None: greedy), built once per worker."""
     if job.key not in _LOADED:
-        from lvibra.cell.spec import load_cell
-        from lvibra.learning.solve import policy_controller
-        from lvibra.motion.build import build_motion_model
-        from lvibra.sim.simulator import CellSimulator
-
-        spec = load_cell(job.cell, job.rows, job.cols)
-        model = build_motion_model(spec, cache=job.cache)
-        controller = None
-        if job.policy is not None:
-            with tempfile.TemporaryDirectory() as tmp:
-                path = Path(tmp) / "policy.npz"
-                path.write_bytes(job.policy)
-                controller = policy_controller(spec, model, path)
-        _LOADED.clear()
-        _LOADED[job.key] = (CellSimulator(spec, model), controller)
+        with tempfile.TemporaryDirectory() as tmp:
+            policy = None
+            if job.policy is not None:
+                policy = Path(tmp) / "policy.npz"
+                policy.write_bytes(job.policy)
+            _LOADED.clear()
+            _LOADED[job.key] = _load(job.cell, job.rows, job.cols, policy, job.cache)
     return _LOADED[job.key]
+
+
+def _load(cell: str, rows: int | None, cols: int | None, policy: Path | None, cache: bool) -> tuple[Any, Any]:
+    """(simulator, policy) of ``cell``, its policy file checked against it."""
+    from lvibra.cell.shared import is_shared_cell, load_shared_cell
+
+    if is_shared_cell(cell):
+        from lvibra.learning.game import build_team
+        from lvibra.learning.team_learn import load_team_policy
+        from lvibra.sim.team import TeamScene
+
+        shared = load_shared_cell(cell, rows, cols)
+        team = build_team(shared, cache=cache)
+        return TeamScene.build(shared, team), None if policy is None else load_team_policy(policy, team)
+    from lvibra.cell.spec import load_cell
+    from lvibra.learning.solve import policy_controller
+    from lvibra.motion.build import build_motion_model
+    from lvibra.sim.simulator import CellSimulator
+
+    spec = load_cell(cell, rows, cols)
+    model = build_motion_model(spec, cache=cache)
+    return CellSimulator(spec, model), None if policy is None else policy_controller(spec, model, policy)
 
 
 def audit_chunk(job: CampaignJob, episodes: list[int]) -> list[EpisodeAudit]:
     """Run and audit ``episodes``."""
     from lvibra.audit.episode import audit_episode
+    from lvibra.audit.team_episode import audit_team_episode
+    from lvibra.sim.simulator import CellSimulator
 
-    sim, controller = _simulator(job)
-    return [audit_episode(sim, e, job.humans_per_min, controller) for e in episodes]
+    sim, policy = _simulator(job)
+    check = audit_episode if isinstance(sim, CellSimulator) else audit_team_episode
+    return [check(sim, e, job.humans_per_min, policy) for e in episodes]
 
 
 @dataclass(frozen=True)
@@ -110,9 +129,19 @@ class Campaign:
             "worst_margin_m": _finite(worst.margin), "worst_margin_episode": worst.episode,
             "worst_margin_replay": self.replay(worst) if math.isfinite(worst.margin) else None,
             "min_distance_m": _finite(closest.distance), "min_distance_episode": closest.episode,
+            **_arm_figures(records),
             "violations": [{"episode": r.episode, "table": r.table, "authority": r.authority,
                             "what": list(r.violations), "replay": self.replay(r)} for r in self.violating],
         }
+
+
+def _arm_figures(records: tuple[EpisodeAudit, ...]) -> dict[str, Any]:
+    """Two-arm cells: the closest the arms came [m] and in which episode; nothing with one arm."""
+    two = [r for r in records if r.arm_distance is not None]
+    if not two:
+        return {}
+    closest = min(two, key=lambda r: (r.arm_distance, r.episode))
+    return {"min_arm_distance_m": closest.arm_distance, "min_arm_distance_episode": closest.episode}
 
 
 def _finite(value: float) -> float | None:
@@ -123,13 +152,11 @@ def run_campaign(cell: str, rows: int | None, cols: int | None, episodes: int, s
                  humans_per_min: float = HIGH_RATE, policy: Path | str | None = None, runner: Runner | None = None,
                  chunk: int = CHUNK, cache: bool = True,
                  progress: Callable[[int, int], None] | None = None) -> Campaign:
-    """Run and audit episodes ``seed`` .. ``seed + episodes - 1`` on ``cell`` (its default grid
-    unless ``rows``/``cols``) with ``humans_per_min`` people per minute, chunked by ``runner``;
-    ``policy``: the dynamic episodes' policy file (None: greedy). ``progress(done, total)``
+    """Run and audit episodes ``seed`` .. ``seed + episodes - 1`` on ``cell`` (one arm or two;
+    its default grid unless ``rows``/``cols``) with ``humans_per_min`` people per minute,
+    chunked by ``runner``; ``policy``: the dynamic episodes' policy file (None: greedy; on a
+    two-arm cell a two-arm policy file). ``progress(done, total)``
     counts episodes as chunks finish."""
-    from lvibra.cell.spec import load_cell
-    from lvibra.learning.solve import policy_controller
-    from lvibra.motion.build import build_motion_model
     from lvibra.sim.simulator import check_run
     from lvibra.society.authority import Authority
 
@@ -137,11 +164,9 @@ def run_campaign(cell: str, rows: int | None, cols: int | None, episodes: int, s
         if isinstance(value, bool) or not isinstance(value, int) or value < least:
             raise ParameterError(name, f"must be a whole number >= {least}, not {value!r}")
     check_run(Authority.FIXED, None, humans_per_min, 1.0, seed)
-    spec = load_cell(cell, rows, cols)
-    model = build_motion_model(spec, cache=cache)
-    if policy is not None:
-        policy_controller(spec, model, policy)  # checked here, once, before any worker
-    job = CampaignJob(cell, spec.grid.rows, spec.grid.cols, float(humans_per_min),
+    sim, _ = _load(cell, rows, cols, None if policy is None else Path(policy), cache)  # checked here, once
+    layout = sim.model.layout if hasattr(sim, "model") else sim.team.layout
+    job = CampaignJob(cell, layout.rows, layout.cols, float(humans_per_min),
                       None if policy is None else Path(policy).read_bytes(), cache)
     numbers = list(range(seed, seed + episodes))
     chunks = [numbers[i:i + chunk] for i in range(0, len(numbers), chunk)]

@@ -121,3 +121,37 @@ def test_cli_audit_refuses_bad_input_in_one_line(tmp_path, args, message):
     result = run("audit", "--backend", "local", *args, cwd=tmp_path)
     assert result.returncode == 2, result.stderr
     assert message in result.stderr.strip().splitlines()[-1] and "Traceback" not in result.stderr, result.stderr
+
+
+@pytest.fixture(scope="module")
+def team_reference():
+    """Two episodes (one of each authority) on two arms, 3x2: each arm with a row of its own."""
+    return run_campaign("panda2", 3, 2, 2, 1, runner=Runner("local"), chunk=1)
+
+
+def test_two_arm_records_are_their_own_audits_on_any_backend(team_reference, tmp_path):
+    from lvibra.audit.team_episode import audit_team_episode
+    from lvibra.cell.shared import load_shared_cell
+    from lvibra.sim.team import TeamScene
+    from tests.conftest import team_for
+
+    records = team_reference.records
+    assert [r.authority for r in records] == ["dynamic", "fixed"]
+    assert all(r.arm_distance is not None and r.arm_distance > 0.0 and not r.violations for r in records)
+    scene = TeamScene.build(load_shared_cell("panda2", 3, 2), team_for(3, 2))
+    assert records[1] == audit_team_episode(scene, 2, team_reference.humans_per_min)
+    summary = team_reference.summary()
+    assert summary["min_arm_distance_m"] == min(r.arm_distance for r in records)
+    got = run_campaign("panda2", 3, 2, 2, 1, runner=KillingRunner("pool", 2, marker=tmp_path / "killed"), chunk=1)
+    assert (tmp_path / "killed").exists() and got.records == records
+
+
+def test_the_two_arm_replay_command_runs_the_same_episode(team_reference, tmp_path):
+    record = team_reference.records[0]
+    words = shlex.split(team_reference.replay(record))
+    assert words[words.index("--cell") + 1] == "panda2"
+    result = run(*words[1:-2], "--json", cwd=tmp_path)
+    assert result.returncode == 0, result.stderr
+    summary = json.loads(result.stdout)
+    assert summary["total_s"] == pytest.approx(record.simulated_s, abs=1e-9)
+    assert summary["preemptions"] == record.preemptions and summary["done"] == record.done

@@ -15,8 +15,9 @@ import numpy as np
 import pytest
 
 import lvibra.sim.team as team_module
+from lvibra.audit.arms import arm_distances
 from lvibra.audit.episode import pieces, pieces_added_by_people
-from lvibra.audit.separation import MAX_SPEED, audit, robot_capsules, segment_distances
+from lvibra.audit.separation import audit
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import TableState
 from lvibra.learning.team_plan import fixed, greedy, run
@@ -45,38 +46,6 @@ def _table(seed: int) -> TableState:
         table = TableState.random(ROWS, COLS, rng)
         if pieces(table.cells):
             return table
-
-
-def arm_distances(scene: TeamScene, q0: np.ndarray, q1: np.ndarray, stride: int) -> np.ndarray:
-    """A lower bound of the distance between the two arms' capsules at every sample, (K,) [m]:
-    the distance itself at every ``stride``-th sample (a control tick), and at every sample
-    between two where the arms might close in to touching (no point of either arm moves faster
-    than MAX_SPEED); elsewhere the farther neighbour's distance less that closing."""
-    n = len(q0)
-    closing = 2 * MAX_SPEED * stride * scene.team.period
-    coarse = np.arange(0, n, stride)
-    at = _distances(scene, q0[coarse], q1[coarse])
-    after = np.append(at[1:], at[-1])
-    bound = np.repeat(np.maximum(at, after), stride)[:n] - closing
-    bound[coarse] = at
-    fine = np.flatnonzero(bound <= 0.0)
-    for chunk in np.array_split(fine, max(1, -(-len(fine) // 500))):
-        if len(chunk):
-            bound[chunk] = _distances(scene, q0[chunk], q1[chunk])
-    return bound
-
-
-def _capsules(world, qs: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """(a, b, radius) of every moving shape at each configuration, (K, M, 3) and (M,)
-    (robot_capsules keeps the poses of configurations it has seen)."""
-    caps = [robot_capsules(world, q) for q in qs]
-    return np.array([c[0] for c in caps]), np.array([c[1] for c in caps]), caps[0][2]
-
-
-def _distances(scene: TeamScene, q0: np.ndarray, q1: np.ndarray) -> np.ndarray:
-    (a0, b0, r0), (a1, b1, r1) = (_capsules(s.world, q) for s, q in zip(scene.scenes, (q0, q1), strict=True))
-    d = segment_distances(a0[:, :, None], b0[:, :, None], a1[:, None], b1[:, None]) - r0[:, None] - r1[None]
-    return d.min(axis=(1, 2))
 
 
 def holding_intervals(actions: list[dict], arm: str) -> list[tuple[str, float, float]]:
