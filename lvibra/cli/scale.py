@@ -75,7 +75,7 @@ def progress_bar(what: str) -> Iterator[Callable[[int, int], None]]:
 
 @app.command("evaluate")
 def evaluate_command(
-    policy: Annotated[Path, typer.Argument(help="A one-arm policy file from lvibra train (tabular or neural).")],
+    policy: Annotated[Path, typer.Argument(help="A policy file from lvibra train: one arm (tabular or neural), or two arms on a two-arm --cell.")],
     cell: CellOption = "panda",
     rows: RowsOption = None,
     cols: ColsOption = None,
@@ -90,7 +90,8 @@ def evaluate_command(
     cache: CacheOption = True,
 ) -> None:
     """The policy's task time against the exact optimum over many start tables (greedy play from
-    home on the cell's motion model; the one-arm optimum in closed form)."""
+    home on the cell's motion model; the one-arm optimum in closed form; on a two-arm cell, the
+    makespan against the exact minimum, A*)."""
     from lvibra.scale.evaluate import CHUNK, evaluate_policy
     from lvibra.scale.tables import parse_tables
 

@@ -164,8 +164,10 @@ def run_campaign(cell: str, rows: int | None, cols: int | None, episodes: int, s
         if isinstance(value, bool) or not isinstance(value, int) or value < least:
             raise ParameterError(name, f"must be a whole number >= {least}, not {value!r}")
     check_run(Authority.FIXED, None, humans_per_min, 1.0, seed)
+    from lvibra.sim.simulator import CellSimulator
+
     sim, _ = _load(cell, rows, cols, None if policy is None else Path(policy), cache)  # checked here, once
-    layout = sim.model.layout if hasattr(sim, "model") else sim.team.layout
+    layout = sim.model.layout if isinstance(sim, CellSimulator) else sim.team.layout
     job = CampaignJob(cell, layout.rows, layout.cols, float(humans_per_min),
                       None if policy is None else Path(policy).read_bytes(), cache)
     numbers = list(range(seed, seed + episodes))

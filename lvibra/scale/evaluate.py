@@ -1,8 +1,11 @@
-"""A one-arm policy's task time against the optimum over many start tables, in chunks.
+"""A policy's task time against the optimum over many start tables, in chunks.
 
 Every table is played from home with the policy's greedy choices on the cell's motion model
 (real durations: :func:`lvibra.learning.plan.run_controller`) and compared with the exact
-optimum in closed form (:mod:`lvibra.learning.closed_form`). The tables are drawn once
+optimum in closed form (:mod:`lvibra.learning.closed_form`). On a two-arm cell, the policy's
+makespan (:func:`lvibra.learning.team_plan.run`) is compared with the exact minimum makespan
+of the arms' game (A*, :func:`lvibra.learning.team_plan.exact`): seconds per table on 3x3,
+which is what spreading the tables over many workers is for. The tables are drawn once
 (:func:`lvibra.scale.tables.evaluation_tables`) and split into chunks of ``chunk`` tables; a
 chunk's figures depend on its tables alone, so the report is the same wherever and however
 many at a time the chunks run.
@@ -48,35 +51,55 @@ class EvaluationJob:
 
 
 _LOADED: dict[str, tuple[Any, Any]] = {}
-"""A worker's motion model and controller per job (a worker runs many chunks of one job)."""
+"""A worker's motion model (two arms: game) and controller per job (a worker runs many chunks of one job)."""
 
 
 def _controller(job: EvaluationJob) -> tuple[Any, Any]:
     if job.key not in _LOADED:
-        from lvibra.cell.spec import load_cell
-        from lvibra.learning.solve import policy_controller
-        from lvibra.motion.build import build_motion_model
-
-        spec = load_cell(job.cell, job.rows, job.cols)
-        model = build_motion_model(spec, cache=job.cache)
         with tempfile.TemporaryDirectory() as tmp:
             path = Path(tmp) / "policy.npz"
             path.write_bytes(job.policy)
-            controller = policy_controller(spec, model, path)
+            loaded = load_policy_for(job.cell, job.rows, job.cols, path, job.cache)
         _LOADED.clear()
-        _LOADED[job.key] = (model, controller)
+        _LOADED[job.key] = loaded
     return _LOADED[job.key]
 
 
+def load_policy_for(cell: str, rows: int | None, cols: int | None, policy: Path | str,
+                    cache: bool = True) -> tuple[Any, Any]:
+    """(the cell's motion model, or its two-arm game on a shared cell; the policy's controller),
+    the policy file checked against the cell (PolicyFileError when it was learned for another)."""
+    from lvibra.cell.shared import is_shared_cell, load_shared_cell
+
+    if is_shared_cell(cell):
+        from lvibra.learning.game import build_team
+        from lvibra.learning.team_learn import load_team_policy
+
+        team = build_team(load_shared_cell(cell, rows, cols), cache=cache)
+        return team, load_team_policy(policy, team)
+    from lvibra.cell.spec import load_cell
+    from lvibra.learning.solve import policy_controller
+    from lvibra.motion.build import build_motion_model
+
+    spec = load_cell(cell, rows, cols)
+    model = build_motion_model(spec, cache=cache)
+    return model, policy_controller(spec, model, policy)
+
+
 def evaluate_chunk(job: EvaluationJob, cells: np.ndarray) -> dict[str, np.ndarray]:
-    """The figures of tables ``cells`` (T, n): the policy's task time [s] (NaN where it does
-    not finish), the optimum [s] and the actions taken."""
-    from lvibra.learning.closed_form import Distances, optimal_time
-    from lvibra.learning.mdp import ActionTimes
+    """The figures of tables ``cells`` (T, n): the policy's task time [s] (two arms: its
+    makespan; NaN where it does not finish), the optimum [s] and the actions taken."""
     from lvibra.learning.modes import Solver
     from lvibra.learning.plan import run_controller
 
+    from lvibra.motion.model import MotionModel
+
     model, controller = _controller(job)
+    if not isinstance(model, MotionModel):  # the two-arm game of a shared cell
+        return _team_chunk(job, model, controller, cells)
+    from lvibra.learning.closed_form import Distances, optimal_time
+    from lvibra.learning.mdp import ActionTimes
+
     layout = model.layout
     times = ActionTimes.of(model)
     optimum = optimal_time(times, Distances.of(layout, times), layout.start_location, cells.astype(np.int64))
@@ -88,6 +111,22 @@ def evaluate_chunk(job: EvaluationJob, cells: np.ndarray) -> dict[str, np.ndarra
         if plan.done:
             learned[i] = plan.total_s
     return {"learned_s": learned, "optimum_s": np.asarray(optimum, dtype=float), "steps": steps}
+
+
+def _team_chunk(job: EvaluationJob, team: Any, learner: Any, cells: np.ndarray) -> dict[str, np.ndarray]:
+    """Two arms: the policy's greedy play against the exact minimum makespan (A*)."""
+    from lvibra.learning.team_plan import exact, run
+
+    learned, optimum = np.full(len(cells), np.nan), np.zeros(len(cells))
+    steps = np.zeros(len(cells), dtype=np.int32)
+    for i, row in enumerate(cells):
+        table = table_of(job.rows, job.cols, row)
+        plan = run(team, table, learner, "policy")
+        steps[i] = sum(a.action != "wait" for a in plan.actions)
+        if plan.done:
+            learned[i] = plan.total_s
+        optimum[i] = exact(team, table).total_s
+    return {"learned_s": learned, "optimum_s": optimum, "steps": steps}
 
 
 @dataclass(frozen=True)
@@ -145,22 +184,19 @@ class Evaluation:
         return "\n".join(lines) + "\n"
 
 
-def evaluate_policy(cell: str, rows: int, cols: int, policy: Path | str, tables: int | str = "all", seed: int = 0,
+def evaluate_policy(cell: str, rows: int | None, cols: int | None, policy: Path | str, tables: int | str = "all", seed: int = 0,
                     runner: Runner | None = None, chunk: int = CHUNK, cache: bool = True,
                     progress: Callable[[int, int], None] | None = None) -> Evaluation:
-    """Evaluate the one-arm policy file ``policy`` on ``cell``'s rows x cols grid over ``tables``
+    """Evaluate the policy file ``policy`` (one arm: tabular or neural; two arms: a two-arm
+    policy file) on ``cell``'s rows x cols grid (None: the file's) over ``tables``
     (``all`` or a count, drawn with ``seed``), its chunks run by ``runner`` (default: Ray when
     installed, else a local pool). ``progress(done, total)`` counts tables as chunks finish.
     PolicyFileError when the policy is not one of this cell and grid."""
-    from lvibra.cell.spec import load_cell
-    from lvibra.learning.solve import policy_controller
-    from lvibra.motion.build import build_motion_model
-
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
         raise ParameterError("chunk", f"must be a whole number of tables >= 1, not {chunk!r}")
-    spec = load_cell(cell, rows, cols)
-    policy_controller(spec, build_motion_model(spec, cache=cache), policy)  # checked here, once, before any worker
-    job = EvaluationJob(cell, spec.grid.rows, spec.grid.cols, Path(policy).read_bytes(), cache)
+    model, _ = load_policy_for(cell, rows, cols, policy, cache)  # checked here, once, before any worker
+    layout = model.layout
+    job = EvaluationJob(cell, layout.rows, layout.cols, Path(policy).read_bytes(), cache)
     cells = evaluation_tables(job.rows, job.cols, tables, seed)
     chunks = [cells[i:i + chunk] for i in range(0, len(cells), chunk)]
     done = [0]
@@ -175,4 +211,4 @@ def evaluate_policy(cell: str, rows: int, cols: int, policy: Path | str, tables:
         progress(0, len(cells))
     parts = runner.map(evaluate_chunk, job, chunks, finished)
     joined = {k: np.concatenate([p[k] for p in parts]) for k in ("learned_s", "optimum_s", "steps")}
-    return Evaluation(spec.name, job.rows, job.cols, str(policy), str(tables), seed, cells, **joined)
+    return Evaluation(cell, job.rows, job.cols, str(policy), str(tables), seed, cells, **joined)

@@ -15,7 +15,7 @@ from lvibra.learning.qlearning import rollout
 from lvibra.learning.train import target_for, train_policy
 from lvibra.scale.evaluate import evaluate_policy
 from lvibra.scale.runner import Runner, WorkerLost
-from lvibra.scale.tables import evaluation_tables
+from lvibra.scale.tables import evaluation_tables, table_of
 from tests.conftest import model_for
 from tests.scale.killing import KillingRunner
 from tests.test_cli import run
@@ -128,3 +128,27 @@ def test_cli_evaluate_refuses_bad_input_in_one_line(policy_file, args, message):
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
     assert message in lines[-1] and "Traceback" not in result.stderr, result.stderr
+
+
+def test_a_two_arm_policy_against_the_exact_makespan(tmp_path):
+    from lvibra.learning.team_learn import load_team_policy
+    from lvibra.learning.team_plan import greedy, run
+    from tests.conftest import team_for
+
+    policy = tmp_path / "team.npz"
+    result = run_cli_train(policy)
+    assert result.returncode == 0, result.stderr
+    a = evaluate_policy("panda2", 2, 2, policy, 24, seed=1, runner=Runner("local"), chunk=5)
+    b = evaluate_policy("panda2", 2, 2, policy, 24, seed=1, runner=Runner("pool", 2), chunk=5)
+    assert a.csv() == b.csv()
+    team = team_for(2, 2)
+    learner = load_team_policy(policy, team)
+    for cells, learned, optimum in zip(a.cells, a.learned_s, a.optimum_s, strict=True):
+        table = table_of(2, 2, cells)
+        assert learned == run(team, table, learner, "policy").total_s
+        assert optimum <= learned + 1e-9 and optimum <= run(team, table, greedy, "greedy").total_s + 1e-9
+    assert a.summary()["mean_ratio"] >= 1.0
+
+
+def run_cli_train(policy):
+    return run("train", "--cell", "panda2", "--rows", "2", "--cols", "2", "--episodes", "3000", "-o", str(policy))
