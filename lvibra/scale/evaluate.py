@@ -91,7 +91,6 @@ def evaluate_chunk(job: EvaluationJob, cells: np.ndarray) -> dict[str, np.ndarra
     makespan; NaN where it does not finish), the optimum [s] and the actions taken."""
     from lvibra.learning.modes import Solver
     from lvibra.learning.plan import run_controller
-
     from lvibra.motion.model import MotionModel
 
     model, controller = _controller(job)
