@@ -10,7 +10,20 @@ from typing import Any
 
 
 class LvibraError(Exception):
-    """Root of every error lvibra raises on purpose."""
+    """Root of every error lvibra raises on purpose.
+
+    Every one pickles as it is, whatever its constructor takes, so an error raised in a
+    worker process (``lvibra.scale``) reaches the command that started it whole."""
+
+    def __reduce__(self) -> tuple[Any, ...]:
+        return _rebuild, (type(self), self.args, self.__dict__)
+
+
+def _rebuild(cls: type[LvibraError], args: tuple[Any, ...], state: dict[str, Any]) -> LvibraError:
+    error = cls.__new__(cls)
+    Exception.__init__(error, *args)
+    error.__dict__.update(state)
+    return error
 
 
 class CellSpecError(LvibraError):
@@ -185,3 +198,8 @@ class ParameterError(LvibraError):
         self.parameter = parameter
         self.detail = detail
         super().__init__(f"{parameter} {detail}")
+
+
+class WorkerLost(LvibraError):
+    """The workers of a distributed job kept dying: a piece of it could not be computed within
+    its retries (the command exits 1: nothing was wrong with its input)."""

@@ -147,6 +147,7 @@ def replay_command(cell: str, rows: int, cols: int, record: EpisodeAudit, humans
              "--authority", record.authority]
     if record.authority == Authority.DYNAMIC and policy != "greedy":
         words += ["--policy", policy]
-    words += ["--humans", f"{humans_per_min:g}", "--seed", str(record.episode), "--time-limit", f"{TIME_LIMIT_S:g}",
+    rate = repr(float(humans_per_min)).removesuffix(".0")  # the very rate: repr reads back exactly
+    words += ["--humans", rate, "--seed", str(record.episode), "--time-limit", f"{TIME_LIMIT_S:g}",
               "--html", f"episode-{record.episode}.html"]
     return shlex.join(words)

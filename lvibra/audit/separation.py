@@ -66,14 +66,16 @@ class Hull(NamedTuple):
     """... and that sphere's radius [m]."""
 
 
-_STATIC: dict[int, tuple[list[int], np.ndarray, np.ndarray, list[Hull]]] = {}
+_STATIC: dict[int, tuple[object, tuple[list[int], np.ndarray, np.ndarray, list[Hull]]]] = {}
+"""Per collision world (by id; each entry holds its world, so no other world can take the id
+while the entry, and the shape poses cached under that id, are there)."""
 
 
 def _static(world) -> tuple[list[int], np.ndarray, np.ndarray, list[Hull]]:
     """Geometry indices, half lengths and radii of the moving round shapes (a sphere: no
     length; a cylinder becomes the capsule around it, which can only make the audit stricter),
     and (geometry index, local vertices, coal geometry) of the moving meshes and boxes."""
-    if id(world) not in _STATIC:
+    if id(world) not in _STATIC or _STATIC[id(world)][0] is not world:
         half, radius, index, hulls = [], [], [], []
         objects = world.robot.collision_model.geometryObjects
         for shape in world.moving:
@@ -93,8 +95,8 @@ def _static(world) -> tuple[list[int], np.ndarray, np.ndarray, list[Hull]]:
             centre = points.mean(axis=0)
             hulls.append(Hull(shape.geometry_index, points, geometry, centre,
                               float(np.max(np.linalg.norm(points - centre, axis=1)))))
-        _STATIC[id(world)] = (index, np.array(half), np.array(radius), hulls)
-    return _STATIC[id(world)]
+        _STATIC[id(world)] = (world, (index, np.array(half), np.array(radius), hulls))
+    return _STATIC[id(world)][1]
 
 
 class Poses(NamedTuple):

@@ -18,7 +18,7 @@ import lvibra.cli.scale  # noqa: F401  (registers evaluate and audit)
 import lvibra.cli.sweep  # noqa: F401  (registers sweep)
 import lvibra.cli.tasks  # noqa: F401  (registers plan and simulate)
 from lvibra.cli.app import FLAGS, app
-from lvibra.errors import LvibraError, ParameterError, TrainingInterrupted
+from lvibra.errors import LvibraError, ParameterError, TrainingInterrupted, WorkerLost
 
 
 def _say(kind: str, text: object) -> None:
@@ -55,6 +55,9 @@ def main(argv: list[str] | None = None) -> None:
         _say("stopped", f"interrupted after {exc.started} of {exc.episodes} {exc.unit}; checkpoint saved to "
              f"{exc.checkpoint}; run the same command with --resume to continue")
         sys.exit(128 + exc.signum)
+    except WorkerLost as exc:  # the job failed, its input did not
+        _say("error", exc)
+        sys.exit(1)
     except ParameterError as exc:
         flag = FLAGS.get(exc.parameter, exc.parameter)
         _say("error", f"{flag} {exc.detail.removeprefix('= ')}")

@@ -11,7 +11,7 @@ from __future__ import annotations
 import hashlib
 import math
 import tempfile
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -22,6 +22,8 @@ from lvibra.scale.runner import Runner
 
 CHUNK = 4
 """Episodes per chunk (one episode with its audit takes seconds)."""
+MAX_EPISODES = 10_000_000
+"""The most episodes one campaign runs (some 10^7 CPU-seconds on 3x3)."""
 
 
 @dataclass(frozen=True)
@@ -82,7 +84,7 @@ def _load(cell: str, rows: int | None, cols: int | None, policy: Path | None, ca
     return CellSimulator(spec, model), None if policy is None else policy_controller(spec, model, policy)
 
 
-def audit_chunk(job: CampaignJob, episodes: list[int]) -> list[EpisodeAudit]:
+def audit_chunk(job: CampaignJob, episodes: Sequence[int]) -> list[EpisodeAudit]:
     """Run and audit ``episodes``."""
     from lvibra.audit.episode import audit_episode
     from lvibra.audit.team_episode import audit_team_episode
@@ -160,9 +162,10 @@ def run_campaign(cell: str, rows: int | None, cols: int | None, episodes: int, s
     from lvibra.sim.simulator import check_run
     from lvibra.society.authority import Authority
 
-    for name, value, least in (("episodes", episodes, 1), ("chunk", chunk, 1), ("seed", seed, 0)):
-        if isinstance(value, bool) or not isinstance(value, int) or value < least:
-            raise ParameterError(name, f"must be a whole number >= {least}, not {value!r}")
+    for name, value, least, most in (("episodes", episodes, 1, MAX_EPISODES), ("chunk", chunk, 1, MAX_EPISODES),
+                                     ("seed", seed, 0, 2**62)):
+        if isinstance(value, bool) or not isinstance(value, int) or not least <= value <= most:
+            raise ParameterError(name, f"must be a whole number in [{least}, {most:,}], not {value!r}")
     check_run(Authority.FIXED, None, humans_per_min, 1.0, seed)
     from lvibra.sim.simulator import CellSimulator
 
@@ -170,18 +173,15 @@ def run_campaign(cell: str, rows: int | None, cols: int | None, episodes: int, s
     layout = sim.model.layout if isinstance(sim, CellSimulator) else sim.team.layout
     job = CampaignJob(cell, layout.rows, layout.cols, float(humans_per_min),
                       None if policy is None else Path(policy).read_bytes(), cache)
-    numbers = list(range(seed, seed + episodes))
-    chunks = [numbers[i:i + chunk] for i in range(0, len(numbers), chunk)]
+    chunks = [range(first, min(first + chunk, seed + episodes)) for first in range(seed, seed + episodes, chunk)]
     done = [0]
 
-    def finished(i: int, _result: Any) -> None:
-        done[0] += len(chunks[i])
+    def finished(i: int, _result: Any) -> None:  # i = -1: the job has started
+        done[0] += len(chunks[i]) if i >= 0 else 0
         if progress is not None:
             progress(done[0], episodes)
 
     runner = runner if runner is not None else Runner()
-    if progress is not None:
-        progress(0, episodes)
-    parts = runner.map(audit_chunk, job, chunks, finished)
+    parts = runner.map(audit_chunk, job, chunks, finished, lambda: finished(-1, None))
     records = tuple(r for part in parts for r in part)
     return Campaign(cell, job.rows, job.cols, float(humans_per_min), "greedy" if policy is None else str(policy), records)

@@ -96,12 +96,7 @@ def evaluate_chunk(job: EvaluationJob, cells: np.ndarray) -> dict[str, np.ndarra
     model, controller = _controller(job)
     if not isinstance(model, MotionModel):  # the two-arm game of a shared cell
         return _team_chunk(job, model, controller, cells)
-    from lvibra.learning.closed_form import Distances, optimal_time
-    from lvibra.learning.mdp import ActionTimes
-
-    layout = model.layout
-    times = ActionTimes.of(model)
-    optimum = optimal_time(times, Distances.of(layout, times), layout.start_location, cells.astype(np.int64))
+    optimum = one_arm_optimum(model, cells)
     learned = np.full(len(cells), np.nan)
     steps = np.zeros(len(cells), dtype=np.int32)
     for i, row in enumerate(cells):
@@ -109,7 +104,17 @@ def evaluate_chunk(job: EvaluationJob, cells: np.ndarray) -> dict[str, np.ndarra
         steps[i] = len(plan.steps)
         if plan.done:
             learned[i] = plan.total_s
-    return {"learned_s": learned, "optimum_s": np.asarray(optimum, dtype=float), "steps": steps}
+    return {"learned_s": learned, "optimum_s": optimum, "steps": steps}
+
+
+def one_arm_optimum(model: Any, cells: np.ndarray) -> np.ndarray:
+    """(T,) the least task time [s] of each table ``cells`` (T, n) from home, in closed form."""
+    from lvibra.learning.closed_form import Distances, optimal_time
+    from lvibra.learning.mdp import ActionTimes
+
+    layout, times = model.layout, ActionTimes.of(model)
+    return np.asarray(optimal_time(times, Distances.of(layout, times), layout.start_location,
+                                   cells.astype(np.int64)), dtype=float)
 
 
 def _team_chunk(job: EvaluationJob, team: Any, learner: Any, cells: np.ndarray) -> dict[str, np.ndarray]:
@@ -200,14 +205,12 @@ def evaluate_policy(cell: str, rows: int | None, cols: int | None, policy: Path 
     chunks = [cells[i:i + chunk] for i in range(0, len(cells), chunk)]
     done = [0]
 
-    def finished(i: int, _result: Any) -> None:
-        done[0] += len(chunks[i])
+    def finished(i: int, _result: Any) -> None:  # i = -1: the job has started
+        done[0] += len(chunks[i]) if i >= 0 else 0
         if progress is not None:
             progress(done[0], len(cells))
 
     runner = runner if runner is not None else Runner()
-    if progress is not None:
-        progress(0, len(cells))
-    parts = runner.map(evaluate_chunk, job, chunks, finished)
+    parts = runner.map(evaluate_chunk, job, chunks, finished, lambda: finished(-1, None))
     joined = {k: np.concatenate([p[k] for p in parts]) for k in ("learned_s", "optimum_s", "steps")}
     return Evaluation(cell, job.rows, job.cols, str(policy), str(tables), seed, cells, **joined)

@@ -32,10 +32,14 @@ from dataclasses import dataclass
 from enum import StrEnum
 from typing import Any
 
-from lvibra.errors import LvibraError, ParameterError
+from lvibra.errors import LvibraError, ParameterError, WorkerLost
 
 RETRIES = 3
 """Times a chunk runs again after its worker died."""
+OVERSUBSCRIBE = 4
+"""Most workers per CPU of this machine a job may ask for."""
+CONNECT_TIMEOUT_S = 10.0
+"""How long to try to reach a Ray cluster's address [s]."""
 
 
 class Backend(StrEnum):
@@ -47,10 +51,6 @@ class Backend(StrEnum):
     POOL = "pool"
     LOCAL = "local"
     """This process, no workers."""
-
-
-class WorkerLost(LvibraError):
-    """Workers kept dying: a chunk could not be computed within its retries."""
 
 
 def ray_installed() -> bool:
@@ -88,6 +88,10 @@ class Runner:
         if self.workers is not None and (isinstance(self.workers, bool) or not isinstance(self.workers, int)
                                          or self.workers < 1):
             raise ParameterError("workers", f"must be a whole number >= 1, not {self.workers!r}")
+        cpus = os.cpu_count() or 1
+        if self.workers is not None and self.address is None and self.workers > OVERSUBSCRIBE * cpus:
+            raise ParameterError("workers", f"= {self.workers} is more than {OVERSUBSCRIBE} per CPU of this machine "
+                                 f"({cpus} CPUs; each worker holds a motion model); use at most {OVERSUBSCRIBE * cpus}")
         if isinstance(self.retries, bool) or not isinstance(self.retries, int) or self.retries < 0:
             raise ParameterError("retries", f"must be a whole number >= 0, not {self.retries!r}")
         object.__setattr__(self, "backend", backend)
@@ -108,15 +112,19 @@ class Runner:
         return "this process"
 
     def map(self, fn: Callable[[Any, Any], Any], shared: Any, chunks: Sequence[Any],
-            progress: Callable[[int, Any], None] | None = None) -> list[Any]:
-        """``[fn(shared, c) for c in chunks]``, run where this runner says; ``progress(i,
-        result)`` is called in this process as chunk i finishes (in any order)."""
+            progress: Callable[[int, Any], None] | None = None,
+            started: Callable[[], None] | None = None) -> list[Any]:
+        """``[fn(shared, c) for c in chunks]``, run where this runner says; ``started()`` is
+        called once the workers are there (Ray reached), ``progress(i, result)`` in this
+        process as chunk i finishes (in any order)."""
         if not chunks:
             return []
         if self.backend is Backend.RAY:
-            return _map_ray(self, fn, shared, chunks, progress)
+            return _map_ray(self, fn, shared, chunks, progress, started)
         if self.backend is Backend.POOL:
-            return _map_pool(self, fn, shared, chunks, progress)
+            return _map_pool(self, fn, shared, chunks, progress, started)
+        if started is not None:
+            started()
         results = []
         for i, chunk in enumerate(chunks):
             results.append(fn(shared, chunk))
@@ -134,8 +142,11 @@ def _set_shared(shared: Any) -> None:
     _SHARED[:] = [shared]
     # Ctrl-C reaches the whole process group: the coordinator ends the job, not its workers.
     signal.signal(signal.SIGINT, signal.SIG_IGN)
-    if sys.platform.startswith("linux"):  # SIGTERM when the coordinator dies, however it dies
-        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGTERM)
+    # SIGKILL when the coordinator dies, however it dies: not SIGTERM, which a training run
+    # catches to save its checkpoint and go on to the next run (a sweep's run resumes from
+    # the checkpoint it saves every 30 s).
+    if sys.platform.startswith("linux"):
+        ctypes.CDLL(None, use_errno=True).prctl(PR_SET_PDEATHSIG, signal.SIGKILL)
         if os.getppid() == 1:  # it died before the line above
             os._exit(1)
 
@@ -153,7 +164,7 @@ def _call_shared(fn: Callable[[Any, Any], Any], chunk: Any) -> Any:
 
 
 def _map_pool(runner: Runner, fn: Callable[[Any, Any], Any], shared: Any, chunks: Sequence[Any],
-              progress: Callable[[int, Any], None] | None) -> list[Any]:
+              progress: Callable[[int, Any], None] | None, started: Callable[[], None] | None) -> list[Any]:
     results: dict[int, Any] = {}
     context = multiprocessing.get_context("spawn")
     # The pool's queues register semaphores with multiprocessing's resource tracker, which
@@ -164,6 +175,8 @@ def _map_pool(runner: Runner, fn: Callable[[Any, Any], Any], shared: Any, chunks
     for attempt in range(runner.retries + 1):
         todo = [i for i in range(len(chunks)) if i not in results]
         pool = ProcessPoolExecutor(min(runner.n_workers, len(todo)), context, _set_shared, (shared,))
+        if started is not None and attempt == 0:
+            started()
         try:
             futures = {pool.submit(_call_shared, fn, chunks[i]): i for i in todo}
             pending = set(futures)
@@ -188,10 +201,12 @@ def _ray_call(fn: Callable[[Any, Any], Any], shared: Any, chunk: Any) -> Any:
 
 
 def _map_ray(runner: Runner, fn: Callable[[Any, Any], Any], shared: Any, chunks: Sequence[Any],
-             progress: Callable[[int, Any], None] | None) -> list[Any]:
+             progress: Callable[[int, Any], None] | None, started: Callable[[], None] | None) -> list[Any]:
     import ray
 
     with ray_session(runner):
+        if started is not None:
+            started()
         task = ray.remote(num_cpus=1, max_retries=runner.retries, retry_exceptions=False)(_ray_call)
         fn_ref, shared_ref = ray.put(fn), ray.put(shared)
         refs = [task.remote(fn_ref, shared_ref, chunk) for chunk in chunks]
@@ -205,10 +220,14 @@ def _map_ray(runner: Runner, fn: Callable[[Any, Any], Any], shared: Any, chunks:
                     results[index[ref]] = ray.get(ref)
                 except ray.exceptions.RayTaskError as error:  # the chunk's own error, raised again here
                     cause = getattr(error, "cause", None)
-                    raise (cause if isinstance(cause, Exception) else error) from None
+                    if isinstance(cause, LvibraError):
+                        raise cause from None
+                    raise WorkerLost(f"chunk {index[ref]} failed in its worker: {_first_line(cause or error)}") from None
                 except (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError) as error:
                     raise WorkerLost(f"chunk {index[ref]}: its worker died {runner.retries + 1} times "
                                      f"({type(error).__name__})") from None
+                except ray.exceptions.RayError as error:  # anything else of Ray's: one line
+                    raise WorkerLost(f"chunk {index[ref]}: {type(error).__name__}: {_first_line(error)}") from None
                 if progress is not None:
                     progress(index[ref], results[index[ref]])
         return [results[i] for i in range(len(chunks))]
@@ -229,6 +248,8 @@ def ray_session(runner: Runner) -> Iterator[None]:
     import ray
 
     started = not ray.is_initialized()
+    if started and runner.address is not None:
+        _check_reachable(runner.address)
     if started:
         handlers = {s: signal.getsignal(s) for s in STOPPING}
         ours = {s: _shutting_ray_down(h) if callable(h) else h for s, h in handlers.items()}
@@ -250,6 +271,9 @@ def ray_session(runner: Runner) -> Iterator[None]:
             if stop.code == signal.SIGTERM and callable(ours[signal.SIGTERM]):
                 ours[signal.SIGTERM](signal.SIGTERM, None)
             raise
+        except (ConnectionError, TimeoutError) as error:
+            _install(handlers)
+            raise LvibraError(f"cannot reach the Ray cluster at {runner.address}: {_first_line(error)}") from None
         _install(ours)
     try:
         yield
@@ -257,6 +281,27 @@ def ray_session(runner: Runner) -> Iterator[None]:
         if started:
             ray.shutdown()
             _install(handlers)
+
+
+def _check_reachable(address: str) -> None:
+    """LvibraError at once when nothing answers at ``address`` (HOST:PORT or ray://HOST:PORT)
+    within CONNECT_TIMEOUT_S, instead of Ray's minutes of retries; ``auto`` is Ray's to find."""
+    import socket
+
+    where = address.removeprefix("ray://")
+    host, _, port = where.rpartition(":")
+    if address == "auto" or not host or not port.isdigit():
+        return
+    try:
+        socket.create_connection((host, int(port)), timeout=CONNECT_TIMEOUT_S).close()
+    except OSError as error:
+        raise LvibraError(f"cannot reach the Ray cluster at {address}: {error.strerror or error}; start it with "
+                          "ray start --head there, or leave --address out to run Ray on this machine") from None
+
+
+def _first_line(error: BaseException) -> str:
+    text = str(error).strip()
+    return text.splitlines()[0] if text else type(error).__name__
 
 
 def _install(handlers: dict[signal.Signals, Any]) -> None:

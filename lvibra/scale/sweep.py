@@ -41,10 +41,10 @@ from lvibra.scale.tables import parse_tables
 
 TABLES = 200
 """Evaluation tables per run when none are asked for."""
-OPTIMAL_S = 1e-9
-"""A table is played optimally when its learned time is at most this over the optimum [s]."""
 MAX_SIDE = 8
 """Most rows or columns of a size (the tabular learner fits only small grids anyway)."""
+MAX_RUNS = 10_000
+"""The most runs one sweep has."""
 COLUMNS = (
     "run", "cell", "rows", "cols", "seed", "episodes", "alpha", "gamma", "envs", "policy", "policy_sha256",
     "tables", "table_seed", "finished", "learned_mean_s", "optimum_mean_s", "ratio_mean", "ratio_worst",
@@ -146,6 +146,15 @@ class SweepSpec:
         object.__setattr__(self, "tables", parse_tables(self.tables))
         if isinstance(self.table_seed, bool) or not isinstance(self.table_seed, int) or self.table_seed < 0:
             raise ParameterError("table_seed", f"must be a whole number >= 0, not {self.table_seed!r}")
+        count = len(self.cells) * len(self.sizes) * len(self.seeds) * len(self.alpha) * len(self.gamma) \
+            * max(1, len(self.episodes)) * max(1, len(self.envs))
+        if count > MAX_RUNS:
+            raise ParameterError("seeds", f"and the other lists make {count:,} runs; a sweep has at most {MAX_RUNS:,}")
+        # A cell file is read where each run runs (a Ray Tune trial runs in a folder of its own).
+        from lvibra.cell.spec import names_shipped_cell
+
+        object.__setattr__(self, "cells", tuple(c if names_shipped_cell(c) else str(Path(c).absolute())
+                                                for c in self.cells))
         ids = [run.id for run in self.runs()]
         if len(set(ids)) != len(ids):
             raise ParameterError("cells", f"= {_text(self.cells)}: two cells give runs the same id; give the cell "
@@ -212,6 +221,9 @@ def parse_ints(text: str, name: str) -> tuple[int, ...]:
         if not first.isdigit() or (dash and not last.isdigit()) or (dash and int(last) < int(first)):
             raise ParameterError(name, f"= {text!r}: give whole numbers >= 0 separated by commas, or a range "
                                  "FIRST-LAST, e.g. 0,1,2 or 0-4")
+        if int(last if dash else first) - int(first) + 1 + len(out) > MAX_RUNS:
+            raise ParameterError(name, f"= {text!r} gives more than {MAX_RUNS:,} values; a sweep has at most "
+                                 f"{MAX_RUNS:,} runs")
         out.extend(range(int(first), int(last if dash else first) + 1))
     return tuple(out)
 
@@ -356,28 +368,28 @@ def run_one(job: SweepJob, run: Run) -> dict[str, Any]:
 
 def evaluate(model: Any, mdp: Any, greedy: np.ndarray, tables: int | str, table_seed: int) -> dict[str, Any]:
     """The greedy policy ``greedy`` from home on the evaluation tables, against the closed-form
-    optimum: the share finished (within the layout's step limit); over the finished tables, the
-    mean learned and optimal times [s] and learned / optimum (mean and worst, None when none
-    finished); the share played optimally (finished within :data:`OPTIMAL_S` of the optimum)."""
-    from lvibra.learning.closed_form import Distances, optimal_time
-    from lvibra.learning.mdp import ActionTimes
+    optimum, as :mod:`lvibra.scale.evaluate` figures it (the tabular policy played on its MDP,
+    all tables at once, where ``lvibra evaluate`` plays any policy on the motion model: the
+    same times): the share finished (within the layout's step limit); over the finished
+    tables, the mean learned and optimal times [s] and learned / optimum (mean and worst, None
+    when none finished); the share played optimally."""
     from lvibra.learning.qlearning import rollout
+    from lvibra.scale.evaluate import Evaluation, one_arm_optimum
     from lvibra.scale.tables import evaluation_tables
 
     layout = mdp.layout
-    cells = evaluation_tables(layout.rows, layout.cols, tables, table_seed).astype(np.int64)
-    configs = (cells * 4 ** np.arange(layout.n_cells, dtype=np.int64)).sum(axis=1)
+    cells = evaluation_tables(layout.rows, layout.cols, tables, table_seed)
+    configs = (cells.astype(np.int64) * 4 ** np.arange(layout.n_cells, dtype=np.int64)).sum(axis=1)
     learned, finished = rollout(mdp, greedy, layout.state(layout.start_location, configs))
-    times = ActionTimes.of(model)
-    optimum = optimal_time(times, Distances.of(layout, times), layout.start_location, cells)
-    ratio = learned[finished] / optimum[finished]
-    some = bool(finished.any())
-    return {"finished": float(finished.mean()),
-            "learned_mean_s": float(learned[finished].mean()) if some else None,
-            "optimum_mean_s": float(optimum[finished].mean()) if some else None,
-            "ratio_mean": float(ratio.mean()) if some else None,
-            "ratio_worst": float(ratio.max()) if some else None,
-            "optimal_share": float((finished & (learned <= optimum + OPTIMAL_S)).mean())}
+    figures = Evaluation("", layout.rows, layout.cols, "", str(tables), table_seed, cells,
+                         np.where(finished, learned, np.nan), one_arm_optimum(model, cells),
+                         np.zeros(len(cells), dtype=np.int32)).summary()
+    n, done = figures["tables"], figures["finished"]
+    return {"finished": done / n,
+            "learned_mean_s": figures["learned_total_s"] / done if done else None,
+            "optimum_mean_s": figures["optimum_total_s"] / done if done else None,
+            "ratio_mean": figures["mean_ratio"], "ratio_worst": figures["worst_ratio"],
+            "optimal_share": figures["optimal"] / n}
 
 
 Progress = Callable[[int, int], None]

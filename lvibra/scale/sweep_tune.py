@@ -20,6 +20,8 @@ from lvibra.scale.runner import Runner, WorkerLost, ray_session
 
 METRICS = ("finished", "ratio_mean", "ratio_worst", "optimal_share", "q_updates", "wall_s")
 """The row's fields a trial reports to Tune."""
+ERROR = "lvibra_error"
+"""The metric a trial reports its run's own error in."""
 EXPERIMENT = "sweep"
 """The name of Tune's experiment under ``DIR/tune``."""
 
@@ -30,7 +32,11 @@ def _trainable(task: Callable[[Any, Any], dict[str, Any]], job: Any, runs: dict[
     def trial(config: dict[str, Any]) -> None:
         from ray import tune
 
-        row = task(job, runs[config["run"]])
+        try:
+            row = task(job, runs[config["run"]])
+        except LvibraError as error:  # the run's own error: reported, not retried (it would recur)
+            tune.report({ERROR: str(error)})
+            return
         tune.report({key: row.get(key) for key in METRICS if row.get(key) is not None})
 
     return trial
@@ -46,13 +52,16 @@ def tune_runs(job: Any, runs: Sequence[Any], runner: Runner, task: Callable[[Any
     # Tune's own Ctrl-C handler would stop the trials and return as if done; lvibra's stops the
     # command (the finished runs' rows are kept; the rest resume).
     os.environ.setdefault("TUNE_DISABLE_SIGINT_HANDLER", "1")
+    # Tune's newer console output prints its experiment's table whatever the verbosity; the
+    # older one is silent at verbose=0 (lvibra's bar and status lines say what goes on).
+    os.environ.setdefault("RAY_AIR_NEW_OUTPUT", "0")
     with ray_session(runner):
         by_id = {run.id: run for run in runs}
         index = {run.id: i for i, run in enumerate(runs)}
         tuner = tune.Tuner(
             tune.with_resources(_trainable(task, job, by_id), {"cpu": 1}),
             param_space={"run": tune.grid_search(list(by_id))},
-            tune_config=tune.TuneConfig(max_concurrent_trials=runner.n_workers),
+            tune_config=tune.TuneConfig(max_concurrent_trials=None if runner.address else runner.n_workers),
             run_config=tune.RunConfig(
                 storage_path=str(job.directory / "tune"), name=EXPERIMENT, verbose=0,
                 failure_config=tune.FailureConfig(max_failures=runner.retries),
@@ -64,13 +73,17 @@ def tune_runs(job: Any, runs: Sequence[Any], runner: Runner, task: Callable[[Any
         for result in results:
             if result.error is not None:
                 raise _error_of(result.error, result.config.get("run", "?"), runner.retries)
+            if (result.metrics or {}).get(ERROR):
+                raise LvibraError(f"run {result.config.get('run', '?')}: {result.metrics[ERROR]}")
 
 
 def _error_of(error: BaseException, run: str, retries: int) -> BaseException:
     """The error to raise for a failed trial: the run's own (an LvibraError), else WorkerLost."""
-    cause = error
+    cause: BaseException | None = error
     while cause is not None and not isinstance(cause, LvibraError):
         cause = getattr(cause, "cause", None) or cause.__cause__
+    while getattr(cause, "cause", None) is not None:  # Ray's wrapper subclasses its cause's class
+        cause = cause.cause  # type: ignore[union-attr]
     if cause is not None:
         return cause
     return WorkerLost(f"run {run}: its trial failed {retries + 1} times ({type(error).__name__}: "

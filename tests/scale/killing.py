@@ -32,6 +32,6 @@ class KillingRunner(Runner):
 
     marker: Path = Path()
 
-    def map(self, fn: Any, shared: Any, chunks: Any, progress: Any = None) -> list[Any]:
+    def map(self, fn: Any, shared: Any, chunks: Any, progress: Any = None, started: Any = None) -> list[Any]:
         assert self.backend is not Backend.LOCAL, "the local backend would kill the tests"
-        return super().map(KillOnce(fn, self.marker), shared, chunks, progress)
+        return super().map(KillOnce(fn, self.marker), shared, chunks, progress, started)

@@ -112,7 +112,10 @@ def test_cli_audit_exits_1_and_names_the_failing_episode(monkeypatch, capsys):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--episodes", "0"], "--episodes must be a whole number >= 1, not 0"),
+    (["--episodes", "0"], "--episodes must be a whole number in [1, 10,000,000], not 0"),
+    (["--episodes", "1000000000"], "--episodes must be a whole number in [1, 10,000,000], not 1000000000"),
+    (["--episodes", "2", "--seed", "-1"], "--seed"),
+    (["--episodes", "2", "--backend", "pool", "--workers", "10000"], "--workers 10000 is more than 4 per CPU"),
     (["--episodes", "2", "--humans", "-1"], "--humans"),
     (["--episodes", "2", "--policy", "missing.npz"], "missing.npz"),
     (["--episodes", "2", "-o", "x.csv"], "-o x.csv: use a .json name"),

@@ -82,8 +82,8 @@ def test_a_killed_worker_changes_nothing(request, tmp_path, reference, policy_fi
 
 def test_a_worker_that_keeps_dying_is_one_clear_error(tmp_path, policy_file):
     class Always(KillingRunner):
-        def map(self, fn, shared, chunks, progress=None):
-            return Runner.map(self, _die, shared, chunks, progress)
+        def map(self, fn, shared, chunks, progress=None, started=None):
+            return Runner.map(self, _die, shared, chunks, progress, started)
 
     with pytest.raises(WorkerLost, match="died 2 times"):
         evaluate_policy("panda", 2, 2, policy_file, 20, runner=Always("pool", 1, retries=1, marker=tmp_path / "m"))
@@ -114,7 +114,10 @@ def test_cli_evaluate(tmp_path, policy_file, reference):
 
 
 @pytest.mark.parametrize("args, message", [
-    (["--tables", "0"], "--tables must be 'all' or a count >= 1, not 0"),
+    (["--tables", "0"], "--tables must be 'all' or a count in [1, 10,000,000], not 0"),
+    (["--tables", "99999999999"], "--tables must be 'all' or a count in [1, 10,000,000], not 99999999999"),
+    (["--tables", "5", "--seed", "-1", "--backend", "local"], "--seed must be a whole number >= 0, not -1"),
+    (["--backend", "ray", "--address", "127.0.0.1:1"], "cannot reach the Ray cluster at 127.0.0.1:1"),
     (["--tables", "many"], "--tables must be 'all' or a count of tables, not 'many'"),
     (["--backend", "spark"], "--backend must be one of auto, ray, pool, local, not 'spark'"),
     (["--workers", "0"], "--workers must be a whole number >= 1, not 0"),

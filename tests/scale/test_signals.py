@@ -60,3 +60,37 @@ def test_a_stopped_campaign_leaves_nothing_running(tmp_path, backend, sig, word,
     while _session(process.pid):
         assert time.monotonic() < deadline, f"left running: {_session(process.pid)}"
         time.sleep(0.1)
+
+
+def _files(folder) -> dict[str, bytes]:
+    return {str(p.relative_to(folder)): p.read_bytes() for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_a_stopped_sweep_leaves_nothing_running_and_resumes(tmp_path):
+    """SIGTERM mid-sweep on the pool: the workers end with the command (a training run in a
+    worker catches SIGTERM to save its checkpoint; the worker must not go on to the next run),
+    nothing is written after the exit, and the same command finishes the sweep."""
+    out = tmp_path / "sweep"
+    args = [sys.executable, "-m", "lvibra.cli", "sweep", "-o", str(out), "--sizes", "2x3", "--seeds", "0-3",
+            "--episodes", "300000", "--tables", "30", "--backend", "pool", "--workers", "2"]
+    process = subprocess.Popen(args, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+    try:
+        _wait_for(process, "multiprocessing.spawn", 2)
+        time.sleep(1.0)
+        process.send_signal(signal.SIGTERM)
+        _, err = process.communicate(timeout=60)
+    finally:
+        if process.poll() is None:
+            os.killpg(process.pid, signal.SIGKILL)
+    assert process.returncode == 143 and err.strip().splitlines()[-1] == "lvibra: terminated", err
+    deadline = time.monotonic() + 20
+    while _session(process.pid):
+        assert time.monotonic() < deadline, f"left running: {_session(process.pid)}"
+        time.sleep(0.1)
+    before = _files(out)
+    time.sleep(2.0)
+    assert _files(out) == before  # nobody writes after the command ended
+    assert not (out / "results.csv").exists()
+    done = subprocess.run(args, capture_output=True, text=True, timeout=600, check=False)
+    assert done.returncode == 0, done.stderr
+    assert len((out / "results.csv").read_text().splitlines()) == 1 + 4
