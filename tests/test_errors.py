@@ -5,7 +5,7 @@ from __future__ import annotations
 import inspect
 import pickle
 
-import lvibra.errors as errors
+from lvibra import errors
 
 EXAMPLES = {
     errors.CellSpecError: ("grid.pitch must be > 0", "grid.pitch", "cell.toml"),
