@@ -24,11 +24,24 @@ from lvibra.scale.runner import Runner
 
 
 def timed(job, runners: dict[str, Runner]) -> dict[str, tuple[float, object]]:
+    """Each runner's time of ``job``; last, Ray's once it is already running (its start apart)."""
+    import ray
+
     out = {}
     for name, runner in runners.items():
         t0 = time.perf_counter()
         result = job(runner)
         out[name] = (time.perf_counter() - t0, result)
+    workers = runners[next(n for n in runners if n.startswith("Ray"))].n_workers
+    t0 = time.perf_counter()
+    ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False)
+    start = time.perf_counter() - t0
+    try:
+        t0 = time.perf_counter()
+        result = job(Runner("ray", workers))
+        out[f"Ray, started ({start:.1f} s) before"] = (time.perf_counter() - t0, result)
+    finally:
+        ray.shutdown()
     return out
 
 
@@ -36,7 +49,7 @@ def report(what: str, unit: str, count: int, results: dict[str, tuple[float, obj
     peer = results["one process"][0]
     reference = results["one process"][1]
     for name, (seconds, result) in results.items():
-        print(f"  {name:<22} {seconds:8.1f} s  {count / seconds:10.1f} {unit}/s  {peer / seconds:5.2f}x one process  "
+        print(f"  {name:<28} {seconds:8.1f} s  {count / seconds:10.1f} {unit}/s  {peer / seconds:5.2f}x one process  "
               f"same figures: {'yes' if same(result, reference) else 'NO'}")
 
 
