@@ -108,20 +108,28 @@ def pieces_added_by_people(result: SimResult) -> int:
     return out
 
 
-def audit_episode(sim: CellSimulator, episode: int, humans_per_min: float = HIGH_RATE, policy: Any = None,
-                  result: SimResult | None = None) -> EpisodeAudit:
-    """Run episode ``episode`` (or take its ``result``) and audit it."""
-    if result is None:
-        result = run_episode(sim, episode, humans_per_min, policy)
-    start = episode_table(sim.model.rows, sim.model.cols, episode)
+def accounting(start: TableState, result: Any, packed: int) -> list[str]:
+    """What an episode's ending gets wrong (empty: nothing): it ends with no piece left or at
+    its time limit, and the ``packed`` pieces are those of ``start``, plus those people put
+    down, less those they took and those left on the table."""
     found = []
     if not (result.done or result.reason.startswith("time limit")):
         found.append(f"ended early: {result.reason}")
     if result.done and not result.table.done:
         found.append(f"said it was done with pieces left on [{result.table}]")
     expected = pieces(start.cells) + pieces_added_by_people(result) - pieces(result.table.cells)
-    if result.packed != expected:
-        found.append(f"packed {result.packed} pieces, the table and the people account for {expected}")
+    if packed != expected:
+        found.append(f"packed {packed} pieces, the table and the people account for {expected}")
+    return found
+
+
+def audit_episode(sim: CellSimulator, episode: int, humans_per_min: float = HIGH_RATE, policy: Any = None,
+                  result: SimResult | None = None) -> EpisodeAudit:
+    """Run episode ``episode`` (or take its ``result``) and audit it."""
+    if result is None:
+        result = run_episode(sim, episode, humans_per_min, policy)
+    start = episode_table(sim.model.rows, sim.model.cols, episode)
+    found = accounting(start, result, result.packed)
     trajectory = result.trajectory()
     checks = audit(sim, result, trajectory)
     if checks["margin"] < 0.0:

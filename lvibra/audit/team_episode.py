@@ -20,10 +20,9 @@ from lvibra.audit.arms import arm_distances
 from lvibra.audit.episode import (
     TIME_LIMIT_S,
     EpisodeAudit,
+    accounting,
     episode_authority,
     episode_table,
-    pieces,
-    pieces_added_by_people,
 )
 from lvibra.audit.limits import limit_violations
 from lvibra.audit.separation import audit
@@ -52,14 +51,7 @@ def audit_team_episode(scene: Any, episode: int, humans_per_min: float, policy: 
         result = run_team_episode(scene, episode, humans_per_min, policy)
     team = scene.team
     start = episode_table(team.layout.rows, team.layout.cols, episode)
-    found = []
-    if not (result.done or result.reason.startswith("time limit")):
-        found.append(f"ended early: {result.reason}")
-    if result.done and not result.table.done:
-        found.append(f"said it was done with pieces left on [{result.table}]")
-    expected = pieces(start.cells) + pieces_added_by_people(result) - pieces(result.table.cells)
-    if sum(result.packed) != expected:
-        found.append(f"packed {sum(result.packed)} pieces, the table and the people account for {expected}")
+    found = accounting(start, result, sum(result.packed))
     paths = result.trajectories()
     margin, distance, measured, checked = float("inf"), float("inf"), 0, 0
     intrusions = SimpleNamespace(intrusions=result.intrusions, period=team.period)
