@@ -24,6 +24,7 @@ import multiprocessing
 import os
 import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
@@ -54,11 +55,20 @@ class Backend(StrEnum):
 
 
 def ray_installed() -> bool:
-    try:
-        import ray  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    """Whether Ray can be imported (found, not imported: see :func:`import_ray`)."""
+    import importlib.util
+
+    return importlib.util.find_spec("ray") is not None
+
+
+def import_ray() -> Any:
+    """The ``ray`` module, imported as lvibra needs it: without Ray's C++ failure-signal
+    handler, which would otherwise take SIGTERM from this process's own handler and dump a
+    stack trace (Ray reads the switch once, when it is first imported)."""
+    os.environ.setdefault("RAY_DISABLE_FAILURE_SIGNAL_HANDLER", "1")
+    import ray
+
+    return ray
 
 
 @dataclass(frozen=True)
@@ -174,11 +184,20 @@ def _map_pool(runner: Runner, fn: Callable[[Any, Any], Any], shared: Any, chunks
         sys.warnoptions.append(TRACKER_QUIET)
     for attempt in range(runner.retries + 1):
         todo = [i for i in range(len(chunks)) if i not in results]
-        pool = ProcessPoolExecutor(min(runner.n_workers, len(todo)), context, _set_shared, (shared,))
+        # Ctrl-C reaches the whole process group, the workers too, even while they start: they
+        # are started with SIGINT ignored (an ignored signal stays ignored across exec, and
+        # Python keeps it so), for the milliseconds the spawning takes.
+        main = threading.current_thread() is threading.main_thread()  # only it may set handlers
+        handler = signal.signal(signal.SIGINT, signal.SIG_IGN) if main else None
+        try:
+            pool = ProcessPoolExecutor(min(runner.n_workers, len(todo)), context, _set_shared, (shared,))
+            futures = {pool.submit(_call_shared, fn, chunks[i]): i for i in todo}  # spawns the workers
+        finally:
+            if main:
+                signal.signal(signal.SIGINT, handler)
         if started is not None and attempt == 0:
             started()
         try:
-            futures = {pool.submit(_call_shared, fn, chunks[i]): i for i in todo}
             pending = set(futures)
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
@@ -202,7 +221,7 @@ def _ray_call(fn: Callable[[Any, Any], Any], shared: Any, chunk: Any) -> Any:
 
 def _map_ray(runner: Runner, fn: Callable[[Any, Any], Any], shared: Any, chunks: Sequence[Any],
              progress: Callable[[int, Any], None] | None, started: Callable[[], None] | None) -> list[Any]:
-    import ray
+    ray = import_ray()
 
     with ray_session(runner):
         if started is not None:
@@ -245,7 +264,7 @@ def ray_session(runner: Runner) -> Iterator[None]:
     so Ctrl-C and SIGTERM still end a command with one line and its files whole; a signal
     shuts a Ray started here down first (a handler that exits at once would leave its agent
     processes running)."""
-    import ray
+    ray = import_ray()
 
     started = not ray.is_initialized()
     if started and runner.address is not None:
@@ -262,9 +281,7 @@ def ray_session(runner: Runner) -> Iterator[None]:
             options["num_cpus"] = runner.n_workers
         else:
             options["address"] = runner.address
-        # Ray's start sets a SIGTERM handler that raises SystemExit, and its C++ core one that
-        # dumps a stack trace; the first is undone below, the second is not installed.
-        os.environ.setdefault("RAY_DISABLE_FAILURE_SIGNAL_HANDLER", "1")
+        # Ray's start sets a SIGTERM handler that raises SystemExit: undone below.
         try:
             ray.init(**options)
         except SystemExit as stop:
@@ -316,7 +333,7 @@ def _shutting_ray_down(handler: Callable[..., Any]) -> Callable[..., Any]:
     dead processes started was handed to this one, a subreaper while Ray runs)."""
 
     def stop(signum: int, frame: Any) -> None:
-        import ray
+        ray = import_ray()
 
         for s in STOPPING:  # a second signal must not cut the shutdown short
             signal.signal(s, signal.SIG_IGN)

@@ -367,12 +367,9 @@ def run_one(job: SweepJob, run: Run) -> dict[str, Any]:
 
 
 def evaluate(model: Any, mdp: Any, greedy: np.ndarray, tables: int | str, table_seed: int) -> dict[str, Any]:
-    """The greedy policy ``greedy`` from home on the evaluation tables, against the closed-form
-    optimum, as :mod:`lvibra.scale.evaluate` figures it (the tabular policy played on its MDP,
-    all tables at once, where ``lvibra evaluate`` plays any policy on the motion model: the
-    same times): the share finished (within the layout's step limit); over the finished
-    tables, the mean learned and optimal times [s] and learned / optimum (mean and worst, None
-    when none finished); the share played optimally."""
+    """``greedy`` from home on the evaluation tables (on its MDP, all at once: the times ``lvibra
+    evaluate`` finds), figured by :mod:`lvibra.scale.evaluate`: the share finished; over those,
+    mean times [s] and learned / optimum (mean, worst; None if none); the share optimal."""
     from lvibra.learning.qlearning import rollout
     from lvibra.scale.evaluate import Evaluation, one_arm_optimum
     from lvibra.scale.tables import evaluation_tables

@@ -16,7 +16,7 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from lvibra.errors import LvibraError
-from lvibra.scale.runner import Runner, WorkerLost, ray_session
+from lvibra.scale.runner import Runner, WorkerLost, import_ray, ray_session
 
 METRICS = ("finished", "ratio_mean", "ratio_worst", "optimal_share", "q_updates", "wall_s")
 """The row's fields a trial reports to Tune."""
@@ -47,6 +47,7 @@ def tune_runs(job: Any, runs: Sequence[Any], runner: Runner, task: Callable[[Any
     """``task(job, run)`` for each of ``runs`` (each named by its ``id``), as Tune trials on Ray (started here with the runner's CPUs, or joined at
     its address); ``finished(i, None)`` as run i's trial completes. WorkerLost when a trial
     failed more than ``runner.retries`` times on dead workers; a run's own error is raised again."""
+    import_ray()
     from ray import tune
 
     # Tune's own Ctrl-C handler would stop the trials and return as if done; lvibra's stops the
@@ -91,6 +92,7 @@ def _error_of(error: BaseException, run: str, retries: int) -> BaseException:
 
 
 def _callback_base() -> type:
+    import_ray()
     from ray import tune
 
     return tune.Callback
