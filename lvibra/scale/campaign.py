@@ -8,9 +8,7 @@ chunks run.
 
 from __future__ import annotations
 
-import hashlib
 import math
-import tempfile
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -18,6 +16,7 @@ from typing import Any
 
 from lvibra.audit.episode import HIGH_RATE, EpisodeAudit, replay_command
 from lvibra.errors import ParameterError
+from lvibra.scale.cells import load, policy_file, worker_cached
 from lvibra.scale.runner import Runner
 
 CHUNK = 4
@@ -38,50 +37,22 @@ class CampaignJob:
     """The dynamic episodes' policy file contents (None: the greedy baseline)."""
     cache: bool = True
 
-    @property
-    def key(self) -> str:
-        head = repr((self.cell, self.rows, self.cols, self.cache)).encode()
-        return hashlib.sha256(head + (self.policy or b"")).hexdigest()
-
-
-_LOADED: dict[str, tuple[Any, Any]] = {}
-"""A worker's simulator and controller per job."""
-
 
 def _simulator(job: CampaignJob) -> tuple[Any, Any]:
     """The job's simulator (a one-arm CellSimulator, or a two-arm TeamScene) and the dynamic
     episodes' policy (None: greedy), built once per worker."""
-    if job.key not in _LOADED:
-        with tempfile.TemporaryDirectory() as tmp:
-            policy = None
-            if job.policy is not None:
-                policy = Path(tmp) / "policy.npz"
-                policy.write_bytes(job.policy)
-            _LOADED.clear()
-            _LOADED[job.key] = _load(job.cell, job.rows, job.cols, policy, job.cache)
-    return _LOADED[job.key]
 
-
-def _load(cell: str, rows: int | None, cols: int | None, policy: Path | None, cache: bool) -> tuple[Any, Any]:
-    """(simulator, policy) of ``cell``, its policy file checked against it."""
-    from lvibra.cell.shared import is_shared_cell, load_shared_cell
-
-    if is_shared_cell(cell):
-        from lvibra.learning.game import build_team
-        from lvibra.learning.team_learn import load_team_policy
+    def build() -> tuple[Any, Any]:
+        from lvibra.sim.simulator import CellSimulator
         from lvibra.sim.team import TeamScene
 
-        shared = load_shared_cell(cell, rows, cols)
-        team = build_team(shared, cache=cache)
-        return TeamScene.build(shared, team), None if policy is None else load_team_policy(policy, team)
-    from lvibra.cell.spec import load_cell
-    from lvibra.learning.solve import policy_controller
-    from lvibra.motion.build import build_motion_model
-    from lvibra.sim.simulator import CellSimulator
+        with policy_file(job.policy) as path:
+            loaded = load(job.cell, job.rows, job.cols, path, job.cache)
+        if loaded.two_arm:
+            return TeamScene.build(loaded.spec, loaded.model), loaded.policy
+        return CellSimulator(loaded.spec, loaded.model), loaded.policy
 
-    spec = load_cell(cell, rows, cols)
-    model = build_motion_model(spec, cache=cache)
-    return CellSimulator(spec, model), None if policy is None else policy_controller(spec, model, policy)
+    return worker_cached(job, build)
 
 
 def audit_chunk(job: CampaignJob, episodes: Sequence[int]) -> list[EpisodeAudit]:
@@ -167,21 +138,11 @@ def run_campaign(cell: str, rows: int | None, cols: int | None, episodes: int, s
         if isinstance(value, bool) or not isinstance(value, int) or not least <= value <= most:
             raise ParameterError(name, f"must be a whole number in [{least}, {most:,}], not {value!r}")
     check_run(Authority.FIXED, None, humans_per_min, 1.0, seed)
-    from lvibra.sim.simulator import CellSimulator
-
-    sim, _ = _load(cell, rows, cols, None if policy is None else Path(policy), cache)  # checked here, once
-    layout = sim.model.layout if isinstance(sim, CellSimulator) else sim.team.layout
+    layout = load(cell, rows, cols, policy, cache).layout  # the policy checked here, once, before any worker
     job = CampaignJob(cell, layout.rows, layout.cols, float(humans_per_min),
                       None if policy is None else Path(policy).read_bytes(), cache)
     chunks = [range(first, min(first + chunk, seed + episodes)) for first in range(seed, seed + episodes, chunk)]
-    done = [0]
-
-    def finished(i: int, _result: Any) -> None:  # i = -1: the job has started
-        done[0] += len(chunks[i]) if i >= 0 else 0
-        if progress is not None:
-            progress(done[0], episodes)
-
     runner = runner if runner is not None else Runner()
-    parts = runner.map(audit_chunk, job, chunks, finished, lambda: finished(-1, None))
+    parts = runner.map_counted(audit_chunk, job, chunks, progress)
     records = tuple(r for part in parts for r in part)
     return Campaign(cell, job.rows, job.cols, float(humans_per_min), "greedy" if policy is None else str(policy), records)

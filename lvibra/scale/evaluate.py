@@ -13,9 +13,7 @@ many at a time the chunks run.
 
 from __future__ import annotations
 
-import hashlib
 import math
-import tempfile
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -24,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from lvibra.errors import ParameterError
+from lvibra.scale.cells import Loaded, load, policy_file, worker_cached
 from lvibra.scale.runner import Runner
 from lvibra.scale.tables import evaluation_tables, table_of
 
@@ -45,45 +44,13 @@ class EvaluationJob:
     """The policy file's contents (sent to the workers, so its path need not be theirs)."""
     cache: bool = True
 
-    @property
-    def key(self) -> str:
-        return hashlib.sha256(repr((self.cell, self.rows, self.cols, self.cache)).encode() + self.policy).hexdigest()
 
+def _loaded(job: EvaluationJob) -> Loaded:
+    def build() -> Loaded:
+        with policy_file(job.policy) as path:
+            return load(job.cell, job.rows, job.cols, path, job.cache)
 
-_LOADED: dict[str, tuple[Any, Any]] = {}
-"""A worker's motion model (two arms: game) and controller per job (a worker runs many chunks of one job)."""
-
-
-def _controller(job: EvaluationJob) -> tuple[Any, Any]:
-    if job.key not in _LOADED:
-        with tempfile.TemporaryDirectory() as tmp:
-            path = Path(tmp) / "policy.npz"
-            path.write_bytes(job.policy)
-            loaded = load_policy_for(job.cell, job.rows, job.cols, path, job.cache)
-        _LOADED.clear()
-        _LOADED[job.key] = loaded
-    return _LOADED[job.key]
-
-
-def load_policy_for(cell: str, rows: int | None, cols: int | None, policy: Path | str,
-                    cache: bool = True) -> tuple[Any, Any]:
-    """(the cell's motion model, or its two-arm game on a shared cell; the policy's controller),
-    the policy file checked against the cell (PolicyFileError when it was learned for another)."""
-    from lvibra.cell.shared import is_shared_cell, load_shared_cell
-
-    if is_shared_cell(cell):
-        from lvibra.learning.game import build_team
-        from lvibra.learning.team_learn import load_team_policy
-
-        team = build_team(load_shared_cell(cell, rows, cols), cache=cache)
-        return team, load_team_policy(policy, team)
-    from lvibra.cell.spec import load_cell
-    from lvibra.learning.solve import policy_controller
-    from lvibra.motion.build import build_motion_model
-
-    spec = load_cell(cell, rows, cols)
-    model = build_motion_model(spec, cache=cache)
-    return model, policy_controller(spec, model, policy)
+    return worker_cached(job, build)
 
 
 def evaluate_chunk(job: EvaluationJob, cells: np.ndarray) -> dict[str, np.ndarray]:
@@ -91,10 +58,10 @@ def evaluate_chunk(job: EvaluationJob, cells: np.ndarray) -> dict[str, np.ndarra
     makespan; NaN where it does not finish), the optimum [s] and the actions taken."""
     from lvibra.learning.modes import Solver
     from lvibra.learning.plan import run_controller
-    from lvibra.motion.model import MotionModel
 
-    model, controller = _controller(job)
-    if not isinstance(model, MotionModel):  # the two-arm game of a shared cell
+    loaded = _loaded(job)
+    model, controller = loaded.model, loaded.policy
+    if loaded.two_arm:
         return _team_chunk(job, model, controller, cells)
     optimum = one_arm_optimum(model, cells)
     learned = np.full(len(cells), np.nan)
@@ -198,19 +165,11 @@ def evaluate_policy(cell: str, rows: int | None, cols: int | None, policy: Path 
     PolicyFileError when the policy is not one of this cell and grid."""
     if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
         raise ParameterError("chunk", f"must be a whole number of tables >= 1, not {chunk!r}")
-    model, _ = load_policy_for(cell, rows, cols, policy, cache)  # checked here, once, before any worker
-    layout = model.layout
+    layout = load(cell, rows, cols, policy, cache).layout  # the policy checked here, once, before any worker
     job = EvaluationJob(cell, layout.rows, layout.cols, Path(policy).read_bytes(), cache)
     cells = evaluation_tables(job.rows, job.cols, tables, seed)
     chunks = [cells[i:i + chunk] for i in range(0, len(cells), chunk)]
-    done = [0]
-
-    def finished(i: int, _result: Any) -> None:  # i = -1: the job has started
-        done[0] += len(chunks[i]) if i >= 0 else 0
-        if progress is not None:
-            progress(done[0], len(cells))
-
     runner = runner if runner is not None else Runner()
-    parts = runner.map(evaluate_chunk, job, chunks, finished, lambda: finished(-1, None))
+    parts = runner.map_counted(evaluate_chunk, job, chunks, progress)
     joined = {k: np.concatenate([p[k] for p in parts]) for k in ("learned_s", "optimum_s", "steps")}
     return Evaluation(cell, job.rows, job.cols, str(policy), str(tables), seed, cells, **joined)

@@ -142,6 +142,19 @@ class Runner:
                 progress(i, results[-1])
         return results
 
+    def map_counted(self, fn: Callable[[Any, Any], Any], shared: Any, chunks: Sequence[Any],
+                    progress: Callable[[int, int], None] | None = None) -> list[Any]:
+        """:meth:`map`, with ``progress(done, total)`` counting the chunks' items (tables,
+        episodes): 0 once the workers are there, then as each chunk finishes."""
+        total, done = sum(len(c) for c in chunks), [0]
+
+        def finished(i: int, _result: Any) -> None:
+            done[0] += len(chunks[i])
+            if progress is not None:
+                progress(done[0], total)
+
+        return self.map(fn, shared, chunks, finished, None if progress is None else lambda: progress(0, total))
+
 
 _SHARED: list[Any] = []
 """A pool worker's copy of its job's shared payload."""
@@ -238,10 +251,11 @@ def _map_ray(runner: Runner, fn: Callable[[Any, Any], Any], shared: Any, chunks:
                 try:
                     results[index[ref]] = ray.get(ref)
                 except ray.exceptions.RayTaskError as error:  # the chunk's own error, raised again here
-                    cause = getattr(error, "cause", None)
-                    if isinstance(cause, LvibraError):
+                    cause = lvibra_cause(error)
+                    if cause is not None:
                         raise cause from None
-                    raise WorkerLost(f"chunk {index[ref]} failed in its worker: {_first_line(cause or error)}") from None
+                    raise WorkerLost(f"chunk {index[ref]} failed in its worker: "
+                                     f"{_first_line(getattr(error, 'cause', None) or error)}") from None
                 except (ray.exceptions.WorkerCrashedError, ray.exceptions.NodeDiedError) as error:
                     raise WorkerLost(f"chunk {index[ref]}: its worker died {runner.retries + 1} times "
                                      f"({type(error).__name__})") from None
@@ -253,7 +267,7 @@ def _map_ray(runner: Runner, fn: Callable[[Any, Any], Any], shared: Any, chunks:
 
 
 STOPPING = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
-"""The signals whose handlers Ray's start replaces (with its C++ failure handler)."""
+"""The signals a command stops on, whose handlers Ray's start may replace (SIGTERM's it does)."""
 
 
 @contextmanager
@@ -314,6 +328,17 @@ def _check_reachable(address: str) -> None:
     except OSError as error:
         raise LvibraError(f"cannot reach the Ray cluster at {address}: {error.strerror or error}; start it with "
                           "ray start --head there, or leave --address out to run Ray on this machine") from None
+
+
+def lvibra_cause(error: BaseException) -> LvibraError | None:
+    """The LvibraError behind a Ray failure (a task's or a Tune trial's), itself rather than
+    Ray's wrapper of it (which subclasses its class); None when there is none."""
+    cause: BaseException | None = error
+    while cause is not None and not isinstance(cause, LvibraError):
+        cause = getattr(cause, "cause", None) or cause.__cause__
+    while getattr(cause, "cause", None) is not None:
+        cause = cause.cause  # type: ignore[union-attr]
+    return cause if isinstance(cause, LvibraError) else None
 
 
 def _first_line(error: BaseException) -> str:

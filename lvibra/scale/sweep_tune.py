@@ -16,7 +16,13 @@ from collections.abc import Callable, Sequence
 from typing import Any
 
 from lvibra.errors import LvibraError
-from lvibra.scale.runner import Runner, WorkerLost, import_ray, ray_session
+from lvibra.scale.runner import (
+    Runner,
+    WorkerLost,
+    import_ray,
+    lvibra_cause,
+    ray_session,
+)
 
 METRICS = ("finished", "ratio_mean", "ratio_worst", "optimal_share", "q_updates", "wall_s")
 """The row's fields a trial reports to Tune."""
@@ -80,11 +86,7 @@ def tune_runs(job: Any, runs: Sequence[Any], runner: Runner, task: Callable[[Any
 
 def _error_of(error: BaseException, run: str, retries: int) -> BaseException:
     """The error to raise for a failed trial: the run's own (an LvibraError), else WorkerLost."""
-    cause: BaseException | None = error
-    while cause is not None and not isinstance(cause, LvibraError):
-        cause = getattr(cause, "cause", None) or cause.__cause__
-    while getattr(cause, "cause", None) is not None:  # Ray's wrapper subclasses its cause's class
-        cause = cause.cause  # type: ignore[union-attr]
+    cause = lvibra_cause(error)
     if cause is not None:
         return cause
     return WorkerLost(f"run {run}: its trial failed {retries + 1} times ({type(error).__name__}: "

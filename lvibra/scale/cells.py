@@ -1,0 +1,80 @@
+"""What a job's workers load: a cell, its motion model (on a two-arm cell, its game) and a
+policy file checked against it, once per worker process."""
+
+from __future__ import annotations
+
+import tempfile
+from collections.abc import Callable, Iterator
+from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+
+@dataclass(frozen=True, eq=False)
+class Loaded:
+    """A cell as a job uses it."""
+
+    spec: Any
+    """The cell file (CellSpec; on a two-arm cell, SharedCellSpec)."""
+    model: Any
+    """Its motion model (MotionModel; on a two-arm cell, the arms' game, Team)."""
+    policy: Any
+    """The policy file's controller (two arms: its learner); None without a file."""
+
+    @property
+    def two_arm(self) -> bool:
+        from lvibra.motion.model import MotionModel
+
+        return not isinstance(self.model, MotionModel)
+
+    @property
+    def layout(self) -> Any:
+        return self.model.layout
+
+
+def load(cell: str, rows: int | None, cols: int | None, policy: Path | str | None = None,
+         cache: bool = True) -> Loaded:
+    """``cell`` on its rows x cols grid (None: the file's), with the policy file ``policy``
+    checked against it (PolicyFileError when it was learned for another cell or grid)."""
+    from lvibra.cell.shared import is_shared_cell, load_shared_cell
+
+    if is_shared_cell(cell):
+        from lvibra.learning.game import build_team
+        from lvibra.learning.team_learn import load_team_policy
+
+        shared = load_shared_cell(cell, rows, cols)
+        team = build_team(shared, cache=cache)
+        return Loaded(shared, team, None if policy is None else load_team_policy(policy, team))
+    from lvibra.cell.spec import load_cell
+    from lvibra.learning.solve import policy_controller
+    from lvibra.motion.build import build_motion_model
+
+    spec = load_cell(cell, rows, cols)
+    model = build_motion_model(spec, cache=cache)
+    return Loaded(spec, model, None if policy is None else policy_controller(spec, model, policy))
+
+
+@contextmanager
+def policy_file(data: bytes | None) -> Iterator[Path | None]:
+    """A policy file's bytes (sent with a job) as a file for the ``with`` block; None for None."""
+    if data is None:
+        yield None
+        return
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "policy.npz"
+        path.write_bytes(data)
+        yield path
+
+
+_WORKER: dict[Any, Any] = {}
+"""What this worker built for its job (a worker runs many chunks of one job)."""
+
+
+def worker_cached(job: Any, build: Callable[[], Any]) -> Any:
+    """``build()`` once per worker for ``job`` (a hashable job description); the previous
+    job's is let go."""
+    if job not in _WORKER:
+        _WORKER.clear()
+        _WORKER[job] = build()
+    return _WORKER[job]
