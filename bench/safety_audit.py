@@ -23,10 +23,10 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-from lvibra.cell.spec import load_cell  # noqa: E402
-from lvibra.motion.build import build_motion_model  # noqa: E402
-from lvibra.sim.simulator import CellSimulator  # noqa: E402
-from tests.sim.test_simulator import check_episode  # noqa: E402
+from lvibra.cell.spec import load_cell
+from lvibra.motion.build import build_motion_model
+from lvibra.sim.simulator import CellSimulator
+from tests.sim.test_simulator import check_episode
 
 
 def main() -> None:

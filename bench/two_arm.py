@@ -85,10 +85,10 @@ def main() -> None:
           f"in {built:.1f} s")
     plans, seconds, cpu = _plan_all(team, _tables(np.random.default_rng(args.seed), args.tables, args.rows, args.cols))
     ratio: dict[str, list[float]] = {"one-arm": [], "greedy": [], "fixed": []}
-    beaten, unfinished = 0, {s: 0 for s in ratio}
+    beaten, unfinished = 0, dict.fromkeys(ratio, 0)
     for row in plans:
         exact = row["exact"].total_s
-        for solver in ratio:  # noqa: PLC0206 (ratio and unfinished are keyed alike)
+        for solver in ratio:
             if row[solver].done:
                 ratio[solver].append(row[solver].total_s / exact)
                 beaten += row[solver].total_s < exact - 1e-9

@@ -19,9 +19,9 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
-import tests.sim.test_team as episodes  # noqa: E402
-from lvibra.cell.shared import load_shared_cell  # noqa: E402
-from lvibra.learning.game import build_team  # noqa: E402
+import tests.sim.test_team as episodes
+from lvibra.cell.shared import load_shared_cell
+from lvibra.learning.game import build_team
 
 
 def main() -> None:

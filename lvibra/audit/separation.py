@@ -54,7 +54,7 @@ def segment_distances(p1, q1, p2, q2) -> np.ndarray:
 class Hull(NamedTuple):
     """A moving mesh or box of the robot."""
 
-    index: int
+    geometry_index: int
     """Its geometry index in the collision model."""
     points: np.ndarray
     """(V, 3) its vertices in its own frame."""
@@ -270,7 +270,7 @@ def path_stopping_distance(world, limits, q, qd, qdd, future: np.ndarray) -> flo
         round_ += np.maximum(np.linalg.norm(p1.a - p0.a, axis=1), np.linalg.norm(p1.b - p0.b, axis=1)) \
             + angle_between(p0.rotation, p1.rotation) * p0.radius
         for total, h0, h1 in zip(hull, p0.hulls, p1.hulls, strict=True):
-            total += np.linalg.norm(h1[0] - h0[0], axis=1)
+            np.add(total, np.linalg.norm(h1[0] - h0[0], axis=1), out=total)  # in hull's own array
     return max(float(round_.max(initial=0.0)), max((float(t.max()) for t in hull), default=0.0))
 
 

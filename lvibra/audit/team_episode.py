@@ -53,14 +53,15 @@ def audit_team_episode(scene: Any, episode: int, humans_per_min: float, policy: 
     start = episode_table(team.layout.rows, team.layout.cols, episode)
     found = accounting(start, result, sum(result.packed))
     paths = result.trajectories()
-    margin, distance, measured, checked = float("inf"), float("inf"), 0, 0
+    margin, distance = float("inf"), float("inf")
+    measured, checked = 0, 0
     intrusions = SimpleNamespace(intrusions=result.intrusions, period=team.period)
     for k, (path, model) in enumerate(zip(paths, team.models, strict=True)):
         arm = team.names[k]
         sim = SimpleNamespace(scene=scene.scenes[k], spec=scene.scenes[k].spec, model=model)
         checks = audit(sim, intrusions, path)
         margin, distance = min(margin, checks["margin"]), min(distance, checks["distance"])
-        measured, checked = measured + checks["measured"], checked + checks["checked"]
+        measured, checked = measured + int(checks["measured"]), checked + int(checks["checked"])
         if checks["margin"] < 0.0:
             found.append(f"arm {arm} moved {-checks['margin']:.4f} m inside S_p")
         if checks["distance"] <= 0.0:

@@ -19,17 +19,18 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lvibra.cell.schema import GRID_SIZE, SCHEMA, count as _count, parse_sections
+from lvibra.cell.schema import GRID_SIZE, SCHEMA, parse_sections
+from lvibra.cell.schema import count as _count
 from lvibra.cell.sections import (
-    RobotSpec,
-    LimitsSpec,
-    TableSpec,
+    CleanSpec,
     GridSpec,
+    HumansSpec,
+    LimitsSpec,
     MotionSpec,
     PackSpec,
-    CleanSpec,
+    RobotSpec,
     SafetySpec,
-    HumansSpec,
+    TableSpec,
 )
 from lvibra.errors import CellSpecError, ParameterError
 

@@ -40,7 +40,7 @@ N_CONTENTS = len(Content)
 AFTER_ASSEMBLE = np.array([Content.EMPTY, Content.EMPTY, Content.TRASH, Content.PIECE_TRASH], dtype=np.int8)
 """Content after an assemble: a clean piece is taken away; anything else stays (a failed
 attempt: the gripper closes on nothing, or on a dirty piece it must not pack)."""
-PACKED = AFTER_ASSEMBLE != np.arange(N_CONTENTS)
+PACKED = np.arange(N_CONTENTS) != AFTER_ASSEMBLE
 """(C,) True where an assemble succeeds (takes a piece to the pack station)."""
 AFTER_CLEAN = np.array([Content.EMPTY, Content.PIECE, Content.EMPTY, Content.PIECE], dtype=np.int8)
 """Content after a clean: trash is wiped off (T -> *, PT -> P); * and P stay."""

@@ -7,7 +7,7 @@ from the library; the CLI only maps the library's parameter names to its flags (
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -56,8 +56,8 @@ def _root(
 CellOption = Annotated[
     str, typer.Option("--cell", help="Shipped cell name (panda, ur5, xarm7; lvibra robots lists them) or path to a cell .toml.")
 ]
-RowsOption = Annotated[Optional[int], typer.Option("--rows", help="Grid rows (overrides the file).")]
-ColsOption = Annotated[Optional[int], typer.Option("--cols", help="Grid columns (overrides the file).")]
+RowsOption = Annotated[int | None, typer.Option("--rows", help="Grid rows (overrides the file).")]
+ColsOption = Annotated[int | None, typer.Option("--cols", help="Grid columns (overrides the file).")]
 CacheOption = Annotated[
     bool, typer.Option("--cache/--no-cache", help="Use the on-disk motion-model cache.")
 ]
@@ -102,12 +102,12 @@ app.add_typer(paper_app, name="paper")
 
 
 TableOption = Annotated[str, typer.Option("--table", help='Start table, rows ";" cells ",": e.g. "PT,T;P,*".')]
-ExportOption = Annotated[Optional[Path], typer.Option(
+ExportOption = Annotated[Path | None, typer.Option(
     "--export", help="Write the executed trajectory (.json, .csv, or .mcap: ROS 2 messages).")]
 ToolPathOption = Annotated[bool, typer.Option(
     "--tool-path", help="Add the tool frame's pose (world frame) at every sample to --export.")]
 JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON.")]
-HtmlOption = Annotated[Optional[Path], typer.Option(
+HtmlOption = Annotated[Path | None, typer.Option(
     "--html", help="Write the 3D replay: one HTML page that plays offline in a browser.")]
 
 

@@ -3,11 +3,22 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
-from lvibra.cli.app import CacheOption, CellOption, ColsOption, RowsOption, app, cell_app, cell_file, check_output, echo, status
+from lvibra.cli.app import (
+    CacheOption,
+    CellOption,
+    ColsOption,
+    RowsOption,
+    app,
+    cell_app,
+    cell_file,
+    check_output,
+    echo,
+    status,
+)
 from lvibra.io import check_distinct
 from lvibra.motion.trajectory import FORMATS
 
@@ -91,7 +102,7 @@ def cell_export_model(
     rows: RowsOption = None,
     cols: ColsOption = None,
     trajectories: Annotated[
-        Optional[Path],
+        Path | None,
         typer.Option(
             "--trajectories",
             help="Also write every primitive's sampled trajectory (.json or .csv), joined "
@@ -103,8 +114,8 @@ def cell_export_model(
     """Export the motion model (locations, IK joints, durations) as JSON."""
     from lvibra.cell.spec import load_cell
     from lvibra.io import write_json
-    from lvibra.motion.trajectory import write_trajectory
     from lvibra.motion.build import build_motion_model
+    from lvibra.motion.trajectory import write_trajectory
 
     check_output(output, "-o")
     check_output(trajectories, "--trajectories", FORMATS)

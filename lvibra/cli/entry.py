@@ -11,11 +11,11 @@ import sys
 
 import typer
 
-import lvibra.cli.cells  # noqa: F401  (registers robots and the cell commands)
-import lvibra.cli.learn  # noqa: F401  (registers paper table1 and train)
-import lvibra.cli.replay  # noqa: F401  (registers replay)
-import lvibra.cli.scale  # noqa: F401  (registers evaluate and audit)
-import lvibra.cli.sweep  # noqa: F401  (registers sweep)
+import lvibra.cli.cells  # registers robots and the cell commands
+import lvibra.cli.learn  # registers paper table1 and train
+import lvibra.cli.replay  # registers replay
+import lvibra.cli.scale  # registers evaluate and audit
+import lvibra.cli.sweep  # registers sweep
 import lvibra.cli.tasks  # noqa: F401  (registers plan and simulate)
 from lvibra.cli.app import FLAGS, app
 from lvibra.errors import LvibraError, ParameterError, TrainingInterrupted, WorkerLost

@@ -3,11 +3,22 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
-from lvibra.cli.app import CacheOption, CellOption, ColsOption, RowsOption, app, cell_file, check_output, echo, paper_app, status
+from lvibra.cli.app import (
+    CacheOption,
+    CellOption,
+    ColsOption,
+    RowsOption,
+    app,
+    cell_file,
+    check_output,
+    echo,
+    paper_app,
+    status,
+)
 from lvibra.errors import LvibraError
 from lvibra.io import check_distinct, dumps_json
 from lvibra.learning.config import ENVS, EPISODES_PER_STATE, LARGE_ENVS, LARGE_STATES, MIN_EPISODES
@@ -54,18 +65,18 @@ def train_command(
     rows: RowsOption = None,
     cols: ColsOption = None,
     reward: Annotated[Reward, typer.Option("--reward", help="time (task time from the motion model) or paper (+-1 shaping).")] = Reward.TIME,
-    episodes: Annotated[Optional[int], typer.Option("--episodes", help=f"Training episodes (default: {EPISODES_PER_STATE} per state, at least {MIN_EPISODES}; two-arm cells: {DEFAULT_EPISODES}).")] = None,
-    envs: Annotated[Optional[int], typer.Option("--envs", help=f"Parallel episodes sharing the Q-table (1: the plain reference loop; default {ENVS}, {LARGE_ENVS} above {LARGE_STATES} states).")] = None,
+    episodes: Annotated[int | None, typer.Option("--episodes", help=f"Training episodes (default: {EPISODES_PER_STATE} per state, at least {MIN_EPISODES}; two-arm cells: {DEFAULT_EPISODES}).")] = None,
+    envs: Annotated[int | None, typer.Option("--envs", help=f"Parallel episodes sharing the Q-table (1: the plain reference loop; default {ENVS}, {LARGE_ENVS} above {LARGE_STATES} states).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of start tables and exploration.")] = 0,
-    alpha: Annotated[Optional[float], typer.Option("--alpha", help="Learning rate; 0 is the paper's 1/(1 + visits).")] = None,
-    gamma: Annotated[Optional[float], typer.Option("--gamma", help="Discount factor (time: 1.0, paper: 0.9).")] = None,
+    alpha: Annotated[float | None, typer.Option("--alpha", help="Learning rate; 0 is the paper's 1/(1 + visits).")] = None,
+    gamma: Annotated[float | None, typer.Option("--gamma", help="Discount factor (time: 1.0, paper: 0.9).")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue the interrupted run from its checkpoint.")] = False,
-    curve: Annotated[Optional[Path], typer.Option("--curve", help="Write the learning curve to this PNG.")] = None,
-    learner: Annotated[Optional[LearnerKind], typer.Option("--learner", help="Two-arm cells: independent (a Q-table per arm over its own observation) or central (one over the joint state; the default). neural (the compact learner, a network over the cells: on one-arm cells any grid size, see --sizes; on two-arm cells one network for both arms, see --steps).")] = None,
-    sizes: Annotated[Optional[str], typer.Option("--sizes", help="--learner neural: the grid sizes to learn on together, e.g. 2x2,3x3,4x4 (default: the cell's grid).")] = None,
-    steps: Annotated[Optional[int], typer.Option("--steps", help="--learner neural: environment steps (two arms: decisions) of the run (default 1,000,000).")] = None,
-    updates: Annotated[Optional[int], typer.Option("--updates", help="--learner neural: gradient updates per step of every episode (default 4; 8 learns 4x4 to 6x6 closer to the optimum in about twice the time).")] = None,
-    net: Annotated[Optional[Architecture], typer.Option("--net", help="--learner neural: cells (shared across cells, any grid; the default) or mlp (the paper's MLP over the state, one grid).")] = None,
+    curve: Annotated[Path | None, typer.Option("--curve", help="Write the learning curve to this PNG.")] = None,
+    learner: Annotated[LearnerKind | None, typer.Option("--learner", help="Two-arm cells: independent (a Q-table per arm over its own observation) or central (one over the joint state; the default). neural (the compact learner, a network over the cells: on one-arm cells any grid size, see --sizes; on two-arm cells one network for both arms, see --steps).")] = None,
+    sizes: Annotated[str | None, typer.Option("--sizes", help="--learner neural: the grid sizes to learn on together, e.g. 2x2,3x3,4x4 (default: the cell's grid).")] = None,
+    steps: Annotated[int | None, typer.Option("--steps", help="--learner neural: environment steps (two arms: decisions) of the run (default 1,000,000).")] = None,
+    updates: Annotated[int | None, typer.Option("--updates", help="--learner neural: gradient updates per step of every episode (default 4; 8 learns 4x4 to 6x6 closer to the optimum in about twice the time).")] = None,
+    net: Annotated[Architecture | None, typer.Option("--net", help="--learner neural: cells (shared across cells, any grid; the default) or mlp (the paper's MLP over the state, one grid).")] = None,
     cache: CacheOption = True,
 ) -> None:
     """Learn with Q-learning in which order the agents should act; write the policy file (on a

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated, Optional
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -27,14 +27,14 @@ def replay_command(
     source: Annotated[Path, typer.Argument(help="A timeline JSON (simulate --timeline) or a trajectory "
                                                 "(plan/simulate --export: .json, .csv or .mcap).")],
     output: Annotated[Path, typer.Option("--output", "-o", help="The replay page to write (.html).")],
-    cell: Annotated[Optional[str], typer.Option(
+    cell: Annotated[str | None, typer.Option(
         "--cell", help="The cell the file was made on (default: the one a timeline names, else panda).")] = None,
     rows: RowsOption = None,
     cols: ColsOption = None,
-    table: Annotated[Optional[str], typer.Option(
+    table: Annotated[str | None, typer.Option(
         "--table", help='Start table of a trajectory file, e.g. "PT,T;P,*" (a timeline knows its own).')] = None,
     start: Annotated[float, typer.Option("--start", help="Replay from this time of the run [s].")] = 0.0,
-    end: Annotated[Optional[float], typer.Option("--end", help="Replay up to this time of the run [s] (default: its end).")] = None,
+    end: Annotated[float | None, typer.Option("--end", help="Replay up to this time of the run [s] (default: its end).")] = None,
 ) -> None:
     """Write the 3D replay of a run or a plan from the file it wrote: one HTML page with the
     robot, the table and its parts, the people, and what every agent does over time."""

@@ -51,6 +51,7 @@ def progress_bar(what: str) -> Iterator[Callable[[int, int], None]]:
         BarColumn,
         MofNCompleteColumn,
         Progress,
+        TaskID,
         TextColumn,
         TimeElapsedColumn,
         TimeRemainingColumn,
@@ -58,7 +59,7 @@ def progress_bar(what: str) -> Iterator[Callable[[int, int], None]]:
 
     bar = Progress(TextColumn(what), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(), TimeRemainingColumn(),
                    console=Console(stderr=True))
-    tasks = []
+    tasks: list[TaskID] = []
 
     def update(done: int, total: int) -> None:
         if not tasks:

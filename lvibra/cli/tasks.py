@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated, Optional
+from typing import Annotated
 
 import typer
 
@@ -53,7 +53,7 @@ def plan_command(
     rows: RowsOption = None,
     cols: ColsOption = None,
     solver: Annotated[Solver, typer.Option("--solver", help="Who plans the task.")] = Solver.EXACT,
-    policy: Annotated[Optional[Path], typer.Option("--policy", help="Policy file for --solver policy.")] = None,
+    policy: Annotated[Path | None, typer.Option("--policy", help="Policy file for --solver policy.")] = None,
     export: ExportOption = None,
     tool_path: ToolPathOption = False,
     html: HtmlOption = None,
@@ -61,9 +61,8 @@ def plan_command(
     cache: CacheOption = True,
 ) -> None:
     """Plan the task for a start table and print the actions with their real durations."""
-    from lvibra.learning.solve import plan_table
-
     from lvibra.cell.shared import is_shared_cell
+    from lvibra.learning.solve import plan_table
 
     check_output(export, "--export", FORMATS)
     check_tool_path(tool_path, export)
@@ -102,11 +101,11 @@ def simulate_command(
     cols: ColsOption = None,
     authority: Annotated[Authority, typer.Option("--authority", help="fixed (VIBRA) or dynamic (L-VIBRA).")] = Authority.FIXED,
     policy: Annotated[str, typer.Option("--policy", help="For dynamic authority: greedy, or a policy file from lvibra train.")] = Solver.GREEDY.value,
-    humans: Annotated[Optional[float], typer.Option("--humans", help="People per minute (default: the cell file's humans.rate_per_min).")] = None,
+    humans: Annotated[float | None, typer.Option("--humans", help="People per minute (default: the cell file's humans.rate_per_min).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the people's arrivals, cells and deeds.")] = 0,
     time_limit: Annotated[float, typer.Option("--time-limit", help="Stop after this many simulated seconds.")] = TIME_LIMIT_S,
-    timeline: Annotated[Optional[Path], typer.Option("--timeline", help="Write the timeline JSON.")] = None,
-    gantt: Annotated[Optional[Path], typer.Option("--gantt", help="Write the Gantt chart PNG.")] = None,
+    timeline: Annotated[Path | None, typer.Option("--timeline", help="Write the timeline JSON.")] = None,
+    gantt: Annotated[Path | None, typer.Option("--gantt", help="Write the Gantt chart PNG.")] = None,
     export: ExportOption = None,
     tool_path: ToolPathOption = False,
     html: HtmlOption = None,

@@ -55,8 +55,8 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
     from lvibra.cell.shared import load_shared_cell
     from lvibra.cell.table import TableState
     from lvibra.learning.game import build_team
-    from lvibra.learning.team_plan import plan_team, run, trajectories
     from lvibra.learning.team_learn import read_team_policy
+    from lvibra.learning.team_plan import plan_team, run, trajectories
 
     if solver is Solver.POLICY and policy is None:
         raise LvibraError("--solver policy needs --policy FILE, a two-arm policy file written by lvibra train "

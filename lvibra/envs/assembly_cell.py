@@ -34,7 +34,7 @@ RENDER_MODES = ("ansi", "rgb_array")
 class AssemblyCellEnv(gym.Env):
     """The L-VIBRA assembly cell, time reward, for any Gymnasium-speaking agent."""
 
-    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 4}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 4}  # noqa: RUF012 (gymnasium.Env's own attribute)
 
     def __init__(
         self,

@@ -87,14 +87,14 @@ class QConfig:
         return json.dumps(asdict(self), sort_keys=True)
 
 
-TIME_DEFAULTS: dict[str, Any] = dict(alpha=1.0, gamma=1.0, q_init=QInit.BOUND, curriculum=0.5)
+TIME_DEFAULTS: dict[str, Any] = {"alpha": 1.0, "gamma": 1.0, "q_init": QInit.BOUND, "curriculum": 0.5}
 """Q-learning options for the time reward (see README, "Learning"): the exact update of a
 deterministic MDP, no discount (the return is minus the task time), values started at an
 optimistic lower bound of the remaining time, and a curriculum over the number of pieces."""
-PAPER_DEFAULTS: dict[str, Any] = dict(
-    alpha=0.0, gamma=0.9, q_init=QInit.ZERO, random_location=True, epsilon=0.2, epsilon_decay=0.99,
-    epsilon_decay_every=10_000,
-)
+PAPER_DEFAULTS: dict[str, Any] = {
+    "alpha": 0.0, "gamma": 0.9, "q_init": QInit.ZERO, "random_location": True, "epsilon": 0.2, "epsilon_decay": 0.99,
+    "epsilon_decay_every": 10_000,
+}
 """Q-learning options for the paper reward: section 4's alpha = 1/(1 + visits), gamma 0.9 (see
 lvibra.learning.paper), exploration 20% decayed by 0.99 every 10 000 episodes."""
 

@@ -258,10 +258,10 @@ class Team:
         object.__setattr__(self, "_offered", offered)
         object.__setattr__(self, "_masks", {})
         object.__setattr__(self, "_options", {})
-        object.__setattr__(self, "_cells", tuple(layout.cell_at(l) for l in range(layout.n_locations)))
-        object.__setattr__(self, "_rests", tuple(acts.rest(l) for l in range(layout.n_locations)))
-        object.__setattr__(self, "_moves_from", tuple(tuple(bool(v) for v in layout.valid_mask(l)[: layout.n_cells])
-                                                      for l in range(layout.n_locations)))
+        object.__setattr__(self, "_cells", tuple(layout.cell_at(loc) for loc in range(layout.n_locations)))
+        object.__setattr__(self, "_rests", tuple(acts.rest(loc) for loc in range(layout.n_locations)))
+        object.__setattr__(self, "_moves_from", tuple(tuple(bool(v) for v in layout.valid_mask(loc)[: layout.n_cells])
+                                                      for loc in range(layout.n_locations)))
         object.__setattr__(self, "_offered_rows", tuple(tuple(tuple(bool(v) for v in m) for m in masks) for masks in offered))
 
     def mask(self, state: GameState, k: int) -> np.ndarray:

@@ -224,7 +224,7 @@ def _cell_mdp(layout: Layout, mode: Reward, t: Transitions, reward: np.ndarray, 
               times: ActionTimes | None = None, shaping: PaperShaping | None = None) -> CellMDP:
     """The MDP of transitions ``t`` with (L, M, A) rewards and durations."""
     L, M, A = t.next_location.shape
-    if M == layout.n_configs:
+    if layout.n_configs == M:
         next_m = t.next_code
     else:
         next_m = np.searchsorted(t.configs, t.next_code)

@@ -43,7 +43,6 @@ from lvibra.learning.game import ArmState, GameState, Team
 from lvibra.learning.modes import choose
 from lvibra.learning.team_learner import PROGRESS_EVERY, LearnerKind, TeamConfig, check_grid, piece_tables
 
-
 # --- observations ------------------------------------------------------------------------
 
 def own_view(state: GameState, k: int) -> tuple[int, ...]:

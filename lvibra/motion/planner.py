@@ -22,9 +22,9 @@ from lvibra.collision.world import CollisionWorld, Contact
 from lvibra.errors import CollisionError
 from lvibra.kinematics.ik import solve_ik
 from lvibra.kinematics.robot import Robot, tool_down_rotation
+from lvibra.motion.primitive import Step, StepKind
 from lvibra.motion.ruckig_adapter import RuckigLimits, plan_segment
 from lvibra.motion.stats import BuildStats
-from lvibra.motion.primitive import Step, StepKind
 
 Z = np.array([0.0, 0.0, 1.0])
 

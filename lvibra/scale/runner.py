@@ -299,8 +299,9 @@ def ray_session(runner: Runner) -> Iterator[None]:
         try:
             ray.init(**options)
         except SystemExit as stop:
-            if stop.code == signal.SIGTERM and callable(ours[signal.SIGTERM]):
-                ours[signal.SIGTERM](signal.SIGTERM, None)
+            handler = ours[signal.SIGTERM]
+            if stop.code == signal.SIGTERM and callable(handler):
+                handler(signal.SIGTERM, None)
             raise
         except (ConnectionError, TimeoutError) as error:
             _install(handlers)

@@ -77,11 +77,12 @@ def tune_runs(job: Any, runs: Sequence[Any], runner: Runner, task: Callable[[Any
         )
         with contextlib.redirect_stdout(sys.stderr):
             results = tuner.fit()
-        for result in results:
+        for result in (results[i] for i in range(len(results))):
+            run, metrics = (result.config or {}).get("run", "?"), result.metrics or {}
             if result.error is not None:
-                raise _error_of(result.error, result.config.get("run", "?"), runner.retries)
-            if (result.metrics or {}).get(ERROR):
-                raise LvibraError(f"run {result.config.get('run', '?')}: {result.metrics[ERROR]}")
+                raise _error_of(result.error, run, runner.retries)
+            if metrics.get(ERROR):
+                raise LvibraError(f"run {run}: {metrics[ERROR]}")
 
 
 def _error_of(error: BaseException, run: str, retries: int) -> BaseException:

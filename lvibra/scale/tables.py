@@ -57,7 +57,7 @@ def evaluation_tables(rows: int, cols: int, tables: int | str, seed: int = 0) ->
 
 
 def _has_piece(cells: np.ndarray) -> np.ndarray:
-    return np.isin(cells, [Content.PIECE, Content.PIECE_TRASH]).any(axis=1)
+    return np.asarray(np.isin(cells, [Content.PIECE, Content.PIECE_TRASH]).any(axis=1))
 
 
 def table_of(rows: int, cols: int, cells: np.ndarray) -> TableState:

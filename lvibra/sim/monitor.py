@@ -147,10 +147,9 @@ class Monitor:
         for low, order, piece, t, d, protective in sorted(self._candidates, key=lambda c: (c[0], c[1])):
             if best is not None and low > best[0]:
                 break
-            if protective is None:
-                protective = self._look(piece, t).protective
-            if best is None or (d - protective, order) < best[:2]:
-                best = (d - protective, order, d, protective)
+            s_p = self._look(piece, t).protective if protective is None else protective
+            if best is None or (d - s_p, order) < best[:2]:
+                best = (d - s_p, order, d, s_p)
         self._candidates.clear()
         assert best is not None
         self._separation = replace(kept, margin=best[0], distance=best[2], protective=best[3])
@@ -171,7 +170,7 @@ class Monitor:
         approach may depend on S_p, d is measured and the reading kept as a candidate for it
         (:attr:`separation`); the first reading in task motion is measured exactly."""
         person = getattr(self.people, "active", _UNTOLD)
-        if person is None or person is _UNTOLD and self.people.body(self.clock.k) is None:
+        if person is None or (person is _UNTOLD and self.people.body(self.clock.k) is None):
             return None
         arm = self.arm
         piece, t = arm.piece, arm.t

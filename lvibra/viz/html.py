@@ -93,7 +93,7 @@ class _Recorder:
             self.trash_on_piece.append(_add_box(scene, f"/parts/c{i}/trash_on_piece", box, TRASH_RGB, TRASH_SCALE,
                                                 lift=box.size[2]))
         self.visualizers = []
-        for k, (cell, arm) in enumerate(zip(replay.cells, replay.arms)):
+        for cell, arm in zip(replay.cells, replay.arms):
             robot = Robot(cell)
             vis = ViserVisualizer(robot.model, robot.collision_model, robot.visual_model())
             vis.initViewer(viewer=server, open=False)

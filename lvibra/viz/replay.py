@@ -315,8 +315,8 @@ def _job_effects(trajectory: Trajectory) -> list[tuple[float, ActionKind, str]]:
         kind, cell = ActionKind(words[0]), words[1]
         last = k + 1 == len(segments) or _job_of(segments[k + 1].label) != job
         grasps = any(g.label == f"{job}: grasp" for g in segments)
-        if kind is ActionKind.CLEAN and last or kind is ActionKind.ASSEMBLE and (
-                s.label == f"{job}: grasp" or last and not grasps):
+        if (kind is ActionKind.CLEAN and last) or (kind is ActionKind.ASSEMBLE and (
+                s.label == f"{job}: grasp" or (last and not grasps))):
             out.append((s.t1, kind, cell))
     return out
 
