@@ -16,6 +16,7 @@ along time of one episode's column.
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -103,11 +104,16 @@ def init_runner(config: NeuralConfig, arrays: CellArrays) -> Runner:
                   i32(0), i32(0), key, i32(0))
 
 
-@functools.cache
 def make_chunk(config: NeuralConfig, n_max: int) -> Any:
     """The jitted function ``(Runner, CellArrays) -> Runner`` of one chunk of ``config.chunk``
     iterations over grids padded to ``n_max`` cells (one compiled program per options and
-    shapes, shared by every run of the process)."""
+    shapes, shared by every run of the process; the seed is in the runner's key, not in the
+    program, so runs that differ only in their seed share it)."""
+    return _chunk_program(dataclasses.replace(config, seed=0), n_max)
+
+
+@functools.cache
+def _chunk_program(config: NeuralConfig, n_max: int) -> Any:
     net = network(config.architecture, n_max, config.hidden)
     adam = optimizer(config)
     offered = jax.vmap(jax_cell.offered_mask, in_axes=(None, 0))
@@ -197,11 +203,16 @@ def make_chunk(config: NeuralConfig, n_max: int) -> Any:
     return jax.jit(chunk)
 
 
-@functools.cache
 def make_evaluate(config: NeuralConfig, n_max: int) -> Any:
     """The jitted greedy play ``(params, states, CellArrays) -> (seconds, finished)`` of a
-    batch of start states, each for at most its grid's step limit (no exploration)."""
-    net = network(config.architecture, n_max, config.hidden)
+    batch of start states, each for at most its grid's step limit (no exploration); one
+    program per network, whatever the training options."""
+    return _evaluate_program(config.architecture, config.hidden, n_max)
+
+
+@functools.cache
+def _evaluate_program(architecture: Architecture, hidden: int, n_max: int) -> Any:
+    net = network(architecture, n_max, hidden)
     return jax.jit(jax.vmap(lambda p, s, a: greedy_play(net, p, a, s), in_axes=(None, 0, None)))
 
 

@@ -16,6 +16,7 @@ may do nothing (the arms' conflicts lock them): a lock is terminal and costs
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -159,11 +160,16 @@ def _sample(config: TeamNeuralConfig, runner: Runner, key: jax.Array) -> tuple[A
             ~b.terminal[end_row, col])
 
 
-@functools.cache
 def make_chunk(config: TeamNeuralConfig) -> Any:
     """The jitted function ``(Runner, JaxTeam, TeamArrays) -> Runner`` of one chunk of
     ``config.chunk`` iterations (one compiled program per options and grid, shared by every
-    run of the process)."""
+    run of the process; the seed is in the runner's key, not in the program, so runs that
+    differ only in their seed share it)."""
+    return _chunk_program(dataclasses.replace(config, seed=0))
+
+
+@functools.cache
+def _chunk_program(config: TeamNeuralConfig) -> Any:
     net = TeamQNet(config.hidden)
     adam = optimizer(config)
     E = config.envs
