@@ -1,20 +1,32 @@
-"""Shared fixtures: models are built once per session in a private cache folder."""
+"""Shared fixtures: models are built once per suite run in one cache folder, and the tests of a
+file run in one pytest-xdist worker (so a file's module fixtures are built once)."""
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
 import functools
 import os
 import signal
 import tempfile
+from collections.abc import Iterator
+from pathlib import Path
 
 import pytest
 
-# Tests never touch the user's cache.
+# Tests never touch the user's cache. Set here in the controlling process, before pytest-xdist
+# starts its workers, so every worker of a run (and every command a test starts) shares it;
+# .ci/run names its own folder.
 os.environ.setdefault("LVIBRA_CACHE_DIR", tempfile.mkdtemp(prefix="lvibra-test-cache-"))
+# The run's own folder beside it (the tests watch what lvibra writes into its cache): the
+# workers' locks, and JAX's persistent compilation cache, read before JAX is first imported,
+# so a program one worker (or a command a test starts) compiled is read back by the others.
+RUN_DIR = Path(os.environ.setdefault("LVIBRA_TEST_RUN_DIR", tempfile.mkdtemp(prefix="lvibra-test-run-")))
+os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(RUN_DIR / "jax"))
 
-from lvibra.cell.spec import load_cell  # noqa: E402
-from lvibra.kinematics.robot import Robot  # noqa: E402
-from lvibra.motion.build import build_motion_model  # noqa: E402
+from lvibra.cell.spec import load_cell
+from lvibra.kinematics.robot import Robot
+from lvibra.motion.build import build_motion_model
 
 
 @functools.cache
@@ -25,8 +37,10 @@ def robot_for(cell: str, rows: int, cols: int) -> Robot:
 
 @functools.cache
 def model_for(cell: str, rows: int, cols: int):
-    """One motion model per cell and grid for the whole session (built without the cache)."""
-    return build_motion_model(load_cell(cell, rows, cols), cache=False)
+    """One motion model per cell and grid for the whole suite run: built once into the run's
+    cache folder, read from it by every other worker (building, reusing and repairing the
+    cache are tests of their own, in tests/motion/test_cache.py)."""
+    return build_motion_model(load_cell(cell, rows, cols))
 
 
 @pytest.fixture(scope="session")
@@ -39,14 +53,43 @@ def panda_robot():
     return robot_for("panda", 2, 2)
 
 
+@contextlib.contextmanager
+def built_once(name: str) -> Iterator[None]:
+    """Hold the run's lock ``name``: a worker that needs what another is building (the 3x2
+    game's conflicts take 25 s cold) waits for it and reads it from the cache, instead of
+    building it a second time beside it."""
+    RUN_DIR.mkdir(parents=True, exist_ok=True)
+    with (RUN_DIR / f"{name}.lock").open("w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)
+        yield
+
+
 @functools.cache
 def team_for(rows: int, cols: int):
-    """The two-arm game of panda2 on a grid, once per session (models and conflicts cached in
-    the session's cache folder)."""
+    """The two-arm game of panda2 on a grid, built once per suite run (models and conflicts in
+    the run's cache folder; the other workers read them back)."""
     from lvibra.cell.shared import load_shared_cell
     from lvibra.learning.game import build_team
 
-    return build_team(load_shared_cell("panda2", rows, cols))
+    with built_once(f"panda2-{rows}x{cols}"):
+        return build_team(load_shared_cell("panda2", rows, cols))
+
+
+SHARED_GROUPS = {"tests/scale/": "scale"}
+"""Folders whose tests run in one worker together: the scale tests share one Ray instance."""
+
+
+def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
+    """Group every test by its file (its folder for SHARED_GROUPS) for ``--dist loadgroup``: a
+    group runs whole in one worker, so a file's module-scoped fixtures (a training run, a
+    campaign) are built once per run, not once per worker."""
+    root = config.rootpath
+    for item in items:
+        if any(item.iter_markers("xdist_group")):
+            continue
+        where = item.path.relative_to(root).as_posix()
+        group = next((g for folder, g in SHARED_GROUPS.items() if where.startswith(folder)), where)
+        item.add_marker(pytest.mark.xdist_group(group))
 
 
 class ArmDistance:

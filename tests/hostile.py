@@ -101,7 +101,7 @@ def _hostile_values(field: str, value: str) -> tuple[str, ...]:
         return tuple(v for v in values if v != "[0.1]") if field in ANY_LENGTH else values
     if value.startswith("{"):  # locked joints: a finger far outside its range, or not a number
         key = value.strip("{} ").split("=")[0].strip()
-        return ("{ %s = 1e6 }" % key, "{ %s = -0.5 }" % key, "{ %s = nan }" % key, '{ %s = "open" }' % key,
+        return (f"{{ {key} = 1e6 }}", f"{{ {key} = -0.5 }}", f"{{ {key} = nan }}", f'{{ {key} = "open" }}',
                 "{ no_such_joint = 0.0 }", "[0.035]")
     if field == "name":
         return ('""', "1", "[]")
@@ -145,7 +145,7 @@ def _write_cell(text: str) -> Setup:
 
 def structural_cases() -> list[Case]:
     panda = _panda_text()
-    without = lambda section: re.sub(rf"^\[{section}\]\n(?:(?!\[).*\n)*", "", panda, flags=re.M)  # noqa: E731
+    without = lambda section: re.sub(rf"^\[{section}\]\n(?:(?!\[).*\n)*", "", panda, flags=re.MULTILINE)
     simple: dict[str, Setup] = {
         "cell: empty file": _write_cell(""),
         "cell: not TOML": _write_cell("[robot\nurdf = "),
@@ -358,7 +358,7 @@ def _drop(name: str) -> Callable[[dict[str, bytes]], None]:
 def policy_damages() -> dict[str, Callable]:
     import numpy as np
 
-    nan = lambda q: np.full_like(q, np.nan)  # noqa: E731
+    nan = lambda q: np.full_like(q, np.nan)
     return {
         "truncated": lambda src, dst: dst.write_bytes(src.read_bytes()[: len(src.read_bytes()) // 2]),
         "empty": lambda src, dst: dst.write_bytes(b""),

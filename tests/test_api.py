@@ -5,6 +5,8 @@ from __future__ import annotations
 import re
 from pathlib import Path
 
+import pytest
+
 import lvibra
 
 
@@ -31,12 +33,13 @@ def test_package_is_typed():
     assert (Path(lvibra.__file__).parent / "py.typed").is_file()
 
 
+@pytest.mark.slow
 def test_readme_library_example_runs(capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     readme = Path(__file__).resolve().parent.parent / "README.md"
     text = readme.read_text()
     section = text.split("## Library example", 1)[1]
-    code = re.search(r"```python\n(.*?)```", section, re.S).group(1)
+    code = re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
     exec(compile(code, "README.md", "exec"), {})
     out = capsys.readouterr().out
     assert "moveTo(c4) from home" in out

@@ -86,7 +86,7 @@ def test_the_society_does_not_import_learning_or_sim():
 
 
 def test_nothing_imports_a_package_init():
-    bad = [f"{m} -> {t}" for m, ts in GRAPH.items() for t in ts if t in PACKAGES and not (m == "lvibra")]
+    bad = [f"{m} -> {t}" for m, ts in GRAPH.items() for t in ts if t in PACKAGES and m != "lvibra"]
     assert not bad, "import the module that defines a name, not a package:\n" + "\n".join(sorted(bad))
 
 

@@ -106,6 +106,7 @@ def test_exported_motion_models_are_unchanged(key):
     _close(_json(model_for(cell, rows, cols).to_export_dict()), GOLDEN["export_model"][key])
 
 
+@pytest.mark.slow
 def test_table1_is_unchanged():
     result = reproduce_table1(episodes=GOLDEN["table1"]["episodes"])
     _close(_json(result.to_dict()), GOLDEN["table1"])

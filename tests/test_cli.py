@@ -3,26 +3,21 @@
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
 
 from lvibra.io import JSON_DIGITS
 from lvibra.motion.trajectory import read_trajectory
+from tests.cli import launched
+from tests.cli import lvibra as run
 from tests.limits import assert_within_limits
 
 
-def run(*args: str, cwd=None) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "lvibra.cli", *args], capture_output=True, text=True, cwd=cwd, timeout=300
-    )
-
-
 def test_robots_lists_the_shipped_cells_from_any_folder(tmp_path):
-    # From a folder outside the checkout: the installed package must find its cell files.
-    result = run("robots", cwd=tmp_path)
+    # From a folder outside the checkout, in a fresh interpreter: the installed package must
+    # find its cell files.
+    result = launched("robots", cwd=tmp_path)
     assert result.returncode == 0, result.stderr
     lines = result.stdout.splitlines()
     assert lines[1].split()[:5] == ["panda", "1", "panda_description/urdf/panda_collision.urdf", "7", "2x2"]
@@ -45,6 +40,7 @@ def test_cell_show_reports_locations_durations_and_q_table_size():
     assert "11 x 4^9 x 11 = 31,719,424" in out
 
 
+@pytest.mark.slow
 def test_export_model_json_and_trajectories(tmp_path):
     model_file = tmp_path / "model.json"
     traj_file = tmp_path / "traj.json"
@@ -131,13 +127,13 @@ def test_version_and_short_help_on_every_command(capsys):
     from lvibra._version import __version__
     from lvibra.cli.entry import main
 
-    def in_process(*args: str) -> str:  # the installed command is run above; this is its app
+    def in_process(*args: str) -> str:  # the launched command is run first; this is its app
         with pytest.raises(SystemExit) as exited:
             main(list(args))
         assert exited.value.code == 0, args
         return capsys.readouterr().out
 
-    assert run("--version").stdout.strip() == f"lvibra {__version__}"
+    assert launched("--version").stdout.strip() == f"lvibra {__version__}"
     assert in_process("-V").strip() == f"lvibra {__version__}"
     for command in (("robots",), ("cell", "show"), ("cell", "export-model"), ("train",), ("plan",), ("simulate",),
                     ("paper", "table1")):

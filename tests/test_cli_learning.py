@@ -10,7 +10,7 @@ import time
 
 import pytest
 
-from tests.test_cli import run
+from tests.cli import lvibra as run
 
 
 def test_plan_json_and_export(tmp_path):
@@ -89,6 +89,7 @@ def test_train_then_plan_with_the_policy(tmp_path):
     assert mismatch.returncode == 2 and "learned on a 2x2 grid, not 3x3" in mismatch.stderr
 
 
+@pytest.mark.slow
 def test_sigterm_keeps_a_checkpoint_and_resume_gives_the_same_policy(tmp_path):
     args = ["train", "--episodes", "400000", "--envs", "64", "--seed", "5"]
     whole = tmp_path / "whole.npz"
@@ -116,6 +117,7 @@ def test_sigterm_keeps_a_checkpoint_and_resume_gives_the_same_policy(tmp_path):
     assert not checkpoint.exists()
 
 
+@pytest.mark.slow
 def test_paper_table1_json(tmp_path):
     result = run("paper", "table1", "--json", "--episodes", "20000")
     assert result.returncode == 0, result.stderr

@@ -7,13 +7,16 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
 from lvibra.motion import ros_messages
 from lvibra.motion.trajectory import read_trajectories, read_trajectory
+from tests.cli import lvibra as run
 from tests.motion.test_mcap_file import decoded, ns
-from tests.test_cli import run
 from tests.test_cli_simulate import ARGS as SIMULATE
 from tests.test_cli_team import CELL as TWO_ARMS
+
+pytestmark = pytest.mark.slow  # planned and simulated runs written as MCAP
 
 PLAN = ("plan", "--table", "PT,T;P,*")
 

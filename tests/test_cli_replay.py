@@ -4,10 +4,14 @@ bad input exits 2 with one line and writes nothing."""
 
 from __future__ import annotations
 
-from tests.test_cli import run
+import pytest
+
+from tests.cli import lvibra as run
 from tests.test_cli_simulate import ARGS as SIMULATE
 from tests.test_cli_team import CELL as TWO_ARMS
 from tests.viz.recording import recording
+
+pytestmark = pytest.mark.slow  # replay pages with the robots' meshes
 
 PLAN = ("plan", "--table", "PT,T;P,*")
 

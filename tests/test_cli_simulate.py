@@ -11,8 +11,8 @@ import pytest
 from lvibra.cell.spec import load_cell
 from lvibra.io import JSON_DIGITS
 from lvibra.motion.trajectory import read_trajectory
+from tests.cli import lvibra as run
 from tests.limits import assert_within_limits
-from tests.test_cli import run
 
 ARGS = ("simulate", "--table", "P,T;PT,*", "--humans", "8", "--seed", "2")
 

@@ -6,8 +6,9 @@ from __future__ import annotations
 import json
 
 import numpy as np
+import pytest
 
-from tests.test_cli import run
+from tests.cli import lvibra as run
 
 CELL = ("--cell", "panda2", "--rows", "2", "--cols", "2")
 
@@ -64,6 +65,7 @@ def test_two_arm_inputs_that_do_not_apply_exit_2_with_one_line(tmp_path):
         assert message in result.stderr and len(result.stderr.strip().splitlines()) == 1, result.stderr
 
 
+@pytest.mark.slow
 def test_simulate_two_arms_json_export_gantt_and_a_learned_policy(tmp_path):
     out = {name: tmp_path / name for name in ("x.json", "g.png", "t.json", "p.npz")}
     result = run("simulate", *CELL, "--table", "P,T;PT,P", "--humans", "12", "--seed", "1", "--json",

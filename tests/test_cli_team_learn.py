@@ -9,8 +9,8 @@ import pytest
 
 from lvibra.cell.table import TableState
 from lvibra.learning.team_plan import exact
+from tests.cli import lvibra as run
 from tests.conftest import team_for
-from tests.test_cli import run
 
 CELL = ("--cell", "panda2", "--rows", "2", "--cols", "2")
 TABLE = "P,T;PT,P"
@@ -38,6 +38,7 @@ def _in_process(capsys, *args: str) -> tuple[int, str, str]:
     return int(exited.value.code or 0), captured.out, captured.err
 
 
+@pytest.mark.slow
 def test_train_then_plan_with_the_policy(capsys, policies):
     best = exact(team_for(2, 2), TableState.parse(TABLE, 2, 2)).total_s
     for learner, (path, trained) in policies.items():

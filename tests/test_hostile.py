@@ -15,7 +15,6 @@ from lvibra.learning.train import target_for, train_policy
 from lvibra.motion.build import build_motion_model
 from tests.hostile import Case, argument_cases, assert_refused, cell_cases, policy_damages, structural_cases
 
-
 CASES: list[Case] = [*cell_cases(), *structural_cases(), *argument_cases()]
 
 

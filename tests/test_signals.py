@@ -22,7 +22,8 @@ from pathlib import Path
 
 import pytest
 
-pytestmark = pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason="reads /proc (Linux)")
+# slow: commands in their own processes, stopped by signals
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason="reads /proc (Linux)")]
 
 COMMANDS = {
     # A cold cache each: the signal lands in imports, IK, Ruckig, FCL or the cache write.

@@ -38,7 +38,7 @@ def test_shipped_cells_are_collision_free_at_home():
 
 
 def test_box_across_a_path_is_detected_and_a_clear_path_is_not(panda):
-    robot, world, planner, at = panda
+    _robot, world, _planner, at = panda
     (xa, qa), (xb, qb) = at["c0"], at["c6"]
     assert check_line(world, qa, qb).free
     # A 4 cm thick wall halfway between c0 and c6 (two rows apart along x), from the table
@@ -55,7 +55,7 @@ def test_box_across_a_path_is_detected_and_a_clear_path_is_not(panda):
 
 
 def test_checked_samples_are_at_most_5mm_apart_for_the_tool(panda):
-    robot, world, planner, at = panda
+    robot, world, _planner, at = panda
     qa, qb = at["home"][1], at["c8"][1]
     result = check_line(world, qa, qb)
     path_length = np.sum(np.linalg.norm(np.diff(robot.tool_positions(
@@ -78,7 +78,7 @@ def test_blocked_move_goes_through_via_poses(panda):
 
 
 def test_wall_too_high_for_every_via_raises(panda):
-    robot, world, planner, at = panda
+    _robot, world, planner, at = panda
     (xa, qa), (xb, qb) = at["c0"], at["c6"]
     mid = 0.5 * (xa + xb)
     world.add_obstacle("tall wall", *box((0.04, 1.0, 1.2), (mid[0], mid[1], 0.6)))
@@ -87,7 +87,7 @@ def test_wall_too_high_for_every_via_raises(panda):
 
 
 def test_wipe_touches_only_its_own_part(panda):
-    robot, world, planner, at = panda
+    _robot, world, planner, at = panda
     steps = planner.clean_steps(4, at["c4"][1])
     wipe_qs = [s.q1 for s in steps if s.label == "wipe"]
     # Wiping reaches down onto the part: without the exemption its own part is hit ...
@@ -161,7 +161,7 @@ def test_distance_to_an_obstacle_agrees_with_coal(cell):
 
 
 def test_min_distance_to_fixtures_is_positive_when_free(panda):
-    robot, world, planner, at = panda
+    _robot, world, _planner, at = panda
     q = at["c4"][1]
     d, link, fixture = world.min_distance(q)
     assert world.collision(q) is None and d > 0

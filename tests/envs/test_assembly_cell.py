@@ -27,15 +27,15 @@ def test_reset_is_seeded_and_steps_cost_real_time(panda_model):
     assert np.array_equal(a, b)
     obs, info = env.reset(options={"table": "PT,T;P,*"})
     assert list(obs) == [0, 3, 2, 1, 0] and list(info["action_mask"]) == [1, 1, 1, 1, 0, 0]
-    obs, r, term, trunc, info = env.step(2)  # moveTo c2
+    obs, r, term, _trunc, info = env.step(2)  # moveTo c2
     assert list(obs) == [3, 3, 2, 1, 0] and r == -panda_model.move_s[0][2]
-    obs, r, term, trunc, info = env.step(4)  # assemble the P at c2
+    obs, r, term, _trunc, info = env.step(4)  # assemble the P at c2
     assert list(obs) == [5, 3, 2, 0, 0] and r == -panda_model.assemble_s[2] and not term
-    obs, r, term, trunc, info = env.step(5)  # clean at pack does nothing, at a cost
+    obs, r, term, _trunc, info = env.step(5)  # clean at pack does nothing, at a cost
     assert not info["valid"] and r == -env.invalid_cost_s and list(obs) == [5, 3, 2, 0, 0]
     env.step(0)
     env.step(5)  # PT -> P
-    obs, r, term, trunc, info = env.step(4)
+    obs, r, term, _trunc, info = env.step(4)
     assert term and list(obs[1:]) == [0, 2, 0, 0]  # trash that blocks nothing may stay
 
 
@@ -77,7 +77,7 @@ def test_the_registered_limit_leaves_nothing_to_gain_by_dawdling(panda_model):
     cheapest = min(np.min(m.move_s[valid]), np.min(m.assemble_s), np.min(m.assemble_fail_s), np.min(m.clean_s))
     k = env.min_time_limit
     assert k * cheapest > slowest >= (k - 1) * cheapest and k == 77
-    assert lvibra.envs.MAX_EPISODE_STEPS >= k
+    assert k <= lvibra.envs.MAX_EPISODE_STEPS
 
 
 def test_bad_parameters_are_named(panda_model):

@@ -9,6 +9,7 @@ import warnings
 
 import gymnasium as gym
 import numpy as np
+import pytest
 import torch
 from sb3_contrib import MaskablePPO
 from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported
@@ -53,6 +54,7 @@ print("parent imported lvibra:", any(m.split(".")[0] == "lvibra" for m in sys.mo
 """
 
 
+@pytest.mark.slow
 def test_subprocess_workers_make_the_env_without_importing_lvibra_first():
     out = subprocess.run([sys.executable, "-c", SUBPROCESS_WORKERS], capture_output=True, text=True,
                          check=True, timeout=300).stdout.splitlines()
@@ -60,6 +62,7 @@ def test_subprocess_workers_make_the_env_without_importing_lvibra_first():
                    "parent imported lvibra: False"]
 
 
+@pytest.mark.slow
 def test_maskable_ppo_takes_the_env_and_its_masks(panda_model):
     env = gym.make(lvibra.envs.ENV_ID, model=panda_model)
     model = MaskablePPO("MlpPolicy", env, n_steps=32, batch_size=16, n_epochs=1, seed=0, device="cpu")

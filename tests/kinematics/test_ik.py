@@ -36,7 +36,7 @@ def expected_pose(spec, name: str) -> pin.SE3:
 def test_every_location_fk_within_1mm_and_0_01rad(cell, size):
     robot = robot_for(cell, size, size)
     planner = MotionPlanner(robot, CollisionWorld(robot))
-    names, xyz, qs = planner.solve_locations()
+    names, _xyz, qs = planner.solve_locations()
     assert names == ["home", *[f"c{i}" for i in range(size * size)], "pack"]
     # An independent model of the same URDF computes the forward kinematics.
     check = Robot(load_cell(cell, size, size))

@@ -33,8 +33,8 @@ from lvibra.learning.mdp import paper_mdp
 from lvibra.learning.progress import TrainingProgress
 from lvibra.learning.train import TrainTarget, train_policy
 from lvibra.motion.build import build_motion_model
+from tests.cli import lvibra as run
 from tests.hostile import assert_refused
-from tests.test_cli import run
 
 EPISODES, SEED = 3000, 4
 CLI_ARGS = ("train", "--reward", "paper", "--episodes", str(EPISODES), "--envs", "16", "--seed", str(SEED))
@@ -94,6 +94,7 @@ def _arrays(data: bytes, tmp_path: Path) -> dict[str, np.ndarray]:
     return read_npz(path)
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("which", ["batched", "reference"])
 def test_a_real_checkpoint_resumes_to_the_uninterrupted_policy(which, request, tmp_path):
     made: Run = request.getfixturevalue(which)

@@ -38,6 +38,7 @@ def dijkstra(model, table: TableState) -> float:
     raise AssertionError("no plan finishes")
 
 
+@pytest.mark.slow
 def test_value_iteration_equals_dijkstra_on_every_2x2_table(panda_model):
     mdp = time_mdp(panda_model)
     solution = value_iteration(mdp)

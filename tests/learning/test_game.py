@@ -70,6 +70,7 @@ def to_go(team):
     return {table: _time_to_go(team, table) for table in _tables()}
 
 
+@pytest.mark.slow
 def test_exact_is_the_optimum_of_an_independent_search_on_every_table(team, to_go):
     for table in _tables():
         plan = plan_team(team, table, "exact")
@@ -121,8 +122,9 @@ def test_options_are_the_mask(team):
             state, _ = team.step(state, int(rng.choice(np.flatnonzero(mask))))
 
 
+@pytest.mark.slow
 def test_exact_is_never_beaten_and_every_planner_finishes(team):
-    worse = {s: 0 for s in SOLVERS}
+    worse = dict.fromkeys(SOLVERS, 0)
     for table in _tables():
         plans = {s: plan_team(team, table, s) for s in SOLVERS}
         for solver, plan in plans.items():
@@ -163,6 +165,7 @@ def test_no_cell_is_ever_held_by_both_arms(team):
                 state = team.decide(state, k, greedy(team, state, k, team.mask(state, k)))
 
 
+@pytest.mark.slow
 def test_planned_motions_keep_the_arms_apart(team):
     # Each arm's trajectory on one time base, checked every 20 ms with coal distances between
     # the two arms' URDF collision geometries (not lvibra's swept capsules).
@@ -173,7 +176,7 @@ def test_planned_motions_keep_the_arms_apart(team):
         solver = ("exact", "greedy", "fixed")[i % 3]
         plan = plan_team(team, tables[index], solver)
         west, east = trajectories(team, plan)
-        assert len(west.t) == len(east.t) and west.t[-1] == pytest.approx(max(plan.total_s, max(a.t1 for a in plan.actions)))
+        assert len(west.t) == len(east.t) and west.t[-1] == pytest.approx(max(plan.total_s, *(a.t1 for a in plan.actions)))
         for path, model in ((west, team.models[0]), (east, team.models[1])):
             assert np.all(np.abs(path.qd) <= model.limits.velocity + 1e-6)
             assert np.allclose(path.q[0], model.location_q[0])

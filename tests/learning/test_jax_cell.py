@@ -38,14 +38,14 @@ def test_every_state_and_action_of_2x2_padded_to_3x3(grids):
     mdp, layout, n = time_mdp(model), model.layout, arrays.n_max
     locations = np.repeat(np.arange(mdp.n_locations), mdp.n_configs)
     digits = np.tile(mdp.digits, (mdp.n_locations, 1)).astype(np.int32)
-    states = _batch(arrays, 0, [jax_cell.padded_location(layout, int(l), n) for l in locations], digits)
+    states = _batch(arrays, 0, [jax_cell.padded_location(layout, int(loc), n) for loc in locations], digits)
     valid = np.asarray(_valid(arrays, states))
     for a in range(layout.n_actions):
         pa = jax_cell.padded_action(layout, a, n)
         after, reward = _step(arrays, states, jnp.full(len(locations), pa, jnp.int32))
         nxt = mdp.next_state[:, a]
         want_loc, want_m = np.divmod(nxt, mdp.n_configs)
-        want_loc = [jax_cell.padded_location(layout, int(l), n) for l in want_loc]
+        want_loc = [jax_cell.padded_location(layout, int(loc), n) for loc in want_loc]
         np.testing.assert_array_equal(np.asarray(after.location), want_loc)
         np.testing.assert_array_equal(np.asarray(after.cells)[:, :4], mdp.digits[want_m])
         assert not np.asarray(after.cells)[:, 4:].any()
@@ -87,6 +87,7 @@ def test_offered_actions_are_the_useful_valid_ones(grids):
     assert not over_t[n] and over_t[n + 1]
 
 
+@pytest.mark.slow
 def test_random_tables_have_a_piece_and_only_live_cells(grids):
     _, arrays = grids
     keys = jax.random.split(jax.random.key(0), 400)

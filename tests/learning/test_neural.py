@@ -26,6 +26,8 @@ from lvibra.learning.plan import run_controller
 from lvibra.learning.solve import plan_table
 from tests.conftest import interrupt_at, model_for
 
+pytestmark = pytest.mark.slow  # a 300 000-step training run (the learning claim) and three short ones
+
 CONFIG = NeuralConfig(steps=300_000, updates=8, chunk=50, seed=0)
 """Measured: optimal on all 240 tables of 2x2 (66 s of training here)."""
 SHORT = NeuralConfig(steps=25_600, chunk=25, seed=1)

@@ -6,6 +6,8 @@ import pytest
 
 from lvibra.learning.paper import ACTIONS, PAPER_BEST, PAPER_TABLE1, inferred_gamma, reproduce_table1
 
+pytestmark = pytest.mark.slow  # 500 000 episodes of the paper's Q-learning (Table 1)
+
 
 @pytest.fixture(scope="module")
 def result():

@@ -215,7 +215,7 @@ def test_a_malformed_policy_file_is_refused_with_one_line(kind, trained, tmp_pat
 
 
 def test_the_cli_refuses_a_malformed_policy_with_one_line(trained, tmp_path):
-    from tests.test_cli import run
+    from tests.cli import lvibra as run
 
     _, a, _ = trained
     bad = _damaged(a, tmp_path, _meta(rows="2"))

@@ -50,6 +50,7 @@ def batched_run(mdp):
     return train(mdp, config)
 
 
+@pytest.mark.slow
 def test_reference_policy_is_optimal_on_every_start_table(mdp, optimum, reference_run):
     assert_optimal_everywhere(mdp, optimum, reference_run.q)
 

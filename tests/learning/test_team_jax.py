@@ -20,6 +20,8 @@ from lvibra.learning.game import GameState, Team
 from lvibra.learning.team_learner import piece_tables
 from tests.conftest import team_for
 
+pytestmark = pytest.mark.slow  # the two-arm game on 3x2 (a cold build of its conflicts) and jitted plays
+
 # Jitted once for the module (a compile per grid, as the shapes differ).
 _turn, _mask, _step, _start = jax.jit(tj.turn), jax.jit(tj.mask), jax.jit(tj.step), jax.jit(tj.start)
 

@@ -52,6 +52,7 @@ def _checked(learner: TeamLearner, seen: list[bool]):
     return choose
 
 
+@pytest.mark.slow
 def test_the_central_learner_reaches_the_exact_makespan_and_learns_its_value(team):
     learner = train(team, LearnerKind.CENTRAL, TeamConfig(FEW_EPISODES, seed=0, tables=FEW))
     for text in FEW:
@@ -63,6 +64,7 @@ def test_the_central_learner_reaches_the_exact_makespan_and_learns_its_value(tea
         assert values.max() == pytest.approx(-best, abs=1e-6), text  # gamma = 1: Q* is minus the makespan
 
 
+@pytest.mark.slow
 def test_greedy_play_of_either_learner_finishes_every_table_within_the_masks(team, learners):
     for kind, learner in learners.items():
         seen: list[bool] = []

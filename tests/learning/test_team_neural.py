@@ -4,6 +4,8 @@ same parameters bit for bit, and the learner's arrays rebuild a learner that cho
 
 from __future__ import annotations
 
+import dataclasses
+
 import jax
 import numpy as np
 import pytest
@@ -14,6 +16,8 @@ from lvibra.learning.team_neural import NeuralTeamLearner, train_team_neural
 from lvibra.learning.team_neural_dqn import TeamNeuralConfig
 from lvibra.learning.team_plan import exact, run
 from tests.conftest import interrupt_at, team_for
+
+pytestmark = pytest.mark.slow  # a 64 000-decision training run and the exact makespan of 240 tables
 
 CONFIG = TeamNeuralConfig(steps=64_000, envs=256, updates=4, chunk=25, seed=0)
 MEAN_BOUND = 1.03
@@ -47,11 +51,26 @@ def test_the_learner_is_a_team_learner(trained):
     assert learner.curve["finished"][-1] == 1.0  # the held-out curve of its run
 
 
-def test_the_same_seed_gives_the_same_parameters(trained):
-    team, learner = trained
-    again = train_team_neural(team, CONFIG)
-    for a, b in zip(jax.tree.leaves(learner.params), jax.tree.leaves(again.params), strict=True):
+SHORT = TeamNeuralConfig(steps=12_800, envs=256, updates=2, chunk=25, seed=3)
+"""Two chunks: short enough to train three times (for the same-seed and resume checks)."""
+
+
+@pytest.fixture(scope="module")
+def short_run(trained):
+    team, _ = trained
+    return train_team_neural(team, SHORT)
+
+
+def test_the_same_seed_gives_the_same_parameters(trained, short_run):
+    # Two chunks of 25 iterations of 256 episodes, each with its updates: any nondeterminism
+    # of the run shows in its parameters.
+    team, _ = trained
+    again = train_team_neural(team, SHORT)
+    for a, b in zip(jax.tree.leaves(short_run.params), jax.tree.leaves(again.params), strict=True):
         np.testing.assert_array_equal(a, b)
+    other = train_team_neural(team, dataclasses.replace(SHORT, seed=SHORT.seed + 1))  # not vacuous
+    assert any(not np.array_equal(a, b) for a, b in zip(jax.tree.leaves(short_run.params),
+                                                         jax.tree.leaves(other.params), strict=True))
 
 
 def test_arrays_round_trip_to_the_same_choices(trained, plans):
@@ -98,13 +117,9 @@ def test_the_two_arm_policy_file_holds_it_and_refuses_another_game(trained, plan
         load_team_policy(path, team_for(3, 2))
 
 
-SHORT = TeamNeuralConfig(steps=12_800, envs=256, updates=2, chunk=25, seed=3)
-"""Two chunks: short enough to train three times (for the resume checks)."""
-
-
-def test_an_interrupted_run_resumes_to_the_same_parameters(trained, tmp_path):
+def test_an_interrupted_run_resumes_to_the_same_parameters(trained, short_run, tmp_path):
     team, _ = trained
-    whole = train_team_neural(team, SHORT)
+    whole = short_run
     ckpt = tmp_path / "team.npz.checkpoint.npz"
     with pytest.raises(TrainingInterrupted, match="interrupted after 6400 of 12800 decisions"):
         train_team_neural(team, SHORT, interrupt_at(1), checkpoint=ckpt, checkpoint_every=0.0)

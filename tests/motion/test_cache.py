@@ -98,6 +98,7 @@ def test_an_unusable_cache_folder_is_passed_over(tmp_path, panda_model):
     assert entry.is_dir()
 
 
+@pytest.mark.slow
 def test_entry_names_stay_in_the_folder_and_touch_no_other_cell(tmp_path, panda_model):
     spec = load_cell("panda")
     build_motion_model(spec, cache_dir=tmp_path)
@@ -112,8 +113,9 @@ def test_entry_names_stay_in_the_folder_and_touch_no_other_cell(tmp_path, panda_
     assert not (tmp_path.parent / "x").exists()
 
 
+@pytest.mark.slow
 def test_the_cli_warns_in_one_line_and_goes_on(cell):
-    spec, folder, path, _ = cell
+    _spec, folder, path, _ = cell
     _damage("truncated", path)
     result = subprocess.run([sys.executable, "-m", "lvibra.cli", "plan", "--table", "P,*;*,*", "--json"],
                             capture_output=True, text=True, env={**__import__("os").environ, "LVIBRA_CACHE_DIR": str(folder)})

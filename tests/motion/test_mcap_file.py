@@ -57,6 +57,7 @@ def ns(seconds: float) -> int:
     return round(seconds * 1e9)
 
 
+@pytest.mark.slow
 def test_the_ros_messages_hold_the_trajectory(tmp_path, planned):
     path = tmp_path / "plan.mcap"
     write_trajectory(path, planned)
@@ -75,6 +76,7 @@ def test_the_ros_messages_hold_the_trajectory(tmp_path, planned):
     assert labels == [(ns(s.t0), s.label) for s in planned.segments]
 
 
+@pytest.mark.slow
 def test_the_gripper_closes_at_each_grasp_and_opens_at_its_release(tmp_path, planned):
     path = tmp_path / "plan.mcap"
     write_trajectory(path, planned)
@@ -87,6 +89,7 @@ def test_the_gripper_closes_at_each_grasp_and_opens_at_its_release(tmp_path, pla
     assert [(t, closed) for t, _, closed in events] == expected
 
 
+@pytest.mark.slow
 def test_the_tool_path_is_pinocchio_forward_kinematics_in_the_world_frame(tmp_path, planned):
     path = tmp_path / "plan.mcap"
     write_trajectory(path, planned)
@@ -107,6 +110,7 @@ def test_the_tool_path_is_pinocchio_forward_kinematics_in_the_world_frame(tmp_pa
         assert np.allclose(rotation, world_T_tool.rotation, atol=1e-12)
 
 
+@pytest.mark.slow
 def test_lvibra_reads_its_file_back_whole(tmp_path, planned):
     path = tmp_path / "plan.mcap"
     write_trajectory(path, planned)
@@ -143,6 +147,7 @@ def test_a_failed_write_leaves_the_old_file(tmp_path, planned, monkeypatch):
     assert path.read_bytes() == b"the old file" and os.listdir(tmp_path) == ["plan.mcap"]
 
 
+@pytest.mark.slow
 def test_two_arms_each_on_their_own_topics(tmp_path, planned):
     path = tmp_path / "team.mcap"
     east = planned.__class__(("e1", "e2"), planned.dt, planned.t, planned.q[:, :2], planned.qd[:, :2],

@@ -37,7 +37,7 @@ def test_shapes_and_semantics(panda_model):
         assert [s.label for s in a.steps][-3:] == ["place", "release", "lift"]
         # The successful assemble is the failed attempt plus the carry and the place.
         assert m.assemble_s[j] > m.assemble_fail_s[j] + m.move_s[-1][j]
-        assert [s.label for s in c.steps][0] == "descend" and [s.label for s in c.steps][-1] == "rise"
+        assert next(s.label for s in c.steps) == "descend" and [s.label for s in c.steps][-1] == "rise"
         assert sum(s.label == "wipe" for s in c.steps) == 2 * 2 + 1
 
 
@@ -46,7 +46,7 @@ def test_durations_include_dwells_and_are_whole_periods(panda_model):
     for p in panda_model.primitives():
         for s in p.steps:
             assert s.duration / panda_model.period == pytest.approx(round(s.duration / panda_model.period), abs=1e-6)
-    grasp = [s for s in panda_model.assembles[0].steps if s.label == "grasp"][0]
+    grasp = next(s for s in panda_model.assembles[0].steps if s.label == "grasp")
     assert grasp.duration == pytest.approx(spec.motion.grasp_dwell)
 
 

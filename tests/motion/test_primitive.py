@@ -34,10 +34,11 @@ def test_a_primitive_reversed_runs_its_steps_backwards():
     assert back.duration == forward.duration == 0.75
 
 
-def test_every_step_is_planned_with_ruckig_once(panda_model, monkeypatch, tmp_path):
+def test_every_step_is_planned_with_ruckig_once(monkeypatch, tmp_path):
     from lvibra.cell.spec import load_cell
     from lvibra.motion.build import build_motion_model
 
+    built = build_motion_model(load_cell("panda"), cache=False)
     calls = []
     real = ruckig_adapter.plan_segment
 
@@ -51,7 +52,7 @@ def test_every_step_is_planned_with_ruckig_once(panda_model, monkeypatch, tmp_pa
         return model.trajectory([model.move("home", "c2"), model.assembles[2], model.move("pack", "c1")])
 
     # A freshly built model carries the segments its build planned: sampling plans nothing.
-    reference = sample(panda_model)
+    reference = sample(built)
     assert calls == []
     # One read from the cache plans each moving step once, on first use, and never again.
     build_motion_model(load_cell("panda"), cache_dir=tmp_path)

@@ -2,15 +2,15 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 
 import numpy as np
 import pytest
 
 from lvibra.errors import MotionError, TrajectoryFormatError
-from lvibra.motion.trajectory import read_trajectory, trajectory_csv, write_trajectory
 from lvibra.motion.ruckig_adapter import RuckigLimits, plan_brake, plan_segment
-from lvibra.motion.trajectory import Trajectory
+from lvibra.motion.trajectory import Trajectory, read_trajectory, trajectory_csv, write_trajectory
 from tests.conftest import model_for, robot_for
 from tests.limits import assert_within_limits, finite_difference_violations
 
@@ -111,7 +111,7 @@ def test_trajectory_json_and_csv_round_trip(tmp_path, panda_model):
     }
     # Segments are back to back and cover the samples.
     spans = data["segments"]
-    assert all(a["t1"] == pytest.approx(b["t0"]) for a, b in zip(spans, spans[1:]))
+    assert all(a["t1"] == pytest.approx(b["t0"]) for a, b in itertools.pairwise(spans))
     assert spans[-1]["t1"] == pytest.approx(data["t"][-1])
     back = read_trajectory(path)
     # JSON floats are rounded to 1e-9 of their unit.

@@ -15,9 +15,11 @@ from lvibra.cell.spec import load_cell
 from lvibra.scale.campaign import run_campaign
 from lvibra.scale.runner import Runner
 from lvibra.sim.simulator import CellSimulator
+from tests.cli import lvibra as run
 from tests.conftest import model_for
 from tests.scale.killing import KillingRunner
-from tests.test_cli import run
+
+pytestmark = pytest.mark.slow  # audited episodes on Ray, the pool and here
 
 EPISODES, FIRST, CHUNK = 4, 3, 2
 """Episodes 3..6 (two of each authority) in two chunks."""

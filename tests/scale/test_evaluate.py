@@ -16,9 +16,12 @@ from lvibra.learning.train import target_for, train_policy
 from lvibra.scale.evaluate import evaluate_policy
 from lvibra.scale.runner import Runner, WorkerLost
 from lvibra.scale.tables import evaluation_tables, table_of
+from tests.cli import launched
+from tests.cli import lvibra as run
 from tests.conftest import model_for
 from tests.scale.killing import KillingRunner
-from tests.test_cli import run
+
+pytestmark = pytest.mark.slow  # Ray, the pool and training runs
 
 CHUNK = 50
 """240 tables of 2x2 in 5 chunks."""
@@ -127,7 +130,10 @@ def test_cli_evaluate(tmp_path, policy_file, reference):
     (["-o", "x.json"], "-o x.json: use a .csv name"),
 ])
 def test_cli_evaluate_refuses_bad_input_in_one_line(policy_file, args, message):
-    result = run("evaluate", str(policy_file), *args)
+    # A Ray cluster that cannot be reached is tried only where no Ray runs yet: in a fresh
+    # process (the suite's own Ray runs in this one).
+    command = launched if "--address" in args and "ray" in args else run
+    result = command("evaluate", str(policy_file), *args)
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
     assert message in lines[-1] and "Traceback" not in result.stderr, result.stderr

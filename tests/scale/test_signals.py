@@ -12,7 +12,8 @@ import time
 
 import pytest
 
-pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads the process table (Linux)")
+# slow: commands in their own processes, stopped by signals
+pytestmark = [pytest.mark.slow, pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads the process table (Linux)")]
 
 
 def _session(sid: int) -> list[str]:

@@ -21,6 +21,8 @@ from lvibra.learning.run_control import stop_signals
 from lvibra.scale.runner import Runner
 from lvibra.scale.sweep import Run, SweepJob, SweepSpec, load_sweep, run_one, run_sweep
 
+pytestmark = pytest.mark.slow  # Ray Tune and the pool
+
 SPEC = SweepSpec(cells=("panda",), sizes=((2, 2),), seeds=(0, 1), episodes=(2000,), envs=(64,), tables=60)
 """Two seeds of panda 2x2, a few episodes each: seconds, not minutes."""
 
@@ -146,7 +148,7 @@ def test_a_retried_run_resumes_its_checkpoint_to_the_same_policy(tmp_path, monke
     target = target_for(spec, build_motion_model(spec), "time")
 
     def stop_midway(snapshot):
-        if 0 < snapshot.started and snapshot.finished < run.episodes:  # inside the loop, not after it
+        if snapshot.started > 0 and snapshot.finished < run.episodes:  # inside the loop, not after it
             signal.raise_signal(signal.SIGINT)  # what Ctrl-C does: the run checkpoints and stops
 
     with pytest.raises(TrainingInterrupted):

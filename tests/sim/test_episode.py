@@ -67,6 +67,7 @@ def test_fixed_authority_matches_the_fixed_plan(simulator, panda_model):
     assert result.packed == 3 and result.preemptions == 0
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("mode", ["ssm", "stop"])
 def test_a_stopped_arm_skipping_its_quiet_ticks_changes_nothing(panda_model, monkeypatch, mode):
     """Episode.still lets a held arm jump over ticks at which nothing can happen; run tick by

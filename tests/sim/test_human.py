@@ -40,6 +40,7 @@ def test_reach_arrives_dwells_and_withdraws_smoothly(setting):
     assert speed.max() < 3.0 and np.all(np.linalg.norm(np.diff(speed)) < 1.0)  # no jumps
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("size", [2, 3])
 def test_no_point_of_a_person_moves_faster_than_the_human_speed(size):
     """Walk in, reach, withdraw, walk away: every capsule end point, by finite differences at

@@ -15,6 +15,7 @@ from lvibra.errors import LvibraError
 from lvibra.sim.human import Human, _capsule_pose, intrusion_schedule
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("size", [2, 3])
 def test_postures_and_poses_are_the_scalar_model_bit_for_bit(size):
     spec = load_cell("panda", size, size)

@@ -16,6 +16,8 @@ from lvibra.cell.table import TableState
 from lvibra.sim.simulator import CellSimulator
 from tests.conftest import model_for
 
+pytestmark = pytest.mark.slow  # 48 audited episodes with people
+
 EPISODES = 24
 """Seeded episodes per grid in the suite."""
 CHUNK = 12

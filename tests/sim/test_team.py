@@ -25,6 +25,8 @@ from lvibra.sim.team import TeamScene, simulate_team
 from tests.conftest import team_for
 from tests.limits import assert_within_limits
 
+pytestmark = pytest.mark.slow  # audited two-arm episodes with people
+
 EPISODES = 50
 RATE = 6.0
 """People per minute in the episodes with people (every other one)."""

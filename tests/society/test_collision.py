@@ -80,7 +80,7 @@ def test_a_restart_needs_a_reading_after_the_stop_and_more_than_the_need():
     # enough (the first tick of the resumed motion would stop it again).
     stop = Proximity(0.6, 0.5, 0.7, True, override=0.0)
     clearances = [Clearance(2.0, 1.0, 0.0), Clearance(1.0, 1.0, 0.01), Clearance(1.01, 1.0, 0.02)]
-    special, agent, worker = setup([stop], [True], clearances, Restart(margin=0.0, delay=0.0))
+    special, agent, _worker = setup([stop], [True], clearances, Restart(margin=0.0, delay=0.0))
     agent.watch()
     special.society.deliver()
     assert agent.hold() and agent.hold()

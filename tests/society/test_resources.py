@@ -67,10 +67,10 @@ def test_rules_hold_over_random_sequences(priorities, ops):
             assert before is None or authority.outranks(MANIPULATOR, after, before)
             if before is not None:
                 assert any(m.kind is Kind.PREEMPT and m.receiver == before for m in messages)
-        if kind == "request" and before is not None and agent != before and agent in enabled_before:
-            if not authority.outranks(MANIPULATOR, agent, before):
-                # Rule 3: an equal or higher holder keeps it; the requester is denied and waits.
-                assert after == before and any(m.kind is Kind.DENY for m in messages)
+        if (kind == "request" and before is not None and agent != before and agent in enabled_before
+                and not authority.outranks(MANIPULATOR, agent, before)):
+            # Rule 3: an equal or higher holder keeps it; the requester is denied and waits.
+            assert after == before and any(m.kind is Kind.DENY for m in messages)
         if holder_left:
             assert after == successor  # next_holder said who would get it
             waiting = [a for a in pending if a in rm.enabled and a != agent]

@@ -32,6 +32,7 @@ def page():
     return spec, replay, replay_html(replay)
 
 
+@pytest.mark.slow
 def test_the_page_is_self_contained_and_the_same_replay_gives_the_same_bytes(page):
     _, replay, html = page
     assert html.startswith("<!doctype html>") and "__VISER_EMBED_DATA__" in html

@@ -77,6 +77,7 @@ def test_a_run_replays_the_same_from_memory_and_from_its_timeline_file(run, tmp_
     assert live.humans and said == {str(h.id) for h in live.humans if h.t[0] < live.duration}
 
 
+@pytest.mark.slow
 def test_a_runs_trajectory_file_changes_the_table_where_its_jobs_end_in_any_format(run, tmp_path):
     _, _, result = run
     executed = result.trajectory()
