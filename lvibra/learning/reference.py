@@ -52,7 +52,7 @@ def run_reference(
         """The Q-learning rule of section 4 for one step from state s with action a."""
         s_next = int(mdp.next_state[s, a])
         r = float(mdp.reward[s, a])
-        target = r if mdp.terminal[s_next] else r + gamma * float(np.max(q[s_next]))
+        target = r if mdp.terminal[s_next] else r + gamma * float(q[s_next].max())
         visits[s, a] += 1
         alpha = config.alpha or 1.0 / (1 + visits[s, a])
         q[s, a] += alpha * (target - q[s, a])
@@ -66,7 +66,7 @@ def run_reference(
         episode = state.started
         state.started += 1
         epsilon = config.epsilon_at(episode)
-        s = start = int(sampler.draw(rng, np.array([episode]))[0])
+        s = start = sampler.draw_one(rng, episode)
         total = 0.0
         for _ in range(limit):
             # Choose: explore with probability epsilon among the valid actions, else greedy.
@@ -74,7 +74,7 @@ def run_reference(
                 choices = np.flatnonzero(mdp.valid[s])
                 a = int(choices[int(rng.random() * len(choices))])
             else:
-                a = int(np.argmax(q[s]))
+                a = int(q[s].argmax())
             # Act and learn from the step.
             s_next = int(mdp.next_state[s, a])
             total += float(mdp.reward[s, a])

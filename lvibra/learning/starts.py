@@ -3,6 +3,8 @@ start location (or anywhere)."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from lvibra.cell.table import IS_PIECE, TableState
@@ -50,3 +52,15 @@ class StartSampler:
         else:
             loc = np.full(count, self.mdp.start_location)
         return self.mdp.layout.state(loc, m, self.mdp.n_configs)
+
+    def draw_one(self, rng: np.random.Generator, episode: int) -> int:
+        """The start state of episode ``episode``: what :meth:`draw` gives for it alone, drawn
+        from the generator as it draws (the same state, the generator left in the same state),
+        without its arrays (the reference loop's hot path: a third of its time went to them)."""
+        c, n, size = self.config, self.mdp.n_cells, len(self.pool)
+        if c.curriculum and len(self.pool) > 1:
+            ramp = min(1.0, episode / (c.curriculum * c.episodes))
+            size = max(int(self.up_to[min(1 + math.floor(ramp * (n - 1) + 1e-9), n)]), 1)
+        m = int(self.pool[int(rng.random() * size)])
+        loc = int(rng.integers(self.mdp.n_locations)) if c.random_location else self.mdp.start_location
+        return int(self.mdp.layout.state(loc, m, self.mdp.n_configs))
