@@ -1,17 +1,18 @@
-"""The two-arm simulation's safety figures: the 50 seeded episodes of tests/sim/test_team.py
-(panda2 on a 3x2 grid, half with people, greedy and fixed), run in two processes and checked
-by the test's own per-episode checks (the arm-arm distance from Pinocchio's geometry
+"""The two-arm simulation's safety figures: 50 seeded episodes (the first 24 are those of
+tests/sim/test_team.py: panda2 on a 3x2 grid, half with people, greedy and fixed), run in two
+processes and checked by the test's own per-episode checks (the arm-arm distance from Pinocchio's geometry
 placements as capsules, at every 1 ms sample; the single-arm people audit per arm).
 
 Prints how close the arms came at a control tick by the simulator's python-fcl and by the
 test's capsules (the peer: two independent computations of one distance), how long they worked
 side by side, and the smallest d - S_p of an arm in motion near a person [m].
 
-    python bench/two_arm_safety.py
+    python bench/two_arm_safety.py [--episodes 50]
 """
 
 from __future__ import annotations
 
+import argparse
 import multiprocessing
 import statistics
 import sys
@@ -25,10 +26,13 @@ from lvibra.learning.game import build_team
 
 
 def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--episodes", type=int, default=50, help="seeded episodes 0..N-1 (default 50)")
+    count = parser.parse_args().episodes
     spec = load_shared_cell("panda2", episodes.ROWS, episodes.COLS)
     episodes._SCENE[:] = [episodes.TeamScene.build(spec, build_team(spec))]
     with multiprocessing.get_context("fork").Pool(2) as pool:
-        facts = pool.map(episodes._episode, range(episodes.EPISODES), chunksize=1)
+        facts = pool.map(episodes._episode, range(count), chunksize=1)
     people = [f for f in facts if f["people"]]
     print(f"{len(facts)} episodes on panda2 {episodes.ROWS}x{episodes.COLS}; {len(people)} with people "
           f"({episodes.RATE:g} per minute), who came into {sum(f['human_events'] > 0 for f in facts)} and stopped an "

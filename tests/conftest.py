@@ -24,9 +24,9 @@ os.environ.setdefault("LVIBRA_CACHE_DIR", tempfile.mkdtemp(prefix="lvibra-test-c
 RUN_DIR = Path(os.environ.setdefault("LVIBRA_TEST_RUN_DIR", tempfile.mkdtemp(prefix="lvibra-test-run-")))
 os.environ.setdefault("JAX_COMPILATION_CACHE_DIR", str(RUN_DIR / "jax"))
 
-from lvibra.cell.spec import load_cell
-from lvibra.kinematics.robot import Robot
-from lvibra.motion.build import build_motion_model
+from lvibra.cell.spec import load_cell  # noqa: E402 (after the environment above)
+from lvibra.kinematics.robot import Robot  # noqa: E402
+from lvibra.motion.build import build_motion_model  # noqa: E402
 
 
 @functools.cache
@@ -79,10 +79,17 @@ SHARED_GROUPS = {"tests/scale/": "scale"}
 """Folders whose tests run in one worker together: the scale tests share one Ray instance."""
 
 
+def _slow_file(item: pytest.Item) -> bool:
+    marks = getattr(item.module, "pytestmark", [])
+    return any(m.name == "slow" for m in (marks if isinstance(marks, list) else [marks]))
+
+
 def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item]) -> None:
     """Group every test by its file (its folder for SHARED_GROUPS) for ``--dist loadgroup``: a
     group runs whole in one worker, so a file's module-scoped fixtures (a training run, a
-    campaign) are built once per run, not once per worker."""
+    campaign) are built once per run, not once per worker. The files marked slow as a whole
+    go first (the longest work first, so the workers finish together; ``--no-loadscope-reorder``
+    keeps this order instead of xdist's, which puts the files with the most tests first)."""
     root = config.rootpath
     for item in items:
         if any(item.iter_markers("xdist_group")):
@@ -90,6 +97,7 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
         where = item.path.relative_to(root).as_posix()
         group = next((g for folder, g in SHARED_GROUPS.items() if where.startswith(folder)), where)
         item.add_marker(pytest.mark.xdist_group(group))
+    items.sort(key=lambda item: not _slow_file(item))  # stable: each file's own order is kept
 
 
 class ArmDistance:

@@ -17,11 +17,12 @@ from lvibra.learning.team_neural_dqn import TeamNeuralConfig
 from lvibra.learning.team_plan import exact, run
 from tests.conftest import interrupt_at, team_for
 
-pytestmark = pytest.mark.slow  # a 64 000-decision training run and the exact makespan of 240 tables
+pytestmark = pytest.mark.slow  # a 32 000-decision training run and the exact makespan of 240 tables
 
-CONFIG = TeamNeuralConfig(steps=64_000, envs=256, updates=4, chunk=25, seed=0)
+CONFIG = TeamNeuralConfig(steps=32_000, envs=256, updates=4, chunk=25, seed=0)
 MEAN_BOUND = 1.03
-"""Measured with CONFIG: mean 1.017 over the 240 tables (worst 1.055)."""
+"""Measured with CONFIG: mean 1.014 over the 240 tables (worst 1.055); 64 000 decisions, the
+run this test trained before, gave 1.017 (1.055) in 1.6x the time."""
 
 
 @pytest.fixture(scope="module")

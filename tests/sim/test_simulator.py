@@ -18,9 +18,10 @@ from tests.conftest import model_for
 
 pytestmark = pytest.mark.slow  # 48 audited episodes with people
 
-EPISODES = 24
-"""Seeded episodes per grid in the suite."""
-CHUNK = 12
+EPISODES = 12
+"""Seeded episodes per grid in the suite: episodes 0-11 of ``lvibra audit`` (the suite's sample;
+``lvibra audit --episodes 100`` and ``python bench/safety_audit.py`` run the same audit on more)."""
+CHUNK = 6
 
 
 @pytest.fixture(scope="module", params=[2, 3], ids=["2x2", "3x3"])
@@ -120,7 +121,7 @@ def check_episode(simulator, episode: int) -> dict[str, float]:
 
 @pytest.mark.parametrize("chunk", range(EPISODES // CHUNK))
 def test_episodes_with_people_at_a_high_rate(simulator, chunk):
-    """24 seeded episodes per grid (48 in all) checked by :func:`check_episode`; the full
+    """12 seeded episodes per grid (24 in all) checked by :func:`check_episode`; the full
     200-episode audit is ``python bench/safety_audit.py``."""
     preemptions = 0
     for episode in range(chunk * CHUNK, (chunk + 1) * CHUNK):
