@@ -28,8 +28,9 @@ from tests.conftest import interrupt_at, model_for
 
 pytestmark = pytest.mark.slow  # a 300 000-step training run (the learning claim) and three short ones
 
-CONFIG = NeuralConfig(steps=300_000, updates=8, chunk=50, seed=0)
-"""Measured: optimal on all 240 tables of 2x2 (66 s of training here)."""
+CONFIG = NeuralConfig(steps=300_000, updates=8, batch=256, chunk=50, seed=0)
+"""Measured: optimal on all 240 tables of 2x2 (about 50 s of training here; with the default
+batch of 512, also optimal on all, 66 s)."""
 SHORT = NeuralConfig(steps=25_600, chunk=25, seed=1)
 """A run short enough to train three times (for bytes and resume)."""
 
