@@ -40,10 +40,17 @@ def browser():
     return CHROMIUM
 
 
+QUIET = ("--disable-background-networking", "--disable-component-update", "--disable-sync", "--no-first-run",
+         "--disable-default-apps", "--disable-extensions")
+"""No connections of Chromium's own (updates, sync, first-run pages): on a machine without the
+internet each is refused or times out, and they doubled a screenshot's time (14 s against 7)."""
+
+
 def screenshot(chromium: str, page, at_ms: int, out) -> np.ndarray:
     """The page after ``at_ms`` of (virtual) time, as (H, W, 3) floats in [0, 1]."""
     subprocess.run(
-        [chromium, "--headless", "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader",
+        [chromium, "--headless", "--no-sandbox", "--use-gl=swiftshader", "--enable-unsafe-swiftshader", *QUIET,
+         f"--user-data-dir={out.parent / (out.stem + '-profile')}",
          f"--window-size={WIDTH},{HEIGHT}", f"--screenshot={out}", f"--virtual-time-budget={at_ms}",
          page.as_uri()],
         capture_output=True, timeout=400, check=True)
