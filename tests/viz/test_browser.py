@@ -25,6 +25,8 @@ from lvibra.viz.html import write_replay_html
 from lvibra.viz.replay import replay_of_sim
 from tests.conftest import model_for
 
+pytestmark = pytest.mark.slow  # two screenshots of Chromium rendering WebGL in software
+
 WIDTH, HEIGHT = 640, 400
 CHROME = {"bar": 45, "notice": (290, 140)}
 """Page chrome to leave out [px]: the playback bar's height, the notice's width and height."""
