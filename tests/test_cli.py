@@ -69,6 +69,7 @@ def test_export_model_json_and_trajectories(tmp_path):
     assert_within_limits(trajectory, limits, -np.inf, np.inf, resolution=10.0**-JSON_DIGITS)
 
 
+@pytest.mark.slow
 def test_export_trajectories_as_csv(tmp_path):
     csv_file = tmp_path / "traj.csv"
     result = run("cell", "export-model", "-o", str(tmp_path / "m.json"), "--trajectories", str(csv_file))

@@ -159,6 +159,7 @@ def test_bad_table_exits_2():
     assert result.returncode == 2 and len(result.stderr.strip().splitlines()) == 1
 
 
+@pytest.mark.slow
 def test_ur5_cell_simulates_with_people():
     result = run("simulate", "--cell", "ur5", "--table", "P,T;PT,*", "--humans", "12", "--seed", "2", "--json")
     assert result.returncode == 0, result.stderr

@@ -13,6 +13,7 @@ from tests.cli import lvibra as run
 CELL = ("--cell", "panda2", "--rows", "2", "--cols", "2")
 
 
+@pytest.mark.slow
 def test_plan_json_lists_each_arms_actions_on_one_clock(tmp_path):
     export = tmp_path / "traj.json"
     result = run("plan", *CELL, "--table", "P,T;PT,P", "--solver", "exact", "--json", "--export", str(export))

@@ -50,6 +50,7 @@ def _greedy(env, agent, obs):
     return greedy(team, state, k, team.mask(state, k))
 
 
+@pytest.mark.slow
 def test_passes_pettingzoo_api_and_seed_tests():
     team = _team()
     for env in (make_env(team=team), TwoArmCellEnv(team=team)):

@@ -315,6 +315,7 @@ def test_a_second_run_on_the_same_output_stops_before_touching_its_files(batched
     assert out.read_bytes() == batched.whole and not lock_path(out).exists()
 
 
+@pytest.mark.slow
 def test_a_lock_left_by_a_killed_run_blocks_no_one(batched, tmp_path):
     out = batched.place(tmp_path, batched.checkpoint)
     hold = ("import fcntl, os, sys, time\n"

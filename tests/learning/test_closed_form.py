@@ -39,6 +39,7 @@ def test_plan_executes_to_its_time_on_every_2x2_table():
         assert cleaned == sum(c == Content.PIECE_TRASH for c in table.cells)
 
 
+@pytest.mark.slow
 def test_equals_value_iteration_on_random_3x3_tables():
     model = model_for("panda", 3, 3)
     rng = np.random.default_rng(7)

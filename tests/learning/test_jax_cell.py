@@ -53,6 +53,7 @@ def test_every_state_and_action_of_2x2_padded_to_3x3(grids):
         np.testing.assert_array_equal(valid[:, pa], mdp.valid[:, a])
 
 
+@pytest.mark.slow
 def test_random_rollouts_of_3x3_equal_the_scalar_step(grids):
     models, arrays = grids
     model = models[1]

@@ -34,6 +34,7 @@ def test_a_primitive_reversed_runs_its_steps_backwards():
     assert back.duration == forward.duration == 0.75
 
 
+@pytest.mark.slow
 def test_every_step_is_planned_with_ruckig_once(monkeypatch, tmp_path):
     from lvibra.cell.spec import load_cell
     from lvibra.motion.build import build_motion_model

@@ -23,6 +23,7 @@ class Nobody:
         return None
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("cell", ["panda", "ur5", "xarm7"])
 def test_the_bounds_are_never_below_the_exact_figures(cell):
     sim = CellSimulator(load_cell(cell, 2, 2), model_for(cell, 2, 2))

@@ -42,6 +42,7 @@ def test_the_page_is_self_contained_and_the_same_replay_gives_the_same_bytes(pag
     assert replay_html(replay) == html
 
 
+@pytest.mark.slow
 def test_the_robot_is_drawn_where_forward_kinematics_puts_it(page):
     spec, replay, html = page
     doc = recording(html)

@@ -113,6 +113,7 @@ def test_a_clip_starts_at_zero_from_the_state_at_its_start(run):
         replay.clip(4.0, 3.0)
 
 
+@pytest.mark.slow
 def test_files_that_cannot_be_replayed_say_what_would_be_right(run, panda, tmp_path):
     spec, model = panda
     trajectory = plan_table(spec, model, TableState.parse(START), "exact").trajectory(model)
