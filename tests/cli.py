@@ -52,8 +52,11 @@ def lvibra(*args: str, cwd: Path | str | None = None, env: Mapping[str, str | No
     return Completed(args, code, out, err)
 
 
-def launched(*args: str, cwd: Path | str | None = None, timeout: float = 300) -> subprocess.CompletedProcess:
-    """The command as a shell starts it: ``python -m lvibra.cli`` in a fresh interpreter (where
-    the process is what a test checks: the launcher, a Ray that this process has not started)."""
+def launched(*args: str, cwd: Path | str | None = None, env: Mapping[str, str] | None = None,
+             timeout: float = 300) -> subprocess.CompletedProcess:
+    """The command as a shell starts it: ``python -m lvibra.cli`` in a fresh interpreter, with
+    ``env`` overriding the environment (where the process is what a test checks: the launcher,
+    a crash that must not take the suite with it, a cache another process reads, a Ray that
+    this process has not started)."""
     return subprocess.run([sys.executable, "-m", "lvibra.cli", *args], capture_output=True, text=True, cwd=cwd,
-                          timeout=timeout)
+                          env={**os.environ, **env} if env else None, timeout=timeout)

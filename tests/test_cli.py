@@ -124,15 +124,13 @@ def test_existing_output_survives_a_failed_run(tmp_path):
     assert out.read_text() == "precious"
 
 
-def test_version_and_short_help_on_every_command(capsys):
+def test_version_and_short_help_on_every_command():
     from lvibra._version import __version__
-    from lvibra.cli.entry import main
 
     def in_process(*args: str) -> str:  # the launched command is run first; this is its app
-        with pytest.raises(SystemExit) as exited:
-            main(list(args))
-        assert exited.value.code == 0, args
-        return capsys.readouterr().out
+        result = run(*args)
+        assert result.returncode == 0, args
+        return result.stdout
 
     assert launched("--version").stdout.strip() == f"lvibra {__version__}"
     assert in_process("-V").strip() == f"lvibra {__version__}"

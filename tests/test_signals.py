@@ -22,6 +22,8 @@ from pathlib import Path
 
 import pytest
 
+from tests.cli import launched
+
 # slow: commands in their own processes, stopped by signals
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason="reads /proc (Linux)")]
 
@@ -65,8 +67,7 @@ def warm_cache(tmp_path_factory):
     cache = tmp_path_factory.mktemp("warm-cache")
     env = {**os.environ, "LVIBRA_CACHE_DIR": str(cache)}
     for grid in (["--rows", "2", "--cols", "2"], ["--rows", "3", "--cols", "3"]):
-        subprocess.run([sys.executable, "-m", "lvibra.cli", "cell", "show", *grid], env=env, check=True,
-                       capture_output=True)
+        assert launched("cell", "show", *grid, env=env).returncode == 0
     return cache
 
 
@@ -117,8 +118,7 @@ def test_a_signal_at_a_random_moment_stops_cleanly(name, sig, seed, tmp_path, wa
 
     if cold:  # the cache a signal cut into still serves: the next run succeeds without a warning
         grid = argv[2:6] if name == "cell show" else []
-        again = subprocess.run([sys.executable, "-m", "lvibra.cli", "cell", "show", *grid], env=env,
-                               capture_output=True, text=True)
+        again = launched("cell", "show", *grid, env=env)
         assert again.returncode == 0 and "warning" not in again.stderr, again.stderr
 
 

@@ -7,8 +7,6 @@ from __future__ import annotations
 import copy
 import dataclasses
 import re
-import subprocess
-import sys
 import tomllib
 
 import pytest
@@ -16,6 +14,7 @@ import pytest
 from lvibra.cell.schema import SCHEMA
 from lvibra.cell.spec import CellSpec, available_cells, load_cell, robots_dir
 from lvibra.errors import CellSpecError
+from tests.cli import launched
 
 M = r"\[-10, 10\] \[m\]"
 JOINT = r"\[-10, 10\] \[rad or m\]"
@@ -193,12 +192,6 @@ def test_short_home_is_not_blamed_on_the_limits():
     assert caught.value.field == "limits.velocity"
 
 
-def lvibra(*args: str) -> subprocess.CompletedProcess:
-    return subprocess.run(
-        [sys.executable, "-m", "lvibra.cli", *args], capture_output=True, text=True, timeout=60
-    )
-
-
 @pytest.mark.parametrize(
     ("line", "replacement", "field"),
     [
@@ -213,7 +206,7 @@ def test_hostile_cell_file_ends_in_one_line_and_status_2(tmp_path, line, replace
     assert line in text
     path = tmp_path / "hostile.toml"
     path.write_text(text.replace(line, replacement))
-    result = lvibra("cell", "show", "--cell", str(path), "--no-cache")
+    result = launched("cell", "show", "--cell", str(path), "--no-cache", timeout=60)  # a crash or hang stays out there
     assert result.returncode == 2, result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("lvibra: error: ") and f"{field} = " in lines[0]

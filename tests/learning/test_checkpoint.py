@@ -8,7 +8,6 @@ with one thing changed.
 from __future__ import annotations
 
 import json
-import os
 import signal
 import subprocess
 import sys
@@ -33,6 +32,7 @@ from lvibra.learning.mdp import paper_mdp
 from lvibra.learning.progress import TrainingProgress
 from lvibra.learning.train import TrainTarget, train_policy
 from lvibra.motion.build import build_motion_model
+from tests.cli import launched
 from tests.cli import lvibra as run
 from tests.hostile import assert_refused
 
@@ -331,8 +331,7 @@ def test_a_lock_left_by_a_killed_run_blocks_no_one(batched, tmp_path):
         assert out.read_bytes() == batched.policy and checkpoint_path(out).read_bytes() == batched.checkpoint
         # The command stops before any work: a cold cache stays empty (no motion model built).
         cold = tmp_path / "cold-cache"
-        busy = subprocess.run([sys.executable, "-m", "lvibra.cli", "train", "-o", str(out)], capture_output=True,
-                              text=True, env={**os.environ, "LVIBRA_CACHE_DIR": str(cold)})
+        busy = launched("train", "-o", str(out), env={"LVIBRA_CACHE_DIR": str(cold)})
         assert busy.returncode == 2 and "another training run is writing" in busy.stderr
         assert not cold.exists() or not any(cold.iterdir())
     finally:

@@ -6,8 +6,6 @@ from __future__ import annotations
 import dataclasses
 import io
 import json
-import subprocess
-import sys
 
 import numpy as np
 import pytest
@@ -16,6 +14,7 @@ from lvibra.cell.spec import load_cell
 from lvibra.errors import CacheWarning
 from lvibra.motion.build import build_motion_model
 from lvibra.motion.cache import cache_key, cache_path
+from tests.cli import launched
 
 
 def _durations(model):
@@ -117,8 +116,7 @@ def test_entry_names_stay_in_the_folder_and_touch_no_other_cell(tmp_path, panda_
 def test_the_cli_warns_in_one_line_and_goes_on(cell):
     _spec, folder, path, _ = cell
     _damage("truncated", path)
-    result = subprocess.run([sys.executable, "-m", "lvibra.cli", "plan", "--table", "P,*;*,*", "--json"],
-                            capture_output=True, text=True, env={**__import__("os").environ, "LVIBRA_CACHE_DIR": str(folder)})
+    result = launched("plan", "--table", "P,*;*,*", "--json", env={"LVIBRA_CACHE_DIR": str(folder)})
     assert result.returncode == 0, result.stderr
     lines = result.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("lvibra: warning: ") and "rebuilding it" in lines[0]
