@@ -155,7 +155,7 @@ class _Sweeper:
         self._lines: dict[tuple[bytes, bytes], np.ndarray] = {}
         fixed = [s for s in world.shapes if s.joint == 0]
         self._fixed = [(s.axis[0], s.axis[1], s.radius) for s in fixed]
-        self.groups: list[tuple[fcl.DynamicAABBTreeCollisionManager, list[fcl.CollisionObject], np.ndarray]] = []
+        self.groups: list[_Sweep] = []
         for index in range(self.activities.n):
             self.groups.append(self._group(self._ends(index)))
 
@@ -203,33 +203,91 @@ class _Sweeper:
         self._lines[key] = ends
         return ends
 
-    def _group(self, ends: np.ndarray) -> tuple[fcl.DynamicAABBTreeCollisionManager, list[fcl.CollisionObject], np.ndarray]:
+    def _group(self, ends: np.ndarray) -> _Sweep:
         radii = self.world.moving_radii + self.grow
         objects = [_capsule(sample[m, 0], sample[m, 1], float(radii[m])) for sample in ends for m in range(len(radii))]
         objects += [_capsule(a, b, r + self.grow) for a, b, r in self._fixed]
         manager = fcl.DynamicAABBTreeCollisionManager()
         manager.registerObjects(objects)
         manager.setup()
+        K, M = ends.shape[:2]
+        centres = np.concatenate([((ends[:, :, 0] + ends[:, :, 1]) / 2).reshape(-1, 3),
+                                  np.reshape([(a + b) / 2 for a, b, _ in self._fixed], (-1, 3))])
+        all_radii = np.concatenate([np.tile(radii, K), [r + self.grow for _, _, r in self._fixed]])
+        sample = np.concatenate([np.repeat(np.arange(K), M), np.zeros(len(self._fixed), int)])
         points = ends.reshape(-1, 3)
         reach = float(radii.max())
         box = np.array([points.min(axis=0) - reach, points.max(axis=0) + reach])
         for a, b, r in self._fixed:
             box[0] = np.minimum(box[0], np.minimum(a, b) - r - self.grow)
             box[1] = np.maximum(box[1], np.maximum(a, b) + r + self.grow)
-        return manager, objects, box
+        return _Sweep(manager, objects, centres, all_radii, sample, box)
+
+
+@dataclass(frozen=True)
+class _Sweep:
+    """One activity's grown swept volume: its capsules as python-fcl objects in a broadphase
+    manager, their centres and radii (to choose the pair FCL tries first) and its bounding box."""
+
+    manager: fcl.DynamicAABBTreeCollisionManager
+    objects: list[fcl.CollisionObject]
+    centres: np.ndarray
+    """(P, 3) each capsule's centre, the midpoint of its segment."""
+    radii: np.ndarray
+    """(P,) each capsule's radius [m]."""
+    sample: np.ndarray
+    """(P,) the swept sample each capsule belongs to (0 for the arm's fixed shapes)."""
+    box: np.ndarray
+    """(2, 3) the lower and upper corners of a box around every capsule."""
+
+
+WITNESS_STRIDES = (4, 1)
+"""The swept samples searched for a first pair of capsules, coarse to fine: every fourth, then all."""
 
 
 def _compute(first: _Sweeper, second: _Sweeper) -> np.ndarray:
     table = np.zeros((first.activities.n, second.activities.n), dtype=bool)
     request = fcl.CollisionRequest(num_max_contacts=1)
-    boxes_b = np.array([g[2] for g in second.groups])  # (B, 2, 3)
-    for a, (manager_a, _, box_a) in enumerate(first.groups):
-        near = np.all((boxes_b[:, 0] <= box_a[1]) & (boxes_b[:, 1] >= box_a[0]), axis=1)
+    boxes_b = np.array([g.box for g in second.groups])  # (B, 2, 3)
+    for a, sweep in enumerate(first.groups):
+        near = np.all((boxes_b[:, 0] <= sweep.box[1]) & (boxes_b[:, 1] >= sweep.box[0]), axis=1)
         for b in np.flatnonzero(near):
-            data = fcl.CollisionData(request=request)
-            manager_a.collide(second.groups[b][0], data, fcl.defaultCollisionCallback)
-            table[a, b] = data.result.is_collision
+            table[a, b] = _in_contact(sweep, second.groups[b], request)
     return table
+
+
+def _in_contact(first: _Sweep, second: _Sweep, request: fcl.CollisionRequest) -> bool:
+    """Whether python-fcl finds a capsule of one sweep in contact with one of the other.
+
+    Most pairs of activities that conflict overlap deeply, and FCL's broadphase visits some
+    1 500 pairs of capsules whose boxes overlap before it meets one in contact. So FCL is first
+    given one pair chosen in numpy: the one whose centres lie deepest within the sum of their
+    radii (two such capsules touch, as two segments are no farther apart than their midpoints),
+    searched over the samples of :data:`WITNESS_STRIDES`. Only when no centres are that close
+    does the broadphase search both sweeps whole, so every entry of the table is FCL's: a
+    contact it found, or its exhaustive search finding none.
+    """
+    reach_a, reach_b = first.radii + second.radii.max(), second.radii + first.radii.max()
+    ia = np.flatnonzero(np.all((first.centres >= second.box[0] - reach_a[:, None])
+                               & (first.centres <= second.box[1] + reach_a[:, None]), axis=1))
+    ib = np.flatnonzero(np.all((second.centres >= first.box[0] - reach_b[:, None])
+                               & (second.centres <= first.box[1] + reach_b[:, None]), axis=1))
+    for stride in WITNESS_STRIDES:
+        sa, sb = ia[first.sample[ia] % stride == 0], ib[second.sample[ib] % stride == 0]
+        if sa.size == 0 or sb.size == 0:
+            continue
+        ca, cb = first.centres[sa], second.centres[sb]
+        gap2 = (ca * ca).sum(1)[:, None] + (cb * cb).sum(1)[None, :] - 2 * ca @ cb.T  # squared centre distances
+        slack = (first.radii[sa, None] + second.radii[None, sb]) ** 2 - gap2
+        best = int(np.argmax(slack))
+        if slack.flat[best] > 1e-9:
+            i, j = divmod(best, sb.size)
+            if fcl.collide(first.objects[sa[i]], second.objects[sb[j]], request, fcl.CollisionResult()):
+                return True
+            break  # FCL does not confirm the pair: let the broadphase decide
+    data = fcl.CollisionData(request=request)
+    first.manager.collide(second.manager, data, fcl.defaultCollisionCallback)
+    return bool(data.result.is_collision)
 
 
 def conflicts_key(models: tuple[MotionModel, MotionModel]) -> str:
