@@ -7,7 +7,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from typing import Any
+from typing import Any, NamedTuple
 
 import flax.linen as nn
 import jax
@@ -22,6 +22,17 @@ from lvibra.learning.identity import is_int
 def is_number(value: object) -> bool:
     """True for a finite int or float (not a bool)."""
     return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+class Schedule(NamedTuple):
+    """The terms of a run's schedules that depend on its length. A chunk program takes them as
+    values, not constants, so runs that differ only in their length (or seed) share one
+    compiled program."""
+
+    explore: np.float32
+    """Iterations of the exploration phase (float32, at least 1)."""
+    updates: np.int32
+    """Gradient updates of the whole run (int32), over which the step size falls."""
 
 
 @dataclass(frozen=True)
@@ -89,23 +100,33 @@ class DQNOptions:
         """Chunks of the run."""
         return self.iterations // self.chunk
 
-    def epsilon(self, iteration: jax.Array) -> jax.Array:
+    def schedule(self) -> Schedule:
+        """The run-length terms of this run's schedules, as the values its chunk program takes."""
+        return Schedule(np.float32(max(1.0, self.explore_fraction * self.iterations)),
+                        np.int32(self.iterations * self.updates))
+
+    def epsilon(self, iteration: jax.Array, schedule: Schedule) -> jax.Array:
         """The exploration rate at ``iteration``: linear from start to end over the exploration
         phase, then constant."""
-        phase = max(1.0, self.explore_fraction * self.iterations)
         return jax.numpy.maximum(self.epsilon_end, self.epsilon_start -
-                                 (self.epsilon_start - self.epsilon_end) * iteration / phase)
+                                 (self.epsilon_start - self.epsilon_end) * iteration / schedule.explore)
 
     def to_dict(self) -> dict[str, Any]:
         """The options as JSON values."""
         return {k: (v.value if hasattr(v, "value") else v) for k, v in asdict(self).items()}
 
 
-def optimizer(options: DQNOptions) -> optax.GradientTransformation:
-    """Adam on gradients clipped to norm 10, its step size falling linearly to 5% over the run."""
-    total = options.iterations * options.updates
-    schedule = optax.linear_schedule(options.learning_rate, options.learning_rate * 0.05, total)
-    return optax.chain(optax.clip_by_global_norm(10.0), optax.adam(schedule))
+def optimizer(options: DQNOptions, schedule: Schedule | None = None) -> optax.GradientTransformation:
+    """Adam on gradients clipped to norm 10, its step size falling linearly to 5% over the
+    ``schedule.updates`` updates of the run (the options' own run when None)."""
+    start = options.learning_rate
+    end = start * 0.05
+    total = (schedule or options.schedule()).updates
+
+    def step_size(count: jax.Array) -> jax.Array:  # optax.linear_schedule, with a traced length
+        return (start - end) * (1 - jnp.clip(count, 0, total) / total) + end
+
+    return optax.chain(optax.clip_by_global_norm(10.0), optax.adam(step_size))
 
 
 def mlp(widths: Sequence[int], x: jax.Array, name: str) -> jax.Array:

@@ -27,7 +27,7 @@ import optax
 
 from lvibra.errors import ParameterError
 from lvibra.learning import jax_cell
-from lvibra.learning.dqn import DQNOptions, masked_argmax, optimizer
+from lvibra.learning.dqn import DQNOptions, Schedule, masked_argmax, optimizer
 from lvibra.learning.jax_cell import CellArrays, CellState
 from lvibra.learning.modes import Architecture
 from lvibra.learning.neural_net import (
@@ -89,8 +89,14 @@ class Runner(NamedTuple):
 
 def init_runner(config: NeuralConfig, arrays: CellArrays) -> Runner:
     """A fresh run: parameters from the seed, every episode reset, an empty buffer."""
+    # One program per options apart from the seed and the length, like the chunk's.
+    return _init(dataclasses.replace(config, seed=0, steps=1), jax.random.PRNGKey(config.seed), arrays)  # type: ignore[no-any-return]
+
+
+@functools.partial(jax.jit, static_argnums=0)
+def _init(config: NeuralConfig, key: jax.Array, arrays: CellArrays) -> Runner:
+    # Jitted whole: op by op, the first call would compile each of its many small ops apart.
     net = network(config.architecture, arrays.n_max, config.hidden)
-    key = jax.random.PRNGKey(config.seed)
     key, k_init, k_env = jax.random.split(key, 3)
     probe = jax_cell.reset(k_init, arrays)
     params = net.init(k_init, *features(arrays, probe))
@@ -106,23 +112,24 @@ def init_runner(config: NeuralConfig, arrays: CellArrays) -> Runner:
 
 def make_chunk(config: NeuralConfig, n_max: int) -> Any:
     """The jitted function ``(Runner, CellArrays) -> Runner`` of one chunk of ``config.chunk``
-    iterations over grids padded to ``n_max`` cells (one compiled program per options and
-    shapes, shared by every run of the process; the seed is in the runner's key, not in the
-    program, so runs that differ only in their seed share it)."""
-    return _chunk_program(dataclasses.replace(config, seed=0), n_max)
+    iterations over grids padded to ``n_max`` cells. One compiled program per options and
+    shapes, shared by every run of the process: the seed is in the runner's key and the run's
+    length in its :class:`Schedule`, not in the program, so runs that differ only in their
+    seed or their steps share it."""
+    program, schedule = _chunk_program(dataclasses.replace(config, seed=0, steps=1), n_max), config.schedule()
+    return lambda runner, arrays: program(runner, arrays, schedule)
 
 
 @functools.cache
 def _chunk_program(config: NeuralConfig, n_max: int) -> Any:
     net = network(config.architecture, n_max, config.hidden)
-    adam = optimizer(config)
     offered = jax.vmap(jax_cell.offered_mask, in_axes=(None, 0))
 
     def q_batch(arrays: CellArrays, params: Any, states: CellState) -> jax.Array:
         return jax.vmap(lambda s: q_values(net, params, arrays, s))(states)
 
-    def act(arrays: CellArrays, runner: Runner, key: jax.Array) -> jax.Array:
-        eps = config.epsilon(runner.iteration)
+    def act(arrays: CellArrays, runner: Runner, key: jax.Array, schedule: Schedule) -> jax.Array:
+        eps = config.epsilon(runner.iteration, schedule)
         eps = jnp.where(runner.env_steps == 0, jnp.maximum(eps, config.explore_first), eps)
         mask = offered(arrays, runner.env)
         greedy = masked_argmax(q_batch(arrays, runner.params, runner.env), mask)
@@ -130,9 +137,9 @@ def _chunk_program(config: NeuralConfig, n_max: int) -> Any:
         uniform = masked_argmax(jax.random.uniform(k_u, mask.shape), mask)
         return jnp.where(jax.random.uniform(k_explore, greedy.shape) < eps, uniform, greedy)
 
-    def env_step(arrays: CellArrays, runner: Runner, key: jax.Array) -> Runner:
+    def env_step(arrays: CellArrays, runner: Runner, key: jax.Array, schedule: Schedule) -> Runner:
         k_act, k_reset = jax.random.split(key)
-        action = act(arrays, runner, k_act)
+        action = act(arrays, runner, k_act, schedule)
         env = runner.env
         after, reward = jax.vmap(jax_cell.step, in_axes=(None, 0, 0))(arrays, env, action)
         finished = jax.vmap(jax_cell.done)(after)
@@ -178,27 +185,27 @@ def _chunk_program(config: NeuralConfig, n_max: int) -> Any:
         boot_state = CellState(size, b.next_location[end_row, col], b.next_cells[end_row, col].astype(jnp.int32))
         return state, b.action[rows, col], ret, boot_state, ~b.done[end_row, col]
 
-    def update(arrays: CellArrays, runner: Runner, key: jax.Array) -> Runner:
+    def update(arrays: CellArrays, runner: Runner, key: jax.Array, schedule: Schedule) -> Runner:
         grads = jax.grad(loss)(runner.params, runner.target, sample(runner, key), arrays)
-        changes, opt_state = adam.update(grads, runner.opt_state, runner.params)
+        changes, opt_state = optimizer(config, schedule).update(grads, runner.opt_state, runner.params)
         params = optax.apply_updates(runner.params, changes)
         target = optax.incremental_update(params, runner.target, config.tau)
         return runner._replace(params=params, target=target, opt_state=opt_state)
 
-    def iteration(arrays: CellArrays, runner: Runner) -> Runner:
+    def iteration(arrays: CellArrays, runner: Runner, schedule: Schedule) -> Runner:
         key, k_env, k_update = jax.random.split(runner.key, 3)
-        runner = env_step(arrays, runner._replace(key=key), k_env)
+        runner = env_step(arrays, runner._replace(key=key), k_env, schedule)
         warm = runner.filled >= 2 * config.n_step
 
         def updates(r: Runner) -> Runner:
             return jax.lax.fori_loop(
-                0, config.updates, lambda i, rr: update(arrays, rr, jax.random.fold_in(k_update, i)), r)
+                0, config.updates, lambda i, rr: update(arrays, rr, jax.random.fold_in(k_update, i), schedule), r)
 
         runner = jax.lax.cond(warm, updates, lambda r: r, runner)
         return runner._replace(iteration=runner.iteration + 1)
 
-    def chunk(runner: Runner, arrays: CellArrays) -> Runner:
-        return jax.lax.scan(lambda r, _: (iteration(arrays, r), None), runner, None, length=config.chunk)[0]
+    def chunk(runner: Runner, arrays: CellArrays, schedule: Schedule) -> Runner:
+        return jax.lax.scan(lambda r, _: (iteration(arrays, r, schedule), None), runner, None, length=config.chunk)[0]
 
     return jax.jit(chunk)
 

@@ -27,7 +27,7 @@ import optax
 
 from lvibra.errors import ParameterError
 from lvibra.learning import team_jax as tj
-from lvibra.learning.dqn import DQNOptions, is_number, masked_argmax, optimizer
+from lvibra.learning.dqn import DQNOptions, Schedule, is_number, masked_argmax, optimizer
 from lvibra.learning.neural_net import REWARD_SCALE
 from lvibra.learning.team_jax import JaxState, JaxTeam
 from lvibra.learning.team_neural_net import (
@@ -108,14 +108,14 @@ def _masks(jt: JaxTeam, states: JaxState) -> tuple[jax.Array, jax.Array]:
 
 def init_runner(config: TeamNeuralConfig, jt: JaxTeam, ta: TeamArrays) -> Runner:
     """A fresh run: parameters from the seed, every game at its start, an empty buffer."""
-    return _init(config, jt, ta)  # type: ignore[no-any-return]
+    # One program per options apart from the seed and the length, like the chunk's.
+    return _init(dataclasses.replace(config, seed=0, steps=1), jax.random.PRNGKey(config.seed), jt, ta)  # type: ignore[no-any-return]
 
 
 @functools.partial(jax.jit, static_argnums=0)
-def _init(config: TeamNeuralConfig, jt: JaxTeam, ta: TeamArrays) -> Runner:
+def _init(config: TeamNeuralConfig, key: jax.Array, jt: JaxTeam, ta: TeamArrays) -> Runner:
     # Jitted whole: op by op, the first call would compile each of its many small ops apart.
     net = TeamQNet(config.hidden)
-    key = jax.random.PRNGKey(config.seed)
     key, k_init, k_env = jax.random.split(key, 3)
     probe = _fresh(jt, k_init, 1)
     k0, mask0 = _masks(jt, probe)
@@ -162,21 +162,22 @@ def _sample(config: TeamNeuralConfig, runner: Runner, key: jax.Array) -> tuple[A
 
 def make_chunk(config: TeamNeuralConfig) -> Any:
     """The jitted function ``(Runner, JaxTeam, TeamArrays) -> Runner`` of one chunk of
-    ``config.chunk`` iterations (one compiled program per options and grid, shared by every
-    run of the process; the seed is in the runner's key, not in the program, so runs that
-    differ only in their seed share it)."""
-    return _chunk_program(dataclasses.replace(config, seed=0))
+    ``config.chunk`` iterations. One compiled program per options and grid, shared by every
+    run of the process: the seed is in the runner's key and the run's length in its
+    :class:`Schedule`, not in the program, so runs that differ only in their seed or their
+    steps share it."""
+    program, schedule = _chunk_program(dataclasses.replace(config, seed=0, steps=1)), config.schedule()
+    return lambda runner, jt, ta: program(runner, jt, ta, schedule)
 
 
 @functools.cache
 def _chunk_program(config: TeamNeuralConfig) -> Any:
     net = TeamQNet(config.hidden)
-    adam = optimizer(config)
     E = config.envs
 
-    def env_step(runner: Runner, key: jax.Array, jt: JaxTeam, ta: TeamArrays) -> Runner:
+    def env_step(runner: Runner, key: jax.Array, jt: JaxTeam, ta: TeamArrays, schedule: Schedule) -> Runner:
         k_u, k_explore, k_reset = jax.random.split(key, 3)
-        eps = config.epsilon(runner.iteration)
+        eps = config.epsilon(runner.iteration, schedule)
         env = runner.env
         _, mask = _masks(jt, env)
         greedy = masked_argmax(q_values(net, runner.params, *_batch_features(jt, ta, env, mask)), mask)
@@ -212,21 +213,21 @@ def _chunk_program(config: TeamNeuralConfig) -> Any:
         goal = jax.lax.stop_gradient(ret + jnp.where(bootstrap, boot, 0.0))
         return jnp.mean(optax.huber_loss(q, goal))
 
-    def update(runner: Runner, key: jax.Array, jt: JaxTeam, ta: TeamArrays) -> Runner:
+    def update(runner: Runner, key: jax.Array, jt: JaxTeam, ta: TeamArrays, schedule: Schedule) -> Runner:
         grads = jax.grad(loss)(runner.params, runner.target, _sample(config, runner, key), jt, ta)
-        changes, opt_state = adam.update(grads, runner.opt_state, runner.params)
+        changes, opt_state = optimizer(config, schedule).update(grads, runner.opt_state, runner.params)
         params = optax.apply_updates(runner.params, changes)
         target = optax.incremental_update(params, runner.target, config.tau)
         return runner._replace(params=params, target=target, opt_state=opt_state)
 
-    def chunk(runner: Runner, jt: JaxTeam, ta: TeamArrays) -> Runner:
+    def chunk(runner: Runner, jt: JaxTeam, ta: TeamArrays, schedule: Schedule) -> Runner:
         def iteration(r: Runner, _: None) -> tuple[Runner, None]:
             key, k_env, k_update = jax.random.split(r.key, 3)
-            r = env_step(r._replace(key=key), k_env, jt, ta)
+            r = env_step(r._replace(key=key), k_env, jt, ta, schedule)
 
             def updates(rr: Runner) -> Runner:
                 return jax.lax.fori_loop(0, config.updates,
-                                         lambda i, x: update(x, jax.random.fold_in(k_update, i), jt, ta), rr)
+                                         lambda i, x: update(x, jax.random.fold_in(k_update, i), jt, ta, schedule), rr)
 
             r = jax.lax.cond(r.filled >= 2 * config.n_step, updates, lambda rr: rr, r)
             return r._replace(iteration=r.iteration + 1), None

@@ -31,8 +31,9 @@ pytestmark = pytest.mark.slow  # a 300 000-step training run (the learning claim
 CONFIG = NeuralConfig(steps=300_000, updates=8, batch=256, chunk=50, seed=0)
 """Measured: optimal on all 240 tables of 2x2 (about 50 s of training here; with the default
 batch of 512, also optimal on all, 66 s)."""
-SHORT = NeuralConfig(steps=25_600, chunk=25, seed=1)
-"""A run short enough to train three times (for bytes and resume)."""
+SHORT = dataclasses.replace(CONFIG, steps=25_600, seed=1)
+"""Two chunks, short enough to train three times (for bytes and resume); only its length and
+seed differ from CONFIG's, so it runs CONFIG's compiled program."""
 
 
 @pytest.fixture(scope="module")
@@ -93,7 +94,7 @@ def test_same_seed_same_bytes_and_an_interrupted_run_resumes_to_them(trained, tm
     first, again = tmp_path / "first.npz", tmp_path / "again.npz"
     train_neural(target, SHORT, first)
     with pytest.raises(TrainingInterrupted, match="interrupted after 12800 of 25600 environment steps"):
-        train_neural(target, SHORT, again, progress=interrupt_at(2), checkpoint_every=0.0)
+        train_neural(target, SHORT, again, progress=interrupt_at(1), checkpoint_every=0.0)
     assert not again.exists() and (tmp_path / "again.npz.checkpoint.npz").exists()
     train_neural(target, SHORT, again, resume=True)
     assert again.read_bytes() == first.read_bytes()
@@ -106,7 +107,7 @@ def test_a_checkpoint_resumes_only_its_own_run(trained, tmp_path):
     with pytest.raises(TrainingInterrupted):
         train_neural(target, SHORT, path, progress=interrupt_at(1), checkpoint_every=0.0)
     with pytest.raises(PolicyFileError, match=r"checkpoint .* is of another run \(it differs in config\)"):
-        train_neural(target, NeuralConfig(steps=25_600, chunk=25, seed=2), path, resume=True)
+        train_neural(target, dataclasses.replace(SHORT, seed=2), path, resume=True)
     with pytest.raises(Exception, match="finds no checkpoint"):
         train_neural(target, SHORT, tmp_path / "none.npz", resume=True)
 

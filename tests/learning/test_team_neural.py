@@ -52,8 +52,9 @@ def test_the_learner_is_a_team_learner(trained):
     assert learner.curve["finished"][-1] == 1.0  # the held-out curve of its run
 
 
-SHORT = TeamNeuralConfig(steps=12_800, envs=256, updates=2, chunk=25, seed=3)
-"""Two chunks: short enough to train three times (for the same-seed and resume checks)."""
+SHORT = dataclasses.replace(CONFIG, steps=12_800, seed=3)
+"""Two chunks: short enough to train three times (for the same-seed and resume checks); only
+its length and seed differ from CONFIG's, so it runs CONFIG's compiled program."""
 
 
 @pytest.fixture(scope="module")
