@@ -81,14 +81,17 @@ def test_chromium_draws_the_robot_moving_and_the_person(browser, tmp_path):
     spec = load_cell("panda")
     start = TableState.parse("PT,T;P,*")
     result = CellSimulator(spec, model_for("panda", 2, 2)).run(start, Authority.FIXED, None, 12.0, 2, 60.0)
-    # 7.5 s to 9 s: the arm restarts while the person who stopped it still stands at the table.
-    replay = replay_of_sim(spec, result, start).clip(7.5, 9.0)
+    # From 7.9 s: the arm, restarted, moves at speed while the person who stopped it still
+    # stands at the table (leaving at 8.47 s).
+    replay = replay_of_sim(spec, result, start).clip(7.9, 9.0)
     person = replay.humans[0]
     assert person.t[0] == 0 and person.t[-1] > 0.4
     page = tmp_path / "replay.html"
     write_replay_html(page, replay, captions=False)
-    first = screenshot(browser, page, 300, tmp_path / "first.png")
-    second = screenshot(browser, page, 800, tmp_path / "second.png")
+    # Early moments: every frame to a moment is drawn in software (about 30 ms of wall time
+    # a millisecond of page time), and by 150 ms the meshes are in.
+    first = screenshot(browser, page, 150, tmp_path / "first.png")
+    second = screenshot(browser, page, 300, tmp_path / "second.png")
     arm_a, arm_b = arm_pixels(first), arm_pixels(second)
     assert arm_a.sum() > 800 and arm_b.sum() > 800, "the arm is not drawn"
     moved = (arm_a ^ arm_b).sum()
