@@ -1,4 +1,6 @@
-"""One Ray instance on this machine for the scale tests (Ray takes seconds to start)."""
+"""One Ray instance on this machine for the scale tests (Ray takes seconds to start), up while
+they run and no longer: its daemons take some 4 % of a core even idle, time the rest of the
+suite would pay (the scale tests run one after another in one worker, see tests/conftest.py)."""
 
 from __future__ import annotations
 
@@ -11,7 +13,7 @@ import pytest
 ROOT = Path(__file__).resolve().parents[2]
 
 
-@pytest.fixture(scope="session")
+@pytest.fixture(scope="package")
 def ray_local():
     """Ray started here with 2 CPUs; its workers import the tests' own callables from ROOT."""
     import ray
