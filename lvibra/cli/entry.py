@@ -7,7 +7,9 @@ exit with status 2; files are written atomically, so a failure never leaves half
 
 from __future__ import annotations
 
+import functools
 import sys
+from typing import Any
 
 import typer
 
@@ -35,6 +37,15 @@ def _warn(message: Warning | str, category: type[Warning], *args: object, **kwar
     _say("warning", message)
 
 
+@functools.cache
+def command() -> Any:
+    """The app as one click command, built once per process. Calling the typer app builds it anew
+    each time (some 30 ms of evaluating every command's annotations), which a process that runs
+    many commands, the test suite foremost, would pay on each; the app's pretty exceptions are
+    off, so typer's own call adds nothing else."""
+    return typer.main.get_command(app)
+
+
 def main(argv: list[str] | None = None) -> None:
     """Run the CLI and exit: 0 on success, 2 on a usage or input error, 128 + the signal's
     number when a training run stopped on a signal and saved its checkpoint. Signals elsewhere
@@ -45,7 +56,7 @@ def main(argv: list[str] | None = None) -> None:
 
     warnings.showwarning = _warn  # one line on stderr, as every other message
     try:
-        code = app(args=argv, prog_name="lvibra", standalone_mode=False)
+        code = command()(args=argv, prog_name="lvibra", standalone_mode=False)
     except ClickException as exc:  # usage errors: a bad option, a missing one, a bad choice
         message = exc.format_message().replace("Value error, ", "")
         if message:
