@@ -47,12 +47,18 @@ def run_reference(
     limit = config.step_limit(mdp.layout)
     gamma = config.gamma
     every = curve_stride(config)
+    # A step reads single entries of the model: ndarray.item gives each as a Python scalar in
+    # a fraction of the time of indexing. The valid actions of each state come first in its row
+    # of ``valid_first``, in the order of their indices (a stable sort), ``n_valid`` of them.
+    next_state, reward, terminal = mdp.next_state.item, mdp.reward.item, mdp.terminal.item
+    valid_first = np.argsort(~mdp.valid, axis=1, kind="stable").astype(np.int16).item
+    n_valid = mdp.valid.sum(axis=1).item
 
     def update(s: int, a: int) -> None:
         """The Q-learning rule of section 4 for one step from state s with action a."""
-        s_next = int(mdp.next_state[s, a])
-        r = float(mdp.reward[s, a])
-        target = r if mdp.terminal[s_next] else r + gamma * float(q[s_next].max())
+        s_next = next_state(s, a)
+        r = reward(s, a)
+        target = r if terminal(s_next) else r + gamma * float(q[s_next].max())
         visits[s, a] += 1
         alpha = config.alpha or 1.0 / (1 + visits[s, a])
         q[s, a] += alpha * (target - q[s, a])
@@ -71,19 +77,18 @@ def run_reference(
         for _ in range(limit):
             # Choose: explore with probability epsilon among the valid actions, else greedy.
             if rng.random() < epsilon:
-                choices = np.flatnonzero(mdp.valid[s])
-                a = int(choices[int(rng.random() * len(choices))])
+                a = valid_first(s, int(rng.random() * n_valid(s)))
             else:
                 a = int(q[s].argmax())
             # Act and learn from the step.
-            s_next = int(mdp.next_state[s, a])
-            total += float(mdp.reward[s, a])
+            s_next = next_state(s, a)
+            total += reward(s, a)
             update(s, a)
             s = s_next
-            if mdp.terminal[s]:
+            if terminal(s):
                 break
         if episode % every == 0:
-            state.curve.add_one(episode, total, bool(mdp.terminal[s]), start)
+            state.curve.add_one(episode, total, terminal(s), start)
         if progress is not None and state.started % 100 == 0:
             progress(state)
     state.curve.compact()
