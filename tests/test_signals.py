@@ -138,7 +138,7 @@ def test_a_stopped_run_says_what_it_counts(monkeypatch, capsys):
     def interrupted(**_kwargs):
         raise TrainingInterrupted("p.npz.checkpoint.npz", 12800, 64000, signal.SIGTERM, "decisions")
 
-    monkeypatch.setattr(entry, "app", interrupted)
+    monkeypatch.setattr(entry, "command", lambda: interrupted)  # the command main() runs
     with pytest.raises(SystemExit) as stopped:
         entry.main([])
     assert stopped.value.code == 128 + signal.SIGTERM
