@@ -53,15 +53,27 @@ def run_reference(
     next_state, reward, terminal = mdp.next_state.item, mdp.reward.item, mdp.terminal.item
     valid_first = np.argsort(~mdp.valid, axis=1, kind="stable").astype(np.int16).item
     n_valid = mdp.valid.sum(axis=1).item
+    # The rows of Q the run has met, also as lists (max and index of a short list are several
+    # times faster than numpy's on a row); every update writes both, so q stays the table.
+    rows: dict[int, list[float]] = {}
+
+    def row(s: int) -> list[float]:
+        known = rows.get(s)
+        if known is None:
+            known = rows[s] = q[s].tolist()
+        return known
 
     def update(s: int, a: int) -> None:
         """The Q-learning rule of section 4 for one step from state s with action a."""
         s_next = next_state(s, a)
         r = reward(s, a)
-        target = r if terminal(s_next) else r + gamma * float(q[s_next].max())
-        visits[s, a] += 1
-        alpha = config.alpha or 1.0 / (1 + visits[s, a])
-        q[s, a] += alpha * (target - q[s, a])
+        target = r if terminal(s_next) else r + gamma * max(row(s_next))
+        n = visits.item(s, a) + 1
+        visits[s, a] = n
+        alpha = config.alpha or 1.0 / (1 + n)
+        values = row(s)
+        values[a] += alpha * (target - values[a])
+        q[s, a] = values[a]
         state.updates += 1
         if on_update is not None:
             on_update(state, s, a)
@@ -79,7 +91,8 @@ def run_reference(
             if rng.random() < epsilon:
                 a = valid_first(s, int(rng.random() * n_valid(s)))
             else:
-                a = int(q[s].argmax())
+                values = row(s)
+                a = values.index(max(values))  # the first of the best, as argmax
             # Act and learn from the step.
             s_next = next_state(s, a)
             total += reward(s, a)
