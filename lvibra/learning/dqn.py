@@ -4,10 +4,11 @@ and the networks' dense stacks. One arm (:mod:`lvibra.learning.neural_dqn`) and 
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from collections.abc import Sequence
 from dataclasses import asdict, dataclass
-from typing import Any, NamedTuple
+from typing import Any, NamedTuple, Self
 
 import flax.linen as nn
 import jax
@@ -99,6 +100,12 @@ class DQNOptions:
     def chunks(self) -> int:
         """Chunks of the run."""
         return self.iterations // self.chunk
+
+    def program_options(self) -> Self:
+        """These options with the seed and the length set aside: all that a run's compiled
+        programs depend on (the seed reaches them in the runner's key, the length in its
+        :class:`Schedule`), so runs that differ only in those share one program."""
+        return dataclasses.replace(self, seed=0, steps=1)
 
     def schedule(self) -> Schedule:
         """The run-length terms of this run's schedules, as the values its chunk program takes."""

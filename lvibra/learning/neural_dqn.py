@@ -16,7 +16,6 @@ along time of one episode's column.
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -89,8 +88,7 @@ class Runner(NamedTuple):
 
 def init_runner(config: NeuralConfig, arrays: CellArrays) -> Runner:
     """A fresh run: parameters from the seed, every episode reset, an empty buffer."""
-    # One program per options apart from the seed and the length, like the chunk's.
-    return _init(dataclasses.replace(config, seed=0, steps=1), jax.random.PRNGKey(config.seed), arrays)  # type: ignore[no-any-return]
+    return _init(config.program_options(), jax.random.PRNGKey(config.seed), arrays)  # type: ignore[no-any-return]
 
 
 @functools.partial(jax.jit, static_argnums=0)
@@ -116,7 +114,7 @@ def make_chunk(config: NeuralConfig, n_max: int) -> Any:
     shapes, shared by every run of the process: the seed is in the runner's key and the run's
     length in its :class:`Schedule`, not in the program, so runs that differ only in their
     seed or their steps share it."""
-    program, schedule = _chunk_program(dataclasses.replace(config, seed=0, steps=1), n_max), config.schedule()
+    program, schedule = _chunk_program(config.program_options(), n_max), config.schedule()
     return lambda runner, arrays: program(runner, arrays, schedule)
 
 

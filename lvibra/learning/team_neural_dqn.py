@@ -16,7 +16,6 @@ may do nothing (the arms' conflicts lock them): a lock is terminal and costs
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 from dataclasses import dataclass
 from typing import Any, NamedTuple
@@ -108,8 +107,7 @@ def _masks(jt: JaxTeam, states: JaxState) -> tuple[jax.Array, jax.Array]:
 
 def init_runner(config: TeamNeuralConfig, jt: JaxTeam, ta: TeamArrays) -> Runner:
     """A fresh run: parameters from the seed, every game at its start, an empty buffer."""
-    # One program per options apart from the seed and the length, like the chunk's.
-    return _init(dataclasses.replace(config, seed=0, steps=1), jax.random.PRNGKey(config.seed), jt, ta)  # type: ignore[no-any-return]
+    return _init(config.program_options(), jax.random.PRNGKey(config.seed), jt, ta)  # type: ignore[no-any-return]
 
 
 @functools.partial(jax.jit, static_argnums=0)
@@ -166,7 +164,7 @@ def make_chunk(config: TeamNeuralConfig) -> Any:
     run of the process: the seed is in the runner's key and the run's length in its
     :class:`Schedule`, not in the program, so runs that differ only in their seed or their
     steps share it."""
-    program, schedule = _chunk_program(dataclasses.replace(config, seed=0, steps=1)), config.schedule()
+    program, schedule = _chunk_program(config.program_options()), config.schedule()
     return lambda runner, jt, ta: program(runner, jt, ta, schedule)
 
 
