@@ -128,7 +128,7 @@ def optimizer(options: DQNOptions, schedule: Schedule | None = None) -> optax.Gr
     ``schedule.updates`` updates of the run (the options' own run when None)."""
     start = options.learning_rate
     end = start * 0.05
-    total = (schedule or options.schedule()).updates
+    total = (options.schedule() if schedule is None else schedule).updates
 
     def step_size(count: jax.Array) -> jax.Array:  # optax.linear_schedule, with a traced length
         return (start - end) * (1 - jnp.clip(count, 0, total) / total) + end

@@ -267,11 +267,7 @@ def _in_contact(first: _Sweep, second: _Sweep, request: fcl.CollisionRequest) ->
     does the broadphase search both sweeps whole, so every entry of the table is FCL's: a
     contact it found, or its exhaustive search finding none.
     """
-    reach_a, reach_b = first.radii + second.radii.max(), second.radii + first.radii.max()
-    ia = np.flatnonzero(np.all((first.centres >= second.box[0] - reach_a[:, None])
-                               & (first.centres <= second.box[1] + reach_a[:, None]), axis=1))
-    ib = np.flatnonzero(np.all((second.centres >= first.box[0] - reach_b[:, None])
-                               & (second.centres <= first.box[1] + reach_b[:, None]), axis=1))
+    ia, ib = _near(first, second), _near(second, first)
     for stride in WITNESS_STRIDES:
         sa, sb = ia[first.sample[ia] % stride == 0], ib[second.sample[ib] % stride == 0]
         if sa.size == 0 or sb.size == 0:
@@ -288,6 +284,14 @@ def _in_contact(first: _Sweep, second: _Sweep, request: fcl.CollisionRequest) ->
     data = fcl.CollisionData(request=request)
     first.manager.collide(second.manager, data, fcl.defaultCollisionCallback)
     return bool(data.result.is_collision)
+
+
+def _near(sweep: _Sweep, other: _Sweep) -> np.ndarray:
+    """Indices of the capsules of ``sweep`` whose centres lie near enough ``other``'s box to be
+    within the sum of the radii of a centre of ``other`` (all of which lie in its box)."""
+    reach = (sweep.radii + other.radii.max())[:, None]
+    return np.flatnonzero(np.all((sweep.centres >= other.box[0] - reach) & (sweep.centres <= other.box[1] + reach),
+                                 axis=1))
 
 
 def conflicts_key(models: tuple[MotionModel, MotionModel]) -> str:

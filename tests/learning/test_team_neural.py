@@ -21,8 +21,9 @@ pytestmark = pytest.mark.slow  # a 32 000-decision training run and the exact ma
 
 CONFIG = TeamNeuralConfig(steps=32_000, envs=256, updates=4, chunk=25, seed=0)
 MEAN_BOUND = 1.03
-"""Measured with CONFIG: mean 1.014 over the 240 tables (worst 1.055); 64 000 decisions, the
-run this test trained before, gave 1.017 (1.055) in 1.6x the time."""
+"""Measured with CONFIG: mean 1.0165 over the 240 tables (worst 1.055); 1.0142 before the run's
+length became a value of the compiled program (the floats moved in their last bits), and
+64 000 decisions, the run this test trained before, gave 1.017 (1.055) in 1.6x the time."""
 
 
 @pytest.fixture(scope="module")
