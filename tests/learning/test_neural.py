@@ -28,10 +28,11 @@ from tests.conftest import interrupt_at, model_for
 
 pytestmark = pytest.mark.slow  # a 300 000-step training run (the learning claim) and three short ones
 
-CONFIG = NeuralConfig(steps=300_000, updates=4, batch=256, learning_rate=2e-3, chunk=50, seed=0)
-"""Measured: optimal on all 240 tables of 2x2 with seeds 0 and 2, on 239 with seed 1 (0.11 % over
-on the other). Eight updates an iteration at a step of 1e-3, the run this test trained before,
-gave the same (240, 239, 240) in 1.3x the time."""
+CONFIG = NeuralConfig(steps=300_000, updates=4, batch=64, learning_rate=2e-3, chunk=50, seed=0)
+"""Measured: optimal on all 240 tables of 2x2 with seeds 0, 2 and 3, on 239 with seed 4 and 237
+with seed 1 (at most 1.5 % over on the others), in a third of the time of batch 256 (the run
+this test trained before: 240, 239 and 240 with seeds 0 to 2). The updates are 90 % of a run's
+time and scale with the batch; batch 32 is too few (228 with seed 2)."""
 SHORT = dataclasses.replace(CONFIG, steps=25_600, seed=1)
 """Two chunks, short enough to train three times (for bytes and resume); only its length and
 seed differ from CONFIG's, so it runs CONFIG's compiled program."""

@@ -17,13 +17,14 @@ from lvibra.learning.team_neural_dqn import TeamNeuralConfig
 from lvibra.learning.team_plan import exact, run
 from tests.conftest import interrupt_at, team_for
 
-pytestmark = pytest.mark.slow  # a 32 000-decision training run and the exact makespan of 240 tables
+pytestmark = pytest.mark.slow  # a 25 600-decision training run and the exact makespan of 240 tables
 
-CONFIG = TeamNeuralConfig(steps=32_000, envs=256, updates=4, chunk=25, seed=0)
+CONFIG = TeamNeuralConfig(steps=25_600, envs=256, batch=256, updates=4, chunk=25, seed=0)
 MEAN_BOUND = 1.03
-"""Measured with CONFIG: mean 1.0165 over the 240 tables (worst 1.055); 1.0142 before the run's
-length became a value of the compiled program (the floats moved in their last bits), and
-64 000 decisions, the run this test trained before, gave 1.017 (1.055) in 1.6x the time."""
+"""Measured with CONFIG: mean 1.0152 over the 240 tables (worst 1.055). The run this test
+trained before, 32 000 decisions at batch 512, gave 1.0165 (1.055) at 1.5 s a chunk against
+0.9 s at batch 256; at batch 256, 32 000 decisions gave 1.0176 with seed 0 and 1.0157 with
+seed 1, and batch 128 gave 1.0217."""
 
 
 @pytest.fixture(scope="module")
@@ -54,7 +55,7 @@ def test_the_learner_is_a_team_learner(trained):
 
 
 SHORT = dataclasses.replace(CONFIG, steps=12_800, seed=3)
-"""Two chunks: short enough to train three times (for the same-seed and resume checks); only
+"""Two chunks: short enough to train several times (for the same-seed and resume checks); only
 its length and seed differ from CONFIG's, so it runs CONFIG's compiled program."""
 
 
@@ -62,18 +63,6 @@ its length and seed differ from CONFIG's, so it runs CONFIG's compiled program."
 def short_run(trained):
     team, _ = trained
     return train_team_neural(team, SHORT)
-
-
-def test_the_same_seed_gives_the_same_parameters(trained, short_run):
-    # Two chunks of 25 iterations of 256 episodes, each with its updates: any nondeterminism
-    # of the run shows in its parameters.
-    team, _ = trained
-    again = train_team_neural(team, SHORT)
-    for a, b in zip(jax.tree.leaves(short_run.params), jax.tree.leaves(again.params), strict=True):
-        np.testing.assert_array_equal(a, b)
-    other = train_team_neural(team, dataclasses.replace(SHORT, seed=SHORT.seed + 1))  # not vacuous
-    assert any(not np.array_equal(a, b) for a, b in zip(jax.tree.leaves(short_run.params),
-                                                         jax.tree.leaves(other.params), strict=True))
 
 
 def test_arrays_round_trip_to_the_same_choices(trained, plans):
@@ -120,7 +109,11 @@ def test_the_two_arm_policy_file_holds_it_and_refuses_another_game(trained, plan
         load_team_policy(path, team_for(3, 2))
 
 
-def test_an_interrupted_run_resumes_to_the_same_parameters(trained, short_run, tmp_path):
+def test_the_same_seed_gives_the_same_parameters_through_an_interruption(trained, short_run, tmp_path):
+    # A run of SHORT's seed stopped after its first chunk and resumed from its checkpoint:
+    # bit for bit the uninterrupted run, so its first chunk was (the same seed, the same
+    # parameters) and so was the checkpoint's round trip. Two chunks of 25 iterations of 256
+    # games with their updates: any nondeterminism of the run would show in its parameters.
     team, _ = trained
     whole = short_run
     ckpt = tmp_path / "team.npz.checkpoint.npz"
@@ -131,6 +124,9 @@ def test_an_interrupted_run_resumes_to_the_same_parameters(trained, short_run, t
     for a, b in zip(jax.tree.leaves(whole.params), jax.tree.leaves(resumed.params), strict=True):
         np.testing.assert_array_equal(a, b)
     np.testing.assert_array_equal(whole.curve["mean_s"], resumed.curve["mean_s"])
+    other = train_team_neural(team, dataclasses.replace(SHORT, seed=SHORT.seed + 1))  # not vacuous
+    assert any(not np.array_equal(a, b) for a, b in zip(jax.tree.leaves(whole.params),
+                                                         jax.tree.leaves(other.params), strict=True))
     with pytest.raises(PolicyFileError, match=r"is of another run \(it differs in config\)"):
         train_team_neural(team, TeamNeuralConfig(steps=12_800, envs=256, updates=2, chunk=25, seed=4),
                           checkpoint=ckpt, resume=True)
