@@ -28,8 +28,9 @@ from tests.cli import launched
 pytestmark = [pytest.mark.slow, pytest.mark.skipif(not Path("/proc/self/status").is_file(), reason="reads /proc (Linux)")]
 
 COMMANDS = {
-    # A cold cache each: the signal lands in imports, IK, Ruckig, FCL or the cache write.
-    "cell show": (["cell", "show", "--rows", "4", "--cols", "4"], True),
+    # A cold cache each: the signal lands in imports, IK, Ruckig, FCL or the cache write (its
+    # seeds send it 1.01 s and 0.16 s in; the 3x3 build takes 2.5 s here, 4x4 7.7 s).
+    "cell show": (["cell", "show", "--rows", "3", "--cols", "3"], True),
     # Work for several seconds even on a fast machine: the signal comes within 1.2 s.
     "train": (["train", "--episodes", "3000000", "-o", "{out}/p.npz", "--curve", "{out}/c.png"], True),
     "export-model": (["cell", "export-model", "-o", "{out}/m.json", "--trajectories", "{out}/t.csv"], True),
