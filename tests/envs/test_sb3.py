@@ -10,18 +10,23 @@ import warnings
 import gymnasium as gym
 import numpy as np
 import pytest
-import torch
-from sb3_contrib import MaskablePPO
-from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported
-from stable_baselines3.common.env_checker import check_env
-from stable_baselines3.common.env_util import make_vec_env
 
 import lvibra.envs
 
-torch.set_num_threads(1)  # small networks; two threads on a shared 2-core machine ran 30x slower
+# torch and SB3 are imported by the tests that use them: the worker that only collects this
+# file does not pay their 2 s of import.
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _one_torch_thread():
+    import torch
+
+    torch.set_num_threads(1)  # small networks; two threads on a shared 2-core machine ran 30x slower
 
 
 def test_sb3_env_checker_passes_without_a_warning(panda_model):
+    from stable_baselines3.common.env_checker import check_env
+
     for render_mode in (None, "rgb_array", "ansi"):
         env = gym.make(lvibra.envs.ENV_ID, model=panda_model, render_mode=render_mode)
         with warnings.catch_warnings():
@@ -31,6 +36,8 @@ def test_sb3_env_checker_passes_without_a_warning(panda_model):
 
 
 def test_make_vec_env_passes_rgb_array_and_the_time_limit(panda_model):
+    from stable_baselines3.common.env_util import make_vec_env
+
     venv = make_vec_env(lvibra.envs.ENV_ID, n_envs=2, seed=3, env_kwargs={"model": panda_model})
     venv.reset()
     assert venv.get_attr("render_mode") == ["rgb_array", "rgb_array"]
@@ -64,6 +71,9 @@ def test_subprocess_workers_make_the_env_without_importing_lvibra_first():
 
 @pytest.mark.slow
 def test_maskable_ppo_takes_the_env_and_its_masks(panda_model):
+    from sb3_contrib import MaskablePPO
+    from sb3_contrib.common.maskable.utils import get_action_masks, is_masking_supported
+
     env = gym.make(lvibra.envs.ENV_ID, model=panda_model)
     model = MaskablePPO("MlpPolicy", env, n_steps=32, batch_size=16, n_epochs=1, seed=0, device="cpu")
     venv = model.get_env()
