@@ -132,8 +132,8 @@ def _shape_poses(world, q) -> Poses:
     robot = world.robot
     pin.updateGeometryPlacements(robot.model, robot.data, robot.collision_model, robot.geometry_data, q)
     placements = robot.geometry_data.oMg
-    rotation = np.array([placements[i].rotation for i in index]).reshape(-1, 3, 3)
-    center = np.array([placements[i].translation for i in index]).reshape(-1, 3)
+    frames = np.array([placements[i].homogeneous for i in index]).reshape(-1, 4, 4)  # one read a shape, not two
+    rotation, center = np.ascontiguousarray(frames[:, :3, :3]), np.ascontiguousarray(frames[:, :3, 3])
     offset = half[:, None] * rotation[:, :, 2]
     placed = [(points @ placements[i].rotation.T + placements[i].translation, placements[i].rotation.copy(),
                placements[i].translation.copy()) for i, points, *_ in hulls]
