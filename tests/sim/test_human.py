@@ -40,17 +40,21 @@ def test_reach_arrives_dwells_and_withdraws_smoothly(setting):
     assert speed.max() < 3.0 and np.all(np.linalg.norm(np.diff(speed)) < 1.0)  # no jumps
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize("size", [2, 3])
 def test_no_point_of_a_person_moves_faster_than_the_human_speed(size):
     """Walk in, reach, withdraw, walk away: every capsule end point, by finite differences at
-    1 ms, stays below v_h, and the person starts and ends the approach distance away."""
+    1 ms, stays below v_h, and the person starts and ends the approach distance away. The
+    whole visit in one pass of Human.postures, the scalar Human.posture bit for bit
+    (test_postures.py) and what the simulator moves its people with."""
     spec = load_cell("panda", size, size)
     targets = Grid.from_spec(spec).centers + np.array([0.0, 0.0, 0.06])
     for intrusion in intrusion_schedule(spec, 30.0, 120.0, targets, np.random.default_rng(size))[:12]:
         human = Human(spec, intrusion.target)
         ts = np.arange(intrusion.t0, intrusion.t1 + 1e-9, 0.001)
-        points = np.array([[p for ab in human.posture(intrusion, t).values() for p in ab] for t in ts])
+        visit = human.postures(intrusion, ts)
+        for i in range(len(visit)):
+            visit.check(i)  # every moment within the arm's reach (posture() raises where not)
+        points = np.stack([p for ab in visit.ends.values() for p in ab], axis=1)  # (K, 2 per capsule, 3)
         speed = np.linalg.norm(np.diff(points, axis=0), axis=2) / 0.001
         assert speed.max() <= spec.safety.human_speed
         assert human.walk_offset(intrusion, intrusion.t0) == pytest.approx(spec.humans.approach_distance)
