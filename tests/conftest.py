@@ -12,6 +12,7 @@ import tempfile
 from collections.abc import Iterator
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 # Tests never touch the user's cache. Set here in the controlling process, before pytest-xdist
@@ -102,7 +103,10 @@ def pytest_collection_modifyitems(config: pytest.Config, items: list[pytest.Item
 
 class ArmDistance:
     """The smallest distance between two arms' URDF collision geometries, computed with coal
-    (Pinocchio's FCL) shape by shape: independent of lvibra's swept capsules and of python-fcl."""
+    (Pinocchio's FCL) shape by shape: independent of lvibra's swept capsules and of python-fcl.
+    The pairs are asked nearest first by their bounding spheres (coal's ``aabb_center`` and
+    ``aabb_radius``), and none whose spheres are farther apart than the best so far: the same
+    minimum as asking every pair."""
 
     def __init__(self, team) -> None:
         import coal
@@ -112,16 +116,27 @@ class ArmDistance:
         spec = load_shared_cell("panda2", team.layout.rows, team.layout.cols)
         self.robots = [Robot(c) for c in spec.arm_cells]
         self.geometries = [[o.geometry for o in r.collision_model.geometryObjects] for r in self.robots]
+        for side in self.geometries:
+            for g in side:
+                g.computeLocalAABB()
+        self.centres = [np.array([g.aabb_center for g in side]) for side in self.geometries]
+        self.radii = [np.array([g.aabb_radius for g in side]) for side in self.geometries]
         self.coal = coal
 
     def __call__(self, q0, q1) -> float:
         coal = self.coal
         poses = [r.geometry_placements(q) for r, q in zip(self.robots, (q0, q1))]
-        tfs = [[coal.Transform3s(p.rotation, p.translation) for p in side] for side in poses]
+        centres = [np.array([p.rotation @ c + p.translation for p, c in zip(side, local)])
+                   for side, local in zip(poses, self.centres)]
+        bounds = np.linalg.norm(centres[0][:, None] - centres[1][None], axis=2) - self.radii[0][:, None] - self.radii[1][None]
         request, best = coal.DistanceRequest(), float("inf")
-        for ga, ta in zip(self.geometries[0], tfs[0]):
-            for gb, tb in zip(self.geometries[1], tfs[1]):
-                best = min(best, coal.distance(ga, ta, gb, tb, request, coal.DistanceResult()))
+        for flat in np.argsort(bounds, axis=None):
+            i, j = divmod(int(flat), bounds.shape[1])
+            if bounds[i, j] >= best:
+                break
+            ga, gb = self.geometries[0][i], self.geometries[1][j]
+            ta, tb = (coal.Transform3s(p.rotation, p.translation) for p in (poses[0][i], poses[1][j]))
+            best = min(best, coal.distance(ga, ta, gb, tb, request, coal.DistanceResult()))
         return best
 
 
