@@ -157,6 +157,8 @@ class TeamEpisode:
         self.stopped = ""
         """Why no more decisions are taken, once play cannot go on."""
         self._measured_k = -1
+        self._measured: tuple[np.ndarray, np.ndarray, float] | None = None
+        """The arms' configurations at the last tick measured and their distance [m]."""
 
     def _record(self, message: Message) -> None:
         self.timeline.record(self.clock.now(), message, message.receiver in self.society.enabled)
@@ -246,7 +248,12 @@ class TeamEpisode:
         first = max(self._measured_k + 1, 0)
         for kt in range(-(-first // tick) * tick, k + 1, tick):
             q0, q1 = (arm.q_at(kt) for arm in self.arms)
-            d = self.scene.arm_distance(q0, q1)
+            last = self._measured
+            if last is not None and np.array_equal(q0, last[0]) and np.array_equal(q1, last[1]):
+                d = last[2]  # neither arm has moved since (a fifth of the ticks: waits, holds, stops)
+            else:
+                d = self.scene.arm_distance(q0, q1)
+                self._measured = (q0.copy(), q1.copy(), d)
             s = self.arm_separation
             self.arm_separation = ArmSeparation(min(s.distance, d), self.clock.now(kt) if d < s.distance else s.t,
                                                 s.ticks + 1)
