@@ -135,8 +135,11 @@ def _shape_poses(world, q) -> Poses:
     frames = np.array([placements[i].homogeneous for i in index]).reshape(-1, 4, 4)  # one read a shape, not two
     rotation, center = np.ascontiguousarray(frames[:, :3, :3]), np.ascontiguousarray(frames[:, :3, 3])
     offset = half[:, None] * rotation[:, :, 2]
-    placed = [(points @ placements[i].rotation.T + placements[i].translation, placements[i].rotation.copy(),
-               placements[i].translation.copy()) for i, points, *_ in hulls]
+    placed = []
+    for i, points, *_ in hulls:
+        frame = placements[i].homogeneous  # as the round shapes': one read, not three of each part
+        turn, shift = np.ascontiguousarray(frame[:3, :3]), frame[:3, 3].copy()
+        placed.append((points @ turn.T + shift, turn, shift))
     return Poses(center - offset, center + offset, radius, rotation, placed)
 
 
