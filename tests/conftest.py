@@ -125,18 +125,19 @@ class ArmDistance:
 
     def __call__(self, q0, q1) -> float:
         coal = self.coal
-        poses = [r.geometry_placements(q) for r, q in zip(self.robots, (q0, q1))]
-        centres = [np.array([p.rotation @ c + p.translation for p, c in zip(side, local)])
-                   for side, local in zip(poses, self.centres)]
+        frames = [np.array([p.homogeneous for p in r.geometry_placements(q)]) for r, q in zip(self.robots, (q0, q1))]
+        turns, shifts = [f[:, :3, :3] for f in frames], [f[:, :3, 3] for f in frames]
+        centres = [np.einsum("gij,gj->gi", turn, local) + shift
+                   for turn, shift, local in zip(turns, shifts, self.centres)]
         bounds = np.linalg.norm(centres[0][:, None] - centres[1][None], axis=2) - self.radii[0][:, None] - self.radii[1][None]
         request, best = coal.DistanceRequest(), float("inf")
         for flat in np.argsort(bounds, axis=None):
             i, j = divmod(int(flat), bounds.shape[1])
             if bounds[i, j] >= best:
                 break
-            ga, gb = self.geometries[0][i], self.geometries[1][j]
-            ta, tb = (coal.Transform3s(p.rotation, p.translation) for p in (poses[0][i], poses[1][j]))
-            best = min(best, coal.distance(ga, ta, gb, tb, request, coal.DistanceResult()))
+            ta, tb = (coal.Transform3s(np.ascontiguousarray(turns[k][g]), shifts[k][g].copy()) for k, g in ((0, i), (1, j)))
+            best = min(best, coal.distance(self.geometries[0][i], ta, self.geometries[1][j], tb, request,
+                                           coal.DistanceResult()))
         return best
 
 

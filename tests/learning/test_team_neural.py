@@ -110,10 +110,10 @@ def test_the_two_arm_policy_file_holds_it_and_refuses_another_game(trained, plan
 
 
 def test_the_same_seed_gives_the_same_parameters_through_an_interruption(trained, short_run, tmp_path):
-    # A run of SHORT's seed stopped after its first chunk and resumed from its checkpoint:
-    # bit for bit the uninterrupted run, so its first chunk was (the same seed, the same
-    # parameters) and so was the checkpoint's round trip. Two chunks of 25 iterations of 256
-    # games with their updates: any nondeterminism of the run would show in its parameters.
+    # A run of SHORT's seed stopped after its first chunk and resumed from its checkpoint is
+    # bit for bit the uninterrupted run: so its first chunk gave the same parameters (the same
+    # seed, the same run), and the checkpoint's round trip lost nothing. Two chunks of 25
+    # iterations of 256 games with their updates: any nondeterminism would show in them.
     team, _ = trained
     whole = short_run
     ckpt = tmp_path / "team.npz.checkpoint.npz"
