@@ -27,7 +27,8 @@ import numpy as np
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import IS_PIECE, Content, TableState
 from lvibra.learning import team_jax as tj
-from lvibra.learning.game import Team, build_team
+from lvibra.task.build import build_team
+from lvibra.task.game import Team
 
 
 def _jax_play(jt: tj.JaxTeam, games: int, steps: int, limit: int):

@@ -17,10 +17,11 @@ import statistics
 import time
 
 from lvibra.cell.shared import load_shared_cell
-from lvibra.learning.game import build_team
 from lvibra.learning.team_learn import train
 from lvibra.learning.team_learner import DEFAULT_EPISODES, LearnerKind, TeamConfig, piece_tables
-from lvibra.learning.team_plan import TeamPlan, exact, run
+from lvibra.learning.team_plan import exact
+from lvibra.task.build import build_team
+from lvibra.task.play import TeamPlan, run
 
 MATCH_S = 1e-3
 """Two makespans agree when they differ by at most this [s]."""
@@ -42,7 +43,7 @@ def main() -> None:
     args = parser.parse_args()
     team = build_team(load_shared_cell("panda2", 2, 2))
     tables = piece_tables(2, 2)
-    print(f"panda2 2x2: {team.activities.n} activities per arm, {team.conflicts.table.mean():.1%} of activity pairs "
+    print(f"panda2 2x2: {team.activities.n} activities per arm, {team.pairs[0].table.mean():.1%} of activity pairs "
           f"conflict; {len(tables)} tables with a piece")
     t = time.perf_counter()
     best = [exact(team, table) for table in tables]

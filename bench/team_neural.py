@@ -8,7 +8,7 @@ lower bound, on seeded tables.
     python bench/team_neural.py --cell panda2_dense --grid 4x4 --steps 1500000
 
 Trains on the grid with the given decisions and seed (or loads a learner saved by ``--save``),
-then plans every table with greedy play of the learner (``team_plan.run``), with the greedy
+then plans every table with greedy play of the learner (``task.play.run``), with the greedy
 rule, with the faster arm alone (its single-arm optimum, the other arm at home: what a second
 arm has to beat) and, up to 3x3, with ``exact``: on 2x2 all 240 tables with a piece, on a larger
 grid ``--tables`` seeded random tables with a piece (each cell uniform over *, P, T, PT; seed
@@ -31,12 +31,14 @@ import numpy as np
 
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import IS_PIECE, Content, TableState
-from lvibra.learning.game import Team, build_team
 from lvibra.learning.team_bound import bound_for
 from lvibra.learning.team_learner import piece_tables
 from lvibra.learning.team_neural import NeuralTeamLearner, train_team_neural
 from lvibra.learning.team_neural_dqn import TeamNeuralConfig
-from lvibra.learning.team_plan import RULES, exact, one_arm, run
+from lvibra.learning.team_plan import RULES, exact, one_arm
+from lvibra.task.build import build_team
+from lvibra.task.game import Team
+from lvibra.task.play import run
 
 EXACT_CELLS = 9
 """The largest grid (in cells) the A* search is run on."""

@@ -21,8 +21,10 @@ import numpy as np
 
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import IS_PIECE, Content, TableState
-from lvibra.learning.game import Team, build_team
-from lvibra.learning.team_plan import TeamPlan, plan_team
+from lvibra.learning.team_plan import plan_team
+from lvibra.task.build import build_team
+from lvibra.task.game import Team
+from lvibra.task.play import TeamPlan
 
 SOLVERS = ("exact", "greedy", "fixed", "one-arm")
 
@@ -79,9 +81,9 @@ def main() -> None:
     t0 = time.perf_counter()
     team = build_team(load_shared_cell("panda2", args.rows, args.cols))
     built = time.perf_counter() - t0
-    conflicts = team.conflicts.table
+    conflicts = team.pairs[0].table
     print(f"panda2 {args.rows}x{args.cols}: {conflicts.shape[0]} activities per arm, {conflicts.mean():.1%} of activity "
-          f"pairs conflict; models and conflict table {'read from the cache' if team.conflicts.from_cache else 'built'} "
+          f"pairs conflict; models and conflict table {'read from the cache' if team.pairs[0].from_cache else 'built'} "
           f"in {built:.1f} s")
     plans, seconds, cpu = _plan_all(team, _tables(np.random.default_rng(args.seed), args.tables, args.rows, args.cols))
     ratio: dict[str, list[float]] = {"one-arm": [], "greedy": [], "fixed": []}

@@ -22,7 +22,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 import tests.sim.test_team as episodes
 from lvibra.cell.shared import load_shared_cell
-from lvibra.learning.game import build_team
+from lvibra.task.build import build_team
 
 
 def main() -> None:

@@ -37,7 +37,6 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and editors
     from lvibra.kinematics.robot import Robot, tool_down_rotation
     from lvibra.learning.config import QConfig
     from lvibra.learning.exact import solve_table, value_iteration
-    from lvibra.learning.game import build_team
     from lvibra.learning.mdp import time_mdp
     from lvibra.learning.policy import Policy, load_policy
     from lvibra.learning.solve import plan_table
@@ -48,6 +47,7 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and editors
     from lvibra.motion.trajectory import Trajectory, read_trajectory, write_trajectory
     from lvibra.sim.simulator import CellSimulator
     from lvibra.society.authority import Authority
+    from lvibra.task.build import build_team
 
 _EXPORTS = {
     "Layout": "lvibra.cell.layout",
@@ -63,7 +63,7 @@ _EXPORTS = {
     "QConfig": "lvibra.learning.config",
     "solve_table": "lvibra.learning.exact",
     "value_iteration": "lvibra.learning.exact",
-    "build_team": "lvibra.learning.game",
+    "build_team": "lvibra.task.build",
     "time_mdp": "lvibra.learning.mdp",
     "Policy": "lvibra.learning.policy",
     "load_policy": "lvibra.learning.policy",

@@ -70,7 +70,7 @@ def team_for(rows: int, cols: int):
     """The two-arm game of panda2 on a grid, built once per suite run (models and conflicts in
     the run's cache folder; the other workers read them back)."""
     from lvibra.cell.shared import load_shared_cell
-    from lvibra.learning.game import build_team
+    from lvibra.task.build import build_team
 
     with built_once(f"panda2-{rows}x{cols}"):
         return build_team(load_shared_cell("panda2", rows, cols))

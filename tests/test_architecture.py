@@ -1,8 +1,10 @@
 """The package's shape, read from its source with ``ast``: layers, no import circles, sizes.
 
-Layers, bottom to top: errors / io / _version, cell, kinematics, collision, motion, learning,
-society, sim, audit, viz, scale, envs, cli. A module imports only from its own package or a lower layer (imports
-inside functions and under ``TYPE_CHECKING`` count too); the society does not import learning;
+Layers, bottom to top: errors / io / _version, cell, kinematics, collision, motion, task (the
+game of N arms), learning, society, sim, audit, viz, scale, envs, cli. A module imports only from
+its own package or a lower layer (imports inside functions and under ``TYPE_CHECKING`` count
+too); neither the society nor the simulation imports learning (a policy reaches them through a
+protocol);
 nothing imports the package root or a sub-package's ``__init__`` (they only re-export).
 """
 
@@ -16,7 +18,7 @@ from pathlib import Path
 import pytest
 
 ROOT = Path(__file__).resolve().parent.parent / "lvibra"
-LAYERS = ["", "cell", "kinematics", "collision", "motion", "learning", "society", "sim", "audit", "viz", "scale", "envs", "cli"]
+LAYERS = ["", "cell", "kinematics", "collision", "motion", "task", "learning", "society", "sim", "audit", "viz", "scale", "envs", "cli"]
 """Layer of each top-level name under lvibra ("" for errors, io and _version)."""
 BASE = {"errors", "io", "_version"}
 MAX_FILE_LINES = 450
@@ -83,6 +85,23 @@ def test_the_society_does_not_import_learning_or_sim():
     bad = [f"{m} -> {t}" for m, ts in GRAPH.items() if m.startswith("lvibra.society")
            for t in ts if t.startswith(("lvibra.learning", "lvibra.sim"))]
     assert not bad, bad
+
+
+def test_the_simulation_does_not_import_learning():
+    bad = [f"{m} -> {t}" for m, ts in GRAPH.items() if m.startswith("lvibra.sim") for t in ts
+           if t.startswith("lvibra.learning")]
+    assert not bad, "a policy reaches the simulator through a protocol:\n" + "\n".join(sorted(bad))
+
+
+def test_the_task_model_is_below_learning_and_sim():
+    assert LAYERS.index("task") < min(LAYERS.index("learning"), LAYERS.index("sim"))
+    bad = [f"{m} -> {t}" for m, ts in GRAPH.items() if m.startswith("lvibra.task") for t in ts
+           if _layer(t) > LAYERS.index("task")]
+    assert not bad, bad
+    # What the game computes once is built once, in its builder (GameTables.build), not set on
+    # a frozen object afterwards.
+    setters = [m for m, p in SOURCES.items() if m.startswith("lvibra.task") and "object.__setattr__" in p.read_text()]
+    assert not setters, setters
 
 
 def test_nothing_imports_a_package_init():

@@ -48,7 +48,8 @@ def test_export_model_has_one_model_per_arm_and_the_conflicts(tmp_path):
     data = json.loads(out.read_text())
     assert set(data) == {"cell", "rows", "cols", "arms", "conflicts"}
     assert [m["cell"] for m in data["arms"]] == ["panda2.west", "panda2.east"]
-    conflicts = data["conflicts"]
+    [conflicts] = data["conflicts"]  # one pair
+    assert conflicts["arms"] == ["west", "east"]
     assert conflicts["of"] == len(conflicts["activities"]) ** 2 and conflicts["count"] == len(conflicts["pairs"])
 
 

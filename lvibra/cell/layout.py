@@ -4,7 +4,9 @@ Locations (the kinematic cell): ``0`` home, ``1..N`` the cells (cell ``c{j}`` is
 ``j + 1``), ``N + 1`` the pack station. On the paper's abstract grid (section 6, no stations)
 the arm is always over a cell and location ``j`` is cell ``j``.
 
-Actions: ``j < N`` moveTo(c_j), ``N`` assemble, ``N + 1`` clean, at the cell the arm is over.
+Actions: ``j < N`` moveTo(c_j), ``N`` assemble, ``N + 1`` clean, at the cell the arm is over;
+in the game of several arms (:mod:`lvibra.task.game`) also ``N + 2`` home (back from a cell, out
+of the other arms' way) and ``N + 3`` wait (until another arm's activity ends).
 
 States: ``location * M + m``, where ``m`` indexes the table configurations an MDP covers (the
 base-4 code of :meth:`TableState.encode` when it covers all ``4^N``).
@@ -191,6 +193,29 @@ class Layout:
     def clean_action(self) -> int:
         """The index of clean (N + 1)."""
         return self.n_cells + 1
+
+    @property
+    def home_action(self) -> int:
+        """The index of going home from a cell (N + 2; the game of several arms only)."""
+        return self.n_cells + 2
+
+    @property
+    def wait_action(self) -> int:
+        """The index of waiting for another arm (N + 3; the game of several arms only)."""
+        return self.n_cells + 3
+
+    @property
+    def n_team_actions(self) -> int:
+        """Actions of an arm in the game of several arms: the N + 2 above, home and wait."""
+        return self.n_cells + 4
+
+    def team_action_name(self, action: int) -> str:
+        """:meth:`action_name`, and ``"move home"`` or ``"wait"`` for the game's own two."""
+        if action == self.home_action:
+            return "move home"
+        if action == self.wait_action:
+            return "wait"
+        return self.action_name(action)
 
     def move_action(self, cell: int) -> int:
         """The index of moveTo(c_cell)."""

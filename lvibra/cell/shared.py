@@ -42,8 +42,10 @@ from lvibra.cell.spec import (
 )
 from lvibra.errors import CellSpecError
 
-MAX_ARMS = 2
-"""Arms a shared cell may list: the two-arm Markov game (:mod:`lvibra.learning.game`) plans two."""
+MAX_ARMS = 4
+"""Arms a shared cell may list (the game of :mod:`lvibra.task.game` takes any number; around
+one table, four arms already leave people no free edge, and the conflict tables grow with the
+pairs: six for four arms)."""
 
 ARM_SECTIONS = ("robot", "limits", "pack")
 """The sections each arm has for itself; the others are the cell's."""

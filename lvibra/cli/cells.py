@@ -139,12 +139,12 @@ def cell_export_model(
 
 def _export_team(cell: str, rows: int | None, cols: int | None, output: Path, trajectories: Path | None,
                  cache: bool) -> None:
-    """``cell export-model`` of a two-arm cell: one single-arm model object per arm, and the
-    conflict table."""
+    """``cell export-model`` of a cell with several arms: one single-arm model object per arm,
+    and the conflict table of every pair."""
     from lvibra.cell.shared import load_shared_cell
     from lvibra.errors import LvibraError
     from lvibra.io import write_json
-    from lvibra.learning.game import build_team
+    from lvibra.task.build import build_team
 
     if trajectories is not None:
         raise LvibraError("--trajectories exports one arm's tour; for a two-arm cell use "
@@ -153,6 +153,6 @@ def _export_team(cell: str, rows: int | None, cols: int | None, output: Path, tr
     team = build_team(spec, cache=cache)
     write_json(output, {"cell": spec.name, "rows": spec.grid.rows, "cols": spec.grid.cols,
                         "arms": [m.to_export_dict() for m in team.models],
-                        "conflicts": team.conflicts.to_export_dict(team.activities)})
-    table = team.conflicts.table
-    status(f"wrote {output}: {len(team.models)} arms, {int(table.sum()):,} of {table.size:,} activity pairs conflict")
+                        "conflicts": [pair.to_export_dict(team.activities) for pair in team.pairs]})
+    pairs = ", ".join(f"{'-'.join(p.arms)} {int(p.table.sum()):,} of {p.table.size:,}" for p in team.pairs)
+    status(f"wrote {output}: {len(team.models)} arms; activity pairs that conflict: {pairs}")

@@ -13,8 +13,8 @@ from lvibra.learning.team_learner import DEFAULT_EPISODES, LearnerKind
 
 if TYPE_CHECKING:
     from lvibra.cell.shared import SharedCellSpec
-    from lvibra.learning.game import Team
     from lvibra.motion.trajectory import Trajectory
+    from lvibra.task.game import Team
 
 
 TEAM_FORMATS = (".json", ".mcap")
@@ -33,8 +33,8 @@ def export_team(path: Path, spec: SharedCellSpec, team: Team, paths: tuple[Traje
     """Write a two-arm --export: the JSON of :func:`paths_dict`, or MCAP with each arm's
     topics under ``/<arm>``; with the tool's poses for --tool-path."""
     from lvibra.io import write_json
-    from lvibra.learning.team_plan import paths_dict
     from lvibra.motion.trajectory import with_tool_path, write_trajectories
+    from lvibra.task.play import paths_dict
 
     if tool_path:
         from lvibra.kinematics.robot import Robot
@@ -54,9 +54,10 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
     """``lvibra plan`` on a two-arm cell."""
     from lvibra.cell.shared import load_shared_cell
     from lvibra.cell.table import TableState
-    from lvibra.learning.game import build_team
     from lvibra.learning.team_learn import read_team_policy
-    from lvibra.learning.team_plan import plan_team, run, trajectories
+    from lvibra.learning.team_plan import plan_team
+    from lvibra.task.build import build_team
+    from lvibra.task.play import run, trajectories
 
     if solver is Solver.POLICY and policy is None:
         raise LvibraError("--solver policy needs --policy FILE, a two-arm policy file written by lvibra train "
@@ -115,10 +116,10 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
     from lvibra.cell.shared import load_shared_cell
     from lvibra.cell.table import TableState
     from lvibra.learning.checkpoint import checkpoint_path, output_lock, require_checkpoint
-    from lvibra.learning.game import build_team
     from lvibra.learning.team_learn import save_team_policy, train
     from lvibra.learning.team_learner import TeamConfig, check_grid, piece_tables
-    from lvibra.learning.team_plan import run
+    from lvibra.task.build import build_team
+    from lvibra.task.play import run
 
     kind = learner or LearnerKind.CENTRAL
     if "--resume" in single_arm_options and kind is not LearnerKind.NEURAL:

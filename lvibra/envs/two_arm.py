@@ -1,4 +1,4 @@
-"""TwoArmCellEnv: the two-arm game (:mod:`lvibra.learning.game`) as a PettingZoo AEC environment.
+"""TwoArmCellEnv: the two-arm game (:mod:`lvibra.task.game`) as a PettingZoo AEC environment.
 
 Agents: the shared cell's two arms, ``"west"`` and ``"east"`` for panda2 (:attr:`Team.names`).
 Decisions are asynchronous, so the env is an AEC env: ``agent_selection`` is the arm that is
@@ -28,7 +28,7 @@ packed.
 
 Termination: no piece is left (both agents). Truncation (both agents): ``max_decisions``
 decisions were taken (waits count; 0: 4 x the layout's step limit, as
-:func:`~lvibra.learning.team_plan.run`), or the arm on turn may do nothing at all (a deadlock of
+:func:`~lvibra.task.play.run`), or the arm on turn may do nothing at all (a deadlock of
 the arms' conflicts). Then each agent takes its last step with ``None`` (PettingZoo's dead
 step). ``infos[agent]``: ``table`` (now), ``start`` (the episode's start table), ``elapsed_s``
 and ``decisions``; when the episode ends also ``makespan_s`` (the time of the end [s]; when
@@ -46,7 +46,8 @@ from pettingzoo.utils.wrappers import OrderEnforcingWrapper  # type: ignore[impo
 
 from lvibra.cell.table import N_CONTENTS, TableState
 from lvibra.errors import LvibraError, ParameterError
-from lvibra.learning.game import GameState, Team, build_team
+from lvibra.task.build import build_team
+from lvibra.task.game import GameState, Team
 
 Observation = dict[str, np.ndarray]
 

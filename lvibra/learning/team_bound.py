@@ -1,5 +1,5 @@
 """An admissible lower bound on the makespan still to come in the two-arm game
-(:mod:`lvibra.learning.game`): the A* bound of :func:`lvibra.learning.team_plan.exact`.
+(:mod:`lvibra.task.game`): the A* bound of :func:`lvibra.learning.team_plan.exact`.
 
 It rests on the game's conflicts alone (two conflicting activities never run at once) and on
 what every plan must still do (clean each PT, travel to and assemble each piece); the argument
@@ -16,7 +16,7 @@ import numpy as np
 
 from lvibra.cell.layout import ActionKind
 from lvibra.cell.table import Content
-from lvibra.learning.game import GameState, Team
+from lvibra.task.game import GameState, Team
 
 
 class TeamBound:
@@ -69,7 +69,7 @@ class TeamBound:
         possible = np.zeros(acts.n, dtype=bool)  # the activities the game can start (no failed assemble)
         possible[[acts.move(location, c) for location, c in moves]] = True
         possible[assemble] = possible[clean] = True
-        f0, f1 = self._family(~team.conflicts.table & possible[:, None] & possible[None, :], possible)
+        f0, f1 = self._family(~team.conflict_table(0, 1) & possible[:, None] & possible[None, :], possible)
         weights = self._halves(np.stack([f0, f1], axis=1).astype(np.int64))  # (W, 2, A) in halves
         self.n_weights = len(weights)
         self.pack = pack = layout.pack_location
@@ -321,7 +321,7 @@ def bound_for(team: Team) -> TeamBound:
     """A fresh bound for one search (empty caches), its tables computed once per game."""
     layout = team.layout
     key = hashlib.sha256(b"%d %d " % (layout.rows, layout.cols) + team.durations.tobytes()
-                         + np.packbits(team.conflicts.table).tobytes()).digest()
+                         + np.packbits(team.conflict_table(0, 1)).tobytes()).digest()
     known = _BOUNDS.get(key)
     if known is None:
         if len(_BOUNDS) >= 8:

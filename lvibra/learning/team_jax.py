@@ -1,9 +1,9 @@
-"""The two-arm game of :mod:`lvibra.learning.game` as pure JAX functions, for a learner that
+"""The two-arm game of :mod:`lvibra.task.game` as pure JAX functions, for a learner that
 steps thousands of games at once inside ``jax.jit``, with no Python per step.
 
-:class:`JaxTeam` holds, as fixed arrays, everything :class:`~lvibra.learning.game.Team` reads
+:class:`JaxTeam` holds, as fixed arrays, everything :class:`~lvibra.task.game.Team` reads
 in its hot paths (its outcome and offered tables, the arms' durations, the conflict table);
-:class:`JaxState` is a :class:`~lvibra.learning.game.GameState` as arrays. :func:`start`,
+:class:`JaxState` is a :class:`~lvibra.task.game.GameState` as arrays. :func:`start`,
 :func:`turn`, :func:`mask`, :func:`step`, :func:`settle` and :func:`done` are Team's rules
 restated on them, and agree exactly with Team (``tests/learning/test_team_jax.py``). Team
 stays the owner of the rules; this module only reads its tables.
@@ -36,7 +36,7 @@ from jax.typing import ArrayLike
 
 from lvibra.cell.table import IS_PIECE, N_CONTENTS, Content
 from lvibra.errors import LvibraError
-from lvibra.learning.game import ArmState, GameState, Team
+from lvibra.task.game import ArmState, GameState, Team
 
 _EMPTY = int(Content.EMPTY)
 _MOST_BITS = 31
@@ -86,9 +86,9 @@ class JaxTeam(NamedTuple):
     def of(cls, team: Team) -> JaxTeam:
         """The arrays of ``team``'s rules. Team owns the tables (its private hot-path copies
         are read here, so there is one statement of what an action does)."""
-        outcomes = np.array(team._outcomes, dtype=np.int32)  # type: ignore[attr-defined]
+        outcomes = np.array(team.tables.outcomes, dtype=np.int32)
         n_locations, n_cells = team.layout.n_locations, team.layout.n_cells
-        rests = np.array(team._rests, dtype=np.int32)  # type: ignore[attr-defined]
+        rests = np.array(team.tables.rests, dtype=np.int32)
         # A wait column, so that an action indexes the tables directly: a rest where it stands.
         wait = np.zeros((n_locations, N_CONTENTS, 1, 4), dtype=np.int32)
         wait[..., 0] = rests[:, None, None]
@@ -98,7 +98,7 @@ class JaxTeam(NamedTuple):
         if team.n_actions > _MOST_BITS:
             raise LvibraError(f"a grid of {n_cells} cells has {team.n_actions} actions per arm; the JAX game keeps a "
                               f"mask in the bits of an int32 and takes at most {_MOST_BITS} (at most {_MOST_BITS - 4} cells)")
-        table = np.asarray(team.conflicts.table, dtype=bool)
+        table = np.asarray(team.conflict_table(0, 1), dtype=bool)
         # Both arms as "mine against theirs": arm 1's conflicts are the table's columns.
         started = outcomes[:, :, : team.wait_action, 0]  # (L, 4, N + 3): a wait starts nothing
         conflicts = np.stack([_bits(mine[started], axis=2) for mine in (table, table.T)])
@@ -107,12 +107,12 @@ class JaxTeam(NamedTuple):
             end=jnp.asarray(outcomes[..., 1]),
             cell=jnp.asarray(outcomes[..., 2]),
             content=jnp.asarray(outcomes[..., 3]),
-            offered=jnp.asarray(_bits(np.array(team._offered, dtype=np.bool_), axis=2)),  # type: ignore[attr-defined]
+            offered=jnp.asarray(_bits(np.array(team.tables.offered_rows, dtype=np.bool_), axis=2)),
             conflicts=jnp.asarray(conflicts),
             ticks=jnp.asarray(team.durations, dtype=jnp.int32),
             rests=jnp.asarray(rests),
-            cells=jnp.asarray(np.array(team._cells, dtype=np.int32)),  # type: ignore[attr-defined]
-            moves_from=jnp.asarray(_bits(np.array(team._moves_from, dtype=np.bool_).reshape(n_locations, n_cells))),  # type: ignore[attr-defined]
+            cells=jnp.asarray(np.array(team.tables.cells, dtype=np.int32)),
+            moves_from=jnp.asarray(_bits(np.array(team.tables.moves_from, dtype=np.bool_).reshape(n_locations, n_cells))),
             home=jnp.asarray(team.layout.home_location, dtype=jnp.int32),
         )
 

@@ -1,6 +1,6 @@
 """Learning in the two-arm Markov game: train a learner (:func:`train`), keep it in a policy
 file (:func:`save_team_policy`) and read it back (:func:`load_team_policy`, a Chooser for
-:func:`~lvibra.learning.team_plan.run`). The learners: :mod:`lvibra.learning.team_tabular`.
+:func:`~lvibra.task.play.run`). The learners: :mod:`lvibra.learning.team_tabular`.
 
 The file holds ``meta`` (JSON: the format, the learner, what it was learned for and how) and
 the learner's arrays (for the tabular learners ``states{j}`` and ``q{j}``: the state index and
@@ -28,11 +28,11 @@ from lvibra._version import __version__
 from lvibra.cell.shared import SharedCellSpec
 from lvibra.errors import LvibraError, ParameterError, PolicyFileError
 from lvibra.io import atomic_write_bytes, deterministic_npz
-from lvibra.learning.game import Team
 from lvibra.learning.modes import choose
 from lvibra.learning.policy import read_npz
 from lvibra.learning.team_learner import LearnerKind, TeamConfig, TeamLearner, game_digest
 from lvibra.learning.team_tabular import TabularLearner, n_tables, train_tabular, view_fields
+from lvibra.task.game import Team
 
 FORMAT = "lvibra-team-policy-1"
 SINGLE_ARM_FORMAT = "lvibra-policy-1"
@@ -48,7 +48,7 @@ class TeamIdentity:
     """:meth:`SharedCellSpec.digest` of the cell with its grid."""
     rows: int
     cols: int
-    arms: tuple[str, str]
+    arms: tuple[str, ...]
     """The arms' names, in the cell file's order."""
     game_digest: str
     """:func:`game_digest` of the team it was learned on."""

@@ -1,7 +1,7 @@
 """What a two-arm learner is: its kinds, the interface planning and policy files need of it
 (:class:`TeamLearner`), its training options, and the grids the tabular learners take.
 
-A learner is a :data:`~lvibra.learning.team_plan.Chooser`: ``run(team, table, learner,
+A learner is a :data:`~lvibra.task.play.Chooser`: ``run(team, table, learner,
 "policy")`` plays it greedily. A new kind (the compact learner of a later issue) adds its member
 to :class:`LearnerKind` and its trainer and reader to :data:`lvibra.learning.team_learn.LEARNERS`;
 the CLI's ``--learner`` takes it from there.
@@ -19,8 +19,8 @@ import numpy as np
 
 from lvibra.cell.table import IS_PIECE, Content, TableState
 from lvibra.errors import ParameterError
-from lvibra.learning.game import GameState, Team
 from lvibra.learning.identity import is_int
+from lvibra.task.game import GameState, Team
 
 
 class LearnerKind(StrEnum):
@@ -116,8 +116,10 @@ def check_grid(rows: int, cols: int) -> None:
 
 def game_digest(team: Team) -> str:
     """SHA-256 of what the game's values depend on: the sampling period, every activity's
-    duration of each arm and the conflict table."""
-    digest = hashlib.sha256(f"{team.period!r} {team.durations.shape} {team.conflicts.table.shape}".encode())
+    duration of each arm and the conflict table of every pair."""
+    shapes = " ".join(str(pair.table.shape) for pair in team.pairs)
+    digest = hashlib.sha256(f"{team.period!r} {team.durations.shape} {shapes}".encode())
     digest.update(team.durations.astype("<i8").tobytes())
-    digest.update(np.ascontiguousarray(team.conflicts.table, dtype=np.bool_).tobytes())
+    for pair in team.pairs:
+        digest.update(np.ascontiguousarray(pair.table, dtype=np.bool_).tobytes())
     return digest.hexdigest()

@@ -25,7 +25,6 @@ import numpy as np
 from lvibra._version import __version__
 from lvibra.errors import LvibraError, ParameterError, TrainingInterrupted
 from lvibra.learning.checkpoint import require_checkpoint
-from lvibra.learning.game import GameState, Team
 from lvibra.learning.run_control import (
     check_tree_checkpoint,
     load_tree_checkpoint,
@@ -34,6 +33,7 @@ from lvibra.learning.run_control import (
 )
 from lvibra.learning.team_learner import LearnerKind, game_digest
 from lvibra.learning.team_neural_dqn import TeamNeuralConfig
+from lvibra.task.game import GameState, Team
 
 OPTIONS = "options"
 """Name of the array that holds the run's options (JSON text)."""
@@ -64,7 +64,7 @@ class TeamNeuralProgress:
 @dataclass(frozen=True, eq=False)
 class NeuralTeamLearner:
     """A learned Q-network that decides for the arm on turn: a Chooser for
-    :func:`~lvibra.learning.team_plan.run`. It reads a team through its durations and conflict
+    :func:`~lvibra.task.play.run`. It reads a team through its durations and conflict
     table, so it acts on any team whose grid has the shapes it is given (one compiled decision
     per team)."""
 

@@ -36,8 +36,8 @@ import numpy as np
 from lvibra.cell.layout import ActionKind
 from lvibra.cell.table import N_CONTENTS, Content
 from lvibra.learning.dqn import mlp
-from lvibra.learning.game import Team
 from lvibra.learning.team_jax import JaxState, JaxTeam
+from lvibra.task.game import Team
 
 CELL_FEATURES = 26
 GLOBAL_FEATURES = 23
@@ -83,7 +83,7 @@ class TeamArrays(NamedTuple):
         kind = np.full(acts.n, _MOVE)
         kind[[acts.rest(loc) for loc in range(L)]] = _REST
         kind[assemble], kind[fail], kind[clean] = _ASSEMBLE, _FAIL, _CLEAN
-        table = np.asarray(team.conflicts.table, dtype=bool)
+        table = np.asarray(team.conflict_table(0, 1), dtype=bool)
         f = jnp.float32
         return cls(move=jnp.asarray(seconds[:, moves], f), assemble=jnp.asarray(seconds[:, assemble], f),
                    clean=jnp.asarray(seconds[:, clean], f), conflicts=jnp.asarray(np.stack([table, table.T])),

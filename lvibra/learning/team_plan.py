@@ -1,6 +1,6 @@
 """Two-arm plans: who does what when, by the exact solver, a rule or a policy.
 
-* ``exact`` -- A* over the game's states (:mod:`lvibra.learning.game`) with an admissible bound
+* ``exact`` -- A* over the game's states (:mod:`lvibra.task.game`) with an admissible bound
   on the time still needed; the first finished state it takes out of the queue is a proven
   minimum makespan within the game's rules.
 * ``greedy`` -- a free arm takes the piece nearest to it (shortest moveTo) that no arm holds and
@@ -22,186 +22,14 @@ from __future__ import annotations
 
 import heapq
 import itertools
-from collections.abc import Callable
-from dataclasses import dataclass, field
 
 import numpy as np
 
-from lvibra.cell.layout import HOME, ActionKind
 from lvibra.cell.table import Content, TableState
 from lvibra.errors import LvibraError
-from lvibra.learning.game import GameState, Team
 from lvibra.learning.team_bound import bound_for
-from lvibra.motion.primitive import Primitive
-from lvibra.motion.trajectory import Trajectory, TrajectoryBuilder
-
-Chooser = Callable[[Team, GameState, int, np.ndarray], int]
-"""A rule or policy: (team, state, arm whose turn it is, its action mask) -> action."""
-
-
-@dataclass(frozen=True)
-class TeamAction:
-    """One decision of one arm and when it ran."""
-
-    arm: str
-    action: str
-    """``move``, ``assemble``, ``clean`` or ``wait`` (the game offers no failed assemble)."""
-    cell: str
-    """The cell moved to or acted on; for a wait, where the arm waits."""
-    t0: float
-    """Start [s] from the start of the task."""
-    t1: float
-    """End [s]."""
-    primitive: Primitive | None = field(default=None, compare=False, repr=False)
-    """The motion that executes it (None for a wait)."""
-
-    def to_dict(self) -> dict[str, object]:
-        """The ``plan --json`` entry."""
-        return {"arm": self.arm, "action": self.action, "cell": self.cell, "t0": self.t0, "t1": self.t1}
-
-
-@dataclass(frozen=True)
-class TeamPlan:
-    """A two-arm task from a start table, both arms starting at home."""
-
-    start: TableState
-    actions: tuple[TeamAction, ...]
-    done: bool
-    total_s: float
-    """The makespan [s]: when the last piece is packed (when the plan stops, if not done)."""
-    solver: str
-    reason: str = ""
-
-    def to_dict(self) -> dict[str, object]:
-        """The ``plan --json`` output of a two-arm cell."""
-        out: dict[str, object] = {"done": self.done, "total_s": self.total_s,
-                                  "actions": [a.to_dict() for a in self.actions]}
-        if self.reason:
-            out["reason"] = self.reason
-        return out
-
-
-def trajectories(team: Team, plan: TeamPlan) -> tuple[Trajectory, Trajectory]:
-    """Each arm's sampled joint trajectory on one time base, from 0 to the plan's end (the
-    makespan, or the last activity's end if later): its motions, and holds while it waits or
-    stands."""
-    period = team.period
-    end = max([round(a.t1 / period) for a in plan.actions] + [round(plan.total_s / period)])
-    out = []
-    for k, name in enumerate(team.names):
-        model = team.models[k]
-        builder = TrajectoryBuilder(model.joint_names, period)
-        q, here, tick = model.location_q[team.layout.home_location], HOME, 0
-        for action in (a for a in plan.actions if a.arm == name and a.primitive is not None):
-            primitive = action.primitive
-            assert primitive is not None
-            start = round(action.t0 / period)
-            if start > tick:
-                builder.hold(q, start - tick, "wait", "wait", here, here, merge=True)
-            part = model.trajectory([primitive])
-            builder.add(part.q, part.qd, part.qdd, primitive.label, primitive.action, primitive.start, primitive.end)
-            q, here, tick = primitive.q_end, primitive.end, start + len(part.t) - 1
-        if end > tick:
-            builder.hold(q, end - tick, "wait", "wait", here, here, merge=True)
-        out.append(builder.build())
-    return out[0], out[1]
-
-
-def export_dict(team: Team, plan: TeamPlan) -> dict[str, object]:
-    """The two-arm trajectory JSON of a plan (:func:`paths_dict`)."""
-    return paths_dict(team, trajectories(team, plan))
-
-
-def paths_dict(team: Team, paths: tuple[Trajectory, Trajectory]) -> dict[str, object]:
-    """The two-arm trajectory JSON: ``{"dt", "t", "arms": [{"name", "robot_urdf",
-    "base_pose", "joint_names", "q", "qd", "qdd"}], "segments": [{"arm", "label", "action",
-    "from", "to", "t0", "t1"}]}``, both arms' ``paths`` on one time base; an arm whose path
-    carries its tool poses has ``"tool_pose"`` too (as in the one-arm JSON)."""
-    arms, segments = [], []
-    for name, model, path in zip(team.names, team.models, paths, strict=True):
-        arms.append({"name": name, "robot_urdf": model.robot_urdf, "base_pose": list(model.base_pose),
-                     "joint_names": list(model.joint_names), "q": path.q.tolist(), "qd": path.qd.tolist(),
-                     "qdd": path.qdd.tolist()})
-        if path.tool is not None:
-            arms[-1]["tool_pose"] = path.tool.tolist()
-        segments += [{"arm": name, **span.to_dict()} for span in path.segments]
-    segments.sort(key=lambda s: (s["t0"], team.names.index(str(s["arm"]))))
-    return {"dt": team.period, "t": paths[0].t.tolist(), "arms": arms, "segments": segments}
-
-
-def record(team: Team, table: TableState, decisions: list[tuple[int, int, int]], done: bool, end: int,
-           solver: str, reason: str = "") -> TeamPlan:
-    """A TeamPlan from decisions (tick, arm, action) replayed through the game."""
-    state = team.start(table)
-    now = 0
-    rows: list[list[object]] = []
-    open_wait: dict[int, list[object]] = {}
-    latest: dict[int, list[object]] = {}
-    for tick, k, action in decisions:
-        while team.turn(state) is None:
-            state, dt = team.advance(state)
-            now += dt
-        state = team.settle(state)
-        if now != tick or team.turn(state) != k:
-            raise LvibraError("a recorded decision does not replay")  # a bug, not an input error
-        for waiter, row in list(open_wait.items()):
-            if not state.arms[waiter].waiting:
-                row[4] = team.seconds(now)
-                del open_wait[waiter]
-        arm = state.arms[k]
-        layout = team.layout
-        if action == team.wait_action:
-            last = latest.get(k)
-            if last is not None and last[1] == "wait" and last[4] == team.seconds(now):
-                open_wait[k] = last  # one wait row for a wait taken up again at once
-                state = team.decide(state, k, action)
-                continue
-            row = [team.names[k], "wait", layout.locations[arm.location], team.seconds(now), None, None]
-            open_wait[k] = row
-        elif action == team.home_action:
-            activity = team.outcome(state, k, action)[0]
-            back = team.models[k].moves[layout.home_location][layout.cell_at(arm.location)].reversed()
-            row = [team.names[k], str(ActionKind.MOVE), HOME, team.seconds(now),
-                   team.seconds(now + team.ticks(k, activity)), back]
-        else:
-            outcome = layout.apply(arm.location, team.table_of(state), action)
-            activity = team.activities.of(arm.location, outcome)
-            row = [team.names[k], str(outcome.kind), f"c{outcome.cell}", team.seconds(now),
-                   team.seconds(now + team.ticks(k, activity)), team.activities.primitive(team.models[k], activity)]
-        latest[k] = row
-        rows.append(row)
-        state = team.decide(state, k, action)
-    for row in open_wait.values():
-        row[4] = team.seconds(end)
-    actions = tuple(TeamAction(str(r[0]), str(r[1]), str(r[2]), float(r[3]), float(r[4]), r[5]) for r in rows)  # type: ignore[arg-type]
-    return TeamPlan(table, actions, done, team.seconds(end), solver, reason)
-
-
-def run(team: Team, table: TableState, chooser: Chooser, solver: str, max_decisions: int = 0) -> TeamPlan:
-    """Play the game from ``table`` with ``chooser`` deciding for both arms."""
-    limit = team.decision_limit(max_decisions)
-    state = team.start(table)
-    now = 0
-    decisions: list[tuple[int, int, int]] = []
-    while not team.done(state):
-        state = team.settle(state)
-        k = team.turn(state)
-        if k is None:
-            state, dt = team.advance(state)
-            now += dt
-            continue
-        reason = team.stop_reason(state, len(decisions), limit)
-        if reason:
-            return record(team, table, decisions, False, now, solver, reason)
-        mask = team.mask(state, k)
-        action = chooser(team, state, k, mask)
-        if not mask[action]:
-            return record(team, table, decisions, False, now, solver,
-                          f"{solver} chose {team.action_name(action)} for {team.names[k]}, which it may not do now")
-        decisions.append((now, k, action))
-        state = team.decide(state, k, action)
-    return record(team, table, decisions, True, now, solver)
-
+from lvibra.task.game import GameState, Team
+from lvibra.task.play import Chooser, TeamPlan, record, run
 
 # --- rules --------------------------------------------------------------------------------
 

@@ -1,5 +1,5 @@
 """The tabular two-arm learners: SMDP Q-learning in the arms' Markov game
-(:mod:`lvibra.learning.game`), each arm a player with one shared reward, minus the seconds
+(:mod:`lvibra.task.game`), each arm a player with one shared reward, minus the seconds
 that pass.
 
 * **independent** -- each arm's control agent has its own Q-table over its **own observation**
@@ -9,7 +9,7 @@ that pass.
   from one of *its* decisions to its next one; whatever the other arm decided meanwhile is
   part of its environment, which keeps changing while the other learns too.
 * **central** -- one Q-table over the **joint state** (:func:`joint_view`: the whole
-  :class:`~lvibra.learning.game.GameState`, remaining ticks included) choosing the acting
+  :class:`~lvibra.task.game.GameState`, remaining ticks included) choosing the acting
   arm's action; its update spans the time from one decision of either arm to the next.
 
 Both use the semi-Markov Q-learning rule with gamma = 1: after a decision, the target is minus
@@ -39,9 +39,9 @@ import numpy as np
 
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
-from lvibra.learning.game import ArmState, GameState, Team
 from lvibra.learning.modes import choose
 from lvibra.learning.team_learner import PROGRESS_EVERY, LearnerKind, TeamConfig, check_grid, piece_tables
+from lvibra.task.game import ArmState, GameState, Team
 
 # --- observations ------------------------------------------------------------------------
 

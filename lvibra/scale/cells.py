@@ -40,8 +40,8 @@ def load(cell: str, rows: int | None, cols: int | None, policy: Path | str | Non
     from lvibra.cell.shared import is_shared_cell, load_shared_cell
 
     if is_shared_cell(cell):
-        from lvibra.learning.game import build_team
         from lvibra.learning.team_learn import load_team_policy
+        from lvibra.task.build import build_team
 
         shared = load_shared_cell(cell, rows, cols)
         team = build_team(shared, cache=cache)

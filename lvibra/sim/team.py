@@ -1,7 +1,7 @@
 """Two arms in one simulated cell: the society runs both on one clock while people come in.
 
 Each arm is a manipulator resource (``manipulator.<arm>``) with its own assembly and cleaning
-agents and a control agent that plays the two-arm game (:mod:`lvibra.learning.game`): when its
+agents and a control agent that plays the two-arm game (:mod:`lvibra.task.game`): when its
 arm is free it reads the table from the shared camera and where both arms are and what they
 are doing, and chooses the next activity with a rule or a learned policy; the worker whose work
 that is takes the arm, the arm executes the activity, the worker tells everyone the table and
@@ -31,8 +31,6 @@ from lvibra.cell.layout import ActionKind
 from lvibra.cell.spec import cell_reference
 from lvibra.cell.table import Content, TableState
 from lvibra.errors import ParameterError
-from lvibra.learning.game import ArmState, GameState
-from lvibra.learning.team_plan import Chooser
 from lvibra.sim.arm import Arm, Motion, Wake
 from lvibra.sim.clock import Clock, TimeLimitReached
 from lvibra.sim.human import Intrusion, intrusion_schedule
@@ -51,6 +49,8 @@ from lvibra.society.collision import CollisionAgent, Order, Proximity
 from lvibra.society.messages import Kind, Message
 from lvibra.society.society import SpecialAgent
 from lvibra.society.workers import Work, WorkerAgent
+from lvibra.task.game import ArmState, GameState
+from lvibra.task.play import Chooser
 
 ARM_STOP = 0.005
 """Two arms closer than this [m] at a control tick: the collision agent's protective stop. The

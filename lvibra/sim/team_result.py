@@ -8,7 +8,6 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from lvibra.cell.table import TableState
-from lvibra.learning.team_plan import paths_dict
 from lvibra.motion.trajectory import Trajectory, TrajectoryBuilder
 from lvibra.sim.human import Intrusion
 from lvibra.sim.monitor import Separation
@@ -16,6 +15,7 @@ from lvibra.sim.piece import Piece
 from lvibra.sim.result import speed_figures
 from lvibra.sim.team_scene import TeamScene
 from lvibra.sim.timeline import Timeline
+from lvibra.task.play import paths_dict
 
 
 @dataclass(frozen=True)
@@ -34,7 +34,7 @@ class ArmSeparation:
 class TeamResult:
     """How a simulated two-arm task went."""
 
-    arms: tuple[str, str]
+    arms: tuple[str, ...]
     done: bool
     reason: str
     total_s: float
@@ -100,6 +100,6 @@ class TeamResult:
         return out[0], out[1]
 
     def export_dict(self) -> dict[str, Any]:
-        """The two-arm trajectory JSON (:func:`lvibra.learning.team_plan.paths_dict`) of what
+        """The two-arm trajectory JSON (:func:`lvibra.task.play.paths_dict`) of what
         both arms executed."""
         return paths_dict(self.scene.team, self.trajectories())

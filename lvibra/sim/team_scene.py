@@ -10,8 +10,8 @@ import numpy as np
 
 from lvibra.cell.shared import SharedCellSpec
 from lvibra.errors import ParameterError
-from lvibra.learning.game import Team
 from lvibra.sim.scene import Scene
+from lvibra.task.game import Team
 
 
 @dataclass(frozen=True, eq=False)

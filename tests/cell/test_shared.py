@@ -73,7 +73,7 @@ def _damaged(mutate) -> dict:
         (lambda d: d["arms"][1].__setitem__("name", "two words"), "arms[1].name", r"letters, digits"),
         (lambda d: d["arms"][0].__setitem__("grid", {}), "arms[0].grid", r"unknown key arms\[0\]\.grid; allowed in an \[\[arms\]\] entry"),
         (lambda d: d.__setitem__("robot", {}), "robot", r"unknown key 'robot' at the top level .*belongs to each \[\[arms\]\] entry"),
-        (lambda d: d.__setitem__("arms", d["arms"][:1]), "arms", r"arms lists 1 arm\(s\); a shared cell has 2 to 2"),
+        (lambda d: d.__setitem__("arms", d["arms"][:1]), "arms", r"arms lists 1 arm\(s\); a shared cell has 2 to 4"),
         (lambda d: d.__setitem__("arms", {"name": "x"}), "arms", r"array of tables"),
         (lambda d: d["arms"][0].pop("limits"), "arms[0].limits", r"missing section \[arms\.limits\] of arms\[0\]"),
         (lambda d: d["arms"][1].__setitem__("tool_yaw", 90.0), "arms[1].tool_yaw", r"arms\[1\]\.tool_yaw = 90"),

@@ -13,8 +13,8 @@ from lvibra.cell.table import TableState
 from lvibra.envs import TwoArmCellEnv
 from lvibra.envs.two_arm import env as make_env
 from lvibra.errors import LvibraError, ParameterError
-from lvibra.learning.game import Team
 from lvibra.learning.team_plan import greedy, plan_team
+from lvibra.task.game import Team
 from tests.conftest import team_for
 
 TABLES = ["P,T;PT,*", "PT,PT;PT,PT", "P,P;P,P", "T,P;*,PT", "*,*;*,P"]
@@ -181,7 +181,7 @@ def test_truncation_at_the_decision_limit_and_at_a_deadlock():
     env.reset(options={"table": "P,*;*,P"})
     env.step(0)  # west moves to c0; east is on turn and may do nothing
     assert env.truncations == {"west": True, "east": True} and env.agent_selection == "east"
-    assert env.infos["west"]["reason"] == "east can do nothing: every action conflicts with the other arm"
+    assert env.infos["west"]["reason"] == "east can do nothing: every action conflicts with another arm"
     env.step(None)
     env.step(None)
     assert not env.agents

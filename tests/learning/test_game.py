@@ -14,10 +14,11 @@ import pytest
 from lvibra.cell.table import IS_PIECE, Content, TableState
 from lvibra.errors import LvibraError
 from lvibra.learning.exact import solve_table
-from lvibra.learning.game import GameState, Team
 from lvibra.learning.team_bound import bound_for
-from lvibra.learning.team_plan import plan_team, trajectories
+from lvibra.learning.team_plan import plan_team
 from lvibra.motion.conflicts import CLEARANCE, ConflictTable
+from lvibra.task.game import GameState, Team
+from lvibra.task.play import trajectories
 from tests.conftest import ArmDistance, team_for
 
 SOLVERS = ("exact", "greedy", "fixed", "one-arm")
@@ -92,8 +93,8 @@ def test_exact_and_its_bound_where_fewer_activities_conflict(team, seed, keep):
     # panda2 2x2 is nearly all conflicts (one weight pair); with a seeded share of its conflicts
     # kept, the arms work side by side in many ways and the bound has dozens of weight pairs.
     rng = np.random.default_rng(seed)
-    conflicts = team.conflicts.table & (rng.random(team.conflicts.table.shape) < keep)
-    thinned = Team(team.names, team.models, ConflictTable(team.names, conflicts))
+    conflicts = team.pairs[0].table & (rng.random(team.pairs[0].table.shape) < keep)
+    thinned = Team.of(team.names, team.models, (ConflictTable(team.names, conflicts),))
     bound = bound_for(thinned)
     assert bound.n_weights > 10
     tables = list(_tables())

@@ -16,8 +16,8 @@ import pytest
 from lvibra.cell.table import Content, TableState
 from lvibra.errors import LvibraError
 from lvibra.learning import team_jax as tj
-from lvibra.learning.game import GameState, Team
 from lvibra.learning.team_learner import piece_tables
+from lvibra.task.game import GameState, Team
 from tests.conftest import team_for
 
 pytestmark = pytest.mark.slow  # the two-arm game on 3x2 (a cold build of its conflicts) and jitted plays

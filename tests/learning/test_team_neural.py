@@ -14,7 +14,8 @@ from lvibra.errors import ParameterError, PolicyFileError, TrainingInterrupted
 from lvibra.learning.team_learner import LearnerKind, piece_tables
 from lvibra.learning.team_neural import NeuralTeamLearner, train_team_neural
 from lvibra.learning.team_neural_dqn import TeamNeuralConfig
-from lvibra.learning.team_plan import exact, run
+from lvibra.learning.team_plan import exact
+from lvibra.task.play import run
 from tests.conftest import interrupt_at, team_for
 
 pytestmark = pytest.mark.slow  # a 25 600-decision training run and the exact makespan of 240 tables

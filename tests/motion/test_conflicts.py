@@ -55,7 +55,7 @@ def _configurations(team, arm, activity, samples):
 def test_pairs_found_free_keep_the_clearance_at_every_sampled_pair(team):
     # Not time-aligned: every sample of one activity against every sample of the other.
     rng = np.random.default_rng(9)
-    table = team.conflicts.table
+    table = team.pairs[0].table
     free = np.argwhere(~table)
     distance = ArmDistance(team)
     assert len(free) > 20
@@ -68,7 +68,7 @@ def test_pairs_found_free_keep_the_clearance_at_every_sampled_pair(team):
 
 def test_arms_over_one_cell_conflict_and_arms_at_home_do_not(team):
     acts = Activities(team.layout)
-    table = team.conflicts.table
+    table = team.pairs[0].table
     for cell in range(team.layout.n_cells):
         rest = acts.rest(team.layout.location_of(cell))
         assert table[rest, rest]
@@ -83,7 +83,7 @@ def test_arms_over_one_cell_conflict_and_arms_at_home_do_not(team):
 
 def test_the_table_is_read_back_from_the_cache(team):
     from lvibra.cell.shared import load_shared_cell
-    from lvibra.learning.game import build_team
+    from lvibra.task.build import build_team
 
     again = build_team(load_shared_cell("panda2", 2, 2))
-    assert again.conflicts.from_cache and np.array_equal(again.conflicts.table, team.conflicts.table)
+    assert again.pairs[0].from_cache and np.array_equal(again.pairs[0].table, team.pairs[0].table)

@@ -141,7 +141,8 @@ def test_cli_evaluate_refuses_bad_input_in_one_line(policy_file, args, message):
 
 def test_a_two_arm_policy_against_the_exact_makespan(tmp_path):
     from lvibra.learning.team_learn import load_team_policy
-    from lvibra.learning.team_plan import greedy, run
+    from lvibra.learning.team_plan import greedy
+    from lvibra.task.play import run
     from tests.conftest import team_for
 
     policy = tmp_path / "team.npz"

@@ -1,0 +1,1 @@
+"""The cell's task for any number of arms: the game, its tables, its plays."""
