@@ -66,14 +66,15 @@ def built_once(name: str) -> Iterator[None]:
 
 
 @functools.cache
-def team_for(rows: int, cols: int):
-    """The two-arm game of panda2 on a grid, built once per suite run (models and conflicts in
-    the run's cache folder; the other workers read them back)."""
+def team_for(rows: int, cols: int, cell: str = "panda2"):
+    """The game of a shipped cell with several arms (panda2 unless told) on a grid, built once
+    per suite run (models and conflicts in the run's cache folder; the other workers read them
+    back)."""
     from lvibra.cell.shared import load_shared_cell
     from lvibra.task.build import build_team
 
-    with built_once(f"panda2-{rows}x{cols}"):
-        return build_team(load_shared_cell("panda2", rows, cols))
+    with built_once(f"{cell}-{rows}x{cols}"):
+        return build_team(load_shared_cell(cell, rows, cols))
 
 
 SHARED_GROUPS = {"tests/scale/": "scale"}
@@ -108,13 +109,13 @@ class ArmDistance:
     ``aabb_radius``), and none whose spheres are farther apart than the best so far: the same
     minimum as asking every pair."""
 
-    def __init__(self, team) -> None:
+    def __init__(self, team, cell: str = "panda2", pair: tuple[int, int] = (0, 1)) -> None:
         import coal
 
         from lvibra.cell.shared import load_shared_cell
 
-        spec = load_shared_cell("panda2", team.layout.rows, team.layout.cols)
-        self.robots = [Robot(c) for c in spec.arm_cells]
+        spec = load_shared_cell(cell, team.layout.rows, team.layout.cols)
+        self.robots = [Robot(spec.arm_cells[k]) for k in pair]
         self.geometries = [[o.geometry for o in r.collision_model.geometryObjects] for r in self.robots]
         for side in self.geometries:
             for g in side:

@@ -23,9 +23,10 @@ def test_robots_lists_the_shipped_cells_from_any_folder(tmp_path):
     assert lines[1].split()[:5] == ["panda", "1", "panda_description/urdf/panda_collision.urdf", "7", "2x2"]
     assert lines[2].split()[:5] == ["panda2", "2", "panda_description/urdf/panda_collision.urdf", "7", "3x3"]
     assert lines[3].split()[:5] == ["panda2_dense", "2", "panda_description/urdf/panda_collision.urdf", "7", "4x4"]
-    assert lines[4].split()[:5] == ["panda_dense", "1", "panda_description/urdf/panda_collision.urdf", "7", "5x5"]
-    assert lines[5].split()[:5] == ["ur5", "1", "ur_description/urdf/ur5_robot.urdf", "6", "2x2"]
-    assert lines[6].split()[:5] == ["xarm7", "1", "xarm_description/urdf/xarm7.urdf", "7", "2x2"]
+    assert lines[4].split()[:5] == ["panda3", "3", "panda_description/urdf/panda_collision.urdf", "7", "3x2"]
+    assert lines[5].split()[:5] == ["panda_dense", "1", "panda_description/urdf/panda_collision.urdf", "7", "5x5"]
+    assert lines[6].split()[:5] == ["ur5", "1", "ur_description/urdf/ur5_robot.urdf", "6", "2x2"]
+    assert lines[7].split()[:5] == ["xarm7", "1", "xarm_description/urdf/xarm7.urdf", "7", "2x2"]
 
 
 def test_cell_show_reports_locations_durations_and_q_table_size():
@@ -83,7 +84,7 @@ def test_export_trajectories_as_csv(tmp_path):
     [
         (("cell", "show", "--rows", "0"), r"--rows 0 is invalid: expected an integer in \[1, 8\]"),
         (("cell", "show", "--cols", "8"), r"the grid does not fit the table: grid\.cols = 8"),
-        (("cell", "show", "--cell", "kuka"), r"unknown cell 'kuka'; shipped cells: panda, panda2, panda2_dense, panda_dense, ur5, xarm7"),
+        (("cell", "show", "--cell", "kuka"), r"unknown cell 'kuka'; shipped cells: panda, panda2, panda2_dense, panda3, panda_dense, ur5, xarm7"),
         (("cell", "export-model", "-o", "/nonexistent/dir/m.json"), r"cannot write /nonexistent/dir/m\.json: folder /nonexistent/dir does not exist"),
         (("cell", "export-model", "-o", "m.json", "--trajectories", "t.txt"), r"--trajectories t\.txt: use a \.json or \.csv or \.mcap name"),
     ],

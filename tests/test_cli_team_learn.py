@@ -49,7 +49,7 @@ def test_train_then_plan_with_the_policy(capsys, policies):
         code, out, err = _in_process(capsys, "plan", *CELL, "--table", TABLE, "--solver", "policy", "--policy", str(path))
         assert code == 0, err
         lines = out.splitlines()
-        assert "solver policy, both starting at home" in lines[0] and lines[-1].startswith("done: makespan ")
+        assert "solver policy, each starting at home" in lines[0] and lines[-1].startswith("done: makespan ")
         code, out, err = _in_process(capsys, "plan", *CELL, "--table", TABLE, "--solver", "policy", "--policy",
                                      str(path), "--json")
         plan = json.loads(out)

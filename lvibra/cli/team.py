@@ -28,7 +28,7 @@ def check_team_export(export: Path | None) -> None:
                           ".mcap name")
 
 
-def export_team(path: Path, spec: SharedCellSpec, team: Team, paths: tuple[Trajectory, Trajectory],
+def export_team(path: Path, spec: SharedCellSpec, team: Team, paths: tuple[Trajectory, ...],
                 tool_path: bool) -> None:
     """Write a two-arm --export: the JSON of :func:`paths_dict`, or MCAP with each arm's
     topics under ``/<arm>``; with the tool's poses for --tool-path."""
@@ -39,8 +39,7 @@ def export_team(path: Path, spec: SharedCellSpec, team: Team, paths: tuple[Traje
     if tool_path:
         from lvibra.kinematics.robot import Robot
 
-        first, second = (with_tool_path(p, Robot(c)) for p, c in zip(paths, spec.arm_cells, strict=True))
-        paths = (first, second)
+        paths = tuple(with_tool_path(p, Robot(c)) for p, c in zip(paths, spec.arm_cells, strict=True))
     if path.suffix.lower() == ".mcap":
         write_trajectories(path, dict(zip(team.names, paths, strict=True)))
     else:
@@ -87,8 +86,8 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
     if json_output:
         echo(dumps_json(plan.to_dict()))
         return
-    echo(f"plan for [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, arms {' and '.join(spec.arm_names)}, "
-         f"solver {solver}, both starting at home")
+    echo(f"plan for [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, arms {', '.join(spec.arm_names)}, "
+         f"solver {solver}, each starting at home")
     width = max(len(n) for n in spec.arm_names)
     for k, a in enumerate(plan.actions, 1):
         echo(f"{k:3d}. {a.arm:<{width}} {a.action:<13} {a.cell:<4} {a.t0:8.3f} -> {a.t1:8.3f} s")

@@ -1,5 +1,6 @@
-"""An admissible lower bound on the makespan still to come in the two-arm game
-(:mod:`lvibra.task.game`): the A* bound of :func:`lvibra.learning.team_plan.exact`.
+"""Admissible lower bounds on the makespan still to come in the game of the arms
+(:mod:`lvibra.task.game`): the A* bounds of :func:`lvibra.learning.team_plan.exact`, one for
+two arms (:class:`TeamBound`) and one for any number (:class:`WorkBound`).
 
 It rests on the game's conflicts alone (two conflicting activities never run at once) and on
 what every plan must still do (clean each PT, travel to and assemble each piece); the argument
@@ -298,6 +299,80 @@ class TeamBound:
         return -(-int(work.max(axis=1).min()) // 2)
 
 
+class WorkBound:
+    """An admissible lower bound [ticks] on the makespan still to come, for any number of arms.
+
+    **One piece.** Every piece left is assembled by one arm after it finishes its current
+    activity and travels to the piece's cell (at least the shortest chain of its moves,
+    ``reach``); a PT is cleaned first, by any arm, after that arm's own finish and travel. So
+    the time left is at least, for each piece, the least over arms of finish + travel +
+    assemble, and for a PT the least finish + travel + clean over arms plus the least
+    assemble. A piece whose cell an activity is changing now is finished (an assemble: its
+    end) or needs only its assemble after that activity (the clean of a PT).
+
+    **All the work.** The N arms together are busy at least the sum, over the pieces left, of
+    the least assemble, the least clean of each PT and, for every piece's cell where no arm
+    stands, the least move into it; they are N, so the time left is at least that sum over N.
+
+    All durations are whole ticks, so the sums are exact; ``tests/task/test_bound.py`` checks the
+    bound against the true time to go of every reachable state of seeded games.
+    """
+
+    def __init__(self, team: Team) -> None:
+        layout, acts = team.layout, team.activities
+        n = layout.n_cells
+        ticks = team.durations.astype(np.int64)
+        self.n_arms = team.n_arms
+        assemble = [acts.act(ActionKind.ASSEMBLE, c) for c in range(n)]
+        clean = [acts.act(ActionKind.CLEAN, c) for c in range(n)]
+        reach = TeamBound._distances(team, ticks)[:, :, layout.cell_locations]  # (arms, L, N)
+        self.reach = reach.tolist()
+        self.t_assemble = ticks[:, assemble].tolist()  # [k][cell]
+        self.t_clean = ticks[:, clean].tolist()
+        self.least_assemble = ticks[:, assemble].min(axis=0).tolist()
+        self.least_clean = ticks[:, clean].min(axis=0).tolist()
+        into = np.full(n, np.iinfo(np.int64).max // 4, dtype=np.int64)
+        for location in range(layout.n_locations):
+            for c in range(n):
+                if layout.location_of(c) != location:
+                    into[c] = min(into[c], int(ticks[:, acts.move(location, c)].min()))
+        self.least_into = into.tolist()
+        self.cell_locations = layout.cell_locations.tolist()
+
+    def fresh(self) -> WorkBound:
+        """This bound (it keeps no per-search state)."""
+        return self
+
+    def __call__(self, state: GameState) -> int:
+        table, arms = state.table, state.arms
+        changing = {a.cell: a for a in arms if a.left > 0 and a.cell >= 0}
+        standing = {a.location for a in arms}
+        longest = work = 0
+        for c, v in enumerate(table):
+            if v != Content.PIECE and v != Content.PIECE_TRASH:
+                continue
+            busy = changing.get(c)
+            if busy is not None:
+                if busy.content != Content.PIECE:  # being assembled: done at its end
+                    longest = max(longest, busy.left)
+                    continue
+                chain = busy.left + self.least_assemble[c]  # being cleaned: assembled after
+                work += self.least_assemble[c]
+            else:
+                if v == Content.PIECE:
+                    chain = min(a.left + self.reach[k][a.location][c] + self.t_assemble[k][c]
+                                for k, a in enumerate(arms))
+                else:
+                    chain = min(a.left + self.reach[k][a.location][c] + self.t_clean[k][c]
+                                for k, a in enumerate(arms)) + self.least_assemble[c]
+                    work += self.least_clean[c]
+                work += self.least_assemble[c]
+                if self.cell_locations[c] not in standing:
+                    work += self.least_into[c]
+            longest = max(longest, chain)
+        return max(longest, -(-work // self.n_arms))
+
+
 class _Entry(NamedTuple):
     """What :class:`TeamBound` tabulates for one table and the arms' two standing places."""
 
@@ -312,19 +387,21 @@ class _Entry(NamedTuple):
     """The longest single-piece chain with no activity running."""
 
 
-_BOUNDS: dict[bytes, TeamBound] = {}
+_BOUNDS: dict[bytes, TeamBound | WorkBound] = {}
 """The bound's tables by what they depend on (the grid, the durations, the conflicts), so a team
 built again (each CLI call builds one) does not compute them again; a few at most."""
 
 
-def bound_for(team: Team) -> TeamBound:
-    """A fresh bound for one search (empty caches), its tables computed once per game."""
+def bound_for(team: Team) -> TeamBound | WorkBound:
+    """A fresh bound for one search (empty caches), its tables computed once per game: the
+    weight-pair bound (:class:`TeamBound`, whose argument is made for a pair of arms) for two
+    arms, the work bound (:class:`WorkBound`) for any other number."""
     layout = team.layout
     key = hashlib.sha256(b"%d %d " % (layout.rows, layout.cols) + team.durations.tobytes()
-                         + np.packbits(team.conflict_table(0, 1)).tobytes()).digest()
+                         + b"".join(np.packbits(t).tobytes() for t in team.tables.pairs)).digest()
     known = _BOUNDS.get(key)
     if known is None:
         if len(_BOUNDS) >= 8:
             _BOUNDS.pop(next(iter(_BOUNDS)))
-        known = _BOUNDS[key] = TeamBound(team)
+        known = _BOUNDS[key] = TeamBound(team) if team.n_arms == 2 else WorkBound(team)
     return known.fresh()

@@ -28,7 +28,7 @@ import numpy as np
 from lvibra.cell.table import Content, TableState
 from lvibra.errors import LvibraError
 from lvibra.learning.team_bound import bound_for
-from lvibra.task.game import GameState, Team
+from lvibra.task.game import ArmState, GameState, Team
 from lvibra.task.play import Chooser, TeamPlan, record, run
 
 # --- rules --------------------------------------------------------------------------------
@@ -36,10 +36,10 @@ from lvibra.task.play import Chooser, TeamPlan, record, run
 def _choose(team: Team, state: GameState, k: int, mask: np.ndarray, cells: list[int]) -> int:
     """The rules' common choice: work the cell the arm is over if it is one of ``cells`` (or if
     the arm may not leave it), else move to the nearest of ``cells`` it could work on arrival
-    (the other arm not in the way), else the nearest. When that is not allowed: wait, if the
-    other arm is busy and this one is not in its way, or if the other decides next and can make
-    room; else the next choice after which the other may work its own cell, else the next
-    choice, a move to a cell the arm could not work on arrival after waiting. Never a choice
+    (no other arm in the way), else the nearest. When that is not allowed: wait, if another arm
+    is busy and this one is in no busy arm's way, or if every other arm is free and the next to
+    decide can make room; else the next choice after which another arm may work its own cell,
+    else the next choice, a move to a cell the arm could not work on arrival after waiting. Never a choice
     that leads to a lock (:func:`_locks`) while another is allowed."""
     layout, arm = team.layout, state.arms[k]
     here = layout.cell_at(arm.location)
@@ -51,24 +51,24 @@ def _choose(team: Team, state: GameState, k: int, mask: np.ndarray, cells: list[
         dirty = state.table[here] in (Content.PIECE_TRASH, Content.TRASH)
         ranked.append(layout.clean_action if dirty else layout.assemble_action)
     times = team.models[k].move_s[arm.location]
-    # Nearest first, but a cell the other arm keeps this one from working (standing where its
-    # current activity ends) after every cell it could work on arrival.
+    # Nearest first, but a cell the other arms keep this one from working (standing where their
+    # current activities end) after every cell it could work on arrival.
     targets = sorted((c for c in cells if c != here), key=lambda c: (not _workable(team, state, k, c), times[c], c))
     ranked += [layout.move_action(c) for c in targets]
     if ranked and mask[ranked[0]] and not _locks(team, state, ranked[0]):
         return ranked[0]
-    other = state.arms[1 - k]
+    busy = any(a.left > 0 for j, a in enumerate(state.arms) if j != k)
     wait = team.wait_action
-    if mask[wait] and other.left > 0 and not _blocks(team, state, k) and not _locks(team, state, wait):
-        return wait  # the other arm is busy and this one is not in its way
-    if mask[wait] and other.left == 0 and _can_free(team, state, k) and not _locks(team, state, wait):
-        return wait  # the other arm decides next and can make room
+    if mask[wait] and busy and not _blocks(team, state, k) and not _locks(team, state, wait):
+        return wait  # another arm is busy and this one is in no busy arm's way
+    if mask[wait] and not busy and _can_free(team, state, k) and not _locks(team, state, wait):
+        return wait  # the next arm to decide can make room
     allowed = [a for a in ranked if mask[a]] + [int(a) for a in np.flatnonzero(mask) if a not in ranked]
     if mask[team.home_action]:  # out of the way before anywhere else the rule did not ask for
         allowed.remove(team.home_action)
         allowed.insert(len([a for a in ranked if mask[a]]), team.home_action)
-    # The other arm waits on this one: prefer what lets it work its own cell afterwards; going
-    # where the other arm keeps this one from working is pointless while it may wait instead.
+    # Another arm waits on this one: prefer what lets it work its own cell afterwards; going
+    # where the other arms keep this one from working is pointless while it may wait instead.
     n = layout.n_cells
     return min(allowed, key=lambda a: (_locks(team, state, a), not _frees(team, state, k, a),
                                        a < n and not _workable(team, state, k, a), allowed.index(a)))
@@ -95,50 +95,59 @@ def _locks(team: Team, state: GameState, action: int, depth: int = 16) -> bool:
     return False
 
 
+def _with(state: GameState, arms: dict[int, ArmState]) -> GameState:
+    """``state`` with the arms of ``arms`` (by index) replaced."""
+    return GameState(state.table, tuple(arms.get(j, a) for j, a in enumerate(state.arms)))
+
+
+def _works(team: Team, state: GameState, k: int) -> bool:
+    """Whether arm ``k`` may clean or assemble where it stands in ``state``."""
+    return bool(team.mask(state, k)[team.layout.n_cells : team.home_action].any())
+
+
 def _workable(team: Team, state: GameState, k: int, cell: int) -> bool:
-    """Whether arm ``k``, once over ``cell``, could work it (clean or assemble) with the other
-    arm standing where its current activity ends."""
+    """Whether arm ``k``, once over ``cell``, could work it (clean or assemble) with every
+    other arm standing where its current activity ends."""
     location = team.layout.location_of(cell)
-    mine = team.at_rest(state.arms[k]._replace(location=location))
-    other = team.at_rest(state.arms[1 - k])
-    after = GameState(state.table, (mine, other) if k == 0 else (other, mine))
-    return bool(team.mask(after, k)[team.layout.n_cells : team.home_action].any())
+    arms = {j: team.at_rest(a) for j, a in enumerate(state.arms)}
+    arms[k] = team.at_rest(state.arms[k]._replace(location=location))
+    return _works(team, _with(state, arms), k)
 
 
 def _blocks(team: Team, state: GameState, k: int) -> bool:
-    """Whether arm ``k``, standing where it is, would keep the busy other arm from working the
+    """Whether arm ``k``, standing where it is, would keep a busy other arm from working the
     cell its activity ends over."""
-    other = state.arms[1 - k]
-    if team.layout.cell_at(other.location) < 0:
-        return False
-    done = team.at_rest(other)
     mine = state.arms[k]._replace(waiting=True)
-    after = GameState(state.table, (mine, done) if k == 0 else (done, mine))
-    return not team.mask(after, 1 - k)[team.layout.n_cells : team.home_action].any()
+    for j, other in enumerate(state.arms):
+        if j == k or other.left == 0 or team.layout.cell_at(other.location) < 0:
+            continue
+        if not _works(team, _with(state, {k: mine, j: team.at_rest(other)}), j):
+            return True
+    return False
 
 
 def _can_free(team: Team, state: GameState, k: int) -> bool:
-    """Whether the idle other arm has an action after which arm ``k`` may work its cell."""
-    arm = state.arms[k]
-    waiting = arm._replace(waiting=True)
-    after = GameState(state.table, (waiting, state.arms[1]) if k == 0 else (state.arms[0], waiting))
-    mask = team.mask(after, 1 - k)
-    return any(_frees(team, after, 1 - k, int(b)) for b in np.flatnonzero(mask[: team.wait_action]))
+    """Whether the arm that decides once arm ``k`` waits has an action after which ``k`` may
+    work its cell."""
+    after = _with(state, {k: state.arms[k]._replace(waiting=True)})
+    nxt = team.turn(after)
+    if nxt is None:
+        return False
+    mask = team.mask(after, nxt)
+    return any(_frees(team, after, nxt, int(b)) for b in np.flatnonzero(mask[: team.wait_action]))
 
 
 def _frees(team: Team, state: GameState, k: int, action: int) -> bool:
-    """Whether, once ``action`` of arm ``k`` ends, the other arm may work the cell it is over."""
+    """Whether, once ``action`` of arm ``k`` ends, another arm (its wait ended) may work the
+    cell it is over."""
     after = team.decide(state, k, action)
-    mine, other = after.arms[k], after.arms[1 - k]
-    resting = team.at_rest(mine)
-    freed = other._replace(waiting=False)
-    arms = (resting, freed) if k == 0 else (freed, resting)
-    mask = team.mask(GameState(after.table, arms), 1 - k)
-    return bool(mask[team.layout.n_cells : team.home_action].any())
+    resting = team.at_rest(after.arms[k])
+    return any(_works(team, _with(after, {k: resting, j: other._replace(waiting=False)}), j)
+               for j, other in enumerate(after.arms) if j != k)
 
 
 def _claimed(team: Team, state: GameState, k: int) -> set[int]:
-    return {c for c in team.held(state.arms[1 - k]) if c >= 0}
+    return team.held_by_others(state, k)
 
 
 def greedy(team: Team, state: GameState, k: int, mask: np.ndarray) -> int:
@@ -162,8 +171,8 @@ def one_arm(team: Team, table: TableState) -> TeamPlan:
     the other waits at home throughout."""
     from lvibra.learning.closed_form import closed_form_plan
 
-    plans = [closed_form_plan(team.models[k], table) for k in range(2)]
-    best = min(range(2), key=lambda k: (plans[k].total_s, k))
+    plans = [closed_form_plan(model, table) for model in team.models]
+    best = min(range(team.n_arms), key=lambda k: (plans[k].total_s, k))
     actions = iter(plans[best].actions)
 
     def choose(team: Team, state: GameState, k: int, mask: np.ndarray) -> int:

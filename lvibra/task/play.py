@@ -65,7 +65,7 @@ class TeamPlan:
         return out
 
 
-def trajectories(team: Team, plan: TeamPlan) -> tuple[Trajectory, Trajectory]:
+def trajectories(team: Team, plan: TeamPlan) -> tuple[Trajectory, ...]:
     """Each arm's sampled joint trajectory on one time base, from 0 to the plan's end (the
     makespan, or the last activity's end if later): its motions, and holds while it waits or
     stands."""
@@ -88,7 +88,7 @@ def trajectories(team: Team, plan: TeamPlan) -> tuple[Trajectory, Trajectory]:
         if end > tick:
             builder.hold(q, end - tick, "wait", "wait", here, here, merge=True)
         out.append(builder.build())
-    return out[0], out[1]
+    return tuple(out)
 
 
 def export_dict(team: Team, plan: TeamPlan) -> dict[str, object]:
@@ -96,7 +96,7 @@ def export_dict(team: Team, plan: TeamPlan) -> dict[str, object]:
     return paths_dict(team, trajectories(team, plan))
 
 
-def paths_dict(team: Team, paths: tuple[Trajectory, Trajectory]) -> dict[str, object]:
+def paths_dict(team: Team, paths: tuple[Trajectory, ...]) -> dict[str, object]:
     """The two-arm trajectory JSON: ``{"dt", "t", "arms": [{"name", "robot_urdf",
     "base_pose", "joint_names", "q", "qd", "qdd"}], "segments": [{"arm", "label", "action",
     "from", "to", "t0", "t1"}]}``, both arms' ``paths`` on one time base; an arm whose path

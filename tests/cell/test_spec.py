@@ -88,7 +88,7 @@ def test_error_names_the_file(tmp_path):
     path.write_text("name = [")
     with pytest.raises(CellSpecError, match=r"mine\.toml: not valid TOML"):
         load_cell(path)
-    with pytest.raises(CellSpecError, match=r"unknown cell 'kuka'; shipped cells: panda, panda2, panda2_dense, panda_dense, ur5, xarm7"):
+    with pytest.raises(CellSpecError, match=r"unknown cell 'kuka'; shipped cells: panda, panda2, panda2_dense, panda3, panda_dense, ur5, xarm7"):
         load_cell("kuka")
 
 

@@ -1,4 +1,4 @@
-"""The two-arm game and its planners on panda2's 2x2 grid: exact and its bound against an
+"""The game of two arms and its planners on panda2's 2x2 grid: exact and its bound against an
 independent search and against every other planner, arms that never touch or share a cell, the
 plan's motion."""
 
@@ -14,7 +14,7 @@ import pytest
 from lvibra.cell.table import IS_PIECE, Content, TableState
 from lvibra.errors import LvibraError
 from lvibra.learning.exact import solve_table
-from lvibra.learning.team_bound import bound_for
+from lvibra.learning.team_bound import WorkBound, bound_for
 from lvibra.learning.team_plan import plan_team
 from lvibra.motion.conflicts import CLEARANCE, ConflictTable
 from lvibra.task.game import GameState, Team
@@ -82,10 +82,13 @@ def test_exact_is_the_optimum_of_an_independent_search_on_every_table(team, to_g
 def test_exacts_bound_never_exceeds_the_time_to_go_of_any_state(team, to_go):
     # Every state the game reaches from any table: the start, and each arm mid-way through
     # whatever it may be doing when the other decides (finished states included: bound 0).
-    bound = bound_for(team)
+    # Both bounds: the weight-pair bound exact uses for two arms, and the work bound it uses
+    # for any other number (tests/task/test_arms.py checks it on three arms).
+    bound, work = bound_for(team), WorkBound(team)
     for table, values in to_go.items():
         for state, ticks in values.items():
             assert bound(state) <= ticks, (str(table), state)
+            assert work(state) <= ticks, (str(table), state)
 
 
 @pytest.mark.parametrize(("seed", "keep"), [(0, 0.3), (1, 0.6)])
