@@ -1,13 +1,13 @@
-"""One seeded episode with people on a two-arm cell, run and audited (the two-arm form of
-:mod:`lvibra.audit.episode`).
+"""One seeded episode with people on a cell of several arms, run and audited (the several-arm
+form of :mod:`lvibra.audit.episode`).
 
 Episode ``e`` is fixed by its number alone, as on one arm: its start table is drawn by
 ``numpy.random.default_rng(1000 + e)``, its people are seeded by ``e``; odd episodes run
-under dynamic authority (both control agents play greedy, or a two-arm policy file), even ones
+under dynamic authority (every control agent plays greedy, or a policy file), even ones
 under fixed authority (each arm VIBRA's order). Each arm is audited like a one-arm episode
 (d against S_p in task motion at every 1 ms sample, nobody touched, its limits by finite
-differences, its stops within T_s); the two arms must never touch (their capsules' distance
-at every sample where they could, :func:`lvibra.audit.arms.arm_distances`); every piece is
+differences, its stops within T_s); no two arms may ever touch (their capsules' distance
+at every sample where they could, :func:`lvibra.audit.arms.least_arm_distance`); every piece is
 accounted for.
 """
 
@@ -16,7 +16,7 @@ from __future__ import annotations
 from types import SimpleNamespace
 from typing import Any
 
-from lvibra.audit.arms import arm_distances
+from lvibra.audit.arms import least_arm_distance
 from lvibra.audit.episode import (
     TIME_LIMIT_S,
     EpisodeAudit,
@@ -30,7 +30,7 @@ from lvibra.society.authority import Authority
 
 
 def run_team_episode(scene: Any, episode: int, humans_per_min: float, policy: Any = None) -> Any:
-    """Run episode ``episode`` on two-arm ``scene`` (:class:`lvibra.sim.team_scene.TeamScene`);
+    """Run episode ``episode`` on ``scene`` (:class:`lvibra.sim.team_scene.TeamScene`);
     ``policy``: the dynamic episodes' chooser (None: greedy)."""
     from lvibra.learning.team_plan import fixed, greedy
     from lvibra.sim.team import simulate_team
@@ -46,7 +46,7 @@ def run_team_episode(scene: Any, episode: int, humans_per_min: float, policy: An
 
 def audit_team_episode(scene: Any, episode: int, humans_per_min: float, policy: Any = None,
                        result: Any = None) -> EpisodeAudit:
-    """Run two-arm episode ``episode`` (or take its ``result``) and audit it."""
+    """Run episode ``episode`` of a cell of several arms (or take its ``result``) and audit it."""
     if result is None:
         result = run_team_episode(scene, episode, humans_per_min, policy)
     team = scene.team
@@ -71,9 +71,9 @@ def audit_team_episode(scene: Any, episode: int, humans_per_min: float, policy: 
         limit = scene.scenes[k].spec.safety.stopping_time
         if max(brakes, default=0.0) > limit:
             found.append(f"arm {arm}: a stop took {max(brakes):.3f} s, more than T_s = {limit} s")
-    between = float(arm_distances(scene, paths[0].q, paths[1].q, scene.scenes[0].tick_k).min())
+    between = least_arm_distance(scene, [p.q for p in paths], scene.scenes[0].tick_k)
     if between <= 0.0:
-        found.append(f"the arms touched ({between:.4f} m)")
+        found.append(f"two arms touched ({between:.4f} m)")
     return EpisodeAudit(
         episode, str(start), str(episode_authority(episode)), bool(result.done), result.reason,
         float(result.total_s), int(result.preemptions), sum(len(p.t) for p in paths), measured, checked,

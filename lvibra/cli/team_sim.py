@@ -57,7 +57,7 @@ def simulate_team_command(cell: str, rows: int | None, cols: int | None, table: 
         echo(dumps_json(result.to_json()))
         return
     rate = spec.humans.rate_per_min if humans is None else humans
-    echo(f"simulated [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, arms {' and '.join(team.names)} "
+    echo(f"simulated [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, arms {', '.join(team.names)} "
          f"playing {played}, {rate:g} people per minute, seed {seed}")
     width = max(len(n) for n in team.names)
     for k, a in enumerate(result.actions, 1):

@@ -1,22 +1,23 @@
-"""Two arms in one simulated cell: the society runs both on one clock while people come in.
+"""Several arms in one simulated cell: the society runs them on one clock while people come in.
 
 Each arm is a manipulator resource (``manipulator.<arm>``) with its own assembly and cleaning
-agents and a control agent that plays the two-arm game (:mod:`lvibra.task.game`): when its
-arm is free it reads the table from the shared camera and where both arms are and what they
-are doing, and chooses the next activity with a rule or a learned policy; the worker whose work
+agents and a control agent that plays the game of the arms (:mod:`lvibra.task.game`): when its
+arm is free it reads the table from the shared camera and where every arm is and what it is
+doing, and chooses the next activity with a rule or a learned policy; the worker whose work
 that is takes the arm, the arm executes the activity, the worker tells everyone the table and
-gives the arm back. Moving home (out of the other's way) is the control agent's own job.
+gives the arm back. Moving home (out of the others' way) is the control agent's own job.
 
 The arms' motions interleave on the shared clock (:class:`~lvibra.sim.arm.Wake`). At every
 control tick the collision agent watches the person in the cell against each moving arm, as in
 a single-arm cell, and stops only the arm that is too close; and it measures the distance
-between the two arms (:attr:`TeamResult.arm_separation`). What keeps the arms apart is the
-game's conflict rule: an activity starts only if its swept volume cannot touch the other arm's
-current activity nor that arm standing where it ends. An arm the collision agent stopped stays
-inside its activity's sweep (it brakes on its path, then finishes that path), so it is never in
-the other arm's way, and the other arm starts nothing its sweep could touch until the stopped
-activity is over. Should the two arms ever come closer than :data:`ARM_STOP` all the same, the
-collision agent takes both (a protective stop), the arms brake and the episode ends, saying so.
+between every two arms (:attr:`TeamResult.arm_separation`: the closest any two came). What
+keeps the arms apart is the game's conflict rule: an activity starts only if its swept volume
+cannot touch another arm's current activity nor that arm standing where it ends. An arm the
+collision agent stopped stays inside its activity's sweep (it brakes on its path, then
+finishes that path), so it is never in another arm's way, and no other arm starts anything its
+sweep could touch until the stopped activity is over. Should two arms ever come closer than
+:data:`ARM_STOP` all the same, the collision agent takes every arm (a protective stop), the
+arms brake and the episode ends, saying so.
 """
 
 from __future__ import annotations
@@ -79,7 +80,7 @@ class _ArmWatch:
 
     def watch(self) -> Order | None:
         episode = self.episode
-        if episode.protective is not None:  # both arms stop where they are
+        if episode.protective is not None:  # every arm stops where it is
             return Order(Proximity(episode.protective[0], ARM_STOP, ARM_STOP, True), 0.0)
         order = episode.collision.watch(self.manipulator)
         if order is not None and order.stop:
@@ -109,7 +110,7 @@ class _ArmWatch:
 
 
 class TeamEpisode:
-    """The state of one simulated two-arm task; :meth:`run` it once."""
+    """The state of one simulated task of several arms; :meth:`run` it once."""
 
     def __init__(self, scene: TeamScene, table: TableState, chooser: Chooser, visits: list[Intrusion],
                  time_limit_s: float) -> None:
@@ -127,10 +128,10 @@ class TeamEpisode:
         self.clock = Clock(first.period, scene.scenes[0].tick_k, self.society,
                            round(time_limit_s / first.period))
         self.arms = [Arm(team.models[k], self.cells[k], self.clock, self.timeline, _ArmWatch(self, k), names[k])
-                     for k in range(2)]
+                     for k in range(team.n_arms)]
         self.people = People(scene.scenes[0], visits, self.board, list(zip(scene.scenes, self.arms, strict=True)),
                              self.clock, self.timeline, self._camera_look)
-        self.monitors = [Monitor(scene.scenes[k], self.arms[k], self.people, self.clock) for k in range(2)]
+        self.monitors = [Monitor(scene.scenes[k], self.arms[k], self.people, self.clock) for k in range(team.n_arms)]
         self.workers = {f"{role}.{n}": WorkerAgent(f"{role}.{n}", self.cells[k], True, manipulator_of(n), action)
                         for k, n in enumerate(names)
                         for role, action in (("cleaning", ActionKind.CLEAN), ("assembly", ActionKind.ASSEMBLE))}
@@ -143,13 +144,13 @@ class TeamEpisode:
         for agent in (*self.workers.values(), *self.controls, self.camera, self.collision):
             self.special.add(agent)
         self.society.on_deliver = self._record
-        self.doing: list[_Doing | None] = [None, None]
-        self.waiting = [False, False]
+        self.doing: list[_Doing | None] = [None] * team.n_arms
+        self.waiting = [False] * team.n_arms
         self.protective: tuple[float, float] | None = None
         """The arm-arm distance [m] that made the collision agent stop both arms and when [s],
         if it did."""
         self.arm_separation = ArmSeparation()
-        self.held_by_both = 0
+        self.held_by_two = 0
         self.decisions = 0
         """Decisions taken (waits count)."""
         self.decision_limit = team.decision_limit()
@@ -157,7 +158,7 @@ class TeamEpisode:
         self.stopped = ""
         """Why no more decisions are taken, once play cannot go on."""
         self._measured_k = -1
-        self._measured: tuple[np.ndarray, np.ndarray, float] | None = None
+        self._measured: tuple[list[np.ndarray], float] | None = None
         """The arms' configurations at the last tick measured and their distance [m]."""
 
     def _record(self, message: Message) -> None:
@@ -179,14 +180,14 @@ class TeamEpisode:
             while True:
                 if done_k is None and self._packed_all():
                     done_k = clock.k
-                # Decisions come once everything due at this instant has happened (two arms'
+                # Decisions come once everything due at this instant has happened (several arms'
                 # activities may end at the same time step, as in the game).
                 due = any(d is not None and d.wake.k <= clock.k for d in self.doing)
                 if done_k is None and self.protective is None and not self.stopped and not due:
                     self._decide()
                 if self.protective is not None and all(d is None or self._stopped(k) for k, d in enumerate(self.doing)):
                     d, t = self.protective
-                    reason = f"protective stop: the arms came {d * 1000:.1f} mm close at {t:g} s, both stood by {clock.now():g} s"
+                    reason = f"protective stop: two arms came {d * 1000:.1f} mm close at {t:g} s, all stood by {clock.now():g} s"
                     break
                 if all(d is None for d in self.doing):
                     break
@@ -203,9 +204,9 @@ class TeamEpisode:
         result = TeamResult(
             team.names, done, reason or "no arm can act, yet pieces are left",
             clock.now(done_k) if done_k is not None else end_s, end_s, self.board.table,
-            (self.arms[0].packed, self.arms[1].packed), self.timeline, self._actions(), self.collision.stops,
-            self.people.visits, (self.monitors[0].separation, self.monitors[1].separation), self.arm_separation,
-            self.held_by_both, ssm_parameters(self.scene.spec.safety), (self.arms[0].pieces, self.arms[1].pieces),
+            tuple(arm.packed for arm in self.arms), self.timeline, self._actions(), self.collision.stops,
+            self.people.visits, tuple(m.separation for m in self.monitors), self.arm_separation,
+            self.held_by_two, ssm_parameters(self.scene.spec.safety), tuple(arm.pieces for arm in self.arms),
             self.scene,
         )
         spec, tick = self.scene.spec, self.scene.spec.safety.control_tick
@@ -247,13 +248,13 @@ class TeamEpisode:
         tick = self.clock.tick_k
         first = max(self._measured_k + 1, 0)
         for kt in range(-(-first // tick) * tick, k + 1, tick):
-            q0, q1 = (arm.q_at(kt) for arm in self.arms)
+            qs = [arm.q_at(kt) for arm in self.arms]
             last = self._measured
-            if last is not None and np.array_equal(q0, last[0]) and np.array_equal(q1, last[1]):
-                d = last[2]  # neither arm has moved since (a fifth of the ticks: waits, holds, stops)
+            if last is not None and all(np.array_equal(q, before) for q, before in zip(qs, last[0], strict=True)):
+                d = last[1]  # no arm has moved since (a fifth of two arms' ticks: waits, holds, stops)
             else:
-                d = self.scene.arm_distance(q0, q1)
-                self._measured = (q0.copy(), q1.copy(), d)
+                d = self.scene.arm_distance(qs)
+                self._measured = ([q.copy() for q in qs], d)
             s = self.arm_separation
             self.arm_separation = ArmSeparation(min(s.distance, d), self.clock.now(kt) if d < s.distance else s.t,
                                                 s.ticks + 1)
@@ -283,14 +284,14 @@ class TeamEpisode:
         """The game state now: the table the camera shows, each arm at rest (waiting or not)
         or in its activity with the nominal time it has left (at least a tick)."""
         arms = []
-        for k in range(2):
+        for k in range(self.team.n_arms):
             doing = self.doing[k]
             if doing is None:
                 location = self.cells[k].location
                 arms.append(ArmState(location, location, self.team.activities.rest(location), 0, self.waiting[k]))
             else:
                 arms.append(doing.state._replace(left=max(1, doing.end_k - self.clock.k)))
-        return GameState(tuple(int(c) for c in self.board.table.cells), (arms[0], arms[1]))
+        return GameState(tuple(int(c) for c in self.board.table.cells), tuple(arms))
 
     def _decide(self) -> None:
         """Every free arm decides, in the game's order; once play cannot go on, :attr:`stopped`
@@ -307,8 +308,8 @@ class TeamEpisode:
                 return
             mask = team.mask(state, k)
             self.decisions += 1
-            held = [set(team.held(a)) - {-1} for a in state.arms]
-            self.held_by_both += bool(held[0] & held[1])
+            held = [c for a in state.arms for c in set(team.held(a)) - {-1}]
+            self.held_by_two += len(held) != len(set(held))
             action = int(self.chooser(team, state, k, mask))
             if not 0 <= action < team.n_actions or not mask[action]:
                 raise ParameterError("policy", f"chose {action} for {team.names[k]}, which the game does not allow now")
@@ -360,7 +361,7 @@ class TeamEpisode:
         else:
             self.controls[k].release(manipulator_of(self.team.names[k]))
         self.society.deliver()
-        self.waiting = [False, False]
+        self.waiting = [False] * self.team.n_arms
 
     def _actions(self) -> list[dict[str, Any]]:
         """Every finished action: arm, agent, action, cell (``home`` for a move home), start
@@ -387,7 +388,7 @@ class _Control(AutonomousAgent):
 
 def simulate_team(scene: TeamScene, table: TableState, chooser: Chooser, humans_per_min: float | None = None,
                   seed: int = 0, time_limit_s: float = 600.0, intrusions: list[Intrusion] | None = None) -> TeamResult:
-    """Run the two-arm society on ``table`` from home: people come at ``humans_per_min``
+    """Run the society of the arms on ``table`` from home: people come at ``humans_per_min``
     (default: the cell file's rate) seeded by ``seed``, or exactly ``intrusions``."""
     team = scene.team
     if len(table.cells) != team.layout.n_cells:

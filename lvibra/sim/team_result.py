@@ -1,5 +1,5 @@
-"""TeamResult: how a simulated two-arm task went, its JSON summary and both arms' executed
-trajectories on one time base."""
+"""TeamResult: how a simulated task of several arms went, its JSON summary and every arm's
+executed trajectory on one time base."""
 
 from __future__ import annotations
 
@@ -20,7 +20,7 @@ from lvibra.task.play import paths_dict
 
 @dataclass(frozen=True)
 class ArmSeparation:
-    """The closest the two arms came, measured at every control tick with either in motion."""
+    """The closest any two arms came, measured at every control tick with one in motion."""
 
     distance: float = math.inf
     """[m]"""
@@ -32,7 +32,7 @@ class ArmSeparation:
 
 @dataclass(frozen=True)
 class TeamResult:
-    """How a simulated two-arm task went."""
+    """How a simulated task of several arms went."""
 
     arms: tuple[str, ...]
     done: bool
@@ -40,19 +40,19 @@ class TeamResult:
     total_s: float
     """The makespan when done (the last piece packed), else when it stopped [s]."""
     end_s: float
-    """When both arms stood still again [s]."""
+    """When every arm stood still again [s]."""
     table: TableState
-    packed: tuple[int, int]
+    packed: tuple[int, ...]
     timeline: Timeline
     actions: list[dict[str, Any]]
     preemptions: int
     intrusions: list[Intrusion]
-    separation: tuple[Separation, Separation]
+    separation: tuple[Separation, ...]
     arm_separation: ArmSeparation
-    held_by_both: int
-    """Decisions at which one cell was held by both arms (the rules make it 0)."""
+    held_by_two: int
+    """Decisions at which one cell was held by two arms (the rules make it 0)."""
     ssm: dict[str, Any]
-    pieces: tuple[list[Piece], list[Piece]] = field(repr=False)
+    pieces: tuple[list[Piece], ...] = field(repr=False)
     scene: TeamScene = field(repr=False)
 
     @property
@@ -61,7 +61,7 @@ class TeamResult:
         return sum(1 for i in self.intrusions if i.t0 <= self.total_s)
 
     def to_json(self) -> dict[str, Any]:
-        """The ``lvibra simulate --cell <two-arm cell> --json`` document (SI units)."""
+        """The ``lvibra simulate --cell <cell of several arms> --json`` document (SI units)."""
         moving = [s for s in self.separation if s.distance is not None]
         closest = min(moving, key=lambda s: s.margin) if moving else Separation()
         braking = min(s.braking for s in self.separation)
@@ -79,13 +79,13 @@ class TeamResult:
             "ssm": self.ssm,
         }
 
-    def trajectories(self) -> tuple[Trajectory, Trajectory]:
+    def trajectories(self) -> tuple[Trajectory, ...]:
         """Each arm's executed joint trajectory on one time base, from 0 to :attr:`end_s`,
         sampled every motion period: its jobs, brakes and holds, and standing where it waits."""
         team = self.scene.team
         period, end = team.period, round(self.end_s / team.period)
         out = []
-        for k in range(2):
+        for k in range(team.n_arms):
             model = team.models[k]
             builder = TrajectoryBuilder(model.joint_names, period)
             q, here, tick = model.location_q[team.layout.home_location], "home", 0
@@ -97,9 +97,9 @@ class TeamResult:
             if end > tick:
                 builder.hold(q, end - tick, "wait", "wait", here, here, merge=True)
             out.append(builder.build())
-        return out[0], out[1]
+        return tuple(out)
 
     def export_dict(self) -> dict[str, Any]:
-        """The two-arm trajectory JSON (:func:`lvibra.task.play.paths_dict`) of what
-        both arms executed."""
+        """The trajectory JSON (:func:`lvibra.task.play.paths_dict`) of what every arm
+        executed."""
         return paths_dict(self.scene.team, self.trajectories())

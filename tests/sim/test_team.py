@@ -96,7 +96,7 @@ def _episode(i: int) -> dict:
         "samples": (len(paths[0].t), len(paths[1].t), round(r.end_s / team.period) + 1),
         "min_distance": float(d.min()), "at": float(paths[0].t[int(d.argmin())]),
         "tick_distance": float(d[:: scene.scenes[0].tick_k].min()), "sim_distance": r.arm_separation.distance,
-        "ticks_measured": r.arm_separation.ticks, "held_by_both": both, "sim_held_by_both": r.held_by_both,
+        "ticks_measured": r.arm_separation.ticks, "held_by_both": both, "sim_held_by_both": r.held_by_two,
         "done": r.done, "reason": r.reason, "table_done": r.table.done, "total_s": r.total_s, "end_s": r.end_s,
         "packed": sum(r.packed), "accounted": pieces(table.cells) + pieces_added_by_people(r) - pieces(r.table.cells),
         "audits": audits, "preemptions": r.preemptions, "human_events": r.human_events,
@@ -181,7 +181,7 @@ def test_arms_closer_than_the_protective_stop_distance_stop_both(scene, monkeypa
     # and the episode ends, saying so.
     monkeypatch.setattr(team_module, "ARM_STOP", 0.3)
     result = simulate_team(scene, TableState.parse("P,P;P,P;P,P", ROWS, COLS), greedy, humans_per_min=0.0)
-    assert not result.done and result.reason.startswith("protective stop: the arms came 29"), result.reason
+    assert not result.done and result.reason.startswith("protective stop: two arms came 29"), result.reason
     assert result.arm_separation.distance < 0.3 and result.preemptions == 1 and result.end_s > 0.0
     for path in result.trajectories():
         assert np.allclose(path.qd[-1], 0.0, atol=1e-12) and np.allclose(path.qdd[-1], 0.0, atol=1e-9)  # both still
