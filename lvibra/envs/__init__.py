@@ -1,7 +1,8 @@
 """Gymnasium and PettingZoo environments. Importing this module registers
 ``lvibra/AssemblyCell-v0`` (the single-arm Gymnasium env) with a ``TimeLimit`` of
-:data:`MAX_EPISODE_STEPS`; the two-arm PettingZoo env is :class:`TwoArmCellEnv` (PettingZoo has
-no registry).
+:data:`MAX_EPISODE_STEPS`; the PettingZoo envs of a cell of several arms are
+:class:`SharedCellEnv` (AEC) and :class:`SharedCellParallelEnv` (parallel; PettingZoo has no
+registry).
 
 Gymnasium 1.x reads no plugin entry points, so a process that has not imported this module
 (a fresh ``SubprocVecEnv`` worker, a command-line tool given an id) makes the env with the id
@@ -12,7 +13,8 @@ imports ``lvibra.envs`` first.
 import gymnasium as gym
 
 from lvibra.envs.assembly_cell import AssemblyCellEnv
-from lvibra.envs.two_arm import TwoArmCellEnv
+from lvibra.envs.shared_cell import SharedCellEnv
+from lvibra.envs.shared_parallel import SharedCellParallelEnv
 
 ENV_ID = "lvibra/AssemblyCell-v0"
 MAKE_ID = f"lvibra.envs:{ENV_ID}"
@@ -26,4 +28,4 @@ if ENV_ID not in gym.registry:
     gym.register(id=ENV_ID, entry_point="lvibra.envs.assembly_cell:AssemblyCellEnv",
                  max_episode_steps=MAX_EPISODE_STEPS)
 
-__all__ = ["ENV_ID", "MAKE_ID", "MAX_EPISODE_STEPS", "AssemblyCellEnv", "TwoArmCellEnv"]
+__all__ = ["ENV_ID", "MAKE_ID", "MAX_EPISODE_STEPS", "AssemblyCellEnv", "SharedCellEnv", "SharedCellParallelEnv"]

@@ -25,7 +25,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from lvibra._version import __version__
-from lvibra.cell.shared import SharedCellSpec
+from lvibra.cell.shared import MAX_ARMS, SharedCellSpec
 from lvibra.errors import LvibraError, ParameterError, PolicyFileError
 from lvibra.io import atomic_write_bytes, deterministic_npz
 from lvibra.learning.modes import choose
@@ -133,7 +133,7 @@ def _read_tabular(meta: TeamPolicyMeta, arrays: dict[str, np.ndarray]) -> Tabula
     """The tabular learner of ``arrays``: ``states{j}`` (S, K) integers, unique rows, and
     ``q{j}`` (S, A) finite floats for each table j; ValueError otherwise."""
     width = len(meta.observation)
-    for j in range(n_tables(meta.learner)):
+    for j in range(n_tables(meta.learner, len(meta.identity.arms))):
         states, q = arrays.get(f"states{j}"), arrays.get(f"q{j}")
         if states is None or q is None:
             raise ValueError(f"it has no states{j} and q{j} arrays, which a {meta.learner} policy holds")
@@ -146,7 +146,7 @@ def _read_tabular(meta: TeamPolicyMeta, arrays: dict[str, np.ndarray]) -> Tabula
             raise ValueError(f"q{j} holds values that are not finite")
         if len(np.unique(states, axis=0)) != len(states):
             raise ValueError(f"states{j} lists a state twice")
-    return TabularLearner.from_arrays(meta.learner, meta.n_actions, width, arrays)
+    return TabularLearner.from_arrays(meta.learner, meta.n_actions, width, arrays, len(meta.identity.arms))
 
 
 def _read_neural(meta: TeamPolicyMeta, arrays: dict[str, np.ndarray]) -> TeamLearner:
@@ -270,8 +270,8 @@ def _meta(data: dict[str, Any]) -> TeamPolicyMeta:
         if not isinstance(data[key], types) or isinstance(data[key], bool):
             raise TypeError(f"its metadata {key} = {str(data[key])[:40]!r} is not {word}")
     arms = data["arms"]
-    if len(arms) != 2 or not all(isinstance(a, str) for a in arms):
-        raise ValueError(f"its metadata arms = {str(arms)[:60]} are not two arm names")
+    if not 2 <= len(arms) <= MAX_ARMS or not all(isinstance(a, str) for a in arms):
+        raise ValueError(f"its metadata arms = {str(arms)[:60]} are not 2 to {MAX_ARMS} arm names")
     if data["learner"] not in [k.value for k in LEARNERS]:
         raise ValueError(f"learner {str(data['learner'])[:40]!r} is unknown; use one of: "
                          f"{', '.join(k.value for k in LEARNERS)}")
@@ -279,7 +279,7 @@ def _meta(data: dict[str, Any]) -> TeamPolicyMeta:
     observed = tuple(map(str, data["observation"]))
     if observed != observation(kind, data["rows"] * data["cols"], tuple(arms)):
         raise ValueError(f"its observation {', '.join(observed)[:80]} is not the {kind} learner's on its grid")
-    identity = TeamIdentity(data["cell"], data["cell_digest"], data["rows"], data["cols"], (arms[0], arms[1]),
+    identity = TeamIdentity(data["cell"], data["cell_digest"], data["rows"], data["cols"], tuple(arms),
                             data["game_digest"])
     return TeamPolicyMeta(identity, kind, data["n_actions"], observed, data["episodes"], data["alpha"],
                           data["epsilon"], data["seed"], data["lvibra_version"], data["format"])

@@ -1,13 +1,13 @@
-"""The tabular two-arm learners: SMDP Q-learning in the arms' Markov game
-(:mod:`lvibra.task.game`), each arm a player with one shared reward, minus the seconds
+"""The tabular learners of the arms' Markov game: SMDP Q-learning in the game of any number of
+arms (:mod:`lvibra.task.game`), each arm a player with one shared reward, minus the seconds
 that pass.
 
 * **independent** -- each arm's control agent has its own Q-table over its **own observation**
-  (:func:`own_view`): the table (the shared camera), where it stands, and the other arm's
-  current activity (what the society's ``inform`` messages tell it), not the time that
-  activity still runs (that needs the other arm's motion model). Its update spans the time
-  from one of *its* decisions to its next one; whatever the other arm decided meanwhile is
-  part of its environment, which keeps changing while the other learns too.
+  (:func:`own_view`): the table (the shared camera), where it stands, and the other arms'
+  current activities (what the society's ``inform`` messages tell it), not the time those
+  activities still run (that needs the other arms' motion models). Its update spans the time
+  from one of *its* decisions to its next one; whatever the other arms decided meanwhile is
+  part of its environment, which keeps changing while they learn too.
 * **central** -- one Q-table over the **joint state** (:func:`joint_view`: the whole
   :class:`~lvibra.task.game.GameState`, remaining ticks included) choosing the acting
   arm's action; its update spans the time from one decision of either arm to the next.
@@ -47,13 +47,15 @@ from lvibra.task.game import ArmState, GameState, Team
 
 def own_view(state: GameState, k: int) -> tuple[int, ...]:
     """Arm ``k``'s own observation: every cell's content digit, the location it stands at, and
-    the other arm's activity (:class:`~lvibra.motion.conflicts.Activities` encoding)."""
-    return (*state.table, state.arms[k].location, state.arms[1 - k].activity)
+    each other arm's activity (:class:`~lvibra.motion.conflicts.Activities` encoding), in the
+    arms' order."""
+    arms = state.arms
+    return (*state.table, arms[k].location, *(a.activity for j, a in enumerate(arms) if j != k))
 
 
 def joint_view(state: GameState, k: int) -> tuple[int, ...]:
     """The whole game state as integers: the cells, then each arm's :class:`ArmState` fields."""
-    return (*state.table, *map(int, state.arms[0]), *map(int, state.arms[1]))
+    return (*state.table, *(int(v) for arm in state.arms for v in arm))
 
 
 VIEWS: dict[LearnerKind, Callable[[GameState, int], tuple[int, ...]]] = {
@@ -65,21 +67,21 @@ def view_fields(kind: LearnerKind, n_cells: int, arms: tuple[str, ...]) -> tuple
     """The names of the integers of ``kind``'s observation on a grid of ``n_cells`` cells
     worked by ``arms``."""
     cells = tuple(f"c{c}" for c in range(n_cells))
-    if kind is LearnerKind.INDEPENDENT:
-        return (*cells, "location", "other.activity")
+    if kind is LearnerKind.INDEPENDENT:  # each other arm's activity, in the arms' order
+        return (*cells, "location", *("other.activity" for _ in arms[1:]))
     return (*cells, *(f"{name}.{f}" for name in arms for f in ArmState._fields))
 
 
-def n_tables(kind: LearnerKind) -> int:
+def n_tables(kind: LearnerKind, n_arms: int) -> int:
     """How many Q-tables ``kind`` learns: one per arm, or one."""
-    return 2 if kind is LearnerKind.INDEPENDENT else 1
+    return n_arms if kind is LearnerKind.INDEPENDENT else 1
 
 
 # --- the tabular learner -------------------------------------------------------------------
 
 @dataclass(frozen=True, eq=False)
 class TabularLearner:
-    """Q-tables of one kind: one per arm (independent) or one for both (central), each a dict
+    """Q-tables of one kind: one per arm (independent) or one for all (central), each a dict
     from an observation (``width`` integers) to its (A,) Q-values [s]; a row is added when
     first seen."""
 
@@ -92,7 +94,7 @@ class TabularLearner:
     def empty(cls, kind: LearnerKind, team: Team) -> TabularLearner:
         """A learner of ``team``'s game that has seen nothing yet."""
         width = len(view_fields(kind, team.layout.n_cells, team.names))
-        return cls(kind, team.n_actions, width, tuple({} for _ in range(n_tables(kind))))
+        return cls(kind, team.n_actions, width, tuple({} for _ in range(n_tables(kind, team.n_arms))))
 
     @property
     def n_values(self) -> int:
@@ -132,10 +134,11 @@ class TabularLearner:
         return out
 
     @classmethod
-    def from_arrays(cls, kind: LearnerKind, n_actions: int, width: int, arrays: dict[str, np.ndarray]) -> TabularLearner:
+    def from_arrays(cls, kind: LearnerKind, n_actions: int, width: int, arrays: dict[str, np.ndarray],
+                    n_arms: int) -> TabularLearner:
         """Inverse of :meth:`arrays` (for arrays the policy file's reader has checked)."""
         tables = tuple(dict(zip(map(tuple, arrays[f"states{j}"].tolist()), arrays[f"q{j}"].astype(np.float64)))
-                       for j in range(n_tables(kind)))
+                       for j in range(n_tables(kind, n_arms)))
         return cls(kind, n_actions, width, tables)
 
 

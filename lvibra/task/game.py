@@ -18,7 +18,8 @@ other arms' way.
 Cleaning trash that blocks nothing stays a choice, as in the paper: going to a T is offered.
 
 An arm may wait while another is busy, or, when all are free, to pass the turn to the next arm
-that decides, if that arm has something it may do; so the arms never all wait on each other.
+that decides, if that arm may do something (act, or pass the turn on in the same way to an arm
+after it that may act); so the arms never all wait on each other.
 Every wait ends when an activity ends. A wait also ends when the arm on turn may do nothing
 while others wait (:meth:`Team.settle`): then their waits end and this arm waits.
 
@@ -272,11 +273,12 @@ class Team:
         n = len(table)
         if any(a.left > 0 for j, a in enumerate(arms) if j != k):
             mask[wait] = True
-        else:  # waiting passes the turn to the next arm that decides, if it can act
+        else:  # waiting passes the turn to the next arm that decides, if it may do anything: act,
+            # or wait in turn for an arm after it that may act (with two arms: if the other may act)
             waiting = ArmState(arm.location, arm.origin, arm.activity, arm.left, True, arm.cell, arm.content)
             after = GameState(table, arms[:k] + (waiting,) + arms[k + 1 :])
             nxt = self.turn(after)
-            mask[wait] = nxt is not None and any(a < wait for a in self.options(after, nxt))
+            mask[wait] = nxt is not None and bool(self.options(after, nxt))
         blocked = self.held_by_others(state, k)
         if here >= 0 and content != Content.EMPTY and not any(mask[:n]):
             # Committed to this cell; if its work conflicts with another arm, it may back off.

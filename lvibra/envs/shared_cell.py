@@ -1,33 +1,35 @@
-"""TwoArmCellEnv: the two-arm game (:mod:`lvibra.task.game`) as a PettingZoo AEC environment.
+"""SharedCellEnv: the game of a shared cell's arms (:mod:`lvibra.task.game`) as a PettingZoo
+AEC environment, for any number of arms (:mod:`lvibra.envs.shared_parallel` is its parallel form).
 
-Agents: the shared cell's two arms, ``"west"`` and ``"east"`` for panda2 (:attr:`Team.names`).
-Decisions are asynchronous, so the env is an AEC env: ``agent_selection`` is the arm that is
-free to decide now (:meth:`Team.turn`; the first arm when both are free at once). Every rule is
-the game's: the env only calls :meth:`Team.mask` and :meth:`Team.step`.
+Agents: the shared cell's arms, ``"west"`` and ``"east"`` for panda2, and ``"south"`` too for
+panda3 (:attr:`Team.names`). Decisions are asynchronous, so the env is an AEC env:
+``agent_selection`` is the arm that is free to decide now (:meth:`Team.turn`; the first arm when
+several are free at once). Every rule is the game's: the env only calls :meth:`Team.mask` and
+:meth:`Team.step`.
 
-Observation, per agent: ``Dict(observation=Box(0, high, (N + 8,), float32),
-action_mask=Box(0, 1, (N + 4,), int8))`` on a grid of N cells.
+Observation, per agent: ``Dict(observation=Box(0, high, (N + 4 M,), float32),
+action_mask=Box(0, 1, (N + 4,), int8))`` on a grid of N cells worked by M arms.
 
 * ``observation``: each cell's content (0 ``*``, 1 ``P``, 2 ``T``, 3 ``PT``; high 3), then,
-  first for the observing arm and then for the other: its location (0 home, 1..N the cells,
+  first for the observing arm and then for each other arm in the cell file's order: its location (0 home, 1..N the cells,
   N + 1 pack, where its current activity ends; high N + 1), its activity (the
   :class:`~lvibra.motion.conflicts.Activities` encoding, a rest when idle; high L + L*N + 3N - 1
   with L = N + 2 locations), the time that activity still runs [s] (high: the longest activity
-  of either arm, :attr:`TwoArmCellEnv.longest_s`) and whether it waits (0/1).
-* ``action_mask``: 1 for the actions the game allows the arm now; all zeros for the arm that
-  is not on turn, and for both once the episode has ended.
+  of any arm, :attr:`SharedCellEnv.longest_s`) and whether it waits (0/1).
+* ``action_mask``: 1 for the actions the game allows the arm now; all zeros for every arm that
+  is not on turn, and for all once the episode has ended.
 
 Action: ``Discrete(N + 4)``: move to cell j (j < N), assemble (N), clean (N + 1), go home
 (N + 2), wait (N + 3). An action outside the mask raises :class:`ParameterError` and changes
 nothing.
 
-Reward: cooperative and shared: after each decision both agents get minus the time [s] that
-passed until an arm may decide again (0 when the other arm decides at the same instant). The
+Reward: cooperative and shared: after each decision every agent gets minus the time [s] that
+passed until an arm may decide again (0 when another arm decides at the same instant). The
 sum over an episode that terminates is minus the makespan [s], the time the last piece is
 packed.
 
-Termination: no piece is left (both agents). Truncation (both agents): ``max_decisions``
-decisions were taken (waits count; 0: 4 x the layout's step limit, as
+Termination: no piece is left (every agent). Truncation (every agent): ``max_decisions``
+decisions were taken (waits count; 0: :meth:`Team.decision_limit`, as
 :func:`~lvibra.task.play.run`), or the arm on turn may do nothing at all (a deadlock of
 the arms' conflicts). Then each agent takes its last step with ``None`` (PettingZoo's dead
 step). ``infos[agent]``: ``table`` (now), ``start`` (the episode's start table), ``elapsed_s``
@@ -52,11 +54,11 @@ from lvibra.task.game import GameState, Team
 Observation = dict[str, np.ndarray]
 
 
-class TwoArmCellEnv(AECEnv[str, Observation, int]):
-    """Two arms on one table, one shared time reward, for any PettingZoo-speaking learner."""
+class SharedCellEnv(AECEnv[str, Observation, int]):
+    """The arms of one table, one shared time reward, for any PettingZoo-speaking learner."""
 
     metadata: ClassVar[dict[str, Any]] = {
-        "name": "lvibra_two_arm_v0", "render_modes": ["ansi"], "is_parallelizable": False}
+        "name": "lvibra_shared_cell_v0", "render_modes": ["ansi"], "is_parallelizable": False}
 
     def __init__(
         self,
@@ -76,7 +78,7 @@ class TwoArmCellEnv(AECEnv[str, Observation, int]):
             raise ParameterError("render_mode", f"{render_mode!r} is not supported; use None or 'ansi'")
         if not isinstance(max_decisions, int) or max_decisions < 0:
             raise ParameterError("max_decisions",
-                                 f"= {max_decisions!r} must be an integer >= 0 (0: 4 x the step limit)")
+                                 f"= {max_decisions!r} must be an integer >= 0 (0: the game's decision limit)")
         if team is None:
             team = build_team(load_shared_cell(cell, rows, cols))
         elif (rows not in (None, team.layout.rows)) or (cols not in (None, team.layout.cols)):
@@ -90,10 +92,10 @@ class TwoArmCellEnv(AECEnv[str, Observation, int]):
         self.fixed_table = TableState.parse(table, layout.rows, layout.cols) if table else None
         self.possible_agents = list(team.names)
         self._index = {name: k for k, name in enumerate(self.possible_agents)}
-        # The longest activity of either arm [s]: no activity has more time left than this.
+        # The longest activity of any arm [s]: no activity has more time left than this.
         self.longest_s = team.seconds(int(team.durations.max()))
         arm_high = [layout.n_locations - 1, team.activities.n - 1, self.longest_s, 1]
-        high = np.array([N_CONTENTS - 1] * n + arm_high * 2, dtype=np.float32)
+        high = np.array([N_CONTENTS - 1] * n + arm_high * team.n_arms, dtype=np.float32)
         # One space object per agent, returned as is: PettingZoo seeds spaces by identity.
         self.observation_spaces = {a: spaces.Dict({
             "observation": spaces.Box(np.zeros_like(high), high, dtype=np.float32),
@@ -136,11 +138,11 @@ class TwoArmCellEnv(AECEnv[str, Observation, int]):
                 and not (self.terminations[agent] or self.truncations[agent]))
 
     def observe(self, agent: str) -> Observation:
-        """``agent``'s view: the table, itself, then the other arm, and its action mask."""
+        """``agent``'s view: the table, itself, then the other arms, and its action mask."""
         team, state = self.team, self._state
         k = self._index[agent]
         values: list[float] = [float(c) for c in state.table]
-        for arm in (state.arms[k], state.arms[1 - k]):
+        for arm in (state.arms[k], *(a for j, a in enumerate(state.arms) if j != k)):
             values += [float(arm.location), float(arm.activity), team.seconds(arm.left), float(arm.waiting)]
         mask = np.zeros(team.n_actions, dtype=np.int8)
         if self._on_turn(agent):
@@ -148,14 +150,14 @@ class TwoArmCellEnv(AECEnv[str, Observation, int]):
         return {"observation": np.array(values, dtype=np.float32), "action_mask": mask}
 
     def state(self) -> np.ndarray:
-        """The global view (N + 8,) float32: the table, then the first arm, then the second,
-        encoded as in the observation."""
+        """The global view (N + 4 M,) float32: the table, then each arm in order, encoded as in
+        the observation."""
         return self.observe(self.possible_agents[0])["observation"]
 
     # --- episodes -------------------------------------------------------------------------
 
     def reset(self, seed: int | None = None, options: dict[str, Any] | None = None) -> None:
-        """Both arms at home over ``options["table"]`` (``"P,T;PT,*"`` or a TableState), the
+        """Every arm at home over ``options["table"]`` (``"P,T;PT,*"`` or a TableState), the
         constructor's table, or a random table with at least one piece drawn from the env's
         generator (``seed`` re-seeds it; otherwise it carries on). Other option keys are
         ignored. A start table without a piece terminates at once (makespan 0 s)."""
@@ -183,8 +185,8 @@ class TwoArmCellEnv(AECEnv[str, Observation, int]):
         self._conclude(actor=self.agent_selection)
 
     def step(self, action: int | None) -> None:
-        """The selected arm takes ``action``; time runs until an arm may decide again. Both
-        agents' reward: minus the seconds that passed. A dead agent steps with ``None``."""
+        """The selected arm takes ``action``; time runs until an arm may decide again. Every
+        agent's reward: minus the seconds that passed. A dead agent steps with ``None``."""
         if not getattr(self, "agents", None):
             raise LvibraError("the episode is over (every agent took its last step); call reset()")
         agent = self.agent_selection
@@ -251,6 +253,6 @@ class TwoArmCellEnv(AECEnv[str, Observation, int]):
 
 
 def env(**kwargs: Any) -> AECEnv[str, Observation, int]:
-    """A :class:`TwoArmCellEnv` (keyword arguments as its constructor) in PettingZoo's
+    """A :class:`SharedCellEnv` (keyword arguments as its constructor) in PettingZoo's
     OrderEnforcingWrapper, which refuses step, observe and render before reset."""
-    return OrderEnforcingWrapper(TwoArmCellEnv(**kwargs))
+    return OrderEnforcingWrapper(SharedCellEnv(**kwargs))

@@ -1,4 +1,5 @@
-"""The two-arm PettingZoo environment passes PettingZoo's own tests and is the game, unchanged."""
+"""The PettingZoo environments of a shared cell (AEC and parallel; two and three arms) pass
+PettingZoo's own tests and are the game, unchanged."""
 
 from __future__ import annotations
 
@@ -10,8 +11,8 @@ from gymnasium import spaces
 from pettingzoo.test import api_test, seed_test
 
 from lvibra.cell.table import TableState
-from lvibra.envs import TwoArmCellEnv
-from lvibra.envs.two_arm import env as make_env
+from lvibra.envs import SharedCellEnv
+from lvibra.envs.shared_cell import env as make_env
 from lvibra.errors import LvibraError, ParameterError
 from lvibra.learning.team_plan import greedy, plan_team
 from lvibra.task.game import Team
@@ -53,7 +54,7 @@ def _greedy(env, agent, obs):
 @pytest.mark.slow
 def test_passes_pettingzoo_api_and_seed_tests():
     team = _team()
-    for env in (make_env(team=team), TwoArmCellEnv(team=team)):
+    for env in (make_env(team=team), SharedCellEnv(team=team)):
         with warnings.catch_warnings(record=True) as caught:
             warnings.simplefilter("always")
             for _ in range(5):  # random tables, random allowed actions
@@ -62,9 +63,9 @@ def test_passes_pettingzoo_api_and_seed_tests():
         assert {str(w.message) for w in caught} <= {
             'We recommend agents to be named in the format <descriptor>_<number>, like "player_0"'}
     seed_test(lambda: make_env(team=team), num_cycles=200)
-    env = TwoArmCellEnv(team=team)
+    env = SharedCellEnv(team=team)
     n = team.layout.n_cells
-    assert env.possible_agents == ["west", "east"] and env.metadata["name"] == "lvibra_two_arm_v0"
+    assert env.possible_agents == ["west", "east"] and env.metadata["name"] == "lvibra_shared_cell_v0"
     assert env.action_space("east") == spaces.Discrete(n + 4)
     space = env.observation_space("west")
     assert space["observation"].shape == (n + 8,) and space["action_mask"].shape == (n + 4,)
@@ -76,7 +77,7 @@ def test_passes_pettingzoo_api_and_seed_tests():
 @pytest.mark.parametrize("table", TABLES)
 def test_following_greedy_scores_minus_its_makespan(table):
     team = _team()
-    env = TwoArmCellEnv(team=team, table=table)
+    env = SharedCellEnv(team=team, table=table)
     env.reset()
     from_rewards, from_last, final = _play(env, _greedy)
     plan = plan_team(team, TableState.parse(table), "greedy")
@@ -91,7 +92,7 @@ def test_following_greedy_scores_minus_its_makespan(table):
 
 def test_masks_are_the_games_and_a_masked_action_is_refused():
     team = _team()
-    env = TwoArmCellEnv(team=team)
+    env = SharedCellEnv(team=team)
     rng = np.random.default_rng(1)
     for table in TABLES[:3]:
         env.reset(options={"table": table})
@@ -135,7 +136,7 @@ def _random_episode(env, seed):
 
 def test_same_seed_same_episode():
     team = _team()
-    a, b = TwoArmCellEnv(team=team), TwoArmCellEnv(team=team)
+    a, b = SharedCellEnv(team=team), SharedCellEnv(team=team)
     table_a, seen_a = _random_episode(a, 7)
     table_b, seen_b = _random_episode(b, 7)
     assert table_a == table_b and len(seen_a) == len(seen_b) > 0
@@ -158,8 +159,8 @@ def test_same_seed_same_episode():
 
 def test_truncation_at_the_decision_limit_and_at_a_deadlock():
     team = _team()
-    env = TwoArmCellEnv(team=team, max_decisions=3)
-    assert TwoArmCellEnv(team=team).max_decisions == 4 * team.layout.step_limit
+    env = SharedCellEnv(team=team, max_decisions=3)
+    assert SharedCellEnv(team=team).max_decisions == 4 * team.layout.step_limit
     env.reset(options={"table": "PT,PT;PT,PT"})
     _, _, final = _play(env, _greedy)
     assert set(final) == {"west", "east"}
@@ -177,7 +178,7 @@ def test_truncation_at_the_decision_limit_and_at_a_deadlock():
         def stop_reason(self, state, decisions, limit):
             return Team.stop_reason(self, state, decisions, limit)  # with this mask
 
-    env = TwoArmCellEnv(team=Stuck())
+    env = SharedCellEnv(team=Stuck())
     env.reset(options={"table": "P,*;*,P"})
     env.step(0)  # west moves to c0; east is on turn and may do nothing
     assert env.truncations == {"west": True, "east": True} and env.agent_selection == "east"
@@ -191,7 +192,7 @@ def test_truncation_at_the_decision_limit_and_at_a_deadlock():
 
 def test_reset_render_and_bad_parameters():
     team = _team()
-    env = TwoArmCellEnv(team=team, render_mode="ansi")
+    env = SharedCellEnv(team=team, render_mode="ansi")
     env.reset(options={"table": "*,T;*,*"})  # nothing to pack: over at once
     assert env.terminations == {"west": True, "east": True} and env.infos["east"]["makespan_s"] == 0.0
     env.reset(options={"table": TableState.parse("P,*;*,*")})
@@ -200,12 +201,56 @@ def test_reset_render_and_bad_parameters():
     assert env.agent_selection == "east"
     env.step(team.wait_action)
     assert env.render().startswith("t 1.073 s | table P,*;*,* | west: at c0 | east: at home")
-    assert TwoArmCellEnv(team=team).render() is None
+    assert SharedCellEnv(team=team).render() is None
     with pytest.raises(ParameterError, match=r"^render_mode 'human' is not supported; use None or 'ansi'$"):
-        TwoArmCellEnv(team=team, render_mode="human")
+        SharedCellEnv(team=team, render_mode="human")
     with pytest.raises(ParameterError, match=r"^max_decisions = -1 must be an integer >= 0"):
-        TwoArmCellEnv(team=team, max_decisions=-1)
+        SharedCellEnv(team=team, max_decisions=-1)
     with pytest.raises(ParameterError, match=r"^rows x cols = 3x3 differ from the team's grid 2x2"):
-        TwoArmCellEnv(team=team, rows=3, cols=3)
+        SharedCellEnv(team=team, rows=3, cols=3)
     with pytest.raises(LvibraError, match="is 1x2 but the grid is 2x2"):
         env.reset(options={"table": "P,T"})
+
+
+@pytest.mark.slow
+def test_three_arms_pass_the_aec_and_parallel_api_tests():
+    from pettingzoo.test import parallel_api_test
+
+    from lvibra.envs.shared_parallel import SharedCellParallelEnv
+
+    three = team_for(2, 2, "panda3")
+    env = SharedCellEnv(team=three)
+    n = three.layout.n_cells
+    assert env.possible_agents == ["west", "east", "south"]
+    assert env.observation_space("south")["observation"].shape == (n + 12,)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the agent-name remark (see above)
+        for _ in range(3):
+            api_test(env, num_cycles=200, verbose_progress=False)
+        for team in (three, _team()):
+            parallel_api_test(SharedCellParallelEnv(team=team), num_cycles=400)
+
+
+@pytest.mark.parametrize("table", ["P,PT;T,P", "PT,PT;PT,PT"])
+def test_the_parallel_form_with_three_arms_scores_minus_greedys_makespan(table):
+    from lvibra.envs.shared_parallel import SharedCellParallelEnv
+
+    three = team_for(2, 2, "panda3")
+    env = SharedCellParallelEnv(team=three, table=table)
+    observations, infos = env.reset()
+    assert set(observations) == set(infos) == {"west", "east", "south"}
+    total = dict.fromkeys(env.possible_agents, 0.0)
+    while env.agents:
+        state = env.turns.game_state
+        k = three.turn(state)
+        on_turn = [a for a, o in observations.items() if o["action_mask"].any()]
+        assert on_turn == [three.names[k]]  # one arm decides a step; the others' masks are zeros
+        actions = dict.fromkeys(env.agents, 0) | {three.names[k]: greedy(three, state, k, three.mask(state, k))}
+        observations, rewards, terminations, truncations, infos = env.step(actions)
+        for agent, reward in rewards.items():
+            total[agent] += reward
+    plan = plan_team(three, TableState.parse(table), "greedy")
+    assert plan.done and all(v == pytest.approx(-plan.total_s, abs=1e-9) for v in total.values())
+    assert all(terminations.values()) and not any(truncations.values())
+    with pytest.raises(LvibraError, match="the episode is over"):
+        env.step({})
