@@ -15,7 +15,7 @@ could work on arrival (the other arm not in the way) before the others, a move t
 could not work comes after waiting, and no choice is taken that leads, through moves that are
 the only ones allowed, to a lock or back round to a state already passed, while another is
 allowed. A rule may still lock or go round where its one-step view cannot see it coming
-(``bench/two_arm.py`` counts the plans that do not finish).
+(``bench/arms.py`` counts the plans that do not finish).
 """
 
 from __future__ import annotations

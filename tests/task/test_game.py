@@ -136,7 +136,7 @@ def test_exact_is_never_beaten_and_every_planner_finishes(team):
             assert plans["exact"].total_s <= plan.total_s + 1e-9, (solver, str(table))
             worse[solver] += plan.total_s > plans["exact"].total_s + 1e-9
     # On 2x2 at 0.16 m the arms conflict in nearly every pair of activities, yet the second
-    # arm still shortens some tables (bench/two_arm.py measures 3x3).
+    # arm still shortens some tables (bench/arms.py measures 3x2 and 3x3).
     assert worse["one-arm"] > 0
 
 
