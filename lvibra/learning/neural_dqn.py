@@ -1,4 +1,6 @@
-"""Double, n-step DQN with action masks, compiled whole (the compact learner's algorithm).
+"""Double, n-step DQN with action masks, compiled whole (the compact learner's algorithm): what
+the cell MDP's episodes and the buffer are, on the one core of :mod:`lvibra.learning.dqn_core`
+(its sampler, loss, update and scan), which the learner of several arms runs on too.
 
 Top to bottom: the options (:class:`NeuralConfig`), the runner state (every array a run
 carries: parameters, target parameters, optimiser state, the replay buffer, the episodes in
@@ -22,11 +24,11 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
-import optax
 
 from lvibra.errors import ParameterError
 from lvibra.learning import jax_cell
 from lvibra.learning.dqn import DQNOptions, Schedule, masked_argmax, optimizer
+from lvibra.learning.dqn_core import chunk_program, n_step_windows
 from lvibra.learning.jax_cell import CellArrays, CellState
 from lvibra.learning.modes import Architecture
 from lvibra.learning.neural_net import (
@@ -156,56 +158,23 @@ def _chunk_program(config: NeuralConfig, n_max: int) -> Any:
                                head=(h + 1) % config.buffer_rows,
                                filled=jnp.minimum(runner.filled + 1, config.buffer_rows))
 
-    def loss(params: Any, target: Any, batch: tuple[Any, ...], arrays: CellArrays) -> jax.Array:
-        state, action, ret, boot_state, bootstrap = batch
-        q = jnp.take_along_axis(q_batch(arrays, params, state), action[:, None], axis=1)[:, 0]
-        mask = offered(arrays, boot_state)
-        best = masked_argmax(q_batch(arrays, params, boot_state), mask)  # double DQN: online picks, target rates
-        boot = jnp.take_along_axis(q_batch(arrays, target, boot_state), best[:, None], axis=1)[:, 0]
-        goal = jax.lax.stop_gradient(ret + jnp.where(bootstrap, boot, 0.0))
-        return jnp.mean(optax.huber_loss(q, goal))
-
     def sample(runner: Runner, key: jax.Array) -> tuple[Any, ...]:
-        k_age, k_env = jax.random.split(key)
-        n, T = config.n_step, config.buffer_rows
-        age = jax.random.randint(k_age, (config.batch,), n - 1, jnp.maximum(runner.filled, n))
-        col = jax.random.randint(k_env, (config.batch,), 0, config.envs)
-        rows = (runner.head - 1 - age) % T
         b = runner.buffer
-        window = (rows[:, None] + jnp.arange(n)[None, :]) % T  # (B, n): the next n steps of that episode
-        cut = b.cut[window, col[:, None]]
-        alive = jnp.concatenate([jnp.ones((config.batch, 1), bool), ~jnp.cumsum(cut, 1)[:, :-1].astype(bool)], 1)
-        ret = jnp.sum(b.reward[window, col[:, None]] * alive, 1)
-        last = jnp.where(cut.any(1), jnp.argmax(cut, 1), n - 1)
-        end_row = window[jnp.arange(config.batch), last]
+        w = n_step_windows(config, runner, b.reward, b.cut, key)
+        rows, col, end_row = w.rows, w.col, w.end_row
         size = b.size[rows, col]
         state = CellState(size, b.location[rows, col], b.cells[rows, col].astype(jnp.int32))
         boot_state = CellState(size, b.next_location[end_row, col], b.next_cells[end_row, col].astype(jnp.int32))
-        return state, b.action[rows, col], ret, boot_state, ~b.done[end_row, col]
+        return state, b.action[rows, col], w.ret, boot_state, ~b.done[end_row, col]
 
-    def update(arrays: CellArrays, runner: Runner, key: jax.Array, schedule: Schedule) -> Runner:
-        grads = jax.grad(loss)(runner.params, runner.target, sample(runner, key), arrays)
-        changes, opt_state = optimizer(config, schedule).update(grads, runner.opt_state, runner.params)
-        params = optax.apply_updates(runner.params, changes)
-        target = optax.incremental_update(params, runner.target, config.tau)
-        return runner._replace(params=params, target=target, opt_state=opt_state)
+    def rate(params: Any, target: Any, batch: tuple[Any, ...], arrays: CellArrays) -> tuple[jax.Array, ...]:
+        state, action, ret, boot_state, bootstrap = batch
+        q = jnp.take_along_axis(q_batch(arrays, params, state), action[:, None], axis=1)[:, 0]
+        return (q, q_batch(arrays, params, boot_state), q_batch(arrays, target, boot_state),
+                offered(arrays, boot_state), ret, bootstrap)
 
-    def iteration(arrays: CellArrays, runner: Runner, schedule: Schedule) -> Runner:
-        key, k_env, k_update = jax.random.split(runner.key, 3)
-        runner = env_step(arrays, runner._replace(key=key), k_env, schedule)
-        warm = runner.filled >= 2 * config.n_step
-
-        def updates(r: Runner) -> Runner:
-            return jax.lax.fori_loop(
-                0, config.updates, lambda i, rr: update(arrays, rr, jax.random.fold_in(k_update, i), schedule), r)
-
-        runner = jax.lax.cond(warm, updates, lambda r: r, runner)
-        return runner._replace(iteration=runner.iteration + 1)
-
-    def chunk(runner: Runner, arrays: CellArrays, schedule: Schedule) -> Runner:
-        return jax.lax.scan(lambda r, _: (iteration(arrays, r, schedule), None), runner, None, length=config.chunk)[0]
-
-    return jax.jit(chunk)
+    return chunk_program(config, lambda runner, key, arrays, schedule: env_step(arrays, runner, key, schedule),
+                         sample, rate)
 
 
 def make_evaluate(config: NeuralConfig, n_max: int) -> Any:

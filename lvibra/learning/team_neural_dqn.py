@@ -1,5 +1,7 @@
 """Double, n-step DQN of the two-arm game, compiled whole (the central neural learner's
-algorithm; :mod:`lvibra.learning.neural_dqn` is its one-arm twin).
+algorithm): what the game's episodes and buffer are, on the core of
+:mod:`lvibra.learning.dqn_core` that the one-arm learner (:mod:`lvibra.learning.neural_dqn`)
+runs on too.
 
 Top to bottom: the options (:class:`TeamNeuralConfig`), the runner state (parameters, target
 parameters, optimiser state, the replay buffer, the games in flight, the random key), one
@@ -22,11 +24,11 @@ from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
-import optax
 
 from lvibra.errors import ParameterError
 from lvibra.learning import team_jax as tj
 from lvibra.learning.dqn import DQNOptions, Schedule, is_number, masked_argmax, optimizer
+from lvibra.learning.dqn_core import chunk_program, n_step_windows
 from lvibra.learning.neural_net import REWARD_SCALE
 from lvibra.learning.team_jax import JaxState, JaxTeam
 from lvibra.learning.team_neural_net import (
@@ -140,21 +142,12 @@ def _batch_features(jt: JaxTeam, ta: TeamArrays, states: JaxState, mask: jax.Arr
 def _sample(config: TeamNeuralConfig, runner: Runner, key: jax.Array) -> tuple[Any, ...]:
     """A batch of n-step windows: (states, their masks, actions, returns, bootstrap states, their
     masks, bootstrap?)."""
-    k_age, k_env = jax.random.split(key)
-    n, T, B = config.n_step, config.buffer_rows, config.batch
-    age = jax.random.randint(k_age, (B,), n - 1, jnp.maximum(runner.filled, n))
-    col = jax.random.randint(k_env, (B,), 0, config.envs)
-    rows = (runner.head - 1 - age) % T
     b = runner.buffer
-    window = (rows[:, None] + jnp.arange(n)[None, :]) % T  # (B, n): the next n decisions of that game
-    cut = b.cut[window, col[:, None]]
-    alive = jnp.concatenate([jnp.ones((B, 1), bool), ~jnp.cumsum(cut, 1)[:, :-1].astype(bool)], 1)
-    ret = jnp.sum(b.reward[window, col[:, None]] * alive, 1)
-    last = jnp.where(cut.any(1), jnp.argmax(cut, 1), n - 1)
-    end_row = window[jnp.arange(B), last]
+    w = n_step_windows(config, runner, b.reward, b.cut, key)
+    rows, col, end_row = w.rows, w.col, w.end_row
     state = jax.tree.map(lambda x: x[rows, col], b.state)
     boot = jax.tree.map(lambda x: x[end_row, col], b.after)
-    return (state, b.mask[rows, col], b.action[rows, col], ret, boot, b.after_mask[end_row, col],
+    return (state, b.mask[rows, col], b.action[rows, col], w.ret, boot, b.after_mask[end_row, col],
             ~b.terminal[end_row, col])
 
 
@@ -202,37 +195,16 @@ def _chunk_program(config: TeamNeuralConfig) -> Any:
             finished=runner.finished + done.sum(), makespans=runner.makespans + jnp.where(done, elapsed, 0).sum() * ta.period,
             locks=runner.locks + locked.sum())
 
-    def loss(params: Any, target: Any, batch: tuple[Any, ...], jt: JaxTeam, ta: TeamArrays) -> jax.Array:
+    def rate(params: Any, target: Any, batch: tuple[Any, ...], context: tuple[JaxTeam, TeamArrays]) -> tuple[jax.Array, ...]:
+        jt, ta = context
         state, mask, action, ret, boot_state, boot_mask, bootstrap = batch
         q = jnp.take_along_axis(q_values(net, params, *_batch_features(jt, ta, state, mask)), action[:, None], axis=1)[:, 0]
         seen = _batch_features(jt, ta, boot_state, boot_mask)
-        best = masked_argmax(q_values(net, params, *seen), boot_mask)  # double DQN: online picks, target rates
-        boot = jnp.take_along_axis(q_values(net, target, *seen), best[:, None], axis=1)[:, 0]
-        goal = jax.lax.stop_gradient(ret + jnp.where(bootstrap, boot, 0.0))
-        return jnp.mean(optax.huber_loss(q, goal))
+        return q, q_values(net, params, *seen), q_values(net, target, *seen), boot_mask, ret, bootstrap
 
-    def update(runner: Runner, key: jax.Array, jt: JaxTeam, ta: TeamArrays, schedule: Schedule) -> Runner:
-        grads = jax.grad(loss)(runner.params, runner.target, _sample(config, runner, key), jt, ta)
-        changes, opt_state = optimizer(config, schedule).update(grads, runner.opt_state, runner.params)
-        params = optax.apply_updates(runner.params, changes)
-        target = optax.incremental_update(params, runner.target, config.tau)
-        return runner._replace(params=params, target=target, opt_state=opt_state)
-
-    def chunk(runner: Runner, jt: JaxTeam, ta: TeamArrays, schedule: Schedule) -> Runner:
-        def iteration(r: Runner, _: None) -> tuple[Runner, None]:
-            key, k_env, k_update = jax.random.split(r.key, 3)
-            r = env_step(r._replace(key=key), k_env, jt, ta, schedule)
-
-            def updates(rr: Runner) -> Runner:
-                return jax.lax.fori_loop(0, config.updates,
-                                         lambda i, x: update(x, jax.random.fold_in(k_update, i), jt, ta, schedule), rr)
-
-            r = jax.lax.cond(r.filled >= 2 * config.n_step, updates, lambda rr: rr, r)
-            return r._replace(iteration=r.iteration + 1), None
-
-        return jax.lax.scan(iteration, runner, None, length=config.chunk)[0]
-
-    return jax.jit(chunk)
+    program = chunk_program(config, lambda runner, key, context, schedule: env_step(runner, key, context[0], context[1], schedule),
+                            lambda runner, key: _sample(config, runner, key), rate)
+    return lambda runner, jt, ta, schedule: program(runner, (jt, ta), schedule)
 
 
 @functools.cache
