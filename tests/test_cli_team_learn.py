@@ -73,7 +73,7 @@ def test_train_then_plan_with_the_policy(capsys, policies):
       "{policy}"), "the policy was learned on a 2x2 grid, not 1x2"),
     (("plan", *CELL, "--table", TABLE, "--solver", "policy", "--policy", "{out}"), "is damaged or not an lvibra npz file"),
     (("plan", "--table", "P,*;*,P", "--solver", "policy", "--policy", "{policy}"),
-     "is a two-arm policy; a one-arm cell needs one written by lvibra train on that cell"),
+     "is a two-arm policy (central learner); this cell has one arm and needs a one-arm policy"),
     (("train", *CELL, "-o", "{out}", "--learner", "neural", "--updates", "8"), "--updates is for single-arm training"),
 ])
 def test_bad_input_exits_2_with_one_line_and_keeps_the_output(capsys, tmp_path, policies, args, message):

@@ -28,7 +28,41 @@ from lvibra.learning.state import q_table_problem
 FORMAT = "lvibra-policy-1"
 NEURAL_FORMAT = "lvibra-neural-policy-1"
 """The format of a neural policy file (lvibra.learning.neural_policy), named here so that a
-reader can tell the two apart without importing JAX."""
+reader can tell the kinds apart without importing JAX."""
+TEAM_FORMAT = "lvibra-team-policy-1"
+"""The format of a policy file of several arms (lvibra.learning.team_learn), any learner."""
+_ARM_WORDS = {1: "one", 2: "two", 3: "three", 4: "four"}
+
+
+def policy_kind(arrays: dict[str, Any]) -> tuple[str, int]:
+    """What a policy file's arrays hold, from its metadata alone: (``"a one-arm tabular
+    policy"``, ``"a one-arm neural policy"``, ``"a three-arm policy (central learner)"``, or
+    ``"not an lvibra policy"``) and its number of arms (0 when it is none of these)."""
+    try:
+        meta = json.loads(str(arrays["meta"]))
+    except (KeyError, ValueError):
+        return "not an lvibra policy", 0
+    found = meta.get("format", FORMAT) if isinstance(meta, dict) else None
+    if found == FORMAT:
+        return "a one-arm tabular policy", 1
+    if found == NEURAL_FORMAT:
+        return "a one-arm neural policy", 1
+    arms = meta.get("arms") if isinstance(meta, dict) else None
+    if found == TEAM_FORMAT and isinstance(arms, list) and arms:
+        count = _ARM_WORDS.get(len(arms), str(len(arms)))
+        return f"a {count}-arm policy ({str(meta.get('learner', '?'))[:20]} learner)", len(arms)
+    return f"not an lvibra policy (its format is {str(found)[:40]!r})", 0
+
+
+def require_arms(path: Path | str, arrays: dict[str, Any], arms: int) -> None:
+    """PolicyFileError naming the kind the file holds unless it is a policy of ``arms`` arms
+    (any kind of one arm, for ``arms`` = 1); a file that is not a policy at all is left to the
+    reader of the kind wanted, which says what is missing."""
+    kind, found = policy_kind(arrays)
+    if found and found != arms:
+        need = "a one-arm policy" if arms == 1 else f"a policy of its {_ARM_WORDS.get(arms, arms)} arms"
+        raise PolicyFileError(f"policy file {str(path)!r} is {kind}; this cell has {_ARM_WORDS.get(arms, arms)} "
+                              f"arm{'s' if arms > 1 else ''} and needs {need}: write one with lvibra train on it")
 
 
 def _fraction(value: Any) -> bool:

@@ -16,8 +16,7 @@ from lvibra.learning.exact import solve_table
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.modes import Reward, Solver, choose
 from lvibra.learning.plan import Plan, execute, run_controller
-from lvibra.learning.policy import NEURAL_FORMAT, Policy, policy_of, read_npz
-from lvibra.learning.team_learn import FORMAT as TEAM_FORMAT
+from lvibra.learning.policy import NEURAL_FORMAT, Policy, policy_of, read_npz, require_arms
 from lvibra.motion.model import MotionModel
 
 
@@ -43,9 +42,7 @@ def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> P
         neural = neural_policy_of(arrays, path)
         neural.check_cell(spec)
         return neural.controller(model)  # type: ignore[return-value]
-    if found == TEAM_FORMAT:
-        raise PolicyFileError(f"policy file {str(path)!r} is a two-arm policy; a one-arm cell needs one written by "
-                              "lvibra train on that cell")
+    require_arms(path, arrays, 1)
     policy = policy_of(arrays, path)
     policy.check_matches(RunIdentity.of(spec, Reward.TIME))
     if policy.meta.n_states != model.layout.n_states:

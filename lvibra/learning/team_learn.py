@@ -29,13 +29,12 @@ from lvibra.cell.shared import MAX_ARMS, SharedCellSpec
 from lvibra.errors import LvibraError, ParameterError, PolicyFileError
 from lvibra.io import atomic_write_bytes, deterministic_npz
 from lvibra.learning.modes import choose
-from lvibra.learning.policy import read_npz
+from lvibra.learning.policy import TEAM_FORMAT, policy_kind, read_npz
 from lvibra.learning.team_learner import LearnerKind, TeamConfig, TeamLearner, game_digest
 from lvibra.learning.team_tabular import TabularLearner, n_tables, train_tabular, view_fields
 from lvibra.task.game import Team
 
-FORMAT = "lvibra-team-policy-1"
-SINGLE_ARM_FORMAT = "lvibra-policy-1"
+FORMAT = TEAM_FORMAT
 
 
 @dataclass(frozen=True)
@@ -111,12 +110,16 @@ class TeamPolicy(NamedTuple):
 
     def _check_grid(self, rows: int, cols: int, arms: tuple[str, ...]) -> None:
         m = self.meta.identity
+        if len(m.arms) != len(arms):
+            raise PolicyFileError(f"the policy is a policy of {len(m.arms)} arms ({', '.join(m.arms)}); this cell has "
+                                  f"{len(arms)} ({', '.join(arms)}) and needs a policy of its arms: write one with "
+                                  "lvibra train on it")
         if (m.rows, m.cols) != (rows, cols):
             raise PolicyFileError(f"the policy was learned on a {m.rows}x{m.cols} grid, not {rows}x{cols}; train one "
                                   f"for this grid or use it with rows = {m.rows}, cols = {m.cols}")
         if m.arms != tuple(arms):
-            raise PolicyFileError(f"the policy was learned for arms {' and '.join(m.arms)}, not "
-                                  f"{' and '.join(arms)}; train one for this cell")
+            raise PolicyFileError(f"the policy was learned for arms {', '.join(m.arms)}, not "
+                                  f"{', '.join(arms)}; train one for this cell")
 
 
 class _Learner(NamedTuple):
@@ -231,9 +234,10 @@ def read_team_policy(path: Path | str) -> TeamPolicy:
     except ValueError as exc:
         raise PolicyFileError(f"policy file {name} is not an lvibra policy (its meta is not JSON: {exc})") from None
     found = data.get("format") if isinstance(data, dict) else None
-    if found == SINGLE_ARM_FORMAT:
-        raise PolicyFileError(f"policy file {name} is a single-arm policy; a two-arm cell needs one written by "
-                              "lvibra train on that cell")
+    kind, arms = policy_kind(arrays)
+    if arms == 1:
+        raise PolicyFileError(f"policy file {name} is {kind}; a cell of several arms needs a policy of its arms: "
+                              "write one with lvibra train on it")
     if found != FORMAT:
         raise PolicyFileError(f"policy file {name} has format {found!r}; expected {FORMAT!r}")
     try:

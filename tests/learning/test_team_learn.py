@@ -150,7 +150,7 @@ def test_a_policy_for_another_grid_cell_or_game_is_refused(team, policy_file, tm
 @pytest.mark.parametrize(("change", "message"), [
     (lambda a, m: {"nothing": np.zeros(1)}, "is not an lvibra policy \\(it has no meta text\\)"),
     (lambda a, m: {**a, "meta": np.array("{")}, "its meta is not JSON"),
-    (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "format": "lvibra-policy-1"}))}, "is a single-arm policy"),
+    (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "format": "lvibra-policy-1"}))}, "is a one-arm tabular policy"),
     (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "format": "x"}))}, "has format 'x'; expected"),
     (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "learner": "psychic"}))},
      "damaged: learner 'psychic' is unknown; use one of: independent, central"),
@@ -193,3 +193,27 @@ def test_options_and_grids_out_of_range_are_refused(team):
     state = team.start(TableState.parse("P,*;*,*", 2, 2))
     with pytest.raises(LvibraError, match="west may do nothing now"):
         learner.act(team, state, 0, np.zeros(team.n_actions, dtype=bool))
+
+
+def test_three_arms_learn_a_policy_that_two_arm_and_one_arm_cells_refuse_by_its_kind(team, tmp_path):
+    three = team_for(2, 2, "panda3")
+    spec3 = load_shared_cell("panda3", 2, 2)
+    config = TeamConfig(episodes=500, seed=0)  # a few episodes: the file's kind is what is tested
+    learner = train(three, LearnerKind.INDEPENDENT, config)
+    state, _ = three.step(three.start(TableState.parse("P,PT;T,P")), three.layout.move_action(0))
+    assert own_view(state, 2) == (*state.table, state.arms[2].location, state.arms[0].activity, state.arms[1].activity)
+    assert len(learner.tables) == 3
+    path = tmp_path / "three.npz"
+    save_team_policy(path, learner, spec3, three, config)
+    assert load_team_policy(path, three) is not None
+    with pytest.raises(PolicyFileError, match=r"is a policy of 3 arms \(west, east, south\); this cell has 2 "
+                                              r"\(west, east\) and needs a policy of its arms"):
+        read_team_policy(path).check_cell(load_shared_cell("panda2", 2, 2))
+    from lvibra.learning.solve import policy_controller
+    from tests.conftest import model_for
+
+    with pytest.raises(PolicyFileError, match=r"is a three-arm policy \(independent learner\); this cell has one "
+                                              r"arm and needs a one-arm policy"):
+        from lvibra.cell.spec import load_cell
+
+        policy_controller(load_cell("panda", 2, 2), model_for("panda", 2, 2), path)
