@@ -26,7 +26,7 @@ import numpy as np
 
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import IS_PIECE, Content, TableState
-from lvibra.learning.team_plan import plan_team
+from lvibra.learning.solvers.team_plan import plan_team
 from lvibra.task.build import build_team
 from lvibra.task.game import Team
 from lvibra.task.play import TeamPlan

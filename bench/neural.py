@@ -5,7 +5,7 @@ throughput against the plain Python step, and the time of one decision.
 
 Learned: greedy plans of the policy executed on each size's motion model (real durations),
 over seeded random tables (every cell *, P, T, PT alike, at least one piece), against the
-closed-form optimum (lvibra.learning.closed_form). Also counted: unfinished tables, and T
+closed-form optimum (lvibra.learning.solvers.closed_form). Also counted: unfinished tables, and T
 cells cleaned that block nothing (a clean on a cell that holds plain trash).
 Throughput: environment steps per second of jax_cell.step, vmapped over 4096 episodes and
 scanned, against lvibra.learning.mdp.step in a Python loop on the same grid, in the same run.
@@ -22,13 +22,13 @@ import numpy as np
 
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import Content, TableState
-from lvibra.learning import jax_cell
-from lvibra.learning.closed_form import closed_form_plan
 from lvibra.learning.mdp import ActionTimes, step
 from lvibra.learning.modes import Solver
-from lvibra.learning.neural_policy import load_neural_policy
-from lvibra.learning.neural_train import held_out_tables, parse_sizes
+from lvibra.learning.neural import jax_cell
+from lvibra.learning.neural.neural_policy import load_neural_policy
+from lvibra.learning.neural.neural_train import held_out_tables, parse_sizes
 from lvibra.learning.plan import run_controller
+from lvibra.learning.solvers.closed_form import closed_form_plan
 from lvibra.motion.build import build_motion_model
 
 

@@ -16,11 +16,11 @@ from pathlib import Path
 import numpy as np
 
 from lvibra.cell.spec import load_cell
-from lvibra.learning.baselines import fixed_controller, greedy_controller
-from lvibra.learning.exact import value_iteration
 from lvibra.learning.policy import load_policy
-from lvibra.learning.qlearning import rollout
-from lvibra.learning.train import target_for, train_policy
+from lvibra.learning.solvers.baselines import fixed_controller, greedy_controller
+from lvibra.learning.solvers.exact import value_iteration
+from lvibra.learning.tabular.qlearning import rollout
+from lvibra.learning.tabular.train import target_for, train_policy
 from lvibra.motion.build import build_motion_model
 
 AIM_GAP_3X3 = 0.01

@@ -26,8 +26,8 @@ from stable_baselines3.common.env_util import make_vec_env
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import Content, TableState
 from lvibra.envs import ENV_ID, MAX_EPISODE_STEPS
-from lvibra.learning.closed_form import closed_form_plan
-from lvibra.learning.train import target_for, train_policy
+from lvibra.learning.solvers.closed_form import closed_form_plan
+from lvibra.learning.tabular.train import target_for, train_policy
 from lvibra.motion.build import build_motion_model
 
 PPO_SETTINGS = {"n_steps": 256, "batch_size": 512, "n_epochs": 10, "learning_rate": 1e-3, "gamma": 1.0,

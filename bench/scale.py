@@ -16,7 +16,7 @@ import time
 from pathlib import Path
 
 from lvibra.cell.spec import load_cell
-from lvibra.learning.train import target_for, train_policy
+from lvibra.learning.tabular.train import target_for, train_policy
 from lvibra.motion.build import build_motion_model
 from lvibra.scale.campaign import run_campaign
 from lvibra.scale.evaluate import evaluate_policy

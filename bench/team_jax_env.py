@@ -1,5 +1,5 @@
 """Environment steps per second of the two-arm game (panda2): the jitted, vmapped JAX step of
-:mod:`lvibra.learning.team_jax` against the plain Python ``Team.step`` loop, same game, same run.
+:mod:`lvibra.learning.neural.team_jax` against the plain Python ``Team.step`` loop, same game, same run.
 
     python bench/team_jax_env.py [--rows 2 --cols 2] [--games 4096] [--steps 100] [--repeats 5]
                                  [--python-steps 50000] [--seed 0]
@@ -26,7 +26,7 @@ import numpy as np
 
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import IS_PIECE, Content, TableState
-from lvibra.learning import team_jax as tj
+from lvibra.learning.neural import team_jax as tj
 from lvibra.task.build import build_team
 from lvibra.task.game import Team
 

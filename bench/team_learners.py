@@ -17,9 +17,9 @@ import statistics
 import time
 
 from lvibra.cell.shared import load_shared_cell
+from lvibra.learning.solvers.team_plan import exact
 from lvibra.learning.team_learn import train
 from lvibra.learning.team_learner import DEFAULT_EPISODES, LearnerKind, TeamConfig, piece_tables
-from lvibra.learning.team_plan import exact
 from lvibra.task.build import build_team
 from lvibra.task.play import TeamPlan, run
 

@@ -1,4 +1,4 @@
-"""Two Pandas on one table: the central neural learner (lvibra.learning.team_neural) against
+"""Two Pandas on one table: the central neural learner (lvibra.learning.neural.team_neural) against
 the exact two-arm makespan (A*, the peer), the greedy rule, the faster arm alone, and a proven
 lower bound, on seeded tables.
 
@@ -31,11 +31,11 @@ import numpy as np
 
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import IS_PIECE, Content, TableState
-from lvibra.learning.team_bound import bound_for
+from lvibra.learning.neural.team_neural import NeuralTeamLearner, train_team_neural
+from lvibra.learning.neural.team_neural_dqn import TeamNeuralConfig
+from lvibra.learning.solvers.team_bound import bound_for
+from lvibra.learning.solvers.team_plan import RULES, exact, one_arm
 from lvibra.learning.team_learner import piece_tables
-from lvibra.learning.team_neural import NeuralTeamLearner, train_team_neural
-from lvibra.learning.team_neural_dqn import TeamNeuralConfig
-from lvibra.learning.team_plan import RULES, exact, one_arm
 from lvibra.task.build import build_team
 from lvibra.task.game import Team
 from lvibra.task.play import run

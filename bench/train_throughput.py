@@ -12,9 +12,9 @@ import argparse
 import time
 
 from lvibra.cell.spec import load_cell
-from lvibra.learning.config import TIME_DEFAULTS, QConfig
 from lvibra.learning.mdp import time_mdp
-from lvibra.learning.qlearning import train
+from lvibra.learning.tabular.config import TIME_DEFAULTS, QConfig
+from lvibra.learning.tabular.qlearning import train
 from lvibra.motion.build import build_motion_model
 
 AIM_RATIO = 30.0

@@ -35,13 +35,13 @@ if TYPE_CHECKING:  # the same names, eagerly, for type checkers and editors
     from lvibra.errors import LvibraError
     from lvibra.kinematics.ik import solve_ik
     from lvibra.kinematics.robot import Robot, tool_down_rotation
-    from lvibra.learning.config import QConfig
-    from lvibra.learning.exact import solve_table, value_iteration
     from lvibra.learning.mdp import time_mdp
     from lvibra.learning.policy import Policy, load_policy
     from lvibra.learning.solve import plan_table
-    from lvibra.learning.team_plan import plan_team
-    from lvibra.learning.train import target_for, train_policy
+    from lvibra.learning.solvers.exact import solve_table, value_iteration
+    from lvibra.learning.solvers.team_plan import plan_team
+    from lvibra.learning.tabular.config import QConfig
+    from lvibra.learning.tabular.train import target_for, train_policy
     from lvibra.motion.build import build_motion_model
     from lvibra.motion.model import MotionModel
     from lvibra.motion.trajectory import Trajectory, read_trajectory, write_trajectory
@@ -60,17 +60,17 @@ _EXPORTS = {
     "solve_ik": "lvibra.kinematics.ik",
     "Robot": "lvibra.kinematics.robot",
     "tool_down_rotation": "lvibra.kinematics.robot",
-    "QConfig": "lvibra.learning.config",
-    "solve_table": "lvibra.learning.exact",
-    "value_iteration": "lvibra.learning.exact",
+    "QConfig": "lvibra.learning.tabular.config",
+    "solve_table": "lvibra.learning.solvers.exact",
+    "value_iteration": "lvibra.learning.solvers.exact",
     "build_team": "lvibra.task.build",
     "time_mdp": "lvibra.learning.mdp",
     "Policy": "lvibra.learning.policy",
     "load_policy": "lvibra.learning.policy",
     "plan_table": "lvibra.learning.solve",
-    "plan_team": "lvibra.learning.team_plan",
-    "target_for": "lvibra.learning.train",
-    "train_policy": "lvibra.learning.train",
+    "plan_team": "lvibra.learning.solvers.team_plan",
+    "target_for": "lvibra.learning.tabular.train",
+    "train_policy": "lvibra.learning.tabular.train",
     "build_motion_model": "lvibra.motion.build",
     "MotionModel": "lvibra.motion.model",
     "Trajectory": "lvibra.motion.trajectory",

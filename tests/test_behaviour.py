@@ -25,9 +25,9 @@ import pytest
 
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import TableState
-from lvibra.learning.baselines import greedy_controller
 from lvibra.learning.paper import reproduce_table1
 from lvibra.learning.solve import plan_table
+from lvibra.learning.solvers.baselines import greedy_controller
 from lvibra.sim.simulator import CellSimulator
 from tests.conftest import model_for
 
@@ -120,7 +120,7 @@ def test_golden_file_covers_every_solver_and_authority():
 
 def test_a_policy_trained_as_v0_1_0_plans_as_it_did(tmp_path):
     """``lvibra train --seed 3`` with its defaults, then ``plan --solver policy``."""
-    from lvibra.learning.train import target_for, train_policy
+    from lvibra.learning.tabular.train import target_for, train_policy
 
     spec = load_cell("panda")
     model = model_for("panda", 2, 2)

@@ -8,7 +8,7 @@ import json
 import pytest
 
 from lvibra.cell.table import TableState
-from lvibra.learning.team_plan import exact
+from lvibra.learning.solvers.team_plan import exact
 from tests.cli import lvibra as run
 from tests.conftest import team_for
 

@@ -11,7 +11,7 @@ from __future__ import annotations
 import pytest
 
 from lvibra.cell.spec import load_cell
-from lvibra.learning.train import target_for, train_policy
+from lvibra.learning.tabular.train import target_for, train_policy
 from lvibra.motion.build import build_motion_model
 from tests.hostile import Case, argument_cases, assert_refused, cell_cases, policy_damages, structural_cases
 

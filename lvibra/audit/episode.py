@@ -85,7 +85,7 @@ def episode_authority(episode: int) -> Authority:
 
 def run_episode(sim: CellSimulator, episode: int, humans_per_min: float = HIGH_RATE, policy: Any = None) -> SimResult:
     """Run episode ``episode`` (``policy``: the dynamic episodes' controller; None: greedy)."""
-    from lvibra.learning.baselines import greedy_controller
+    from lvibra.learning.solvers.baselines import greedy_controller
 
     authority = episode_authority(episode)
     controller = None

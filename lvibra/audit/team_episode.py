@@ -32,7 +32,7 @@ from lvibra.society.authority import Authority
 def run_team_episode(scene: Any, episode: int, humans_per_min: float, policy: Any = None) -> Any:
     """Run episode ``episode`` on ``scene`` (:class:`lvibra.sim.team_scene.TeamScene`);
     ``policy``: the dynamic episodes' chooser (None: greedy)."""
-    from lvibra.learning.team_plan import fixed, greedy
+    from lvibra.learning.solvers.team_plan import fixed, greedy
     from lvibra.sim.team import simulate_team
 
     layout = scene.team.layout

@@ -21,9 +21,9 @@ from lvibra.cli.app import (
 )
 from lvibra.errors import LvibraError
 from lvibra.io import check_distinct, dumps_json
-from lvibra.learning.config import ENVS, EPISODES_PER_STATE, LARGE_ENVS, LARGE_STATES, MIN_EPISODES
 from lvibra.learning.modes import Architecture, Reward, ShapingName
 from lvibra.learning.paper import TABLE1_EPISODES
+from lvibra.learning.tabular.config import ENVS, EPISODES_PER_STATE, LARGE_ENVS, LARGE_STATES, MIN_EPISODES
 from lvibra.learning.team_learner import DEFAULT_EPISODES, LearnerKind
 
 
@@ -85,10 +85,10 @@ def train_command(
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 
     from lvibra.cell.spec import load_cell
-    from lvibra.learning.checkpoint import checkpoint_path, lock_path, output_lock
-    from lvibra.learning.figure import plot_curve
-    from lvibra.learning.progress import TrainingProgress
-    from lvibra.learning.train import check_trainable, target_for, train_policy
+    from lvibra.learning.tabular.checkpoint import checkpoint_path, lock_path, output_lock
+    from lvibra.learning.tabular.figure import plot_curve
+    from lvibra.learning.tabular.progress import TrainingProgress
+    from lvibra.learning.tabular.train import check_trainable, target_for, train_policy
     from lvibra.motion.build import build_motion_model
 
     check_output(output, "-o")

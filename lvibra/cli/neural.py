@@ -24,17 +24,17 @@ def train_neural_command(output: Path, cell: str, sizes: str | None, run: tuple[
     )
 
     from lvibra.cell.spec import load_cell
-    from lvibra.learning.checkpoint import checkpoint_path, output_lock
-    from lvibra.learning.neural_dqn import NeuralConfig
-    from lvibra.learning.neural_figure import plot_neural_curve
-    from lvibra.learning.neural_policy import size_name
-    from lvibra.learning.neural_train import (
+    from lvibra.learning.neural.neural_dqn import NeuralConfig
+    from lvibra.learning.neural.neural_figure import plot_neural_curve
+    from lvibra.learning.neural.neural_policy import size_name
+    from lvibra.learning.neural.neural_train import (
         EVAL_TABLES,
         NeuralProgress,
         neural_target,
         parse_sizes,
         train_neural,
     )
+    from lvibra.learning.tabular.checkpoint import checkpoint_path, output_lock
     from lvibra.motion.build import build_motion_model
 
     if single_arm_tabular:

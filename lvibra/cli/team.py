@@ -53,8 +53,8 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
     """``lvibra plan`` on a two-arm cell."""
     from lvibra.cell.shared import load_shared_cell
     from lvibra.cell.table import TableState
+    from lvibra.learning.solvers.team_plan import plan_team
     from lvibra.learning.team_learn import read_team_policy
-    from lvibra.learning.team_plan import plan_team
     from lvibra.task.build import build_team
     from lvibra.task.play import run, trajectories
 
@@ -114,7 +114,7 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
 
     from lvibra.cell.shared import load_shared_cell
     from lvibra.cell.table import TableState
-    from lvibra.learning.checkpoint import checkpoint_path, output_lock, require_checkpoint
+    from lvibra.learning.tabular.checkpoint import checkpoint_path, output_lock, require_checkpoint
     from lvibra.learning.team_learn import save_team_policy, train
     from lvibra.learning.team_learner import TeamConfig, check_grid, piece_tables
     from lvibra.task.build import build_team

@@ -20,7 +20,7 @@ def simulate_team_command(cell: str, rows: int | None, cols: int | None, table: 
     or a two-arm policy file from ``lvibra train``)."""
     from lvibra.cell.shared import load_shared_cell
     from lvibra.cell.table import TableState
-    from lvibra.learning.team_plan import fixed, greedy
+    from lvibra.learning.solvers.team_plan import fixed, greedy
     from lvibra.sim.team import TeamScene, simulate_team
     from lvibra.task.build import build_team
     from lvibra.task.play import Chooser

@@ -24,8 +24,8 @@ from gymnasium import spaces
 from lvibra.cell.table import N_CONTENTS, Content, TableState
 from lvibra.envs.top_view import TopView
 from lvibra.errors import ParameterError
-from lvibra.learning.closed_form import closed_form_plan
 from lvibra.learning.mdp import ActionTimes, step
+from lvibra.learning.solvers.closed_form import closed_form_plan
 from lvibra.motion.model import MotionModel
 
 RENDER_MODES = ("ansi", "rgb_array")

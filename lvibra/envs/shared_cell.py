@@ -119,7 +119,7 @@ class SharedCellEnv(AECEnv[str, Observation, int]):
 
     @property
     def game_state(self) -> GameState:
-        """The game's state now (for a planner such as :func:`~lvibra.learning.team_plan.greedy`)."""
+        """The game's state now (for a planner such as :func:`~lvibra.learning.solvers.team_plan.greedy`)."""
         return self._state
 
     @property

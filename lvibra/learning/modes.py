@@ -28,7 +28,7 @@ class Solver(StrEnum):
     EXACT = "exact"
     """The exact optimum (value iteration over the reachable configurations)."""
     CLOSED_FORM = "closed-form"
-    """The one-arm optimum in closed form (lvibra.learning.closed_form), at any grid size."""
+    """The one-arm optimum in closed form (lvibra.learning.solvers.closed_form), at any grid size."""
     GREEDY = "greedy"
     """The nearest piece next, cleaning only the piece that needs it."""
     FIXED = "fixed"

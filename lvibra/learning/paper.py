@@ -15,12 +15,12 @@ import numpy as np
 
 from lvibra.cell.layout import Layout
 from lvibra.cell.table import TableState
-from lvibra.learning.config import config_for
-from lvibra.learning.exact import value_iteration
 from lvibra.learning.mdp import paper_mdp
 from lvibra.learning.modes import Reward, ShapingName, choose
-from lvibra.learning.reference import run_reference
-from lvibra.learning.state import TrainState
+from lvibra.learning.solvers.exact import value_iteration
+from lvibra.learning.tabular.config import config_for
+from lvibra.learning.tabular.reference import run_reference
+from lvibra.learning.tabular.state import TrainState
 
 GRID = Layout(1, 2, stations=False)
 """The paper's two-cell abstract grid."""

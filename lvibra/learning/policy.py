@@ -23,11 +23,11 @@ from lvibra.errors import LvibraError, ParameterError, PolicyFileError
 from lvibra.io import atomic_write_bytes, deterministic_npz
 from lvibra.io import read_npz as _read_npz
 from lvibra.learning.identity import KEYS, RunIdentity, is_int
-from lvibra.learning.state import q_table_problem
+from lvibra.learning.tabular.state import q_table_problem
 
 FORMAT = "lvibra-policy-1"
 NEURAL_FORMAT = "lvibra-neural-policy-1"
-"""The format of a neural policy file (lvibra.learning.neural_policy), named here so that a
+"""The format of a neural policy file (lvibra.learning.neural.neural_policy), named here so that a
 reader can tell the kinds apart without importing JAX."""
 TEAM_FORMAT = "lvibra-team-policy-1"
 """The format of a policy file of several arms (lvibra.learning.team_learn), any learner."""

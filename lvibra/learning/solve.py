@@ -10,13 +10,13 @@ from lvibra.cell.layout import Controller
 from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import TableState
 from lvibra.errors import ParameterError, PolicyFileError
-from lvibra.learning.baselines import CONTROLLERS, greedy_controller
-from lvibra.learning.closed_form import closed_form_plan
-from lvibra.learning.exact import solve_table
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.modes import Reward, Solver, choose
 from lvibra.learning.plan import Plan, execute, run_controller
 from lvibra.learning.policy import NEURAL_FORMAT, Policy, policy_of, read_npz, require_arms
+from lvibra.learning.solvers.baselines import CONTROLLERS, greedy_controller
+from lvibra.learning.solvers.closed_form import closed_form_plan
+from lvibra.learning.solvers.exact import solve_table
 from lvibra.motion.model import MotionModel
 
 
@@ -37,7 +37,7 @@ def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> P
     arrays = read_npz(path, "policy file")  # read once, whichever kind it is
     found = _format(arrays)
     if found == NEURAL_FORMAT:  # JAX is imported only for a neural policy
-        from lvibra.learning.neural_policy import neural_policy_of
+        from lvibra.learning.neural.neural_policy import neural_policy_of
 
         neural = neural_policy_of(arrays, path)
         neural.check_cell(spec)

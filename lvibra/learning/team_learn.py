@@ -1,6 +1,6 @@
 """Learning in the two-arm Markov game: train a learner (:func:`train`), keep it in a policy
 file (:func:`save_team_policy`) and read it back (:func:`load_team_policy`, a Chooser for
-:func:`~lvibra.task.play.run`). The learners: :mod:`lvibra.learning.team_tabular`.
+:func:`~lvibra.task.play.run`). The learners: :mod:`lvibra.learning.tabular.team_tabular`.
 
 The file holds ``meta`` (JSON: the format, the learner, what it was learned for and how) and
 the learner's arrays (for the tabular learners ``states{j}`` and ``q{j}``: the state index and
@@ -30,8 +30,8 @@ from lvibra.errors import LvibraError, ParameterError, PolicyFileError
 from lvibra.io import atomic_write_bytes, deterministic_npz
 from lvibra.learning.modes import choose
 from lvibra.learning.policy import TEAM_FORMAT, policy_kind, read_npz
+from lvibra.learning.tabular.team_tabular import TabularLearner, n_tables, train_tabular, view_fields
 from lvibra.learning.team_learner import LearnerKind, TeamConfig, TeamLearner, game_digest
-from lvibra.learning.team_tabular import TabularLearner, n_tables, train_tabular, view_fields
 from lvibra.task.game import Team
 
 FORMAT = TEAM_FORMAT
@@ -153,7 +153,7 @@ def _read_tabular(meta: TeamPolicyMeta, arrays: dict[str, np.ndarray]) -> Tabula
 
 
 def _read_neural(meta: TeamPolicyMeta, arrays: dict[str, np.ndarray]) -> TeamLearner:
-    from lvibra.learning.team_neural import NeuralTeamLearner
+    from lvibra.learning.neural.team_neural import NeuralTeamLearner
 
     return NeuralTeamLearner.from_arrays(arrays)
 
@@ -167,9 +167,9 @@ def _train_tabular(team: Team, kind: LearnerKind, config: TeamConfig, progress: 
 def _train_neural(team: Team, kind: LearnerKind, config: TeamConfig, progress: Callable[[int], None] | None,
                   checkpoint: Path | None, resume: bool) -> TeamLearner:
     """The neural learner with its defaults and ``config``'s seed, ``config.episodes`` decisions
-    (its own options: :func:`lvibra.learning.team_neural.train_team_neural`)."""
-    from lvibra.learning.team_neural import train_team_neural
-    from lvibra.learning.team_neural_dqn import TeamNeuralConfig
+    (its own options: :func:`lvibra.learning.neural.team_neural.train_team_neural`)."""
+    from lvibra.learning.neural.team_neural import train_team_neural
+    from lvibra.learning.neural.team_neural_dqn import TeamNeuralConfig
 
     report = None if progress is None else (lambda p: progress(p.steps))
     return train_team_neural(team, TeamNeuralConfig(steps=config.episodes, seed=config.seed), report,
@@ -196,7 +196,7 @@ def train(team: Team, kind: LearnerKind | str, config: TeamConfig = TeamConfig()
     """Train a learner of ``kind`` on ``team``; ``progress(episodes done)`` now and then. The
     neural learner checkpoints its run at ``checkpoint`` (when given) and resumes from it with
     ``resume``; the caller holds the output's lock
-    (:func:`lvibra.learning.checkpoint.output_lock`)."""
+    (:func:`lvibra.learning.tabular.checkpoint.output_lock`)."""
     kind = choose(LearnerKind, kind, "learner")
     if kind not in LEARNERS:
         raise ParameterError("learner", f"{kind.value!r} does not learn the two-arm game yet; use one of: "

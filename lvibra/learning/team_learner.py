@@ -32,8 +32,8 @@ class LearnerKind(StrEnum):
     """One Q-table over the joint state, choosing the acting arm's action."""
     NEURAL = "neural"
     """The compact learner: one network over the cells, parameters shared across cells (on the
-    two-arm game lvibra.learning.team_neural, one network deciding for the arm on turn; on
-    one-arm cells lvibra.learning.neural_train)."""
+    two-arm game lvibra.learning.neural.team_neural, one network deciding for the arm on turn; on
+    one-arm cells lvibra.learning.neural.neural_train)."""
 
 
 class TeamLearner(Protocol):

@@ -2,9 +2,9 @@
 
 Every table is played from home with the policy's greedy choices on the cell's motion model
 (real durations: :func:`lvibra.learning.plan.run_controller`) and compared with the exact
-optimum in closed form (:mod:`lvibra.learning.closed_form`). On a two-arm cell, the policy's
+optimum in closed form (:mod:`lvibra.learning.solvers.closed_form`). On a two-arm cell, the policy's
 makespan (:func:`lvibra.task.play.run`) is compared with the exact minimum makespan
-of the arms' game (A*, :func:`lvibra.learning.team_plan.exact`): seconds per table on 3x3,
+of the arms' game (A*, :func:`lvibra.learning.solvers.team_plan.exact`): seconds per table on 3x3,
 which is what spreading the tables over many workers is for. The tables are drawn once
 (:func:`lvibra.scale.tables.evaluation_tables`) and split into chunks of ``chunk`` tables; a
 chunk's figures depend on its tables alone, so the report is the same wherever and however
@@ -76,8 +76,8 @@ def evaluate_chunk(job: EvaluationJob, cells: np.ndarray) -> dict[str, np.ndarra
 
 def one_arm_optimum(model: Any, cells: np.ndarray) -> np.ndarray:
     """(T,) the least task time [s] of each table ``cells`` (T, n) from home, in closed form."""
-    from lvibra.learning.closed_form import Distances, optimal_time
     from lvibra.learning.mdp import ActionTimes
+    from lvibra.learning.solvers.closed_form import Distances, optimal_time
 
     layout, times = model.layout, ActionTimes.of(model)
     return np.asarray(optimal_time(times, Distances.of(layout, times), layout.start_location,
@@ -86,7 +86,7 @@ def one_arm_optimum(model: Any, cells: np.ndarray) -> np.ndarray:
 
 def _team_chunk(job: EvaluationJob, team: Any, learner: Any, cells: np.ndarray) -> dict[str, np.ndarray]:
     """Two arms: the policy's greedy play against the exact minimum makespan (A*)."""
-    from lvibra.learning.team_plan import exact
+    from lvibra.learning.solvers.team_plan import exact
     from lvibra.task.play import run
 
     learned, optimum = np.full(len(cells), np.nan), np.zeros(len(cells))

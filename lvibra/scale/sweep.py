@@ -5,7 +5,7 @@ The grid is cells x sizes x episodes x alpha x gamma x envs x seeds (:class:`Swe
 from the ``[sweep]`` table of a TOML file by :func:`load_sweep`). Each run has an id made of its
 settings (``panda-2x2-e20000-a1-g1-n64-s0``) and writes, in the sweep's folder ``DIR``:
 
-- ``DIR/policies/<id>.npz``: its policy (:func:`lvibra.learning.train.train_policy`, which
+- ``DIR/policies/<id>.npz``: its policy (:func:`lvibra.learning.tabular.train.train_policy`, which
   checkpoints next to it, so a run whose worker died resumes where it was, to the same policy);
 - ``DIR/runs/<id>.json``: its result row, written atomically and last.
 
@@ -35,7 +35,7 @@ import numpy as np
 
 from lvibra.errors import LvibraError, OutputError, ParameterError, PolicyFileError
 from lvibra.io import atomic_write_text, rounded, write_json
-from lvibra.learning.config import QConfig, default_envs, default_episodes
+from lvibra.learning.tabular.config import QConfig, default_envs, default_episodes
 from lvibra.scale.runner import Backend, Runner
 from lvibra.scale.tables import parse_tables
 
@@ -77,7 +77,7 @@ class Run:
 
     def config(self, **overrides: Any) -> QConfig:
         """The Q-learning options of this run: the time reward's, with its settings."""
-        from lvibra.learning.config import config_for
+        from lvibra.learning.tabular.config import config_for
 
         return config_for("time", episodes=self.episodes, alpha=self.alpha, gamma=self.gamma, envs=self.envs,
                           seed=self.seed, **overrides)
@@ -287,7 +287,7 @@ def check_cells(spec: SweepSpec) -> None:
     """LvibraError unless every cell of ``spec`` loads and is a one-arm cell the tabular
     learner trains at every size (what a front end checks before any work)."""
     from lvibra.cell.spec import load_cell
-    from lvibra.learning.train import check_trainable
+    from lvibra.learning.tabular.train import check_trainable
 
     for cell, (rows, cols) in itertools.product(spec.cells, spec.sizes):
         check_trainable(load_cell(cell, rows, cols), "time")
@@ -344,8 +344,8 @@ def run_one(job: SweepJob, run: Run) -> dict[str, Any]:
     if row is not None:
         return row
     from lvibra.cell.spec import load_cell
-    from lvibra.learning.checkpoint import checkpoint_path
-    from lvibra.learning.train import target_for, train_policy
+    from lvibra.learning.tabular.checkpoint import checkpoint_path
+    from lvibra.learning.tabular.train import target_for, train_policy
     from lvibra.motion.build import build_motion_model
 
     started = time.perf_counter()
@@ -370,7 +370,7 @@ def evaluate(model: Any, mdp: Any, greedy: np.ndarray, tables: int | str, table_
     """``greedy`` from home on the evaluation tables (on its MDP, all at once: the times ``lvibra
     evaluate`` finds), figured by :mod:`lvibra.scale.evaluate`: the share finished; over those,
     mean times [s] and learned / optimum (mean, worst; None if none); the share optimal."""
-    from lvibra.learning.qlearning import rollout
+    from lvibra.learning.tabular.qlearning import rollout
     from lvibra.scale.evaluate import Evaluation, one_arm_optimum
     from lvibra.scale.tables import evaluation_tables
 

@@ -68,7 +68,7 @@ def test_the_class_never_truncates_the_registered_id_does_at_its_limit(panda_mod
 def test_the_registered_limit_leaves_nothing_to_gain_by_dawdling(panda_model):
     """Any K >= min_time_limit steps cost more than the slowest optimal task; K - 1 may not."""
     from lvibra.cell.table import TableState
-    from lvibra.learning.closed_form import closed_form_plan
+    from lvibra.learning.solvers.closed_form import closed_form_plan
 
     env = AssemblyCellEnv(model=panda_model)
     slowest = closed_form_plan(panda_model, TableState.parse("PT,PT;PT,PT")).total_s

@@ -14,7 +14,7 @@ from lvibra.cell.table import TableState
 from lvibra.envs import SharedCellEnv
 from lvibra.envs.shared_cell import env as make_env
 from lvibra.errors import LvibraError, ParameterError
-from lvibra.learning.team_plan import greedy, plan_team
+from lvibra.learning.solvers.team_plan import greedy, plan_team
 from lvibra.task.game import Team
 from tests.conftest import team_for
 

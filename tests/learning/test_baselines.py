@@ -3,9 +3,9 @@
 from __future__ import annotations
 
 from lvibra.cell.table import TableState
-from lvibra.learning.baselines import fixed_controller, greedy_controller
-from lvibra.learning.exact import solve_table
 from lvibra.learning.plan import run_controller
+from lvibra.learning.solvers.baselines import fixed_controller, greedy_controller
+from lvibra.learning.solvers.exact import solve_table
 
 
 def test_fixed_cleans_every_trash_before_any_assemble(panda_model):

@@ -21,16 +21,16 @@ import pytest
 from lvibra.cell.spec import load_cell
 from lvibra.errors import OutputInUseError, PolicyFileError, TrainingInterrupted
 from lvibra.io import deterministic_npz, read_npz
-from lvibra.learning.checkpoint import (
+from lvibra.learning.identity import RunIdentity
+from lvibra.learning.mdp import paper_mdp
+from lvibra.learning.tabular.checkpoint import (
     checkpoint_path,
     load_checkpoint,
     lock_path,
     output_lock,
 )
-from lvibra.learning.identity import RunIdentity
-from lvibra.learning.mdp import paper_mdp
-from lvibra.learning.progress import TrainingProgress
-from lvibra.learning.train import TrainTarget, train_policy
+from lvibra.learning.tabular.progress import TrainingProgress
+from lvibra.learning.tabular.train import TrainTarget, train_policy
 from lvibra.motion.build import build_motion_model
 from tests.cli import launched
 from tests.cli import lvibra as run
@@ -249,10 +249,10 @@ def test_a_truncated_checkpoint_file_is_refused(cut, batched, tmp_path):
 
 
 def test_the_valid_mask_of_a_time_mdp_is_checked(panda_model, tmp_path):
-    from lvibra.learning.checkpoint import save_checkpoint
-    from lvibra.learning.config import QConfig
-    from lvibra.learning.qlearning import train
-    from lvibra.learning.train import target_for
+    from lvibra.learning.tabular.checkpoint import save_checkpoint
+    from lvibra.learning.tabular.config import QConfig
+    from lvibra.learning.tabular.qlearning import train
+    from lvibra.learning.tabular.train import target_for
 
     target = target_for(load_cell("panda"), panda_model, "time")
     config = QConfig(episodes=500, envs=16, seed=1)

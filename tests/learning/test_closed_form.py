@@ -6,11 +6,11 @@ import numpy as np
 import pytest
 
 from lvibra.cell.table import Content, TableState
-from lvibra.learning.closed_form import Distances, closed_form_plan, optimal_time
-from lvibra.learning.exact import solve_table, value_iteration
 from lvibra.learning.mdp import ActionTimes, time_mdp
 from lvibra.learning.modes import Solver
 from lvibra.learning.plan import execute
+from lvibra.learning.solvers.closed_form import Distances, closed_form_plan, optimal_time
+from lvibra.learning.solvers.exact import solve_table, value_iteration
 from tests.conftest import model_for
 
 

@@ -10,7 +10,8 @@ import pytest
 
 from lvibra.cell.layout import Layout
 from lvibra.errors import ParameterError
-from lvibra.learning.config import (
+from lvibra.learning.modes import QInit
+from lvibra.learning.tabular.config import (
     PAPER_DEFAULTS,
     TIME_DEFAULTS,
     QConfig,
@@ -18,7 +19,6 @@ from lvibra.learning.config import (
     default_envs,
     default_episodes,
 )
-from lvibra.learning.modes import QInit
 
 
 def test_config_is_validated():
@@ -73,7 +73,7 @@ def test_seed_and_parallel_episodes_are_bounded():
     import pytest
 
     from lvibra.errors import ParameterError
-    from lvibra.learning.config import MAX_ENVS, QConfig
+    from lvibra.learning.tabular.config import MAX_ENVS, QConfig
 
     with pytest.raises(ParameterError, match="seed = -1 must be >= 0"):
         QConfig(seed=-1)

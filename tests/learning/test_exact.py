@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from lvibra.cell.table import TableState
-from lvibra.learning.exact import solve_table, value_iteration
 from lvibra.learning.mdp import step, time_mdp
 from lvibra.learning.plan import execute
+from lvibra.learning.solvers.exact import solve_table, value_iteration
 from tests.conftest import model_for
 
 

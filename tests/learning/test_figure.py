@@ -5,11 +5,11 @@ from __future__ import annotations
 import pytest
 
 from lvibra.cell.spec import load_cell
-from lvibra.learning import figure
-from lvibra.learning.exact import value_iteration
-from lvibra.learning.figure import curve_optimum, plot_curve
-from lvibra.learning.qlearning import train
-from lvibra.learning.train import target_for
+from lvibra.learning.solvers.exact import value_iteration
+from lvibra.learning.tabular import figure
+from lvibra.learning.tabular.figure import curve_optimum, plot_curve
+from lvibra.learning.tabular.qlearning import train
+from lvibra.learning.tabular.train import target_for
 
 
 @pytest.mark.parametrize("reward", ["time", "paper"])

@@ -8,8 +8,8 @@ import numpy as np
 import pytest
 
 from lvibra.cell.table import Content, TableState
-from lvibra.learning import jax_cell
 from lvibra.learning.mdp import ActionTimes, step, time_mdp
+from lvibra.learning.neural import jax_cell
 from tests.conftest import model_for
 
 

@@ -15,15 +15,15 @@ import pytest
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import Content, TableState
 from lvibra.errors import PolicyFileError, TrainingInterrupted
-from lvibra.learning import jax_cell
-from lvibra.learning.closed_form import Distances, closed_form_plan, optimal_time
 from lvibra.learning.mdp import ActionTimes
 from lvibra.learning.modes import Solver
-from lvibra.learning.neural_dqn import NeuralConfig, make_evaluate
-from lvibra.learning.neural_policy import load_neural_policy
-from lvibra.learning.neural_train import neural_target, parse_sizes, train_neural
+from lvibra.learning.neural import jax_cell
+from lvibra.learning.neural.neural_dqn import NeuralConfig, make_evaluate
+from lvibra.learning.neural.neural_policy import load_neural_policy
+from lvibra.learning.neural.neural_train import neural_target, parse_sizes, train_neural
 from lvibra.learning.plan import run_controller
 from lvibra.learning.solve import plan_table
+from lvibra.learning.solvers.closed_form import Distances, closed_form_plan, optimal_time
 from tests.conftest import interrupt_at, model_for
 
 pytestmark = pytest.mark.slow  # a 300 000-step training run (the learning claim) and three short ones

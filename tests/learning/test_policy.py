@@ -21,7 +21,7 @@ from lvibra.learning.modes import Reward
 from lvibra.learning.plan import run_controller
 from lvibra.learning.policy import load_policy
 from lvibra.learning.solve import plan_table, policy_controller
-from lvibra.learning.train import target_for, train_policy
+from lvibra.learning.tabular.train import target_for, train_policy
 from tests.conftest import model_for
 
 

@@ -7,14 +7,14 @@ import numpy as np
 import pytest
 
 from lvibra.errors import StopRequested
-from lvibra.learning.batched import run_batched
-from lvibra.learning.checkpoint import state_arrays, state_from_arrays
-from lvibra.learning.config import TIME_DEFAULTS, QConfig
-from lvibra.learning.exact import value_iteration
 from lvibra.learning.mdp import time_mdp
-from lvibra.learning.qlearning import greedy_policy, rollout, train
-from lvibra.learning.reference import run_reference
-from lvibra.learning.state import TrainState
+from lvibra.learning.solvers.exact import value_iteration
+from lvibra.learning.tabular.batched import run_batched
+from lvibra.learning.tabular.checkpoint import state_arrays, state_from_arrays
+from lvibra.learning.tabular.config import TIME_DEFAULTS, QConfig
+from lvibra.learning.tabular.qlearning import greedy_policy, rollout, train
+from lvibra.learning.tabular.reference import run_reference
+from lvibra.learning.tabular.state import TrainState
 
 
 @pytest.fixture(scope="module")

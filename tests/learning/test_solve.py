@@ -38,8 +38,8 @@ def test_bad_parameters(panda_model):
 
 
 def test_controller_for_greedy_or_a_policy_file(panda_model, tmp_path):
-    from lvibra.learning.baselines import greedy_controller
     from lvibra.learning.solve import controller_for
+    from lvibra.learning.solvers.baselines import greedy_controller
 
     spec = load_cell("panda")
     table = TableState.parse("PT,T;P,*")

@@ -6,10 +6,10 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from lvibra.learning.config import config_for
 from lvibra.learning.mdp import paper_mdp, time_mdp
 from lvibra.learning.modes import Reward
-from lvibra.learning.starts import StartSampler
+from lvibra.learning.tabular.config import config_for
+from lvibra.learning.tabular.starts import StartSampler
 
 OPTIONS = [
     {},

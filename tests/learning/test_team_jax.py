@@ -1,4 +1,4 @@
-"""The JAX two-arm game (:mod:`lvibra.learning.team_jax`) against Team, the owner of the rules:
+"""The JAX two-arm game (:mod:`lvibra.learning.neural.team_jax`) against Team, the owner of the rules:
 over seeded random plays on panda2 2x2 and 3x2 (actions drawn uniformly among Team's mask),
 the jitted turn, mask, step, ticks and done equal Team's at every decision, one state at a
 time and as one vmapped batch of all the different states met."""
@@ -15,7 +15,7 @@ import pytest
 
 from lvibra.cell.table import Content, TableState
 from lvibra.errors import LvibraError
-from lvibra.learning import team_jax as tj
+from lvibra.learning.neural import team_jax as tj
 from lvibra.learning.team_learner import piece_tables
 from lvibra.task.game import GameState, Team
 from tests.conftest import team_for

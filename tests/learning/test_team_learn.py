@@ -12,10 +12,10 @@ from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError, ParameterError, PolicyFileError
 from lvibra.io import deterministic_npz, read_npz
+from lvibra.learning.solvers.team_plan import exact
+from lvibra.learning.tabular.team_tabular import joint_view, own_view
 from lvibra.learning.team_learn import load_team_policy, read_team_policy, save_team_policy, train
 from lvibra.learning.team_learner import LearnerKind, TeamConfig, TeamLearner, check_grid, piece_tables
-from lvibra.learning.team_plan import exact
-from lvibra.learning.team_tabular import joint_view, own_view
 from lvibra.task.game import Team
 from lvibra.task.play import run
 from tests.conftest import team_for

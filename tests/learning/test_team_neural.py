@@ -11,10 +11,10 @@ import numpy as np
 import pytest
 
 from lvibra.errors import ParameterError, PolicyFileError, TrainingInterrupted
+from lvibra.learning.neural.team_neural import NeuralTeamLearner, train_team_neural
+from lvibra.learning.neural.team_neural_dqn import TeamNeuralConfig
+from lvibra.learning.solvers.team_plan import exact
 from lvibra.learning.team_learner import LearnerKind, piece_tables
-from lvibra.learning.team_neural import NeuralTeamLearner, train_team_neural
-from lvibra.learning.team_neural_dqn import TeamNeuralConfig
-from lvibra.learning.team_plan import exact
 from lvibra.task.play import run
 from tests.conftest import interrupt_at, team_for
 

@@ -10,19 +10,19 @@ import pytest
 from lvibra.cell.spec import load_cell
 from lvibra.errors import ParameterError, PolicyFileError
 from lvibra.io import read_npz
-from lvibra.learning.checkpoint import (
+from lvibra.learning.identity import RunIdentity
+from lvibra.learning.modes import Reward
+from lvibra.learning.tabular.checkpoint import (
     checkpoint_path,
     load_checkpoint,
     save_checkpoint,
     state_arrays,
 )
-from lvibra.learning.config import QConfig
-from lvibra.learning.identity import RunIdentity
-from lvibra.learning.modes import Reward
-from lvibra.learning.progress import RECENT_EPISODES, TrainingProgress
-from lvibra.learning.qlearning import train
-from lvibra.learning.state import TrainState
-from lvibra.learning.train import target_for, train_policy
+from lvibra.learning.tabular.config import QConfig
+from lvibra.learning.tabular.progress import RECENT_EPISODES, TrainingProgress
+from lvibra.learning.tabular.qlearning import train
+from lvibra.learning.tabular.state import TrainState
+from lvibra.learning.tabular.train import target_for, train_policy
 
 
 @pytest.fixture(scope="module")

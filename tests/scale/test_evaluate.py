@@ -10,9 +10,9 @@ import pytest
 
 from lvibra.cell.spec import load_cell
 from lvibra.io import dumps_json
-from lvibra.learning.exact import value_iteration
-from lvibra.learning.qlearning import rollout
-from lvibra.learning.train import target_for, train_policy
+from lvibra.learning.solvers.exact import value_iteration
+from lvibra.learning.tabular.qlearning import rollout
+from lvibra.learning.tabular.train import target_for, train_policy
 from lvibra.scale.evaluate import evaluate_policy
 from lvibra.scale.runner import Runner, WorkerLost
 from lvibra.scale.tables import evaluation_tables, table_of
@@ -140,8 +140,8 @@ def test_cli_evaluate_refuses_bad_input_in_one_line(policy_file, args, message):
 
 
 def test_a_two_arm_policy_against_the_exact_makespan(tmp_path):
+    from lvibra.learning.solvers.team_plan import greedy
     from lvibra.learning.team_learn import load_team_policy
-    from lvibra.learning.team_plan import greedy
     from lvibra.task.play import run
     from tests.conftest import team_for
 

@@ -135,8 +135,8 @@ def test_a_retried_run_resumes_its_checkpoint_to_the_same_policy(tmp_path, monke
     run's next attempt resumes it and writes the policy an uninterrupted run writes."""
     from lvibra.cell.spec import load_cell
     from lvibra.errors import TrainingInterrupted
-    from lvibra.learning.checkpoint import checkpoint_path
-    from lvibra.learning.train import target_for, train_policy
+    from lvibra.learning.tabular.checkpoint import checkpoint_path
+    from lvibra.learning.tabular.train import target_for, train_policy
     from lvibra.motion.build import build_motion_model
 
     run = Run("panda", 2, 2, 0, 20000, 1.0, 1.0, 64)  # long enough to be stopped on its way
@@ -160,7 +160,7 @@ def test_a_retried_run_resumes_its_checkpoint_to_the_same_policy(tmp_path, monke
         resumes.append(kwargs.get("resume", False))
         return train_policy(*args, **kwargs)
 
-    monkeypatch.setattr(sys.modules["lvibra.learning.train"], "train_policy", recorded)
+    monkeypatch.setattr(sys.modules["lvibra.learning.tabular.train"], "train_policy", recorded)
     resumed = run_one(cut, run)
     assert resumes == [True]  # resumed, not trained afresh
     assert not checkpoint_path(cut.policy_path(run)).exists()
@@ -171,10 +171,10 @@ def test_a_retried_run_resumes_its_checkpoint_to_the_same_policy(tmp_path, monke
 def test_the_figures_agree_with_value_iteration(local):
     """The row's optimum is value iteration's on the 2x2 MDP; learned / optimum is >= 1."""
     from lvibra.cell.spec import load_cell
-    from lvibra.learning.exact import value_iteration
     from lvibra.learning.policy import load_policy
-    from lvibra.learning.qlearning import rollout
-    from lvibra.learning.train import target_for
+    from lvibra.learning.solvers.exact import value_iteration
+    from lvibra.learning.tabular.qlearning import rollout
+    from lvibra.learning.tabular.train import target_for
     from lvibra.motion.build import build_motion_model
     from lvibra.scale.tables import evaluation_tables
 

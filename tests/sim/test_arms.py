@@ -14,7 +14,7 @@ import pytest
 from lvibra.audit.team_episode import audit_team_episode, run_team_episode
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import TableState
-from lvibra.learning.team_plan import fixed, greedy
+from lvibra.learning.solvers.team_plan import fixed, greedy
 from lvibra.motion.conflicts import CLEARANCE
 from lvibra.sim.team import TeamScene, simulate_team
 from lvibra.task.play import run

@@ -11,8 +11,8 @@ import pytest
 
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import TableState
-from lvibra.learning.baselines import greedy_controller
 from lvibra.learning.solve import plan_table
+from lvibra.learning.solvers.baselines import greedy_controller
 from lvibra.sim.episode import Episode
 from lvibra.sim.simulator import CellSimulator
 

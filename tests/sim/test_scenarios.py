@@ -10,7 +10,7 @@ import pytest
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
-from lvibra.learning.baselines import greedy_controller
+from lvibra.learning.solvers.baselines import greedy_controller
 from lvibra.sim.episode import Episode
 from lvibra.sim.simulator import CellSimulator
 from tests.conftest import model_for
@@ -169,7 +169,7 @@ def test_a_policy_that_never_gets_anywhere_ends_at_the_time_limit(sim):
 
 
 def test_any_object_with_an_act_method_is_a_policy(sim):
-    from lvibra.learning.baselines import greedy_controller
+    from lvibra.learning.solvers.baselines import greedy_controller
 
     class Greedy:
         def __init__(self, model):

@@ -20,7 +20,7 @@ from lvibra.audit.episode import pieces, pieces_added_by_people
 from lvibra.audit.separation import audit
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import TableState
-from lvibra.learning.team_plan import fixed, greedy
+from lvibra.learning.solvers.team_plan import fixed, greedy
 from lvibra.sim.team import TeamScene, simulate_team
 from lvibra.task.play import run
 from tests.conftest import team_for

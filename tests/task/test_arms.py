@@ -9,9 +9,9 @@ import itertools
 import numpy as np
 import pytest
 
-from lvibra.learning.closed_form import closed_form_plan
-from lvibra.learning.team_bound import WorkBound, bound_for
-from lvibra.learning.team_plan import greedy, plan_team
+from lvibra.learning.solvers.closed_form import closed_form_plan
+from lvibra.learning.solvers.team_bound import WorkBound, bound_for
+from lvibra.learning.solvers.team_plan import greedy, plan_team
 from lvibra.task.game import GameState, Team
 from lvibra.task.play import trajectories
 from tests.conftest import ArmDistance, model_for, team_for

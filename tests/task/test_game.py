@@ -13,9 +13,9 @@ import pytest
 
 from lvibra.cell.table import IS_PIECE, Content, TableState
 from lvibra.errors import LvibraError
-from lvibra.learning.exact import solve_table
-from lvibra.learning.team_bound import WorkBound, bound_for
-from lvibra.learning.team_plan import plan_team
+from lvibra.learning.solvers.exact import solve_table
+from lvibra.learning.solvers.team_bound import WorkBound, bound_for
+from lvibra.learning.solvers.team_plan import plan_team
 from lvibra.motion.conflicts import CLEARANCE, ConflictTable
 from lvibra.task.game import GameState, Team
 from lvibra.task.play import trajectories
@@ -164,7 +164,7 @@ def test_no_cell_is_ever_held_by_both_arms(team):
                     if action < team.layout.n_cells:
                         assert action not in held[1 - k]
                 # Follow the greedy rule to keep moving through states.
-                from lvibra.learning.team_plan import greedy
+                from lvibra.learning.solvers.team_plan import greedy
 
                 state = team.decide(state, k, greedy(team, state, k, team.mask(state, k)))
 

@@ -25,8 +25,9 @@ import flax.linen as nn
 import jax
 import jax.numpy as jnp
 
-from lvibra.learning.dqn import mlp
-from lvibra.learning.jax_cell import (
+from lvibra.learning.modes import Architecture
+from lvibra.learning.neural.dqn import mlp
+from lvibra.learning.neural.jax_cell import (
     EMPTY,
     PIECE,
     PIECE_TRASH,
@@ -36,7 +37,6 @@ from lvibra.learning.jax_cell import (
     bound,
     here_of,
 )
-from lvibra.learning.modes import Architecture
 
 REWARD_SCALE = 10.0
 """Seconds per unit of Q (rewards are divided by it, so Q-values stay near 1 on a 6x6 task)."""

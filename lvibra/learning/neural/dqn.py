@@ -1,7 +1,7 @@
 """What the compact learners' DQN runs share: the options (:class:`DQNOptions`), the optimiser
-and the networks' dense stacks (the algorithm they share is :mod:`lvibra.learning.dqn_core`).
-One arm (:mod:`lvibra.learning.neural_dqn`) and several arms
-(:mod:`lvibra.learning.team_neural_dqn`) add their own options to these."""
+and the networks' dense stacks (the algorithm they share is :mod:`lvibra.learning.neural.dqn_core`).
+One arm (:mod:`lvibra.learning.neural.neural_dqn`) and several arms
+(:mod:`lvibra.learning.neural.team_neural_dqn`) add their own options to these."""
 
 from __future__ import annotations
 

@@ -8,11 +8,11 @@ from pathlib import Path
 import numpy as np
 
 from lvibra.io import atomic_write_bytes
-from lvibra.learning.config import QConfig
-from lvibra.learning.exact import value_iteration
 from lvibra.learning.modes import Reward
-from lvibra.learning.state import TrainState
-from lvibra.learning.train import TrainTarget
+from lvibra.learning.solvers.exact import value_iteration
+from lvibra.learning.tabular.config import QConfig
+from lvibra.learning.tabular.state import TrainState
+from lvibra.learning.tabular.train import TrainTarget
 
 EXACT_CURVE_LIMIT = 40_000_000
 """The curve compares with the exact optimum when the MDP has at most this many state-action

@@ -27,7 +27,7 @@ import numpy as np
 
 from lvibra.cell.table import Content, TableState
 from lvibra.errors import LvibraError
-from lvibra.learning.team_bound import bound_for
+from lvibra.learning.solvers.team_bound import bound_for
 from lvibra.task.game import ArmState, GameState, Team
 from lvibra.task.play import Chooser, TeamPlan, record, run
 
@@ -169,7 +169,7 @@ def fixed(team: Team, state: GameState, k: int, mask: np.ndarray) -> int:
 def one_arm(team: Team, table: TableState) -> TeamPlan:
     """The faster arm alone with its single-arm optimum (the closed form, at any grid size);
     the other waits at home throughout."""
-    from lvibra.learning.closed_form import closed_form_plan
+    from lvibra.learning.solvers.closed_form import closed_form_plan
 
     plans = [closed_form_plan(model, table) for model in team.models]
     best = min(range(team.n_arms), key=lambda k: (plans[k].total_s, k))
@@ -185,7 +185,7 @@ def one_arm(team: Team, table: TableState) -> TeamPlan:
 
 def exact(team: Team, table: TableState, max_states: int = 5_000_000) -> TeamPlan:
     """The minimum-makespan plan, proven optimal within the game's rules (A* with the
-    admissible :class:`~lvibra.learning.team_bound.TeamBound`; a state is expanded again if it is reached earlier later)."""
+    admissible :class:`~lvibra.learning.solvers.team_bound.TeamBound`; a state is expanded again if it is reached earlier later)."""
     start = team.start(table)
     if team.done(start):
         return TeamPlan(table, (), True, 0.0, "exact")

@@ -3,9 +3,9 @@ it (:class:`NeuralTeamLearner`, a :class:`~lvibra.learning.team_learner.TeamLear
 as named arrays and rebuild it (:meth:`NeuralTeamLearner.arrays`,
 :meth:`NeuralTeamLearner.from_arrays`).
 
-One network (:class:`~lvibra.learning.team_neural_net.TeamQNet`) decides for whichever arm is
+One network (:class:`~lvibra.learning.neural.team_neural_net.TeamQNet`) decides for whichever arm is
 on turn, learned by double n-step DQN over the jitted game
-(:mod:`lvibra.learning.team_neural_dqn`) from random start tables with a piece, both arms at
+(:mod:`lvibra.learning.neural.team_neural_dqn`) from random start tables with a piece, both arms at
 home. Between compiled chunks a run plays a fixed set of held-out tables greedily (the learning
 curve: their mean makespan [s] and the share finished) and reports progress. The same seed
 gives the same parameters, bit for bit.
@@ -24,15 +24,15 @@ import numpy as np
 
 from lvibra._version import __version__
 from lvibra.errors import LvibraError, ParameterError, TrainingInterrupted
-from lvibra.learning.checkpoint import require_checkpoint
+from lvibra.learning.neural.team_neural_dqn import TeamNeuralConfig
 from lvibra.learning.run_control import (
     check_tree_checkpoint,
     load_tree_checkpoint,
     save_tree_checkpoint,
     stop_signals,
 )
+from lvibra.learning.tabular.checkpoint import require_checkpoint
 from lvibra.learning.team_learner import LearnerKind, game_digest
-from lvibra.learning.team_neural_dqn import TeamNeuralConfig
 from lvibra.task.game import GameState, Team
 
 OPTIONS = "options"
@@ -95,9 +95,9 @@ class NeuralTeamLearner:
         import jax
         import jax.numpy as jnp
 
-        from lvibra.learning.dqn import masked_argmax
-        from lvibra.learning.team_jax import JaxTeam
-        from lvibra.learning.team_neural_net import (
+        from lvibra.learning.neural.dqn import masked_argmax
+        from lvibra.learning.neural.team_jax import JaxTeam
+        from lvibra.learning.neural.team_neural_net import (
             TeamArrays,
             TeamQNet,
             features,
@@ -116,7 +116,7 @@ class NeuralTeamLearner:
 
     def act(self, team: Team, state: GameState, k: int, mask: np.ndarray) -> int:
         """The allowed action of highest Q for arm ``k`` (the first of equals)."""
-        from lvibra.learning.team_jax import to_jax
+        from lvibra.learning.neural.team_jax import to_jax
 
         if not np.any(mask):
             raise LvibraError(f"{team.names[k]} may do nothing now: there is no action to choose")
@@ -129,7 +129,7 @@ class NeuralTeamLearner:
     def arrays(self) -> dict[str, np.ndarray]:
         """The parameters as float32 arrays named ``param/<module>/<leaf>``, and ``options``:
         the run's options as JSON text (a 0-d string array)."""
-        from lvibra.learning.dqn import param_arrays
+        from lvibra.learning.neural.dqn import param_arrays
 
         out = param_arrays(self.params)
         out[OPTIONS] = np.array(json.dumps(self.config.to_dict(), sort_keys=True))
@@ -138,7 +138,7 @@ class NeuralTeamLearner:
     @classmethod
     def from_arrays(cls, arrays: dict[str, np.ndarray]) -> NeuralTeamLearner:
         """The learner of :meth:`arrays`; ValueError saying what is wrong with them."""
-        from lvibra.learning.dqn import params_of
+        from lvibra.learning.neural.dqn import params_of
 
         if OPTIONS not in arrays or arrays[OPTIONS].dtype.kind != "U" or arrays[OPTIONS].shape != ():
             raise ValueError(f"it has no {OPTIONS} text, which a neural two-arm policy holds")
@@ -157,8 +157,8 @@ def _check_shapes(learner: NeuralTeamLearner) -> None:
     import jax
     import jax.numpy as jnp
 
-    from lvibra.learning.dqn import params_fit
-    from lvibra.learning.team_neural_net import CELL_FEATURES, GLOBAL_FEATURES, TeamQNet
+    from lvibra.learning.neural.dqn import params_fit
+    from lvibra.learning.neural.team_neural_net import CELL_FEATURES, GLOBAL_FEATURES, TeamQNet
 
     net = TeamQNet(learner.config.hidden)
     n = 1
@@ -173,7 +173,7 @@ def held_out_starts(team: Team, count: int = EVAL_TABLES, seed: int = EVAL_SEED)
     home), the same for every run on the grid."""
     import jax
 
-    from lvibra.learning import team_jax as tj
+    from lvibra.learning.neural import team_jax as tj
 
     jt = tj.JaxTeam.of(team)
     return tj.batched_start(jt, tj.random_table(jax.random.PRNGKey(seed), jt.n_cells, (count,)))
@@ -190,13 +190,13 @@ def train_team_neural(team: Team, config: TeamNeuralConfig,
     seconds and, on a stopping signal, at the next chunk boundary before it raises
     TrainingInterrupted; ``resume`` continues from that file (checked to be of this game and
     these options) to the same parameters an uninterrupted run learns. The caller holds the
-    output's lock (:func:`lvibra.learning.checkpoint.output_lock`) and removes the checkpoint
+    output's lock (:func:`lvibra.learning.tabular.checkpoint.output_lock`) and removes the checkpoint
     once the policy is written."""
     import jax
 
-    from lvibra.learning.team_jax import JaxTeam
-    from lvibra.learning.team_neural_dqn import init_runner, make_chunk, make_evaluate
-    from lvibra.learning.team_neural_net import TeamArrays
+    from lvibra.learning.neural.team_jax import JaxTeam
+    from lvibra.learning.neural.team_neural_dqn import init_runner, make_chunk, make_evaluate
+    from lvibra.learning.neural.team_neural_net import TeamArrays
 
     if resume and checkpoint is None:
         raise ParameterError("resume", "needs the checkpoint path of the run to continue")

@@ -1,5 +1,5 @@
 """Double, n-step DQN with action masks, compiled whole (the compact learner's algorithm): what
-the cell MDP's episodes and the buffer are, on the one core of :mod:`lvibra.learning.dqn_core`
+the cell MDP's episodes and the buffer are, on the one core of :mod:`lvibra.learning.neural.dqn_core`
 (its sampler, loss, update and scan), which the learner of several arms runs on too.
 
 Top to bottom: the options (:class:`NeuralConfig`), the runner state (every array a run
@@ -26,12 +26,12 @@ import jax
 import jax.numpy as jnp
 
 from lvibra.errors import ParameterError
-from lvibra.learning import jax_cell
-from lvibra.learning.dqn import DQNOptions, Schedule, masked_argmax, optimizer
-from lvibra.learning.dqn_core import chunk_program, n_step_windows
-from lvibra.learning.jax_cell import CellArrays, CellState
 from lvibra.learning.modes import Architecture
-from lvibra.learning.neural_net import (
+from lvibra.learning.neural import jax_cell
+from lvibra.learning.neural.dqn import DQNOptions, Schedule, masked_argmax, optimizer
+from lvibra.learning.neural.dqn_core import chunk_program, n_step_windows
+from lvibra.learning.neural.jax_cell import CellArrays, CellState
+from lvibra.learning.neural.neural_net import (
     REWARD_SCALE,
     features,
     network,

@@ -8,7 +8,7 @@ choice is the first piece: the one that minimises ``D(start -> c) - D(pack -> c)
 ``D`` is the fastest way between two locations over the moves of the motion model (a
 Floyd-Warshall closure of moveTo(c)'s durations), so a move that is slower than two moves
 through another cell is taken as the two; on the shipped cells no such detour is ever faster.
-The result equals value iteration (:func:`lvibra.learning.exact.value_iteration`) in every
+The result equals value iteration (:func:`lvibra.learning.solvers.exact.value_iteration`) in every
 state tested (``tests/learning/test_closed_form.py``) and costs O(L^3 + N) instead of
 O(L x 4^N), so it is the one-arm yardstick at 4x4 and beyond.
 """

@@ -20,23 +20,23 @@ from lvibra._version import __version__
 from lvibra.cell.spec import CellSpec
 from lvibra.errors import StopRequested, TrainingInterrupted
 from lvibra.io import check_writable
-from lvibra.learning.checkpoint import (
+from lvibra.learning.identity import RunIdentity
+from lvibra.learning.mdp import CellMDP, paper_mdp, time_mdp
+from lvibra.learning.modes import Reward, ShapingName
+from lvibra.learning.policy import Policy, PolicyMeta, save_policy
+from lvibra.learning.run_control import stop_signals
+from lvibra.learning.tables import check_size
+from lvibra.learning.tabular.checkpoint import (
     checkpoint_path,
     load_checkpoint,
     output_lock,
     require_checkpoint,
     save_checkpoint,
 )
-from lvibra.learning.config import QConfig, config_for
-from lvibra.learning.identity import RunIdentity
-from lvibra.learning.mdp import CellMDP, paper_mdp, time_mdp
-from lvibra.learning.modes import Reward, ShapingName
-from lvibra.learning.policy import Policy, PolicyMeta, save_policy
-from lvibra.learning.progress import TrainingProgress
-from lvibra.learning.qlearning import greedy_policy, train
-from lvibra.learning.run_control import stop_signals
-from lvibra.learning.state import TrainState
-from lvibra.learning.tables import check_size
+from lvibra.learning.tabular.config import QConfig, config_for
+from lvibra.learning.tabular.progress import TrainingProgress
+from lvibra.learning.tabular.qlearning import greedy_policy, train
+from lvibra.learning.tabular.state import TrainState
 from lvibra.motion.model import MotionModel
 
 
@@ -49,7 +49,7 @@ class TrainTarget:
 
     def config(self, **overrides: object) -> QConfig:
         """The recommended options for this target's reward and size, with ``overrides``
-        (None values ignored): :func:`lvibra.learning.config.config_for` with its states."""
+        (None values ignored): :func:`lvibra.learning.tabular.config.config_for` with its states."""
         return config_for(self.identity.reward, states=self.mdp.n_states, **overrides)
 
 

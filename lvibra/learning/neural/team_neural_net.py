@@ -12,7 +12,7 @@ Table-wide features say which arm is on turn, where each stands (home, a cell, p
 the other arm does and for how long yet [s], whether it waits, and which of assemble, clean,
 home and wait the mask allows.
 
-The head follows :class:`~lvibra.learning.neural_net.CellQNet`: a shared encoder embeds every
+The head follows :class:`~lvibra.learning.neural.neural_net.CellQNet`: a shared encoder embeds every
 cell; one round of messages adds to each embedding what it reads from the mean and the max of
 all of them (the makespan is a max over the two arms, not a sum); the value of the state is a
 sum of per-cell terms plus a term of the context; a move to cell c adds an advantage read from
@@ -21,7 +21,7 @@ the cell the arm is over (zero off the grid) and the context. Nothing depends on
 cells but through sums, means and maxima, so the parameters could act on another grid of the
 same cell.
 
-Q-values are in units of :data:`~lvibra.learning.neural_net.REWARD_SCALE` seconds.
+Q-values are in units of :data:`~lvibra.learning.neural.neural_net.REWARD_SCALE` seconds.
 """
 
 from __future__ import annotations
@@ -35,8 +35,8 @@ import numpy as np
 
 from lvibra.cell.layout import ActionKind
 from lvibra.cell.table import N_CONTENTS, Content
-from lvibra.learning.dqn import mlp
-from lvibra.learning.team_jax import JaxState, JaxTeam
+from lvibra.learning.neural.dqn import mlp
+from lvibra.learning.neural.team_jax import JaxState, JaxTeam
 from lvibra.task.game import Team
 
 CELL_FEATURES = 26

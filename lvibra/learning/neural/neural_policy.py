@@ -25,10 +25,10 @@ from lvibra.cell.spec import CellSpec, motion_digest
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError, PolicyFileError
 from lvibra.io import atomic_write_bytes, deterministic_npz
-from lvibra.learning.dqn import param_arrays, params_fit, params_of
 from lvibra.learning.mdp import ActionTimes
 from lvibra.learning.modes import Architecture
-from lvibra.learning.neural_dqn import NeuralConfig
+from lvibra.learning.neural.dqn import param_arrays, params_fit, params_of
+from lvibra.learning.neural.neural_dqn import NeuralConfig
 from lvibra.learning.policy import NEURAL_FORMAT, read_npz
 from lvibra.motion.model import MotionModel
 
@@ -109,9 +109,9 @@ class NeuralController:
         import jax
         import jax.numpy as jnp
 
-        from lvibra.learning import jax_cell
-        from lvibra.learning.dqn import masked_argmax
-        from lvibra.learning.neural_net import network, q_values
+        from lvibra.learning.neural import jax_cell
+        from lvibra.learning.neural.dqn import masked_argmax
+        from lvibra.learning.neural.neural_net import network, q_values
 
         self.policy, self.layout = policy, model.layout
         width = policy.n_max if policy.architecture is Architecture.MLP else model.layout.n_cells
@@ -202,8 +202,8 @@ def _check_shapes(policy: NeuralPolicy, damaged: Any) -> None:
     import jax
     import jax.numpy as jnp
 
-    from lvibra.learning.jax_cell import CellState, cell_arrays
-    from lvibra.learning.neural_net import empty_cells, features, network
+    from lvibra.learning.neural.jax_cell import CellState, cell_arrays
+    from lvibra.learning.neural.neural_net import empty_cells, features, network
 
     layout = Layout(1, policy.n_max)
     zeros = np.zeros(policy.n_max)

@@ -9,8 +9,8 @@ import numpy as np
 
 from lvibra.cell.table import IS_PIECE, TableState
 from lvibra.errors import LvibraError
-from lvibra.learning.config import QConfig
 from lvibra.learning.mdp import CellMDP
+from lvibra.learning.tabular.config import QConfig
 
 
 class StartSampler:

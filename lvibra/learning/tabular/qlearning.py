@@ -1,8 +1,8 @@
 """Tabular Q-learning as the paper states it (section 4): the entry point and greedy rollouts.
 
-* :func:`lvibra.learning.reference.run_reference` is the readable loop: one episode at a time,
+* :func:`lvibra.learning.tabular.reference.run_reference` is the readable loop: one episode at a time,
   one update at a time.
-* :func:`lvibra.learning.batched.run_batched` is the same algorithm over a batch of parallel
+* :func:`lvibra.learning.tabular.batched.run_batched` is the same algorithm over a batch of parallel
   episodes sharing one Q-table, in numpy.
 
 :func:`train` picks one (``config.envs``), checkpoints at clean boundaries, and stops on
@@ -18,12 +18,12 @@ from collections.abc import Callable
 import numpy as np
 
 from lvibra.errors import StopRequested
-from lvibra.learning.batched import run_batched
-from lvibra.learning.config import QConfig
 from lvibra.learning.mdp import CellMDP
 from lvibra.learning.modes import Reward
-from lvibra.learning.reference import Progress, StopCheck, never_stop, run_reference
-from lvibra.learning.state import TrainState
+from lvibra.learning.tabular.batched import run_batched
+from lvibra.learning.tabular.config import QConfig
+from lvibra.learning.tabular.reference import Progress, StopCheck, never_stop, run_reference
+from lvibra.learning.tabular.state import TrainState
 
 
 def train(

@@ -12,12 +12,12 @@ from __future__ import annotations
 import numpy as np
 
 from lvibra.errors import StopRequested
-from lvibra.learning.config import QConfig
-from lvibra.learning.curve import curve_stride
 from lvibra.learning.mdp import CellMDP
-from lvibra.learning.reference import Progress, StopCheck, never_stop
-from lvibra.learning.starts import StartSampler
-from lvibra.learning.state import EpisodeBatch, TrainState
+from lvibra.learning.tabular.config import QConfig
+from lvibra.learning.tabular.curve import curve_stride
+from lvibra.learning.tabular.reference import Progress, StopCheck, never_stop
+from lvibra.learning.tabular.starts import StartSampler
+from lvibra.learning.tabular.state import EpisodeBatch, TrainState
 
 
 class _Learner:

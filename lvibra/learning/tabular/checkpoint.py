@@ -24,12 +24,12 @@ import numpy as np
 
 from lvibra.errors import OutputError, OutputInUseError, ParameterError, PolicyFileError
 from lvibra.io import atomic_write_bytes, deterministic_npz, temporary
-from lvibra.learning.config import QConfig
-from lvibra.learning.curve import LearningCurve, curve_stride
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.mdp import CellMDP
 from lvibra.learning.policy import read_npz
-from lvibra.learning.state import EpisodeBatch, TrainState, q_table_problem
+from lvibra.learning.tabular.config import QConfig
+from lvibra.learning.tabular.curve import LearningCurve, curve_stride
+from lvibra.learning.tabular.state import EpisodeBatch, TrainState, q_table_problem
 
 ARRAYS = {
     "q": np.float64, "visits": np.int32, "rng": np.str_, "counters": np.int64, "identity": np.str_,

@@ -1,5 +1,5 @@
 """Admissible lower bounds on the makespan still to come in the game of the arms
-(:mod:`lvibra.task.game`): the A* bounds of :func:`lvibra.learning.team_plan.exact`, one for
+(:mod:`lvibra.task.game`): the A* bounds of :func:`lvibra.learning.solvers.team_plan.exact`, one for
 two arms (:class:`TeamBound`) and one for any number (:class:`WorkBound`).
 
 It rests on the game's conflicts alone (two conflicting activities never run at once) and on

@@ -8,8 +8,8 @@ from pathlib import Path
 import numpy as np
 
 from lvibra.io import atomic_write_bytes
-from lvibra.learning.neural_policy import NeuralPolicy
-from lvibra.learning.neural_train import EVAL_TABLES
+from lvibra.learning.neural.neural_policy import NeuralPolicy
+from lvibra.learning.neural.neural_train import EVAL_TABLES
 
 
 def plot_neural_curve(path: Path | str, policy: NeuralPolicy) -> None:

@@ -1,6 +1,6 @@
 """Double, n-step DQN of the two-arm game, compiled whole (the central neural learner's
 algorithm): what the game's episodes and buffer are, on the core of
-:mod:`lvibra.learning.dqn_core` that the one-arm learner (:mod:`lvibra.learning.neural_dqn`)
+:mod:`lvibra.learning.neural.dqn_core` that the one-arm learner (:mod:`lvibra.learning.neural.neural_dqn`)
 runs on too.
 
 Top to bottom: the options (:class:`TeamNeuralConfig`), the runner state (parameters, target
@@ -26,12 +26,12 @@ import jax
 import jax.numpy as jnp
 
 from lvibra.errors import ParameterError
-from lvibra.learning import team_jax as tj
-from lvibra.learning.dqn import DQNOptions, Schedule, is_number, masked_argmax, optimizer
-from lvibra.learning.dqn_core import chunk_program, n_step_windows
-from lvibra.learning.neural_net import REWARD_SCALE
-from lvibra.learning.team_jax import JaxState, JaxTeam
-from lvibra.learning.team_neural_net import (
+from lvibra.learning.neural import team_jax as tj
+from lvibra.learning.neural.dqn import DQNOptions, Schedule, is_number, masked_argmax, optimizer
+from lvibra.learning.neural.dqn_core import chunk_program, n_step_windows
+from lvibra.learning.neural.neural_net import REWARD_SCALE
+from lvibra.learning.neural.team_jax import JaxState, JaxTeam
+from lvibra.learning.neural.team_neural_net import (
     TeamArrays,
     TeamQNet,
     features,

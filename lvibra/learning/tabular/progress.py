@@ -4,9 +4,9 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
-from lvibra.learning.config import QConfig
 from lvibra.learning.modes import Reward
-from lvibra.learning.state import TrainState
+from lvibra.learning.tabular.config import QConfig
+from lvibra.learning.tabular.state import TrainState
 
 RECENT_EPISODES = 1000
 """The recent means are over the last this many recorded episodes."""

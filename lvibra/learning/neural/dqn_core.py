@@ -4,8 +4,8 @@ the chunk of iterations under ``jax.lax.scan``.
 
 A learner supplies what differs between one arm and several: what one iteration does to the
 episodes in flight and what the buffer keeps of them (its ``env_step``), and how its network
-rates a batch of the states it kept (its ``rate``). One arm (:mod:`lvibra.learning.neural_dqn`)
-steps the cell MDP; several arms (:mod:`lvibra.learning.team_neural_dqn`) step the game, one
+rates a batch of the states it kept (its ``rate``). One arm (:mod:`lvibra.learning.neural.neural_dqn`)
+steps the cell MDP; several arms (:mod:`lvibra.learning.neural.team_neural_dqn`) step the game, one
 network deciding for whichever arm is on turn.
 
 The runner a learner keeps is a NamedTuple with at least ``params``, ``target``, ``opt_state``,
@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from lvibra.learning.dqn import DQNOptions, Schedule, masked_argmax, optimizer
+from lvibra.learning.neural.dqn import DQNOptions, Schedule, masked_argmax, optimizer
 
 Rate = Callable[[Any, Any, Any], tuple[jax.Array, jax.Array, jax.Array, jax.Array]]
 """``rate(params, target, batch, context)`` -> (Q(s, a) of the online network, the online

@@ -7,7 +7,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from lvibra.learning.config import QConfig
+from lvibra.learning.tabular.config import QConfig
 
 CURVE_POINTS = 200_000
 """The learning curve keeps at most about this many episodes (every k-th by episode id)."""

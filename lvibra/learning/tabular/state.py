@@ -2,7 +2,7 @@
 
 Its parts, one concern each: the tables (Q and visits), the generator and counters, the
 episodes in flight of the batched trainer (:class:`EpisodeBatch`) and the learning curve
-(:class:`LearningCurve`). :mod:`lvibra.learning.checkpoint` writes and reads all of it.
+(:class:`LearningCurve`). :mod:`lvibra.learning.tabular.checkpoint` writes and reads all of it.
 """
 
 from __future__ import annotations
@@ -11,10 +11,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from lvibra.learning.config import QConfig
-from lvibra.learning.curve import LearningCurve
 from lvibra.learning.mdp import CellMDP
 from lvibra.learning.modes import QInit
+from lvibra.learning.tabular.config import QConfig
+from lvibra.learning.tabular.curve import LearningCurve
 
 
 def _ints() -> np.ndarray:
@@ -98,7 +98,7 @@ class TrainState:
     batch: EpisodeBatch = field(default_factory=EpisodeBatch)
     """Episodes in flight (batched trainer)."""
     curve: LearningCurve = field(default_factory=LearningCurve)
-    """Every k-th finished episode (see :func:`lvibra.learning.curve.curve_stride`)."""
+    """Every k-th finished episode (see :func:`lvibra.learning.tabular.curve.curve_stride`)."""
 
     @classmethod
     def fresh(cls, mdp: CellMDP, config: QConfig) -> TrainState:

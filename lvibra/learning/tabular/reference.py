@@ -1,6 +1,6 @@
 """The reference Q-learning loop: one episode at a time, one update at a time (section 4).
 
-The readable statement of the algorithm; :mod:`lvibra.learning.batched` is the same over
+The readable statement of the algorithm; :mod:`lvibra.learning.tabular.batched` is the same over
 many parallel episodes. The paper's ``alpha = 1/(1 + visits(s, a))`` counts the current visit
 (or a constant alpha); epsilon-greedy over the valid actions with ``QConfig.epsilon_at``;
 bootstrap only on non-terminal next states; argmax ties go to the lowest action index.
@@ -13,11 +13,11 @@ from collections.abc import Callable
 import numpy as np
 
 from lvibra.errors import StopRequested
-from lvibra.learning.config import QConfig
-from lvibra.learning.curve import curve_stride
 from lvibra.learning.mdp import CellMDP
-from lvibra.learning.starts import StartSampler
-from lvibra.learning.state import TrainState
+from lvibra.learning.tabular.config import QConfig
+from lvibra.learning.tabular.curve import curve_stride
+from lvibra.learning.tabular.starts import StartSampler
+from lvibra.learning.tabular.state import TrainState
 
 Progress = Callable[[TrainState], None]
 """Called now and then with the training state (every 100 episodes or 256 batched steps)."""

@@ -24,12 +24,10 @@ from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import Content
 from lvibra.errors import ParameterError, TrainingInterrupted
 from lvibra.io import check_writable
-from lvibra.learning.checkpoint import checkpoint_path, output_lock, require_checkpoint
-from lvibra.learning.closed_form import Distances, optimal_time
 from lvibra.learning.mdp import ActionTimes
 from lvibra.learning.modes import Architecture
-from lvibra.learning.neural_dqn import NeuralConfig
-from lvibra.learning.neural_policy import (
+from lvibra.learning.neural.neural_dqn import NeuralConfig
+from lvibra.learning.neural.neural_policy import (
     NeuralPolicy,
     save_neural_policy,
     size_name,
@@ -41,6 +39,8 @@ from lvibra.learning.run_control import (
     save_tree_checkpoint,
     stop_signals,
 )
+from lvibra.learning.solvers.closed_form import Distances, optimal_time
+from lvibra.learning.tabular.checkpoint import checkpoint_path, output_lock, require_checkpoint
 from lvibra.motion.model import MotionModel
 
 EVAL_TABLES = 200
@@ -84,7 +84,7 @@ class NeuralTarget:
 
     def arrays(self) -> Any:
         """The padded duration arrays of every size (jax_cell.CellArrays)."""
-        from lvibra.learning import jax_cell
+        from lvibra.learning.neural import jax_cell
 
         return jax_cell.cell_arrays([m.layout for m in self.models], [ActionTimes.of(m) for m in self.models])
 
@@ -92,7 +92,7 @@ class NeuralTarget:
         """Per size: the held-out start states (padded, arm at home) and their optimal times [s]."""
         import jax.numpy as jnp
 
-        from lvibra.learning.jax_cell import CellState
+        from lvibra.learning.neural.jax_cell import CellState
 
         n_max = max(m.layout.n_cells for m in self.models)
         states, optima = [], []
@@ -139,7 +139,7 @@ def train_neural(target: NeuralTarget, config: NeuralConfig, output: Path | str,
 
 def _train_locked(target: NeuralTarget, config: NeuralConfig, output: Path, resume: bool,
                   progress: Callable[[NeuralProgress], None] | None, checkpoint_every: float) -> NeuralPolicy:
-    from lvibra.learning.neural_dqn import init_runner, make_chunk, make_evaluate
+    from lvibra.learning.neural.neural_dqn import init_runner, make_chunk, make_evaluate
 
     ckpt = checkpoint_path(output)
     identity = {"cell": target.spec.name, "workplace_digest": workplace_digest(target.spec),
