@@ -18,7 +18,7 @@ from typing import Protocol
 import numpy as np
 
 from lvibra.cell.table import IS_PIECE, Content, TableState
-from lvibra.errors import ParameterError
+from lvibra.errors import LvibraError, ParameterError
 from lvibra.learning.identity import is_int
 from lvibra.task.game import GameState, Team
 
@@ -105,6 +105,19 @@ def piece_tables(rows: int, cols: int) -> tuple[TableState, ...]:
     digits = itertools.product(range(len(Content)), repeat=rows * cols)
     return tuple(TableState(rows, cols, tuple(Content(d) for d in reversed(ds)))
                  for ds in digits if any(IS_PIECE[d] for d in ds))
+
+
+NEURAL_ARMS = 2
+"""The arms the neural learner plays: its jitted game (:mod:`lvibra.learning.neural.team_jax`)
+keeps (2,) arm fields and a conflict table per arm against the other; the game of
+:mod:`lvibra.task.game` and the tabular learners take any number."""
+
+
+def check_learner(kind: LearnerKind, n_arms: int) -> None:
+    """LvibraError unless the learner ``kind`` takes ``n_arms`` arms."""
+    if kind is LearnerKind.NEURAL and n_arms != NEURAL_ARMS:
+        raise LvibraError(f"the neural learner of several arms plays a pair of arms (its jitted game is written "
+                          f"for two); this cell has {n_arms}: use --learner independent or central")
 
 
 def check_grid(rows: int, cols: int) -> None:

@@ -36,6 +36,7 @@ from jax.typing import ArrayLike
 
 from lvibra.cell.table import IS_PIECE, N_CONTENTS, Content
 from lvibra.errors import LvibraError
+from lvibra.learning.team_learner import LearnerKind, check_learner
 from lvibra.task.game import ArmState, GameState, Team
 
 _EMPTY = int(Content.EMPTY)
@@ -86,6 +87,7 @@ class JaxTeam(NamedTuple):
     def of(cls, team: Team) -> JaxTeam:
         """The arrays of ``team``'s rules. Team owns the tables (its private hot-path copies
         are read here, so there is one statement of what an action does)."""
+        check_learner(LearnerKind.NEURAL, team.n_arms)
         outcomes = np.array(team.tables.outcomes, dtype=np.int32)
         n_locations, n_cells = team.layout.n_locations, team.layout.n_cells
         rests = np.array(team.tables.rests, dtype=np.int32)
