@@ -84,7 +84,7 @@ def test_bad_export_options_exit_2_with_one_line(tmp_path):
         ((*PLAN, "--tool-path"), "--tool-path adds the tool's poses to the exported trajectory; give --export FILE"),
         ((*PLAN, "--export", str(tmp_path / "t.bag")), r"use a .json or .csv or .mcap name"),
         (("plan", *TWO_ARMS, "--table", "P,*;*,P", "--export", str(tmp_path / "t.csv")),
-         "a two-arm trajectory is written as JSON or MCAP; use a .json or .mcap name"),
+         "a trajectory of several arms is written as JSON or MCAP; use a .json or .mcap name"),
     ]
     for args, message in cases:
         result = run(*args)

@@ -58,16 +58,16 @@ def test_train_then_plan_with_the_policy(capsys, policies):
 
 
 @pytest.mark.parametrize(("args", "message"), [
-    (("train", "-o", "{out}", "--learner", "central"), "--learner is for two-arm cells; cell panda has one arm"),
-    (("train", *CELL, "-o", "{out}", "--reward", "paper"), "--reward is for single-arm training; cell panda2 has two arms"),
-    (("train", *CELL, "-o", "{out}", "--resume"), "--resume: the central learner of a two-arm cell keeps no checkpoint"),
+    (("train", "-o", "{out}", "--learner", "central"), "--learner is for cells of several arms; cell panda has one arm"),
+    (("train", *CELL, "-o", "{out}", "--reward", "paper"), "--reward is for single-arm training; cell panda2 has several arms"),
+    (("train", *CELL, "-o", "{out}", "--resume"), "--resume: the central learner of a cell of several arms keeps no checkpoint"),
     (("train", *CELL, "-o", "{out}", "--envs", "4"), "--envs is for single-arm training"),
     (("train", *CELL, "-o", "{out}", "--alpha", "0.5"), "--alpha is for single-arm training"),
     (("train", *CELL, "-o", "{out}", "--curve", "{tmp}/c.png"), "--curve is for single-arm training"),
-    (("train", "--cell", "panda2", "-o", "{out}"), "--rows x cols = 3x3 is 9 cells; the tabular two-arm learners take at most 4"),
+    (("train", "--cell", "panda2", "-o", "{out}"), "--rows x cols = 3x3 is 9 cells; the tabular learners of several arms take at most 4"),
     (("train", *CELL, "-o", "{out}", "--episodes", "0"), "--episodes 0 must be an integer in [1, 10^9]"),
     (("train", *CELL, "-o", "{out}", "--learner", "joint"), "Invalid value for '--learner'"),
-    (("plan", *CELL, "--table", TABLE, "--solver", "policy"), "--solver policy needs --policy FILE, a two-arm policy file"),
+    (("plan", *CELL, "--table", TABLE, "--solver", "policy"), "--solver policy needs --policy FILE, a policy file of its arms"),
     (("plan", *CELL, "--table", TABLE, "--policy", "{policy}"), "--policy is only used by --solver policy, not by exact"),
     (("plan", "--cell", "panda2", "--rows", "1", "--cols", "2", "--table", "P,*", "--solver", "policy", "--policy",
       "{policy}"), "the policy was learned on a 2x2 grid, not 1x2"),

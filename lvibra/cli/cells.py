@@ -147,7 +147,7 @@ def _export_team(cell: str, rows: int | None, cols: int | None, output: Path, tr
     from lvibra.task.build import build_team
 
     if trajectories is not None:
-        raise LvibraError("--trajectories exports one arm's tour; for a two-arm cell use "
+        raise LvibraError("--trajectories exports one arm's tour; for a cell of several arms use "
                           "lvibra plan --cell ... --export TRAJ.json")
     spec = load_shared_cell(cell, rows, cols)
     team = build_team(spec, cache=cache)

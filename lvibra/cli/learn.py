@@ -65,14 +65,14 @@ def train_command(
     rows: RowsOption = None,
     cols: ColsOption = None,
     reward: Annotated[Reward, typer.Option("--reward", help="time (task time from the motion model) or paper (+-1 shaping).")] = Reward.TIME,
-    episodes: Annotated[int | None, typer.Option("--episodes", help=f"Training episodes (default: {EPISODES_PER_STATE} per state, at least {MIN_EPISODES}; two-arm cells: {DEFAULT_EPISODES}).")] = None,
+    episodes: Annotated[int | None, typer.Option("--episodes", help=f"Training episodes (default: {EPISODES_PER_STATE} per state, at least {MIN_EPISODES}; cells of several arms: {DEFAULT_EPISODES}).")] = None,
     envs: Annotated[int | None, typer.Option("--envs", help=f"Parallel episodes sharing the Q-table (1: the plain reference loop; default {ENVS}, {LARGE_ENVS} above {LARGE_STATES} states).")] = None,
     seed: Annotated[int, typer.Option("--seed", help="Seed of start tables and exploration.")] = 0,
     alpha: Annotated[float | None, typer.Option("--alpha", help="Learning rate; 0 is the paper's 1/(1 + visits).")] = None,
     gamma: Annotated[float | None, typer.Option("--gamma", help="Discount factor (time: 1.0, paper: 0.9).")] = None,
     resume: Annotated[bool, typer.Option("--resume", help="Continue the interrupted run from its checkpoint.")] = False,
     curve: Annotated[Path | None, typer.Option("--curve", help="Write the learning curve to this PNG.")] = None,
-    learner: Annotated[LearnerKind | None, typer.Option("--learner", help="Two-arm cells: independent (a Q-table per arm over its own observation) or central (one over the joint state; the default). neural (the compact learner, a network over the cells: on one-arm cells any grid size, see --sizes; on two-arm cells one network for both arms, see --steps).")] = None,
+    learner: Annotated[LearnerKind | None, typer.Option("--learner", help="Cells of several arms: independent (a Q-table per arm over its own observation) or central (one over the joint state; the default). neural (the compact learner, a network over the cells: on one-arm cells any grid size, see --sizes; on two-arm cells one network for both arms, see --steps).")] = None,
     sizes: Annotated[str | None, typer.Option("--sizes", help="--learner neural: the grid sizes to learn on together, e.g. 2x2,3x3,4x4 (default: the cell's grid).")] = None,
     steps: Annotated[int | None, typer.Option("--steps", help="--learner neural: environment steps (two arms: decisions) of the run (default 1,000,000).")] = None,
     updates: Annotated[int | None, typer.Option("--updates", help="--learner neural: gradient updates per step of every episode (default 4; 8 learns 4x4 to 6x6 closer to the optimum in about twice the time).")] = None,
@@ -80,7 +80,7 @@ def train_command(
     cache: CacheOption = True,
 ) -> None:
     """Learn with Q-learning in which order the agents should act; write the policy file (on a
-    two-arm cell: SMDP Q-learning in the arms' Markov game, see --learner)."""
+    cell of several arms: SMDP Q-learning in the arms' Markov game, see --learner)."""
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
 
@@ -104,7 +104,7 @@ def train_command(
                         cache, {flag for flag, on in given.items() if on}):
         return
     if learner is not None:
-        raise LvibraError(f"--learner is for two-arm cells; cell {cell} has one arm: leave --learner out")
+        raise LvibraError(f"--learner is for cells of several arms; cell {cell} has one arm: leave --learner out")
     spec = load_cell(cell, rows, cols)
     check_trainable(spec, reward)  # before the motion model is built
     with output_lock(output):  # a second run on -o stops here, before any work
@@ -145,7 +145,7 @@ def _train_elsewhere(output: Path, cell: str, rows: int | None, cols: int | None
                      episodes: int | None, run: tuple[int | None, int | None], sizes: str | None,
                      net: Architecture | None, seed: int, resume: bool, curve: Path | None, cache: bool,
                      given: set[str]) -> bool:
-    """Train with the neural learner or on a two-arm cell when that is what was asked for (True),
+    """Train with the neural learner or on a cell of several arms when that is what was asked for (True),
     refusing the options that training does not take; False for single-arm tabular training.
     ``run``: the neural learner's --steps and --updates."""
     steps, updates = run

@@ -76,7 +76,7 @@ def progress_bar(what: str) -> Iterator[Callable[[int, int], None]]:
 
 @app.command("evaluate")
 def evaluate_command(
-    policy: Annotated[Path, typer.Argument(help="A policy file from lvibra train: one arm (tabular or neural), or two arms on a two-arm --cell.")],
+    policy: Annotated[Path, typer.Argument(help="A policy file from lvibra train: one arm (tabular or neural), or one of the arms of a --cell of several arms.")],
     cell: CellOption = "panda",
     rows: RowsOption = None,
     cols: ColsOption = None,
@@ -91,7 +91,7 @@ def evaluate_command(
     cache: CacheOption = True,
 ) -> None:
     """The policy's task time against the exact optimum over many start tables (greedy play from
-    home on the cell's motion model; the one-arm optimum in closed form; on a two-arm cell, the
+    home on the cell's motion model; the one-arm optimum in closed form; on a cell of several arms, the
     makespan against the exact minimum, A*)."""
     from lvibra.scale.evaluate import CHUNK, evaluate_policy
     from lvibra.scale.tables import parse_tables
@@ -132,7 +132,7 @@ def audit_command(
     cols: ColsOption = None,
     humans: Annotated[float, typer.Option("--humans", help="People per minute.")] = 12.0,
     seed: Annotated[int, typer.Option("--seed", help="The first episode: the campaign runs episodes SEED, SEED+1, ...")] = 0,
-    policy: Annotated[str, typer.Option("--policy", help="The dynamic-authority episodes' policy: greedy, or a policy file (two-arm cells: a two-arm one).")] = "greedy",
+    policy: Annotated[str, typer.Option("--policy", help="The dynamic-authority episodes' policy: greedy, or a policy file (cells of several arms: one of their arms).")] = "greedy",
     output: Annotated[Path | None, typer.Option("-o", "--output", help="Write every episode's audit to this JSON file.")] = None,
     chunk: ChunkOption = None,
     backend: BackendOption = "auto",
@@ -181,7 +181,7 @@ def _print_campaign(s: dict) -> None:
     if s["min_distance_m"] is not None:
         echo(f"  closest robot-person distance: {s['min_distance_m']:.4f} m (episode {s['min_distance_episode']})")
     if "min_arm_distance_m" in s:
-        echo(f"  closest the two arms came: {s['min_arm_distance_m']:.4f} m (episode {s['min_arm_distance_episode']})")
+        echo(f"  closest two arms came: {s['min_arm_distance_m']:.4f} m (episode {s['min_arm_distance_episode']})")
     if not s["violations"]:
         arms = ", the arms never touched" if "min_arm_distance_m" in s else ""
         echo(f"  every episode passed: no task motion inside S_p, nobody touched, limits kept, stops within T_s{arms}")

@@ -24,7 +24,7 @@ TEAM_FORMATS = (".json", ".mcap")
 def check_team_export(export: Path | None) -> None:
     """A two-arm --export is JSON or MCAP."""
     if export is not None and export.suffix.lower() not in TEAM_FORMATS:
-        raise LvibraError(f"--export {export}: a two-arm trajectory is written as JSON or MCAP; use a .json or "
+        raise LvibraError(f"--export {export}: a trajectory of several arms is written as JSON or MCAP; use a .json or "
                           ".mcap name")
 
 
@@ -59,7 +59,7 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
     from lvibra.task.play import run, trajectories
 
     if solver is Solver.POLICY and policy is None:
-        raise LvibraError("--solver policy needs --policy FILE, a two-arm policy file written by lvibra train "
+        raise LvibraError("--solver policy needs --policy FILE, a policy file of its arms written by lvibra train "
                           f"--cell {cell}")
     if solver is not Solver.POLICY and policy is not None:
         raise LvibraError(f"--policy is only used by --solver policy, not by {solver.value}")
@@ -122,12 +122,12 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
 
     kind = learner or LearnerKind.CENTRAL
     if "--resume" in single_arm_options and kind is not LearnerKind.NEURAL:
-        raise LvibraError(f"--resume: the {kind} learner of a two-arm cell keeps no checkpoint (a run is minutes); "
+        raise LvibraError(f"--resume: the {kind} learner of a cell of several arms keeps no checkpoint (a run is minutes); "
                           "train afresh without it, or use --learner neural")
     if single_arm_options:
         takes = "neural training takes --learner, --steps, --resume" if kind is LearnerKind.NEURAL else \
             "training takes --learner, --episodes"
-        raise LvibraError(f"{single_arm_options[0]} is for single-arm training; cell {cell} has two arms, whose "
+        raise LvibraError(f"{single_arm_options[0]} is for single-arm training; cell {cell} has several arms, whose "
                           f"{takes} and --seed")
     default = NEURAL_STEPS if kind is LearnerKind.NEURAL else DEFAULT_EPISODES
     count = "decisions" if kind is LearnerKind.NEURAL else "episodes"

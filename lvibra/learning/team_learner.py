@@ -123,7 +123,7 @@ def check_learner(kind: LearnerKind, n_arms: int) -> None:
 def check_grid(rows: int, cols: int) -> None:
     """ParameterError unless the tabular learners take a ``rows`` x ``cols`` grid."""
     if rows * cols > MAX_CELLS:
-        raise ParameterError("rows", f"x cols = {rows}x{cols} is {rows * cols} cells; the tabular two-arm learners "
+        raise ParameterError("rows", f"x cols = {rows}x{cols} is {rows * cols} cells; the tabular learners of several arms "
                              f"take at most {MAX_CELLS} (a 2x2 grid)")
 
 

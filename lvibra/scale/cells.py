@@ -18,7 +18,7 @@ class Loaded:
     spec: Any
     """The cell file (CellSpec; on a two-arm cell, SharedCellSpec)."""
     model: Any
-    """Its motion model (MotionModel; on a two-arm cell, the arms' game, Team)."""
+    """Its motion model (MotionModel; on a cell of several arms, the arms' game, Team)."""
     policy: Any
     """The policy file's controller (two arms: its learner); None without a file."""
 

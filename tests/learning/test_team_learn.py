@@ -185,7 +185,7 @@ def test_options_and_grids_out_of_range_are_refused(team):
                              ({"epsilon": 2}, "epsilon = 2 must be"), ({"seed": -1}, "seed = -1 must be")):
         with pytest.raises(ParameterError, match=message):
             TeamConfig(**options)
-    with pytest.raises(ParameterError, match="x cols = 3x3 is 9 cells; the tabular two-arm learners take at most 4"):
+    with pytest.raises(ParameterError, match="x cols = 3x3 is 9 cells; the tabular learners of several arms take at most 4"):
         check_grid(3, 3)
     with pytest.raises(ParameterError, match="learner 'joint' is unknown; use one of: independent, central"):
         train(team, "joint", TeamConfig(1))

@@ -196,5 +196,5 @@ def test_the_game_refuses_what_its_rules_forbid(team):
         team.decide(state, 0, 1)  # c1 is empty: not a target
     with pytest.raises(LvibraError, match="west may not assemble now"):
         team.decide(state, 0, team.layout.assemble_action)  # at home
-    with pytest.raises(LvibraError, match="unknown two-arm solver 'magic'"):
+    with pytest.raises(LvibraError, match="unknown solver of several arms 'magic'"):
         plan_team(team, TableState.parse("P,*;*,P"), "magic")

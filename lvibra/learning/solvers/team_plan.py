@@ -233,4 +233,4 @@ def plan_team(team: Team, table: TableState, solver: str) -> TeamPlan:
         return one_arm(team, table)
     if solver in RULES:
         return run(team, table, RULES[solver], solver)
-    raise LvibraError(f"unknown two-arm solver {solver!r}; use exact, greedy, fixed or one-arm")
+    raise LvibraError(f"unknown solver of several arms {solver!r}; use exact, greedy, fixed or one-arm")
