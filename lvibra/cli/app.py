@@ -6,6 +6,7 @@ from the library; the CLI only maps the library's parameter names to its flags (
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Annotated
 
@@ -17,6 +18,30 @@ from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
 from lvibra.io import check_writable
 from lvibra.motion.model import MotionModel
+
+
+@dataclass(frozen=True)
+class Outputs:
+    """What a ``plan`` or ``simulate`` writes besides its summary (each already checked)."""
+
+    export: Path | None = None
+    tool_path: bool = False
+    html: Path | None = None
+    json: bool = False
+    timeline: Path | None = None
+    gantt: Path | None = None
+
+
+@dataclass(frozen=True)
+class SimulateRun:
+    """What a ``simulate`` runs: the start table, who decides, the people, the limit."""
+
+    table: str
+    authority: str
+    policy: str
+    humans: float | None
+    seed: int
+    time_limit: float
 
 HELP = {"help_option_names": ["-h", "--help"]}
 app = typer.Typer(

@@ -15,7 +15,9 @@ from lvibra.cli.app import (
     ExportOption,
     HtmlOption,
     JsonOption,
+    Outputs,
     RowsOption,
+    SimulateRun,
     TableOption,
     ToolPathOption,
     app,
@@ -71,7 +73,7 @@ def plan_command(
     if is_shared_cell(cell):
         from lvibra.cli.team import plan_team_command
 
-        plan_team_command(cell, rows, cols, table, solver, policy, export, json_output, cache, tool_path, html)
+        plan_team_command(cell, rows, cols, table, solver, policy, Outputs(export, tool_path, html, json_output), cache)
         return
     spec, start, model = cell_and_table(cell, rows, cols, table, cache)
     plan = plan_table(spec, model, start, solver, policy)
@@ -131,8 +133,8 @@ def simulate_command(
     if is_shared_cell(cell):
         from lvibra.cli.team_sim import simulate_team_command
 
-        simulate_team_command(cell, rows, cols, table, authority, policy, humans, seed, time_limit, timeline, gantt,
-                              export, json_output, cache, tool_path, html)
+        simulate_team_command(cell, rows, cols, SimulateRun(table, authority, policy, humans, seed, time_limit),
+                              Outputs(export, tool_path, html, json_output, timeline, gantt), cache)
         return
     spec, start, model = cell_and_table(cell, rows, cols, table, cache)
     controller = None if chosen is None else controller_for(spec, model, chosen)

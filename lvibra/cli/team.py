@@ -1,11 +1,11 @@
-"""The two-arm forms of ``lvibra plan`` and ``lvibra train``."""
+"""The forms of ``lvibra plan`` and ``lvibra train`` on a cell of several arms."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from lvibra.cli.app import echo, status
+from lvibra.cli.app import Outputs, echo, status
 from lvibra.errors import LvibraError
 from lvibra.io import dumps_json
 from lvibra.learning.modes import Solver
@@ -48,9 +48,8 @@ def export_team(path: Path, spec: SharedCellSpec, team: Team, paths: tuple[Traje
 
 
 def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str, solver: Solver, policy: Path | None,
-               export: Path | None, json_output: bool, cache: bool, tool_path: bool = False,
-               html: Path | None = None) -> None:
-    """``lvibra plan`` on a two-arm cell."""
+                      outputs: Outputs, cache: bool) -> None:
+    """``lvibra plan`` on a cell of several arms."""
     from lvibra.cell.shared import load_shared_cell
     from lvibra.cell.table import TableState
     from lvibra.learning.solvers.team_plan import plan_team
@@ -63,6 +62,7 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
                           f"--cell {cell}")
     if solver is not Solver.POLICY and policy is not None:
         raise LvibraError(f"--policy is only used by --solver policy, not by {solver.value}")
+    export, html = outputs.export, outputs.html
     check_team_export(export)
     spec = load_shared_cell(cell, rows, cols)
     start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
@@ -76,14 +76,14 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
     else:
         plan = plan_team(team, start, solver.value)
     if export is not None:
-        export_team(export, spec, team, trajectories(team, plan), tool_path)
+        export_team(export, spec, team, trajectories(team, plan), outputs.tool_path)
     if html is not None:
         from lvibra.cli.replay import write_html
         from lvibra.viz.replay import replay_of_paths
 
         write_html(html, replay_of_paths(spec.arm_cells, trajectories(team, plan), start, team.names,
                                          f"plan [{start}] on {spec.name}, solver {solver}"))
-    if json_output:
+    if outputs.json:
         echo(dumps_json(plan.to_dict()))
         return
     echo(f"plan for [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, arms {', '.join(spec.arm_names)}, "

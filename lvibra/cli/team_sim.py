@@ -1,20 +1,18 @@
-"""``lvibra simulate`` on a two-arm cell."""
+"""``lvibra simulate`` on a cell of several arms."""
 
 from __future__ import annotations
 
 from pathlib import Path
 
-from lvibra.cli.app import count, echo, status
+from lvibra.cli.app import Outputs, SimulateRun, count, echo, status
 from lvibra.cli.team import check_team_export, export_team
 from lvibra.io import dumps_json
 from lvibra.learning.modes import Solver
 from lvibra.society.authority import Authority
 
 
-def simulate_team_command(cell: str, rows: int | None, cols: int | None, table: str, authority: Authority,
-                          policy: str, humans: float | None, seed: int, time_limit: float, timeline: Path | None,
-                          gantt: Path | None, export: Path | None, json_output: bool, cache: bool,
-                          tool_path: bool = False, html: Path | None = None) -> None:
+def simulate_team_command(cell: str, rows: int | None, cols: int | None, run: SimulateRun, outputs: Outputs,
+                          cache: bool) -> None:
     """Both arms' societies on one table: under fixed authority each arm follows VIBRA's order
     (the ``fixed`` rule), under dynamic authority its control agent plays ``--policy`` (greedy,
     or a two-arm policy file from ``lvibra train``)."""
@@ -25,9 +23,11 @@ def simulate_team_command(cell: str, rows: int | None, cols: int | None, table: 
     from lvibra.task.build import build_team
     from lvibra.task.play import Chooser
 
+    authority, policy, humans, seed = Authority(run.authority), run.policy, run.humans, run.seed
+    export, timeline, gantt = outputs.export, outputs.timeline, outputs.gantt
     check_team_export(export)
     spec = load_shared_cell(cell, rows, cols)
-    start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
+    start = TableState.parse(run.table, spec.grid.rows, spec.grid.cols)
     team = build_team(spec, cache=cache)
     chooser: Chooser
     if authority is Authority.FIXED:
@@ -38,7 +38,7 @@ def simulate_team_command(cell: str, rows: int | None, cols: int | None, table: 
         from lvibra.learning.team_learn import load_team_policy
 
         chooser, played = load_team_policy(Path(policy), team), f"the policy in {policy}"
-    result = simulate_team(TeamScene.build(spec, team), start, chooser, humans, seed, time_limit)
+    result = simulate_team(TeamScene.build(spec, team), start, chooser, humans, seed, run.time_limit)
     if timeline is not None:
         result.timeline.write_json(timeline)
         status(f"wrote {timeline}")
@@ -47,13 +47,13 @@ def simulate_team_command(cell: str, rows: int | None, cols: int | None, table: 
                                            f"seed {seed}", arms=team.names)
         status(f"wrote {gantt}")
     if export is not None:
-        export_team(export, spec, team, result.trajectories(), tool_path)
-    if html is not None:
+        export_team(export, spec, team, result.trajectories(), outputs.tool_path)
+    if outputs.html is not None:
         from lvibra.cli.replay import write_html
         from lvibra.viz.replay import replay_of_team
 
-        write_html(html, replay_of_team(spec, result, start))
-    if json_output:
+        write_html(outputs.html, replay_of_team(spec, result, start))
+    if outputs.json:
         echo(dumps_json(result.to_json()))
         return
     rate = spec.humans.rate_per_min if humans is None else humans
