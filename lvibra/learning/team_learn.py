@@ -1,6 +1,6 @@
-"""Learning in the two-arm Markov game: train a learner (:func:`train`), keep it in a policy
-file (:func:`save_team_policy`) and read it back (:func:`load_team_policy`, a Chooser for
-:func:`~lvibra.task.play.run`). The learners: :mod:`lvibra.learning.tabular.team_tabular`.
+"""Learning in the arms' Markov game (any number of arms; the neural learner: two): train a
+learner (:func:`train`), keep it in a policy file (:func:`save_team_policy`) and read it back
+(:func:`load_team_policy`, a Chooser for :func:`~lvibra.task.play.run`). The learners: :mod:`lvibra.learning.tabular.team_tabular`.
 
 The file holds ``meta`` (JSON: the format, the learner, what it was learned for and how) and
 the learner's arrays (for the tabular learners ``states{j}`` and ``q{j}``: the state index and
@@ -39,7 +39,7 @@ FORMAT = TEAM_FORMAT
 
 @dataclass(frozen=True)
 class TeamIdentity:
-    """What a two-arm policy was learned for."""
+    """What a policy of several arms was learned for."""
 
     cell: str
     """The cell's name (a label: the digests say what it is)."""
@@ -60,7 +60,7 @@ class TeamIdentity:
 
 @dataclass(frozen=True)
 class TeamPolicyMeta:
-    """A two-arm policy file's metadata."""
+    """The metadata of a policy file of several arms."""
 
     identity: TeamIdentity
     learner: LearnerKind
@@ -223,7 +223,7 @@ def save_team_policy(path: Path | str, learner: TeamLearner, spec: SharedCellSpe
 
 
 def read_team_policy(path: Path | str) -> TeamPolicy:
-    """Read a two-arm policy file; PolicyFileError naming the file when it is damaged, of
+    """Read a policy file of several arms; PolicyFileError naming the file when it is damaged, of
     another kind, or not a policy."""
     arrays = read_npz(path, "policy file")
     name = repr(str(path))
@@ -249,7 +249,7 @@ def read_team_policy(path: Path | str) -> TeamPolicy:
 
 
 def load_team_policy(path: Path | str, team: Team) -> TeamLearner:
-    """The learner of a two-arm policy file, once it is checked to be for ``team``'s game."""
+    """The learner of a policy file of several arms, once it is checked to be for ``team``'s game."""
     policy = read_team_policy(path)
     policy.check_team(team)
     return policy.learner

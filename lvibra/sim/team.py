@@ -147,7 +147,7 @@ class TeamEpisode:
         self.doing: list[_Doing | None] = [None] * team.n_arms
         self.waiting = [False] * team.n_arms
         self.protective: tuple[float, float] | None = None
-        """The arm-arm distance [m] that made the collision agent stop both arms and when [s],
+        """The arm-arm distance [m] that made the collision agent stop every arm and when [s],
         if it did."""
         self.arm_separation = ArmSeparation()
         self.held_by_two = 0

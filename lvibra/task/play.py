@@ -46,7 +46,7 @@ class TeamAction:
 
 @dataclass(frozen=True)
 class TeamPlan:
-    """A two-arm task from a start table, both arms starting at home."""
+    """A task of several arms from a start table, every arm starting at home."""
 
     start: TableState
     actions: tuple[TeamAction, ...]
@@ -57,7 +57,7 @@ class TeamPlan:
     reason: str = ""
 
     def to_dict(self) -> dict[str, object]:
-        """The ``plan --json`` output of a two-arm cell."""
+        """The ``plan --json`` output of a cell of several arms."""
         out: dict[str, object] = {"done": self.done, "total_s": self.total_s,
                                   "actions": [a.to_dict() for a in self.actions]}
         if self.reason:
@@ -92,14 +92,14 @@ def trajectories(team: Team, plan: TeamPlan) -> tuple[Trajectory, ...]:
 
 
 def export_dict(team: Team, plan: TeamPlan) -> dict[str, object]:
-    """The two-arm trajectory JSON of a plan (:func:`paths_dict`)."""
+    """The trajectory JSON of a plan (:func:`paths_dict`)."""
     return paths_dict(team, trajectories(team, plan))
 
 
 def paths_dict(team: Team, paths: tuple[Trajectory, ...]) -> dict[str, object]:
-    """The two-arm trajectory JSON: ``{"dt", "t", "arms": [{"name", "robot_urdf",
+    """The trajectory JSON of several arms: ``{"dt", "t", "arms": [{"name", "robot_urdf",
     "base_pose", "joint_names", "q", "qd", "qdd"}], "segments": [{"arm", "label", "action",
-    "from", "to", "t0", "t1"}]}``, both arms' ``paths`` on one time base; an arm whose path
+    "from", "to", "t0", "t1"}]}``, every arm's ``paths`` on one time base; an arm whose path
     carries its tool poses has ``"tool_pose"`` too (as in the one-arm JSON)."""
     arms, segments = [], []
     for name, model, path in zip(team.names, team.models, paths, strict=True):
@@ -162,7 +162,7 @@ def record(team: Team, table: TableState, decisions: list[tuple[int, int, int]],
 
 
 def run(team: Team, table: TableState, chooser: Chooser, solver: str, max_decisions: int = 0) -> TeamPlan:
-    """Play the game from ``table`` with ``chooser`` deciding for both arms."""
+    """Play the game from ``table`` with ``chooser`` deciding for every arm."""
     limit = team.decision_limit(max_decisions)
     state = team.start(table)
     now = 0

@@ -11,7 +11,7 @@
 
 Both rules share :func:`_choose`, which keeps them from waiting for ever in a shared workspace:
 an arm the game keeps over a cell works that cell, "nearest" means nearest among the cells it
-could work on arrival (the other arm not in the way) before the others, a move to a cell it
+could work on arrival (no other arm in the way) before the others, a move to a cell it
 could not work comes after waiting, and no choice is taken that leads, through moves that are
 the only ones allowed, to a lock or back round to a state already passed, while another is
 allowed. A rule may still lock or go round where its one-step view cannot see it coming
@@ -208,7 +208,7 @@ def exact(team: Team, table: TableState, max_states: int = 5_000_000) -> TeamPla
                 _, before, tick, arm, choice = reached[before]
             return record(team, table, decisions[::-1], True, g, "exact")
         if len(reached) > max_states:
-            raise LvibraError(f"the exact two-arm search passed {max_states:,} states; use a smaller table")
+            raise LvibraError(f"the exact search of the arms passed {max_states:,} states; use a smaller table")
         k = turn(state)
         assert k is not None  # step() stops where an arm may decide, or at the end
         for action in options(state, k):
@@ -222,7 +222,7 @@ def exact(team: Team, table: TableState, max_states: int = 5_000_000) -> TeamPla
 
 
 RULES: dict[str, Chooser] = {"greedy": greedy, "fixed": fixed}
-"""The rule-based two-arm solvers."""
+"""The rule-based solvers of several arms."""
 
 
 def plan_team(team: Team, table: TableState, solver: str) -> TeamPlan:
