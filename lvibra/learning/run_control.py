@@ -1,6 +1,7 @@
 """What every training run does around its loop: catch the stopping signals (:func:`stop_signals`)
 and, for the compiled learners, keep their whole runner state as a checkpoint
-(:func:`save_tree_checkpoint`, :func:`load_tree_checkpoint`).
+(:func:`save_tree_checkpoint`, :func:`load_tree_checkpoint`) and run their one loop of chunks
+(:func:`run_chunks`).
 
 A compiled learner's runner is a pytree of arrays (parameters, optimiser state, replay buffer,
 games in flight, random key, counters). Its checkpoint is one deterministic npz: the leaves in
@@ -15,16 +16,20 @@ from __future__ import annotations
 import json
 import signal
 import threading
-from collections.abc import Iterator
+import time
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from lvibra.errors import PolicyFileError
+from lvibra.errors import PolicyFileError, TrainingInterrupted
 from lvibra.io import atomic_write_bytes, deterministic_npz
 from lvibra.learning.policy import read_npz
+
+if TYPE_CHECKING:
+    from lvibra.learning.neural.dqn import DQNOptions  # JAX: imported only where a compiled run is
 
 STOPPING = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 """The signals a training run stops on, after its checkpoint."""
@@ -97,3 +102,34 @@ def _identity_checked(arrays: dict[str, np.ndarray], path: Path, identity: dict[
         raise PolicyFileError(f"checkpoint {path} is of another run (it differs in {', '.join(differ)}); train without "
                               "resume, or with the options it was written with")
     return curve
+
+
+def run_chunks(runner: Any, options: DQNOptions, chunk: Callable[[Any], Any], evaluate: Callable[[Any, int], None],
+               report: Callable[[Any, int], None] | None, checkpoint: Path | None,
+               save: Callable[[Any], None] | None, checkpoint_every: float, unit: str) -> Any:
+    """The one training loop of the compiled learners: ``chunk(runner)`` until the run's
+    ``options.chunks`` are done (a resumed runner counts its own), ``evaluate(runner, steps)``
+    about 20 times a run and after the last chunk, ``report(runner, steps)`` after every chunk,
+    and ``save(runner)`` every ``checkpoint_every`` seconds and, on a stopping signal (caught
+    only with somewhere to save), before :class:`TrainingInterrupted` names the ``checkpoint``
+    and the ``unit`` counted. Returns the last runner."""
+    per_chunk = options.chunk * options.envs
+    done = int(runner.iteration) // options.chunk
+    every = max(1, options.chunks // 20)
+    last_save = time.monotonic()
+    with stop_signals(catch=save is not None) as stop:
+        while done < options.chunks:
+            if stop:
+                assert save is not None and checkpoint is not None
+                save(runner)
+                raise TrainingInterrupted(checkpoint, done * per_chunk, options.chunks * per_chunk, stop["signum"], unit)
+            runner = chunk(runner)
+            done += 1
+            if done % every == 0 or done == options.chunks:
+                evaluate(runner, done * per_chunk)
+            if report is not None:
+                report(runner, done * per_chunk)
+            if save is not None and time.monotonic() - last_save >= checkpoint_every and done < options.chunks:
+                save(runner)
+                last_save = time.monotonic()
+    return runner

@@ -11,7 +11,6 @@ uninterrupted run writes. The run holds the output's lock throughout.
 
 from __future__ import annotations
 
-import time
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -22,7 +21,7 @@ import numpy as np
 from lvibra._version import __version__
 from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import Content
-from lvibra.errors import ParameterError, TrainingInterrupted
+from lvibra.errors import ParameterError
 from lvibra.io import check_writable
 from lvibra.learning.mdp import ActionTimes
 from lvibra.learning.modes import Architecture
@@ -36,8 +35,8 @@ from lvibra.learning.neural.neural_policy import (
 from lvibra.learning.run_control import (
     check_tree_checkpoint,
     load_tree_checkpoint,
+    run_chunks,
     save_tree_checkpoint,
-    stop_signals,
 )
 from lvibra.learning.solvers.closed_form import Distances, optimal_time
 from lvibra.learning.tabular.checkpoint import checkpoint_path, output_lock, require_checkpoint
@@ -153,26 +152,17 @@ def _train_locked(target: NeuralTarget, config: NeuralConfig, output: Path, resu
         runner, curve = load_tree_checkpoint(ckpt, identity, runner)
     chunk, evaluate = make_chunk(config, arrays.n_max), make_evaluate(config, arrays.n_max)
     states, optima = target.held_out()
-    done_chunks = int(runner.iteration) // config.chunk
-    steps_per_chunk = config.chunk * config.envs
-    last_save = time.monotonic()
-    with stop_signals() as stop:
-        while done_chunks < config.chunks:
-            if stop:
-                save_tree_checkpoint(ckpt, identity, runner, curve)
-                raise TrainingInterrupted(ckpt, done_chunks * steps_per_chunk, config.iterations * config.envs,
-                                          stop["signum"], "environment steps")
-            runner = chunk(runner, arrays)
-            done_chunks += 1
-            if done_chunks % max(1, config.chunks // 20) == 0 or done_chunks == config.chunks:
-                _evaluate_into(curve, done_chunks * steps_per_chunk, lambda p, s: evaluate(p, s, arrays), runner.params, states,
-                               optima)
-            if progress is not None:
-                progress(NeuralProgress(done_chunks * steps_per_chunk, config.chunks * steps_per_chunk,
-                                        dict(zip(target.sizes, curve["mean"][-1])) if curve["mean"] else {}))
-            if time.monotonic() - last_save >= checkpoint_every and done_chunks < config.chunks:
-                save_tree_checkpoint(ckpt, identity, runner, curve)
-                last_save = time.monotonic()
+
+    def evaluated(runner: Any, steps: int) -> None:
+        _evaluate_into(curve, steps, lambda p, s: evaluate(p, s, arrays), runner.params, states, optima)
+
+    def report(runner: Any, steps: int) -> None:
+        assert progress is not None
+        progress(NeuralProgress(steps, config.chunks * config.chunk * config.envs,
+                                dict(zip(target.sizes, curve["mean"][-1])) if curve["mean"] else {}))
+
+    runner = run_chunks(runner, config, lambda r: chunk(r, arrays), evaluated, report if progress else None, ckpt,
+                        lambda r: save_tree_checkpoint(ckpt, identity, r, curve), checkpoint_every, "environment steps")
     import jax
 
     policy = NeuralPolicy(target.spec.name, workplace_digest(target.spec), target.sizes,

@@ -14,7 +14,6 @@ gives the same parameters, bit for bit.
 from __future__ import annotations
 
 import json
-import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,13 +22,13 @@ from typing import Any
 import numpy as np
 
 from lvibra._version import __version__
-from lvibra.errors import LvibraError, ParameterError, TrainingInterrupted
+from lvibra.errors import LvibraError, ParameterError
 from lvibra.learning.neural.team_neural_dqn import TeamNeuralConfig
 from lvibra.learning.run_control import (
     check_tree_checkpoint,
     load_tree_checkpoint,
+    run_chunks,
     save_tree_checkpoint,
-    stop_signals,
 )
 from lvibra.learning.tabular.checkpoint import require_checkpoint
 from lvibra.learning.team_learner import LearnerKind, game_digest
@@ -212,36 +211,27 @@ def train_team_neural(team: Team, config: TeamNeuralConfig,
         runner, curve = load_tree_checkpoint(checkpoint, identity, runner)
     chunk, evaluate = make_chunk(config), make_evaluate(config.hidden)
     starts = held_out_starts(team)
-    steps_per_chunk = config.chunk * config.envs
-    every = max(1, config.chunks // 20)
     seen, spans = int(runner.finished), float(runner.makespans)
-    done_chunks, last_save = int(runner.iteration) // config.chunk, time.monotonic()
-    with stop_signals(catch=checkpoint is not None) as stop:
-        while done_chunks < config.chunks:
-            if stop:
-                assert checkpoint is not None
-                save_tree_checkpoint(checkpoint, identity, runner, curve)
-                raise TrainingInterrupted(checkpoint, done_chunks * steps_per_chunk, config.chunks * steps_per_chunk,
-                                          stop["signum"], "decisions")
-            runner = chunk(runner, jt, ta)
-            done_chunks += 1
-            if done_chunks % every == 0 or done_chunks == config.chunks:
-                seconds, ended = (np.asarray(x) for x in evaluate(runner.params, starts, jt, ta))
-                curve["steps"].append(done_chunks * steps_per_chunk)
-                curve["mean_s"].append(float(seconds[ended].mean()) if ended.any() else float("nan"))
-                curve["finished"].append(float(ended.mean()))
-            if progress is not None:
-                finished, makespans = int(runner.finished), float(runner.makespans)
-                recent = (makespans - spans) / (finished - seen) if finished > seen else float("nan")
-                seen, spans = finished, makespans
-                progress(TeamNeuralProgress(done_chunks * steps_per_chunk, config.chunks * steps_per_chunk,
-                                            curve["mean_s"][-1] if curve["mean_s"] else float("nan"),
-                                            curve["finished"][-1] if curve["finished"] else 0.0, recent,
-                                            int(runner.locks)))
-            if checkpoint is not None and time.monotonic() - last_save >= checkpoint_every \
-                    and done_chunks < config.chunks:
-                save_tree_checkpoint(checkpoint, identity, runner, curve)
-                last_save = time.monotonic()
+
+    def evaluated(runner: Any, steps: int) -> None:
+        seconds, ended = (np.asarray(x) for x in evaluate(runner.params, starts, jt, ta))
+        curve["steps"].append(steps)
+        curve["mean_s"].append(float(seconds[ended].mean()) if ended.any() else float("nan"))
+        curve["finished"].append(float(ended.mean()))
+
+    def report(runner: Any, steps: int) -> None:
+        nonlocal seen, spans
+        assert progress is not None
+        finished, makespans = int(runner.finished), float(runner.makespans)
+        recent = (makespans - spans) / (finished - seen) if finished > seen else float("nan")
+        seen, spans = finished, makespans
+        progress(TeamNeuralProgress(steps, config.chunks * config.chunk * config.envs,
+                                    curve["mean_s"][-1] if curve["mean_s"] else float("nan"),
+                                    curve["finished"][-1] if curve["finished"] else 0.0, recent, int(runner.locks)))
+
+    save = None if checkpoint is None else lambda r: save_tree_checkpoint(checkpoint, identity, r, curve)
+    runner = run_chunks(runner, config, lambda r: chunk(r, jt, ta), evaluated, report if progress else None,
+                        checkpoint, save, checkpoint_every, "decisions")
     return NeuralTeamLearner(config, jax.tree.map(lambda x: np.asarray(x, dtype=np.float32), runner.params),
                              {k: np.asarray(v) for k, v in curve.items()})
 
