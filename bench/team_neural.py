@@ -14,7 +14,7 @@ arm has to beat) and, up to 3x3, with ``exact``: on 2x2 all 240 tables with a pi
 grid ``--tables`` seeded random tables with a piece (each cell uniform over *, P, T, PT; seed
 1). Beyond 3x3 the A* search is out of reach and the yardstick is the admissible bound of
 ``team_bound.TeamBound`` at the start state (never above the minimum makespan; its argument is
-in its docstring, its checks in tests/learning/test_game.py); on grids where ``exact`` runs,
+in its docstring, its checks in tests/task/test_game.py); on grids where ``exact`` runs,
 exact / bound says how far below the minimum that bound lies. Printed: each plan's makespan
 over the yardstick (mean and worst over the tables it finishes), the tables each finishes, the
 learner against greedy table by table, the training wall time [s], and the learner's time per

@@ -35,7 +35,7 @@ def test_plan_json_lists_each_arms_actions_on_one_clock(tmp_path):
 
 
 def test_plan_text_and_every_two_arm_solver(tmp_path):
-    for solver in ("exact", "one-arm"):  # greedy and fixed: tests/learning/test_game.py
+    for solver in ("exact", "one-arm"):  # greedy and fixed: tests/task/test_game.py
         result = run("plan", *CELL, "--table", "P,*;*,PT", "--solver", solver)
         assert result.returncode == 0, result.stderr
         assert result.stdout.splitlines()[-1].startswith("done: makespan ")

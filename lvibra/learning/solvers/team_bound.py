@@ -4,7 +4,7 @@ two arms (:class:`TeamBound`) and one for any number (:class:`WorkBound`).
 
 It rests on the game's conflicts alone (two conflicting activities never run at once) and on
 what every plan must still do (clean each PT, travel to and assemble each piece); the argument
-is in :class:`TeamBound`'s docstring, the checks in ``tests/learning/test_game.py``.
+is in :class:`TeamBound`'s docstring, the checks in ``tests/task/test_game.py``.
 """
 
 from __future__ import annotations
@@ -55,7 +55,7 @@ class TeamBound:
     it) and assemble it (:meth:`_chain`).
 
     All durations are whole ticks and the weights halves, so the sums are exact.
-    ``tests/learning/test_game.py`` checks the bound against the true time to go of every
+    ``tests/task/test_game.py`` checks the bound against the true time to go of every
     state reachable from every 2x2 table, and of 2x2 games with a seeded share of panda2's
     conflicts (where the weight pairs are dozens).
     """
