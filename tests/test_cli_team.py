@@ -59,7 +59,7 @@ def test_two_arm_inputs_that_do_not_apply_exit_2_with_one_line(tmp_path):
         (("cell", "show", *CELL), "lists several arms"),
         (("plan", *CELL, "--table", "P,*;*,P", "--solver", "policy"), "a policy file of its arms"),
         (("plan", *CELL, "--table", "P,*;*,P", "--export", str(tmp_path / "t.csv")), "written as JSON"),
-        (("plan", "--table", "P,*;*,P", "--solver", "one-arm"), "one-arm compares with two arms"),
+        (("plan", "--table", "P,*;*,P", "--solver", "one-arm"), "one-arm compares with several arms"),
     ]
     for args, message in cases:
         result = run(*args)

@@ -116,14 +116,15 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
     from lvibra.cell.table import TableState
     from lvibra.learning.tabular.checkpoint import checkpoint_path, output_lock, require_checkpoint
     from lvibra.learning.team_learn import save_team_policy, train
-    from lvibra.learning.team_learner import TeamConfig, check_grid, check_learner, piece_tables
+    from lvibra.learning.team_learner import NEURAL_ARMS, TeamConfig, check_grid, check_learner, piece_tables
     from lvibra.task.build import build_team
     from lvibra.task.play import run
 
     kind = learner or LearnerKind.CENTRAL
     if "--resume" in single_arm_options and kind is not LearnerKind.NEURAL:
+        neural = ", or use --learner neural" if len(load_shared_cell(cell).arms) == NEURAL_ARMS else ""
         raise LvibraError(f"--resume: the {kind} learner of a cell of several arms keeps no checkpoint (a run is minutes); "
-                          "train afresh without it, or use --learner neural")
+                          f"train afresh without it{neural}")
     if single_arm_options:
         takes = "neural training takes --learner, --steps, --resume" if kind is LearnerKind.NEURAL else \
             "training takes --learner, --episodes"

@@ -81,6 +81,9 @@ class SharedCellEnv(AECEnv[str, Observation, int]):
                                  f"= {max_decisions!r} must be an integer >= 0 (0: the game's decision limit)")
         if team is None:
             team = build_team(load_shared_cell(cell, rows, cols))
+        elif not all(hasattr(team, a) for a in ("names", "layout", "mask", "step")):  # a Team, or one that plays as it
+            raise ParameterError("team", f"must be a Team (lvibra.build_team(lvibra.load_shared_cell(...))), "
+                                         f"not {type(team).__name__}")
         elif (rows not in (None, team.layout.rows)) or (cols not in (None, team.layout.cols)):
             raise ParameterError("rows", f"x cols = {rows}x{cols} differ from the team's grid "
                                  f"{team.layout.rows}x{team.layout.cols}; leave them out with team=")

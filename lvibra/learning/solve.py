@@ -71,7 +71,7 @@ def plan_table(
     if policy is not None and solver is not Solver.POLICY:
         raise ParameterError("policy", f"is only used by the policy solver, not by {solver.value}")
     if solver is Solver.ONE_ARM:
-        raise ParameterError("solver", "one-arm compares with two arms; it plans two-arm cells (--cell panda2) only")
+        raise ParameterError("solver", "one-arm compares with several arms; it plans cells of several arms (--cell panda2, panda3) only")
     if table.done:
         return Plan(table, (), True, solver)
     if solver is Solver.EXACT:

@@ -38,6 +38,7 @@ The tables the rules read are built once (:mod:`lvibra.task.tables`).
 
 from __future__ import annotations
 
+import itertools
 from dataclasses import dataclass, field
 from typing import NamedTuple
 
@@ -45,7 +46,7 @@ import numpy as np
 
 from lvibra.cell.layout import Layout
 from lvibra.cell.table import Content, TableState
-from lvibra.errors import LvibraError
+from lvibra.errors import LvibraError, ParameterError
 from lvibra.motion.conflicts import Activities, ConflictTable
 from lvibra.motion.model import MotionModel
 from lvibra.task.tables import GameTables
@@ -106,8 +107,17 @@ class Team:
 
     @classmethod
     def of(cls, names: tuple[str, ...], models: tuple[MotionModel, ...], pairs: tuple[ConflictTable, ...]) -> Team:
-        """The team of ``models`` (one grid, one sampling period) with the conflict tables of
-        every pair of them."""
+        """The team of ``models`` (one grid, one sampling period) named ``names`` (one distinct
+        name each) with the conflict table of every pair of them, in :func:`pair_index` order
+        (each table names its two arms, which must be that pair's)."""
+        names = tuple(names)
+        if len(names) != len(models) or len(set(names)) != len(names) or not all(isinstance(n, str) for n in names):
+            raise ParameterError("names", f"= {names!r} must be {len(models)} distinct arm names, one per motion model")
+        expected = [(names[i], names[j]) for i, j in itertools.combinations(range(len(names)), 2)]
+        found = [tuple(getattr(p, "arms", ())) for p in pairs]
+        if found != expected:
+            raise ParameterError("pairs", f"name the arms {found}; the conflict tables of {len(names)} arms are, in "
+                                          f"order, {expected}")
         return cls(names, models, pairs, GameTables.build(models, pairs))
 
     @property

@@ -369,7 +369,7 @@ def read_replay(path: Path | str, cell: str | None = None, rows: int | None = No
     title = f"{path.name}: {spec.name}"
     if isinstance(spec, SharedCellSpec):
         if path.suffix.lower() != ".mcap":
-            raise LvibraError(f"{path.name}: a two-arm cell replays from its MCAP export (--export F.mcap), its "
+            raise LvibraError(f"{path.name}: a cell of several arms replays from its MCAP export (--export F.mcap), its "
                               "timeline (simulate --timeline), or with --html on plan and simulate")
         paths = read_trajectories(path)
         if sorted(paths) != sorted(spec.arm_names):

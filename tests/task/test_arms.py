@@ -116,3 +116,14 @@ def test_three_arms_planned_motions_keep_every_pair_apart(three):
         for (i, j), distance in pairs.items():
             closest = min(distance(paths[i].q[s], paths[j].q[s]) for s in range(0, len(paths[i].t), 20))
             assert closest >= CLEARANCE - 1e-6, (solver, i, j, closest)
+
+
+def test_a_team_is_refused_without_one_name_per_arm_or_with_its_pairs_out_of_order(three):
+    from lvibra.errors import ParameterError
+
+    with pytest.raises(ParameterError, match="must be 3 distinct arm names"):
+        Team.of(three.names[:2], three.models, three.pairs)
+    with pytest.raises(ParameterError, match="must be 3 distinct arm names"):
+        Team.of(("west", "west", "south"), three.models, three.pairs)
+    with pytest.raises(ParameterError, match=r"the conflict tables of 3 arms are, in order"):
+        Team.of(three.names, three.models, three.pairs[::-1])
