@@ -2,7 +2,10 @@
 episodes with people, each audited as ``lvibra audit`` audits it (every arm against S_p at every
 1 ms sample, its limits, its stops, every pair of arms by the audit's own capsule distances),
 every pair also measured here with coal on the URDF collision geometry; without people the
-simulation takes exactly the time the game's play says."""
+simulation takes exactly the time the game's play says.
+
+Known, and not hidden: episodes 8 and 11 of the same campaign fail their audit (a person
+reaches into west where the collision agent stopped it; README, "Three arms and more")."""
 
 from __future__ import annotations
 
