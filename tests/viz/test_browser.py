@@ -89,9 +89,11 @@ def test_chromium_draws_the_robot_moving_and_the_person(browser, tmp_path):
     page = tmp_path / "replay.html"
     write_replay_html(page, replay, captions=False)
     # Early moments: every frame to a moment is drawn in software (about 30 ms of wall time
-    # a millisecond of page time), and by 150 ms the meshes are in.
+    # a millisecond of page time), and by 150 ms the meshes are in. The second shot 300 ms
+    # later: at 150 ms apart, one CI run on a loaded machine saw the arm move by 123 pixels
+    # only (the meshes came in late there), under the 10 % asked.
     first = screenshot(browser, page, 150, tmp_path / "first.png")
-    second = screenshot(browser, page, 300, tmp_path / "second.png")
+    second = screenshot(browser, page, 450, tmp_path / "second.png")
     arm_a, arm_b = arm_pixels(first), arm_pixels(second)
     assert arm_a.sum() > 800 and arm_b.sum() > 800, "the arm is not drawn"
     moved = (arm_a ^ arm_b).sum()
