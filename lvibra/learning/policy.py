@@ -34,20 +34,35 @@ TEAM_FORMAT = "lvibra-team-policy-1"
 _ARM_WORDS = {1: "one", 2: "two", 3: "three", 4: "four"}
 
 
+def _meta_dict(arrays: dict[str, Any]) -> dict[str, Any] | None:
+    """A policy file's metadata (its ``meta`` array as a JSON object), None without one."""
+    try:
+        meta = json.loads(str(arrays["meta"]))
+    except (KeyError, ValueError):
+        return None
+    return meta if isinstance(meta, dict) else None
+
+
+def policy_format(arrays: dict[str, Any]) -> str:
+    """The format a policy file's metadata names (:data:`FORMAT` when it names none, as the
+    first one-arm files did; "" without metadata)."""
+    meta = _meta_dict(arrays)
+    return "" if meta is None else str(meta.get("format", FORMAT))
+
+
 def policy_kind(arrays: dict[str, Any]) -> tuple[str, int]:
     """What a policy file's arrays hold, from its metadata alone: (``"a one-arm tabular
     policy"``, ``"a one-arm neural policy"``, ``"a three-arm policy (central learner)"``, or
     ``"not an lvibra policy"``) and its number of arms (0 when it is none of these)."""
-    try:
-        meta = json.loads(str(arrays["meta"]))
-    except (KeyError, ValueError):
+    meta = _meta_dict(arrays)
+    if meta is None:
         return "not an lvibra policy", 0
-    found = meta.get("format", FORMAT) if isinstance(meta, dict) else None
+    found = meta.get("format", FORMAT)
     if found == FORMAT:
         return "a one-arm tabular policy", 1
     if found == NEURAL_FORMAT:
         return "a one-arm neural policy", 1
-    arms = meta.get("arms") if isinstance(meta, dict) else None
+    arms = meta.get("arms")
     if found == TEAM_FORMAT and isinstance(arms, list) and arms:
         count = _ARM_WORDS.get(len(arms), str(len(arms)))
         return f"a {count}-arm policy ({str(meta.get('learner', '?'))[:20]} learner)", len(arms)

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
-from typing import Any
 
 from lvibra.cell.layout import Controller
 from lvibra.cell.spec import CellSpec
@@ -13,20 +11,11 @@ from lvibra.errors import ParameterError, PolicyFileError
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.modes import Reward, Solver, choose
 from lvibra.learning.plan import Plan, execute, run_controller
-from lvibra.learning.policy import NEURAL_FORMAT, Policy, policy_of, read_npz, require_arms
+from lvibra.learning.policy import NEURAL_FORMAT, Policy, policy_format, policy_of, read_npz, require_arms
 from lvibra.learning.solvers.baselines import CONTROLLERS, greedy_controller
 from lvibra.learning.solvers.closed_form import closed_form_plan
 from lvibra.learning.solvers.exact import solve_table
 from lvibra.motion.model import MotionModel
-
-
-def _format(arrays: dict[str, Any]) -> str:
-    """The format a policy file's metadata names ("" when it names none)."""
-    try:
-        meta = json.loads(str(arrays["meta"]))
-    except (KeyError, ValueError):
-        return ""
-    return str(meta.get("format", "")) if isinstance(meta, dict) else ""
 
 
 def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> Policy:
@@ -35,7 +24,7 @@ def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> P
     another cell, grid or reward, or a neural one for another workplace). Both are controllers:
     ``policy(location, table)`` and ``policy.act(location, table)`` give the action."""
     arrays = read_npz(path, "policy file")  # read once, whichever kind it is
-    found = _format(arrays)
+    found = policy_format(arrays)
     if found == NEURAL_FORMAT:  # JAX is imported only for a neural policy
         from lvibra.learning.neural.neural_policy import neural_policy_of
 

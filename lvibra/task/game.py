@@ -160,16 +160,6 @@ class Team:
         may not run at the same time (read-only)."""
         return self.tables.pair_table(i, j)
 
-    def exclusive(self, arm: int) -> np.ndarray:
-        """(A,) bool: the activities of ``arm`` during which every other arm can only stand
-        still (they conflict with each of its moving activities)."""
-        rests = np.arange(self.activities.n) < self.layout.n_locations
-        out = np.ones(self.activities.n, dtype=bool)
-        for other in range(self.n_arms):
-            if other != arm:
-                out &= self.conflict_table(arm, other)[:, ~rests].all(axis=1)
-        return out
-
     @property
     def durations(self) -> np.ndarray:
         """(N_arms, A) ticks of every activity of each arm (0 for a rest); read-only."""

@@ -25,9 +25,10 @@ import optax
 
 from lvibra.learning.neural.dqn import DQNOptions, Schedule, masked_argmax, optimizer
 
-Rate = Callable[[Any, Any, Any], tuple[jax.Array, jax.Array, jax.Array, jax.Array]]
+Rate = Callable[[Any, Any, Any, Any], tuple[jax.Array, ...]]
 """``rate(params, target, batch, context)`` -> (Q(s, a) of the online network, the online
-network's Q-values of the bootstrap states, the target network's, the bootstrap states' masks)."""
+network's Q-values of the bootstrap states, the target network's, the bootstrap states' masks,
+the n-step returns, bootstrap?): the arguments of :func:`double_dqn_loss`."""
 
 
 class Windows(NamedTuple):
@@ -72,7 +73,7 @@ def double_dqn_loss(q: jax.Array, q_boot: jax.Array, q_boot_target: jax.Array, b
 
 def chunk_program(options: DQNOptions, env_step: Callable[[Any, jax.Array, Any, Schedule], Any],
                   sample: Callable[[Any, jax.Array], Any],
-                  rate: Callable[[Any, Any, Any, Any], tuple[jax.Array, ...]]) -> Any:
+                  rate: Rate) -> Any:
     """The jitted ``(runner, context, schedule) -> runner`` of ``options.chunk`` iterations:
     each steps every episode once (``env_step(runner, key, context, schedule)``) and, once the
     buffer holds two windows, takes ``options.updates`` gradient updates on batches of

@@ -146,20 +146,16 @@ def _frees(team: Team, state: GameState, k: int, action: int) -> bool:
                for j, other in enumerate(after.arms) if j != k)
 
 
-def _claimed(team: Team, state: GameState, k: int) -> set[int]:
-    return team.held_by_others(state, k)
-
-
 def greedy(team: Team, state: GameState, k: int, mask: np.ndarray) -> int:
     """The nearest piece no arm holds; clean it if it needs it, then assemble it."""
-    claimed = _claimed(team, state, k)
+    claimed = team.held_by_others(state, k)
     pieces = [c for c, v in enumerate(state.table) if v in (Content.PIECE, Content.PIECE_TRASH) and c not in claimed]
     return _choose(team, state, k, mask, pieces)
 
 
 def fixed(team: Team, state: GameState, k: int, mask: np.ndarray) -> int:
     """VIBRA's fixed authority for each arm: clean every trash first, then assemble."""
-    claimed = _claimed(team, state, k)
+    claimed = team.held_by_others(state, k)
     free = [c for c in range(team.layout.n_cells) if c not in claimed]
     dirty = [c for c in free if state.table[c] in (Content.TRASH, Content.PIECE_TRASH)]
     pieces = [c for c in free if state.table[c] == Content.PIECE]
