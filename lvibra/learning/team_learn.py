@@ -34,8 +34,6 @@ from lvibra.learning.tabular.team_tabular import TabularLearner, n_tables, train
 from lvibra.learning.team_learner import LearnerKind, TeamConfig, TeamLearner, game_digest
 from lvibra.task.game import Team
 
-FORMAT = TEAM_FORMAT
-
 
 @dataclass(frozen=True)
 class TeamIdentity:
@@ -72,7 +70,7 @@ class TeamPolicyMeta:
     epsilon: float
     seed: int
     lvibra_version: str
-    format: str = FORMAT
+    format: str = TEAM_FORMAT
 
     def to_dict(self) -> dict[str, Any]:
         """The metadata as one flat JSON object (the identity's keys beside the others)."""
@@ -238,8 +236,8 @@ def read_team_policy(path: Path | str) -> TeamPolicy:
     if arms == 1:
         raise PolicyFileError(f"policy file {name} is {kind}; a cell of several arms needs a policy of its arms: "
                               "write one with lvibra train on it")
-    if found != FORMAT:
-        raise PolicyFileError(f"policy file {name} has format {found!r}; expected {FORMAT!r}")
+    if found != TEAM_FORMAT:
+        raise PolicyFileError(f"policy file {name} has format {found!r}; expected {TEAM_FORMAT!r}")
     try:
         meta = _meta(data)
         learner = LEARNERS[meta.learner].read(meta, arrays)
