@@ -30,7 +30,7 @@ def main() -> None:
     parser.add_argument("--episodes", type=int, default=50, help="seeded episodes 0..N-1 (default 50)")
     count = parser.parse_args().episodes
     spec = load_shared_cell("panda2", episodes.ROWS, episodes.COLS)
-    episodes._SCENE[:] = [episodes.TeamScene.build(spec, build_team(spec))]
+    episodes._SCENE[:] = [episodes.CellScene.of_team(spec, build_team(spec))]
     with multiprocessing.get_context("fork").Pool(2) as pool:
         facts = pool.map(episodes._episode, range(count), chunksize=1)
     people = [f for f in facts if f["people"]]

@@ -17,9 +17,9 @@ def arm_distances(scene, q0: np.ndarray, q1: np.ndarray, stride: int, pair: tupl
     the distance itself at every ``stride``-th sample (a control tick), and at every sample
     between two where the arms might close in to touching (no point of either arm moves faster
     than MAX_SPEED); elsewhere the farther neighbour's distance less that closing. ``scene``:
-    the scene of the arms (:class:`lvibra.sim.team_scene.TeamScene`)."""
+    the scene of the arms (:class:`lvibra.sim.cell_scene.CellScene`)."""
     n = len(q0)
-    closing = 2 * MAX_SPEED * stride * scene.team.period
+    closing = 2 * MAX_SPEED * stride * scene.period
     coarse = np.arange(0, n, stride)
     worlds = (scene.scenes[pair[0]].world, scene.scenes[pair[1]].world)
     at = _distances(worlds, q0[coarse], q1[coarse])

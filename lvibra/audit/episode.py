@@ -17,15 +17,21 @@ from __future__ import annotations
 import math
 import shlex
 from dataclasses import asdict, dataclass
+from types import SimpleNamespace
 from typing import Any
 
 import numpy as np
 
+from lvibra.audit.arms import least_arm_distance
 from lvibra.audit.limits import limit_violations
 from lvibra.audit.separation import audit
 from lvibra.cell.table import Content, TableState
+from lvibra.sim.cell_scene import CellScene
+from lvibra.sim.episode import Decisions
+from lvibra.sim.game import GamePlay
 from lvibra.sim.result import SimResult
-from lvibra.sim.simulator import CellSimulator
+from lvibra.sim.rounds import Rounds
+from lvibra.sim.simulator import simulate
 from lvibra.society.authority import Authority
 
 HIGH_RATE = 12.0
@@ -61,7 +67,7 @@ class EpisodeAudit:
     violations: tuple[str, ...]
     """What the episode broke; empty when it passed."""
     arm_distance: float | None = None
-    """Two-arm cells: the smallest distance between the arms [m], must be > 0; None with one arm."""
+    """Cells of several arms: the smallest distance between two arms [m], must be > 0; None with one arm."""
 
     def to_dict(self) -> dict[str, Any]:
         """The record as JSON values: a margin or distance of nothing measured (inf) is None."""
@@ -83,16 +89,30 @@ def episode_authority(episode: int) -> Authority:
     return Authority.DYNAMIC if episode % 2 == 1 else Authority.FIXED
 
 
-def run_episode(sim: CellSimulator, episode: int, humans_per_min: float = HIGH_RATE, policy: Any = None) -> SimResult:
-    """Run episode ``episode`` (``policy``: the dynamic episodes' controller; None: greedy)."""
+def episode_decisions(scene: CellScene, episode: int, policy: Any = None) -> Decisions:
+    """Who decides in episode ``episode``: on a one-arm cell the paper's society under the
+    episode's authority (dynamic: ``policy``'s or greedy's control agent); on a cell of
+    several arms the control agents playing each arm VIBRA's order (fixed) or ``policy``
+    (dynamic; None: greedy)."""
     from lvibra.learning.solvers.baselines import greedy_controller
+    from lvibra.learning.solvers.team_plan import fixed, greedy
 
     authority = episode_authority(episode)
-    controller = None
-    if authority is Authority.DYNAMIC:
-        controller = policy if policy is not None else greedy_controller(sim.model)
-    table = episode_table(sim.model.rows, sim.model.cols, episode)
-    return sim.run(table, authority, controller, humans_per_min=humans_per_min, seed=episode, time_limit_s=TIME_LIMIT_S)
+    if scene.team is None:
+        controller = None
+        if authority is Authority.DYNAMIC:
+            controller = policy if policy is not None else greedy_controller(scene.models[0])
+        return Rounds(authority, controller)
+    chooser = fixed if authority is Authority.FIXED else policy if policy is not None else greedy
+    return GamePlay(scene.team, chooser)
+
+
+def run_episode(scene: CellScene, episode: int, humans_per_min: float = HIGH_RATE, policy: Any = None) -> SimResult:
+    """Run episode ``episode`` on ``scene`` (``policy``: the dynamic episodes' controller or
+    chooser; None: greedy)."""
+    model = scene.models[0]
+    table = episode_table(model.rows, model.cols, episode)
+    return simulate(scene, table, episode_decisions(scene, episode, policy), humans_per_min, episode, TIME_LIMIT_S)
 
 
 def pieces(cells) -> int:
@@ -123,28 +143,41 @@ def accounting(start: TableState, result: Any, packed: int) -> list[str]:
     return found
 
 
-def audit_episode(sim: CellSimulator, episode: int, humans_per_min: float = HIGH_RATE, policy: Any = None,
+def audit_episode(scene: CellScene, episode: int, humans_per_min: float = HIGH_RATE, policy: Any = None,
                   result: SimResult | None = None) -> EpisodeAudit:
-    """Run episode ``episode`` (or take its ``result``) and audit it."""
+    """Run episode ``episode`` (or take its ``result``) and audit it: each arm like the one
+    arm of a one-arm cell, and every two arms against each other."""
     if result is None:
-        result = run_episode(sim, episode, humans_per_min, policy)
-    start = episode_table(sim.model.rows, sim.model.cols, episode)
-    found = accounting(start, result, result.packed)
-    trajectory = result.trajectory()
-    checks = audit(sim, result, trajectory)
-    if checks["margin"] < 0.0:
-        found.append(f"the arm moved {-checks['margin']:.4f} m inside S_p")
-    if checks["distance"] <= 0.0:
-        found.append("the arm touched a person")
-    found += limit_violations(trajectory, sim.model.limits, *sim.model.position_limits)
-    brakes = [p.n * result.period for p in result.pieces if p.action == "brake"]
-    if max(brakes, default=0.0) > sim.spec.safety.stopping_time:
-        found.append(f"a stop took {max(brakes):.3f} s, more than T_s = {sim.spec.safety.stopping_time} s")
+        result = run_episode(scene, episode, humans_per_min, policy)
+    model = scene.models[0]
+    start = episode_table(model.rows, model.cols, episode)
+    found = accounting(start, result, sum(result.packed))
+    paths = result.trajectories()
+    margin, distance = math.inf, math.inf
+    measured, checked = 0, 0
+    for arm, path, arm_scene, pieces in zip(scene.names, paths, scene.scenes, result.pieces, strict=True):
+        who, prefix = (f"arm {arm}", f"arm {arm}: ") if arm else ("the arm", "")
+        checks = audit(SimpleNamespace(scene=arm_scene, spec=arm_scene.spec, model=arm_scene.model), result, path)
+        margin, distance = min(margin, checks["margin"]), min(distance, checks["distance"])
+        measured, checked = measured + int(checks["measured"]), checked + int(checks["checked"])
+        if checks["margin"] < 0.0:
+            found.append(f"{who} moved {-checks['margin']:.4f} m inside S_p")
+        if checks["distance"] <= 0.0:
+            found.append(f"{who} touched a person")
+        found += [prefix + v for v in limit_violations(path, arm_scene.model.limits, *arm_scene.model.position_limits)]
+        brakes = [p.n * result.period for p in pieces if p.action == "brake"]
+        limit = arm_scene.spec.safety.stopping_time
+        if max(brakes, default=0.0) > limit:
+            found.append(f"{prefix}a stop took {max(brakes):.3f} s, more than T_s = {limit} s")
+    between = None
+    if len(paths) > 1:
+        between = least_arm_distance(scene, [p.q for p in paths], scene.scenes[0].tick_k)
+        if between <= 0.0:
+            found.append(f"two arms touched ({between:.4f} m)")
     return EpisodeAudit(
-        episode, str(start), str(episode_authority(episode)), bool(result.done), result.reason, float(result.total_s),
-        int(result.preemptions), len(trajectory.t), int(checks["measured"]), int(checks["checked"]),
-        float(checks["margin"]), float(checks["distance"]),
-        tuple(found),
+        episode, str(start), str(episode_authority(episode)), bool(result.done), result.reason,
+        float(result.total_s), int(result.preemptions), sum(len(p.t) for p in paths), measured, checked,
+        float(margin), float(distance), tuple(found), between,
     )
 
 

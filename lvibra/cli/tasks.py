@@ -151,7 +151,7 @@ def simulate_command(
         from lvibra.cli.replay import write_html
         from lvibra.viz.replay import replay_of_sim
 
-        write_html(html, replay_of_sim(spec, result, start))
+        write_html(html, replay_of_sim(result, start))
     if json_output:
         echo(dumps_json(result.to_json()))
         return
@@ -161,9 +161,9 @@ def simulate_command(
     for k, a in enumerate(result.actions, 1):
         given_up = "  (given up on the way)" if a.get("diverted") else ""
         echo(f"{k:3d}. {a['agent']:<9} {a['action']:<13} {a['cell']:<4} {a['t0']:8.3f} -> {a['t1']:8.3f} s{given_up}")
-    s = result.separation
+    s = result.separation[0]
     echo(f"{'done' if result.done else 'NOT done'} ({result.reason}) at {result.total_s:.3f} s: "
-          f"{count(result.packed, 'piece')} packed, table [{result.table}]; "
+          f"{count(result.packed[0], 'piece')} packed, table [{result.table}]; "
           f"{count(result.human_events, 'person', 'people')} came in, {count(result.preemptions, 'preemption')}")
     if s.distance is not None:
         echo(f"closest a person came to the arm in motion: {s.distance:.3f} m (S_p there {s.protective:.3f} m)")

@@ -19,7 +19,8 @@ def simulate_team_command(cell: str, rows: int | None, cols: int | None, run: Si
     from lvibra.cell.shared import load_shared_cell
     from lvibra.cell.table import TableState
     from lvibra.learning.solvers.team_plan import fixed, greedy
-    from lvibra.sim.team import TeamScene, simulate_team
+    from lvibra.sim.cell_scene import CellScene
+    from lvibra.sim.game import simulate_team
     from lvibra.task.build import build_team
     from lvibra.task.play import Chooser
 
@@ -38,7 +39,7 @@ def simulate_team_command(cell: str, rows: int | None, cols: int | None, run: Si
         from lvibra.learning.team_learn import load_team_policy
 
         chooser, played = load_team_policy(Path(policy), team), f"the policy in {policy}"
-    result = simulate_team(TeamScene.build(spec, team), start, chooser, humans, seed, run.time_limit)
+    result = simulate_team(CellScene.of_team(spec, team), start, chooser, humans, seed, run.time_limit)
     if timeline is not None:
         result.timeline.write_json(timeline)
         status(f"wrote {timeline}")
@@ -50,9 +51,9 @@ def simulate_team_command(cell: str, rows: int | None, cols: int | None, run: Si
         export_team(export, spec, team, result.trajectories(), outputs.tool_path)
     if outputs.html is not None:
         from lvibra.cli.replay import write_html
-        from lvibra.viz.replay import replay_of_team
+        from lvibra.viz.replay import replay_of_sim
 
-        write_html(outputs.html, replay_of_team(spec, result, start))
+        write_html(outputs.html, replay_of_sim(result, start))
     if outputs.json:
         echo(dumps_json(result.to_json()))
         return

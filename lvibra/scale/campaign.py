@@ -38,19 +38,18 @@ class CampaignJob:
     cache: bool = True
 
 
-def _simulator(job: CampaignJob) -> tuple[Any, Any]:
-    """The job's simulator (a one-arm CellSimulator, or a two-arm TeamScene) and the dynamic
-    episodes' policy (None: greedy), built once per worker."""
+def _scene(job: CampaignJob) -> tuple[Any, Any]:
+    """The job's cell scene and the dynamic episodes' policy (None: greedy), built once per
+    worker."""
 
     def build() -> tuple[Any, Any]:
-        from lvibra.sim.simulator import CellSimulator
-        from lvibra.sim.team import TeamScene
+        from lvibra.sim.cell_scene import CellScene
 
         with policy_file(job.policy) as path:
             loaded = load(job.cell, job.rows, job.cols, path, job.cache)
         if loaded.two_arm:
-            return TeamScene.build(loaded.spec, loaded.model), loaded.policy
-        return CellSimulator(loaded.spec, loaded.model), loaded.policy
+            return CellScene.of_team(loaded.spec, loaded.model), loaded.policy
+        return CellScene.of_arm(loaded.spec, loaded.model), loaded.policy
 
     return worker_cached(job, build)
 
@@ -58,12 +57,9 @@ def _simulator(job: CampaignJob) -> tuple[Any, Any]:
 def audit_chunk(job: CampaignJob, episodes: Sequence[int]) -> list[EpisodeAudit]:
     """Run and audit ``episodes``."""
     from lvibra.audit.episode import audit_episode
-    from lvibra.audit.team_episode import audit_team_episode
-    from lvibra.sim.simulator import CellSimulator
 
-    sim, policy = _simulator(job)
-    check = audit_episode if isinstance(sim, CellSimulator) else audit_team_episode
-    return [check(sim, e, job.humans_per_min, policy) for e in episodes]
+    scene, policy = _scene(job)
+    return [audit_episode(scene, e, job.humans_per_min, policy) for e in episodes]
 
 
 @dataclass(frozen=True)

@@ -98,6 +98,8 @@ class Arm:
         """Local time in :attr:`piece` at the current tick [s]."""
         self.pieces: list[Piece] = []
         """Every stretch executed, in time order."""
+        self.job: Job | None = None
+        """The job being executed (None between jobs)."""
         self.packed = 0
         """Pieces placed in the pack bin so far."""
         self.resume: Segment | None = None
@@ -180,6 +182,13 @@ class Arm:
     def execute(self, job: Job) -> Motion:
         """Run ``job``'s steps; apply their effects on the table. A generator: it yields each
         :class:`Wake` and goes on once the cell has come to that time."""
+        self.job = job
+        try:
+            yield from self._execute(job)
+        finally:
+            self.job = None
+
+    def _execute(self, job: Job) -> Motion:
         clock, timeline = self.clock, self.timeline
         t0 = clock.now()
         timeline.add(t0, EventKind.ACTION_START, job.agent, action=job.action.value, cell=cell_name(job.cell))

@@ -2,7 +2,7 @@
 
 People follow :func:`lvibra.sim.human.intrusion_schedule` (or an explicit list of visits): they
 walk up, reach into a cell, put something down or take it away, withdraw and walk away, while
-the society runs the arm (:mod:`lvibra.sim.episode`).
+the society runs the arm (:mod:`lvibra.sim.episode`, :mod:`lvibra.sim.rounds`).
 """
 
 from __future__ import annotations
@@ -17,10 +17,11 @@ from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import Deed, TableState
 from lvibra.errors import ParameterError
 from lvibra.motion.model import MotionModel
-from lvibra.sim.episode import Episode
+from lvibra.sim.cell_scene import CellScene
+from lvibra.sim.episode import Decisions, Episode
 from lvibra.sim.human import Intrusion, intrusion_schedule, make_intrusion
 from lvibra.sim.result import SimResult
-from lvibra.sim.scene import Scene
+from lvibra.sim.rounds import Rounds
 from lvibra.society.authority import Authority
 
 TIME_LIMIT_S = 600.0
@@ -52,9 +53,10 @@ class CellSimulator:
     """Runs tasks in one cell: build it once, then :meth:`run` as many episodes as needed."""
 
     def __init__(self, spec: CellSpec, model: MotionModel) -> None:
-        self.scene = Scene.build(spec, model)
-        """What the cell is made of: robot, collision world, the people's bodies (shared by
-        every episode)."""
+        self.cell = CellScene.of_arm(spec, model)
+        """What the cell is made of (shared by every episode)."""
+        self.scene = self.cell.scenes[0]
+        """The arm's scene: robot, collision world, the people's bodies."""
         self.spec = spec
         """The cell file."""
         self.model = model
@@ -84,15 +86,7 @@ class CellSimulator:
             raise ParameterError(
                 "table", f"has {len(table.cells)} cells but the grid has {n} ({self.model.rows}x{self.model.cols})"
             )
-        if intrusions is None:
-            rate = self.spec.humans.rate_per_min if humans_per_min is None else humans_per_min
-            rng = np.random.default_rng(seed)
-            intrusions = intrusion_schedule(self.spec, rate, time_limit_s, self.scene.targets, rng)
-        elif any(b.t0 < a.t1 for a, b in pairwise(intrusions)):
-            raise ParameterError(
-                "intrusions", "must come one after another: each starts after the previous one has left"
-            )
-        return Episode(self.scene, table, authority, policy, list(intrusions), time_limit_s).run()
+        return simulate(self.cell, table, Rounds(authority, policy), humans_per_min, seed, time_limit_s, intrusions)
 
     def visit(self, t0: float, cell: int, deed: Deed | str) -> Intrusion:
         """A person who starts walking in at ``t0`` [s] to ``cell`` and does ``deed`` there
@@ -102,3 +96,17 @@ class CellSimulator:
         if not 0 <= cell < grid.n_cells:
             raise ParameterError("cell", f"{cell} is not on the {grid.rows}x{grid.cols} grid")
         return make_intrusion(self.spec, t0, cell, self.scene.targets[cell], deed)
+
+
+def simulate(scene: CellScene, table: TableState, decisions: Decisions, humans_per_min: float | None = None,
+             seed: int = 0, time_limit_s: float = TIME_LIMIT_S, intrusions: list[Intrusion] | None = None) -> SimResult:
+    """Run one episode of ``scene`` on ``table`` from the start, its arms decided by
+    ``decisions``: people come at ``humans_per_min`` (default: the cell file's rate) seeded by
+    ``seed``, or exactly the visits in ``intrusions``."""
+    first = scene.scenes[0]
+    if intrusions is None:
+        rate = first.spec.humans.rate_per_min if humans_per_min is None else humans_per_min
+        intrusions = intrusion_schedule(first.spec, rate, time_limit_s, first.targets, np.random.default_rng(seed))
+    elif any(b.t0 < a.t1 for a, b in pairwise(intrusions)):
+        raise ParameterError("intrusions", "must come one after another: each starts after the previous one has left")
+    return Episode(scene, table, decisions, list(intrusions), time_limit_s).run()

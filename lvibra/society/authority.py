@@ -74,8 +74,9 @@ def fixed_authority() -> AuthorityStructure:
 
 
 def manipulator_of(arm: str) -> str:
-    """The resource of the arm named ``arm`` in a cell with several arms."""
-    return f"{MANIPULATOR}.{arm}"
+    """The resource of the arm named ``arm``: ``manipulator.<arm>`` in a cell with several
+    arms, the ``manipulator`` of the paper for a one-arm cell's arm (named "")."""
+    return f"{MANIPULATOR}.{arm}" if arm else MANIPULATOR
 
 
 def is_manipulator(resource: str) -> bool:

@@ -7,17 +7,33 @@
 
 from __future__ import annotations
 
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
+from typing import Protocol
 
 import numpy as np
 
 from lvibra.cell.layout import HOME, ActionKind
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
+from lvibra.motion.model import MotionModel
 from lvibra.motion.primitive import Primitive
 from lvibra.motion.trajectory import Trajectory, TrajectoryBuilder
 from lvibra.task.game import GameState, Team
+
+
+class Arms(Protocol):
+    """The arms of a cell, in order: their names and motion models, on one sampling period."""
+
+    @property
+    def names(self) -> tuple[str, ...]: ...
+
+    @property
+    def models(self) -> Sequence[MotionModel]: ...
+
+    @property
+    def period(self) -> float: ...
+
 
 Chooser = Callable[[Team, GameState, int, np.ndarray], int]
 """A rule or policy: (team, state, arm whose turn it is, its action mask) -> action."""
@@ -96,21 +112,23 @@ def export_dict(team: Team, plan: TeamPlan) -> dict[str, object]:
     return paths_dict(team, trajectories(team, plan))
 
 
-def paths_dict(team: Team, paths: tuple[Trajectory, ...]) -> dict[str, object]:
-    """The trajectory JSON of several arms: ``{"dt", "t", "arms": [{"name", "robot_urdf",
-    "base_pose", "joint_names", "q", "qd", "qdd"}], "segments": [{"arm", "label", "action",
-    "from", "to", "t0", "t1"}]}``, every arm's ``paths`` on one time base; an arm whose path
-    carries its tool poses has ``"tool_pose"`` too (as in the one-arm JSON)."""
-    arms, segments = [], []
-    for name, model, path in zip(team.names, team.models, paths, strict=True):
-        arms.append({"name": name, "robot_urdf": model.robot_urdf, "base_pose": list(model.base_pose),
-                     "joint_names": list(model.joint_names), "q": path.q.tolist(), "qd": path.qd.tolist(),
-                     "qdd": path.qdd.tolist()})
+def paths_dict(arms: Arms, paths: tuple[Trajectory, ...]) -> dict[str, object]:
+    """The trajectory JSON of the cell's ``arms`` (a :class:`~lvibra.task.game.Team`, or the
+    simulated cell's scene): ``{"dt", "t", "arms": [{"name", "robot_urdf", "base_pose",
+    "joint_names", "q", "qd", "qdd"}], "segments": [{"arm", "label", "action", "from", "to",
+    "t0", "t1"}]}``, every arm's ``paths`` on one time base; an arm whose path carries its tool
+    poses has ``"tool_pose"`` too (as in the one-arm JSON)."""
+    names = arms.names
+    out, segments = [], []
+    for name, model, path in zip(names, arms.models, paths, strict=True):
+        out.append({"name": name, "robot_urdf": model.robot_urdf, "base_pose": list(model.base_pose),
+                    "joint_names": list(model.joint_names), "q": path.q.tolist(), "qd": path.qd.tolist(),
+                    "qdd": path.qdd.tolist()})
         if path.tool is not None:
-            arms[-1]["tool_pose"] = path.tool.tolist()
+            out[-1]["tool_pose"] = path.tool.tolist()
         segments += [{"arm": name, **span.to_dict()} for span in path.segments]
-    segments.sort(key=lambda s: (s["t0"], team.names.index(str(s["arm"]))))
-    return {"dt": team.period, "t": paths[0].t.tolist(), "arms": arms, "segments": segments}
+    segments.sort(key=lambda s: (s["t0"], names.index(str(s["arm"]))))
+    return {"dt": arms.period, "t": paths[0].t.tolist(), "arms": out, "segments": segments}
 
 
 def record(team: Team, table: TableState, decisions: list[tuple[int, int, int]], done: bool, end: int,

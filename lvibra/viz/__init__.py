@@ -8,7 +8,6 @@ from lvibra.viz.replay import (
     replay_of_paths,
     replay_of_plan,
     replay_of_sim,
-    replay_of_team,
 )
 
 __all__ = [
@@ -20,6 +19,5 @@ __all__ = [
     "replay_of_paths",
     "replay_of_plan",
     "replay_of_sim",
-    "replay_of_team",
     "write_replay_html",
 ]

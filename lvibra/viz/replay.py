@@ -2,7 +2,7 @@
 
 A replay is the arms' joint motion (one track per arm, on one time base), the table's content
 from each moment on, a caption per agent (what it does from when to when) and the people's
-capsules. It is built from a simulation (:func:`replay_of_sim`, :func:`replay_of_team`), from a
+capsules. It is built from a simulation (:func:`replay_of_sim`), from a
 plan (:func:`replay_of_plan`), or read back from a timeline or trajectory file
 (:func:`read_replay`); :func:`lvibra.viz.html.write_replay_html` draws it.
 """
@@ -29,7 +29,6 @@ from lvibra.learning.plan import Plan
 from lvibra.motion.model import MotionModel
 from lvibra.motion.trajectory import Trajectory, read_trajectories, read_trajectory
 from lvibra.sim.result import SimResult
-from lvibra.sim.team_result import TeamResult
 from lvibra.sim.timeline import ArmTrack, Event, EventKind, HumanTrack, Timeline
 from lvibra.society.workers import WORKERS
 
@@ -254,14 +253,10 @@ def _as_written(timeline: Timeline) -> Timeline:
     return Timeline.from_dict(json.loads(dumps_json(timeline.to_dict())))
 
 
-def replay_of_sim(spec: CellSpec, result: SimResult, start: TableState, title: str = "") -> Replay:
-    """The replay of a one-arm ``lvibra simulate`` run."""
-    return replay_of_timeline((spec,), _as_written(result.timeline), start, title)
-
-
-def replay_of_team(spec: SharedCellSpec, result: TeamResult, start: TableState, title: str = "") -> Replay:
-    """The replay of a two-arm ``lvibra simulate`` run."""
-    return replay_of_timeline(spec.arm_cells, _as_written(result.timeline), start, title)
+def replay_of_sim(result: SimResult, start: TableState, title: str = "") -> Replay:
+    """The replay of a simulation (``lvibra simulate``) that started from ``start``."""
+    cells = tuple(scene.spec for scene in result.scene.scenes)
+    return replay_of_timeline(cells, _as_written(result.timeline), start, title)
 
 
 def replay_of_paths(cells: tuple[CellSpec, ...], trajectories: tuple[Trajectory, ...], start: TableState,

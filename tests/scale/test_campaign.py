@@ -34,7 +34,7 @@ def test_records_are_the_episodes_own_audits(reference):
     sim = CellSimulator(load_cell("panda", 2, 2), model_for("panda", 2, 2))
     assert [r.episode for r in reference.records] == list(range(FIRST, FIRST + EPISODES))
     assert [r.authority for r in reference.records] == ["dynamic", "fixed", "dynamic", "fixed"]
-    assert reference.records[1] == audit_episode(sim, FIRST + 1)
+    assert reference.records[1] == audit_episode(sim.cell, FIRST + 1)
     summary = reference.summary()
     assert summary["violations"] == [] and summary["worst_margin_m"] >= 0.0 and summary["min_distance_m"] > 0.0
     assert summary["sp_samples"] > 0 and summary["stops"] > 0  # people came near and stopped the arm
@@ -135,16 +135,15 @@ def team_reference():
 
 
 def test_two_arm_records_are_their_own_audits_on_any_backend(team_reference, tmp_path):
-    from lvibra.audit.team_episode import audit_team_episode
     from lvibra.cell.shared import load_shared_cell
-    from lvibra.sim.team import TeamScene
+    from lvibra.sim.cell_scene import CellScene
     from tests.conftest import team_for
 
     records = team_reference.records
     assert [r.authority for r in records] == ["dynamic", "fixed"]
     assert all(r.arm_distance is not None and r.arm_distance > 0.0 and not r.violations for r in records)
-    scene = TeamScene.build(load_shared_cell("panda2", 3, 2), team_for(3, 2))
-    assert records[1] == audit_team_episode(scene, 2, team_reference.humans_per_min)
+    scene = CellScene.of_team(load_shared_cell("panda2", 3, 2), team_for(3, 2))
+    assert records[1] == audit_episode(scene, 2, team_reference.humans_per_min)
     summary = team_reference.summary()
     assert summary["min_arm_distance_m"] == min(r.arm_distance for r in records)
     got = run_campaign("panda2", 3, 2, 2, 1, runner=KillingRunner("pool", 2, marker=tmp_path / "killed"), chunk=1)

@@ -14,12 +14,13 @@ import itertools
 import numpy as np
 import pytest
 
-from lvibra.audit.team_episode import audit_team_episode, run_team_episode
+from lvibra.audit.episode import audit_episode, run_episode
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import TableState
 from lvibra.learning.solvers.team_plan import fixed, greedy
 from lvibra.motion.conflicts import CLEARANCE
-from lvibra.sim.team import TeamScene, simulate_team
+from lvibra.sim.cell_scene import CellScene
+from lvibra.sim.game import simulate_team
 from lvibra.task.play import run
 from tests.conftest import ArmDistance, team_for
 
@@ -30,14 +31,14 @@ RATE = 12.0
 
 
 @pytest.fixture(scope="module")
-def scene() -> TeamScene:
-    return TeamScene.build(load_shared_cell("panda3", 2, 2), team_for(2, 2, "panda3"))
+def scene() -> CellScene:
+    return CellScene.of_team(load_shared_cell("panda3", 2, 2), team_for(2, 2, "panda3"))
 
 
 @pytest.mark.parametrize("episode", [1, 2])  # dynamic (greedy) and fixed authority
 def test_episodes_with_people_pass_the_audit_and_keep_every_pair_of_arms_apart(scene, episode):
-    result = run_team_episode(scene, episode, RATE)
-    audit = audit_team_episode(scene, episode, RATE, result=result)
+    result = run_episode(scene, episode, RATE)
+    audit = audit_episode(scene, episode, RATE, result=result)
     assert audit.violations == (), audit.violations
     assert result.done and sum(result.packed) > 0 and len(result.packed) == 3
     assert result.human_events > 0 and audit.arm_distance is not None and audit.arm_distance > 0.0

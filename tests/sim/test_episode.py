@@ -13,7 +13,7 @@ from lvibra.cell.spec import load_cell
 from lvibra.cell.table import TableState
 from lvibra.learning.solve import plan_table
 from lvibra.learning.solvers.baselines import greedy_controller
-from lvibra.sim.episode import Episode
+from lvibra.sim.rounds import Rounds
 from lvibra.sim.simulator import CellSimulator
 
 
@@ -64,13 +64,13 @@ def test_fixed_authority_matches_the_fixed_plan(simulator, panda_model):
     result = run_task(simulator, table, "fixed")
     fixed = plan_table(load_cell("panda"), panda_model, table, "fixed")
     assert result.total_s == pytest.approx(fixed.total_s, abs=1e-9)
-    assert result.packed == 3 and result.preemptions == 0
+    assert result.packed == (3,) and result.preemptions == 0
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("mode", ["ssm", "stop"])
 def test_a_stopped_arm_skipping_its_quiet_ticks_changes_nothing(panda_model, monkeypatch, mode):
-    """Episode.still lets a held arm jump over ticks at which nothing can happen; run tick by
+    """Rounds.still lets a held arm jump over ticks at which nothing can happen; run tick by
     tick instead, seeded episodes with people give the same results, timelines and
     trajectories bit for bit."""
     spec = load_cell("panda")
@@ -85,9 +85,9 @@ def test_a_stopped_arm_skipping_its_quiet_ticks_changes_nothing(panda_model, mon
         return out
 
     skipped: list[int] = []
-    still = Episode.still
-    monkeypatch.setattr(Episode, "still", lambda self, k: skipped.append(still(self, k)) or skipped[-1])
+    still = Rounds.still
+    monkeypatch.setattr(Rounds, "still", lambda self, arm, k: skipped.append(still(self, arm, k)) or skipped[-1])
     skipping = runs()
     assert sum(skipped) > 100  # ticks jumped over
-    monkeypatch.setattr(Episode, "still", lambda self, k: 0)
+    monkeypatch.setattr(Rounds, "still", lambda self, arm, k: 0)
     assert runs() == skipping

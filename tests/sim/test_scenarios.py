@@ -11,7 +11,8 @@ from lvibra.cell.spec import load_cell
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
 from lvibra.learning.solvers.baselines import greedy_controller
-from lvibra.sim.episode import Episode
+from lvibra.sim.episode import _ArmWatch
+from lvibra.sim.rounds import Rounds
 from lvibra.sim.simulator import CellSimulator
 from tests.conftest import model_for
 from tests.limits import assert_within_limits
@@ -46,7 +47,7 @@ def test_a_piece_taken_while_the_arm_moves_to_it_is_not_assembled(stop_sim):
     assert kinds(result, "replan") == [] and result.total_s == deed.t
     assert [(a["agent"], a["action"], a["cell"]) for a in result.actions] == [
         ("cleaning", "move", "c0"), ("cleaning", "clean", "c0"), ("assembly", "move", "c3")]
-    assert result.done and result.packed == 0 and str(result.table) == "*,*;*,*"
+    assert result.done and result.packed[0] == 0 and str(result.table) == "*,*;*,*"
     # At the start cleaning preempted assembly (it outranks it); later the collision agent
     # preempted the assembly agent's move.
     preempts = [(e.agent, e.detail["by"]) for e in kinds(result, "preempt")]
@@ -62,7 +63,7 @@ def finishing_every_move(sim, *args, **kwargs):
     """The run of ``sim`` in which no worker gives a move up (the behaviour before the camera
     looked at once): the peer of the scenarios below."""
     with pytest.MonkeyPatch.context() as patch:
-        patch.setattr(Episode, "diverts", lambda self, job: False)
+        patch.setattr(Rounds, "diverts", lambda self, job: False)
         return sim.run(*args, **kwargs)
 
 
@@ -78,18 +79,18 @@ def test_a_worker_gives_up_a_move_to_a_piece_a_person_took_and_goes_on_from_wher
     assert [(e.t, e.detail["reason"]) for e in kinds(result, "divert")] == [(deed.t, reason)]
     # The collision agent held the arm on its way from the pack bin to c2; the next decision
     # (c1) started from there, with a move planned at run time and swept for collisions.
-    labels = [p.label for p in result.pieces]
+    labels = [p.label for p in result.pieces[0]]
     hold = labels.index("hold: move pack->c2")
     assert labels[hold + 1:hold + 3] == ["hold", "move off-path->c1"]
     assert_on_swept_lines(result, model_lines(sim.model), sim.scene.world)
     trajectory = result.trajectory()
     assert_within_limits(trajectory, sim.model.limits, *sim.model.position_limits)
     # The move starts where the hold was, at rest, and ends at c1's approach pose.
-    move = result.pieces[hold + 2]
-    assert np.array_equal(move.segment.at(0.0)[0], result.pieces[hold].q)
+    move = result.pieces[0][hold + 2]
+    assert np.array_equal(move.segment.at(0.0)[0], result.pieces[0][hold].q)
     np.testing.assert_allclose(move.state(move.n * result.period)[0],
                                sim.model.location_q[sim.model.layout.location_of(1)], atol=1e-9)
-    assert result.done and result.packed == 2 and peer.done and peer.packed == 2
+    assert result.done and result.packed[0] == 2 and peer.done and peer.packed[0] == 2
     assert result.total_s < peer.total_s  # the peer first finished the pointless move to c2
 
 
@@ -105,9 +106,9 @@ def test_trash_put_down_while_the_assembly_agent_moves_lets_cleaning_preempt_it(
         ("assembly", "move", "c3"), ("cleaning", "move", "c0"), ("cleaning", "clean", "c0"),
         ("assembly", "move", "c3"), ("assembly", "assemble", "c3")]
     assert result.actions[-4]["t0"] == kinds(result, "resume")[0].t
-    assert "move off-path->c0" in [p.label for p in result.pieces]
+    assert "move off-path->c0" in [p.label for p in result.pieces[0]]
     assert_on_swept_lines(result, model_lines(sim.model), sim.scene.world)
-    assert result.done and result.packed == 2
+    assert result.done and result.packed[0] == 2
 
 
 def test_under_ssm_the_arm_slows_first_and_restarts_before_the_person_has_gone(sim, stop_sim):
@@ -116,7 +117,7 @@ def test_under_ssm_the_arm_slows_first_and_restarts_before_the_person_has_gone(s
     result = sim.run(TableState.parse("T,*;*,P"), "fixed", intrusions=visit)
     held = stop_sim.run(TableState.parse("T,*;*,P"), "fixed", intrusions=visit)
     assert [e.detail["reaches"] for e in kinds(result, "human_reach")] == [False]
-    assert result.done and result.packed == 1 and str(result.table) == "*,*;*,*"
+    assert result.done and result.packed[0] == 1 and str(result.table) == "*,*;*,*"
     speed, brake = kinds(result, "speed")[0], kinds(result, "brake")[0]
     assert 0 < speed.detail["override"] < 1 and speed.t < brake.t  # slowed before it had to stop
     # The person still in the cell (they walk the same way in both runs; this one ends first).
@@ -126,7 +127,7 @@ def test_under_ssm_the_arm_slows_first_and_restarts_before_the_person_has_gone(s
     # It restarted once the separation had exceeded the resumed move's S_p by the margin for the
     # whole delay: the monitor's own clearance, checked at the restart.
     safety = sim.spec.safety
-    assert result.separation.margin >= 0.0 and resume.t - brake.t >= safety.restart_delay
+    assert result.separation[0].margin >= 0.0 and resume.t - brake.t >= safety.restart_delay
 
 
 def test_a_dirty_piece_put_down_where_the_arm_took_one_is_cleaned_and_packed(sim):
@@ -134,13 +135,13 @@ def test_a_dirty_piece_put_down_where_the_arm_took_one_is_cleaned_and_packed(sim
     assert [e.detail["after"] for e in kinds(result, "human_deed")] == ["PIECE_TRASH"]
     assert [(a["agent"], a["action"]) for a in result.actions][-3:] == [
         ("cleaning", "move"), ("cleaning", "clean"), ("assembly", "assemble")]
-    assert result.done and result.packed == 2
+    assert result.done and result.packed[0] == 2
 
 
 def test_a_person_does_not_reach_into_the_cell_under_the_arm(sim):
     result = sim.run(TableState.parse("*,*;*,P"), "fixed", intrusions=[sim.visit(0.0, 3, "remove")])
     assert kinds(result, "human_reach")[0].detail["reaches"] is False
-    assert not kinds(result, "human_deed") and result.packed == 1
+    assert not kinds(result, "human_deed") and result.packed[0] == 1
 
 
 def test_visits_must_not_overlap_and_must_name_a_cell_and_deed(sim):
@@ -164,7 +165,7 @@ def test_a_policy_that_never_gets_anywhere_ends_at_the_time_limit(sim):
     result = sim.run(TableState.parse("PT,*;*,*"), "dynamic", stubborn, humans_per_min=0.0, time_limit_s=20.0)
     assert not result.done and result.reason.startswith("time limit 20 s")
     fails = [a for a in result.actions if a["action"] == "assemble_fail"]
-    assert len(fails) >= 5 and result.packed == 0
+    assert len(fails) >= 5 and result.packed[0] == 0
     assert all(a["t1"] - a["t0"] == pytest.approx(sim.model.assemble_fail_s[0], abs=1e-9) for a in fails)
 
 
@@ -203,13 +204,13 @@ def test_taking_the_last_piece_ends_the_task_even_during_a_move_to_trash(stop_si
 def test_a_move_given_up_on_the_way_brakes_on_its_path_and_the_next_one_starts_there(sim, monkeypatch):
     # With the collision agent blind (a person is near whenever the table changes, and it
     # would have stopped the arm first), the review is what stops the moving arm.
-    monkeypatch.setattr(Episode, "watch", lambda self: None)
+    monkeypatch.setattr(_ArmWatch, "watch", lambda self: None)
     result = sim.run(TableState.parse("P,P;P,P"), "fixed", intrusions=[sim.visit(-4.4, 0, "remove")])
     deed = kinds(result, "human_deed")[0]
     assert [(e.t, e.detail["reason"]) for e in kinds(result, "divert")] == [(deed.t, "no assemble at c0")]
-    labels = [p.label for p in result.pieces]
+    labels = [p.label for p in result.pieces[0]]
     assert labels[:3] == ["move home->c0", "divert: move home->c0", "move off-path->c1"]
-    _, brake, after = result.pieces[:3]
+    _, brake, after = result.pieces[0][:3]
     assert brake.action == "brake" and brake.agent == "assembly" and brake.k0 * result.period == deed.t
     assert 0 < brake.n * result.period <= sim.spec.safety.stopping_time
     # The brake stays on the move's line and ends at rest, where the next move starts.
@@ -218,4 +219,4 @@ def test_a_move_given_up_on_the_way_brakes_on_its_path_and_the_next_one_starts_t
     assert np.allclose(qd_stop, 0.0, atol=1e-12) and np.array_equal(after.state(0.0)[0], q_stop)
     assert_within_limits(result.trajectory(), sim.model.limits, *sim.model.position_limits)
     assert result.to_json()["stopped_s"] == 0.0  # a worker's brake is not a collision stop
-    assert result.done and result.packed == 3
+    assert result.done and result.packed[0] == 3

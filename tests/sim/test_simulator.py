@@ -54,7 +54,7 @@ def assert_on_swept_lines(result, lines: np.ndarray, world=None) -> None:
     stretches is checked here, at OFF_PATH_SAMPLES configurations, for collisions."""
     a, b = lines[:, 0], lines[:, 1]
     ab = b - a
-    for piece in result.pieces:
+    for piece in result.pieces[0]:
         if piece.segment is None:
             continue
         q0, d = piece.segment.line
@@ -107,8 +107,8 @@ def check_episode(simulator, episode: int) -> dict[str, float]:
     accounted for), and beside it every motion on a swept line, no clean repeated and, every
     5th episode, no sample colliding. Returns the audit's figures and the preemptions
     (``lvibra audit`` and ``bench/safety_audit.py`` run many more of these)."""
-    result = run_episode(simulator, episode, HIGH_RATE)
-    record = audit_episode(simulator, episode, HIGH_RATE, result=result)
+    result = run_episode(simulator.cell, episode, HIGH_RATE)
+    record = audit_episode(simulator.cell, episode, HIGH_RATE, result=result)
     what = f"episode {episode} [{record.table}]"
     assert not record.violations, f"{what}: {'; '.join(record.violations)}"
     assert_on_swept_lines(result, model_lines(simulator.model), simulator.scene.world)

@@ -14,14 +14,15 @@ from types import SimpleNamespace
 import numpy as np
 import pytest
 
-import lvibra.sim.team as team_module
+import lvibra.sim.episode as team_module
 from lvibra.audit.arms import arm_distances
 from lvibra.audit.episode import pieces, pieces_added_by_people
 from lvibra.audit.separation import audit
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import TableState
 from lvibra.learning.solvers.team_plan import fixed, greedy
-from lvibra.sim.team import TeamScene, simulate_team
+from lvibra.sim.cell_scene import CellScene
+from lvibra.sim.game import simulate_team
 from lvibra.task.play import run
 from tests.conftest import team_for
 from tests.limits import assert_within_limits
@@ -40,8 +41,8 @@ same time); cheaper to build than panda2's default 3x3."""
 
 
 @pytest.fixture(scope="module")
-def scene() -> TeamScene:
-    return TeamScene.build(load_shared_cell("panda2", ROWS, COLS), team_for(ROWS, COLS))
+def scene() -> CellScene:
+    return CellScene.of_team(load_shared_cell("panda2", ROWS, COLS), team_for(ROWS, COLS))
 
 
 def _table(seed: int) -> TableState:
@@ -68,7 +69,7 @@ def holding_intervals(actions: list[dict], arm: str) -> list[tuple[str, float, f
     return out
 
 
-_SCENE: list[TeamScene] = []
+_SCENE: list[CellScene] = []
 """The scene the episodes run in (the worker processes inherit it)."""
 
 

@@ -83,7 +83,7 @@ def test_chromium_draws_the_robot_moving_and_the_person(browser, tmp_path):
     result = CellSimulator(spec, model_for("panda", 2, 2)).run(start, Authority.FIXED, None, 12.0, 2, 60.0)
     # From 7.9 s: the arm, restarted, moves at speed while the person who stopped it still
     # stands at the table (leaving at 8.47 s).
-    replay = replay_of_sim(spec, result, start).clip(7.9, 9.0)
+    replay = replay_of_sim(result, start).clip(7.9, 9.0)
     person = replay.humans[0]
     assert person.t[0] == 0 and person.t[-1] > 0.4
     page = tmp_path / "replay.html"

@@ -28,7 +28,7 @@ def page():
     spec = load_cell("panda")
     start = TableState.parse(START)
     result = CellSimulator(spec, model_for("panda", 2, 2)).run(start, Authority.FIXED, None, 12.0, 2, 60.0)
-    replay = replay_of_sim(spec, result, start).clip(6.5, 9.5)  # a person in the cell, the arm restarting
+    replay = replay_of_sim(result, start).clip(6.5, 9.5)  # a person in the cell, the arm restarting
     return spec, replay, replay_html(replay)
 
 

@@ -52,10 +52,10 @@ def test_a_plan_replay_changes_the_table_as_the_plan_does_and_lasts_as_long(pand
 
 
 def test_a_run_replays_the_same_from_memory_and_from_its_timeline_file(run, tmp_path):
-    spec, start, result = run
+    _, start, result = run
     path = tmp_path / "timeline.json"
     result.timeline.write_json(path)
-    live, back = replay_of_sim(spec, result, start), read_replay(path)
+    live, back = replay_of_sim(result, start), read_replay(path)
     assert back.cells[0].name == "panda" and back.rows == live.rows
     assert [(t, str(s)) for t, s in back.tables] == [(t, str(s)) for t, s in live.tables]
     assert back.captions == live.captions
@@ -96,8 +96,8 @@ def test_a_runs_trajectory_file_changes_the_table_where_its_jobs_end_in_any_form
 
 
 def test_a_clip_starts_at_zero_from_the_state_at_its_start(run):
-    spec, start, result = run
-    replay = replay_of_sim(spec, result, start)
+    _, start, result = run
+    replay = replay_of_sim(result, start)
     t0, t1 = 2.0, 4.5
     clip = replay.clip(t0, t1)
     assert clip.duration == pytest.approx(t1 - t0, abs=0.011)
