@@ -53,10 +53,26 @@ def test_export_model_has_one_model_per_arm_and_the_conflicts(tmp_path):
     assert conflicts["of"] == len(conflicts["activities"]) ** 2 and conflicts["count"] == len(conflicts["pairs"])
 
 
+def test_cell_show_of_three_arms_has_each_arm_and_the_conflicts_of_every_pair(tmp_path):
+    cell = ("--cell", "panda3", "--rows", "2", "--cols", "2")
+    shown = run("cell", "show", *cell)
+    assert shown.returncode == 0, shown.stderr
+    lines = shown.stdout.splitlines()
+    assert lines[0] == "cell panda3: 3 arms (west, east, south)"
+    assert [line.split(":")[0] for line in lines if line.startswith("arm ")] == ["arm west", "arm east", "arm south"]
+    assert sum(line.startswith("pack ") for line in lines) == 3  # each arm's bin, solved by IK
+    out = tmp_path / "m.json"
+    assert run("cell", "export-model", *cell, "-o", str(out)).returncode == 0
+    exported = json.loads(out.read_text())["conflicts"]
+    shown_pairs = [line for line in lines if line.startswith("conflicts ")]
+    assert shown_pairs == [f"conflicts {' / '.join(c['arms'])}: {c['count']:,} of {c['of']:,} pairs of activities "
+                           "may not run at the same time" for c in exported]
+    assert len(shown_pairs) == 3
+
+
 def test_two_arm_inputs_that_do_not_apply_exit_2_with_one_line(tmp_path):
     cases = [
         (("simulate", *CELL, "--table", "P,*;*,P", "--export", str(tmp_path / "t.csv")), "written as JSON"),
-        (("cell", "show", *CELL), "lists several arms"),
         (("plan", *CELL, "--table", "P,*;*,P", "--solver", "policy"), "a policy file of its arms"),
         (("plan", *CELL, "--table", "P,*;*,P", "--export", str(tmp_path / "t.csv")), "written as JSON"),
         (("plan", "--table", "P,*;*,P", "--solver", "one-arm"), "one-arm compares with several arms"),

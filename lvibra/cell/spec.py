@@ -294,9 +294,8 @@ def load_cell(
     data = read_cell_file(path)
     if "arms" in data:
         raise CellSpecError(
-            f"{path}: lists several arms ([[arms]]); lvibra plan, simulate, train, replay, evaluate, audit "
-            "and cell export-model take it (cell show and sweep take single-arm cells so far); in code, "
-            "lvibra.load_shared_cell reads it", field="arms")
+            f"{path}: lists several arms ([[arms]]); every lvibra command but sweep takes it (sweep takes "
+            "single-arm cells so far); in code, lvibra.load_shared_cell reads it", field="arms")
     try:
         spec = CellSpec.from_dict(data, source=str(path))
     except (ValueError, RecursionError) as exc:

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
@@ -21,6 +21,11 @@ from lvibra.cli.app import (
 )
 from lvibra.io import check_distinct
 from lvibra.motion.trajectory import FORMATS
+
+if TYPE_CHECKING:
+    from lvibra.cell.spec import CellSpec
+    from lvibra.kinematics.robot import Robot
+    from lvibra.motion.model import MotionModel
 
 
 @app.command()
@@ -47,23 +52,49 @@ def cell_show(
     cols: ColsOption = None,
     cache: CacheOption = True,
 ) -> None:
-    """Show the grid, every location's pose and IK status, action durations and Q-table size."""
+    """Show the grid, every arm's location poses with their IK status and its action durations,
+    the conflicts of every two arms, and the Q-table sizes."""
     from lvibra.cell.layout import paper_q_table_size
-    from lvibra.cell.spec import load_cell
+    from lvibra.cell.shared import SharedCellSpec, load_any_cell
     from lvibra.cell.table import N_CONTENTS
     from lvibra.kinematics.robot import Robot
-    from lvibra.motion.build import build_motion_model
-    from lvibra.motion.report import location_status
+    from lvibra.task.build import build_team
 
-    spec = load_cell(cell, rows, cols)
-    model = build_motion_model(spec, cache=cache)
-    robot = Robot(spec)
-    n = model.n_cells
-    echo(f"cell {spec.name}: {spec.robot.urdf} ({robot.dof} DoF), tool frame {spec.robot.tool_frame}")
+    spec = load_any_cell(cell, rows, cols)
+    several = isinstance(spec, SharedCellSpec)
+    cells = spec.arm_cells if isinstance(spec, SharedCellSpec) else (spec,)
+    team = build_team(spec, cache=cache)
+    robots = [Robot(c) for c in cells]
+    model = team.models[0]
+
+    def robot_line(k: int) -> str:
+        return f"{cells[k].robot.urdf} ({robots[k].dof} DoF), tool frame {cells[k].robot.tool_frame}"
+
+    echo(f"cell {spec.name}: " + (f"{len(cells)} arms ({', '.join(team.names)})" if several else robot_line(0)))
     echo(f"grid {model.rows}x{model.cols}, pitch {spec.grid.pitch} m, cells c{{row*cols+col}}:")
     for r in range(model.rows):
         echo(("  " + "  ".join(f"{name:<4}" for name in model.cell_names[r * model.cols : (r + 1) * model.cols])).rstrip())
+    for k, name in enumerate(team.names):
+        echo("")
+        if several:
+            x, y, z = cells[k].robot.base_pose[:3]
+            echo(f"arm {name}: {robot_line(k)}, base at ({x:g}, {y:g}, {z:g}) m")
+        _show_arm(cells[k], team.models[k], robots[k])
     echo("")
+    for pair in team.pairs:
+        echo(f"conflicts {' / '.join(pair.arms)}: {int(pair.table.sum()):,} of {pair.table.size:,} pairs of "
+             f"activities may not run at the same time")
+    layout, n = model.layout, model.n_cells
+    if not several:
+        echo(f"Q-table (paper, N x C^N x Na): {n} x {N_CONTENTS}^{n} x {layout.n_actions} = {paper_q_table_size(n):,}")
+    echo(f"Q-table (lvibra MDP, locations x C^N x actions): {layout.n_locations} x {N_CONTENTS}^{n} x "
+         f"{layout.n_actions} = {layout.q_table_size():,}" + (" (one arm's)" if several else ""))
+
+
+def _show_arm(spec: CellSpec, model: MotionModel, robot: Robot) -> None:
+    """One arm's part of ``cell show``: its locations with their IK status, its durations."""
+    from lvibra.motion.report import location_status
+
     echo(f"{'location':<9} {'x [m]':>7} {'y [m]':>7} {'z [m]':>7}   IK status")
     for loc in location_status(spec, model, robot):
         if loc.given:
@@ -83,16 +114,6 @@ def cell_show(
         echo(f"{label:<18} {values.min():7.3f}  {values.mean():7.3f}  {values.max():7.3f}")
     source = "cache" if model.stats is None else f"built in {model.stats.total_s:.2f} s"
     echo(f"motion model: {len(model.primitives())} primitives, {source}")
-    echo("")
-    layout = model.layout
-    echo(
-        f"Q-table (paper, N x C^N x Na): {n} x {N_CONTENTS}^{n} x {layout.n_actions} = "
-        f"{paper_q_table_size(n):,}"
-    )
-    echo(
-        f"Q-table (lvibra MDP, locations x C^N x actions): {layout.n_locations} x {N_CONTENTS}^{n} x "
-        f"{layout.n_actions} = {layout.q_table_size():,}"
-    )
 
 
 @cell_app.command("export-model")
