@@ -68,6 +68,9 @@ class Intrusion:
     """What the person does there: put down a piece, trash or both, or remove what is there."""
     reaches: bool = True
     """False when the person saw the robot at the cell and kept the hand back."""
+    stop_out: float = 0.0
+    """How far out of the table edge the person stopped walking in, seeing an arm in the way
+    [m] (0: at the edge; one who stopped keeps the hand back)."""
 
     @property
     def t_arrive(self) -> float:
@@ -144,7 +147,8 @@ class Human:
             return 0.0
         come = min_jerk((t - intrusion.t0) / intrusion.walk_s)
         go = min_jerk((t - intrusion.t_withdrawn) / intrusion.walk_s)
-        return intrusion.approach * (1.0 - come + go)
+        offset = intrusion.approach * (1.0 - come + go)
+        return max(offset, intrusion.stop_out) if intrusion.stop_out else offset
 
     def posture(self, intrusion: Intrusion, t: float) -> dict[str, tuple[np.ndarray, np.ndarray]]:
         """Capsule end points at time ``t`` [s]: walking, reaching or at rest."""
@@ -213,7 +217,10 @@ class Human:
         else:
             come = _min_jerk((t - intrusion.t0) / intrusion.walk_s)
             go = _min_jerk((t - intrusion.t_withdrawn) / intrusion.walk_s)
-            shift = (intrusion.approach * (1.0 - come + go))[:, None] * self.outward
+            offset = intrusion.approach * (1.0 - come + go)
+            if intrusion.stop_out:
+                offset = np.maximum(offset, intrusion.stop_out)
+            shift = offset[:, None] * self.outward
         ends = {
             "torso": (self.hip + shift, self.neck + shift),
             "upper_arm": (self.shoulder + shift, elbow + shift),

@@ -2,7 +2,9 @@
 something down or takes it away at the end of the dwell, withdraws and walks away
 (:class:`Phase`). The camera agent reads the table the moment a person has changed it.
 
-A person who sees the arm at the cell, or in the way of the reach, keeps the hand back.
+A person who sees the arm at the cell, or in the way of the reach, keeps the hand back; one who
+would walk into an arm standing in the way (a stopped one, near the table edge) stops short
+where they are and keeps the hand back too.
 """
 
 from __future__ import annotations
@@ -18,13 +20,15 @@ import numpy as np
 from lvibra.cell.layout import cell_name
 from lvibra.sim.arm import Arm
 from lvibra.sim.clock import Clock, leading
-from lvibra.sim.human import Intrusion, Postures
+from lvibra.sim.human import Human, Intrusion, Postures
 from lvibra.sim.scene import Scene
 from lvibra.sim.timeline import EventKind, HumanTrack, Timeline
 from lvibra.society.cell import CellState
 
 REACH_CLEARANCE = 0.05
 """A person reaches into a cell only if the hand and arm would keep this far from the arm [m]."""
+WALK_CLEARANCE = 0.05
+"""A person walks on towards the table edge only while the body keeps this far from every arm [m]."""
 REACH_SAMPLES = 12
 """Postures of the reach checked against the arm."""
 EPSILON_S = 1e-9
@@ -79,7 +83,8 @@ class People:
         self.phase = Phase.WALKING_IN
         self.next = 0
         """Index of the person in the cell, or of the next to come."""
-        self._postures: dict[tuple[float, bool], tuple[int, Postures, dict[int, Postures]]] = {}
+        self._postures: dict[tuple[float, bool, float], tuple[int, Postures, dict[int, Postures]]] = {}
+
 
     def present(self) -> bool:
         """True while a person is in the cell."""
@@ -101,7 +106,7 @@ class People:
         """The postures of ``visit`` at every control tick from its start to its end, computed
         in one pass when first asked for, and the row of time step ``k`` (a time step off the
         tick grid gets a row of its own)."""
-        key = (visit.t0, visit.reaches)
+        key = (visit.t0, visit.reaches, visit.stop_out)
         known = self._postures.get(key)
         period, tick_k = self.clock.period, self.clock.tick_k
         if known is None:
@@ -119,6 +124,7 @@ class People:
     def advance(self, k: int) -> None:
         """Move the people on to time step ``k``: arrivals, reaches, deeds, departures."""
         t = k * self.clock.period + EPSILON_S
+        self._walk(k)
         while True:
             if self.active is None:
                 if not self._arriving(t):
@@ -141,7 +147,8 @@ class People:
     def still(self, k: int, step: int) -> int:
         """How many of the time steps k, k + step, k + 2 step, ... come before the next
         milestone of the people (an arrival, a phase's end): :meth:`advance` does nothing at
-        them (the same test it makes)."""
+        them (the same test it makes); while a person walks in, only those before the first at
+        which an arm (standing still meanwhile) would be in the way."""
         if self.active is None:
             if self.next >= len(self.visits):
                 return sys.maxsize
@@ -149,8 +156,15 @@ class People:
         else:
             due = self.phase.ends(self.active)
         period = self.clock.period
-        return leading(lambda i: (k + i * step) * period + EPSILON_S < due,
-                       (due - EPSILON_S - k * period) / (step * period))
+        quiet = leading(lambda i: (k + i * step) * period + EPSILON_S < due,
+                        (due - EPSILON_S - k * period) / (step * period))
+        h = self.active
+        if h is not None and self.phase is Phase.WALKING_IN and not h.stop_out and h.walk_s:
+            clear = 0
+            while clear < quiet and self._clear_at(h, k + clear * step):
+                clear += 1
+            return clear
+        return quiet
 
     def tracks(self, end: int) -> list[HumanTrack]:
         """The capsules of every person who came in up to time step ``end``, at every tick."""
@@ -179,11 +193,31 @@ class People:
         self.timeline.add(self.clock.now(), EventKind.HUMAN_ENTER, "human", id=self.next, cell=cell_name(h.cell),
                           deed=h.deed.value)
 
+    def _walk(self, k: int) -> None:
+        """A person walking in who would come within :data:`WALK_CLEARANCE` of an arm as it
+        stands at time step ``k`` (a control tick) stops where they were at the tick before
+        (clear of every arm: checked there, or counted clear by :meth:`still`)."""
+        h = self.active
+        if h is None or self.phase is not Phase.WALKING_IN or h.stop_out or not h.walk_s or self._clear_at(h, k):
+            return
+        last = max(k - self.clock.tick_k, round(h.t0 / self.clock.period))
+        out = Human.walk_offset(h, last * self.clock.period)
+        self.active = self.visits[self.next] = replace(h, reaches=False, stop_out=out)
+        self.timeline.add(self.clock.now(), EventKind.HUMAN_STOP, "human", id=self.next, cell=cell_name(h.cell),
+                          out_m=round(out, 6))
+
+    def _clear_at(self, h: Intrusion, k: int) -> bool:
+        """True when ``h``'s person at time step ``k`` keeps :data:`WALK_CLEARANCE` from every arm
+        where it is."""
+        body = self.scene.humans[h.cell].body(self.scene.humans[h.cell].posture(h, k * self.clock.period))
+        return all(scene.world.distance_to_group(arm.q, body) >= WALK_CLEARANCE for scene, arm in self.arms)
+
     def _reach(self) -> None:
         h = self.active
         assert h is not None
-        # Seeing the arm at the cell, or in the way, the person keeps the hand back.
-        if not self._reach_is_clear(h):
+        # Seeing the arm at the cell, or in the way, the person keeps the hand back (as one who
+        # stopped short does).
+        if h.stop_out or not self._reach_is_clear(h):
             h = self.active = self.visits[self.next] = replace(h, reaches=False)
         self.timeline.add(self.clock.now(), EventKind.HUMAN_REACH, "human", id=self.next, cell=cell_name(h.cell),
                           reaches=h.reaches)

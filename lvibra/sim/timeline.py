@@ -66,6 +66,9 @@ class EventKind(StrEnum):
     """An agent told everyone the table (``table``)."""
     HUMAN_ENTER = "human_enter"
     """A person starts walking in (``id``, ``cell``, ``deed``)."""
+    HUMAN_STOP = "human_stop"
+    """The person walking in stopped short (``out_m`` out of the table edge), an arm standing
+    in the way; they keep the hand back."""
     HUMAN_REACH = "human_reach"
     """The person at the table edge reaches into the cell, or keeps the hand back
     (``reaches``)."""

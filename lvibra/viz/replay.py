@@ -210,6 +210,8 @@ def _caption(e: Event, jobs: dict[str, str], say: Callable[[str, float, str], No
         deed = _text(d["deed"])
         why = "to take away what lies there" if deed == "remove" else f"to put down {deed}"
         say(PEOPLE, e.t, f"person {int(d['id'])} walks to {_text(d['cell'])} {why}")
+    elif e.kind is EventKind.HUMAN_STOP:
+        say(PEOPLE, e.t, f"person {int(d['id'])} stops {float(d['out_m']):.2f} m short of the edge: an arm in the way")
     elif e.kind is EventKind.HUMAN_REACH:
         does = f"reaches into {_text(d['cell'])}" if d.get("reaches") else "waits at the edge"
         say(PEOPLE, e.t, f"person {int(d['id'])} {does}")

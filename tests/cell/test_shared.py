@@ -50,7 +50,7 @@ def test_grid_override_applies_to_every_arm():
 
 
 def test_each_command_family_is_told_which_loader_reads_which_file():
-    with pytest.raises(CellSpecError, match=r"panda2\.toml: lists several arms \(\[\[arms\]\]\); lvibra plan, simulate, train, replay, evaluate, audit and cell export-model take it"):
+    with pytest.raises(CellSpecError, match=r"panda2\.toml: lists several arms \(\[\[arms\]\]\); every lvibra command but sweep takes it"):
         load_cell("panda2")
     with pytest.raises(CellSpecError, match=r"panda\.toml: has one arm \(no \[\[arms\]\]\); read it with lvibra\.load_cell"):
         load_shared_cell("panda")

@@ -2,10 +2,9 @@
 episodes with people, each audited as ``lvibra audit`` audits it (every arm against S_p at every
 1 ms sample, its limits, its stops, every pair of arms by the audit's own capsule distances),
 every pair also measured here with coal on the URDF collision geometry; without people the
-simulation takes exactly the time the game's play says.
-
-Known, and not hidden: episodes 8 and 11 of the same campaign fail their audit (a person
-reaches into west where the collision agent stopped it; README, "Three arms and more")."""
+simulation takes exactly the time the game's play says. In episode 8 the collision agent stops
+west on its carry near the people's edge, and the person walking in stops short of it (before,
+they walked into the stopped arm)."""
 
 from __future__ import annotations
 
@@ -21,6 +20,8 @@ from lvibra.learning.solvers.team_plan import fixed, greedy
 from lvibra.motion.conflicts import CLEARANCE
 from lvibra.sim.cell_scene import CellScene
 from lvibra.sim.game import simulate_team
+from lvibra.sim.people import WALK_CLEARANCE
+from lvibra.sim.timeline import EventKind
 from lvibra.task.play import run
 from tests.conftest import ArmDistance, team_for
 
@@ -35,11 +36,17 @@ def scene() -> CellScene:
     return CellScene.of_team(load_shared_cell("panda3", 2, 2), team_for(2, 2, "panda3"))
 
 
-@pytest.mark.parametrize("episode", [1, 2])  # dynamic (greedy) and fixed authority
+@pytest.mark.parametrize("episode", [1, 2, 8])  # dynamic (greedy) and fixed authority
 def test_episodes_with_people_pass_the_audit_and_keep_every_pair_of_arms_apart(scene, episode):
     result = run_episode(scene, episode, RATE)
     audit = audit_episode(scene, episode, RATE, result=result)
     assert audit.violations == (), audit.violations
+    stops = [e for e in result.timeline.events if e.kind is EventKind.HUMAN_STOP]
+    if episode == 8:
+        [stop] = stops
+        visit = result.intrusions[stop.detail["id"]]
+        assert visit.stop_out == pytest.approx(stop.detail["out_m"], abs=1e-6) and visit.stop_out > 0.0
+        assert not visit.reaches and audit.distance >= WALK_CLEARANCE - 1e-3
     assert result.done and sum(result.packed) > 0 and len(result.packed) == 3
     assert result.human_events > 0 and audit.arm_distance is not None and audit.arm_distance > 0.0
     paths = result.trajectories()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import itertools
 
 import fcl
@@ -61,6 +62,21 @@ def test_no_point_of_a_person_moves_faster_than_the_human_speed(size):
         assert human.walk_offset(intrusion, intrusion.t1) == pytest.approx(spec.humans.approach_distance)
         assert human.walk_offset(intrusion, intrusion.t_deed) == 0.0
         assert np.allclose(human.posture(intrusion, intrusion.t_deed)["hand"][1], intrusion.target)
+
+
+def test_a_person_who_stopped_short_stays_there_until_walking_away(setting):
+    spec, _, targets = setting
+    human = Human(spec, targets[4])
+    visit = dataclasses.replace(intrusion_schedule(spec, 30.0, 60.0, targets, np.random.default_rng(1))[0],
+                                reaches=False, stop_out=0.4)
+    ts = np.arange(visit.t0, visit.t1 + 1e-9, 0.001)
+    offsets = np.array([human.walk_offset(visit, t) for t in ts])
+    assert offsets.min() == 0.4 and offsets[0] == pytest.approx(spec.humans.approach_distance)
+    stood = ts[offsets == 0.4]  # from where the walk in passed 0.4 m to where the walk away does
+    assert stood[0] < visit.t_arrive and stood[-1] > visit.t_withdrawn
+    assert np.all(np.diff(offsets[ts <= visit.t_arrive]) <= 0) and np.all(np.diff(offsets[ts >= visit.t_withdrawn]) >= 0)
+    hand = human.posture(visit, visit.t_deed)["hand"][1]  # the hand kept back, the body 0.4 m out
+    assert np.allclose(hand, human.rest + 0.4 * human.outward)
 
 
 @pytest.mark.parametrize("size", [2, 3, 4])

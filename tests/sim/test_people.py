@@ -4,12 +4,16 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
+import pinocchio as pin
 import pytest
 
 from lvibra.cell.spec import load_cell
 from lvibra.cell.table import Deed, TableState
+from lvibra.kinematics.ik import solve_ik
+from lvibra.kinematics.robot import tool_down_rotation
 from lvibra.sim.clock import Clock
-from lvibra.sim.people import People, Phase
+from lvibra.sim.people import WALK_CLEARANCE, People, Phase
 from lvibra.sim.scene import Scene
 from lvibra.sim.simulator import CellSimulator
 from lvibra.sim.timeline import EventKind, Timeline
@@ -88,3 +92,42 @@ def test_still_counts_the_ticks_before_the_next_milestone(sim):
         counted += quiet == 0
     assert counted == 10  # two visits: they come in, reach, act, are out of the cell, leave
     assert probe.still(end, scene.tick_k) > 10**9  # nobody left to come
+
+
+def test_a_person_walking_into_an_arm_standing_at_the_edge_stops_short(sim):
+    """The arm stands with its tool over the people's edge; the person walking up to c0 stops
+    at the last tick clear of it, keeps the hand back, and leaves; the ticks still() counts are
+    exactly those at which advance changes nothing, and jumping over them stops the person
+    at the same place."""
+    scene: Scene = sim.scene
+    model = sim.model
+    edge = pin.SE3(tool_down_rotation(0.0), np.array([0.75, 0.0, 0.25]))  # panda: people at +x, edge x = 0.85
+    arm = ArmAt(solve_ik(scene.robot, edge, seeds=[model.location_q[0]]).q)
+    visit = sim.visit(0.5, 0, "P")
+
+    def run(jump: bool):
+        cell = CellState(model.layout, model.move_s, 0, TableState.parse("*,*;*,*"))
+        clock, timeline = Clock(model.period, scene.tick_k, Box()), Timeline()
+        people = People(scene, [visit], cell, [(scene, arm)], clock, timeline, lambda: None)
+        k, end = 0, round(visit.t1 / model.period) + scene.tick_k
+        while k < end:
+            clock.set(k)
+            quiet = people.still(k, scene.tick_k)
+            before = (people.active, people.phase, people.next, len(timeline.events))
+            people.advance(k)
+            assert ((people.active, people.phase, people.next, len(timeline.events)) == before) == (quiet > 0), k
+            k += scene.tick_k * (max(quiet, 1) if jump else 1)
+        return people, cell, timeline
+
+    people, cell, timeline = run(jump=False)
+    [stop] = [e for e in timeline.events if e.kind is EventKind.HUMAN_STOP]
+    seen = people.visits[0]
+    assert seen.stop_out == pytest.approx(stop.detail["out_m"], abs=1e-6) and 0.05 < seen.stop_out < visit.approach
+    assert not seen.reaches and str(cell.table) == "*,*;*,*"  # no deed
+    assert [e.kind for e in timeline.events] == [EventKind.HUMAN_ENTER, EventKind.HUMAN_STOP, EventKind.HUMAN_REACH,
+                                                  EventKind.HUMAN_LEAVE]
+    human = scene.humans[0]
+    for t in np.arange(seen.t0, seen.t1, 0.01):  # never closer than the clearance (checked at the ticks)
+        assert scene.world.distance_to_group(arm.q, human.body(human.posture(seen, float(t)))) >= WALK_CLEARANCE - 0.02
+    jumped, _, jumped_timeline = run(jump=True)
+    assert jumped.visits == people.visits and jumped_timeline.to_dict() == timeline.to_dict()

@@ -1,5 +1,6 @@
 """The vectorised human model (Human.postures, the capsule poses of a whole visit) is the
-scalar one (Human.posture, _capsule_pose) bit for bit, reaching or not, walking or not; a row
+scalar one (Human.posture, _capsule_pose) bit for bit, reaching or not, walking or not, stopped
+short of the edge or not; a row
 out of reach is refused as the scalar model refuses it."""
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ def test_postures_and_poses_are_the_scalar_model_bit_for_bit(size):
     spec = load_cell("panda", size, size)
     targets = Grid.from_spec(spec).centers + np.array([0.0, 0.0, 0.06])
     visits = intrusion_schedule(spec, 30.0, 200.0, targets, np.random.default_rng(size))[:6]
-    visits += [dataclasses.replace(visits[0], reaches=False), dataclasses.replace(visits[1], walk_s=0.0)]
+    visits += [dataclasses.replace(visits[0], reaches=False), dataclasses.replace(visits[1], walk_s=0.0),
+               dataclasses.replace(visits[2], reaches=False, stop_out=0.31)]  # stopped short of the edge
     for visit in visits:
         human = Human(spec, visit.target)
         ks = np.arange(round(visit.t0 / 0.001), round(visit.t1 / 0.001) + 1, 7)
