@@ -75,8 +75,6 @@ def test_train_then_plan_with_the_policy(capsys, policies):
     (("plan", "--table", "P,*;*,P", "--solver", "policy", "--policy", "{policy}"),
      "is a two-arm policy (central learner); this cell has one arm and needs a one-arm policy"),
     (("train", *CELL, "-o", "{out}", "--learner", "neural", "--updates", "8"), "--updates is for single-arm training"),
-    (("train", "--cell", "panda3", "--rows", "2", "--cols", "2", "-o", "{out}", "--learner", "neural", "--steps", "100"),
-     "the neural learner of several arms plays a pair of arms"),
 ])
 def test_bad_input_exits_2_with_one_line_and_keeps_the_output(capsys, tmp_path, policies, args, message):
     out = tmp_path / "p.npz"

@@ -116,15 +116,14 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
     from lvibra.cell.table import TableState
     from lvibra.learning.tabular.checkpoint import checkpoint_path, output_lock, require_checkpoint
     from lvibra.learning.team_learn import save_team_policy, train
-    from lvibra.learning.team_learner import NEURAL_ARMS, TeamConfig, check_grid, check_learner, piece_tables
+    from lvibra.learning.team_learner import TeamConfig, check_grid, piece_tables
     from lvibra.task.build import build_team
     from lvibra.task.play import run
 
     kind = learner or LearnerKind.CENTRAL
     if "--resume" in single_arm_options and kind is not LearnerKind.NEURAL:
-        neural = ", or use --learner neural" if len(load_shared_cell(cell).arms) == NEURAL_ARMS else ""
         raise LvibraError(f"--resume: the {kind} learner of a cell of several arms keeps no checkpoint (a run is minutes); "
-                          f"train afresh without it{neural}")
+                          "train afresh without it, or use --learner neural")
     if single_arm_options:
         takes = "neural training takes --learner, --steps, --resume" if kind is LearnerKind.NEURAL else \
             "training takes --learner, --episodes"
@@ -134,7 +133,6 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
     count = "decisions" if kind is LearnerKind.NEURAL else "episodes"
     config = TeamConfig(default if episodes is None else episodes, seed=seed)
     spec = load_shared_cell(cell, rows, cols)
-    check_learner(kind, len(spec.arms))
     if kind is not LearnerKind.NEURAL:
         check_grid(spec.grid.rows, spec.grid.cols)  # before the team is built
     with output_lock(output):  # a second run on -o stops here, before any work

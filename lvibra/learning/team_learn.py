@@ -1,4 +1,4 @@
-"""Learning in the arms' Markov game (any number of arms; the neural learner: two): train a
+"""Learning in the arms' Markov game (any number of arms, every learner): train a
 learner (:func:`train`), keep it in a policy file (:func:`save_team_policy`) and read it back
 (:func:`load_team_policy`, a Chooser for :func:`~lvibra.task.play.run`). The learners: :mod:`lvibra.learning.tabular.team_tabular`.
 
@@ -153,7 +153,7 @@ def _read_tabular(meta: TeamPolicyMeta, arrays: dict[str, np.ndarray]) -> Tabula
 def _read_neural(meta: TeamPolicyMeta, arrays: dict[str, np.ndarray]) -> TeamLearner:
     from lvibra.learning.neural.team_neural import NeuralTeamLearner
 
-    return NeuralTeamLearner.from_arrays(arrays)
+    return NeuralTeamLearner.from_arrays(arrays, len(meta.identity.arms))
 
 
 def _train_tabular(team: Team, kind: LearnerKind, config: TeamConfig, progress: Callable[[int], None] | None,
@@ -197,7 +197,7 @@ def train(team: Team, kind: LearnerKind | str, config: TeamConfig = TeamConfig()
     (:func:`lvibra.learning.tabular.checkpoint.output_lock`)."""
     kind = choose(LearnerKind, kind, "learner")
     if kind not in LEARNERS:
-        raise ParameterError("learner", f"{kind.value!r} does not learn the two-arm game yet; use one of: "
+        raise ParameterError("learner", f"{kind.value!r} does not learn the game of the arms yet; use one of: "
                              f"{', '.join(k.value for k in LEARNERS)}")
     if resume and not LEARNERS[kind].resumes:
         raise ParameterError("resume", f"is for the neural learner: the {kind} learner keeps no checkpoint "

@@ -1,4 +1,4 @@
-"""What a two-arm learner is: its kinds, the interface planning and policy files need of it
+"""What a learner of several arms is: its kinds, the interface planning and policy files need of it
 (:class:`TeamLearner`), its training options, and the grids the tabular learners take.
 
 A learner is a :data:`~lvibra.task.play.Chooser`: ``run(team, table, learner,
@@ -18,26 +18,26 @@ from typing import Protocol
 import numpy as np
 
 from lvibra.cell.table import IS_PIECE, Content, TableState
-from lvibra.errors import LvibraError, ParameterError
+from lvibra.errors import ParameterError
 from lvibra.learning.identity import is_int
 from lvibra.task.game import GameState, Team
 
 
 class LearnerKind(StrEnum):
-    """Who learns in the two-arm game (the CLI's ``--learner``)."""
+    """Who learns in the game of the arms (the CLI's ``--learner``)."""
 
     INDEPENDENT = "independent"
     """One Q-table per arm over its own observation (table, own location, other's activity)."""
     CENTRAL = "central"
     """One Q-table over the joint state, choosing the acting arm's action."""
     NEURAL = "neural"
-    """The compact learner: one network over the cells, parameters shared across cells (on the
-    two-arm game lvibra.learning.neural.team_neural, one network deciding for the arm on turn; on
-    one-arm cells lvibra.learning.neural.neural_train)."""
+    """The compact learner: one network over the cells, parameters shared across cells (on a
+    cell of several arms lvibra.learning.neural.team_neural, one network deciding for the arm on
+    turn; on one-arm cells lvibra.learning.neural.neural_train)."""
 
 
 class TeamLearner(Protocol):
-    """What planning and the policy file need of a two-arm learner."""
+    """What planning and the policy file need of a learner of several arms."""
 
     @property
     def kind(self) -> LearnerKind:
@@ -69,7 +69,7 @@ PROGRESS_EVERY = 1_000
 
 @dataclass(frozen=True)
 class TeamConfig:
-    """Options of a two-arm training run."""
+    """Options of a training run of several arms."""
 
     episodes: int = DEFAULT_EPISODES
     """Training episodes."""
@@ -105,19 +105,6 @@ def piece_tables(rows: int, cols: int) -> tuple[TableState, ...]:
     digits = itertools.product(range(len(Content)), repeat=rows * cols)
     return tuple(TableState(rows, cols, tuple(Content(d) for d in reversed(ds)))
                  for ds in digits if any(IS_PIECE[d] for d in ds))
-
-
-NEURAL_ARMS = 2
-"""The arms the neural learner plays: its jitted game (:mod:`lvibra.learning.neural.team_jax`)
-keeps (2,) arm fields and a conflict table per arm against the other; the game of
-:mod:`lvibra.task.game` and the tabular learners take any number."""
-
-
-def check_learner(kind: LearnerKind, n_arms: int) -> None:
-    """LvibraError unless the learner ``kind`` takes ``n_arms`` arms."""
-    if kind is LearnerKind.NEURAL and n_arms != NEURAL_ARMS:
-        raise LvibraError(f"the neural learner of several arms plays a pair of arms (its jitted game is written "
-                          f"for two); this cell has {n_arms}: use --learner independent or central")
 
 
 def check_grid(rows: int, cols: int) -> None:

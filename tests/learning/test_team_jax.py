@@ -1,5 +1,6 @@
-"""The JAX two-arm game (:mod:`lvibra.learning.neural.team_jax`) against Team, the owner of the rules:
-over seeded random plays on panda2 2x2 and 3x2 (actions drawn uniformly among Team's mask),
+"""The JAX game of the arms (:mod:`lvibra.learning.neural.team_jax`) against Team, the owner of the
+rules: over seeded random plays on panda2 2x2 and 3x2 and panda3 2x2 (three arms; actions drawn
+uniformly among Team's mask),
 the jitted turn, mask, step, ticks and done equal Team's at every decision, one state at a
 time and as one vmapped batch of all the different states met."""
 
@@ -30,6 +31,7 @@ GRIDS = {
     # 3x2 is the grid the two-arm simulation tests build too (one cold build for both).
     "2x2": ((2, 2), 300, 0, ("wait passes the turn",)),
     "3x2": ((3, 2), 60, 1, ("wait passes the turn", "backs off", "goes home", "both activities end together")),
+    "panda3 2x2": ((2, 2, "panda3"), 150, 2, ("wait passes the turn", "backs off", "goes home")),
 }
 
 
@@ -60,19 +62,20 @@ def _note_rules(team: Team, decision: Decision, seen: Counter[str]) -> None:
     its advances."""
     state, k, allowed = decision.state, decision.arm, decision.allowed
     here = team.layout.cell_at(state.arms[k].location)
-    seen["wait passes the turn"] += bool(allowed[team.wait_action] and state.arms[1 - k].left == 0)
+    seen["wait passes the turn"] += bool(allowed[team.wait_action]
+                                         and all(a.left == 0 for j, a in enumerate(state.arms) if j != k))
     seen["goes home"] += bool(allowed[team.home_action])
     seen["backs off"] += bool(here >= 0 and state.table[here] != Content.EMPTY and allowed[: team.layout.n_cells].any())
     s, advances = team.decide(state, k, decision.action), 0
     while team.turn(s) is None and not team.done(s):
-        first, second = s.arms
-        seen["both activities end together"] += first.left == second.left > 0
+        ends = [a.left for a in s.arms if a.left > 0]
+        seen["both activities end together"] += len(ends) > 1 and ends.count(min(ends)) > 1
         s, _ = team.advance(s)
         advances += 1
     seen["most advances in a step"] = max(seen["most advances in a step"], advances)
 
 
-def _play(grid: tuple[int, int], games: int, seed: int) -> Plays:
+def _play(grid: tuple[int, int] | tuple[int, int, str], games: int, seed: int) -> Plays:
     team = team_for(*grid)
     plays = Plays(team, tj.JaxTeam.of(team))
     rng = np.random.default_rng(seed)
@@ -159,7 +162,7 @@ def batch(plays):
 
 def test_the_vmapped_batch_equals_team_on_different_states(plays, batch):
     decisions, n = plays.decisions, plays.team.n_actions
-    assert len(set(batch.states)) > len(decisions) // 2  # many different states, not one repeated
+    assert len(set(batch.states)) > len(decisions) // 3  # many different states, not one repeated (waits repeat some)
     rows = np.arange(len(decisions)) * n
     np.testing.assert_array_equal(batch.turns[rows], [d.arm for d in decisions])
     np.testing.assert_array_equal(batch.masks[rows], np.stack([d.allowed for d in decisions]))
@@ -212,7 +215,8 @@ def test_the_batched_step_equals_teams_unchecked_step_for_every_action(plays, ba
             raised += 1
             continue
         assert (batch.after[i], int(batch.ticks[i])) == (expected, expected_dt), (state, action)
-        swaps += action == team.wait_action and expected.arms[1 - team.turn(state)].waiting
+        k = team.turn(state)
+        swaps += action == team.wait_action and any(a.waiting for j, a in enumerate(expected.arms) if j != k)
     np.testing.assert_array_equal(batch.done, [Team.done(s) for s in batch.after])
     np.testing.assert_array_equal(batch.done_after, batch.done)
     assert swaps > 0 and raised > 0

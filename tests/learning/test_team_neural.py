@@ -1,6 +1,7 @@
-"""The central neural learner of the two-arm game: a short run on panda2 2x2 finishes every
+"""The central neural learner of the game of the arms: a short run on panda2 2x2 finishes every
 table with a piece close to the exact makespan and never below it, the same seed gives the
-same parameters bit for bit, and the learner's arrays rebuild a learner that chooses the same."""
+same parameters bit for bit, and the learner's arrays rebuild a learner that chooses the same.
+On three arms (panda3) its network reads every other arm and plays allowed actions only."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ import jax
 import numpy as np
 import pytest
 
+from lvibra.cell.table import TableState
 from lvibra.errors import ParameterError, PolicyFileError, TrainingInterrupted
 from lvibra.learning.neural.team_neural import NeuralTeamLearner, train_team_neural
 from lvibra.learning.neural.team_neural_dqn import TeamNeuralConfig
@@ -70,7 +72,7 @@ def test_arrays_round_trip_to_the_same_choices(trained, plans):
     team, learner = trained
     arrays = learner.arrays()
     assert all(v.dtype == np.float32 for k, v in arrays.items() if k.startswith("param/"))
-    rebuilt = NeuralTeamLearner.from_arrays(arrays)
+    rebuilt = NeuralTeamLearner.from_arrays(arrays, 2)
     assert rebuilt.config == CONFIG
     for table, plan in zip(piece_tables(2, 2)[::8], plans[0][::8], strict=True):
         again = run(team, table, rebuilt, "policy")
@@ -78,7 +80,7 @@ def test_arrays_round_trip_to_the_same_choices(trained, plans):
                [(a.arm, a.action, a.cell, a.t0) for a in plan.actions]
     del arrays["param/params/stay_1/bias"]
     with pytest.raises(ValueError, match="do not fit a network of width 64"):
-        NeuralTeamLearner.from_arrays(arrays)
+        NeuralTeamLearner.from_arrays(arrays, 2)
 
 
 def test_options_are_checked():
@@ -135,3 +137,36 @@ def test_the_same_seed_gives_the_same_parameters_through_an_interruption(trained
         train_team_neural(team_for(3, 2), SHORT, checkpoint=ckpt, resume=True)
     with pytest.raises(ParameterError, match="resume finds no checkpoint"):
         train_team_neural(team, SHORT, checkpoint=tmp_path / "none.npz", resume=True)
+
+
+def test_the_network_of_three_arms_plays_allowed_actions_and_its_arrays_name_their_arms():
+    """An untrained network on panda3 2x2 (its widths grow with the arms): greedy play chooses
+    only what Team's mask allows at every decision; its arrays rebuild the same choices for
+    three arms and are refused for two."""
+    from lvibra.learning.neural.team_jax import JaxTeam, to_jax
+    from lvibra.learning.neural.team_neural_net import TeamArrays, TeamQNet, cell_features, features, global_features
+
+    team = team_for(2, 2, "panda3")
+    jt, ta = JaxTeam.of(team), TeamArrays.of(team)
+    state = team.start(TableState.parse("P,PT;T,P"))
+    cell_x, glob, here = features(jt, ta, to_jax(state), np.int32(0), np.asarray(team.mask(state, 0)))
+    assert cell_x.shape == (4, cell_features(3)) == (4, 35) and glob.shape == (global_features(3),) == (34,)
+    net = TeamQNet(16)
+    params = jax.tree.map(np.asarray, net.init(jax.random.PRNGKey(0), cell_x, glob, here))
+    learner = NeuralTeamLearner(dataclasses.replace(CONFIG, hidden=16), params)
+    chosen = []
+
+    def chooser(team, state, k, mask):
+        action = learner(team, state, k, mask)
+        assert mask[action], (state, k, action)
+        chosen.append(action)
+        return action
+
+    run(team, TableState.parse("P,PT;T,P"), chooser, "policy")
+    assert len(chosen) > 3
+    again = NeuralTeamLearner.from_arrays(learner.arrays(), 3)
+    replay = []
+    run(team, TableState.parse("P,PT;T,P"), lambda *a: replay.append(again(*a)) or replay[-1], "policy")
+    assert replay == chosen
+    with pytest.raises(ValueError, match="do not fit a network of width 16 for 2 arms"):
+        NeuralTeamLearner.from_arrays(learner.arrays(), 2)

@@ -1,5 +1,7 @@
-"""The two-arm game of :mod:`lvibra.task.game` as pure JAX functions, for a learner that
-steps thousands of games at once inside ``jax.jit``, with no Python per step.
+"""The game of the arms of :mod:`lvibra.task.game` (any number of arms) as pure JAX functions,
+for a learner that steps thousands of games at once inside ``jax.jit``, with no Python per
+step. The number of arms is static: it is read from the arrays' shapes, and the rules unroll
+over the arms at trace time (one compilation per grid and number of arms).
 
 :class:`JaxTeam` holds, as fixed arrays, everything :class:`~lvibra.task.game.Team` reads
 in its hot paths (its outcome and offered tables, the arms' durations, the conflict table);
@@ -19,9 +21,9 @@ Arrays are shaped by the grid, so a batch holds games of one grid; one compilati
 
 Why :func:`step` advances time at most once: after a decision the loop of
 :meth:`Team.step` advances only while no arm may decide, that is while each arm is busy or
-waiting. One advance ends the activity (or both) with the fewest ticks left, and an arm whose
-activity ends is free and no longer waits, so an arm may decide after it. Hence 0 advances (an
-arm is free at once) or 1, never a loop.
+waiting. One advance ends the activities with the fewest ticks left, and an arm whose activity
+ends is free and no longer waits, so an arm may decide after it. Hence 0 advances (an arm is
+free at once) or 1, never a loop.
 """
 
 from __future__ import annotations
@@ -36,7 +38,6 @@ from jax.typing import ArrayLike
 
 from lvibra.cell.table import IS_PIECE, N_CONTENTS, Content
 from lvibra.errors import LvibraError
-from lvibra.learning.team_learner import LearnerKind, check_learner
 from lvibra.task.game import ArmState, GameState, Team
 
 _EMPTY = int(Content.EMPTY)
@@ -66,13 +67,13 @@ class JaxTeam(NamedTuple):
     content: jax.Array
     """(L, 4, N + 4) int: that cell's content digit afterwards."""
     offered: jax.Array
-    """(L, 4) int, bit a for action a: the actions offered before the rules about the other arm."""
+    """(L, 4) int, bit a for action a: the actions offered before the rules about the other arms."""
     conflicts: jax.Array
-    """(2, L, 4, A) int, bit a for action a < N + 3: ``conflicts[k, l, c, b]``, the actions of
-    arm k at location l over content c whose activity conflicts with the other arm's activity
-    b (the conflict table, row by row for arm 0, column by column for arm 1)."""
+    """(K, K, L, 4, A) int, bit a for action a < N + 3: ``conflicts[k, j, l, c, b]``, the
+    actions of arm k at location l over content c whose activity conflicts with arm j's
+    activity b (the conflict table of the pair, from arm k's side; 0 for j = k)."""
     ticks: jax.Array
-    """(2, A) int: each arm's duration of every activity in ticks (0 for a rest)."""
+    """(K, A) int: each arm's duration of every activity in ticks (0 for a rest)."""
     rests: jax.Array
     """(L,) int: the rest activity at every location."""
     cells: jax.Array
@@ -81,13 +82,12 @@ class JaxTeam(NamedTuple):
     """(L,) int, bit j for cell j: the cells a move from each location can go to (a back-off's
     moves)."""
     home: jax.Array
-    """() int: the home location, where both arms start."""
+    """() int: the home location, where every arm starts."""
 
     @classmethod
     def of(cls, team: Team) -> JaxTeam:
         """The arrays of ``team``'s rules. Team owns the tables (its private hot-path copies
         are read here, so there is one statement of what an action does)."""
-        check_learner(LearnerKind.NEURAL, team.n_arms)
         outcomes = np.array(team.tables.outcomes, dtype=np.int32)
         n_locations, n_cells = team.layout.n_locations, team.layout.n_cells
         rests = np.array(team.tables.rests, dtype=np.int32)
@@ -100,10 +100,13 @@ class JaxTeam(NamedTuple):
         if team.n_actions > _MOST_BITS:
             raise LvibraError(f"a grid of {n_cells} cells has {team.n_actions} actions per arm; the JAX game keeps a "
                               f"mask in the bits of an int32 and takes at most {_MOST_BITS} (at most {_MOST_BITS - 4} cells)")
-        table = np.asarray(team.conflict_table(0, 1), dtype=bool)
-        # Both arms as "mine against theirs": arm 1's conflicts are the table's columns.
         started = outcomes[:, :, : team.wait_action, 0]  # (L, 4, N + 3): a wait starts nothing
-        conflicts = np.stack([_bits(mine[started], axis=2) for mine in (table, table.T)])
+        arms = range(team.n_arms)
+        # Every arm as "mine against theirs", against every other arm (nothing against itself).
+        blank = np.zeros((n_locations, N_CONTENTS, team.activities.n), dtype=np.int32)
+        conflicts = np.stack([np.stack([blank if j == k else
+                                        _bits(np.asarray(team.conflict_table(k, j), dtype=bool)[started], axis=2)
+                                        for j in arms]) for k in arms])
         return cls(
             activity=jnp.asarray(outcomes[..., 0]),
             end=jnp.asarray(outcomes[..., 1]),
@@ -124,6 +127,11 @@ class JaxTeam(NamedTuple):
         return int(self.activity.shape[2]) - 4
 
     @property
+    def n_arms(self) -> int:
+        """K, the arms (static: read from an array's shape)."""
+        return int(self.ticks.shape[0])
+
+    @property
     def n_actions(self) -> int:
         """Actions per arm, N + 4 (Team.n_actions)."""
         return int(self.activity.shape[2])
@@ -141,24 +149,24 @@ class JaxTeam(NamedTuple):
 
 class JaxState(NamedTuple):
     """A :class:`GameState` as arrays (a pytree; a batch has a leading axis on every field).
-    Arm ``k``'s :class:`ArmState` is entry ``k`` of the (2,) fields; ints are int32."""
+    Arm ``k``'s :class:`ArmState` is entry ``k`` of the (K,) fields; ints are int32."""
 
     table: jax.Array
     """(N,) int: every cell's content digit."""
     location: jax.Array
-    """(2,) int: where each arm is, or where its current activity ends."""
+    """(K,) int: where each arm is, or where its current activity ends."""
     origin: jax.Array
-    """(2,) int: where its current activity started."""
+    """(K,) int: where its current activity started."""
     activity: jax.Array
-    """(2,) int: its current activity (a rest when idle or waiting)."""
+    """(K,) int: its current activity (a rest when idle or waiting)."""
     left: jax.Array
-    """(2,) int: ticks until that activity ends (0: free)."""
+    """(K,) int: ticks until that activity ends (0: free)."""
     waiting: jax.Array
-    """(2,) bool: it waits for the other arm's activity to end."""
+    """(K,) bool: it waits for another arm's activity to end."""
     cell: jax.Array
-    """(2,) int: the cell its activity changes when it ends (-1: none)."""
+    """(K,) int: the cell its activity changes when it ends (-1: none)."""
     content: jax.Array
-    """(2,) int: that cell's content afterwards."""
+    """(K,) int: that cell's content afterwards."""
 
 
 # --- converters (plain Python side, for tests and for seeding a batch) ----------------------
@@ -167,7 +175,8 @@ def _numpy_batch(states: Sequence[GameState]) -> JaxState:
     """The fields of a batch as numpy arrays (one transfer to the device afterwards, not one
     per field: a small transfer costs more than building the array)."""
     tables = np.array([s.table for s in states], dtype=np.int32).reshape(len(states), -1)
-    arms = np.array([s.arms for s in states], dtype=np.int32).reshape(len(states), 2, len(ArmState._fields))
+    n_arms = len(states[0].arms) if states else 0
+    arms = np.array([s.arms for s in states], dtype=np.int32).reshape(len(states), n_arms, len(ArmState._fields))
     fields = [arms[:, :, i] for i in range(arms.shape[2])]
     fields[4] = fields[4].astype(bool)
     return JaxState(tables, *fields)  # type: ignore[arg-type]
@@ -183,9 +192,9 @@ def _games(fields: Sequence[np.ndarray]) -> list[GameState]:
     table = fields[0].tolist()
     arms = np.stack([f.astype(np.int64) for f in fields[1:]], axis=-1).tolist()
     out = []
-    for digits, pair in zip(table, arms, strict=True):
-        a, b = (ArmState(at, o, act, left, bool(w), c, x) for at, o, act, left, w, c, x in pair)
-        out.append(GameState(tuple(digits), (a, b)))
+    for digits, each in zip(table, arms, strict=True):
+        out.append(GameState(tuple(digits), tuple(ArmState(at, o, act, left, bool(w), c, x)
+                                                  for at, o, act, left, w, c, x in each)))
     return out
 
 
@@ -208,11 +217,12 @@ def from_jax(jstate: JaxState) -> GameState:
 # --- the rules --------------------------------------------------------------------------
 
 def start(jt: JaxTeam, table: ArrayLike) -> JaxState:
-    """Both arms at home, free, over ``table`` ((N,) content digits); :meth:`Team.start`."""
-    home = jnp.full(2, jt.home, dtype=jnp.int32)
+    """Every arm at home, free, over ``table`` ((N,) content digits); :meth:`Team.start`."""
+    n = jt.n_arms
+    home = jnp.full(n, jt.home, dtype=jnp.int32)
     return JaxState(table=jnp.asarray(table, dtype=jnp.int32), location=home, origin=home,
-                    activity=jt.rests[home], left=jnp.zeros(2, jnp.int32), waiting=jnp.zeros(2, bool),
-                    cell=jnp.full(2, -1, jnp.int32), content=jnp.zeros(2, jnp.int32))
+                    activity=jt.rests[home], left=jnp.zeros(n, jnp.int32), waiting=jnp.zeros(n, bool),
+                    cell=jnp.full(n, -1, jnp.int32), content=jnp.zeros(n, jnp.int32))
 
 
 def random_table(key: jax.Array, n_cells: int, shape: tuple[int, ...] = ()) -> jax.Array:
@@ -245,20 +255,26 @@ def done(state: JaxState) -> jax.Array:
 
 
 def turn(state: JaxState) -> jax.Array:
-    """() int: the arm that decides now (the lower index when both are free), -1 for none;
+    """() int: the arm that decides now (the lowest index of those free), -1 for none;
     :meth:`Team.turn` (None there)."""
     free = (state.left == 0) & ~state.waiting
-    return jnp.where(free[0], 0, jnp.where(free[1], 1, -1)).astype(jnp.int32)
+    k = jnp.asarray(-1, dtype=jnp.int32)
+    for j in reversed(range(free.shape[0])):
+        k = jnp.where(free[j], j, k)
+    return k.astype(jnp.int32)
 
 
-def _of(pair: jax.Array, k: jax.Array) -> jax.Array:
-    """Entry ``k`` of a (2,) arm field: a select, cheaper than a gather once vmapped."""
-    return jnp.where(k == 0, pair[0], pair[1])
+def _of(field: jax.Array, k: jax.Array) -> jax.Array:
+    """Entry ``k`` of a (K,) arm field: selects, cheaper than a gather once vmapped."""
+    out = field[-1]
+    for j in reversed(range(field.shape[0] - 1)):
+        out = jnp.where(k == j, field[j], out)
+    return out
 
 
-def _put(pair: jax.Array, k: jax.Array, value: ArrayLike) -> jax.Array:
-    """A (2,) arm field with entry ``k`` set to ``value`` (a select, not a scatter)."""
-    return jnp.where(jnp.arange(2) == k, value, pair)
+def _put(field: jax.Array, k: jax.Array, value: ArrayLike) -> jax.Array:
+    """A (K,) arm field with entry ``k`` set to ``value`` (a select, not a scatter)."""
+    return jnp.where(jnp.arange(field.shape[0]) == k, value, field)
 
 
 def _content_here(jt: JaxTeam, table: jax.Array, location: jax.Array) -> tuple[jax.Array, jax.Array]:
@@ -274,25 +290,31 @@ def _bit(index: jax.Array) -> jax.Array:
 
 def _arm_mask(jt: JaxTeam, state: JaxState, k: jax.Array, pass_ok: jax.Array) -> jax.Array:
     """:meth:`Team._build_mask` of arm ``k`` as the bits of an int32 (bit a: action a), given
-    ``pass_ok``: whether the other arm could act if this one waited (the one rule that needs
-    the other arm's own mask). Bits rather than (N + 4,) bools: a handful of scalar gathers
-    per game instead of a row each, which is what a vmapped mask costs."""
-    other, n, home, wait = 1 - k, jt.n_cells, jt.home_action, jt.wait_action
+    ``pass_ok``: whether, were this arm to wait with no arm busy, the next arm on turn could do
+    anything (the one rule that needs another arm's own mask). Bits rather than (N + 4,)
+    bools: a handful of scalar gathers per game instead of a row each, which is what a vmapped
+    mask costs."""
+    n, home, wait = jt.n_cells, jt.home_action, jt.wait_action
     moves, work = (1 << n) - 1, 0b11 << n  # the move bits; assemble and clean
     location = _of(state.location, k)
     here, content = _content_here(jt, state.table, location)
     offered = jt.offered[location, content]
-    rest = jt.rests[_of(state.location, other)]
-    # Neither with the other's current activity nor with the other standing where it ends.
-    conflict = jt.conflicts[k, location, content, _of(state.activity, other)] | jt.conflicts[k, location, content, rest]
-    other_busy = _of(state.left, other) > 0
-    offered_wait = (offered >> wait) & 1 == 1
-    wait_ok = jnp.where(other_busy, True, jnp.where(_of(state.waiting, other), offered_wait, pass_ok))
+    # Neither with another arm's current activity nor with it standing where that ends; no
+    # cell another arm holds.
+    conflict, held = jnp.int32(0), jnp.int32(0)
+    other_busy = jnp.asarray(False)
+    for j in range(jt.n_arms):
+        me = jnp.asarray(j) == k
+        against = (jt.conflicts[k, j, location, content, state.activity[j]]
+                   | jt.conflicts[k, j, location, content, jt.rests[state.location[j]]])
+        conflict = conflict | jnp.where(me, 0, against)
+        held = held | jnp.where(me, 0, _bit(jt.cells[state.origin[j]]) | _bit(jt.cells[state.location[j]]))
+        other_busy = other_busy | (~me & (state.left[j] > 0))
+    wait_ok = other_busy | pass_ok
     # Committed to a cell that still holds something: it backs off only if its work conflicts.
     committed = (here >= 0) & (content != _EMPTY) & (offered & moves == 0)
     back_off = committed & (offered & ~conflict & work == 0)
     mask = jnp.where(back_off, offered & ~moves | jt.moves_from[location], offered)
-    held = _bit(jt.cells[_of(state.origin, other)]) | _bit(jt.cells[_of(state.location, other)])
     empty = jnp.sum(jnp.where(state.table == _EMPTY, jnp.left_shift(1, jnp.arange(n)), 0))
     mask = mask & ~((held | empty) & moves) & ~conflict  # conflict has no wait bit: waits never conflict
     mask = mask & ~(1 << wait) | jnp.where(wait_ok, 1 << wait, 0)
@@ -302,19 +324,23 @@ def _arm_mask(jt: JaxTeam, state: JaxState, k: jax.Array, pass_ok: jax.Array) ->
     return mask & ~(1 << home) | go_home
 
 
-def _mask_bits(jt: JaxTeam, state: JaxState, k: jax.Array) -> jax.Array:
-    """:func:`mask` as the bits of an int32."""
+def _mask_bits(jt: JaxTeam, state: JaxState, k: jax.Array, depth: int | None = None) -> jax.Array:
+    """:func:`mask` as the bits of an int32. Team's wait rule asks, when no arm is busy,
+    whether the next arm on turn could do anything once this one waits: that arm's mask with
+    this one waiting, whose own wait rule asks the same of the arm after it; unrolled over the
+    arms (``depth`` levels, one per other arm), ending where every arm waits."""
+    depth = jt.n_arms - 1 if depth is None else depth
+    if depth == 0:
+        return _arm_mask(jt, state, k, jnp.asarray(False))
     passed = state._replace(waiting=_put(state.waiting, k, True))
-    other_mask = _arm_mask(jt, passed, 1 - k, jnp.asarray(False))
-    return _arm_mask(jt, state, k, other_mask & ((1 << jt.wait_action) - 1) != 0)
+    nxt = turn(passed)
+    pass_ok = (nxt >= 0) & (_mask_bits(jt, passed, jnp.maximum(nxt, 0), depth - 1) != 0)
+    return _arm_mask(jt, state, k, pass_ok)
 
 
 def mask(jt: JaxTeam, state: JaxState, k: ArrayLike) -> jax.Array:
-    """(N + 4,) bool: the actions arm ``k`` (0 or 1) may take now; :meth:`Team.mask`.
-
-    Team's wait rule asks, when both arms are free, whether the other arm could act once this
-    one waits: that is the other's mask with this arm waiting, whose own wait rule then needs
-    no further mask (a waiting arm is not asked), so the recursion is one level deep."""
+    """(N + 4,) bool: the actions arm ``k`` may take now; :meth:`Team.mask` (its wait rule:
+    :func:`_mask_bits`)."""
     bits = _mask_bits(jt, state, jnp.asarray(k, dtype=jnp.int32))
     return (jnp.right_shift(bits, jnp.arange(jt.n_actions)) & 1) == 1
 
@@ -346,9 +372,9 @@ def _advance(jt: JaxTeam, state: JaxState) -> tuple[JaxState, jax.Array]:
     ends = busy & (state.left == dt)
     table = state.table
     index = jnp.arange(table.shape[0])
-    for a in (0, 1):  # arm 0's effect first, as Team applies them (a cell of -1 matches none)
+    for a in range(state.left.shape[0]):  # arm 0's effect first, as Team applies them (-1 matches no cell)
         table = jnp.where(ends[a] & (index == state.cell[a]), state.content[a], table)
-    # An ended activity rests where it ended; a wait lasts until the other arm's activity ends.
+    # An ended activity rests where it ended; a wait lasts until an activity ends.
     clear = ends | (jnp.any(ends) & state.waiting)
     return JaxState(
         table=table, location=state.location, origin=jnp.where(ends, state.location, state.origin),
@@ -358,12 +384,12 @@ def _advance(jt: JaxTeam, state: JaxState) -> tuple[JaxState, jax.Array]:
 
 
 def settle(jt: JaxTeam, state: JaxState) -> JaxState:
-    """:meth:`Team.settle`: when the arm on turn may do nothing while the other waits on it,
-    the other's wait ends and this arm waits."""
+    """:meth:`Team.settle`: when the arm on turn may do nothing while others wait on it, their
+    waits end and this arm waits."""
     k = turn(state)
     kk = jnp.maximum(k, 0)
-    swap = (k >= 0) & _of(state.waiting, 1 - kk) & (_mask_bits(jt, state, kk) == 0)
-    return state._replace(waiting=jnp.where(swap, jnp.arange(2) == kk, state.waiting))
+    swap = (k >= 0) & jnp.any(state.waiting) & (_mask_bits(jt, state, kk) == 0)
+    return state._replace(waiting=jnp.where(swap, jnp.arange(state.waiting.shape[0]) == kk, state.waiting))
 
 
 def _where(condition: jax.Array, yes: JaxState, no: JaxState) -> JaxState:

@@ -1,12 +1,12 @@
-"""The central neural learner of the two-arm game: train it (:func:`train_team_neural`), play
+"""The central neural learner of the game of the arms (any number): train it (:func:`train_team_neural`), play
 it (:class:`NeuralTeamLearner`, a :class:`~lvibra.learning.team_learner.TeamLearner`), keep it
 as named arrays and rebuild it (:meth:`NeuralTeamLearner.arrays`,
 :meth:`NeuralTeamLearner.from_arrays`).
 
 One network (:class:`~lvibra.learning.neural.team_neural_net.TeamQNet`) decides for whichever arm is
 on turn, learned by double n-step DQN over the jitted game
-(:mod:`lvibra.learning.neural.team_neural_dqn`) from random start tables with a piece, both arms at
-home. Between compiled chunks a run plays a fixed set of held-out tables greedily (the learning
+(:mod:`lvibra.learning.neural.team_neural_dqn`) from random start tables with a piece, every arm
+at home. Between compiled chunks a run plays a fixed set of held-out tables greedily (the learning
 curve: their mean makespan [s] and the share finished) and reports progress. The same seed
 gives the same parameters, bit for bit.
 """
@@ -135,40 +135,41 @@ class NeuralTeamLearner:
         return out
 
     @classmethod
-    def from_arrays(cls, arrays: dict[str, np.ndarray]) -> NeuralTeamLearner:
-        """The learner of :meth:`arrays`; ValueError saying what is wrong with them."""
+    def from_arrays(cls, arrays: dict[str, np.ndarray], n_arms: int) -> NeuralTeamLearner:
+        """The learner of :meth:`arrays`, learned for ``n_arms`` arms; ValueError saying what is
+        wrong with them."""
         from lvibra.learning.neural.dqn import params_of
 
         if OPTIONS not in arrays or arrays[OPTIONS].dtype.kind != "U" or arrays[OPTIONS].shape != ():
-            raise ValueError(f"it has no {OPTIONS} text, which a neural two-arm policy holds")
+            raise ValueError(f"it has no {OPTIONS} text, which a neural policy of several arms holds")
         try:
             config = TeamNeuralConfig(**json.loads(str(arrays[OPTIONS])))
         except (TypeError, ValueError, LvibraError) as exc:
             raise ValueError(f"its {OPTIONS} are not a run's options ({exc})") from None
         learner = cls(config, params_of(arrays))
-        _check_shapes(learner)
+        _check_shapes(learner, n_arms)
         return learner
 
 
-def _check_shapes(learner: NeuralTeamLearner) -> None:
+def _check_shapes(learner: NeuralTeamLearner, n_arms: int) -> None:
     """ValueError unless the parameters are exactly what a network of the recorded width takes
-    (the shapes do not depend on the grid)."""
+    for ``n_arms`` arms (the shapes do not depend on the grid)."""
     import jax
     import jax.numpy as jnp
 
     from lvibra.learning.neural.dqn import params_fit
-    from lvibra.learning.neural.team_neural_net import CELL_FEATURES, GLOBAL_FEATURES, TeamQNet
+    from lvibra.learning.neural.team_neural_net import TeamQNet, cell_features, global_features
 
     net = TeamQNet(learner.config.hidden)
     n = 1
-    want = jax.eval_shape(lambda: net.init(jax.random.PRNGKey(0), jnp.zeros((n, CELL_FEATURES)),
-                                           jnp.zeros(GLOBAL_FEATURES), jnp.zeros(n)))
+    want = jax.eval_shape(lambda: net.init(jax.random.PRNGKey(0), jnp.zeros((n, cell_features(n_arms))),
+                                           jnp.zeros(global_features(n_arms)), jnp.zeros(n)))
     if not params_fit(want, learner.params):
-        raise ValueError(f"its parameters do not fit a network of width {learner.config.hidden}")
+        raise ValueError(f"its parameters do not fit a network of width {learner.config.hidden} for {n_arms} arms")
 
 
 def held_out_starts(team: Team, count: int = EVAL_TABLES, seed: int = EVAL_SEED) -> Any:
-    """A batch of ``count`` seeded start states (random tables with a piece, both arms at
+    """A batch of ``count`` seeded start states (random tables with a piece, every arm at
     home), the same for every run on the grid."""
     import jax
 

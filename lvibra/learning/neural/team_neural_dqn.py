@@ -1,4 +1,4 @@
-"""Double, n-step DQN of the two-arm game, compiled whole (the central neural learner's
+"""Double, n-step DQN of the game of the arms, compiled whole (the central neural learner's
 algorithm): what the game's episodes and buffer are, on the core of
 :mod:`lvibra.learning.neural.dqn_core` that the one-arm learner (:mod:`lvibra.learning.neural.neural_dqn`)
 runs on too.
