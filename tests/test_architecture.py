@@ -178,3 +178,28 @@ def test_sizes(module):
                 f"{path.relative_to(ROOT.parent)}:{node.lineno} {node.name} has {length} lines "
                 f"(at most {MAX_FUNCTION_LINES})"
             )
+
+
+INTERNAL_EXCEPTIONS = {"lvibra.sim.clock": {"TimeLimitReached"}}
+"""Exceptions kept beside the code that raises and catches them, never leaving it: the episode's
+time limit, raised inside an arm's motion and caught by the episode loop."""
+
+
+def test_every_public_exception_is_in_errors():
+    """A class deriving from an exception (by name: ``...Error``, ``Exception``, or one of
+    errors.py's) outside errors.py is private (``_Name``) or one of INTERNAL_EXCEPTIONS."""
+    public = {node.name for node in ast.walk(ast.parse(SOURCES["lvibra.errors"].read_text()))
+              if isinstance(node, ast.ClassDef)}
+    found = []
+    for module, path in SOURCES.items():
+        if module == "lvibra.errors":
+            continue
+        for node in ast.walk(ast.parse(path.read_text())):
+            if not isinstance(node, ast.ClassDef) or node.name.startswith("_"):
+                continue
+            bases = {b.id if isinstance(b, ast.Name) else b.attr if isinstance(b, ast.Attribute) else "" for b in node.bases}
+            if any(b in public or b.endswith(("Error", "Exception", "Interrupt")) for b in bases):
+                if node.name not in INTERNAL_EXCEPTIONS.get(module, set()):
+                    found.append(f"{module}.{node.name}")
+    assert found == [], f"public exceptions outside lvibra/errors.py: {found}"
+    assert "TimeLimitReached" not in public  # the one left outside, and it stays there
