@@ -25,7 +25,6 @@ from lvibra.cli.app import (
     cell_file,
     check_output,
     check_tool_path,
-    count,
     echo,
     status,
 )
@@ -115,8 +114,7 @@ def simulate_command(
     cache: CacheOption = True,
 ) -> None:
     """Run the agent society on a start table in the simulated cell, people coming in."""
-    from lvibra.learning.solve import controller_for
-    from lvibra.sim.simulator import CellSimulator, check_run
+    from lvibra.sim.simulator import check_run
 
     check_output(export, "--export", FORMATS)
     check_tool_path(tool_path, export)
@@ -128,46 +126,7 @@ def simulate_command(
     # --policy greedy is the default under either authority; any other value asks for dynamic.
     chosen = policy if authority is Authority.DYNAMIC or policy != Solver.GREEDY else None
     check_run(authority, chosen, humans, time_limit, seed)
-    from lvibra.cell.shared import is_shared_cell
+    from lvibra.cli.simulation import run_simulation
 
-    if is_shared_cell(cell):
-        from lvibra.cli.team_sim import simulate_team_command
-
-        simulate_team_command(cell, rows, cols, SimulateRun(table, authority, policy, humans, seed, time_limit),
-                              Outputs(export, tool_path, html, json_output, timeline, gantt), cache)
-        return
-    spec, start, model = cell_and_table(cell, rows, cols, table, cache)
-    controller = None if chosen is None else controller_for(spec, model, chosen)
-    result = CellSimulator(spec, model).run(start, authority, controller, humans, seed, time_limit)
-    if timeline is not None:
-        result.timeline.write_json(timeline)
-        status(f"wrote {timeline}")
-    if gantt is not None:
-        result.timeline.write_gantt(gantt, f"{spec.name} {spec.grid.rows}x{spec.grid.cols} [{start}], {authority} authority, seed {seed}")
-        status(f"wrote {gantt}")
-    if export is not None:
-        export_trajectory(export, result.trajectory(), spec, tool_path)
-    if html is not None:
-        from lvibra.cli.replay import write_html
-        from lvibra.viz.replay import replay_of_sim
-
-        write_html(html, replay_of_sim(result, start))
-    if json_output:
-        echo(dumps_json(result.to_json()))
-        return
-    rate = spec.humans.rate_per_min if humans is None else humans
-    echo(f"simulated [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, {authority} authority, "
-          f"{rate:g} people per minute, seed {seed}")
-    for k, a in enumerate(result.actions, 1):
-        given_up = "  (given up on the way)" if a.get("diverted") else ""
-        echo(f"{k:3d}. {a['agent']:<9} {a['action']:<13} {a['cell']:<4} {a['t0']:8.3f} -> {a['t1']:8.3f} s{given_up}")
-    s = result.separation[0]
-    echo(f"{'done' if result.done else 'NOT done'} ({result.reason}) at {result.total_s:.3f} s: "
-          f"{count(result.packed[0], 'piece')} packed, table [{result.table}]; "
-          f"{count(result.human_events, 'person', 'people')} came in, {count(result.preemptions, 'preemption')}")
-    if s.distance is not None:
-        echo(f"closest a person came to the arm in motion: {s.distance:.3f} m (S_p there {s.protective:.3f} m)")
-    speed = result.to_json()
-    if speed["slowed_s"] or speed["stopped_s"]:
-        echo(f"{spec.safety.mode}: slowed {speed['slowed_s']:.3f} s, stopped {speed['stopped_s']:.3f} s, "
-             f"{count(speed['restarts'], 'restart')} with a person still in the cell")
+    run_simulation(cell, rows, cols, SimulateRun(table, authority, policy, humans, seed, time_limit),
+                   Outputs(export, tool_path, html, json_output, timeline, gantt), cache)
