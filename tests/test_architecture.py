@@ -198,8 +198,8 @@ def test_every_public_exception_is_in_errors():
             if not isinstance(node, ast.ClassDef) or node.name.startswith("_"):
                 continue
             bases = {b.id if isinstance(b, ast.Name) else b.attr if isinstance(b, ast.Attribute) else "" for b in node.bases}
-            if any(b in public or b.endswith(("Error", "Exception", "Interrupt")) for b in bases):
-                if node.name not in INTERNAL_EXCEPTIONS.get(module, set()):
-                    found.append(f"{module}.{node.name}")
+            exception = any(b in public or b.endswith(("Error", "Exception", "Interrupt")) for b in bases)
+            if exception and node.name not in INTERNAL_EXCEPTIONS.get(module, set()):
+                found.append(f"{module}.{node.name}")
     assert found == [], f"public exceptions outside lvibra/errors.py: {found}"
     assert "TimeLimitReached" not in public  # the one left outside, and it stays there

@@ -18,6 +18,7 @@ from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
 from lvibra.io import check_writable
 from lvibra.motion.model import MotionModel
+from lvibra.motion.trajectory import Trajectory
 
 
 @dataclass(frozen=True)
@@ -148,3 +149,13 @@ def cell_and_table(cell: str, rows: int | None, cols: int | None, table: str,
     return spec, start, build_motion_model(spec, cache=cache)
 
 
+def export_trajectory(path: Path, trajectory: Trajectory, spec: CellSpec, tool_path: bool) -> None:
+    """Write --export (with the tool's poses for --tool-path)."""
+    from lvibra.motion.trajectory import with_tool_path, write_trajectory
+
+    if tool_path:
+        from lvibra.kinematics.robot import Robot
+
+        trajectory = with_tool_path(trajectory, Robot(spec))
+    write_trajectory(path, trajectory)
+    status(f"wrote {path}")

@@ -7,7 +7,7 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
-from lvibra.cli.app import Outputs, SimulateRun, count, echo, status
+from lvibra.cli.app import Outputs, SimulateRun, count, echo, export_trajectory, status
 from lvibra.io import dumps_json
 from lvibra.learning.modes import Solver
 from lvibra.society.authority import Authority
@@ -100,8 +100,6 @@ def _society(spec: CellSpec | SharedCellSpec, run: SimulateRun, cache: bool) -> 
 def _export(path: Path, spec: Any, scene: CellScene, result: SimResult, tool_path: bool) -> None:
     """--export: one arm's trajectory file, or the JSON or MCAP of several arms."""
     if scene.team is None:
-        from lvibra.cli.tasks import export_trajectory
-
         export_trajectory(path, result.trajectory(), spec, tool_path)
     else:
         from lvibra.cli.team import export_team

@@ -7,7 +7,6 @@ from typing import Annotated
 
 import typer
 
-from lvibra.cell.spec import CellSpec
 from lvibra.cli.app import (
     CacheOption,
     CellOption,
@@ -26,25 +25,13 @@ from lvibra.cli.app import (
     check_output,
     check_tool_path,
     echo,
-    status,
+    export_trajectory,
 )
 from lvibra.io import check_distinct, dumps_json
 from lvibra.learning.modes import Solver
-from lvibra.motion.trajectory import FORMATS, Trajectory
+from lvibra.motion.trajectory import FORMATS
 from lvibra.sim.simulator import TIME_LIMIT_S
 from lvibra.society.authority import Authority
-
-
-def export_trajectory(path: Path, trajectory: Trajectory, spec: CellSpec, tool_path: bool) -> None:
-    """Write --export (with the tool's poses for --tool-path)."""
-    from lvibra.motion.trajectory import with_tool_path, write_trajectory
-
-    if tool_path:
-        from lvibra.kinematics.robot import Robot
-
-        trajectory = with_tool_path(trajectory, Robot(spec))
-    write_trajectory(path, trajectory)
-    status(f"wrote {path}")
 
 
 @app.command("plan")
