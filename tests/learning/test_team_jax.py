@@ -31,7 +31,7 @@ GRIDS = {
     # 3x2 is the grid the two-arm simulation tests build too (one cold build for both).
     "2x2": ((2, 2), 300, 0, ("wait passes the turn",)),
     "3x2": ((3, 2), 60, 1, ("wait passes the turn", "backs off", "goes home", "both activities end together")),
-    "panda3 2x2": ((2, 2, "panda3"), 150, 2, ("wait passes the turn", "backs off", "goes home")),
+    "panda3 2x2": ((2, 2, "panda3"), 80, 2, ("wait passes the turn", "backs off", "goes home")),
 }
 
 
@@ -162,7 +162,7 @@ def batch(plays):
 
 def test_the_vmapped_batch_equals_team_on_different_states(plays, batch):
     decisions, n = plays.decisions, plays.team.n_actions
-    assert len(set(batch.states)) > len(decisions) // 3  # many different states, not one repeated (waits repeat some)
+    assert len(set(batch.states)) > min(1000, len(decisions) // 2)  # many different states, not one repeated
     rows = np.arange(len(decisions)) * n
     np.testing.assert_array_equal(batch.turns[rows], [d.arm for d in decisions])
     np.testing.assert_array_equal(batch.masks[rows], np.stack([d.allowed for d in decisions]))
