@@ -75,7 +75,8 @@ class GamePlay:
         return [ArmCell(layout, m.move_s, layout.home_location, board) for m in self.team.models]
 
     def join(self, episode: Episode) -> tuple[list[AutonomousAgent], list[AutonomousAgent]]:
-        self.episode = episode
+        self.episode: Episode = episode
+        """The episode this play decides for (one per episode)."""
         names = self.team.names
         self.workers = {f"{role}.{n}": WorkerAgent(f"{role}.{n}", episode.cells[k], True, manipulator_of(n), action)
                         for k, n in enumerate(names)
@@ -88,7 +89,7 @@ class GamePlay:
         return job is not None and job.action is ActionKind.ASSEMBLE  # a piece on its way to a pack bin
 
     def still(self, arm: int, k: int) -> int:
-        """None: the arms' wakes interleave on one clock, every tick of each."""
+        """No tick is skipped: the arms' wakes interleave on one clock, every tick of each."""
         return 0
 
     def diverts(self, job: Job) -> bool:

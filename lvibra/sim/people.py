@@ -84,6 +84,9 @@ class People:
         self.next = 0
         """Index of the person in the cell, or of the next to come."""
         self._postures: dict[tuple[float, bool, float], tuple[int, Postures, dict[int, Postures]]] = {}
+        self._walk_scan: tuple[tuple[object, ...], int, int, bool] | None = None
+        """What :meth:`_clear_ticks` found: its key (the person, the tick, where the arms
+        stand), the ticks [start, stop) found clear, and whether the tick ``stop`` is not."""
 
 
     def present(self) -> bool:
@@ -160,11 +163,26 @@ class People:
                         (due - EPSILON_S - k * period) / (step * period))
         h = self.active
         if h is not None and self.phase is Phase.WALKING_IN and not h.stop_out and h.walk_s:
-            clear = 0
-            while clear < quiet and self._clear_at(h, k + clear * step):
-                clear += 1
-            return clear
+            return self._clear_ticks(h, k, step, quiet)
         return quiet
+
+    def _clear_ticks(self, h: Intrusion, k: int, step: int, most: int) -> int:
+        """How many of the ticks k, k + step, ... (at most ``most``) the person walking in is
+        clear of every arm as the arms stand now. The ticks found clear are kept while the
+        arms stay where they are, so asking again at a later tick scans only what is new."""
+        key = (self.next, step, tuple(arm.q.tobytes() for _, arm in self.arms))
+        known = self._walk_scan
+        if known is None or known[0] != key or not known[1] <= k <= known[2]:
+            known = (key, k, k, False)
+        _, start, stop, blocked = known  # the ticks [start, stop) are clear; blocked: stop is not
+        horizon = k + most * step
+        while not blocked and stop < horizon:
+            if self._clear_at(h, stop):
+                stop += step
+            else:
+                blocked = True
+        self._walk_scan = (key, start, stop, blocked)
+        return min(most, (stop - k) // step)
 
     def tracks(self, end: int) -> list[HumanTrack]:
         """The capsules of every person who came in up to time step ``end``, at every tick."""

@@ -64,7 +64,8 @@ class Rounds:
         return [board]  # the one arm's cell is the board
 
     def join(self, episode: Episode) -> tuple[list[AutonomousAgent], list[AutonomousAgent]]:
-        self.episode = episode
+        self.episode: Episode = episode
+        """The episode these rounds decide for (one per episode)."""
         self.cell, self.arm, self.society = episode.board, episode.arms[0], episode.society
         self.workers = {name: WorkerAgent(name, self.cell, self.dynamic) for name in WORKERS}
         self.control = ControlAgent(self.cell, self.policy) if self.dynamic and self.policy is not None else None

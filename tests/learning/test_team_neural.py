@@ -141,7 +141,7 @@ def test_the_same_seed_gives_the_same_parameters_through_an_interruption(trained
 
 def test_the_network_of_three_arms_plays_allowed_actions_and_its_arrays_name_their_arms():
     """An untrained network on panda3 2x2 (its widths grow with the arms): greedy play chooses
-    only what Team's mask allows at every decision; its arrays rebuild the same choices for
+    only what Team's mask allows at every decision; its arrays rebuild the same parameters for
     three arms and are refused for two."""
     from lvibra.learning.neural.team_jax import JaxTeam, to_jax
     from lvibra.learning.neural.team_neural_net import TeamArrays, TeamQNet, cell_features, features, global_features
@@ -164,9 +164,7 @@ def test_the_network_of_three_arms_plays_allowed_actions_and_its_arrays_name_the
 
     run(team, TableState.parse("P,PT;T,P"), chooser, "policy")
     assert len(chosen) > 3
-    again = NeuralTeamLearner.from_arrays(learner.arrays(), 3)
-    replay = []
-    run(team, TableState.parse("P,PT;T,P"), lambda *a: replay.append(again(*a)) or replay[-1], "policy")
-    assert replay == chosen
+    again = NeuralTeamLearner.from_arrays(learner.arrays(), 3)  # the same parameters, leaf by leaf
+    assert jax.tree.all(jax.tree.map(np.array_equal, again.params, learner.params))
     with pytest.raises(ValueError, match="do not fit a network of width 16 for 2 arms"):
         NeuralTeamLearner.from_arrays(learner.arrays(), 2)
