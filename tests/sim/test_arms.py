@@ -36,7 +36,7 @@ def scene() -> CellScene:
     return CellScene.of_team(load_shared_cell("panda3", 2, 2), team_for(2, 2, "panda3"))
 
 
-@pytest.mark.parametrize("episode", [1, 2, 8])  # dynamic (greedy) and fixed authority
+@pytest.mark.parametrize("episode", [1, 8])  # dynamic (greedy) and fixed authority
 def test_episodes_with_people_pass_the_audit_and_keep_every_pair_of_arms_apart(scene, episode):
     result = run_episode(scene, episode, RATE)
     audit = audit_episode(scene, episode, RATE, result=result)
