@@ -210,7 +210,4 @@ def simulate_team(scene: CellScene, table: TableState, chooser: Chooser, humans_
     team = scene.team
     if team is None:
         raise ParameterError("scene", "has no game of the arms: build it with CellScene.of_team(spec, team)")
-    if len(table.cells) != team.layout.n_cells:
-        raise ParameterError("table", f"has {len(table.cells)} cells but the grid has {team.layout.n_cells} "
-                                      f"({team.layout.rows}x{team.layout.cols})")
     return simulate(scene, table, GamePlay(team, chooser), humans_per_min, seed, time_limit_s, intrusions)

@@ -227,7 +227,8 @@ class People:
     def _clear_at(self, h: Intrusion, k: int) -> bool:
         """True when ``h``'s person at time step ``k`` keeps :data:`WALK_CLEARANCE` from every arm
         where it is."""
-        body = self.scene.humans[h.cell].body(self.scene.humans[h.cell].posture(h, k * self.clock.period))
+        postures, i = self._row(h, k)  # the visit's postures, computed once (the monitor reads them too)
+        body = self.scene.humans[h.cell].body_at(postures, i)
         return all(scene.world.distance_to_group(arm.q, body) >= WALK_CLEARANCE for scene, arm in self.arms)
 
     def _reach(self) -> None:

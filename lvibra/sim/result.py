@@ -124,26 +124,25 @@ class SimResult:
     def trajectories(self) -> tuple[Trajectory, ...]:
         """Each arm's executed joint trajectory on one time base, from 0 to :attr:`end_s`,
         sampled every motion period: its jobs, brakes and holds, and standing where it waits."""
-        scene = self.scene
-        period, end = scene.period, round(self.end_s / scene.period)
-        out = []
-        for model, pieces in zip(scene.models, self.pieces, strict=True):
-            builder = TrajectoryBuilder(model.joint_names, period)
-            start = model.layout.start_location
-            q, here, tick = model.location_q[start], model.layout.locations[start], 0
-            for piece in pieces:
-                if piece.k0 > tick:
-                    builder.hold(q, piece.k0 - tick, "wait", "wait", here, here, merge=True)
-                piece.add_to(builder, period)
-                q, here, tick = piece.state(piece.n * period)[0], piece.end, piece.k0 + piece.n
-            if end > tick:
-                builder.hold(q, end - tick, "wait", "wait", here, here, merge=True)
-            out.append(builder.build())
-        return tuple(out)
+        return tuple(self.trajectory(k) for k in range(len(self.arms)))
 
     def trajectory(self, arm: int = 0) -> Trajectory:
-        """Arm ``arm``'s executed trajectory (the one arm's, by default, on a one-arm cell)."""
-        return self.trajectories()[arm]
+        """Arm ``arm``'s executed trajectory (the one arm's, by default, on a one-arm cell), as
+        :meth:`trajectories` lays it out."""
+        scene = self.scene
+        period, end = scene.period, round(self.end_s / scene.period)
+        model = scene.models[arm]
+        builder = TrajectoryBuilder(model.joint_names, period)
+        start = model.layout.start_location
+        q, here, tick = model.location_q[start], model.layout.locations[start], 0
+        for piece in self.pieces[arm]:
+            if piece.k0 > tick:
+                builder.hold(q, piece.k0 - tick, "wait", "wait", here, here, merge=True)
+            piece.add_to(builder, period)
+            q, here, tick = piece.state(piece.n * period)[0], piece.end, piece.k0 + piece.n
+        if end > tick:
+            builder.hold(q, end - tick, "wait", "wait", here, here, merge=True)
+        return builder.build()
 
     def export_dict(self) -> dict[str, Any]:
         """The trajectory JSON of what every arm executed, on one time base

@@ -81,11 +81,6 @@ class CellSimulator:
         :meth:`visit`)."""
         authority = Authority.parse(authority)
         check_run(authority, policy, humans_per_min, time_limit_s, seed)
-        n = self.model.n_cells
-        if len(table.cells) != n:
-            raise ParameterError(
-                "table", f"has {len(table.cells)} cells but the grid has {n} ({self.model.rows}x{self.model.cols})"
-            )
         return simulate(self.cell, table, Rounds(authority, policy), humans_per_min, seed, time_limit_s, intrusions)
 
     def visit(self, t0: float, cell: int, deed: Deed | str) -> Intrusion:
@@ -100,10 +95,14 @@ class CellSimulator:
 
 def simulate(scene: CellScene, table: TableState, decisions: Decisions, humans_per_min: float | None = None,
              seed: int = 0, time_limit_s: float = TIME_LIMIT_S, intrusions: list[Intrusion] | None = None) -> SimResult:
-    """Run one episode of ``scene`` on ``table`` from the start, its arms decided by
-    ``decisions``: people come at ``humans_per_min`` (default: the cell file's rate) seeded by
+    """Run one episode of ``scene`` on ``table`` (ParameterError unless it is of the scene's
+    grid) from the start, its arms decided by ``decisions``: people come at ``humans_per_min`` (default: the cell file's rate) seeded by
     ``seed``, or exactly the visits in ``intrusions``."""
     first = scene.scenes[0]
+    grid = first.model
+    if len(table.cells) != grid.n_cells:
+        raise ParameterError("table", f"has {len(table.cells)} cells but the grid has {grid.n_cells} "
+                                      f"({grid.rows}x{grid.cols})")
     if intrusions is None:
         rate = first.spec.humans.rate_per_min if humans_per_min is None else humans_per_min
         intrusions = intrusion_schedule(first.spec, rate, time_limit_s, first.targets, np.random.default_rng(seed))
