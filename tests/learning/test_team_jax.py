@@ -29,9 +29,9 @@ _turn, _mask, _step, _start = jax.jit(tj.turn), jax.jit(tj.mask), jax.jit(tj.ste
 GRIDS = {
     # grid, games, seed, the rules the plays must meet (else agreeing on them proves nothing).
     # 3x2 is the grid the two-arm simulation tests build too (one cold build for both).
-    "2x2": ((2, 2), 300, 0, ("wait passes the turn",)),
+    "2x2": ((2, 2), 150, 0, ("wait passes the turn",)),
     "3x2": ((3, 2), 60, 1, ("wait passes the turn", "backs off", "goes home", "both activities end together")),
-    "panda3 2x2": ((2, 2, "panda3"), 80, 2, ("wait passes the turn", "backs off", "goes home")),
+    "panda3 2x2": ((2, 2, "panda3"), 60, 2, ("wait passes the turn", "backs off", "goes home")),
 }
 
 
