@@ -50,15 +50,15 @@ def grid(size: int, tables: int, episodes: int | None, policy_file: str | None) 
 
     if policy_file:
         policy = load_policy(policy_file)
-        policy.check_matches(target.identity)
-        learned, train_note = policy.greedy, f"policy {policy_file} ({policy.meta.episodes:,} episodes)"
+        policy.check(target.identity)
+        learned, train_note = policy.learner.greedy, f"policy {policy_file} ({policy.meta.episodes:,} episodes)"
     else:
         config = target.config(episodes=episodes, seed=0)
         with tempfile.TemporaryDirectory() as tmp:
             t0 = time.perf_counter()
             policy, state = train_policy(target, config, Path(tmp) / "p.npz")
             seconds = time.perf_counter() - t0
-        learned = policy.greedy
+        learned = policy.learner.greedy
         train_note = (f"trained {config.episodes:,} episodes x {config.envs} parallel, "
                       f"{state.updates:,} Q-updates in {seconds:.1f} s")
 

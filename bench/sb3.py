@@ -115,7 +115,7 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as tmp:
         policy, state = train_policy(target, config, Path(tmp) / "p.npz")
     q_s = time.perf_counter() - t0
-    times = [task_time(lambda o, m: policy.act(int(o[0]), table_of(o, rows, cols)), env, t) for t in tables]
+    times = [task_time(lambda o, m: policy.learner.act(int(o[0]), table_of(o, rows, cols)), env, t) for t in tables]
     report("peer: tabular Q (lvibra)", times, optimum, q_s,
            f"{config.episodes:,} episodes x {config.envs} parallel, {state.updates:,} Q-updates")
     print(f"  wall time {time.perf_counter() - start:.0f} s (torch {torch.__version__}, 1 thread)")

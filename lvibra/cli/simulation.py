@@ -91,9 +91,9 @@ def _society(spec: CellSpec | SharedCellSpec, run: SimulateRun, cache: bool) -> 
     elif run.policy == Solver.GREEDY:
         chooser, played = greedy, "greedy"
     else:
-        from lvibra.learning.team_learn import load_team_policy
+        from lvibra.learning.policy import load_team_policy
 
-        chooser, played = load_team_policy(Path(run.policy), team), f"the policy in {run.policy}"
+        chooser, played = load_team_policy(Path(run.policy), spec, team), f"the policy in {run.policy}"
     return CellScene.of_team(spec, team), GamePlay(team, chooser), played
 
 

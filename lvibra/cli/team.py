@@ -52,8 +52,9 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
     """``lvibra plan`` on a cell of several arms."""
     from lvibra.cell.shared import load_shared_cell
     from lvibra.cell.table import TableState
+    from lvibra.learning.identity import RunIdentity
+    from lvibra.learning.policy import read_policy
     from lvibra.learning.solvers.team_plan import plan_team
-    from lvibra.learning.team_learn import read_team_policy
     from lvibra.task.build import build_team
     from lvibra.task.play import run, trajectories
 
@@ -66,12 +67,12 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
     check_team_export(export)
     spec = load_shared_cell(cell, rows, cols)
     start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
-    learned = read_team_policy(policy) if policy is not None else None
+    learned = read_policy(policy, len(spec.arm_names)) if policy is not None else None
     if learned is not None:
-        learned.check_cell(spec)  # before the team is built: a wrong grid costs no build
+        learned.check(RunIdentity.of_game(spec))  # before the team is built: a wrong grid costs no build
     team = build_team(spec, cache=cache)
     if learned is not None:
-        learned.check_team(team)
+        learned.check(RunIdentity.of_game(spec, team))
         plan = run(team, start, learned.learner, solver.value)
     else:
         plan = plan_team(team, start, solver.value)

@@ -26,7 +26,7 @@ import numpy as np
 
 from lvibra.errors import PolicyFileError, TrainingInterrupted
 from lvibra.io import atomic_write_bytes, deterministic_npz
-from lvibra.learning.policy import read_npz
+from lvibra.learning.policy_file import read_npz
 
 if TYPE_CHECKING:
     from lvibra.learning.neural.dqn import DQNOptions  # JAX: imported only where a compiled run is

@@ -11,18 +11,19 @@ from lvibra.errors import ParameterError, PolicyFileError
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.modes import Reward, Solver, choose
 from lvibra.learning.plan import Plan, execute, run_controller
-from lvibra.learning.policy import NEURAL_FORMAT, Policy, policy_format, policy_of, read_npz, require_arms
+from lvibra.learning.policy import policy_of
+from lvibra.learning.policy_file import NEURAL_FORMAT, policy_format, read_npz
 from lvibra.learning.solvers.baselines import CONTROLLERS, greedy_controller
 from lvibra.learning.solvers.closed_form import closed_form_plan
 from lvibra.learning.solvers.exact import solve_table
 from lvibra.motion.model import MotionModel
 
 
-def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> Policy:
+def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> Controller:
     """The time-reward policy file at ``path``, tabular or neural (the file says which),
     checked against cell ``spec`` and its motion model (PolicyFileError when it was learned for
     another cell, grid or reward, or a neural one for another workplace). Both are controllers:
-    ``policy(location, table)`` and ``policy.act(location, table)`` give the action."""
+    ``controller(location, table)`` and ``controller.act(location, table)`` give the action."""
     arrays = read_npz(path, "policy file")  # read once, whichever kind it is
     found = policy_format(arrays)
     if found == NEURAL_FORMAT:  # JAX is imported only for a neural policy
@@ -31,14 +32,13 @@ def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> P
         neural = neural_policy_of(arrays, path)
         neural.check_cell(spec)
         return neural.controller(model)  # type: ignore[return-value]
-    require_arms(path, arrays, 1)
-    policy = policy_of(arrays, path)
-    policy.check_matches(RunIdentity.of(spec, Reward.TIME))
+    policy = policy_of(arrays, path, arms=1)
+    policy.check(RunIdentity.of(spec, Reward.TIME))
     if policy.meta.n_states != model.layout.n_states:
         raise PolicyFileError(
             f"policy file {str(path)!r} has {policy.meta.n_states} states, the cell's MDP {model.layout.n_states}"
         )
-    return policy
+    return policy.learner  # type: ignore[no-any-return]
 
 
 def controller_for(spec: CellSpec, model: MotionModel, policy: Path | str) -> Controller:

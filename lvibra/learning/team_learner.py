@@ -9,7 +9,6 @@ the CLI's ``--learner`` takes it from there.
 
 from __future__ import annotations
 
-import hashlib
 import itertools
 from dataclasses import dataclass, field
 from enum import StrEnum
@@ -112,14 +111,3 @@ def check_grid(rows: int, cols: int) -> None:
     if rows * cols > MAX_CELLS:
         raise ParameterError("rows", f"x cols = {rows}x{cols} is {rows * cols} cells; the tabular learners of several arms "
                              f"take at most {MAX_CELLS} (a 2x2 grid)")
-
-
-def game_digest(team: Team) -> str:
-    """SHA-256 of what the game's values depend on: the sampling period, every activity's
-    duration of each arm and the conflict table of every pair."""
-    shapes = " ".join(str(pair.table.shape) for pair in team.pairs)
-    digest = hashlib.sha256(f"{team.period!r} {team.durations.shape} {shapes}".encode())
-    digest.update(team.durations.astype("<i8").tobytes())
-    for pair in team.pairs:
-        digest.update(np.ascontiguousarray(pair.table, dtype=np.bool_).tobytes())
-    return digest.hexdigest()

@@ -40,12 +40,12 @@ def load(cell: str, rows: int | None, cols: int | None, policy: Path | str | Non
     from lvibra.cell.shared import is_shared_cell, load_shared_cell
 
     if is_shared_cell(cell):
-        from lvibra.learning.team_learn import load_team_policy
+        from lvibra.learning.policy import load_team_policy
         from lvibra.task.build import build_team
 
         shared = load_shared_cell(cell, rows, cols)
         team = build_team(shared, cache=cache)
-        return Loaded(shared, team, None if policy is None else load_team_policy(policy, team))
+        return Loaded(shared, team, None if policy is None else load_team_policy(policy, shared, team))
     from lvibra.cell.spec import load_cell
     from lvibra.learning.solve import policy_controller
     from lvibra.motion.build import build_motion_model

@@ -360,7 +360,7 @@ def run_one(job: SweepJob, run: Run) -> dict[str, Any]:
         checkpoint_path(output).unlink(missing_ok=True)
         policy, state = train_policy(target, config, output)
     row = {**job.settings(run), "policy_sha256": sha256_of(output),
-           **evaluate(model, target.mdp, policy.greedy, job.tables, job.table_seed),
+           **evaluate(model, target.mdp, policy.learner.greedy, job.tables, job.table_seed),
            "q_updates": int(state.updates), "wall_s": time.perf_counter() - started}
     write_json(job.row_path(run), row)
     return rounded(row)

@@ -38,6 +38,7 @@ The tables the rules read are built once (:mod:`lvibra.task.tables`).
 
 from __future__ import annotations
 
+import hashlib
 import itertools
 from dataclasses import dataclass, field
 from typing import NamedTuple
@@ -390,3 +391,14 @@ class Team:
             state, dt = self.advance(state)
             elapsed += dt
         return self.settle(state), elapsed
+
+
+def game_digest(team: Team) -> str:
+    """SHA-256 of what the game's values depend on: the sampling period, every activity's
+    duration of each arm and the conflict table of every pair."""
+    shapes = " ".join(str(pair.table.shape) for pair in team.pairs)
+    digest = hashlib.sha256(f"{team.period!r} {team.durations.shape} {shapes}".encode())
+    digest.update(team.durations.astype("<i8").tobytes())
+    for pair in team.pairs:
+        digest.update(np.ascontiguousarray(pair.table, dtype=np.bool_).tobytes())
+    return digest.hexdigest()

@@ -51,7 +51,7 @@ def test_policy_round_trip_and_metadata(trained):
     assert (m.identity.cell, m.identity.rows, m.identity.cols, m.identity.reward, m.seed, m.episodes) == (
         "panda", 2, 2, Reward.TIME, 1, 40_000)
     assert m.identity.cell_digest == spec.digest()
-    assert policy.greedy.shape == (m.n_states,) and policy.q.dtype == np.float32
+    assert policy.learner.greedy.shape == (m.n_states,) and policy.learner.q.dtype == np.float32
 
 
 def test_the_file_keeps_the_flat_metadata_keys(trained):
@@ -87,11 +87,11 @@ def test_mismatched_grid_and_damaged_files_are_refused(trained, tmp_path):
     policy = load_policy(a)
     identity = RunIdentity.of(spec, "time")
     with pytest.raises(PolicyFileError, match=r"learned on a 2x2 grid, not 3x3; train one for this grid or use it with rows = 2, cols = 2$"):
-        policy.check_matches(RunIdentity(identity.cell, identity.cell_digest, 3, 3, "time"))
+        policy.check(RunIdentity(identity.cell, identity.cell_digest, 3, 3, "time"))
     with pytest.raises(PolicyFileError, match=r"learned for cell 'panda' with other values"):
-        policy.check_matches(RunIdentity("panda", "0" * 64, 2, 2, "time"))
+        policy.check(RunIdentity("panda", "0" * 64, 2, 2, "time"))
     with pytest.raises(PolicyFileError, match=r"learned with the 'time' reward, not 'paper'"):
-        policy.check_matches(RunIdentity.of(spec, "paper"))
+        policy.check(RunIdentity.of(spec, "paper"))
     with pytest.raises(PolicyFileError, match=r"learned on a 2x2 grid, not 3x3"):
         policy_controller(load_cell("panda", 3, 3), model_for("panda", 3, 3), a)
     bad = tmp_path / "bad.npz"
@@ -173,7 +173,7 @@ POLICY_DAMAGES: dict[str, tuple[Change, str]] = {
     "format a number": (_meta(format=1), r"has format 1; expected 'lvibra-policy-1'$"),
     "format of a later lvibra": (_meta(format="lvibra-policy-2"), r"has format 'lvibra-policy-2'; expected 'lvibra-policy-1'$"),
     "an unknown key": (_meta(extra=1), META.format(r"unknown metadata extra")),
-    "a missing key": (_meta(gamma=_DROP, rows=_DROP), META.format(r"no gamma recorded")),
+    "a missing key": (_meta(gamma=_DROP, rows=_DROP), META.format(r"no gamma, rows recorded")),
     "a missing identity key": (_meta(rows=_DROP), META.format(r"no rows recorded")),
     "meta a JSON list": (_table("meta", lambda _: np.array("[1, 2]")), META.format(r"the metadata is a JSON list, not an object")),
     "meta not JSON": (_table("meta", lambda _: np.array("{")), META.format(r"its meta is not JSON")),

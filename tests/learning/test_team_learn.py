@@ -12,9 +12,11 @@ from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError, ParameterError, PolicyFileError
 from lvibra.io import deterministic_npz, read_npz
+from lvibra.learning.identity import RunIdentity
+from lvibra.learning.policy import load_team_policy, read_policy
 from lvibra.learning.solvers.team_plan import exact
 from lvibra.learning.tabular.team_tabular import joint_view, own_view
-from lvibra.learning.team_learn import load_team_policy, read_team_policy, save_team_policy, train
+from lvibra.learning.team_learn import save_team_policy, train
 from lvibra.learning.team_learner import LearnerKind, TeamConfig, TeamLearner, check_grid, piece_tables
 from lvibra.task.game import Team
 from lvibra.task.play import run
@@ -108,12 +110,12 @@ def test_save_and_load_give_identical_choices_and_bytes(team, spec, learners, tm
         save_team_policy(path, learner, spec, team, config)
         save_team_policy(again, learner, spec, team, config)
         assert path.read_bytes() == again.read_bytes()
-        loaded = load_team_policy(path, team)
+        loaded = load_team_policy(path, spec, team)
         assert loaded.kind is kind and loaded.n_values == learner.n_values
         for table in piece_tables(2, 2)[::7]:
             a, b = run(team, table, learner, "policy"), run(team, table, loaded, "policy")
             assert [x.to_dict() for x in a.actions] == [x.to_dict() for x in b.actions]
-        meta = read_team_policy(path).meta
+        meta = read_policy(path).meta
         assert (meta.learner, meta.identity.rows, meta.identity.cols, meta.identity.arms) == (kind, 2, 2, team.names)
 
 
@@ -128,10 +130,10 @@ def _one_line(exc: pytest.ExceptionInfo) -> None:
     assert "\n" not in str(exc.value)
 
 
-def test_a_policy_for_another_grid_cell_or_game_is_refused(team, policy_file, tmp_path):
-    policy = read_team_policy(policy_file)
+def test_a_policy_for_another_grid_cell_or_game_is_refused(team, spec, policy_file, tmp_path):
+    policy = read_policy(policy_file)
     with pytest.raises(PolicyFileError, match=r"learned on a 2x2 grid, not 1x2; .* rows = 2, cols = 2") as exc:
-        policy.check_cell(load_shared_cell("panda2", 1, 2))
+        policy.check(RunIdentity.of_game(load_shared_cell("panda2", 1, 2)))
     _one_line(exc)
     arrays = read_npz(policy_file)
 
@@ -142,9 +144,9 @@ def test_a_policy_for_another_grid_cell_or_game_is_refused(team, policy_file, tm
         return path
 
     with pytest.raises(PolicyFileError, match="learned for cell 'panda2' with other values"):
-        read_team_policy(forged("cell_digest")).check_cell(load_shared_cell("panda2", 2, 2))
+        read_policy(forged("cell_digest")).check(RunIdentity.of_game(load_shared_cell("panda2", 2, 2)))
     with pytest.raises(PolicyFileError, match="learned on a game with other durations or conflicts"):
-        load_team_policy(forged("game_digest"), team)  # the same cell file, another motion code
+        load_team_policy(forged("game_digest"), spec, team)  # the same cell file, another motion code
 
 
 @pytest.mark.parametrize(("change", "message"), [
@@ -153,10 +155,15 @@ def test_a_policy_for_another_grid_cell_or_game_is_refused(team, policy_file, tm
     (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "format": "lvibra-policy-1"}))}, "is a one-arm tabular policy"),
     (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "format": "x"}))}, "has format 'x'; expected"),
     (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "learner": "psychic"}))},
-     "damaged: learner 'psychic' is unknown; use one of: independent, central"),
+     r"not an lvibra policy \(learner 'psychic' is unknown; use one of: independent, central"),
     (lambda a, m: {**a, "meta": np.array(json.dumps({k: v for k, v in m.items() if k != "seed"}))},
-     "its metadata lacks seed"),
-    (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "rows": "2"}))}, "rows = '2' is not an integer"),
+     r"not an lvibra policy \(no seed recorded\)"),
+    (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "rows": "2"}))}, r"rows = '2' must be an integer in \[1, 8\]"),
+    (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "n_actions": 6}))},
+     "n_actions = 6 must be 8, the actions of an arm on the 2x2 grid"),
+    (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "arms": ["west"]}))}, "arms = .* are not 2 to 4 arm names"),
+    (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "observation": ["table"]}))},
+     "damaged: its observation table is not the central learner's on its grid"),
     (lambda a, m: {k: v for k, v in a.items() if k != "q0"}, "has no states0 and q0 arrays"),
     (lambda a, m: {**a, "q0": np.full_like(a["q0"], np.nan)}, "q0 holds values that are not finite"),
     (lambda a, m: {**a, "q0": a["q0"][:, :3]}, r"q0 \(\d+, 3\), not \(S, 18\) and \(S, 8\)"),
@@ -167,17 +174,17 @@ def test_a_damaged_or_foreign_file_is_refused_with_one_line(policy_file, tmp_pat
     bad = tmp_path / "bad.npz"
     bad.write_bytes(deterministic_npz(change(arrays, json.loads(str(arrays["meta"])))))
     with pytest.raises(PolicyFileError, match=message) as exc:
-        read_team_policy(bad)
+        read_policy(bad, 2)  # as a command on a cell of two arms reads it
     _one_line(exc)
 
 
 def test_missing_and_non_npz_files_are_refused(tmp_path):
     with pytest.raises(PolicyFileError, match="does not exist"):
-        read_team_policy(tmp_path / "none.npz")
+        read_policy(tmp_path / "none.npz")
     text = tmp_path / "text.npz"
     text.write_text("not a zip")
     with pytest.raises(PolicyFileError, match="is damaged or not an lvibra npz file"):
-        read_team_policy(text)
+        read_policy(text)
 
 
 def test_options_and_grids_out_of_range_are_refused(team):
@@ -205,10 +212,13 @@ def test_three_arms_learn_a_policy_that_two_arm_and_one_arm_cells_refuse_by_its_
     assert len(learner.tables) == 3
     path = tmp_path / "three.npz"
     save_team_policy(path, learner, spec3, three, config)
-    assert load_team_policy(path, three) is not None
+    assert load_team_policy(path, spec3, three) is not None
     with pytest.raises(PolicyFileError, match=r"is a policy of 3 arms \(west, east, south\); this cell has 2 "
                                               r"\(west, east\) and needs a policy of its arms"):
-        read_team_policy(path).check_cell(load_shared_cell("panda2", 2, 2))
+        read_policy(path).check(RunIdentity.of_game(load_shared_cell("panda2", 2, 2)))
+    with pytest.raises(PolicyFileError, match=r"is a three-arm policy \(independent learner\); this cell has two "
+                                              r"arms and needs a policy of its two arms"):
+        read_policy(path, 2)
     from lvibra.learning.solve import policy_controller
     from tests.conftest import model_for
 

@@ -92,24 +92,22 @@ def test_options_are_checked():
 
 def test_the_two_arm_policy_file_holds_it_and_refuses_another_game(trained, plans, tmp_path):
     from lvibra.cell.shared import load_shared_cell
-    from lvibra.learning.team_learn import (
-        load_team_policy,
-        read_team_policy,
-        save_team_policy,
-    )
+    from lvibra.learning.policy import load_team_policy, read_policy
+    from lvibra.learning.team_learn import save_team_policy
     from lvibra.learning.team_learner import TeamConfig
 
     team, learner = trained
     path = tmp_path / "neural2.npz"
-    save_team_policy(path, learner, load_shared_cell("panda2", 2, 2), team, TeamConfig(1, seed=CONFIG.seed))
-    policy = read_team_policy(path)
+    spec = load_shared_cell("panda2", 2, 2)
+    save_team_policy(path, learner, spec, team, TeamConfig(1, seed=CONFIG.seed))
+    policy = read_policy(path)
     assert policy.meta.learner is LearnerKind.NEURAL and policy.meta.observation == ()
     assert policy.meta.episodes == CONFIG.steps and policy.meta.alpha == CONFIG.learning_rate
-    loaded = load_team_policy(path, team)
+    loaded = load_team_policy(path, spec, team)
     for table, plan in zip(piece_tables(2, 2)[::16], plans[0][::16], strict=True):
         assert run(team, table, loaded, "policy").total_s == plan.total_s
     with pytest.raises(PolicyFileError, match="learned on a 2x2 grid, not 3x2"):
-        load_team_policy(path, team_for(3, 2))
+        load_team_policy(path, load_shared_cell("panda2", 3, 2), team_for(3, 2))
 
 
 def test_the_same_seed_gives_the_same_parameters_through_an_interruption(trained, short_run, tmp_path):

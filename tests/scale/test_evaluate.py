@@ -52,7 +52,7 @@ def test_figures_match_the_mdp_rollout_and_value_iteration(reference, policy_fil
     codes = (cells.astype(np.int64) * 4 ** np.arange(4)).sum(axis=1)
     starts = mdp.start_states(codes)
     np.testing.assert_allclose(reference.optimum_s, -value_iteration(mdp).v[starts], rtol=0, atol=1e-9)
-    times, done = rollout(mdp, load_policy(policy_file).greedy, starts)
+    times, done = rollout(mdp, load_policy(policy_file).learner.greedy, starts)
     assert np.array_equal(reference.finished, done)
     np.testing.assert_allclose(reference.learned_s[done], times[done], rtol=0, atol=1e-9)
     summary = reference.summary()
@@ -140,8 +140,9 @@ def test_cli_evaluate_refuses_bad_input_in_one_line(policy_file, args, message):
 
 
 def test_a_two_arm_policy_against_the_exact_makespan(tmp_path):
+    from lvibra.cell.shared import load_shared_cell
+    from lvibra.learning.policy import load_team_policy
     from lvibra.learning.solvers.team_plan import greedy
-    from lvibra.learning.team_learn import load_team_policy
     from lvibra.task.play import run
     from tests.conftest import team_for
 
@@ -152,7 +153,7 @@ def test_a_two_arm_policy_against_the_exact_makespan(tmp_path):
     b = evaluate_policy("panda2", 2, 2, policy, 24, seed=1, runner=Runner("pool", 2), chunk=5)
     assert a.csv() == b.csv()
     team = team_for(2, 2)
-    learner = load_team_policy(policy, team)
+    learner = load_team_policy(policy, load_shared_cell("panda2", 2, 2), team)
     for cells, learned, optimum in zip(a.cells, a.learned_s, a.optimum_s, strict=True):
         table = table_of(2, 2, cells)
         assert learned == run(team, table, learner, "policy").total_s

@@ -185,7 +185,7 @@ def test_the_figures_agree_with_value_iteration(local):
     cells = evaluation_tables(2, 2, SPEC.tables, SPEC.table_seed).astype(np.int64)
     starts = (cells * 4 ** np.arange(4)).sum(axis=1)  # the arm at home: location 0
     for row in rows:
-        learned, finished = rollout(mdp, load_policy(directory / row["policy"]).greedy, starts)
+        learned, finished = rollout(mdp, load_policy(directory / row["policy"]).learner.greedy, starts)
         assert finished.mean() == pytest.approx(row["finished"])
         assert np.all(learned[finished] >= best[starts][finished] - 1e-9)
         assert best[starts][finished].mean() == pytest.approx(row["optimum_mean_s"], abs=1e-8)

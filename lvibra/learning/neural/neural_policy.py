@@ -1,6 +1,6 @@
 """Neural policy files, and the neural policy as a controller for any grid it supports.
 
-A file is one deterministic npz: ``meta`` (JSON: the format, the learner, the cell it was
+A file is one deterministic npz, written and read through :mod:`lvibra.learning.policy`: ``meta`` (JSON: the format, the learner, the cell it was
 learned on and the digest of its workplace, the grid sizes it learned, the run's options), the
 network's parameters (one array per leaf, named by its path) and the learning curve. The same
 run writes the same bytes.
@@ -24,12 +24,11 @@ from lvibra.cell.layout import Layout
 from lvibra.cell.spec import CellSpec, motion_digest
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError, PolicyFileError
-from lvibra.io import atomic_write_bytes, deterministic_npz
 from lvibra.learning.mdp import ActionTimes
 from lvibra.learning.modes import Architecture
 from lvibra.learning.neural.dqn import param_arrays, params_fit, params_of
 from lvibra.learning.neural.neural_dqn import NeuralConfig
-from lvibra.learning.policy import NEURAL_FORMAT, read_npz
+from lvibra.learning.policy_file import NEURAL_FORMAT, read_npz, write_policy_file
 from lvibra.motion.model import MotionModel
 
 FORMAT = NEURAL_FORMAT
@@ -155,9 +154,8 @@ def save_neural_policy(path: Path | str, policy: NeuralPolicy) -> None:
     meta = {"format": FORMAT, "learner": "neural", "cell": policy.cell, "workplace_digest": policy.workplace,
             "sizes": list(policy.sizes), "n_max": policy.n_max, "config": policy.config.to_dict(),
             "lvibra_version": policy.lvibra_version}
-    arrays = {"meta": np.array(json.dumps(meta, sort_keys=True)), **param_arrays(policy.params)}
-    arrays.update({f"curve/{k}": np.asarray(v) for k, v in policy.curve.items()})
-    atomic_write_bytes(path, deterministic_npz(arrays))
+    curve = {f"curve/{k}": np.asarray(v) for k, v in policy.curve.items()}
+    write_policy_file(path, meta, {**param_arrays(policy.params), **curve})
 
 
 def is_neural_policy(arrays: dict[str, np.ndarray]) -> bool:

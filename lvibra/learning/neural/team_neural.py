@@ -31,8 +31,8 @@ from lvibra.learning.run_control import (
     save_tree_checkpoint,
 )
 from lvibra.learning.tabular.checkpoint import require_checkpoint
-from lvibra.learning.team_learner import LearnerKind, game_digest
-from lvibra.task.game import GameState, Team
+from lvibra.learning.team_learner import LearnerKind
+from lvibra.task.game import GameState, Team, game_digest
 
 OPTIONS = "options"
 """Name of the array that holds the run's options (JSON text)."""

@@ -26,7 +26,7 @@ from lvibra.errors import OutputError, OutputInUseError, ParameterError, PolicyF
 from lvibra.io import atomic_write_bytes, deterministic_npz, temporary
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.mdp import CellMDP
-from lvibra.learning.policy import read_npz
+from lvibra.learning.policy_file import read_npz
 from lvibra.learning.tabular.config import QConfig
 from lvibra.learning.tabular.curve import LearningCurve, curve_stride
 from lvibra.learning.tabular.state import EpisodeBatch, TrainState, q_table_problem

@@ -23,7 +23,7 @@ from lvibra.io import check_writable
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.mdp import CellMDP, paper_mdp, time_mdp
 from lvibra.learning.modes import Reward, ShapingName
-from lvibra.learning.policy import Policy, PolicyMeta, save_policy
+from lvibra.learning.policy import Policy, PolicyMeta, QTable, save_policy
 from lvibra.learning.run_control import stop_signals
 from lvibra.learning.tables import check_size
 from lvibra.learning.tabular.checkpoint import (
@@ -129,7 +129,7 @@ def _train_locked(
             started = stopped.state.started if stopped.state is not None else 0
             raise TrainingInterrupted(ckpt, started, config.episodes, stop["signum"]) from None
 
-    policy = Policy(meta, greedy_policy(state.q), state.q.astype(np.float32))
+    policy = Policy(meta, QTable(target.identity.layout, greedy_policy(state.q), state.q.astype(np.float32)))
     save_policy(output, policy)
     ckpt.unlink(missing_ok=True)
     report(state)
