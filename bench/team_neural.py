@@ -31,8 +31,8 @@ import numpy as np
 
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import IS_PIECE, Content, TableState
-from lvibra.learning.neural.team_neural import NeuralTeamLearner, train_team_neural
-from lvibra.learning.neural.team_neural_dqn import TeamNeuralConfig
+from lvibra.learning.neural.dqn import NeuralConfig
+from lvibra.learning.neural.team_neural import GAME_CHUNK, NeuralTeamLearner, train_team_neural
 from lvibra.learning.solvers.team_bound import bound_for
 from lvibra.learning.solvers.team_plan import RULES, exact, one_arm
 from lvibra.learning.team_learner import piece_tables
@@ -101,12 +101,13 @@ def main() -> None:
     t0 = time.perf_counter()
     if args.load:
         with np.load(args.load) as data:
-            learner = NeuralTeamLearner.from_arrays({k: data[k] for k in data.files})
+            learner = NeuralTeamLearner.from_arrays({k: data[k] for k in data.files}, len(team.names))
         print(f"loaded {args.load}: {learner.config}")
         train_s = float("nan")
     else:
-        config = TeamNeuralConfig(steps=args.steps, envs=args.envs, updates=args.updates, batch=args.batch,
-                                  n_step=args.n_step, hidden=args.hidden, learning_rate=args.lr, seed=args.seed)
+        config = NeuralConfig(steps=args.steps, envs=args.envs, updates=args.updates, batch=args.batch,
+                              n_step=args.n_step, hidden=args.hidden, learning_rate=args.lr, chunk=GAME_CHUNK,
+                              seed=args.seed)
         print(f"training {config}")
 
         def report(p) -> None:  # type: ignore[no-untyped-def]

@@ -24,12 +24,11 @@ def train_neural_command(output: Path, cell: str, sizes: str | None, run: tuple[
     )
 
     from lvibra.cell.spec import load_cell
-    from lvibra.learning.neural.neural_dqn import NeuralConfig
+    from lvibra.learning.neural.dqn import NeuralConfig, NeuralProgress
     from lvibra.learning.neural.neural_figure import plot_neural_curve
     from lvibra.learning.neural.neural_policy import size_name
     from lvibra.learning.neural.neural_train import (
         EVAL_TABLES,
-        NeuralProgress,
         neural_target,
         parse_sizes,
         train_neural,

@@ -29,7 +29,7 @@ from lvibra.io import atomic_write_bytes, deterministic_npz
 from lvibra.learning.policy_file import read_npz
 
 if TYPE_CHECKING:
-    from lvibra.learning.neural.dqn import DQNOptions  # JAX: imported only where a compiled run is
+    from lvibra.learning.neural.dqn import NeuralConfig  # JAX: imported only where a compiled run is
 
 STOPPING = (signal.SIGINT, signal.SIGTERM, signal.SIGHUP)
 """The signals a training run stops on, after its checkpoint."""
@@ -104,7 +104,7 @@ def _identity_checked(arrays: dict[str, np.ndarray], path: Path, identity: dict[
     return curve
 
 
-def run_chunks(runner: Any, options: DQNOptions, chunk: Callable[[Any], Any], evaluate: Callable[[Any, int], None],
+def run_chunks(runner: Any, options: NeuralConfig, chunk: Callable[[Any], Any], evaluate: Callable[[Any, int], None],
                report: Callable[[Any, int], None] | None, checkpoint: Path | None,
                save: Callable[[Any], None] | None, checkpoint_every: float, unit: str) -> Any:
     """The one training loop of the compiled learners: ``chunk(runner)`` until the run's

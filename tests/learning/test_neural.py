@@ -18,7 +18,8 @@ from lvibra.errors import PolicyFileError, TrainingInterrupted
 from lvibra.learning.mdp import ActionTimes
 from lvibra.learning.modes import Solver
 from lvibra.learning.neural import jax_cell
-from lvibra.learning.neural.neural_dqn import NeuralConfig, make_evaluate
+from lvibra.learning.neural.dqn import NeuralConfig
+from lvibra.learning.neural.neural_dqn import make_evaluate
 from lvibra.learning.neural.neural_policy import load_neural_policy
 from lvibra.learning.neural.neural_train import neural_target, parse_sizes, train_neural
 from lvibra.learning.plan import run_controller

@@ -13,8 +13,8 @@ import pytest
 
 from lvibra.cell.table import TableState
 from lvibra.errors import ParameterError, PolicyFileError, TrainingInterrupted
+from lvibra.learning.neural.dqn import NeuralConfig
 from lvibra.learning.neural.team_neural import NeuralTeamLearner, train_team_neural
-from lvibra.learning.neural.team_neural_dqn import TeamNeuralConfig
 from lvibra.learning.solvers.team_plan import exact
 from lvibra.learning.team_learner import LearnerKind, piece_tables
 from lvibra.task.play import run
@@ -22,7 +22,7 @@ from tests.conftest import interrupt_at, team_for
 
 pytestmark = pytest.mark.slow  # a 25 600-decision training run and the exact makespan of 240 tables
 
-CONFIG = TeamNeuralConfig(steps=25_600, envs=256, batch=256, updates=4, chunk=25, seed=0)
+CONFIG = NeuralConfig(steps=25_600, envs=256, batch=256, updates=4, chunk=25, seed=0)
 MEAN_BOUND = 1.03
 """Measured with CONFIG: mean 1.0152 over the 240 tables (worst 1.055). The run this test
 trained before, 32 000 decisions at batch 512, gave 1.0165 (1.055) at 1.5 s a chunk against
@@ -85,9 +85,11 @@ def test_arrays_round_trip_to_the_same_choices(trained, plans):
 
 def test_options_are_checked():
     with pytest.raises(ParameterError, match="buffer_rows.*must exceed n_step = 8"):
-        TeamNeuralConfig(buffer_rows=8)
+        NeuralConfig(buffer_rows=8)
     with pytest.raises(ParameterError, match="lock_s"):
-        TeamNeuralConfig(lock_s=-1.0)
+        NeuralConfig(lock_s=-1.0)
+    with pytest.raises(ParameterError, match="architecture = 'mlp': the learner of several arms has the cells network"):
+        train_team_neural(team_for(2, 2), NeuralConfig(architecture="mlp"))
 
 
 def test_the_two_arm_policy_file_holds_it_and_refuses_another_game(trained, plans, tmp_path):
@@ -129,7 +131,7 @@ def test_the_same_seed_gives_the_same_parameters_through_an_interruption(trained
     assert any(not np.array_equal(a, b) for a, b in zip(jax.tree.leaves(whole.params),
                                                          jax.tree.leaves(other.params), strict=True))
     with pytest.raises(PolicyFileError, match=r"is of another run \(it differs in config\)"):
-        train_team_neural(team, TeamNeuralConfig(steps=12_800, envs=256, updates=2, chunk=25, seed=4),
+        train_team_neural(team, NeuralConfig(steps=12_800, envs=256, updates=2, chunk=25, seed=4),
                           checkpoint=ckpt, resume=True)
     with pytest.raises(PolicyFileError, match=r"is of another run \(it differs in cells, game_digest\)"):
         train_team_neural(team_for(3, 2), SHORT, checkpoint=ckpt, resume=True)

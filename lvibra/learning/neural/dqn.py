@@ -1,14 +1,14 @@
-"""What the compact learners' DQN runs share: the options (:class:`DQNOptions`), the optimiser
-and the networks' dense stacks (the algorithm they share is :mod:`lvibra.learning.neural.dqn_core`).
-One arm (:mod:`lvibra.learning.neural.neural_dqn`) and several arms
-(:mod:`lvibra.learning.neural.team_neural_dqn`) add their own options to these."""
+"""What the compact learners' DQN runs share: the options (:class:`NeuralConfig`, one for any
+number of arms), the optimiser and the networks' dense stacks (the algorithm they share is
+:mod:`lvibra.learning.neural.dqn_core`). One arm (:mod:`lvibra.learning.neural.neural_dqn`) and
+several arms (:mod:`lvibra.learning.neural.team_neural_dqn`) each read the options that concern it."""
 
 from __future__ import annotations
 
 import dataclasses
 import math
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, field
 from typing import Any, NamedTuple, Self
 
 import flax.linen as nn
@@ -19,6 +19,7 @@ import optax
 
 from lvibra.errors import ParameterError
 from lvibra.learning.identity import is_int
+from lvibra.learning.modes import Architecture, choose
 
 
 def is_number(value: object) -> bool:
@@ -38,8 +39,9 @@ class Schedule(NamedTuple):
 
 
 @dataclass(frozen=True)
-class DQNOptions:
-    """Options of a double n-step DQN run over jitted episodes (each docstring is the CLI help)."""
+class NeuralConfig:
+    """Options of a compact-learner run, double n-step DQN over jitted episodes, on one arm or
+    several (each docstring is the CLI help)."""
 
     steps: int = 1_000_000
     """Environment steps (two arms: decisions) of the run, all episodes together (rounded up to
@@ -70,8 +72,18 @@ class DQNOptions:
     """Iterations per compiled chunk (progress, evaluation and checkpoints come between chunks)."""
     seed: int = 0
     """Seed of parameters, tables and exploration."""
+    explore_first: float = 0.5
+    """One arm: exploration of an episode's first decision all run long (exploring starts: the
+    first piece is the one-arm task's real choice, and the values of the moves not taken would
+    go stale without it)."""
+    architecture: Architecture = Architecture.CELLS
+    """One arm: cells (shared across cells, any grid) or mlp (the paper's MLP over the state);
+    several arms have the cells network."""
+    lock_s: float = 30.0
+    """Several arms: what a lock of the arms costs [s] (a game where the arm on turn may do nothing)."""
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "architecture", choose(Architecture, self.architecture, "architecture"))
         for name in ("steps", "envs", "batch", "updates", "n_step", "buffer_rows", "hidden", "chunk"):
             value = getattr(self, name)
             if not is_int(value) or value < 1:
@@ -87,6 +99,8 @@ class DQNOptions:
              "must be in [0, epsilon_start]"),
             ("explore_fraction", is_number(self.explore_fraction) and 0 < self.explore_fraction <= 1,
              "must be in (0, 1]"),
+            ("explore_first", is_number(self.explore_first) and 0 <= self.explore_first <= 1, "must be in [0, 1]"),
+            ("lock_s", is_number(self.lock_s) and 0 <= self.lock_s <= 1e4, "must be in [0, 10^4] s"),
         )
         for name, ok, bound in checks:
             if not ok:
@@ -124,7 +138,28 @@ class DQNOptions:
         return {k: (v.value if hasattr(v, "value") else v) for k, v in asdict(self).items()}
 
 
-def optimizer(options: DQNOptions, schedule: Schedule | None = None) -> optax.GradientTransformation:
+@dataclass(frozen=True)
+class NeuralProgress:
+    """A snapshot of a running compact-learner run (one arm or several), after a chunk, with
+    the latest evaluation of greedy play on its held-out tables."""
+
+    steps: int
+    """Environment steps done (several arms: decisions), all episodes together."""
+    total: int
+    """Steps of the run."""
+    finished: float = 0.0
+    """Share of the held-out tables greedy play finished (one arm: over every grid size)."""
+    mean: dict[str, float] = field(default_factory=dict)
+    """One arm, per grid size: greedy task time over the optimum on the held-out tables."""
+    mean_s: float = math.nan
+    """Several arms: mean makespan [s] of greedy play over the held-out tables it finished."""
+    train_mean_s: float = math.nan
+    """Several arms: mean makespan [s] of the training games finished since the last report (exploring)."""
+    locks: int = 0
+    """Several arms: training games that ended in a lock of the arms so far."""
+
+
+def optimizer(options: NeuralConfig, schedule: Schedule | None = None) -> optax.GradientTransformation:
     """Adam on gradients clipped to norm 10, its step size falling linearly to 5% over the
     ``schedule.updates`` updates of the run (the options' own run when None)."""
     start = options.learning_rate

@@ -23,7 +23,7 @@ import jax
 import jax.numpy as jnp
 import optax
 
-from lvibra.learning.neural.dqn import DQNOptions, Schedule, masked_argmax, optimizer
+from lvibra.learning.neural.dqn import NeuralConfig, Schedule, masked_argmax, optimizer
 
 Rate = Callable[[Any, Any, Any, Any], tuple[jax.Array, ...]]
 """``rate(params, target, batch, context)`` -> (Q(s, a) of the online network, the online
@@ -44,7 +44,7 @@ class Windows(NamedTuple):
     """(B,) the row of the window's last step: the bootstrap state is what followed it."""
 
 
-def n_step_windows(options: DQNOptions, runner: Any, reward: jax.Array, cut: jax.Array, key: jax.Array) -> Windows:
+def n_step_windows(options: NeuralConfig, runner: Any, reward: jax.Array, cut: jax.Array, key: jax.Array) -> Windows:
     """``options.batch`` windows of ``options.n_step`` steps, each starting at a random row old
     enough to have its whole window in the buffer, in a random episode."""
     k_age, k_env = jax.random.split(key)
@@ -71,7 +71,7 @@ def double_dqn_loss(q: jax.Array, q_boot: jax.Array, q_boot_target: jax.Array, b
     return jnp.mean(optax.huber_loss(q, goal))
 
 
-def chunk_program(options: DQNOptions, env_step: Callable[[Any, jax.Array, Any, Schedule], Any],
+def chunk_program(options: NeuralConfig, env_step: Callable[[Any, jax.Array, Any, Schedule], Any],
                   sample: Callable[[Any, jax.Array], Any],
                   rate: Rate) -> Any:
     """The jitted ``(runner, context, schedule) -> runner`` of ``options.chunk`` iterations:

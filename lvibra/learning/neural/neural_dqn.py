@@ -2,7 +2,7 @@
 the cell MDP's episodes and the buffer are, on the one core of :mod:`lvibra.learning.neural.dqn_core`
 (its sampler, loss, update and scan), which the learner of several arms runs on too.
 
-Top to bottom: the options (:class:`NeuralConfig`), the runner state (every array a run
+Top to bottom: the runner state (every array a run
 carries: parameters, target parameters, optimiser state, the replay buffer, the episodes in
 flight, the random key), one iteration (all episodes take one step, the buffer takes the row,
 then a few gradient updates), and a chunk of iterations under ``jax.lax.scan``. A chunk is the
@@ -19,16 +19,14 @@ along time of one episode's column.
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 
-from lvibra.errors import ParameterError
 from lvibra.learning.modes import Architecture
 from lvibra.learning.neural import jax_cell
-from lvibra.learning.neural.dqn import DQNOptions, Schedule, masked_argmax, optimizer
+from lvibra.learning.neural.dqn import NeuralConfig, Schedule, masked_argmax, optimizer
 from lvibra.learning.neural.dqn_core import chunk_program, n_step_windows
 from lvibra.learning.neural.jax_cell import CellArrays, CellState
 from lvibra.learning.neural.neural_net import (
@@ -37,25 +35,6 @@ from lvibra.learning.neural.neural_net import (
     network,
     q_values,
 )
-
-
-@dataclass(frozen=True)
-class NeuralConfig(DQNOptions):
-    """Options of a compact-learner run on one arm (each docstring is the CLI help): the DQN
-    options and these."""
-
-    explore_first: float = 0.5
-    """Exploration of an episode's first decision all run long (exploring starts: the first
-    piece is the one-arm task's real choice, and the values of the moves not taken would go
-    stale without it)."""
-    architecture: Architecture = Architecture.CELLS
-    """cells (shared across cells, any grid) or mlp (the paper's MLP over the state)."""
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        object.__setattr__(self, "architecture", Architecture(self.architecture))
-        if not (isinstance(self.explore_first, int | float) and 0 <= self.explore_first <= 1):
-            raise ParameterError("explore_first", f"= {self.explore_first!r} must be in [0, 1]")
 
 
 class Buffer(NamedTuple):

@@ -26,8 +26,7 @@ from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError, PolicyFileError
 from lvibra.learning.mdp import ActionTimes
 from lvibra.learning.modes import Architecture
-from lvibra.learning.neural.dqn import param_arrays, params_fit, params_of
-from lvibra.learning.neural.neural_dqn import NeuralConfig
+from lvibra.learning.neural.dqn import NeuralConfig, param_arrays, params_fit, params_of
 from lvibra.learning.policy_file import NEURAL_FORMAT, read_npz, write_policy_file
 from lvibra.motion.model import MotionModel
 

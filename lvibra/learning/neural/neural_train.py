@@ -25,7 +25,7 @@ from lvibra.errors import ParameterError
 from lvibra.io import check_writable
 from lvibra.learning.mdp import ActionTimes
 from lvibra.learning.modes import Architecture
-from lvibra.learning.neural.neural_dqn import NeuralConfig
+from lvibra.learning.neural.dqn import NeuralConfig, NeuralProgress
 from lvibra.learning.neural.neural_policy import (
     NeuralPolicy,
     save_neural_policy,
@@ -115,18 +115,6 @@ def neural_target(spec: CellSpec, sizes: Sequence[tuple[int, int]], build: Calla
     return NeuralTarget(spec, tuple(build(spec.with_grid(r, c)) for r, c in sizes))
 
 
-@dataclass(frozen=True)
-class NeuralProgress:
-    """A snapshot of a running compact-learner run."""
-
-    steps: int
-    """Environment steps done."""
-    total: int
-    """Environment steps of the run."""
-    mean: dict[str, float]
-    """Per size: greedy task time over the optimum on the held-out tables (latest evaluation)."""
-
-
 def train_neural(target: NeuralTarget, config: NeuralConfig, output: Path | str, resume: bool = False,
                  progress: Callable[[NeuralProgress], None] | None = None,
                  checkpoint_every: float = 30.0) -> NeuralPolicy:
@@ -159,6 +147,7 @@ def _train_locked(target: NeuralTarget, config: NeuralConfig, output: Path, resu
     def report(runner: Any, steps: int) -> None:
         assert progress is not None
         progress(NeuralProgress(steps, config.chunks * config.chunk * config.envs,
+                                float(np.mean(curve["finished"][-1])) if curve["finished"] else 0.0,
                                 dict(zip(target.sizes, curve["mean"][-1])) if curve["mean"] else {}))
 
     runner = run_chunks(runner, config, lambda r: chunk(r, arrays), evaluated, report if progress else None, ckpt,

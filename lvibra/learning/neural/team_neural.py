@@ -23,7 +23,8 @@ import numpy as np
 
 from lvibra._version import __version__
 from lvibra.errors import LvibraError, ParameterError
-from lvibra.learning.neural.team_neural_dqn import TeamNeuralConfig
+from lvibra.learning.modes import Architecture
+from lvibra.learning.neural.dqn import NeuralConfig, NeuralProgress
 from lvibra.learning.run_control import (
     check_tree_checkpoint,
     load_tree_checkpoint,
@@ -40,24 +41,10 @@ EVAL_TABLES = 256
 """Held-out start tables of the learning curve."""
 EVAL_SEED = 1_000_003
 """Seed of the held-out tables (apart from any training seed)."""
-
-
-@dataclass(frozen=True)
-class TeamNeuralProgress:
-    """A snapshot of a running central neural learner's run."""
-
-    steps: int
-    """Decisions done, all games together."""
-    total: int
-    """Decisions of the run."""
-    mean_s: float
-    """Mean makespan [s] of greedy play over the finished held-out tables (latest evaluation)."""
-    finished: float
-    """Share of the held-out tables greedy play finished."""
-    train_mean_s: float
-    """Mean makespan [s] of the training games finished since the last report (exploring)."""
-    locks: int
-    """Training games that ended in a lock of the arms so far."""
+GAME_CHUNK = 50
+"""Iterations per compiled chunk of lvibra's own runs of several arms (``lvibra train`` and
+``bench/team_neural.py``; NeuralConfig's default, 100, is the one-arm cell's): a game's
+decision costs more than a cell step, so progress comes about as often."""
 
 
 @dataclass(frozen=True, eq=False)
@@ -67,7 +54,7 @@ class NeuralTeamLearner:
     table, so it acts on any team whose grid has the shapes it is given (one compiled decision
     per team)."""
 
-    config: TeamNeuralConfig
+    config: NeuralConfig
     params: Any = field(repr=False)
     """The flax parameters (a nested dict of float32 arrays)."""
     curve: dict[str, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
@@ -143,7 +130,7 @@ class NeuralTeamLearner:
         if OPTIONS not in arrays or arrays[OPTIONS].dtype.kind != "U" or arrays[OPTIONS].shape != ():
             raise ValueError(f"it has no {OPTIONS} text, which a neural policy of several arms holds")
         try:
-            config = TeamNeuralConfig(**json.loads(str(arrays[OPTIONS])))
+            config = NeuralConfig(**json.loads(str(arrays[OPTIONS])))
         except (TypeError, ValueError, LvibraError) as exc:
             raise ValueError(f"its {OPTIONS} are not a run's options ({exc})") from None
         learner = cls(config, params_of(arrays))
@@ -179,8 +166,8 @@ def held_out_starts(team: Team, count: int = EVAL_TABLES, seed: int = EVAL_SEED)
     return tj.batched_start(jt, tj.random_table(jax.random.PRNGKey(seed), jt.n_cells, (count,)))
 
 
-def train_team_neural(team: Team, config: TeamNeuralConfig,
-                      progress: Callable[[TeamNeuralProgress], None] | None = None,
+def train_team_neural(team: Team, config: NeuralConfig,
+                      progress: Callable[[NeuralProgress], None] | None = None,
                       checkpoint: Path | None = None, resume: bool = False,
                       checkpoint_every: float = 30.0) -> NeuralTeamLearner:
     """Train the central neural learner on ``team``'s game with ``config``; ``progress`` after
@@ -200,6 +187,9 @@ def train_team_neural(team: Team, config: TeamNeuralConfig,
 
     if resume and checkpoint is None:
         raise ParameterError("resume", "needs the checkpoint path of the run to continue")
+    if config.architecture is not Architecture.CELLS:
+        raise ParameterError("architecture", f"= {config.architecture.value!r}: the learner of several arms has the "
+                             "cells network (the paper's MLP is for one arm)")
     identity = _run_identity(team, config)
     if resume:
         assert checkpoint is not None
@@ -226,9 +216,10 @@ def train_team_neural(team: Team, config: TeamNeuralConfig,
         finished, makespans = int(runner.finished), float(runner.makespans)
         recent = (makespans - spans) / (finished - seen) if finished > seen else float("nan")
         seen, spans = finished, makespans
-        progress(TeamNeuralProgress(steps, config.chunks * config.chunk * config.envs,
-                                    curve["mean_s"][-1] if curve["mean_s"] else float("nan"),
-                                    curve["finished"][-1] if curve["finished"] else 0.0, recent, int(runner.locks)))
+        progress(NeuralProgress(steps, config.chunks * config.chunk * config.envs,
+                                curve["finished"][-1] if curve["finished"] else 0.0,
+                                mean_s=curve["mean_s"][-1] if curve["mean_s"] else float("nan"),
+                                train_mean_s=recent, locks=int(runner.locks)))
 
     save = None if checkpoint is None else lambda r: save_tree_checkpoint(checkpoint, identity, r, curve)
     runner = run_chunks(runner, config, lambda r: chunk(r, jt, ta), evaluated, report if progress else None,
@@ -237,7 +228,7 @@ def train_team_neural(team: Team, config: TeamNeuralConfig,
                              {k: np.asarray(v) for k, v in curve.items()})
 
 
-def _run_identity(team: Team, config: TeamNeuralConfig) -> dict[str, Any]:
+def _run_identity(team: Team, config: NeuralConfig) -> dict[str, Any]:
     """What a checkpoint of a run on ``team`` with ``config`` must record to resume it."""
     return {"game_digest": game_digest(team), "arms": list(team.names), "cells": team.layout.n_cells,
             "config": config.to_dict(), "lvibra_version": __version__}

@@ -3,7 +3,7 @@ algorithm): what the game's episodes and buffer are, on the core of
 :mod:`lvibra.learning.neural.dqn_core` that the one-arm learner (:mod:`lvibra.learning.neural.neural_dqn`)
 runs on too.
 
-Top to bottom: the options (:class:`TeamNeuralConfig`), the runner state (parameters, target
+Top to bottom (the options are :class:`~lvibra.learning.neural.dqn.NeuralConfig`): the runner state (parameters, target
 parameters, optimiser state, the replay buffer, the games in flight, the random key), one
 iteration (every game takes one decision, the buffer takes the row, then a few gradient
 updates), and a chunk of iterations under ``jax.lax.scan``.
@@ -13,21 +13,19 @@ reward of a decision is minus the seconds until the next decision of either arm 
 period``), so with gamma = 1 the return is minus the makespan. A game ends when its task is
 done, at the team's decision limit (cut: the target still bootstraps), or when the arm on turn
 may do nothing (the arms' conflicts lock them): a lock is terminal and costs
-:attr:`TeamNeuralConfig.lock_s`, so that the learned play learns to keep clear of it.
+:attr:`NeuralConfig.lock_s`, so that the learned play learns to keep clear of it.
 """
 
 from __future__ import annotations
 
 import functools
-from dataclasses import dataclass
 from typing import Any, NamedTuple
 
 import jax
 import jax.numpy as jnp
 
-from lvibra.errors import ParameterError
 from lvibra.learning.neural import team_jax as tj
-from lvibra.learning.neural.dqn import DQNOptions, Schedule, is_number, masked_argmax, optimizer
+from lvibra.learning.neural.dqn import NeuralConfig, Schedule, masked_argmax, optimizer
 from lvibra.learning.neural.dqn_core import chunk_program, n_step_windows
 from lvibra.learning.neural.neural_net import REWARD_SCALE
 from lvibra.learning.neural.team_jax import JaxState, JaxTeam
@@ -37,22 +35,6 @@ from lvibra.learning.neural.team_neural_net import (
     features,
     q_values,
 )
-
-
-@dataclass(frozen=True)
-class TeamNeuralConfig(DQNOptions):
-    """Options of a central neural learner's run (each docstring is the CLI help): the DQN
-    options (counted in decisions, an episode being a game) and these."""
-
-    lock_s: float = 30.0
-    """What a lock of the arms costs [s] (a game where the arm on turn may do nothing)."""
-    chunk: int = 50
-    """Iterations per compiled chunk (progress and evaluation come between chunks)."""
-
-    def __post_init__(self) -> None:
-        super().__post_init__()
-        if not (is_number(self.lock_s) and 0 <= self.lock_s <= 1e4):
-            raise ParameterError("lock_s", f"= {self.lock_s!r} must be in [0, 10^4] s")
 
 
 class Buffer(NamedTuple):
@@ -107,13 +89,13 @@ def _masks(jt: JaxTeam, states: JaxState) -> tuple[jax.Array, jax.Array]:
     return k, jax.vmap(tj.mask, in_axes=(None, 0, 0))(jt, states, k)
 
 
-def init_runner(config: TeamNeuralConfig, jt: JaxTeam, ta: TeamArrays) -> Runner:
+def init_runner(config: NeuralConfig, jt: JaxTeam, ta: TeamArrays) -> Runner:
     """A fresh run: parameters from the seed, every game at its start, an empty buffer."""
     return _init(config.program_options(), jax.random.PRNGKey(config.seed), jt, ta)  # type: ignore[no-any-return]
 
 
 @functools.partial(jax.jit, static_argnums=0)
-def _init(config: TeamNeuralConfig, key: jax.Array, jt: JaxTeam, ta: TeamArrays) -> Runner:
+def _init(config: NeuralConfig, key: jax.Array, jt: JaxTeam, ta: TeamArrays) -> Runner:
     # Jitted whole: op by op, the first call would compile each of its many small ops apart.
     net = TeamQNet(config.hidden)
     key, k_init, k_env = jax.random.split(key, 3)
@@ -139,7 +121,7 @@ def _batch_features(jt: JaxTeam, ta: TeamArrays, states: JaxState, mask: jax.Arr
     return jax.vmap(features, in_axes=(None, None, 0, 0, 0))(jt, ta, states, k, mask)  # type: ignore[no-any-return]
 
 
-def _sample(config: TeamNeuralConfig, runner: Runner, key: jax.Array) -> tuple[Any, ...]:
+def _sample(config: NeuralConfig, runner: Runner, key: jax.Array) -> tuple[Any, ...]:
     """A batch of n-step windows: (states, their masks, actions, returns, bootstrap states, their
     masks, bootstrap?)."""
     b = runner.buffer
@@ -151,7 +133,7 @@ def _sample(config: TeamNeuralConfig, runner: Runner, key: jax.Array) -> tuple[A
             ~b.terminal[end_row, col])
 
 
-def make_chunk(config: TeamNeuralConfig) -> Any:
+def make_chunk(config: NeuralConfig) -> Any:
     """The jitted function ``(Runner, JaxTeam, TeamArrays) -> Runner`` of one chunk of
     ``config.chunk`` iterations. One compiled program per options and grid, shared by every
     run of the process: the seed is in the runner's key and the run's length in its
@@ -162,7 +144,7 @@ def make_chunk(config: TeamNeuralConfig) -> Any:
 
 
 @functools.cache
-def _chunk_program(config: TeamNeuralConfig) -> Any:
+def _chunk_program(config: NeuralConfig) -> Any:
     net = TeamQNet(config.hidden)
     E = config.envs
 
