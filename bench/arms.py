@@ -29,7 +29,7 @@ from lvibra.cell.table import IS_PIECE, Content, TableState
 from lvibra.learning.solvers.team_plan import plan_team
 from lvibra.task.build import build_team
 from lvibra.task.game import Team
-from lvibra.task.play import TeamPlan
+from lvibra.task.play import Plan
 
 SOLVERS = ("exact", "greedy", "fixed", "one-arm")
 
@@ -53,7 +53,7 @@ def _line(name: str, ratios: list[float], unit: str = "") -> str:
             f"best {min(ratios):6.3f}{unit}")
 
 
-def _plan_all(team: Team, tables: list[TableState]) -> tuple[list[dict[str, TeamPlan]], dict[str, list[float]], list[float]]:
+def _plan_all(team: Team, tables: list[TableState]) -> tuple[list[dict[str, Plan]], dict[str, list[float]], list[float]]:
     """Every solver on every table: the plans, each solver's wall times [s], exact's CPU times [s]."""
     plans, seconds, cpu = [], {s: [] for s in SOLVERS}, []
     for table in tables:
@@ -74,7 +74,7 @@ def _exact_times(name: str, wall: list[float], cpu: list[float]) -> str:
             f"(CPU mean {statistics.mean(cpu):6.3f}  worst {max(cpu):6.3f}); over 10 s on {over}")
 
 
-def _cell(name: str, args: argparse.Namespace) -> dict[str, list[TeamPlan]]:
+def _cell(name: str, args: argparse.Namespace) -> dict[str, list[Plan]]:
     """Print one cell's figures; return its exact plans of the seeded tables (and of --all)."""
     t0 = time.perf_counter()
     team = build_team(load_shared_cell(name, args.rows, args.cols))

@@ -21,16 +21,16 @@ from lvibra.learning.solvers.team_plan import exact
 from lvibra.learning.team_learn import train
 from lvibra.learning.team_learner import DEFAULT_EPISODES, LearnerKind, TeamConfig, piece_tables
 from lvibra.task.build import build_team
-from lvibra.task.play import TeamPlan, run
+from lvibra.task.play import Plan, run
 
 MATCH_S = 1e-3
 """Two makespans agree when they differ by at most this [s]."""
 
 
-def _both_busy_s(plan: TeamPlan) -> float:
+def _both_busy_s(plan: Plan) -> float:
     """Seconds of ``plan`` during which both arms run a motion."""
-    spans = [[(a.t0, a.t1) for a in plan.actions if a.arm == arm and a.action != "wait"]
-             for arm in dict.fromkeys(a.arm for a in plan.actions)]
+    spans = [[(a.t0, a.t1) for a in plan.steps if a.arm == arm and a.action != "wait"]
+             for arm in dict.fromkeys(a.arm for a in plan.steps)]
     if len(spans) < 2:
         return 0.0
     return sum(max(0.0, min(b1, d1) - max(b0, d0)) for b0, b1 in spans[0] for d0, d1 in spans[1])

@@ -90,7 +90,7 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
     echo(f"plan for [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, arms {', '.join(spec.arm_names)}, "
          f"solver {solver}, each starting at home")
     width = max(len(n) for n in spec.arm_names)
-    for k, a in enumerate(plan.actions, 1):
+    for k, a in enumerate(plan.steps, 1):
         echo(f"{k:3d}. {a.arm:<{width}} {a.action:<13} {a.cell:<4} {a.t0:8.3f} -> {a.t1:8.3f} s")
     end = f"makespan {plan.total_s:.3f} s (the last piece packed)" if plan.done else f"stopped at {plan.total_s:.3f} s"
     echo(f"{'done' if plan.done else 'NOT done'}: {end}" + (f"; {plan.reason}" if plan.reason else ""))

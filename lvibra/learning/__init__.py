@@ -8,7 +8,6 @@ from lvibra.learning.identity import RunIdentity
 from lvibra.learning.mdp import CellMDP, paper_mdp, time_mdp
 from lvibra.learning.modes import QInit, Reward, ShapingName, Solver
 from lvibra.learning.paper import reproduce_table1
-from lvibra.learning.plan import Plan
 from lvibra.learning.policy import Policy, load_policy
 from lvibra.learning.solve import plan_table
 from lvibra.learning.solvers.baselines import fixed_controller, greedy_controller
@@ -19,6 +18,7 @@ from lvibra.learning.tabular.progress import TrainingProgress
 from lvibra.learning.tabular.qlearning import rollout, train
 from lvibra.learning.tabular.state import TrainState
 from lvibra.learning.tabular.train import target_for, train_policy
+from lvibra.task.play import Plan
 
 __all__ = [
     "CellMDP",

@@ -1,76 +1,23 @@
-"""Plans: an action sequence executed on the kinematic cell, with its real durations."""
+"""One-arm plans: an action sequence of the cell MDP executed on the kinematic cell, with its
+real durations, into a :class:`~lvibra.task.play.Plan` (the plan of any number of arms)."""
 
 from __future__ import annotations
 
 from collections.abc import Iterable
-from dataclasses import dataclass
 
-from lvibra.cell.layout import ActionKind, Controller
+from lvibra.cell.layout import Controller
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
 from lvibra.learning.mdp import step
 from lvibra.learning.modes import Solver
 from lvibra.motion.model import MotionModel
-from lvibra.motion.primitive import Primitive
-from lvibra.motion.trajectory import Trajectory
-
-
-@dataclass(frozen=True)
-class PlanStep:
-    """One executed action."""
-
-    action: ActionKind
-    """MOVE, ASSEMBLE or CLEAN (the decision; a failed assemble's primitive says so)."""
-    cell: str
-    """The target cell of a move, or the cell acted on."""
-    duration_s: float
-    """Real duration from the motion model [s]."""
-    primitive: Primitive
-    """The motion that executes it."""
-    table_after: TableState
-
-    def to_dict(self) -> dict[str, object]:
-        """``{"action", "cell", "duration_s"}`` (the ``plan --json`` form)."""
-        return {"action": self.action, "cell": self.cell, "duration_s": self.duration_s}
-
-
-@dataclass(frozen=True)
-class Plan:
-    """A whole task from a start table, the arm starting at home."""
-
-    start: TableState
-    steps: tuple[PlanStep, ...]
-    done: bool
-    """True when no piece is left at the end."""
-    solver: Solver
-    reason: str = ""
-    """Why the plan stops before the task is done ("" when it is done)."""
-
-    @property
-    def total_s(self) -> float:
-        """Task execution time [s]."""
-        return float(sum(s.duration_s for s in self.steps))
-
-    def to_dict(self) -> dict[str, object]:
-        """The ``plan --json`` output."""
-        out: dict[str, object] = {
-            "done": self.done,
-            "total_s": self.total_s,
-            "actions": [s.to_dict() for s in self.steps],
-        }
-        if self.reason:
-            out["reason"] = self.reason
-        return out
-
-    def trajectory(self, model: MotionModel) -> Trajectory:
-        """The whole executed joint trajectory."""
-        return model.trajectory([s.primitive for s in self.steps])
+from lvibra.task.play import Plan, PlanStep
 
 
 def execute(model: MotionModel, table: TableState, actions: Iterable[int], solver: Solver) -> Plan:
     """Run ``actions`` (in the :class:`Layout`'s encoding) from the start location (home)."""
     layout = model.layout
-    location, current = layout.start_location, table
+    location, current, now = layout.start_location, table, 0.0
     steps = []
     for a in actions:
         result = step(model, location, current, a)
@@ -78,10 +25,10 @@ def execute(model: MotionModel, table: TableState, actions: Iterable[int], solve
             what = "has no cell to act on" if result.outcome.cell < 0 else "does nothing"
             raise LvibraError(f"{solver}: action {a} {what} at {layout.locations[location]}")
         kind = layout.action_kind(a)
-        steps.append(PlanStep(kind, layout.cell_names[result.outcome.cell], result.seconds,
-                              result.primitive, result.table))
-        location, current = result.location, result.table
-    return Plan(table, tuple(steps), current.done, solver)
+        steps.append(PlanStep("", kind, layout.cell_names[result.outcome.cell], now, now + result.seconds,
+                              result.seconds, result.primitive, result.table))
+        location, current, now = result.location, result.table, now + result.seconds
+    return Plan(table, tuple(steps), current.done, float(sum(s.duration_s for s in steps)), solver)
 
 
 def run_controller(
@@ -115,4 +62,4 @@ def run_controller(
             break
         seen.add((location, current))
     plan = execute(model, table, actions, solver)
-    return Plan(plan.start, plan.steps, plan.done, solver, reason)
+    return Plan(plan.start, plan.steps, plan.done, plan.total_s, solver, reason)

@@ -10,13 +10,14 @@ from lvibra.cell.table import TableState
 from lvibra.errors import ParameterError, PolicyFileError
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.modes import Reward, Solver, choose
-from lvibra.learning.plan import Plan, execute, run_controller
+from lvibra.learning.plan import execute, run_controller
 from lvibra.learning.policy import policy_of
 from lvibra.learning.policy_file import NEURAL_FORMAT, policy_format, read_npz
 from lvibra.learning.solvers.baselines import CONTROLLERS, greedy_controller
 from lvibra.learning.solvers.closed_form import closed_form_plan
 from lvibra.learning.solvers.exact import solve_table
 from lvibra.motion.model import MotionModel
+from lvibra.task.play import Plan
 
 
 def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> Controller:
@@ -62,7 +63,7 @@ def plan_table(
     if solver is Solver.ONE_ARM:
         raise ParameterError("solver", "one-arm compares with several arms; it plans cells of several arms (--cell panda2, panda3) only")
     if table.done:
-        return Plan(table, (), True, solver)
+        return Plan(table, (), True, 0.0, solver)
     if solver is Solver.EXACT:
         return execute(model, table, solve_table(model, table).actions, solver)
     if solver is Solver.CLOSED_FORM:

@@ -94,7 +94,7 @@ def _team_chunk(job: EvaluationJob, team: Any, learner: Any, cells: np.ndarray) 
     for i, row in enumerate(cells):
         table = table_of(job.rows, job.cols, row)
         plan = run(team, table, learner, "policy")
-        steps[i] = sum(a.action != "wait" for a in plan.actions)
+        steps[i] = sum(a.action != "wait" for a in plan.steps)
         if plan.done:
             learned[i] = plan.total_s
         optimum[i] = exact(team, table).total_s

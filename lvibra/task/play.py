@@ -1,5 +1,6 @@
 """Plays of the game (:mod:`lvibra.task.game`) and what they leave: who did what when
-(:class:`TeamPlan`), each arm's sampled trajectory, and the trajectory JSON.
+(:class:`Plan`, also the plan of the one-arm cell that :mod:`lvibra.learning.plan` executes),
+each arm's sampled trajectory, and the trajectory JSON.
 
 :func:`run` plays a :data:`Chooser` (a rule, a policy, a search's decisions) from a start table;
 :func:`record` replays recorded decisions through the game into a plan.
@@ -40,59 +41,78 @@ Chooser = Callable[[Team, GameState, int, np.ndarray], int]
 
 
 @dataclass(frozen=True)
-class TeamAction:
-    """One decision of one arm and when it ran."""
+class PlanStep:
+    """One action of one arm in a plan, and when it ran."""
 
     arm: str
+    """The arm's name ("" on a one-arm cell, whose plan names no arm)."""
     action: str
-    """``move``, ``assemble``, ``clean`` or ``wait`` (the game offers no failed assemble)."""
+    """``move``, ``assemble``, ``clean`` or ``wait`` (a one-arm plan's failed assemble is an
+    assemble whose primitive says so; the game of several arms offers none)."""
     cell: str
     """The cell moved to or acted on; for a wait, where the arm waits."""
     t0: float
     """Start [s] from the start of the task."""
     t1: float
     """End [s]."""
+    duration_s: float
+    """How long it ran [s]: the motion model's duration (t1 - t0 up to the rounding of either)."""
     primitive: Primitive | None = field(default=None, compare=False, repr=False)
     """The motion that executes it (None for a wait)."""
+    table_after: TableState | None = field(default=None, compare=False, repr=False)
+    """One arm: the table once it is done (None where the arms' actions overlap)."""
 
     def to_dict(self) -> dict[str, object]:
-        """The ``plan --json`` entry."""
+        """The ``plan --json`` entry: ``{"action", "cell", "duration_s"}`` of the one arm, ``{"arm",
+        "action", "cell", "t0", "t1"}`` of one of several."""
+        if not self.arm:
+            return {"action": self.action, "cell": self.cell, "duration_s": self.duration_s}
         return {"arm": self.arm, "action": self.action, "cell": self.cell, "t0": self.t0, "t1": self.t1}
 
 
 @dataclass(frozen=True)
-class TeamPlan:
-    """A task of several arms from a start table, every arm starting at home."""
+class Plan:
+    """A whole task from a start table, every arm starting at home."""
 
     start: TableState
-    actions: tuple[TeamAction, ...]
+    steps: tuple[PlanStep, ...]
+    """Every action in the order the arms began them."""
     done: bool
+    """True when no piece is left at the end."""
     total_s: float
-    """The makespan [s]: when the last piece is packed (when the plan stops, if not done)."""
+    """The task's time [s]: when the last piece is packed (when the plan stops, if not done)."""
     solver: str
     reason: str = ""
+    """Why the plan stops before the task is done ("" when it is done)."""
 
     def to_dict(self) -> dict[str, object]:
-        """The ``plan --json`` output of a cell of several arms."""
+        """The ``plan --json`` output."""
         out: dict[str, object] = {"done": self.done, "total_s": self.total_s,
-                                  "actions": [a.to_dict() for a in self.actions]}
+                                  "actions": [s.to_dict() for s in self.steps]}
         if self.reason:
             out["reason"] = self.reason
         return out
 
+    def trajectory(self, model: MotionModel) -> Trajectory:
+        """The one arm's whole executed joint trajectory, its motions one after the other (the
+        arms of a plan of several: :func:`trajectories`)."""
+        if any(s.arm for s in self.steps):
+            raise LvibraError("a plan of several arms has a trajectory per arm: use lvibra.task.play.trajectories")
+        return model.trajectory([s.primitive for s in self.steps if s.primitive is not None])
 
-def trajectories(team: Team, plan: TeamPlan) -> tuple[Trajectory, ...]:
+
+def trajectories(team: Team, plan: Plan) -> tuple[Trajectory, ...]:
     """Each arm's sampled joint trajectory on one time base, from 0 to the plan's end (the
     makespan, or the last activity's end if later): its motions, and holds while it waits or
     stands."""
     period = team.period
-    end = max([round(a.t1 / period) for a in plan.actions] + [round(plan.total_s / period)])
+    end = max([round(a.t1 / period) for a in plan.steps] + [round(plan.total_s / period)])
     out = []
     for k, name in enumerate(team.names):
         model = team.models[k]
         builder = TrajectoryBuilder(model.joint_names, period)
         q, here, tick = model.location_q[team.layout.home_location], HOME, 0
-        for action in (a for a in plan.actions if a.arm == name and a.primitive is not None):
+        for action in (a for a in plan.steps if a.arm == name and a.primitive is not None):
             primitive = action.primitive
             assert primitive is not None
             start = round(action.t0 / period)
@@ -107,7 +127,7 @@ def trajectories(team: Team, plan: TeamPlan) -> tuple[Trajectory, ...]:
     return tuple(out)
 
 
-def export_dict(team: Team, plan: TeamPlan) -> dict[str, object]:
+def export_dict(team: Team, plan: Plan) -> dict[str, object]:
     """The trajectory JSON of a plan (:func:`paths_dict`)."""
     return paths_dict(team, trajectories(team, plan))
 
@@ -132,8 +152,8 @@ def paths_dict(arms: Arms, paths: tuple[Trajectory, ...]) -> dict[str, object]:
 
 
 def record(team: Team, table: TableState, decisions: list[tuple[int, int, int]], done: bool, end: int,
-           solver: str, reason: str = "") -> TeamPlan:
-    """A TeamPlan from decisions (tick, arm, action) replayed through the game."""
+           solver: str, reason: str = "") -> Plan:
+    """A Plan from decisions (tick, arm, action) replayed through the game."""
     state = team.start(table)
     now = 0
     rows: list[list[object]] = []
@@ -175,11 +195,12 @@ def record(team: Team, table: TableState, decisions: list[tuple[int, int, int]],
         state = team.decide(state, k, action)
     for row in open_wait.values():
         row[4] = team.seconds(end)
-    actions = tuple(TeamAction(str(r[0]), str(r[1]), str(r[2]), float(r[3]), float(r[4]), r[5]) for r in rows)  # type: ignore[arg-type]
-    return TeamPlan(table, actions, done, team.seconds(end), solver, reason)
+    steps = tuple(PlanStep(str(r[0]), str(r[1]), str(r[2]), float(r[3]), float(r[4]),  # type: ignore[arg-type]
+                           round(float(r[4]) - float(r[3]), 9), r[5]) for r in rows)  # type: ignore[arg-type]
+    return Plan(table, steps, done, team.seconds(end), solver, reason)
 
 
-def run(team: Team, table: TableState, chooser: Chooser, solver: str, max_decisions: int = 0) -> TeamPlan:
+def run(team: Team, table: TableState, chooser: Chooser, solver: str, max_decisions: int = 0) -> Plan:
     """Play the game from ``table`` with ``chooser`` deciding for every arm."""
     limit = team.decision_limit(max_decisions)
     state = team.start(table)

@@ -25,12 +25,12 @@ from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError, TimelineFormatError, TrajectoryFormatError
 from lvibra.io import dumps_json
-from lvibra.learning.plan import Plan
 from lvibra.motion.model import MotionModel
 from lvibra.motion.trajectory import Trajectory, read_trajectories, read_trajectory
 from lvibra.sim.result import SimResult
 from lvibra.sim.timeline import ArmTrack, Event, EventKind, HumanTrack, Timeline
 from lvibra.society.workers import WORKERS
+from lvibra.task.play import Plan
 
 COLLISION = "collision"
 """The collision agent (one for every arm of a cell; see :mod:`lvibra.society.authority`)."""

@@ -114,7 +114,7 @@ def test_save_and_load_give_identical_choices_and_bytes(team, spec, learners, tm
         assert loaded.kind is kind and loaded.n_values == learner.n_values
         for table in piece_tables(2, 2)[::7]:
             a, b = run(team, table, learner, "policy"), run(team, table, loaded, "policy")
-            assert [x.to_dict() for x in a.actions] == [x.to_dict() for x in b.actions]
+            assert [x.to_dict() for x in a.steps] == [x.to_dict() for x in b.steps]
         meta = read_policy(path).meta
         assert (meta.learner, meta.identity.rows, meta.identity.cols, meta.identity.arms) == (kind, 2, 2, team.names)
 

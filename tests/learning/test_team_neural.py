@@ -76,8 +76,8 @@ def test_arrays_round_trip_to_the_same_choices(trained, plans):
     assert rebuilt.config == CONFIG
     for table, plan in zip(piece_tables(2, 2)[::8], plans[0][::8], strict=True):
         again = run(team, table, rebuilt, "policy")
-        assert [(a.arm, a.action, a.cell, a.t0) for a in again.actions] == \
-               [(a.arm, a.action, a.cell, a.t0) for a in plan.actions]
+        assert [(a.arm, a.action, a.cell, a.t0) for a in again.steps] == \
+               [(a.arm, a.action, a.cell, a.t0) for a in plan.steps]
     del arrays["param/params/stay_1/bias"]
     with pytest.raises(ValueError, match="do not fit a network of width 64"):
         NeuralTeamLearner.from_arrays(arrays, 2)

@@ -66,5 +66,5 @@ def test_without_people_the_simulation_takes_the_games_time(scene, table, rule):
     assert result.total_s == pytest.approx(plan.total_s, abs=1e-9)
     assert result.held_by_two == 0
     assert sorted((a["arm"], a["action"], a["cell"]) for a in result.actions) == \
-        sorted((a.arm, a.action, "home" if a.cell == "home" else a.cell) for a in plan.actions if a.action != "wait")
+        sorted((a.arm, a.action, "home" if a.cell == "home" else a.cell) for a in plan.steps if a.action != "wait")
     assert np.isfinite(result.arm_separation.distance)

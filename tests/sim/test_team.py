@@ -102,7 +102,7 @@ def _episode(i: int) -> dict:
         "packed": sum(r.packed), "accounted": pieces(table.cells) + pieces_added_by_people(r) - pieces(r.table.cells),
         "audits": audits, "preemptions": r.preemptions, "human_events": r.human_events,
         "actions": sorted((a["arm"], a["action"], a["cell"], a["t0"], a["t1"]) for a in r.actions),
-        "planned": None if plan is None else sorted((a.arm, a.action, a.cell, a.t0, a.t1) for a in plan.actions
+        "planned": None if plan is None else sorted((a.arm, a.action, a.cell, a.t0, a.t1) for a in plan.steps
                                                   if a.action != "wait"),
         "plan_end": None if plan is None else (plan.done, plan.total_s),
         "concurrent": _concurrent(r.actions, team.names),

@@ -31,7 +31,7 @@ def test_a_team_of_one_plans_the_one_arm_optimum_on_every_2x2_table():
     for table in _tables():
         plan = plan_team(team, table, "exact")
         assert plan.done and plan.total_s == pytest.approx(closed_form_plan(model, table).total_s, abs=1e-9), str(table)
-        assert {a.action for a in plan.actions} <= {"move", "clean", "assemble"}  # nobody to wait for
+        assert {a.action for a in plan.steps} <= {"move", "clean", "assemble"}  # nobody to wait for
 
 
 def test_three_arms_exact_is_the_optimum_of_an_independent_search_and_the_bound_holds(three):

@@ -180,7 +180,7 @@ def test_planned_motions_keep_the_arms_apart(team):
         solver = ("exact", "greedy", "fixed")[i % 3]
         plan = plan_team(team, tables[index], solver)
         west, east = trajectories(team, plan)
-        assert len(west.t) == len(east.t) and west.t[-1] == pytest.approx(max(plan.total_s, *(a.t1 for a in plan.actions)))
+        assert len(west.t) == len(east.t) and west.t[-1] == pytest.approx(max(plan.total_s, *(a.t1 for a in plan.steps)))
         for path, model in ((west, team.models[0]), (east, team.models[1])):
             assert np.all(np.abs(path.qd) <= model.limits.velocity + 1e-6)
             assert np.allclose(path.q[0], model.location_q[0])

@@ -29,7 +29,7 @@ from lvibra.cell.table import Content, TableState
 from lvibra.errors import LvibraError
 from lvibra.learning.solvers.team_bound import bound_for
 from lvibra.task.game import ArmState, GameState, Team
-from lvibra.task.play import Chooser, TeamPlan, record, run
+from lvibra.task.play import Chooser, Plan, record, run
 
 # --- rules --------------------------------------------------------------------------------
 
@@ -162,7 +162,7 @@ def fixed(team: Team, state: GameState, k: int, mask: np.ndarray) -> int:
     return _choose(team, state, k, mask, dirty or pieces)
 
 
-def one_arm(team: Team, table: TableState) -> TeamPlan:
+def one_arm(team: Team, table: TableState) -> Plan:
     """The faster arm alone with its single-arm optimum (the closed form, at any grid size);
     the other waits at home throughout."""
     from lvibra.learning.solvers.closed_form import closed_form_plan
@@ -179,12 +179,12 @@ def one_arm(team: Team, table: TableState) -> TeamPlan:
 
 # --- exact --------------------------------------------------------------------------------
 
-def exact(team: Team, table: TableState, max_states: int = 5_000_000) -> TeamPlan:
+def exact(team: Team, table: TableState, max_states: int = 5_000_000) -> Plan:
     """The minimum-makespan plan, proven optimal within the game's rules (A* with the
     admissible :class:`~lvibra.learning.solvers.team_bound.TeamBound`; a state is expanded again if it is reached earlier later)."""
     start = team.start(table)
     if team.done(start):
-        return TeamPlan(table, (), True, 0.0, "exact")
+        return Plan(table, (), True, 0.0, "exact")
     bound = bound_for(team)
     counter = itertools.count()
     # Each state reached: the earliest tick it is reached at, and how (parent, tick, arm, action).
@@ -221,7 +221,7 @@ RULES: dict[str, Chooser] = {"greedy": greedy, "fixed": fixed}
 """The rule-based solvers of several arms."""
 
 
-def plan_team(team: Team, table: TableState, solver: str) -> TeamPlan:
+def plan_team(team: Team, table: TableState, solver: str) -> Plan:
     """Plan ``table`` with ``solver``: exact, greedy, fixed or one-arm."""
     if solver == "exact":
         return exact(team, table)
