@@ -44,6 +44,32 @@ class SimulateRun:
     seed: int
     time_limit: float
 
+
+@dataclass(frozen=True)
+class TrainRun:
+    """What a ``train`` asks for: each option as given (None where it was not: the library holds
+    the defaults) and the flags that were given."""
+
+    output: Path
+    cell: str
+    reward: str
+    learner: str | None
+    episodes: int | None
+    envs: int | None
+    seed: int
+    alpha: float | None
+    gamma: float | None
+    sizes: str | None
+    steps: int | None
+    updates: int | None
+    net: str | None
+    resume: bool
+    curve: Path | None
+    cache: bool
+    given: frozenset[str]
+    """The flags given (``"--steps"``, ...)."""
+
+
 HELP = {"help_option_names": ["-h", "--help"]}
 app = typer.Typer(
     help="L-VIBRA: plan, learn and simulate a robot assembly cell with real kinematics.",

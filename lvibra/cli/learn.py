@@ -7,11 +7,13 @@ from typing import Annotated
 
 import typer
 
+from lvibra.cell.spec import CellSpec
 from lvibra.cli.app import (
     CacheOption,
     CellOption,
     ColsOption,
     RowsOption,
+    TrainRun,
     app,
     cell_file,
     check_output,
@@ -81,15 +83,8 @@ def train_command(
 ) -> None:
     """Learn with Q-learning in which order the agents should act; write the policy file (on a
     cell of several arms: SMDP Q-learning in the arms' Markov game, see --learner)."""
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
-
-    from lvibra.cell.spec import load_cell
-    from lvibra.learning.tabular.checkpoint import checkpoint_path, lock_path, output_lock
-    from lvibra.learning.tabular.figure import plot_curve
-    from lvibra.learning.tabular.progress import TrainingProgress
-    from lvibra.learning.tabular.train import check_trainable, target_for, train_policy
-    from lvibra.motion.build import build_motion_model
+    from lvibra.cell.shared import SharedCellSpec, load_any_cell
+    from lvibra.learning.tabular.checkpoint import checkpoint_path, lock_path
 
     check_output(output, "-o")
     check_output(curve, "--curve", (".png",))
@@ -99,18 +94,89 @@ def train_command(
     given = {"--reward": reward is not Reward.TIME, "--episodes": episodes is not None, "--envs": envs is not None,
              "--alpha": alpha is not None, "--gamma": gamma is not None, "--resume": resume, "--curve": curve is not None,
              "--rows": rows is not None, "--cols": cols is not None, "--sizes": sizes is not None,
-             "--steps": steps is not None, "--net": net is not None, "--updates": updates is not None}
-    if _train_elsewhere(output, cell, rows, cols, learner, episodes, (steps, updates), sizes, net, seed, resume, curve,
-                        cache, {flag for flag, on in given.items() if on}):
+             "--steps": steps is not None, "--net": net is not None, "--updates": updates is not None,
+             "--learner": learner is not None}
+    run = TrainRun(output, cell, reward, learner, episodes, envs, seed, alpha, gamma, sizes, steps, updates, net,
+                   resume, curve, cache, frozenset(flag for flag, on in given.items() if on))
+    spec = load_any_cell(cell, *_grid(run, rows, cols))  # the one load; then the one dispatch on it
+    several = isinstance(spec, SharedCellSpec)
+    path = ("several " if several else "") + ("neural" if learner is LearnerKind.NEURAL else "tabular")
+    _refuse(run, path, spec.name)
+    if isinstance(spec, SharedCellSpec):
+        from lvibra.cli.team import train_team_command
+
+        train_team_command(run, spec)
+    elif learner is LearnerKind.NEURAL:
+        from lvibra.cli.neural import train_neural_command
+
+        train_neural_command(run, spec)
+    else:
+        _train_tabular(run, spec)
+
+
+TAKES = {
+    "tabular": ("--reward", "--rows", "--cols", "--episodes", "--envs", "--alpha", "--gamma", "--resume", "--curve"),
+    "neural": ("--learner", "--sizes", "--rows", "--cols", "--steps", "--updates", "--net", "--resume", "--curve"),
+    "several tabular": ("--learner", "--rows", "--cols", "--episodes"),
+    "several neural": ("--learner", "--sizes", "--rows", "--cols", "--steps", "--resume"),
+}
+"""The flags each kind of training takes besides -o, --cell, --seed and --no-cache."""
+ORDER = ("--learner", "--reward", "--episodes", "--envs", "--alpha", "--gamma", "--resume", "--curve", "--rows", "--cols",
+         "--sizes", "--steps", "--net", "--updates")
+"""The order in which a refused flag is named (the first one given is)."""
+
+
+def _grid(run: TrainRun, rows: int | None, cols: int | None) -> tuple[int | None, int | None]:
+    """The grid to load the cell with: --rows/--cols, or the one size of --sizes."""
+    if run.sizes is None:
+        return rows, cols
+    if rows is not None or cols is not None:
+        raise LvibraError("--sizes and --rows/--cols both give the grid; give it once")
+    from lvibra.learning.neural.neural_train import parse_sizes
+
+    grid = parse_sizes(run.sizes)
+    return grid[0] if len(grid) == 1 else (None, None)
+
+
+def _refuse(run: TrainRun, path: str, cell: str) -> None:
+    """LvibraError naming the first flag given that ``path``'s training does not take."""
+    extra = [flag for flag in ORDER if flag in run.given and flag not in TAKES[path]]
+    if not extra:
         return
-    if learner is not None:
-        raise LvibraError(f"--learner is for cells of several arms; cell {cell} has one arm: leave --learner out")
-    spec = load_cell(cell, rows, cols)
-    check_trainable(spec, reward)  # before the motion model is built
+    flag, takes = extra[0], ", ".join(TAKES[path]) + " and --seed"
+    if path == "tabular":
+        if flag == "--learner":
+            raise LvibraError(f"--learner is for cells of several arms; cell {cell} has one arm: leave --learner out")
+        raise LvibraError(f"{flag} is for --learner neural; leave it out or add --learner neural")
+    if path == "neural":
+        raise LvibraError(f"{flag} is an option of the tabular learner; --learner neural takes {takes}")
+    kind = run.learner or LearnerKind.CENTRAL
+    if flag == "--resume":
+        raise LvibraError(f"--resume: the {kind} learner of a cell of several arms keeps no checkpoint (a run is "
+                          "minutes); train afresh without it, or use --learner neural")
+    if flag in TAKES["several neural"]:
+        raise LvibraError(f"{flag} is for --learner neural; the {kind} learner of cell {cell} takes {takes}")
+    raise LvibraError(f"{flag} is for single-arm training; cell {cell} has several arms, whose "
+                      f"{'neural ' if path == 'several neural' else ''}training takes {takes}")
+
+
+def _train_tabular(run: TrainRun, spec: CellSpec) -> None:
+    """``lvibra train`` of the one-arm Q-table."""
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TaskID, TextColumn, TimeElapsedColumn
+
+    from lvibra.learning.tabular.checkpoint import checkpoint_path, output_lock
+    from lvibra.learning.tabular.figure import plot_curve
+    from lvibra.learning.tabular.progress import TrainingProgress
+    from lvibra.learning.tabular.train import check_trainable, target_for, train_policy
+    from lvibra.motion.build import build_motion_model
+
+    output = run.output
+    check_trainable(spec, run.reward)  # before the motion model is built
     with output_lock(output):  # a second run on -o stops here, before any work
-        model = build_motion_model(spec, cache=cache)
-        target = target_for(spec, model, reward)
-        config = target.config(episodes=episodes, envs=envs, seed=seed, alpha=alpha, gamma=gamma)
+        model = build_motion_model(spec, cache=run.cache)
+        target = target_for(spec, model, run.reward)
+        config = target.config(episodes=run.episodes, envs=run.envs, seed=run.seed, alpha=run.alpha, gamma=run.gamma)
         bar = Progress(
             TextColumn("training"), BarColumn(), MofNCompleteColumn(), TextColumn("episodes"),
             TextColumn("eps {task.fields[eps]:.4f}"), TextColumn("mean {task.fields[mean]}"),
@@ -128,7 +194,7 @@ def train_command(
                        mean=f"{snapshot.measure} {snapshot.mean_text()}")
 
         try:
-            policy, state = train_policy(target, config, output, resume=resume, progress=progress)
+            policy, state = train_policy(target, config, output, resume=run.resume, progress=progress)
         finally:
             bar.stop()
     summary = TrainingProgress.of(state, config, target.identity.reward)
@@ -136,46 +202,6 @@ def train_command(
     echo(f"{output}: {policy.meta.n_states:,} states x {policy.meta.n_actions} actions, "
           f"{state.updates:,} Q-updates; last {summary.recent} episodes: {summary.recent_done:.1%} finished, "
           f"mean {summary.measure} {summary.mean_text()}")
-    if curve is not None:
-        plot_curve(curve, state, config, target)
-        status(f"wrote {curve}")
-
-
-def _train_elsewhere(output: Path, cell: str, rows: int | None, cols: int | None, learner: LearnerKind | None,
-                     episodes: int | None, run: tuple[int | None, int | None], sizes: str | None,
-                     net: Architecture | None, seed: int, resume: bool, curve: Path | None, cache: bool,
-                     given: set[str]) -> bool:
-    """Train with the neural learner or on a cell of several arms when that is what was asked for (True),
-    refusing the options that training does not take; False for single-arm tabular training.
-    ``run``: the neural learner's --steps and --updates."""
-    steps, updates = run
-    from lvibra.cell.shared import is_shared_cell
-
-    def refused(takes: set[str]) -> list[str]:
-        order = ["--reward", "--episodes", "--envs", "--alpha", "--gamma", "--resume", "--curve", "--rows", "--cols",
-                 "--sizes", "--steps", "--net", "--updates"]
-        return [flag for flag in order if flag in given and flag not in takes]
-
-    shared = is_shared_cell(cell)
-    if learner is LearnerKind.NEURAL and shared:
-        from lvibra.cli.team import train_team_command
-
-        train_team_command(output, cell, rows, cols, learner, steps, seed, cache,
-                           refused({"--rows", "--cols", "--steps", "--resume"}), resume)
-        return True
-    if learner is LearnerKind.NEURAL:
-        from lvibra.cli.neural import train_neural_command
-
-        train_neural_command(output, cell, sizes, (steps, updates), net, seed, resume, curve, cache,
-                             refused({"--sizes", "--steps", "--updates", "--net", "--resume", "--curve"}))
-        return True
-    neural_only = [flag for flag in ("--sizes", "--steps", "--net", "--updates") if flag in given]
-    if neural_only:
-        raise LvibraError(f"{neural_only[0]} is for --learner neural; leave it out or add --learner neural")
-    if shared:
-        from lvibra.cli.team import train_team_command
-
-        train_team_command(output, cell, rows, cols, learner, episodes, seed, cache,
-                           refused({"--rows", "--cols", "--episodes"}))
-        return True
-    return False
+    if run.curve is not None:
+        plot_curve(run.curve, state, config, target)
+        status(f"wrote {run.curve}")

@@ -1,19 +1,16 @@
-"""``lvibra train --learner neural`` on a one-arm cell (two-arm cells: :mod:`lvibra.cli.team`)."""
+"""``lvibra train --learner neural`` on a one-arm cell (cells of several arms: :mod:`lvibra.cli.team`)."""
 
 from __future__ import annotations
 
-from pathlib import Path
-
-from lvibra.cli.app import echo, status
-from lvibra.errors import LvibraError
+from lvibra.cell.spec import CellSpec
+from lvibra.cli.app import TrainRun, echo, status
 
 
-def train_neural_command(output: Path, cell: str, sizes: str | None, run: tuple[int | None, int | None],
-                         net: str | None, seed: int, resume: bool, curve: Path | None, cache: bool,
-                         single_arm_tabular: list[str]) -> None:
-    """Train the compact learner on ``sizes`` of ``cell`` (its output paths checked already),
-    write the policy file and, with ``curve``, the learning-curve picture. ``run``: --steps and
-    --updates (None: the defaults)."""
+def train_neural_command(run: TrainRun, spec: CellSpec) -> None:
+    """Train the compact learner on the grid sizes of ``run`` (``--sizes``, or the grid of
+    ``spec``) on the one-arm cell ``spec``, write the policy file and, with ``--curve``, the
+    learning-curve picture (the output paths checked already, the flags refused that it does
+    not take)."""
     from rich.console import Console
     from rich.progress import (
         BarColumn,
@@ -23,7 +20,6 @@ def train_neural_command(output: Path, cell: str, sizes: str | None, run: tuple[
         TimeElapsedColumn,
     )
 
-    from lvibra.cell.spec import load_cell
     from lvibra.learning.neural.dqn import NeuralConfig, NeuralProgress
     from lvibra.learning.neural.neural_figure import plot_neural_curve
     from lvibra.learning.neural.neural_policy import size_name
@@ -36,24 +32,14 @@ def train_neural_command(output: Path, cell: str, sizes: str | None, run: tuple[
     from lvibra.learning.tabular.checkpoint import checkpoint_path, output_lock
     from lvibra.motion.build import build_motion_model
 
-    if single_arm_tabular:
-        raise LvibraError(f"{single_arm_tabular[0]} is an option of the tabular learner; --learner neural takes "
-                          "--sizes, --steps, --updates, --net, --seed, --resume and --curve")
-    spec = load_cell(cell)
-    grid = parse_sizes(sizes) if sizes else ((spec.grid.rows, spec.grid.cols),)
+    output, curve = run.output, run.curve
+    grid = parse_sizes(run.sizes) if run.sizes else ((spec.grid.rows, spec.grid.cols),)
     for rows, cols in grid:
         spec.with_grid(rows, cols)  # a grid that does not fit the table fails here, before any build
-    steps, updates = run
-    options: dict[str, object] = {"seed": seed}
-    if steps is not None:
-        options["steps"] = steps
-    if updates is not None:
-        options["updates"] = updates
-    if net is not None:
-        options["architecture"] = net
-    config = NeuralConfig(**options)  # type: ignore[arg-type]
+    given = {"steps": run.steps, "updates": run.updates, "architecture": run.net}
+    config = NeuralConfig(seed=run.seed, **{k: v for k, v in given.items() if v is not None})  # type: ignore[arg-type]
     with output_lock(output):
-        target = neural_target(spec, grid, lambda s: build_motion_model(s, cache=cache), config.architecture)
+        target = neural_target(spec, grid, lambda s: build_motion_model(s, cache=run.cache), config.architecture)
         status(f"training the neural learner ({config.architecture.value} network) on {spec.name} "
                f"{', '.join(target.sizes)} for {config.chunks * config.chunk * config.envs:,} steps "
                f"({config.envs} episodes at once); checkpoints go to {checkpoint_path(output)}")
@@ -66,7 +52,7 @@ def train_neural_command(output: Path, cell: str, sizes: str | None, run: tuple[
                 ratio = " ".join(f"{size} {v:.4f}" for size, v in p.mean.items())
                 bar.update(task, completed=p.steps, ratio=f"time/optimum {ratio}" if ratio else "")
 
-            policy = train_neural(target, config, output, resume=resume, progress=progress)
+            policy = train_neural(target, config, output, resume=run.resume, progress=progress)
     status(f"wrote {output}")
     last = {size: (policy.curve["mean"][-1][k], policy.curve["worst"][-1][k], policy.curve["finished"][-1][k])
             for k, size in enumerate(policy.sizes)}

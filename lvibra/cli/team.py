@@ -5,11 +5,11 @@ from __future__ import annotations
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from lvibra.cli.app import Outputs, echo, status
+from lvibra.cli.app import Outputs, TrainRun, echo, status
 from lvibra.errors import LvibraError
 from lvibra.io import dumps_json
 from lvibra.learning.modes import Solver
-from lvibra.learning.team_learner import DEFAULT_EPISODES, LearnerKind
+from lvibra.learning.team_learner import LearnerKind
 
 if TYPE_CHECKING:
     from lvibra.cell.shared import SharedCellSpec
@@ -96,51 +96,44 @@ def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str,
     echo(f"{'done' if plan.done else 'NOT done'}: {end}" + (f"; {plan.reason}" if plan.reason else ""))
 
 
-NEURAL_STEPS = 1_000_000
-"""Decisions of a two-arm neural run when --steps is not given."""
 EVALUATED = 100
-"""Seeded random tables the end of a two-arm run plays on grids too large to play them all."""
+"""Seeded random tables the end of a run of several arms plays on grids too large to play them all."""
 
 
-def train_team_command(output: Path, cell: str, rows: int | None, cols: int | None, learner: LearnerKind | None,
-                       episodes: int | None, seed: int, cache: bool, single_arm_options: list[str],
-                       resume: bool = False) -> None:
-    """``lvibra train`` on a two-arm cell (its output paths checked already): train a learner,
-    write its policy file, and print how its greedy play does on every table with a piece.
-    ``single_arm_options``: the options given that only single-arm training takes (refused).
-    A neural run checkpoints next to ``output`` and continues from there with ``resume``."""
+def train_team_command(run: TrainRun, spec: SharedCellSpec) -> None:
+    """``lvibra train`` on the cell of several arms ``spec`` (the output paths checked already,
+    the flags refused that it does not take): train a learner, write its policy file, and print
+    how its greedy play does on every table with a piece. A neural run checkpoints next to the
+    output and continues from there with ``--resume``."""
     import numpy as np
     from rich.console import Console
     from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
 
-    from lvibra.cell.shared import load_shared_cell
     from lvibra.cell.table import TableState
     from lvibra.learning.tabular.checkpoint import checkpoint_path, output_lock, require_checkpoint
     from lvibra.learning.team_learn import save_team_policy, train
     from lvibra.learning.team_learner import TeamConfig, check_grid, piece_tables
     from lvibra.task.build import build_team
-    from lvibra.task.play import run
+    from lvibra.task.play import run as play
 
-    kind = learner or LearnerKind.CENTRAL
-    if "--resume" in single_arm_options and kind is not LearnerKind.NEURAL:
-        raise LvibraError(f"--resume: the {kind} learner of a cell of several arms keeps no checkpoint (a run is minutes); "
-                          "train afresh without it, or use --learner neural")
-    if single_arm_options:
-        takes = "neural training takes --learner, --steps, --resume" if kind is LearnerKind.NEURAL else \
-            "training takes --learner, --episodes"
-        raise LvibraError(f"{single_arm_options[0]} is for single-arm training; cell {cell} has several arms, whose "
-                          f"{takes} and --seed")
-    default = NEURAL_STEPS if kind is LearnerKind.NEURAL else DEFAULT_EPISODES
+    output, seed, resume = run.output, run.seed, run.resume
+    kind = LearnerKind(run.learner or LearnerKind.CENTRAL)
+    if run.sizes is not None and "," in run.sizes:
+        raise LvibraError(f"--sizes {run.sizes}: the learner of several arms learns one grid size; give one")
     count = "decisions" if kind is LearnerKind.NEURAL else "episodes"
-    config = TeamConfig(default if episodes is None else episodes, seed=seed)
-    spec = load_shared_cell(cell, rows, cols)
+    length = run.steps if kind is LearnerKind.NEURAL else run.episodes
+    config = TeamConfig(seed=seed) if length is None else TeamConfig(length, seed=seed)
+    if kind is LearnerKind.NEURAL and length is None:  # the neural learner's own default length
+        from lvibra.learning.neural.dqn import NeuralConfig
+
+        config = TeamConfig(NeuralConfig().steps, seed=seed)
     if kind is not LearnerKind.NEURAL:
         check_grid(spec.grid.rows, spec.grid.cols)  # before the team is built
     with output_lock(output):  # a second run on -o stops here, before any work
         ckpt = checkpoint_path(output) if kind is LearnerKind.NEURAL else None
         if resume and ckpt is not None:  # before the team is built (a tabular --resume is refused above)
             require_checkpoint(ckpt)
-        team = build_team(spec, cache=cache)
+        team = build_team(spec, cache=run.cache)
         status(f"training the {kind} learner of {spec.name} {spec.grid.rows}x{spec.grid.cols} for "
                f"{config.episodes:,} {count}" + (" (resumed from its checkpoint)" if resume else ""))
         bar = Progress(TextColumn("training"), BarColumn(), MofNCompleteColumn(), TextColumn(count),
@@ -155,7 +148,7 @@ def train_team_command(output: Path, cell: str, rows: int | None, cols: int | No
     rng = np.random.default_rng(0)
     tables = piece_tables(spec.grid.rows, spec.grid.cols) if spec.n_cells <= 4 else \
         [TableState.random(spec.grid.rows, spec.grid.cols, rng) for _ in range(EVALUATED)]
-    plans = [run(team, t, trained, "policy") for t in tables]
+    plans = [play(team, t, trained, "policy") for t in tables]
     finished = [p.total_s for p in plans if p.done]
     mean = f"mean makespan {sum(finished) / len(finished):.3f} s" if finished else "none finished"
     which = "tables with a piece" if spec.n_cells <= 4 else "seeded random tables with a piece"
