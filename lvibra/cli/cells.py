@@ -132,21 +132,31 @@ def cell_export_model(
     ] = None,
     cache: CacheOption = True,
 ) -> None:
-    """Export the motion model (locations, IK joints, durations) as JSON."""
-    from lvibra.cell.spec import load_cell
+    """Export the motion model (locations, IK joints, durations) as JSON; on a cell of several
+    arms, each arm's model and the conflict table of every pair."""
+    from lvibra.cell.shared import SharedCellSpec, load_any_cell
+    from lvibra.errors import LvibraError
     from lvibra.io import write_json
-    from lvibra.motion.build import build_motion_model
     from lvibra.motion.trajectory import write_trajectory
+    from lvibra.task.build import build_team
 
     check_output(output, "-o")
     check_output(trajectories, "--trajectories", FORMATS)
     check_distinct({"-o": output, "--trajectories": trajectories}, {"--cell": cell_file(cell)})
-    from lvibra.cell.shared import is_shared_cell
-
-    if is_shared_cell(cell):
-        _export_team(cell, rows, cols, output, trajectories, cache)
+    spec = load_any_cell(cell, rows, cols)
+    several = isinstance(spec, SharedCellSpec)
+    if several and trajectories is not None:  # before the build
+        raise LvibraError("--trajectories exports one arm's tour; for a cell of several arms use "
+                          "lvibra plan --cell ... --export TRAJ.json")
+    team = build_team(spec, cache=cache)
+    if several:
+        write_json(output, {"cell": spec.name, "rows": spec.grid.rows, "cols": spec.grid.cols,
+                            "arms": [m.to_export_dict() for m in team.models],
+                            "conflicts": [pair.to_export_dict(team.activities) for pair in team.pairs]})
+        pairs = ", ".join(f"{'-'.join(p.arms)} {int(p.table.sum()):,} of {p.table.size:,}" for p in team.pairs)
+        status(f"wrote {output}: {len(team.models)} arms; activity pairs that conflict: {pairs}")
         return
-    model = build_motion_model(load_cell(cell, rows, cols), cache=cache)
+    model = team.models[0]  # the one arm's document is its model's
     write_json(output, model.to_export_dict())
     status(f"wrote {output}")
     if trajectories is not None:
@@ -156,24 +166,3 @@ def cell_export_model(
             f"wrote {trajectories}: {len(trajectory.t)} samples, {trajectory.duration:.3f} s, "
             f"{len(trajectory.segments)} segments"
         )
-
-
-def _export_team(cell: str, rows: int | None, cols: int | None, output: Path, trajectories: Path | None,
-                 cache: bool) -> None:
-    """``cell export-model`` of a cell with several arms: one single-arm model object per arm,
-    and the conflict table of every pair."""
-    from lvibra.cell.shared import load_shared_cell
-    from lvibra.errors import LvibraError
-    from lvibra.io import write_json
-    from lvibra.task.build import build_team
-
-    if trajectories is not None:
-        raise LvibraError("--trajectories exports one arm's tour; for a cell of several arms use "
-                          "lvibra plan --cell ... --export TRAJ.json")
-    spec = load_shared_cell(cell, rows, cols)
-    team = build_team(spec, cache=cache)
-    write_json(output, {"cell": spec.name, "rows": spec.grid.rows, "cols": spec.grid.cols,
-                        "arms": [m.to_export_dict() for m in team.models],
-                        "conflicts": [pair.to_export_dict(team.activities) for pair in team.pairs]})
-    pairs = ", ".join(f"{'-'.join(p.arms)} {int(p.table.sum()):,} of {p.table.size:,}" for p in team.pairs)
-    status(f"wrote {output}: {len(team.models)} arms; activity pairs that conflict: {pairs}")
