@@ -43,13 +43,9 @@ def _scene(job: CampaignJob) -> tuple[Any, Any]:
     worker."""
 
     def build() -> tuple[Any, Any]:
-        from lvibra.sim.cell_scene import CellScene
-
         with policy_file(job.policy) as path:
             loaded = load(job.cell, job.rows, job.cols, path, job.cache)
-        if loaded.two_arm:
-            return CellScene.of_team(loaded.spec, loaded.model), loaded.policy
-        return CellScene.of_arm(loaded.spec, loaded.model), loaded.policy
+        return loaded.scene(), loaded.policy
 
     return worker_cached(job, build)
 

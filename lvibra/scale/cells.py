@@ -1,5 +1,6 @@
-"""What a job's workers load: a cell, its motion model (on a two-arm cell, its game) and a
-policy file checked against it, once per worker process."""
+"""What a job's workers load: a cell, its motion model (on a cell of several arms, its game)
+and a policy file checked against it, once per worker process. The one place a job dispatches
+on the number of arms: :func:`load` and :meth:`Loaded.scene`."""
 
 from __future__ import annotations
 
@@ -16,17 +17,26 @@ class Loaded:
     """A cell as a job uses it."""
 
     spec: Any
-    """The cell file (CellSpec; on a two-arm cell, SharedCellSpec)."""
+    """The cell file (CellSpec; on a cell of several arms, SharedCellSpec)."""
     model: Any
     """Its motion model (MotionModel; on a cell of several arms, the arms' game, Team)."""
     policy: Any
-    """The policy file's controller (two arms: its learner); None without a file."""
+    """The policy file's controller (several arms: its learner); None without a file."""
 
     @property
-    def two_arm(self) -> bool:
+    def several(self) -> bool:
+        """Whether the cell has several arms."""
         from lvibra.motion.model import MotionModel
 
         return not isinstance(self.model, MotionModel)
+
+    def scene(self) -> Any:
+        """The cell as the simulator runs it (a CellScene: one arm's society, or the arms' game)."""
+        from lvibra.sim.cell_scene import CellScene
+
+        if self.several:
+            return CellScene.of_team(self.spec, self.model)
+        return CellScene.of_arm(self.spec, self.model)
 
     @property
     def layout(self) -> Any:

@@ -61,7 +61,7 @@ def evaluate_chunk(job: EvaluationJob, cells: np.ndarray) -> dict[str, np.ndarra
 
     loaded = _loaded(job)
     model, controller = loaded.model, loaded.policy
-    if loaded.two_arm:
+    if loaded.several:
         return _team_chunk(job, model, controller, cells)
     optimum = one_arm_optimum(model, cells)
     learned = np.full(len(cells), np.nan)
@@ -85,7 +85,7 @@ def one_arm_optimum(model: Any, cells: np.ndarray) -> np.ndarray:
 
 
 def _team_chunk(job: EvaluationJob, team: Any, learner: Any, cells: np.ndarray) -> dict[str, np.ndarray]:
-    """Two arms: the policy's greedy play against the exact minimum makespan (A*)."""
+    """Several arms: the policy's greedy play against the exact minimum makespan (A*)."""
     from lvibra.learning.solvers.team_plan import exact
     from lvibra.task.play import run
 
