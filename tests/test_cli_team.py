@@ -73,7 +73,7 @@ def test_cell_show_of_three_arms_has_each_arm_and_the_conflicts_of_every_pair(tm
 def test_two_arm_inputs_that_do_not_apply_exit_2_with_one_line(tmp_path):
     cases = [
         (("simulate", *CELL, "--table", "P,*;*,P", "--export", str(tmp_path / "t.csv")), "written as JSON"),
-        (("plan", *CELL, "--table", "P,*;*,P", "--solver", "policy"), "a policy file of its arms"),
+        (("plan", *CELL, "--table", "P,*;*,P", "--solver", "policy"), "a policy file lvibra train wrote for this cell"),
         (("plan", *CELL, "--table", "P,*;*,P", "--export", str(tmp_path / "t.csv")), "written as JSON"),
         (("plan", "--table", "P,*;*,P", "--solver", "one-arm"), "one-arm compares with several arms"),
     ]

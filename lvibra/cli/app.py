@@ -14,10 +14,8 @@ import typer
 
 from lvibra._version import __version__
 from lvibra.cell.spec import CellSpec, names_shipped_cell
-from lvibra.cell.table import TableState
 from lvibra.errors import LvibraError
 from lvibra.io import check_writable
-from lvibra.motion.model import MotionModel
 from lvibra.motion.trajectory import Trajectory
 
 
@@ -161,18 +159,6 @@ ToolPathOption = Annotated[bool, typer.Option(
 JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON.")]
 HtmlOption = Annotated[Path | None, typer.Option(
     "--html", help="Write the 3D replay: one HTML page that plays offline in a browser.")]
-
-
-def cell_and_table(cell: str, rows: int | None, cols: int | None, table: str,
-                    cache: bool) -> tuple[CellSpec, TableState, MotionModel]:
-    """The cell file, the start table on its grid and the motion model."""
-    from lvibra.cell.spec import load_cell
-    from lvibra.cell.table import TableState
-    from lvibra.motion.build import build_motion_model
-
-    spec = load_cell(cell, rows, cols)
-    start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
-    return spec, start, build_motion_model(spec, cache=cache)
 
 
 def export_trajectory(path: Path, trajectory: Trajectory, spec: CellSpec, tool_path: bool) -> None:

@@ -20,14 +20,11 @@ from lvibra.cli.app import (
     TableOption,
     ToolPathOption,
     app,
-    cell_and_table,
     cell_file,
     check_output,
     check_tool_path,
-    echo,
-    export_trajectory,
 )
-from lvibra.io import check_distinct, dumps_json
+from lvibra.io import check_distinct
 from lvibra.learning.modes import Solver
 from lvibra.motion.trajectory import FORMATS
 from lvibra.sim.simulator import TIME_LIMIT_S
@@ -49,36 +46,13 @@ def plan_command(
     cache: CacheOption = True,
 ) -> None:
     """Plan the task for a start table and print the actions with their real durations."""
-    from lvibra.cell.shared import is_shared_cell
-    from lvibra.learning.solve import plan_table
+    from lvibra.cli.planning import run_plan
 
     check_output(export, "--export", FORMATS)
     check_tool_path(tool_path, export)
     check_output(html, "--html", (".html",))
     check_distinct({"--export": export, "--html": html}, {"--cell": cell_file(cell), "--policy": policy})
-    if is_shared_cell(cell):
-        from lvibra.cli.team import plan_team_command
-
-        plan_team_command(cell, rows, cols, table, solver, policy, Outputs(export, tool_path, html, json_output), cache)
-        return
-    spec, start, model = cell_and_table(cell, rows, cols, table, cache)
-    plan = plan_table(spec, model, start, solver, policy)
-    if export is not None:
-        export_trajectory(export, plan.trajectory(model), spec, tool_path)
-    if html is not None:
-        from lvibra.cli.replay import write_html
-        from lvibra.viz.replay import replay_of_plan
-
-        write_html(html, replay_of_plan(spec, model, plan, f"plan [{start}] on {spec.name}, solver {solver}"))
-    if json_output:
-        echo(dumps_json(plan.to_dict()))
-        return
-    echo(f"plan for [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, solver {solver}, arm starting at home")
-    t = 0.0
-    for k, step in enumerate(plan.steps, 1):
-        t += step.duration_s
-        echo(f"{k:3d}. {step.action:<8} {step.cell:<4} {step.duration_s:7.3f} s   (t = {t:7.3f} s)   table after: {step.table_after}")
-    echo(f"{'done' if plan.done else 'NOT done'}: total {plan.total_s:.3f} s" + (f"; {plan.reason}" if plan.reason else ""))
+    run_plan(cell, rows, cols, table, solver, policy, Outputs(export, tool_path, html, json_output), cache)
 
 
 @app.command("simulate")

@@ -1,14 +1,12 @@
-"""The forms of ``lvibra plan`` and ``lvibra train`` on a cell of several arms."""
+"""What ``lvibra plan`` writes and ``lvibra train`` does on a cell of several arms."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from lvibra.cli.app import Outputs, TrainRun, echo, status
+from lvibra.cli.app import TrainRun, echo, status
 from lvibra.errors import LvibraError
-from lvibra.io import dumps_json
-from lvibra.learning.modes import Solver
 from lvibra.learning.team_learner import LearnerKind
 
 if TYPE_CHECKING:
@@ -45,55 +43,6 @@ def export_team(path: Path, spec: SharedCellSpec, team: Team, paths: tuple[Traje
     else:
         write_json(path, paths_dict(team, paths))
     status(f"wrote {path}")
-
-
-def plan_team_command(cell: str, rows: int | None, cols: int | None, table: str, solver: Solver, policy: Path | None,
-                      outputs: Outputs, cache: bool) -> None:
-    """``lvibra plan`` on a cell of several arms."""
-    from lvibra.cell.shared import load_shared_cell
-    from lvibra.cell.table import TableState
-    from lvibra.learning.identity import RunIdentity
-    from lvibra.learning.policy import read_policy
-    from lvibra.learning.solvers.team_plan import plan_team
-    from lvibra.task.build import build_team
-    from lvibra.task.play import run, trajectories
-
-    if solver is Solver.POLICY and policy is None:
-        raise LvibraError("--solver policy needs --policy FILE, a policy file of its arms written by lvibra train "
-                          f"--cell {cell}")
-    if solver is not Solver.POLICY and policy is not None:
-        raise LvibraError(f"--policy is only used by --solver policy, not by {solver.value}")
-    export, html = outputs.export, outputs.html
-    check_team_export(export)
-    spec = load_shared_cell(cell, rows, cols)
-    start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
-    learned = read_policy(policy, len(spec.arm_names)) if policy is not None else None
-    if learned is not None:
-        learned.check(RunIdentity.of_game(spec))  # before the team is built: a wrong grid costs no build
-    team = build_team(spec, cache=cache)
-    if learned is not None:
-        learned.check(RunIdentity.of_game(spec, team))
-        plan = run(team, start, learned.learner, solver.value)
-    else:
-        plan = plan_team(team, start, solver.value)
-    if export is not None:
-        export_team(export, spec, team, trajectories(team, plan), outputs.tool_path)
-    if html is not None:
-        from lvibra.cli.replay import write_html
-        from lvibra.viz.replay import replay_of_paths
-
-        write_html(html, replay_of_paths(spec.arm_cells, trajectories(team, plan), start, team.names,
-                                         f"plan [{start}] on {spec.name}, solver {solver}"))
-    if outputs.json:
-        echo(dumps_json(plan.to_dict()))
-        return
-    echo(f"plan for [{start}] on {spec.name} {spec.grid.rows}x{spec.grid.cols}, arms {', '.join(spec.arm_names)}, "
-         f"solver {solver}, each starting at home")
-    width = max(len(n) for n in spec.arm_names)
-    for k, a in enumerate(plan.steps, 1):
-        echo(f"{k:3d}. {a.arm:<{width}} {a.action:<13} {a.cell:<4} {a.t0:8.3f} -> {a.t1:8.3f} s")
-    end = f"makespan {plan.total_s:.3f} s (the last piece packed)" if plan.done else f"stopped at {plan.total_s:.3f} s"
-    echo(f"{'done' if plan.done else 'NOT done'}: {end}" + (f"; {plan.reason}" if plan.reason else ""))
 
 
 EVALUATED = 100

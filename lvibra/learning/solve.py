@@ -1,8 +1,10 @@
-"""One entry point for planning a start table with any solver."""
+"""One entry point for planning a start table with any solver: :func:`plan_table` on a one-arm
+cell's motion model, :func:`plan_cell` on any cell (one arm or several) with each arm's trajectory."""
 
 from __future__ import annotations
 
 from pathlib import Path
+from typing import TYPE_CHECKING, NamedTuple
 
 from lvibra.cell.layout import Controller
 from lvibra.cell.spec import CellSpec
@@ -18,6 +20,11 @@ from lvibra.learning.solvers.closed_form import closed_form_plan
 from lvibra.learning.solvers.exact import solve_table
 from lvibra.motion.model import MotionModel
 from lvibra.task.play import Plan
+
+if TYPE_CHECKING:
+    from lvibra.cell.shared import SharedCellSpec
+    from lvibra.motion.trajectory import Trajectory
+    from lvibra.task.game import Team
 
 
 def policy_controller(spec: CellSpec, model: MotionModel, path: Path | str) -> Controller:
@@ -75,3 +82,47 @@ def plan_table(
             )
         return run_controller(model, table, policy_controller(spec, model, policy), solver)
     return run_controller(model, table, CONTROLLERS[solver](model), solver)
+
+
+class Planned(NamedTuple):
+    """A plan and what it ran on."""
+
+    plan: Plan
+    team: Team
+    """The cell's arms as a game (one arm: a team of one): their names, motion models and period."""
+    paths: tuple[Trajectory, ...]
+    """Each arm's executed joint trajectory, on one time base."""
+
+
+def plan_cell(spec: CellSpec | SharedCellSpec, table: TableState, solver: Solver | str,
+              policy: Path | str | None = None, cache: bool = True) -> Planned:
+    """The plan of ``solver`` for ``table`` on any cell, every arm starting at home, and each
+    arm's trajectory: one arm planned over its MDP (:func:`plan_table`), several in their game
+    (:func:`~lvibra.learning.solvers.team_plan.plan_team`, or the policy file's learner, checked
+    against the cell before the game is built)."""
+    from lvibra.cell.shared import SharedCellSpec
+    from lvibra.task.build import build_team
+    from lvibra.task.play import run, trajectories
+
+    solver = choose(Solver, solver, "solver")
+    if solver is Solver.POLICY and policy is None:
+        raise ParameterError("policy", "is needed by the policy solver: a policy file lvibra train wrote for this cell")
+    if policy is not None and solver is not Solver.POLICY:
+        raise ParameterError("policy", f"is only used by the policy solver, not by {solver.value}")
+    if not isinstance(spec, SharedCellSpec):
+        team = build_team(spec, cache=cache)
+        plan = plan_table(spec, team.models[0], table, solver, policy)
+        return Planned(plan, team, (plan.trajectory(team.models[0]),))
+    from lvibra.learning.policy import read_policy
+    from lvibra.learning.solvers.team_plan import plan_team
+
+    learned = None if policy is None else read_policy(policy, len(spec.arm_names))
+    if learned is not None:
+        learned.check(RunIdentity.of_game(spec))  # before the game is built: a wrong grid costs no build
+    team = build_team(spec, cache=cache)
+    if learned is not None:
+        learned.check(RunIdentity.of_game(spec, team))
+        plan = run(team, table, learned.learner, solver.value)
+    else:
+        plan = plan_team(team, table, solver.value)
+    return Planned(plan, team, trajectories(team, plan))
