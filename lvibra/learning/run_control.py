@@ -1,7 +1,8 @@
 """What every training run does around its loop: catch the stopping signals (:func:`stop_signals`)
 and, for the compiled learners, keep their whole runner state as a checkpoint
-(:func:`save_tree_checkpoint`, :func:`load_tree_checkpoint`) and run their one loop of chunks
-(:func:`run_chunks`).
+(:func:`save_tree_checkpoint`, :func:`load_tree_checkpoint`), start a run afresh or from its
+checkpoint (:func:`start_run`) and run their one loop of chunks (:func:`run_chunks`), one arm or
+several.
 
 A compiled learner's runner is a pytree of arrays (parameters, optimiser state, replay buffer,
 games in flight, random key, counters). Its checkpoint is one deterministic npz: the leaves in
@@ -24,7 +25,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from lvibra.errors import PolicyFileError, TrainingInterrupted
+from lvibra.errors import ParameterError, PolicyFileError, TrainingInterrupted
 from lvibra.io import atomic_write_bytes, deterministic_npz
 from lvibra.learning.policy_file import read_npz
 
@@ -104,23 +105,46 @@ def _identity_checked(arrays: dict[str, np.ndarray], path: Path, identity: dict[
     return curve
 
 
+def start_run(identity: dict[str, Any], checkpoint: Path | None, resume: bool, fresh: Callable[[], Any],
+              curve: dict[str, list[Any]]) -> tuple[Any, dict[str, list[Any]]]:
+    """Where a compiled learner's run starts: ``fresh()`` and the empty ``curve`` or, with
+    ``resume``, the runner and curve its ``checkpoint`` holds, checked to be of the run
+    ``identity`` names before ``fresh`` compiles anything."""
+    from lvibra.learning.tabular.checkpoint import require_checkpoint
+
+    if resume:
+        if checkpoint is None:
+            raise ParameterError("resume", "needs the checkpoint path of the run to continue")
+        check_tree_checkpoint(require_checkpoint(checkpoint), identity)
+    runner = fresh()
+    if resume:
+        assert checkpoint is not None
+        return load_tree_checkpoint(checkpoint, identity, runner)
+    return runner, curve
+
+
 def run_chunks(runner: Any, options: NeuralConfig, chunk: Callable[[Any], Any], evaluate: Callable[[Any, int], None],
-               report: Callable[[Any, int], None] | None, checkpoint: Path | None,
-               save: Callable[[Any], None] | None, checkpoint_every: float, unit: str) -> Any:
-    """The one training loop of the compiled learners: ``chunk(runner)`` until the run's
-    ``options.chunks`` are done (a resumed runner counts its own), ``evaluate(runner, steps)``
-    about 20 times a run and after the last chunk, ``report(runner, steps)`` after every chunk,
-    and ``save(runner)`` every ``checkpoint_every`` seconds and, on a stopping signal (caught
-    only with somewhere to save), before :class:`TrainingInterrupted` names the ``checkpoint``
-    and the ``unit`` counted. Returns the last runner."""
+               report: Callable[[Any, int], None] | None, checkpoint: Path | None, identity: dict[str, Any],
+               curve: dict[str, list[Any]], checkpoint_every: float, unit: str) -> Any:
+    """The one training loop of the compiled learners (started by :func:`start_run`):
+    ``chunk(runner)`` until the run's ``options.chunks`` are done (a resumed runner counts its
+    own), ``evaluate(runner, steps)`` about 20 times a run and after the last chunk,
+    ``report(runner, steps)`` after every chunk and, with a ``checkpoint`` path, the runner, its
+    ``identity`` and ``curve`` saved there every ``checkpoint_every`` seconds and, on a stopping
+    signal (caught only with somewhere to save), before :class:`TrainingInterrupted` names the
+    ``checkpoint`` and the ``unit`` counted. Returns the last runner."""
+
+    def save(r: Any) -> None:
+        assert checkpoint is not None
+        save_tree_checkpoint(checkpoint, identity, r, curve)
+
     per_chunk = options.chunk * options.envs
     done = int(runner.iteration) // options.chunk
     every = max(1, options.chunks // 20)
     last_save = time.monotonic()
-    with stop_signals(catch=save is not None) as stop:
+    with stop_signals(catch=checkpoint is not None) as stop:
         while done < options.chunks:
             if stop:
-                assert save is not None and checkpoint is not None
                 save(runner)
                 raise TrainingInterrupted(checkpoint, done * per_chunk, options.chunks * per_chunk, stop["signum"], unit)
             runner = chunk(runner)
@@ -129,7 +153,7 @@ def run_chunks(runner: Any, options: NeuralConfig, chunk: Callable[[Any], Any], 
                 evaluate(runner, done * per_chunk)
             if report is not None:
                 report(runner, done * per_chunk)
-            if save is not None and time.monotonic() - last_save >= checkpoint_every and done < options.chunks:
+            if checkpoint is not None and time.monotonic() - last_save >= checkpoint_every and done < options.chunks:
                 save(runner)
                 last_save = time.monotonic()
     return runner

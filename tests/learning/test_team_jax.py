@@ -1,8 +1,8 @@
 """The JAX game of the arms (:mod:`lvibra.learning.neural.team_jax`) against Team, the owner of the
 rules: over seeded random plays on panda2 2x2 and 3x2 and panda3 2x2 (three arms; actions drawn
 uniformly among Team's mask),
-the jitted turn, mask, step, ticks and done equal Team's at every decision, one state at a
-time and as one vmapped batch of all the different states met."""
+the jitted turn, mask, step, ticks and done equal Team's, one state at a time at every third
+decision and as one vmapped batch at every decision (all the different states met)."""
 
 from __future__ import annotations
 
@@ -121,9 +121,14 @@ def test_start_and_converters_agree_with_team(plays):
         assert tj.from_jax(_start(jt, np.array(d.state.table))) == start
 
 
-def test_jitted_mask_and_step_equal_teams_at_every_decision(plays):
+ONE_AT_A_TIME = 3
+"""The unbatched jitted functions are checked at every third decision (one dispatch each, some
+1 000 per grid); the vmapped batch below checks every decision, and every action from it."""
+
+
+def test_jitted_mask_and_step_equal_teams_one_state_at_a_time(plays):
     jt = plays.jt
-    for d in plays.decisions:
+    for d in plays.decisions[::ONE_AT_A_TIME]:
         js = tj.to_jax(d.state)
         assert int(_turn(js)) == d.arm
         np.testing.assert_array_equal(np.asarray(_mask(jt, js, d.arm)), d.allowed, err_msg=str(d.state))

@@ -33,13 +33,11 @@ from lvibra.learning.neural.neural_policy import (
     workplace_digest,
 )
 from lvibra.learning.run_control import (
-    check_tree_checkpoint,
-    load_tree_checkpoint,
     run_chunks,
-    save_tree_checkpoint,
+    start_run,
 )
 from lvibra.learning.solvers.closed_form import Distances, optimal_time
-from lvibra.learning.tabular.checkpoint import checkpoint_path, output_lock, require_checkpoint
+from lvibra.learning.tabular.checkpoint import checkpoint_path, output_lock
 from lvibra.motion.model import MotionModel
 
 EVAL_TABLES = 200
@@ -131,13 +129,9 @@ def _train_locked(target: NeuralTarget, config: NeuralConfig, output: Path, resu
     ckpt = checkpoint_path(output)
     identity = {"cell": target.spec.name, "workplace_digest": workplace_digest(target.spec),
                 "sizes": list(target.sizes), "config": config.to_dict(), "lvibra_version": __version__}
-    if resume:
-        check_tree_checkpoint(require_checkpoint(ckpt), identity)  # before anything is compiled
     arrays = target.arrays()
-    runner = init_runner(config, arrays)
-    curve: dict[str, list[Any]] = {"steps": [], "mean": [], "worst": [], "finished": []}
-    if resume:
-        runner, curve = load_tree_checkpoint(ckpt, identity, runner)
+    runner, curve = start_run(identity, ckpt, resume, lambda: init_runner(config, arrays),
+                              {"steps": [], "mean": [], "worst": [], "finished": []})
     chunk, evaluate = make_chunk(config, arrays.n_max), make_evaluate(config, arrays.n_max)
     states, optima = target.held_out()
 
@@ -151,7 +145,7 @@ def _train_locked(target: NeuralTarget, config: NeuralConfig, output: Path, resu
                                 dict(zip(target.sizes, curve["mean"][-1])) if curve["mean"] else {}))
 
     runner = run_chunks(runner, config, lambda r: chunk(r, arrays), evaluated, report if progress else None, ckpt,
-                        lambda r: save_tree_checkpoint(ckpt, identity, r, curve), checkpoint_every, "environment steps")
+                        identity, curve, checkpoint_every, "environment steps")
     import jax
 
     policy = NeuralPolicy(target.spec.name, workplace_digest(target.spec), target.sizes,

@@ -26,12 +26,9 @@ from lvibra.errors import LvibraError, ParameterError
 from lvibra.learning.modes import Architecture
 from lvibra.learning.neural.dqn import NeuralConfig, NeuralProgress
 from lvibra.learning.run_control import (
-    check_tree_checkpoint,
-    load_tree_checkpoint,
     run_chunks,
-    save_tree_checkpoint,
+    start_run,
 )
-from lvibra.learning.tabular.checkpoint import require_checkpoint
 from lvibra.learning.team_learner import LearnerKind
 from lvibra.task.game import GameState, Team, game_digest
 
@@ -185,21 +182,13 @@ def train_team_neural(team: Team, config: NeuralConfig,
     from lvibra.learning.neural.team_neural_dqn import init_runner, make_chunk, make_evaluate
     from lvibra.learning.neural.team_neural_net import TeamArrays
 
-    if resume and checkpoint is None:
-        raise ParameterError("resume", "needs the checkpoint path of the run to continue")
     if config.architecture is not Architecture.CELLS:
         raise ParameterError("architecture", f"= {config.architecture.value!r}: the learner of several arms has the "
                              "cells network (the paper's MLP is for one arm)")
     identity = _run_identity(team, config)
-    if resume:
-        assert checkpoint is not None
-        check_tree_checkpoint(require_checkpoint(checkpoint), identity)  # before anything is compiled
     jt, ta = JaxTeam.of(team), TeamArrays.of(team)
-    runner = init_runner(config, jt, ta)
-    curve: dict[str, list[float]] = {"steps": [], "mean_s": [], "finished": []}
-    if resume:
-        assert checkpoint is not None
-        runner, curve = load_tree_checkpoint(checkpoint, identity, runner)
+    runner, curve = start_run(identity, checkpoint, resume, lambda: init_runner(config, jt, ta),
+                              {"steps": [], "mean_s": [], "finished": []})
     chunk, evaluate = make_chunk(config), make_evaluate(config.hidden)
     starts = held_out_starts(team)
     seen, spans = int(runner.finished), float(runner.makespans)
@@ -221,9 +210,8 @@ def train_team_neural(team: Team, config: NeuralConfig,
                                 mean_s=curve["mean_s"][-1] if curve["mean_s"] else float("nan"),
                                 train_mean_s=recent, locks=int(runner.locks)))
 
-    save = None if checkpoint is None else lambda r: save_tree_checkpoint(checkpoint, identity, r, curve)
     runner = run_chunks(runner, config, lambda r: chunk(r, jt, ta), evaluated, report if progress else None,
-                        checkpoint, save, checkpoint_every, "decisions")
+                        checkpoint, identity, curve, checkpoint_every, "decisions")
     return NeuralTeamLearner(config, jax.tree.map(lambda x: np.asarray(x, dtype=np.float32), runner.params),
                              {k: np.asarray(v) for k, v in curve.items()})
 
