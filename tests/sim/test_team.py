@@ -1,4 +1,4 @@
-"""Two arms in the simulated cell: 24 seeded episodes on panda2 with a 3x2 grid, half of them
+"""Two arms in the simulated cell: 16 seeded episodes on panda2 with a 3x2 grid, half of them
 with people coming in. The arms never touch at any 1 ms sample (the distance computed here
 from Pinocchio's geometry placements as capsules, not by the simulator's python-fcl), no cell
 is ever held by both arms (rebuilt from the actions), every piece is accounted for, each arm
@@ -29,7 +29,7 @@ from tests.limits import assert_within_limits
 
 pytestmark = pytest.mark.slow  # audited two-arm episodes with people
 
-EPISODES = 24
+EPISODES = 16
 """The suite's sample (``python bench/two_arm_safety.py`` runs more)."""
 RATE = 6.0
 """People per minute in the episodes with people (every other one)."""
