@@ -149,10 +149,10 @@ def test_the_network_of_three_arms_plays_allowed_actions_and_its_arrays_name_the
     team = team_for(2, 2, "panda3")
     jt, ta = JaxTeam.of(team), TeamArrays.of(team)
     state = team.start(TableState.parse("P,PT;T,P"))
-    cell_x, glob, here = features(jt, ta, to_jax(state), np.int32(0), np.asarray(team.mask(state, 0)))
+    cell_x, glob, here = jax.jit(features)(jt, ta, to_jax(state), np.int32(0), np.asarray(team.mask(state, 0)))
     assert cell_x.shape == (4, cell_features(3)) == (4, 35) and glob.shape == (global_features(3),) == (34,)
     net = TeamQNet(16)
-    params = jax.tree.map(np.asarray, net.init(jax.random.PRNGKey(0), cell_x, glob, here))
+    params = jax.tree.map(np.asarray, jax.jit(net.init)(jax.random.PRNGKey(0), cell_x, glob, here))
     learner = NeuralTeamLearner(dataclasses.replace(CONFIG, hidden=16), params)
     chosen = []
 
