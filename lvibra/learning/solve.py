@@ -7,13 +7,14 @@ from pathlib import Path
 from typing import TYPE_CHECKING, NamedTuple
 
 from lvibra.cell.layout import Controller
+from lvibra.cell.shared import SharedCellSpec
 from lvibra.cell.spec import CellSpec
 from lvibra.cell.table import TableState
 from lvibra.errors import ParameterError, PolicyFileError
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.modes import Reward, Solver, choose
 from lvibra.learning.plan import execute, run_controller
-from lvibra.learning.policy import policy_of
+from lvibra.learning.policy import policy_of, read_policy
 from lvibra.learning.policy_file import NEURAL_FORMAT, policy_format, read_npz
 from lvibra.learning.solvers.baselines import CONTROLLERS, greedy_controller
 from lvibra.learning.solvers.closed_form import closed_form_plan
@@ -22,7 +23,6 @@ from lvibra.motion.model import MotionModel
 from lvibra.task.play import Plan
 
 if TYPE_CHECKING:
-    from lvibra.cell.shared import SharedCellSpec
     from lvibra.motion.trajectory import Trajectory
     from lvibra.task.game import Team
 
@@ -100,7 +100,6 @@ def plan_cell(spec: CellSpec | SharedCellSpec, table: TableState, solver: Solver
     arm's trajectory: one arm planned over its MDP (:func:`plan_table`), several in their game
     (:func:`~lvibra.learning.solvers.team_plan.plan_team`, or the policy file's learner, checked
     against the cell before the game is built)."""
-    from lvibra.cell.shared import SharedCellSpec
     from lvibra.task.build import build_team
     from lvibra.task.play import run, trajectories
 
@@ -113,7 +112,6 @@ def plan_cell(spec: CellSpec | SharedCellSpec, table: TableState, solver: Solver
         team = build_team(spec, cache=cache)
         plan = plan_table(spec, team.models[0], table, solver, policy)
         return Planned(plan, team, (plan.trajectory(team.models[0]),))
-    from lvibra.learning.policy import read_policy
     from lvibra.learning.solvers.team_plan import plan_team
 
     learned = None if policy is None else read_policy(policy, len(spec.arm_names))

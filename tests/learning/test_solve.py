@@ -48,3 +48,25 @@ def test_controller_for_greedy_or_a_policy_file(panda_model, tmp_path):
     assert all(greedy(loc, table) == reference(loc, table) for loc in range(panda_model.layout.n_locations))
     with pytest.raises(Exception, match="does not exist"):
         controller_for(spec, panda_model, tmp_path / "none.npz")
+
+
+def test_plan_cell_plans_one_arm_over_its_mdp_and_several_in_their_game(panda_model):
+    """plan_cell on any cell: on one arm, plan_table's plan and that plan's trajectory; on two,
+    the game's exact plan (A*) and each arm's trajectory from lvibra.task.play."""
+    from lvibra.cell.shared import load_shared_cell
+    from lvibra.learning.solve import plan_cell
+    from lvibra.learning.solvers.team_plan import exact
+    from lvibra.task.play import trajectories
+    from tests.conftest import team_for
+
+    spec, table = load_cell("panda"), TableState.parse("PT,T;P,*")
+    plan, team, paths = plan_cell(spec, table, "exact")
+    assert plan.to_dict() == plan_table(spec, panda_model, table, "exact").to_dict()
+    assert team.n_arms == 1 and len(paths) == 1 and paths[0].duration == pytest.approx(plan.total_s, abs=1e-3)
+    two, start = load_shared_cell("panda2", 2, 2), TableState.parse("P,T;PT,P")
+    plan, team, paths = plan_cell(two, start, Solver.EXACT)
+    best = exact(team_for(2, 2), start)
+    assert plan.to_dict() == best.to_dict() and all(s.arm in team.names for s in plan.steps)
+    assert [p.q.tolist() for p in paths] == [p.q.tolist() for p in trajectories(team_for(2, 2), best)]
+    with pytest.raises(ParameterError, match=r"^policy is needed by the policy solver"):
+        plan_cell(two, start, "policy")  # before any build
