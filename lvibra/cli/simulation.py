@@ -79,21 +79,26 @@ def _society(spec: CellSpec | SharedCellSpec, run: SimulateRun, cache: bool) -> 
         dynamic = authority is Authority.DYNAMIC
         controller = controller_for(spec, model, run.policy) if dynamic else None
         return CellScene.of_arm(spec, model), Rounds(authority, controller), f"{authority} authority"
+    from lvibra.learning.identity import RunIdentity
+    from lvibra.learning.policy import read_policy
     from lvibra.learning.solvers.team_plan import fixed, greedy
     from lvibra.sim.game import GamePlay
     from lvibra.task.build import build_team
     from lvibra.task.play import Chooser
 
+    learned = None
+    if authority is Authority.DYNAMIC and run.policy != Solver.GREEDY:
+        learned = read_policy(Path(run.policy), len(spec.arm_names))
+        learned.check(RunIdentity.of_game(spec))  # before the team is built: a wrong grid costs no build
     team = build_team(spec, cache=cache)
     chooser: Chooser
     if authority is Authority.FIXED:
         chooser, played = fixed, "fixed (VIBRA's order per arm)"
-    elif run.policy == Solver.GREEDY:
+    elif learned is None:
         chooser, played = greedy, "greedy"
     else:
-        from lvibra.learning.policy import load_team_policy
-
-        chooser, played = load_team_policy(Path(run.policy), spec, team), f"the policy in {run.policy}"
+        learned.check(RunIdentity.of_game(spec, team))
+        chooser, played = learned.learner, f"the policy in {run.policy}"
     return CellScene.of_team(spec, team), GamePlay(team, chooser), played
 
 
