@@ -24,6 +24,7 @@ from lvibra.errors import LvibraError, PolicyFileError
 from lvibra.learning.identity import RunIdentity
 from lvibra.learning.policy_file import (
     FORMAT,
+    NEURAL_FORMAT,
     RECORDS,
     TEAM_FORMAT,
     PolicyMeta,
@@ -113,6 +114,9 @@ def policy_of(arrays: dict[str, Any], path: Path | str, arms: int | None = None)
     except ValueError as exc:
         raise PolicyFileError(f"policy file {name} is not an lvibra policy (its meta is not JSON: {exc})") from None
     found = data.get("format", FORMAT) if isinstance(data, dict) else FORMAT
+    if found == NEURAL_FORMAT:
+        raise PolicyFileError(f"policy file {name} is a one-arm neural policy: read it with lvibra.learning.neural."
+                              "neural_policy.load_neural_policy (plan_table and controller_for take either one-arm kind)")
     if found not in RECORDS:
         expected = " or ".join(repr(f) for f in RECORDS) if arms is None else repr(FORMAT if arms == 1 else TEAM_FORMAT)
         raise PolicyFileError(f"policy file {name} has format {found!r}; expected {expected}")

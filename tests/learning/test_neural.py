@@ -90,6 +90,10 @@ def test_it_is_refused_for_another_workplace_and_an_mlp_for_another_size(trained
     damaged.write_bytes(path.read_bytes()[:1000])
     with pytest.raises(PolicyFileError, match="damaged"):
         load_neural_policy(damaged)
+    from lvibra.learning.policy import read_policy
+
+    with pytest.raises(PolicyFileError, match="is a one-arm neural policy: read it with .*load_neural_policy"):
+        read_policy(path)  # the reader of the tabular and several-arm kinds names this kind and its reader
 
 
 def test_same_seed_same_bytes_and_an_interrupted_run_resumes_to_them(trained, tmp_path):
