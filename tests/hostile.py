@@ -31,8 +31,19 @@ class Case:
     """What the message must name: the field of a cell-file case, the culprit of others."""
 
 
-def _snapshot(*folders: Path) -> dict[Path, bytes]:
-    return {p: p.read_bytes() for folder in folders if folder.is_dir() for p in sorted(folder.rglob("*")) if p.is_file()}
+def _snapshot(*folders: Path, shared: Path | None = None) -> dict[Path, bytes]:
+    """Every file's bytes under ``folders`` and ``shared``, a folder other test workers write to
+    as well: there the in-flight temporary file of another worker's atomic write (``.name.hex.tmp``,
+    lvibra.io.atomic_write_bytes) comes and goes at any moment, so it is not counted."""
+    out = {p: p.read_bytes() for folder in folders if folder.is_dir() for p in sorted(folder.rglob("*")) if p.is_file()}
+    if shared is not None and shared.is_dir():
+        for p in sorted(shared.rglob("*")):
+            if not (p.name.startswith(".") and p.name.endswith(".tmp")):
+                try:
+                    out[p] = p.read_bytes()
+                except (FileNotFoundError, IsADirectoryError):
+                    pass
+    return out
 
 
 def _run(argv: list[str], capsys) -> tuple[int, str]:
@@ -46,14 +57,14 @@ def assert_refused(case_name: str, argv: list[str], folder: Path, capsys, field:
     (naming ``field`` if given) and changes no file in ``folder``, the shipped cells or the
     cache (where it may only add entries). The line, for further checks."""
     cache = Path(os.environ["LVIBRA_CACHE_DIR"])
-    before = _snapshot(folder, robots_dir(), cache)
+    before = _snapshot(folder, robots_dir(), shared=cache)
     code, err = _run(argv, capsys)
     lines = err.strip().splitlines()
     assert code == 2 and len(lines) == 1 and lines[0].startswith("lvibra: error: "), f"{case_name}: {code} {err}"
     assert "Traceback" not in err
     if field:
         assert field in lines[0], f"{case_name}: the message does not name {field}: {lines[0]}"
-    after = _snapshot(folder, robots_dir(), cache)
+    after = _snapshot(folder, robots_dir(), shared=cache)
     changed = {p for p in before if after.get(p) != before[p]}
     assert not changed, f"{case_name}: changed {sorted(map(str, changed))}"
     new = set(after) - set(before)
