@@ -3,6 +3,7 @@ a checkpoint record it, and a policy or checkpoint is only used where the identi
 
 from __future__ import annotations
 
+import math
 import re
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -28,6 +29,12 @@ _DIGEST = re.compile(r"[0-9a-f]{64}")
 def is_int(value: Any) -> bool:
     """True for an int (not a bool, which JSON and Python also count as one)."""
     return isinstance(value, int) and not isinstance(value, bool)
+
+
+def is_number(value: Any) -> bool:
+    """True for an int or a finite float (not a bool; an int of any size, which JSON allows and
+    a float conversion would overflow)."""
+    return not isinstance(value, bool) and (isinstance(value, int) or (isinstance(value, float) and math.isfinite(value)))
 
 
 @dataclass(frozen=True)

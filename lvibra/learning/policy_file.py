@@ -18,7 +18,6 @@ arrays. The kinds:
 from __future__ import annotations
 
 import json
-import math
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -29,7 +28,7 @@ from lvibra.cell.shared import MAX_ARMS
 from lvibra.errors import ParameterError, PolicyFileError
 from lvibra.io import atomic_write_bytes, deterministic_npz
 from lvibra.io import read_npz as _read_npz
-from lvibra.learning.identity import ARMS_KEYS, KEYS, RunIdentity, is_int
+from lvibra.learning.identity import ARMS_KEYS, KEYS, RunIdentity, is_int, is_number
 from lvibra.learning.team_learner import LearnerKind
 
 FORMAT = "lvibra-policy-1"
@@ -114,8 +113,7 @@ def write_policy_file(path: Path | str, meta: dict[str, Any], arrays: dict[str, 
 
 def _fraction(value: Any, low_open: bool = False) -> bool:
     """True for an int or float (not a bool) in [0, 1] (in (0, 1] with ``low_open``)."""
-    return (isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
-            and (value > 0 if low_open else value >= 0) and value <= 1)
+    return is_number(value) and (value > 0 if low_open else value >= 0) and value <= 1
 
 
 @dataclass(frozen=True)

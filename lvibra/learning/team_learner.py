@@ -18,7 +18,7 @@ import numpy as np
 
 from lvibra.cell.table import IS_PIECE, Content, TableState
 from lvibra.errors import ParameterError
-from lvibra.learning.identity import is_int
+from lvibra.learning.identity import is_int, is_number
 from lvibra.task.game import GameState, Team
 
 
@@ -84,8 +84,8 @@ class TeamConfig:
     def __post_init__(self) -> None:
         checks = (
             ("episodes", is_int(self.episodes) and 1 <= self.episodes <= 10**9, "must be an integer in [1, 10^9]"),
-            ("alpha", _is_number(self.alpha) and 0 < self.alpha <= 1, "must be a number in (0, 1]"),
-            ("epsilon", _is_number(self.epsilon) and 0 <= self.epsilon <= 1, "must be a number in [0, 1]"),
+            ("alpha", is_number(self.alpha) and 0 < self.alpha <= 1, "must be a number in (0, 1]"),
+            ("epsilon", is_number(self.epsilon) and 0 <= self.epsilon <= 1, "must be a number in [0, 1]"),
             ("seed", is_int(self.seed) and self.seed >= 0, "must be an integer >= 0"),
             ("tables", isinstance(self.tables, tuple) and all(isinstance(t, str) for t in self.tables),
              "must be a tuple of table strings"),
@@ -93,10 +93,6 @@ class TeamConfig:
         for name, ok, bound in checks:
             if not ok:
                 raise ParameterError(name, f"= {getattr(self, name)!r} {bound}")
-
-
-def _is_number(value: object) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool) and np.isfinite(value)
 
 
 def piece_tables(rows: int, cols: int) -> tuple[TableState, ...]:

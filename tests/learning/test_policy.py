@@ -166,6 +166,7 @@ POLICY_DAMAGES: dict[str, tuple[Change, str]] = {
     "gamma a string": (_meta(gamma="1"), META.format(r"gamma = '1' must be a number in \[0, 1\]")),
     "gamma NaN": (_meta(gamma=float("nan")), META.format(r"gamma = nan must be a number")),
     "alpha above 1": (_meta(alpha=2.0), META.format(r"alpha = 2\.0 must be a number in \[0, 1\]")),
+    "alpha a huge int": (_meta(alpha=10**400), META.format(r"alpha = 10{400} must be a number in \[0, 1\]")),
     "seed negative": (_meta(seed=-1), META.format(r"seed = -1 must be an integer >= 0")),
     "episodes zero": (_meta(episodes=0), META.format(r"episodes = 0 must be an integer >= 1")),
     "envs a fraction": (_meta(envs=1.5), META.format(r"envs = 1\.5 must be an integer >= 1")),

@@ -159,6 +159,7 @@ def test_a_policy_for_another_grid_cell_or_game_is_refused(team, spec, policy_fi
     (lambda a, m: {**a, "meta": np.array(json.dumps({k: v for k, v in m.items() if k != "seed"}))},
      r"not an lvibra policy \(no seed recorded\)"),
     (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "rows": "2"}))}, r"rows = '2' must be an integer in \[1, 8\]"),
+    (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "epsilon": 10**400}))}, r"epsilon = 10{400} must be a number"),
     (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "n_actions": 6}))},
      "n_actions = 6 must be 8, the actions of an arm on the 2x2 grid"),
     (lambda a, m: {**a, "meta": np.array(json.dumps({**m, "arms": ["west"]}))}, "arms = .* are not 2 to 4 arm names"),

@@ -18,13 +18,8 @@ import numpy as np
 import optax
 
 from lvibra.errors import ParameterError
-from lvibra.learning.identity import is_int
+from lvibra.learning.identity import is_int, is_number
 from lvibra.learning.modes import Architecture, choose
-
-
-def is_number(value: object) -> bool:
-    """True for a finite int or float (not a bool)."""
-    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
 class Schedule(NamedTuple):
