@@ -57,7 +57,8 @@ class TrainRun:
     seed: int
     alpha: float | None
     gamma: float | None
-    sizes: str | None
+    sizes: tuple[tuple[int, int], ...]
+    """The grid sizes of --sizes, parsed (none without it)."""
     steps: int | None
     updates: int | None
     net: str | None

@@ -96,8 +96,8 @@ def train_command(
              "--rows": rows is not None, "--cols": cols is not None, "--sizes": sizes is not None,
              "--steps": steps is not None, "--net": net is not None, "--updates": updates is not None,
              "--learner": learner is not None}
-    run = TrainRun(output, cell, reward, learner, episodes, envs, seed, alpha, gamma, sizes, steps, updates, net,
-                   resume, curve, cache, frozenset(flag for flag, on in given.items() if on))
+    run = TrainRun(output, cell, reward, learner, episodes, envs, seed, alpha, gamma, _sizes(sizes), steps, updates,
+                   net, resume, curve, cache, frozenset(flag for flag, on in given.items() if on))
     spec = load_any_cell(cell, *_grid(run, rows, cols))  # the one load; then the one dispatch on it
     several = isinstance(spec, SharedCellSpec)
     path = ("several " if several else "") + ("neural" if learner is LearnerKind.NEURAL else "tabular")
@@ -126,16 +126,22 @@ ORDER = ("--learner", "--reward", "--episodes", "--envs", "--alpha", "--gamma", 
 """The order in which a refused flag is named (the first one given is)."""
 
 
+def _sizes(sizes: str | None) -> tuple[tuple[int, int], ...]:
+    """The sizes of --sizes (none without it)."""
+    if sizes is None:
+        return ()
+    from lvibra.learning.neural.neural_train import parse_sizes
+
+    return parse_sizes(sizes)
+
+
 def _grid(run: TrainRun, rows: int | None, cols: int | None) -> tuple[int | None, int | None]:
     """The grid to load the cell with: --rows/--cols, or the one size of --sizes."""
-    if run.sizes is None:
+    if not run.sizes:
         return rows, cols
     if rows is not None or cols is not None:
         raise LvibraError("--sizes and --rows/--cols both give the grid; give it once")
-    from lvibra.learning.neural.neural_train import parse_sizes
-
-    grid = parse_sizes(run.sizes)
-    return grid[0] if len(grid) == 1 else (None, None)
+    return run.sizes[0] if len(run.sizes) == 1 else (None, None)
 
 
 def _refuse(run: TrainRun, path: str, cell: str) -> None:

@@ -26,14 +26,13 @@ def train_neural_command(run: TrainRun, spec: CellSpec) -> None:
     from lvibra.learning.neural.neural_train import (
         EVAL_TABLES,
         neural_target,
-        parse_sizes,
         train_neural,
     )
     from lvibra.learning.tabular.checkpoint import checkpoint_path, output_lock
     from lvibra.motion.build import build_motion_model
 
     output, curve = run.output, run.curve
-    grid = parse_sizes(run.sizes) if run.sizes else ((spec.grid.rows, spec.grid.cols),)
+    grid = run.sizes or ((spec.grid.rows, spec.grid.cols),)
     for rows, cols in grid:
         spec.with_grid(rows, cols)  # a grid that does not fit the table fails here, before any build
     given = {"steps": run.steps, "updates": run.updates, "architecture": run.net}

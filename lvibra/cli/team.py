@@ -67,19 +67,21 @@ def train_team_command(run: TrainRun, spec: SharedCellSpec) -> None:
 
     output, seed, resume = run.output, run.seed, run.resume
     kind = LearnerKind(run.learner or LearnerKind.CENTRAL)
-    if run.sizes is not None and "," in run.sizes:
-        raise LvibraError(f"--sizes {run.sizes}: the learner of several arms learns one grid size; give one")
-    count = "decisions" if kind is LearnerKind.NEURAL else "episodes"
-    length = run.steps if kind is LearnerKind.NEURAL else run.episodes
-    config = TeamConfig(seed=seed) if length is None else TeamConfig(length, seed=seed)
-    if kind is LearnerKind.NEURAL and length is None:  # the neural learner's own default length
+    if len(run.sizes) > 1:
+        raise LvibraError(f"--sizes {','.join(f'{r}x{c}' for r, c in run.sizes)}: the learner of several arms learns one "
+                          "grid size; give one")
+    neural = kind is LearnerKind.NEURAL
+    count = "decisions" if neural else "episodes"
+    length = run.steps if neural else run.episodes
+    if length is None and neural:  # the learner's own default length
         from lvibra.learning.neural.dqn import NeuralConfig
 
-        config = TeamConfig(NeuralConfig().steps, seed=seed)
-    if kind is not LearnerKind.NEURAL:
+        length = NeuralConfig().steps
+    config = TeamConfig(TeamConfig().episodes if length is None else length, seed=seed)
+    if not neural:
         check_grid(spec.grid.rows, spec.grid.cols)  # before the team is built
     with output_lock(output):  # a second run on -o stops here, before any work
-        ckpt = checkpoint_path(output) if kind is LearnerKind.NEURAL else None
+        ckpt = checkpoint_path(output) if neural else None
         if resume and ckpt is not None:  # before the team is built (a tabular --resume is refused above)
             require_checkpoint(ckpt)
         team = build_team(spec, cache=run.cache)
@@ -101,6 +103,6 @@ def train_team_command(run: TrainRun, spec: SharedCellSpec) -> None:
     finished = [p.total_s for p in plans if p.done]
     mean = f"mean makespan {sum(finished) / len(finished):.3f} s" if finished else "none finished"
     which = "tables with a piece" if spec.n_cells <= 4 else "seeded random tables with a piece"
-    values = "parameters" if kind is LearnerKind.NEURAL else "Q-values"
+    values = "parameters" if neural else "Q-values"
     echo(f"{output}: {kind} learner, {trained.n_values:,} {values}, {config.episodes:,} {count} (seed {seed}); "
          f"greedy play finishes {len(finished)} of {len(plans)} {which}, {mean}")
