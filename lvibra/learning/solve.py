@@ -62,11 +62,9 @@ def plan_table(
 ) -> Plan:
     """The plan of ``solver`` for ``table``, the arm starting at home (``policy``: the policy
     file of the ``policy`` solver)."""
-    solver = choose(Solver, solver, "solver")
+    solver = _solver_and_policy(solver, policy)
     if not isinstance(table, TableState):
         raise ParameterError("table", f"must be a TableState (TableState.parse(\"P,T;*,*\")), not {type(table).__name__}")
-    if policy is not None and solver is not Solver.POLICY:
-        raise ParameterError("policy", f"is only used by the policy solver, not by {solver.value}")
     if solver is Solver.ONE_ARM:
         raise ParameterError("solver", "one-arm compares with several arms; it plans cells of several arms (--cell panda2, panda3) only")
     if table.done:
@@ -76,12 +74,19 @@ def plan_table(
     if solver is Solver.CLOSED_FORM:
         return execute(model, table, closed_form_plan(model, table).actions, solver)
     if solver is Solver.POLICY:
-        if policy is None:
-            raise ParameterError(
-                "policy", "is needed by the policy solver: the file a training run wrote (train_policy)"
-            )
+        assert policy is not None
         return run_controller(model, table, policy_controller(spec, model, policy), solver)
     return run_controller(model, table, CONTROLLERS[solver](model), solver)
+
+
+def _solver_and_policy(solver: Solver | str, policy: Path | str | None) -> Solver:
+    """The solver; ParameterError unless a policy file is given exactly for the policy solver."""
+    solver = choose(Solver, solver, "solver")
+    if solver is Solver.POLICY and policy is None:
+        raise ParameterError("policy", "is needed by the policy solver: a policy file lvibra train wrote for this cell")
+    if policy is not None and solver is not Solver.POLICY:
+        raise ParameterError("policy", f"is only used by the policy solver, not by {solver.value}")
+    return solver
 
 
 class Planned(NamedTuple):
@@ -103,11 +108,7 @@ def plan_cell(spec: CellSpec | SharedCellSpec, table: TableState, solver: Solver
     from lvibra.task.build import build_team
     from lvibra.task.play import run, trajectories
 
-    solver = choose(Solver, solver, "solver")
-    if solver is Solver.POLICY and policy is None:
-        raise ParameterError("policy", "is needed by the policy solver: a policy file lvibra train wrote for this cell")
-    if policy is not None and solver is not Solver.POLICY:
-        raise ParameterError("policy", f"is only used by the policy solver, not by {solver.value}")
+    solver = _solver_and_policy(solver, policy)  # before any build
     if not isinstance(spec, SharedCellSpec):
         team = build_team(spec, cache=cache)
         plan = plan_table(spec, team.models[0], table, solver, policy)
