@@ -31,8 +31,7 @@ import numpy as np
 
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import IS_PIECE, Content, TableState
-from lvibra.learning.neural.dqn import NeuralConfig
-from lvibra.learning.neural.team_neural import GAME_CHUNK, NeuralTeamLearner, train_team_neural
+from lvibra.learning.neural.team_neural import NeuralTeamLearner, game_config, train_team_neural
 from lvibra.learning.solvers.team_bound import bound_for
 from lvibra.learning.solvers.team_plan import RULES, exact, one_arm
 from lvibra.learning.team_learner import piece_tables
@@ -105,9 +104,8 @@ def main() -> None:
         print(f"loaded {args.load}: {learner.config}")
         train_s = float("nan")
     else:
-        config = NeuralConfig(steps=args.steps, envs=args.envs, updates=args.updates, batch=args.batch,
-                              n_step=args.n_step, hidden=args.hidden, learning_rate=args.lr, chunk=GAME_CHUNK,
-                              seed=args.seed)
+        config = game_config(steps=args.steps, envs=args.envs, updates=args.updates, batch=args.batch,
+                             n_step=args.n_step, hidden=args.hidden, learning_rate=args.lr, seed=args.seed)
         print(f"training {config}")
 
         def report(p) -> None:  # type: ignore[no-untyped-def]

@@ -82,11 +82,10 @@ def _train_neural(team: Team, kind: LearnerKind, config: TeamConfig, progress: C
                   checkpoint: Path | None, resume: bool) -> TeamLearner:
     """The neural learner with its defaults and ``config``'s seed, ``config.episodes`` decisions
     (its own options: :func:`lvibra.learning.neural.team_neural.train_team_neural`)."""
-    from lvibra.learning.neural.dqn import NeuralConfig
-    from lvibra.learning.neural.team_neural import GAME_CHUNK, train_team_neural
+    from lvibra.learning.neural.team_neural import game_config, train_team_neural
 
     report = None if progress is None else (lambda p: progress(p.steps))
-    return train_team_neural(team, NeuralConfig(steps=config.episodes, chunk=GAME_CHUNK, seed=config.seed), report,
+    return train_team_neural(team, game_config(steps=config.episodes, seed=config.seed), report,
                              checkpoint=checkpoint, resume=resume)
 
 

@@ -39,9 +39,15 @@ EVAL_TABLES = 256
 EVAL_SEED = 1_000_003
 """Seed of the held-out tables (apart from any training seed)."""
 GAME_CHUNK = 50
-"""Iterations per compiled chunk of lvibra's own runs of several arms (``lvibra train`` and
-``bench/team_neural.py``; NeuralConfig's default, 100, is the one-arm cell's): a game's
-decision costs more than a cell step, so progress comes about as often."""
+"""Iterations per compiled chunk of a run of several arms (:func:`game_config`; NeuralConfig's
+default, 100, is the one-arm cell's): a game's decision costs more than a cell step, so
+progress comes about as often."""
+
+
+def game_config(**options: Any) -> NeuralConfig:
+    """The options of a run of several arms: ``options``, with :data:`GAME_CHUNK` iterations per
+    chunk unless they say otherwise (``lvibra train`` and ``bench/team_neural.py`` run these)."""
+    return NeuralConfig(**{"chunk": GAME_CHUNK, **options})
 
 
 @dataclass(frozen=True, eq=False)
