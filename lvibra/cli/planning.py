@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from lvibra.cli.app import Outputs, echo, export_trajectory
+from lvibra.cli.app import Outputs, echo
 from lvibra.io import dumps_json
 from lvibra.learning.modes import Solver
 
@@ -14,7 +14,7 @@ def run_plan(cell: str, rows: int | None, cols: int | None, table: str, solver: 
     """Plan ``table`` with ``solver`` on ``cell`` and write ``outputs`` (every option checked)."""
     from lvibra.cell.shared import SharedCellSpec, load_any_cell
     from lvibra.cell.table import TableState
-    from lvibra.cli.team import check_team_export, export_team
+    from lvibra.cli.team import check_team_export, export_paths
     from lvibra.learning.solve import plan_cell
 
     spec = load_any_cell(cell, rows, cols)
@@ -24,10 +24,7 @@ def run_plan(cell: str, rows: int | None, cols: int | None, table: str, solver: 
     start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
     plan, team, paths = plan_cell(spec, start, solver, policy, cache)
     if outputs.export is not None:
-        if isinstance(spec, SharedCellSpec):
-            export_team(outputs.export, spec, team, paths, outputs.tool_path)
-        else:
-            export_trajectory(outputs.export, paths[0], spec, outputs.tool_path)
+        export_paths(outputs.export, spec, team, paths, outputs.tool_path)
     if outputs.html is not None:
         from lvibra.cli.replay import write_html
         from lvibra.viz.replay import replay_of_paths

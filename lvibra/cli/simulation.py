@@ -5,9 +5,9 @@ the game), then one simulation, one set of outputs and one summary."""
 from __future__ import annotations
 
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING
 
-from lvibra.cli.app import Outputs, SimulateRun, count, echo, export_trajectory, status
+from lvibra.cli.app import Outputs, SimulateRun, count, echo, status
 from lvibra.io import dumps_json
 from lvibra.learning.modes import Solver
 from lvibra.society.authority import Authority
@@ -25,7 +25,7 @@ def run_simulation(cell: str, rows: int | None, cols: int | None, run: SimulateR
     """Run the society on ``run``'s start table and write ``outputs`` (every option checked)."""
     from lvibra.cell.shared import SharedCellSpec, load_any_cell
     from lvibra.cell.table import TableState
-    from lvibra.cli.team import check_team_export
+    from lvibra.cli.team import check_team_export, export_paths
     from lvibra.sim.simulator import simulate
 
     spec = load_any_cell(cell, rows, cols)
@@ -43,7 +43,7 @@ def run_simulation(cell: str, rows: int | None, cols: int | None, run: SimulateR
                                                    f"seed {run.seed}", arms=scene.names if several else ())
         status(f"wrote {outputs.gantt}")
     if outputs.export is not None:
-        _export(outputs.export, spec, scene, result, outputs.tool_path)
+        export_paths(outputs.export, spec, scene.team, result.trajectories(), outputs.tool_path)
     if outputs.html is not None:
         from lvibra.cli.replay import write_html
         from lvibra.viz.replay import replay_of_sim
@@ -100,16 +100,6 @@ def _society(spec: CellSpec | SharedCellSpec, run: SimulateRun, cache: bool) -> 
         learned.check(RunIdentity.of_game(spec, team))
         chooser, played = learned.learner, f"the policy in {run.policy}"
     return CellScene.of_team(spec, team), GamePlay(team, chooser), played
-
-
-def _export(path: Path, spec: Any, scene: CellScene, result: SimResult, tool_path: bool) -> None:
-    """--export: one arm's trajectory file, or the JSON or MCAP of several arms."""
-    if scene.team is None:
-        export_trajectory(path, result.trajectory(), spec, tool_path)
-    else:
-        from lvibra.cli.team import export_team
-
-        export_team(path, spec, scene.team, result.trajectories(), tool_path)
 
 
 def _actions(result: SimResult) -> None:

@@ -1,16 +1,18 @@
-"""What ``lvibra plan`` writes and ``lvibra train`` does on a cell of several arms."""
+"""What ``lvibra plan`` and ``lvibra simulate`` export (any cell), and what ``lvibra train``
+does on a cell of several arms."""
 
 from __future__ import annotations
 
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from lvibra.cli.app import TrainRun, echo, status
+from lvibra.cli.app import TrainRun, echo, export_trajectory, status
 from lvibra.errors import LvibraError
 from lvibra.learning.team_learner import LearnerKind
 
 if TYPE_CHECKING:
     from lvibra.cell.shared import SharedCellSpec
+    from lvibra.cell.spec import CellSpec
     from lvibra.motion.trajectory import Trajectory
     from lvibra.task.game import Team
 
@@ -43,6 +45,19 @@ def export_team(path: Path, spec: SharedCellSpec, team: Team, paths: tuple[Traje
     else:
         write_json(path, paths_dict(team, paths))
     status(f"wrote {path}")
+
+
+def export_paths(path: Path, spec: CellSpec | SharedCellSpec, team: Team | None, paths: tuple[Trajectory, ...],
+                 tool_path: bool) -> None:
+    """--export of any cell: the one arm's trajectory file, or the JSON or MCAP of several arms
+    (each arm's ``paths`` on one time base; ``team``: their game)."""
+    from lvibra.cell.shared import SharedCellSpec
+
+    if isinstance(spec, SharedCellSpec):
+        assert team is not None
+        export_team(path, spec, team, paths, tool_path)
+    else:
+        export_trajectory(path, paths[0], spec, tool_path)
 
 
 EVALUATED = 100
