@@ -88,7 +88,6 @@ class People:
         """What :meth:`_clear_ticks` found: its key (the person, the tick, where the arms
         stand), the ticks [start, stop) found clear, and whether the tick ``stop`` is not."""
 
-
     def present(self) -> bool:
         """True while a person is in the cell."""
         return self.active is not None
