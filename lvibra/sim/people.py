@@ -85,7 +85,7 @@ class People:
         """Index of the person in the cell, or of the next to come."""
         self._postures: dict[tuple[float, bool, float], tuple[int, Postures, dict[int, Postures]]] = {}
         self._walk_scan: tuple[tuple[object, ...], int, int, bool] | None = None
-        """What :meth:`_clear_ticks` found: its key (the person, the tick, where the arms
+        """What :meth:`_clear_ticks` found: its key (the person, the tick step, where the arms
         stand), the ticks [start, stop) found clear, and whether the tick ``stop`` is not."""
 
     def present(self) -> bool:
