@@ -166,7 +166,7 @@ ToolPathOption = Annotated[bool, typer.Option(
     "--tool-path", help="Add the tool frame's pose (world frame) at every sample to --export.")]
 JsonOption = Annotated[bool, typer.Option("--json", help="Print JSON.")]
 SafetyOption = Annotated[str | None, typer.Option(
-    "--safety", help="The safety mode, over the cell file's [safety] mode: stop (stop and hold while a person is in "
+    "--safety", help="The safety mode, over the cell file's \\[safety] mode: stop (stop and hold while a person is in "
     "the cell), ssm (speed and separation monitoring) or pfl (ssm for the head and the neck, power and force limiting "
     "for the other body parts).")]
 HtmlOption = Annotated[Path | None, typer.Option(

@@ -33,8 +33,8 @@ def replay_command(
     cols: ColsOption = None,
     table: Annotated[str | None, typer.Option(
         "--table", help='Start table of a trajectory file, e.g. "PT,T;P,*" (a timeline knows its own).')] = None,
-    start: Annotated[float, typer.Option("--start", help="Replay from this time of the run [s].")] = 0.0,
-    end: Annotated[float | None, typer.Option("--end", help="Replay up to this time of the run [s] (default: its end).")] = None,
+    start: Annotated[float, typer.Option("--start", help="Replay from this time of the run \\[s].")] = 0.0,
+    end: Annotated[float | None, typer.Option("--end", help="Replay up to this time of the run \\[s] (default: its end).")] = None,
 ) -> None:
     """Write the 3D replay of a run or a plan from the file it wrote: one HTML page with the
     robot, the table and its parts, the people, and what every agent does over time."""

@@ -23,7 +23,7 @@ SWEEP_FLAGS = {
 @app.command("sweep")
 def sweep_command(
     output: Annotated[Path, typer.Option("-o", "--output", help="The sweep's folder (made if missing; a sweep there resumes).")],
-    config: Annotated[Path | None, typer.Argument(help="Sweep file (TOML with a [sweep] table); flags override it.")] = None,
+    config: Annotated[Path | None, typer.Argument(help="Sweep file (TOML with a \\[sweep] table); flags override it.")] = None,
     cells: Annotated[str | None, typer.Option("--cells", help="Cells, e.g. panda,ur5 (default panda).")] = None,
     sizes: Annotated[str | None, typer.Option("--sizes", help="Grid sizes, e.g. 2x2,3x3 (default 2x2).")] = None,
     seeds: Annotated[str | None, typer.Option("--seeds", help="Seeds, e.g. 0,1,2 or 0-4 (default 0).")] = None,

@@ -41,7 +41,7 @@ class MotionModel:
     location_q: np.ndarray = field(repr=False)
     """(L, n) joint configuration of each location [rad]."""
     moves: tuple[tuple[Primitive, ...], ...] = field(repr=False)
-    """moves[i][j]: moveTo(c{j}) from locations[i]."""
+    """``moves[i][j]``: moveTo(c{j}) from ``locations[i]``."""
     assembles: tuple[Primitive, ...] = field(repr=False)
     assemble_fails: tuple[Primitive, ...] = field(repr=False)
     cleans: tuple[Primitive, ...] = field(repr=False)
