@@ -80,7 +80,7 @@ plugins:
         python:
           paths: ["."]
           options:
-            docstring_style: sphinx
+            docstring_style: google
             show_source: false
             show_root_heading: true
             show_root_full_path: false
