@@ -1,4 +1,5 @@
-"""The public API: every exported name resolves; the README's library example runs."""
+"""The public API: every exported name resolves; the library examples of the README and of the
+architecture page run and print what they say."""
 
 from __future__ import annotations
 
@@ -33,14 +34,26 @@ def test_package_is_typed():
     assert (Path(lvibra.__file__).parent / "py.typed").is_file()
 
 
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def _python_block(page: Path, after: str) -> str:
+    """The first Python code block of ``page`` after the line ``after``."""
+    section = page.read_text().split(after, 1)[1]
+    return re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
+
+
 @pytest.mark.slow
-def test_readme_library_example_runs(capsys, tmp_path, monkeypatch):
+def test_the_library_examples_run(capsys, tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
-    readme = Path(__file__).resolve().parent.parent / "README.md"
-    text = readme.read_text()
-    section = text.split("## Library example", 1)[1]
-    code = re.search(r"```python\n(.*?)```", section, re.DOTALL).group(1)
-    exec(compile(code, "README.md", "exec"), {})
+    readme = _python_block(ROOT / "README.md", "From Python")
+    exec(compile(readme, "README.md", "exec"), {})
+    out = capsys.readouterr().out
+    printed = re.search(r"optimal ([\d.]+) s in (\d+) actions", out)
+    assert printed and f"# {printed.group(0)}" in readme  # the output its comment shows
+    page = ROOT / "docs" / "explanation" / "architecture.md"
+    code = _python_block(page, "## The library from Python")
+    exec(compile(code, str(page), "exec"), {})
     out = capsys.readouterr().out
     assert "moveTo(c4) from home" in out
     optimal, vibra = (float(x) for x in re.search(r"optimal ([\d.]+) s .* VIBRA ([\d.]+) s", out).groups())

@@ -290,7 +290,8 @@ def load_cell(
     Args:
         cell: a shipped cell's name (``"panda"``, ``"ur5"``; see :func:`names_shipped_cell`) or
             a path to a TOML file.
-        rows, cols: grid overrides; ``None`` keeps the file's grid.
+        rows: the grid's rows, over the file's (``None`` keeps them).
+        cols: the grid's columns, over the file's (``None`` keeps them).
     """
     path = cell_path(cell)
     data = read_cell_file(path)
