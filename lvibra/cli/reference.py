@@ -176,7 +176,9 @@ def cell_fields_page() -> str:
         docs = field_docs(cls)
         lines += ["| field | meaning | default | allowed |", "|---|---|---|---|"]
         for key in fields:
-            lines.append(f"| `{section}.{key}` | {_cell(docs.get(key, ''))} | {_cell(_default(cls, key))} | "
+            if key not in docs:  # the reference says what every field means: the build fails without it
+                raise ValueError(f"{cls.__name__}.{key} has no docstring (the string under it) to say what {section}.{key} is")
+            lines.append(f"| `{section}.{key}` | {_cell(docs[key])} | {_cell(_default(cls, key))} | "
                          f"{_cell(allowed(section, key))} |")
         lines.append("")
     lines += ["## The body model (`[safety.body.PART]`)", "",
