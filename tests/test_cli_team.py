@@ -4,6 +4,7 @@ export, simulate, and the inputs that do not apply to two arms."""
 from __future__ import annotations
 
 import json
+import re
 
 import numpy as np
 import pytest
@@ -108,3 +109,29 @@ def test_simulate_two_arms_json_export_gantt_and_a_learned_policy(tmp_path):
                  "--humans", "0")
     assert played.returncode == 0, played.stderr
     assert "playing the policy in" in played.stdout and "done (no piece left)" in played.stdout
+
+
+@pytest.mark.slow
+def test_plan_within_a_time_limit_gives_the_bound_and_whether_it_is_proven():
+    exact = json.loads(run("plan", *CELL, "--table", "PT,T;P,P", "--json").stdout)
+    result = run("plan", *CELL, "--table", "PT,T;P,P", "--time-limit", "60", "--json")
+    assert result.returncode == 0, result.stderr
+    bounded = json.loads(result.stdout)
+    assert list(bounded) == ["done", "total_s", "lower_bound_s", "optimal", "actions"]
+    assert bounded["total_s"] == exact["total_s"] == bounded["lower_bound_s"] and bounded["optimal"] is True
+    text = run("plan", *CELL, "--table", "PT,T;P,P", "--time-limit", "60").stdout.splitlines()[-1]
+    assert text == f"done: makespan {exact['total_s']:.3f} s (the last piece packed); proven minimal"
+
+
+def test_a_time_limit_where_it_does_not_apply_exits_2_with_one_line():
+    cases = [
+        (("plan", "--table", "P,*;*,P", "--time-limit", "5"), "--time-limit bounds the exact search of several arms"),
+        (("plan", *CELL, "--table", "P,*;*,P", "--solver", "greedy", "--time-limit", "5"),
+         "the greedy solver takes none: give --solver exact"),
+        (("plan", *CELL, "--table", "P,*;*,P", "--time-limit", "0"), "--time-limit 0 is invalid: .* seconds > 0"),
+        (("plan", *CELL, "--table", "P,*;*,P", "--time-limit", "nan"), "--time-limit nan is invalid"),
+    ]
+    for args, message in cases:
+        result = run(*args)
+        assert result.returncode == 2, (args, result.stderr)
+        assert len(result.stderr.splitlines()) == 1 and re.search(message, result.stderr), (args, result.stderr)

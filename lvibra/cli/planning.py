@@ -10,7 +10,7 @@ from lvibra.learning.modes import Solver
 
 
 def run_plan(cell: str, rows: int | None, cols: int | None, table: str, solver: Solver, policy: Path | None,
-             outputs: Outputs, cache: bool) -> None:
+             outputs: Outputs, cache: bool, time_limit_s: float | None = None) -> None:
     """Plan ``table`` with ``solver`` on ``cell`` and write ``outputs`` (every option checked)."""
     from lvibra.cell.shared import SharedCellSpec, load_any_cell
     from lvibra.cell.table import TableState
@@ -22,7 +22,7 @@ def run_plan(cell: str, rows: int | None, cols: int | None, table: str, solver: 
     if several:
         check_team_export(outputs.export)  # before any work
     start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
-    plan, team, paths = plan_cell(spec, start, solver, policy, cache)
+    plan, team, paths = plan_cell(spec, start, solver, policy, cache, time_limit_s)
     if outputs.export is not None:
         export_paths(outputs.export, spec, team, paths, outputs.tool_path)
     if outputs.html is not None:
@@ -42,6 +42,10 @@ def run_plan(cell: str, rows: int | None, cols: int | None, table: str, solver: 
         for k, a in enumerate(plan.steps, 1):
             echo(f"{k:3d}. {a.arm:<{width}} {a.action:<13} {a.cell:<4} {a.t0:8.3f} -> {a.t1:8.3f} s")
         end = f"makespan {plan.total_s:.3f} s (the last piece packed)" if plan.done else f"stopped at {plan.total_s:.3f} s"
+        if plan.optimal is not None and plan.lower_bound_s is not None:
+            end += ("; proven minimal" if plan.optimal else
+                    f"; best found within --time-limit, proven lower bound {plan.lower_bound_s:.3f} s "
+                    f"(at most {100 * (plan.total_s / plan.lower_bound_s - 1):.1f} % above the minimum)")
     else:
         echo(f"plan for [{start}] on {grid}, solver {solver}, arm starting at home")
         for k, step in enumerate(plan.steps, 1):

@@ -47,6 +47,7 @@ def plan_command(
     tool_path: ToolPathOption = False,
     html: HtmlOption = None,
     json_output: JsonOption = False,
+    time_limit: Annotated[float | None, typer.Option("--time-limit", help="Several arms, --solver exact: search for at most this many seconds, then give the best plan found and a proven lower bound on the makespan (lower_bound_s and optimal in --json).")] = None,
     cache: CacheOption = True,
 ) -> None:
     """Plan the task for a start table and print the actions with their real durations."""
@@ -56,7 +57,7 @@ def plan_command(
     check_tool_path(tool_path, export)
     check_output(html, "--html", (".html",))
     check_distinct({"--export": export, "--html": html}, {"--cell": cell_file(cell), "--policy": policy})
-    run_plan(cell, rows, cols, table, solver, policy, Outputs(export, tool_path, html, json_output), cache)
+    run_plan(cell, rows, cols, table, solver, policy, Outputs(export, tool_path, html, json_output), cache, time_limit)
 
 
 @app.command("simulate")

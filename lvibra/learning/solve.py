@@ -109,15 +109,19 @@ class Planned(NamedTuple):
 
 
 def plan_cell(spec: CellSpec | SharedCellSpec, table: TableState, solver: Solver | str,
-              policy: Path | str | None = None, cache: bool = True) -> Planned:
+              policy: Path | str | None = None, cache: bool = True, time_limit_s: float | None = None) -> Planned:
     """The plan of ``solver`` for ``table`` on any cell, every arm starting at home, and each
     arm's trajectory: one arm planned over its MDP (:func:`plan_table`), several in their game
     (:func:`~lvibra.learning.solvers.team_plan.plan_team`, or the policy file's learner, checked
-    against the cell before the game is built)."""
+    against the cell before the game is built). ``time_limit_s`` [s] bounds the exact search of
+    several arms (:func:`~lvibra.learning.solvers.team_anytime.anytime`: the best plan found
+    and a proven lower bound)."""
     from lvibra.task.build import build_team
     from lvibra.task.play import run, trajectories
 
     solver = _solver_and_policy(solver, policy)  # before any build
+    if time_limit_s is not None:
+        _check_time_limit(spec, solver, time_limit_s)
     if not isinstance(spec, SharedCellSpec):
         team = build_team(spec, cache=cache)
         plan = plan_table(spec, team.models[0], table, solver, policy)
@@ -131,6 +135,25 @@ def plan_cell(spec: CellSpec | SharedCellSpec, table: TableState, solver: Solver
     if learned is not None:
         learned.check(RunIdentity.of_game(spec, team))
         plan = run(team, table, learned.learner, solver.value)
+    elif time_limit_s is not None:
+        from lvibra.learning.solvers.team_anytime import anytime
+
+        plan = anytime(team, table, time_limit_s)
     else:
         plan = plan_team(team, table, solver.value)
     return Planned(plan, team, trajectories(team, plan))
+
+
+def _check_time_limit(spec: CellSpec | SharedCellSpec, solver: Solver, time_limit_s: float) -> None:
+    """A time limit bounds the exact search of several arms; nothing else takes one."""
+    from lvibra.learning.solvers.team_anytime import MAX_TIME_LIMIT_S
+
+    if not isinstance(spec, SharedCellSpec):
+        raise ParameterError("time_limit_s", "bounds the exact search of several arms; on a cell of one arm the exact "
+                             "plan is solved outright (value iteration): leave it out")
+    if solver is not Solver.EXACT:
+        raise ParameterError("time_limit_s", f"bounds the exact search; the {solver.value} solver takes none: give "
+                             "--solver exact or leave it out")
+    if not 0 < time_limit_s <= MAX_TIME_LIMIT_S:
+        raise ParameterError("time_limit_s", f"= {time_limit_s:g} is invalid: the search's time limit is a number of "
+                             f"seconds > 0, at most {MAX_TIME_LIMIT_S:.0f} (a week)")

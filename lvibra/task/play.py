@@ -84,11 +84,20 @@ class Plan:
     solver: str
     reason: str = ""
     """Why the plan stops before the task is done ("" when it is done)."""
+    lower_bound_s: float | None = None
+    """A search within a budget (:func:`~lvibra.learning.solvers.team_anytime.anytime`): the
+    proven lower bound on the minimum makespan [s] (None for every other plan)."""
+    optimal: bool | None = None
+    """A search within a budget: True when its bound meets ``total_s``, the plan then proven a
+    minimum (None for every other plan)."""
 
     def to_dict(self) -> dict[str, object]:
-        """The ``plan --json`` output."""
-        out: dict[str, object] = {"done": self.done, "total_s": self.total_s,
-                                  "actions": [s.to_dict() for s in self.steps]}
+        """The ``plan --json`` output (with ``lower_bound_s`` and ``optimal`` for a search within
+        a budget)."""
+        out: dict[str, object] = {"done": self.done, "total_s": self.total_s}
+        if self.optimal is not None:
+            out["lower_bound_s"], out["optimal"] = self.lower_bound_s, self.optimal
+        out["actions"] = [s.to_dict() for s in self.steps]
         if self.reason:
             out["reason"] = self.reason
         return out
