@@ -92,3 +92,17 @@ def test_a_foreign_policy_fails_without_a_traceback(tmp_path):
     result = run("plan", *CELL, "--table", TABLE, "--solver", "policy", "--policy", str(bad))
     assert result.returncode == 2 and "Traceback" not in result.stderr
     assert result.stderr.startswith("lvibra: error: policy file") and len(result.stderr.strip().splitlines()) == 1
+
+
+@pytest.mark.slow
+def test_a_policy_searched_within_a_time_limit_is_never_worse_and_proves_the_minimum(capsys, policies):
+    best = exact(team_for(2, 2), TableState.parse(TABLE, 2, 2)).total_s
+    for path, _ in policies.values():
+        code, out, err = _in_process(capsys, "plan", *CELL, "--table", TABLE, "--solver", "policy", "--policy",
+                                     str(path), "--json")
+        alone = json.loads(out)["total_s"]
+        code, out, err = _in_process(capsys, "plan", *CELL, "--table", TABLE, "--solver", "policy", "--policy",
+                                     str(path), "--time-limit", "60", "--json")
+        assert code == 0, err
+        searched = json.loads(out)
+        assert searched["optimal"] is True and abs(searched["total_s"] - best) <= 2e-9 <= alone - best + 2e-9

@@ -47,7 +47,7 @@ def plan_command(
     tool_path: ToolPathOption = False,
     html: HtmlOption = None,
     json_output: JsonOption = False,
-    time_limit: Annotated[float | None, typer.Option("--time-limit", help="Several arms, --solver exact: search for at most this many seconds, then give the best plan found and a proven lower bound on the makespan (lower_bound_s and optimal in --json).")] = None,
+    time_limit: Annotated[float | None, typer.Option("--time-limit", help="Several arms, --solver exact or policy: search for at most this many seconds, then give the best plan found and a proven lower bound on the makespan (lower_bound_s and optimal in --json); with policy, the search starts from the policy's plan and its completions are the policy's.")] = None,
     cache: CacheOption = True,
 ) -> None:
     """Plan the task for a start table and print the actions with their real durations."""

@@ -115,7 +115,7 @@ def plan_cell(spec: CellSpec | SharedCellSpec, table: TableState, solver: Solver
     (:func:`~lvibra.learning.solvers.team_plan.plan_team`, or the policy file's learner, checked
     against the cell before the game is built). ``time_limit_s`` [s] bounds the exact search of
     several arms (:func:`~lvibra.learning.solvers.team_anytime.anytime`: the best plan found
-    and a proven lower bound)."""
+    and a proven lower bound), whose plays are the policy file's with ``solver`` policy."""
     from lvibra.task.build import build_team
     from lvibra.task.play import run, trajectories
 
@@ -134,11 +134,13 @@ def plan_cell(spec: CellSpec | SharedCellSpec, table: TableState, solver: Solver
     team = build_team(spec, cache=cache)
     if learned is not None:
         learned.check(RunIdentity.of_game(spec, team))
-        plan = run(team, table, learned.learner, solver.value)
-    elif time_limit_s is not None:
+    if time_limit_s is not None:
         from lvibra.learning.solvers.team_anytime import anytime
 
-        plan = anytime(team, table, time_limit_s)
+        plan = (anytime(team, table, time_limit_s) if learned is None else
+                anytime(team, table, time_limit_s, chooser=learned.learner, solver=solver.value))
+    elif learned is not None:
+        plan = run(team, table, learned.learner, solver.value)
     else:
         plan = plan_team(team, table, solver.value)
     return Planned(plan, team, trajectories(team, plan))
@@ -151,9 +153,9 @@ def _check_time_limit(spec: CellSpec | SharedCellSpec, solver: Solver, time_limi
     if not isinstance(spec, SharedCellSpec):
         raise ParameterError("time_limit_s", "bounds the exact search of several arms; on a cell of one arm the exact "
                              "plan is solved outright (value iteration): leave it out")
-    if solver is not Solver.EXACT:
+    if solver not in (Solver.EXACT, Solver.POLICY):
         raise ParameterError("time_limit_s", f"bounds the exact search; the {solver.value} solver takes none: give "
-                             "--solver exact or leave it out")
+                             "--solver exact (or policy, to search from a policy's plays) or leave it out")
     if not 0 < time_limit_s <= MAX_TIME_LIMIT_S:
         raise ParameterError("time_limit_s", f"= {time_limit_s:g} is invalid: the search's time limit is a number of "
                              f"seconds > 0, at most {MAX_TIME_LIMIT_S:.0f} (a week)")

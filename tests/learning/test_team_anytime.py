@@ -11,7 +11,7 @@ import pytest
 
 from lvibra.errors import ParameterError
 from lvibra.learning.solvers.team_anytime import anytime
-from lvibra.learning.solvers.team_plan import exact, greedy
+from lvibra.learning.solvers.team_plan import exact, fixed, greedy
 from lvibra.learning.team_learner import piece_tables
 from lvibra.task.play import run
 from tests.conftest import team_for
@@ -56,6 +56,17 @@ def test_within_a_small_budget_the_plan_and_the_bound_bracket_the_minimum(team, 
         unproven += not plan.optimal
     if states == 3:
         assert unproven > 0  # a budget that small leaves proofs out: the bound is what it gives
+
+
+def test_the_plays_it_starts_from_are_the_chooser_it_is_given(team, minima):
+    differ = 0
+    for table, best in itertools.islice(minima.items(), 0, None, 4):
+        rule = run(team, table, fixed, "fixed")
+        plan = anytime(team, table, time_limit_s=60, max_states=1, chooser=fixed, solver="fixed")
+        assert plan.solver == "fixed" and plan.done
+        assert best.total_s - TOLERANCE <= plan.total_s <= rule.total_s + TOLERANCE, table  # never worse than its rule
+        differ += abs(plan.total_s - anytime(team, table, time_limit_s=60, max_states=1).total_s) > TOLERANCE
+    assert differ > 0  # fixed's plays, not greedy's: on some tables the two incumbents differ
 
 
 def test_a_clock_past_its_deadline_stops_at_the_next_look(team, minima):

@@ -5,9 +5,10 @@ of two arms its queue outgrows any machine. :func:`anytime` runs the same A* (th
 the same admissible :class:`~lvibra.learning.solvers.team_bound.TeamBound`) under a time and
 a state budget and keeps, all along:
 
-* an **incumbent**, the best finished plan found so far: first the greedy rule's play from the
-  start, then a greedy completion ("dive") from the state A* takes out of its queue every
-  :data:`DIVE_EVERY` expansions, kept when it finishes sooner;
+* an **incumbent**, the best finished plan found so far: first the play of a rule or a learned
+  policy (greedy unless told) from the start, then its completion ("dive") from the state A*
+  takes out of its queue every :data:`DIVE_EVERY` expansions, kept when it finishes sooner; a
+  policy's plan is so the search's first incumbent, and the search only improves on it;
 * a **lower bound**: the least ``g + h`` in the queue. Every plan passes through a state in the
   queue whose ``g + h`` is at most its makespan (``h`` is admissible), so no plan finishes
   before it.
@@ -33,7 +34,7 @@ from lvibra.errors import ParameterError
 from lvibra.learning.solvers.team_bound import bound_for
 from lvibra.learning.solvers.team_plan import greedy
 from lvibra.task.game import GameState, Team
-from lvibra.task.play import Plan, record
+from lvibra.task.play import Chooser, Plan, record
 
 DIVE_EVERY = 256
 """Expansions between two greedy completions from the state just taken out of the queue (a
@@ -47,8 +48,8 @@ Decisions = list[tuple[int, int, int]]
 """(tick, arm, action) of each decision of a play, as :func:`~lvibra.task.play.record` takes them."""
 
 
-def _dive(team: Team, state: GameState, g: int, limit: int) -> tuple[int, Decisions] | None:
-    """The greedy rule's play from ``state`` (reached at tick ``g``) to the end: its makespan
+def _dive(team: Team, chooser: Chooser, state: GameState, g: int, limit: int) -> tuple[int, Decisions] | None:
+    """``chooser``'s play from ``state`` (reached at tick ``g``) to the end: its makespan
     [ticks] and decisions, or None when it does not finish within ``limit`` decisions."""
     decisions: Decisions = []
     while not team.done(state):
@@ -56,7 +57,7 @@ def _dive(team: Team, state: GameState, g: int, limit: int) -> tuple[int, Decisi
         if k is None or len(decisions) >= limit:
             return None
         mask = team.mask(state, k)
-        action = greedy(team, state, k, mask)
+        action = chooser(team, state, k, mask)
         if not mask[action]:
             return None
         decisions.append((g, k, action))
@@ -66,7 +67,7 @@ def _dive(team: Team, state: GameState, g: int, limit: int) -> tuple[int, Decisi
 
 
 def anytime(team: Team, table: TableState, time_limit_s: float, max_states: int = 5_000_000,
-            clock: Callable[[], float] = time.monotonic) -> Plan:
+            clock: Callable[[], float] = time.monotonic, chooser: Chooser = greedy, solver: str = "exact") -> Plan:
     """The best plan A* finds within ``time_limit_s`` [s] of search and ``max_states`` states
     reached, with ``lower_bound_s`` (no plan of the game finishes sooner) and ``optimal`` (the
     bound meets the plan's makespan) set.
@@ -77,6 +78,8 @@ def anytime(team: Team, table: TableState, time_limit_s: float, max_states: int 
         time_limit_s: the search's budget of wall time [s], in (0, a week].
         max_states: the most states the search may reach (the memory it may take).
         clock: the clock the budget is read on [s].
+        chooser: the rule or learned policy whose plays are the incumbents (greedy's unless told).
+        solver: the plan's solver name (``"exact"``, or ``"policy"`` for a learned chooser's search).
     """
     if not 0 < time_limit_s <= MAX_TIME_LIMIT_S or math.isnan(time_limit_s):
         raise ParameterError("time_limit_s", f"= {time_limit_s:g} is invalid: the search's time limit is a number of "
@@ -84,7 +87,7 @@ def anytime(team: Team, table: TableState, time_limit_s: float, max_states: int 
     deadline = clock() + time_limit_s
     start = team.start(table)
     if team.done(start):
-        return dataclasses.replace(Plan(table, (), True, 0.0, "exact"), lower_bound_s=0.0, optimal=True)
+        return dataclasses.replace(Plan(table, (), True, 0.0, solver), lower_bound_s=0.0, optimal=True)
     bound, limit = bound_for(team), team.decision_limit()
     best: tuple[int, Decisions] | None = None
     reached: dict[GameState, tuple[int, GameState | None, int, int, int]] = {start: (0, None, 0, 0, 0)}
@@ -101,7 +104,7 @@ def anytime(team: Team, table: TableState, time_limit_s: float, max_states: int 
         return decisions[::-1]
 
     def finish(ticks: int, decisions: Decisions, lower: int) -> Plan:
-        plan = record(team, table, decisions, True, ticks, "exact")
+        plan = record(team, table, decisions, True, ticks, solver)
         return dataclasses.replace(plan, lower_bound_s=team.seconds(lower), optimal=lower >= ticks)
 
     expanded = 0
@@ -115,7 +118,7 @@ def anytime(team: Team, table: TableState, time_limit_s: float, max_states: int 
         if team.done(state):
             return finish(g, path(state), g)  # the least g + h of all: a proven minimum
         if expanded % DIVE_EVERY == 0:
-            dive = _dive(team, state, g, limit)
+            dive = _dive(team, chooser, state, g, limit)
             if dive is not None and (best is None or dive[0] < best[0]):
                 best = dive[0], path(state) + dive[1]
         expanded += 1
@@ -137,7 +140,7 @@ def anytime(team: Team, table: TableState, time_limit_s: float, max_states: int 
     if best is None:
         reason = ("no order of actions finishes the task within the arms' conflicts" if not queue else
                   f"no finished plan found within {time_limit_s:g} s and {max_states:,} states of search")
-        return dataclasses.replace(record(team, table, [], False, 0, "exact", reason),
+        return dataclasses.replace(record(team, table, [], False, 0, solver, reason),
                                    lower_bound_s=team.seconds(queue[0][0]) if queue else None, optimal=False)
     lower = min(queue[0][0], best[0]) if queue else best[0]
     return finish(best[0], best[1], lower)
