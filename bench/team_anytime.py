@@ -67,7 +67,7 @@ def _dense(tables: list[TableState], limit: float) -> None:
     team = build_team(load_shared_cell("panda2_dense"))
     rows, cols = team.layout.rows, team.layout.cols
     print(f"\npanda2_dense {rows}x{cols} (built or read in {time.perf_counter() - start:.1f} s), {len(tables)} tables, "
-          f"--time-limit {limit:g} (exact A* does not finish here):")
+          f"--time-limit {limit:g} (the plain exact A* outgrows memory here):")
     gap, greedy_over, seconds, proven, unfinished = [], [], [], 0, 0
     for table in tables:
         t = time.perf_counter()
