@@ -42,9 +42,10 @@ def run_plan(cell: str, rows: int | None, cols: int | None, table: str, solver: 
         for k, a in enumerate(plan.steps, 1):
             echo(f"{k:3d}. {a.arm:<{width}} {a.action:<13} {a.cell:<4} {a.t0:8.3f} -> {a.t1:8.3f} s")
         end = f"makespan {plan.total_s:.3f} s (the last piece packed)" if plan.done else f"stopped at {plan.total_s:.3f} s"
-        if plan.optimal is not None and plan.lower_bound_s is not None:
-            end += ("; proven minimal" if plan.optimal else
-                    f"; best found within --time-limit, proven lower bound {plan.lower_bound_s:.3f} s "
+        if plan.done and plan.optimal:
+            end += "; proven minimal"
+        elif plan.done and plan.lower_bound_s:
+            end += (f"; best found within --time-limit, proven lower bound {plan.lower_bound_s:.3f} s "
                     f"(at most {100 * (plan.total_s / plan.lower_bound_s - 1):.1f} % above the minimum)")
     else:
         echo(f"plan for [{start}] on {grid}, solver {solver}, arm starting at home")

@@ -148,7 +148,7 @@ def plan_cell(spec: CellSpec | SharedCellSpec, table: TableState, solver: Solver
 
 def _check_time_limit(spec: CellSpec | SharedCellSpec, solver: Solver, time_limit_s: float) -> None:
     """A time limit bounds the exact search of several arms; nothing else takes one."""
-    from lvibra.learning.solvers.team_anytime import MAX_TIME_LIMIT_S
+    from lvibra.learning.solvers.team_anytime import check_time_limit
 
     if not isinstance(spec, SharedCellSpec):
         raise ParameterError("time_limit_s", "bounds the exact search of several arms; on a cell of one arm the exact "
@@ -156,6 +156,4 @@ def _check_time_limit(spec: CellSpec | SharedCellSpec, solver: Solver, time_limi
     if solver not in (Solver.EXACT, Solver.POLICY):
         raise ParameterError("time_limit_s", f"bounds the exact search; the {solver.value} solver takes none: give "
                              "--solver exact (or policy, to search from a policy's plays) or leave it out")
-    if not 0 < time_limit_s <= MAX_TIME_LIMIT_S:
-        raise ParameterError("time_limit_s", f"= {time_limit_s:g} is invalid: the search's time limit is a number of "
-                             f"seconds > 0, at most {MAX_TIME_LIMIT_S:.0f} (a week)")
+    check_time_limit(time_limit_s)

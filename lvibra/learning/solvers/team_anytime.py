@@ -48,6 +48,13 @@ Decisions = list[tuple[int, int, int]]
 """(tick, arm, action) of each decision of a play, as :func:`~lvibra.task.play.record` takes them."""
 
 
+def check_time_limit(time_limit_s: float) -> None:
+    """ParameterError unless ``time_limit_s`` [s] is a search's budget: > 0, at most a week."""
+    if not 0 < time_limit_s <= MAX_TIME_LIMIT_S or math.isnan(time_limit_s):
+        raise ParameterError("time_limit_s", f"= {time_limit_s:g} is invalid: the search's time limit is a number of "
+                             f"seconds > 0, at most {MAX_TIME_LIMIT_S:.0f} (a week)")
+
+
 def _dive(team: Team, chooser: Chooser, state: GameState, g: int, limit: int) -> tuple[int, Decisions] | None:
     """``chooser``'s play from ``state`` (reached at tick ``g``) to the end: its makespan
     [ticks] and decisions, or None when it does not finish within ``limit`` decisions."""
@@ -81,9 +88,7 @@ def anytime(team: Team, table: TableState, time_limit_s: float, max_states: int 
         chooser: the rule or learned policy whose plays are the incumbents (greedy's unless told).
         solver: the plan's solver name (``"exact"``, or ``"policy"`` for a learned chooser's search).
     """
-    if not 0 < time_limit_s <= MAX_TIME_LIMIT_S or math.isnan(time_limit_s):
-        raise ParameterError("time_limit_s", f"= {time_limit_s:g} is invalid: the search's time limit is a number of "
-                             f"seconds > 0, at most {MAX_TIME_LIMIT_S:.0f} (a week)")
+    check_time_limit(time_limit_s)
     deadline = clock() + time_limit_s
     start = team.start(table)
     if team.done(start):
