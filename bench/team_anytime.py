@@ -18,22 +18,14 @@ import statistics
 import time
 
 import numpy as np
+from arms import _tables  # the seeded tables bench/arms.py draws (this folder is on the path of a script in it)
 
 from lvibra.cell.shared import load_shared_cell
-from lvibra.cell.table import IS_PIECE, Content, TableState
+from lvibra.cell.table import TableState
 from lvibra.learning.solvers.team_anytime import anytime
 from lvibra.learning.solvers.team_plan import exact, greedy
 from lvibra.task.build import build_team
 from lvibra.task.play import run
-
-
-def _tables(rng: np.random.Generator, count: int, rows: int, cols: int) -> list[TableState]:
-    out: list[TableState] = []
-    while len(out) < count:
-        digits = rng.integers(0, 4, rows * cols)
-        if any(IS_PIECE[d] for d in digits):
-            out.append(TableState(rows, cols, tuple(Content(int(d)) for d in digits)))
-    return out
 
 
 def _line(name: str, values: list[float], unit: str = "") -> str:
