@@ -135,3 +135,15 @@ def test_a_time_limit_where_it_does_not_apply_exits_2_with_one_line():
         result = run(*args)
         assert result.returncode == 2, (args, result.stderr)
         assert len(result.stderr.splitlines()) == 1 and re.search(message, result.stderr), (args, result.stderr)
+
+
+def test_a_search_stopped_by_its_time_limit_gives_its_plan_and_the_gap_to_its_bound():
+    # A microsecond is over at the search's first look at the clock (after 64 expansions, as
+    # many on every machine), before a proof of this table's minimum (21.006 s).
+    args = ("plan", *CELL, "--table", "PT,PT;PT,PT", "--time-limit", "0.000001")
+    bounded = json.loads(run(*args, "--json").stdout)
+    assert bounded["optimal"] is False and bounded["lower_bound_s"] <= 21.006 < bounded["total_s"]
+    gap = 100 * (bounded["total_s"] / bounded["lower_bound_s"] - 1)
+    assert run(*args).stdout.splitlines()[-1] == (
+        f"done: makespan {bounded['total_s']:.3f} s (the last piece packed); best found within --time-limit, proven "
+        f"lower bound {bounded['lower_bound_s']:.3f} s (at most {gap:.1f} % above the minimum)")
