@@ -22,6 +22,9 @@ from __future__ import annotations
 
 import heapq
 import itertools
+import time
+from collections.abc import Callable
+from typing import NamedTuple
 
 import numpy as np
 
@@ -179,42 +182,120 @@ def one_arm(team: Team, table: TableState) -> Plan:
 
 # --- exact --------------------------------------------------------------------------------
 
-def exact(team: Team, table: TableState, max_states: int = 5_000_000) -> Plan:
-    """The minimum-makespan plan, proven optimal within the game's rules (A* with the
-    admissible :class:`~lvibra.learning.solvers.team_bound.TeamBound`; a state is expanded again if it is reached earlier later)."""
-    start = team.start(table)
-    if team.done(start):
-        return Plan(table, (), True, 0.0, "exact")
-    bound = bound_for(team)
-    counter = itertools.count()
+DIVE_EVERY = 256
+"""Expansions between two completions of a search's incumbent rule from the state just taken out
+of the queue (a completion costs about as much as a few dozen expansions)."""
+CHECK_EVERY = 64
+"""Expansions between two looks at a search's clock."""
+
+Decisions = list[tuple[int, int, int]]
+"""(tick, arm, action) of each decision of a play, as :func:`~lvibra.task.play.record` takes them."""
+NO_PLAN = "no order of actions finishes the task within the arms' conflicts"
+"""Why a search of the arms gives no plan when none exists."""
+
+
+class Searched(NamedTuple):
+    """What the A* of the arms (:func:`search`) ended with."""
+
+    best: tuple[int, Decisions] | None
+    """The best finished play found: its makespan [ticks] and decisions (None: none)."""
+    lower: int | None
+    """The proven lower bound on the minimum makespan [ticks]: the least ``g + h`` left, or the
+    best play's makespan when nothing left is below it (None: nothing finishes)."""
+    stopped: bool
+    """Its budget (states reached, or the deadline) ended it before a proof."""
+
+
+def _dive(team: Team, chooser: Chooser, state: GameState, g: int, limit: int) -> tuple[int, Decisions] | None:
+    """``chooser``'s play from ``state`` (reached at tick ``g``) to the end: its makespan
+    [ticks] and decisions, or None when it does not finish within ``limit`` decisions."""
+    decisions: Decisions = []
+    while not team.done(state):
+        k = team.turn(state)
+        if k is None or len(decisions) >= limit:
+            return None
+        mask = team.mask(state, k)
+        action = chooser(team, state, k, mask)
+        if not mask[action]:
+            return None
+        decisions.append((g, k, action))
+        state, dt = team.step(state, action, checked=False)
+        g += dt
+    return g, decisions
+
+
+def search(team: Team, start: GameState, max_states: int, dive: Chooser | None = None,
+           deadline: float | None = None, clock: Callable[[], float] = time.monotonic) -> Searched:
+    """A* from ``start`` (not finished) with the admissible
+    :class:`~lvibra.learning.solvers.team_bound.TeamBound`; a state is expanded again if it is
+    reached earlier later. The first finished state it takes out of the queue is a proven
+    minimum. It stops once it has reached more than ``max_states`` states, or past ``deadline``
+    on ``clock`` [s].
+
+    With ``dive``, it holds an incumbent: ``dive``'s play from the start, then its completion
+    from the state just taken out of the queue every :data:`DIVE_EVERY` expansions, kept when
+    it finishes sooner; states whose ``g + h`` reaches the incumbent are never queued, and the
+    incumbent is proven minimal once nothing queued is below it."""
+    bound, limit = bound_for(team), team.decision_limit()
+    best: tuple[int, Decisions] | None = None
     # Each state reached: the earliest tick it is reached at, and how (parent, tick, arm, action).
     reached: dict[GameState, tuple[int, GameState | None, int, int, int]] = {start: (0, None, 0, 0, 0)}
+    counter = itertools.count()
     queue = [(bound(start), 0, next(counter), start)]  # ties: the deeper state first (-g)
     push, pop, step, done, turn, options = heapq.heappush, heapq.heappop, team.step, team.done, team.turn, team.options
+
+    def path(state: GameState) -> Decisions:
+        decisions: Decisions = []
+        _, before, tick, arm, choice = reached[state]
+        while before is not None:
+            decisions.append((tick, arm, choice))
+            _, before, tick, arm, choice = reached[before]
+        return decisions[::-1]
+
+    expanded = 0
     while queue:
-        _, g, _, state = pop(queue)
+        f, g, _, state = pop(queue)
         g = -g
         if g > reached[state][0]:
             continue  # reached earlier since it was queued
+        if best is not None and f >= best[0]:
+            return Searched(best, best[0], False)  # every state left is at least as late: the minimum
         if done(state):
-            decisions = []
-            _, before, tick, arm, choice = reached[state]
-            while before is not None:
-                decisions.append((tick, arm, choice))
-                _, before, tick, arm, choice = reached[before]
-            return record(team, table, decisions[::-1], True, g, "exact")
-        if len(reached) > max_states:
-            raise LvibraError(f"the exact search of the arms passed {max_states:,} states; use a smaller table")
+            return Searched((g, path(state)), g, False)  # the least g + h of all: a proven minimum
+        if dive is not None and expanded % DIVE_EVERY == 0:
+            dived = _dive(team, dive, state, g, limit)
+            if dived is not None and (best is None or dived[0] < best[0]):
+                best = dived[0], path(state) + dived[1]
+        expanded += 1
+        if len(reached) > max_states or (deadline is not None and expanded % CHECK_EVERY == 0 and clock() > deadline):
+            push(queue, (f, -g, next(counter), state))  # back in: its bound still counts
+            return Searched(best, queue[0][0] if best is None else min(queue[0][0], best[0]), True)
         k = turn(state)
         assert k is not None  # step() stops where an arm may decide, or at the end
         for action in options(state, k):
             nxt, dt = step(state, action, checked=False)
             g2 = g + dt
+            h2 = g2 + bound(nxt)
+            if best is not None and h2 >= best[0]:
+                continue  # nothing through it beats the incumbent
             known = reached.get(nxt)
             if known is None or g2 < known[0]:
                 reached[nxt] = (g2, state, g, k, action)
-                push(queue, (g2 + bound(nxt), -g2, next(counter), nxt))
-    return record(team, table, [], False, 0, "exact", "no order of actions finishes the task within the arms' conflicts")
+                push(queue, (h2, -g2, next(counter), nxt))
+    return Searched(best, None if best is None else best[0], False)
+
+
+def exact(team: Team, table: TableState, max_states: int = 5_000_000) -> Plan:
+    """The minimum-makespan plan, proven optimal within the game's rules (:func:`search`)."""
+    start = team.start(table)
+    if team.done(start):
+        return Plan(table, (), True, 0.0, "exact")
+    found = search(team, start, max_states)
+    if found.stopped:
+        raise LvibraError(f"the exact search of the arms passed {max_states:,} states; use a smaller table")
+    if found.best is None:
+        return record(team, table, [], False, 0, "exact", NO_PLAN)
+    return record(team, table, found.best[1], True, found.best[0], "exact")
 
 
 RULES: dict[str, Chooser] = {"greedy": greedy, "fixed": fixed}
