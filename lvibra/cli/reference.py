@@ -68,10 +68,9 @@ def _options_table(cmd: Any, ctx: typer.Context) -> list[str]:
         if record is None:
             continue
         names, help_text = record
-        kind = "argument" if param.param_type_name == "argument" else "option"
-        flags = f"`{names}`" if kind == "option" else f"`{param.name.upper()}` (argument)"
+        flags = f"`{param.name.upper()}` (argument)" if param.param_type_name == "argument" else f"`{names}`"
         required = " **required**" if param.required else ""
-        rows.append(f"| {flags}{required} | {_cell(help_text or getattr(param, 'help', '') or '')} |")
+        rows.append(f"| {flags}{required} | {_cell(help_text)} |")
     if not rows:
         return []
     return ["| option | what it does |", "|---|---|", *rows, ""]
