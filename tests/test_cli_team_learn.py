@@ -75,6 +75,13 @@ def test_train_then_plan_with_the_policy(capsys, policies):
     (("plan", "--table", "P,*;*,P", "--solver", "policy", "--policy", "{policy}"),
      "is a two-arm policy (central learner); this cell has one arm and needs a one-arm policy"),
     (("train", *CELL, "-o", "{out}", "--learner", "neural", "--updates", "8"), "--updates is for single-arm training"),
+    (("plan", *CELL, "--table", TABLE, "--search", "8"), "--search plays rollouts of a learned policy; the exact solver takes none"),
+    (("plan", *CELL, "--table", TABLE, "--solver", "policy", "--policy", "{policy}", "--search", "8"),
+     "holds a central Q-table: leave --search out"),
+    (("plan", "--table", "P,*;*,P", "--solver", "policy", "--policy", "{policy}", "--search", "8"),
+     "--search plays rollouts of a policy of several arms (--cell panda2, panda3); on a cell of one arm leave it out"),
+    (("plan", *CELL, "--table", TABLE, "--solver", "policy", "--policy", "{policy}", "--search", "0"),
+     "--search 0 is invalid: the search plays a whole number of rollouts of the policy, 1 .. 4096"),
 ])
 def test_bad_input_exits_2_with_one_line_and_keeps_the_output(capsys, tmp_path, policies, args, message):
     out = tmp_path / "p.npz"

@@ -92,7 +92,7 @@ FLAGS = {
     "gamma": "--gamma", "shaping": "--shaping", "humans_per_min": "--humans", "time_limit_s": "--time-limit",
     "resume": "--resume", "seed": "--seed", "sizes": "--sizes", "steps": "--steps", "architecture": "--net", "updates": "--updates",
     "tables": "--tables", "chunk": "--chunk", "backend": "--backend", "workers": "--workers", "address": "--address",
-    "safety": "--safety",
+    "safety": "--safety", "search": "--search",
 }
 """The library's parameter names as the CLI spells them (for ParameterError messages)."""
 

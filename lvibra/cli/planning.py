@@ -10,7 +10,7 @@ from lvibra.learning.modes import Solver
 
 
 def run_plan(cell: str, rows: int | None, cols: int | None, table: str, solver: Solver, policy: Path | None,
-             outputs: Outputs, cache: bool, time_limit_s: float | None = None) -> None:
+             outputs: Outputs, cache: bool, time_limit_s: float | None = None, search: int | None = None) -> None:
     """Plan ``table`` with ``solver`` on ``cell`` and write ``outputs`` (every option checked)."""
     from lvibra.cell.shared import SharedCellSpec, load_any_cell
     from lvibra.cell.table import TableState
@@ -22,7 +22,7 @@ def run_plan(cell: str, rows: int | None, cols: int | None, table: str, solver: 
     if several:
         check_team_export(outputs.export)  # before any work
     start = TableState.parse(table, spec.grid.rows, spec.grid.cols)
-    plan, team, paths = plan_cell(spec, start, solver, policy, cache, time_limit_s)
+    plan, team, paths = plan_cell(spec, start, solver, policy, cache, time_limit_s, search)
     if outputs.export is not None:
         export_paths(outputs.export, spec, team, paths, outputs.tool_path)
     if outputs.html is not None:

@@ -48,6 +48,7 @@ def plan_command(
     html: HtmlOption = None,
     json_output: JsonOption = False,
     time_limit: Annotated[float | None, typer.Option("--time-limit", help="Several arms, --solver exact or policy: search for at most this many seconds, then give the best plan found and a proven lower bound on the makespan (lower_bound_s and optimal in --json); with policy, the search starts from the policy's plan and its completions are the policy's.")] = None,
+    search: Annotated[int | None, typer.Option("--search", help="Several arms, --solver policy with a neural policy: play this many rollouts of the policy at once (one per first move of the first arm, the rest sampled, seed 0) and keep the best plan, never worse than the policy's own; with --time-limit the search starts from it.")] = None,
     cache: CacheOption = True,
 ) -> None:
     """Plan the task for a start table and print the actions with their real durations."""
@@ -57,7 +58,8 @@ def plan_command(
     check_tool_path(tool_path, export)
     check_output(html, "--html", (".html",))
     check_distinct({"--export": export, "--html": html}, {"--cell": cell_file(cell), "--policy": policy})
-    run_plan(cell, rows, cols, table, solver, policy, Outputs(export, tool_path, html, json_output), cache, time_limit)
+    run_plan(cell, rows, cols, table, solver, policy, Outputs(export, tool_path, html, json_output), cache, time_limit,
+             search)
 
 
 @app.command("simulate")

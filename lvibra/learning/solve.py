@@ -19,6 +19,7 @@ from lvibra.learning.policy_file import NEURAL_FORMAT, PEOPLE_FORMAT, policy_for
 from lvibra.learning.solvers.baselines import CONTROLLERS, greedy_controller
 from lvibra.learning.solvers.closed_form import closed_form_plan
 from lvibra.learning.solvers.exact import solve_table
+from lvibra.learning.team_learner import LearnerKind
 from lvibra.motion.model import MotionModel
 from lvibra.task.play import Plan
 
@@ -109,19 +110,25 @@ class Planned(NamedTuple):
 
 
 def plan_cell(spec: CellSpec | SharedCellSpec, table: TableState, solver: Solver | str,
-              policy: Path | str | None = None, cache: bool = True, time_limit_s: float | None = None) -> Planned:
+              policy: Path | str | None = None, cache: bool = True, time_limit_s: float | None = None,
+              search: int | None = None) -> Planned:
     """The plan of ``solver`` for ``table`` on any cell, every arm starting at home, and each
     arm's trajectory: one arm planned over its MDP (:func:`plan_table`), several in their game
     (:func:`~lvibra.learning.solvers.team_plan.plan_team`, or the policy file's learner, checked
     against the cell before the game is built). ``time_limit_s`` [s] bounds the exact search of
     several arms (:func:`~lvibra.learning.solvers.team_anytime.anytime`: the best plan found
-    and a proven lower bound), whose plays are the policy file's with ``solver`` policy."""
+    and a proven lower bound), whose plays are the policy file's with ``solver`` policy.
+    ``search`` rollouts of a neural policy of several arms are played at once and the best
+    plan kept (:func:`~lvibra.learning.neural.team_search.rollout_search`; with a time limit,
+    the exact search starts from it)."""
     from lvibra.task.build import build_team
     from lvibra.task.play import run, trajectories
 
     solver = _solver_and_policy(solver, policy)  # before any build
     if time_limit_s is not None:
         _check_time_limit(spec, solver, time_limit_s)
+    if search is not None:
+        _check_search(spec, solver, search)
     if not isinstance(spec, SharedCellSpec):
         team = build_team(spec, cache=cache)
         plan = plan_table(spec, team.models[0], table, solver, policy)
@@ -131,19 +138,47 @@ def plan_cell(spec: CellSpec | SharedCellSpec, table: TableState, solver: Solver
     learned = None if policy is None else read_policy(policy, len(spec.arm_names))
     if learned is not None:
         learned.check(RunIdentity.of_game(spec))  # before the game is built: a wrong grid costs no build
+        if search is not None and learned.meta.learner != LearnerKind.NEURAL:
+            raise ParameterError("search", f"plays rollouts of a neural policy (lvibra train --learner neural); "
+                                 f"{policy} holds a {learned.meta.learner} Q-table: leave --search out")
     team = build_team(spec, cache=cache)
     if learned is not None:
         learned.check(RunIdentity.of_game(spec, team))
     if time_limit_s is not None:
         from lvibra.learning.solvers.team_anytime import anytime
 
-        plan = (anytime(team, table, time_limit_s) if learned is None else
-                anytime(team, table, time_limit_s, chooser=learned.learner, solver=solver.value))
+        if learned is None:
+            plan = anytime(team, table, time_limit_s)
+        else:
+            first = None
+            if search is not None:
+                from lvibra.learning.neural.team_search import best_rollout
+
+                first = best_rollout(learned.learner, team, table, search)
+            plan = anytime(team, table, time_limit_s, chooser=learned.learner, solver=solver.value, incumbent=first)
+    elif search is not None:
+        from lvibra.learning.neural.team_search import rollout_search
+
+        assert learned is not None
+        plan = rollout_search(learned.learner, team, table, search, solver=solver.value)
     elif learned is not None:
         plan = run(team, table, learned.learner, solver.value)
     else:
         plan = plan_team(team, table, solver.value)
     return Planned(plan, team, trajectories(team, plan))
+
+
+def _check_search(spec: CellSpec | SharedCellSpec, solver: Solver, search: int) -> None:
+    """Rollouts are played of a policy of several arms; nothing else takes them."""
+    from lvibra.learning.neural.team_search import check_rollouts
+
+    if solver is not Solver.POLICY:
+        raise ParameterError("search", f"plays rollouts of a learned policy; the {solver.value} solver takes none: give "
+                             "--solver policy --policy P, or leave --search out")
+    if not isinstance(spec, SharedCellSpec):
+        raise ParameterError("search", "plays rollouts of a policy of several arms (--cell panda2, panda3); on a cell "
+                             "of one arm leave it out")
+    check_rollouts(search)
 
 
 def _check_time_limit(spec: CellSpec | SharedCellSpec, solver: Solver, time_limit_s: float) -> None:

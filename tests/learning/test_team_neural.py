@@ -168,3 +168,102 @@ def test_the_network_of_three_arms_plays_allowed_actions_and_its_arrays_name_the
     assert jax.tree.all(jax.tree.map(np.array_equal, again.params, learner.params))
     with pytest.raises(ValueError, match="do not fit a network of width 16 for 2 arms"):
         NeuralTeamLearner.from_arrays(learner.arrays(), 2)
+
+
+@pytest.fixture(scope="module")
+def searched(trained):
+    """64 rollouts of the learner on every table with a piece, and the plan each search gives."""
+    from lvibra.learning.neural.team_search import rollout_search, rollouts
+
+    team, learner = trained
+    tables = piece_tables(2, 2)
+    return ([rollouts(learner, team, t, 64) for t in tables],
+            [rollout_search(learner, team, t, 64) for t in tables])
+
+
+def test_the_rollout_search_is_never_worse_than_the_policy_nor_better_than_the_minimum(trained, plans, searched):
+    from lvibra.task.play import record
+
+    team, _ = trained
+    learned, best = plans
+    found, search_plans = searched
+    for table, own, minimum, r, plan in zip(piece_tables(2, 2), learned, best, found, search_plans, strict=True):
+        # Rollout 0 is the policy's own play (its best first move, then greedy), as run plays it.
+        assert r.done[0] and team.seconds(int(r.ticks[0])) == own.total_s
+        assert plan.done and minimum.total_s - 1e-9 <= plan.total_s <= own.total_s
+        # Every rollout, sampled or not, replays through the game (record refuses one that does not).
+        for i in np.flatnonzero(r.done)[::7]:
+            assert record(team, table, r.decided(int(i)), True, int(r.ticks[i]), "policy").total_s == \
+                team.seconds(int(r.ticks[i]))
+    ratio = np.array([p.total_s / b.total_s for p, b in zip(search_plans, best, strict=True)])
+    alone = np.array([p.total_s / b.total_s for p, b in zip(learned, best, strict=True)])
+    assert ratio.mean() < alone.mean() and np.sum(ratio < alone - 1e-9) >= 10
+
+
+def test_the_rollouts_start_with_every_first_move_then_sample_with_their_seed(trained, searched):
+    from lvibra.learning.neural.team_search import rollouts
+
+    team, learner = trained
+    table = piece_tables(2, 2)[-1]
+    r = searched[0][-1]
+    start = team.start(table)
+    allowed = np.flatnonzero(team.mask(start, 0))
+    firsts = r.action[: len(allowed), 0]
+    assert sorted(firsts.tolist()) == allowed.tolist() and np.all(r.arm[:, 0] == 0) and np.all(r.tick[:, 0] == 0)
+    # The first-move rollouts are greedy after their first move: each is the policy's own play from there.
+    for i, a in enumerate(firsts):
+        again = run(team, table, _forcing(learner, int(a)), "policy")
+        assert team.seconds(int(r.ticks[i])) == again.total_s
+    again, other = rollouts(learner, team, table, 64), rollouts(learner, team, table, 64, seed=1)
+    np.testing.assert_array_equal(again.action, r.action)
+    assert not np.array_equal(other.action[len(allowed):], r.action[len(allowed):])
+    np.testing.assert_array_equal(other.action[: len(allowed)], r.action[: len(allowed)])
+
+
+def _forcing(learner, first):
+    """A chooser that takes ``first`` at its first decision, then the learner's choices."""
+    calls = []
+
+    def choose(team, state, k, mask):
+        calls.append(k)
+        return first if len(calls) == 1 else learner(team, state, k, mask)
+
+    return choose
+
+
+def test_the_search_count_and_temperature_are_checked(trained):
+    from lvibra.learning.neural.team_search import rollout_search, rollouts
+
+    team, learner = trained
+    table = piece_tables(2, 2)[0]
+    for bad in (0, 4097, True, 2.5):
+        with pytest.raises(ParameterError, match="whole number of rollouts of the policy, 1 .. 4096"):
+            rollout_search(learner, team, table, bad)
+    for bad in (0.0, -1.0, float("nan"), float("inf")):
+        with pytest.raises(ParameterError, match="a sampling temperature is a number of seconds > 0"):
+            rollouts(learner, team, table, 8, temperature_s=bad)
+
+
+def test_plan_searches_the_neural_policy_file_and_from_it_within_a_time_limit(trained, plans, searched, tmp_path, capsys):
+    import json
+
+    from lvibra.cell.shared import load_shared_cell
+    from lvibra.cli.entry import main
+    from lvibra.learning.team_learn import save_team_policy
+    from lvibra.learning.team_learner import TeamConfig
+
+    team, learner = trained
+    path = tmp_path / "neural2.npz"
+    save_team_policy(path, learner, load_shared_cell("panda2", 2, 2), team, TeamConfig(1, seed=CONFIG.seed))
+    i = int(np.argmax([p.total_s - s.total_s for p, s in zip(plans[0], searched[1], strict=True)]))
+    table = piece_tables(2, 2)[i]
+    assert searched[1][i].total_s < plans[0][i].total_s  # a table where the search gains
+    base = ("plan", "--cell", "panda2", "--rows", "2", "--cols", "2", "--table", str(table), "--solver", "policy",
+            "--policy", str(path), "--json")
+    for extra, expect in ((("--search", "64"), searched[1][i].total_s), (("--search", "64", "--time-limit", "60"),
+                                                                          plans[1][i].total_s)):
+        with pytest.raises(SystemExit) as exited:
+            main([*base, *extra])
+        out = capsys.readouterr().out
+        assert exited.value.code in (0, None)
+        assert json.loads(out)["total_s"] == pytest.approx(expect, abs=1e-9)

@@ -62,7 +62,7 @@ class NeuralTeamLearner:
     """The flax parameters (a nested dict of float32 arrays)."""
     curve: dict[str, np.ndarray] = field(default_factory=dict, repr=False, compare=False)
     """The learning curve of its run: ``steps``, ``mean_s`` and ``finished`` (empty once rebuilt)."""
-    _deciders: dict[int, tuple[Team, Any]] = field(default_factory=dict, repr=False, compare=False)
+    _compiled: dict[int, tuple[Team, Any, Any]] = field(default_factory=dict, repr=False, compare=False)
 
     @property
     def kind(self) -> LearnerKind:
@@ -76,11 +76,21 @@ class NeuralTeamLearner:
 
         return int(sum(np.size(leaf) for leaf in jax.tree.leaves(self.params)))
 
+    def on(self, team: Team) -> tuple[Any, Any, Any]:
+        """What a jitted play of ``team`` takes, built at its first use: the JAX arrays of its
+        rules and features (:class:`~lvibra.learning.neural.team_jax.JaxTeam`,
+        :class:`~lvibra.learning.neural.team_neural_net.TeamArrays`) and the parameters as JAX
+        arrays."""
+        return self._compile(team)[1]
+
     def _decider(self, team: Team) -> Any:
         """The jitted greedy choice for ``team``, built at its first decision."""
-        known = self._deciders.get(id(team))
+        return self._compile(team)[2]
+
+    def _compile(self, team: Team) -> tuple[Team, Any, Any]:
+        known = self._compiled.get(id(team))
         if known is not None and known[0] is team:
-            return known[1]
+            return known
         import jax
         import jax.numpy as jnp
 
@@ -100,8 +110,8 @@ class NeuralTeamLearner:
             return masked_argmax(q_values(net, params, *features(jt, ta, state, k, mask)), mask)
 
         fast = jax.jit(decide)
-        self._deciders[id(team)] = (team, lambda state, k, mask: fast(params, state, k, mask))
-        return self._deciders[id(team)][1]
+        self._compiled[id(team)] = (team, (jt, ta, params), lambda state, k, mask: fast(params, state, k, mask))
+        return self._compiled[id(team)]
 
     def act(self, team: Team, state: GameState, k: int, mask: np.ndarray) -> int:
         """The allowed action of highest Q for arm ``k`` (the first of equals)."""

@@ -30,7 +30,7 @@ from collections.abc import Callable
 
 from lvibra.cell.table import TableState
 from lvibra.errors import ParameterError
-from lvibra.learning.solvers.team_plan import NO_PLAN, greedy, search
+from lvibra.learning.solvers.team_plan import NO_PLAN, Decisions, greedy, search
 from lvibra.task.game import Team
 from lvibra.task.play import Chooser, Plan, record
 
@@ -46,7 +46,8 @@ def check_time_limit(time_limit_s: float) -> None:
 
 
 def anytime(team: Team, table: TableState, time_limit_s: float, max_states: int = 5_000_000,
-            clock: Callable[[], float] = time.monotonic, chooser: Chooser = greedy, solver: str = "exact") -> Plan:
+            clock: Callable[[], float] = time.monotonic, chooser: Chooser = greedy, solver: str = "exact",
+            incumbent: tuple[int, Decisions] | None = None) -> Plan:
     """The best plan A* finds within ``time_limit_s`` [s] of search and ``max_states`` states
     reached, with ``lower_bound_s`` (no plan of the game finishes sooner) and ``optimal`` (the
     bound meets the plan's makespan) set.
@@ -59,13 +60,15 @@ def anytime(team: Team, table: TableState, time_limit_s: float, max_states: int 
         clock: the clock the budget is read on [s].
         chooser: the rule or learned policy whose plays are the incumbents (greedy's unless told).
         solver: the plan's solver name (``"exact"``, or ``"policy"`` for a learned chooser's search).
+        incumbent: a finished play from the start, its makespan [ticks] and decisions (tick, arm,
+            action), to start from (a rollout search's best, for instance).
     """
     check_time_limit(time_limit_s)
     deadline = clock() + time_limit_s
     start = team.start(table)
     if team.done(start):
         return dataclasses.replace(Plan(table, (), True, 0.0, solver), lower_bound_s=0.0, optimal=True)
-    found = search(team, start, max_states, chooser, deadline, clock)
+    found = search(team, start, max_states, chooser, deadline, clock, incumbent)
     lower = None if found.lower is None else team.seconds(found.lower)
     if found.best is None:
         reason = (f"no finished plan found within {time_limit_s:g} s and {max_states:,} states of search" if found.stopped

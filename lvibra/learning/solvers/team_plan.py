@@ -225,7 +225,8 @@ def _dive(team: Team, chooser: Chooser, state: GameState, g: int, limit: int) ->
 
 
 def search(team: Team, start: GameState, max_states: int, dive: Chooser | None = None,
-           deadline: float | None = None, clock: Callable[[], float] = time.monotonic) -> Searched:
+           deadline: float | None = None, clock: Callable[[], float] = time.monotonic,
+           incumbent: tuple[int, Decisions] | None = None) -> Searched:
     """A* from ``start`` (not finished) with the admissible
     :class:`~lvibra.learning.solvers.team_bound.TeamBound`; a state is expanded again if it is
     reached earlier later. The first finished state it takes out of the queue is a proven
@@ -235,9 +236,10 @@ def search(team: Team, start: GameState, max_states: int, dive: Chooser | None =
     With ``dive``, it holds an incumbent: ``dive``'s play from the start, then its completion
     from the state just taken out of the queue every :data:`DIVE_EVERY` expansions, kept when
     it finishes sooner; states whose ``g + h`` reaches the incumbent are never queued, and the
-    incumbent is proven minimal once nothing queued is below it."""
+    incumbent is proven minimal once nothing queued is below it. An ``incumbent`` given (a
+    finished play from ``start``: its makespan [ticks] and decisions) is the first one."""
     bound, limit = bound_for(team), team.decision_limit()
-    best: tuple[int, Decisions] | None = None
+    best = incumbent
     # Each state reached: the earliest tick it is reached at, and how (parent, tick, arm, action).
     reached: dict[GameState, tuple[int, GameState | None, int, int, int]] = {start: (0, None, 0, 0, 0)}
     counter = itertools.count()
