@@ -267,3 +267,37 @@ def test_plan_searches_the_neural_policy_file_and_from_it_within_a_time_limit(tr
         out = capsys.readouterr().out
         assert exited.value.code in (0, None)
         assert json.loads(out)["total_s"] == pytest.approx(expect, abs=1e-9)
+
+
+def test_the_learner_guided_beam_proves_the_minimum_and_its_bound_holds_when_cut_short(trained, plans):
+    from lvibra.learning.neural.team_beam import beam_search
+
+    team, learner = trained
+    tables = piece_tables(2, 2)
+    for table, minimum in list(zip(tables, plans[1], strict=True))[::12]:
+        plan = beam_search(learner, team, table, 60.0)
+        assert plan.optimal and plan.total_s == pytest.approx(minimum.total_s, abs=1e-9)
+        assert plan.lower_bound_s == pytest.approx(minimum.total_s, abs=1e-9)
+    # Cut short by a clock past its deadline after a few looks: its bound still never passes the
+    # minimum, its plan is never below it, and it claims a proof only where they meet.
+    claims = 0
+    for table, own, minimum in list(zip(tables, plans[0], plans[1], strict=True))[::12]:
+        looks = iter([0.0, *[0.0] * 3, *[1e9] * 10_000])
+        plan = beam_search(learner, team, table, 1.0, clock=lambda: next(looks))
+        assert plan.done and plan.lower_bound_s is not None
+        assert plan.lower_bound_s - 1e-9 <= minimum.total_s <= plan.total_s + 1e-9 <= own.total_s + 2e-9
+        assert plan.optimal == (plan.lower_bound_s >= plan.total_s - 1e-9)
+        claims += not plan.optimal
+    assert claims > 0  # the budget did cut some searches short
+
+
+def test_the_beam_starts_from_the_incumbent_it_is_given(trained, plans):
+    from lvibra.learning.neural.team_beam import beam_search
+    from lvibra.learning.solvers.team_plan import search
+
+    team, learner = trained
+    table = piece_tables(2, 2)[100]
+    found = search(team, team.start(table), 1_000_000)
+    looks = iter([0.0, *[1e9] * 100])
+    plan = beam_search(learner, team, table, 1.0, incumbent=found.best, clock=lambda: next(looks))
+    assert plan.total_s == pytest.approx(plans[1][100].total_s, abs=1e-9)

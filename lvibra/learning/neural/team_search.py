@@ -41,7 +41,7 @@ if TYPE_CHECKING:
 
 MAX_ROLLOUTS = 4096
 """The most rollouts one search plays (they are one batch: memory grows with it)."""
-TEMPERATURE_S = 1.0
+TEMPERATURE_S = 0.5
 """The sampled rollouts' temperature [s of makespan]: an action whose Q is this much worse than
 the best is e times less likely."""
 

@@ -206,7 +206,7 @@ class Searched(NamedTuple):
     """Its budget (states reached, or the deadline) ended it before a proof."""
 
 
-def _dive(team: Team, chooser: Chooser, state: GameState, g: int, limit: int) -> tuple[int, Decisions] | None:
+def play_from(team: Team, chooser: Chooser, state: GameState, g: int, limit: int) -> tuple[int, Decisions] | None:
     """``chooser``'s play from ``state`` (reached at tick ``g``) to the end: its makespan
     [ticks] and decisions, or None when it does not finish within ``limit`` decisions."""
     decisions: Decisions = []
@@ -265,7 +265,7 @@ def search(team: Team, start: GameState, max_states: int, dive: Chooser | None =
         if done(state):
             return Searched((g, path(state)), g, False)  # the least g + h of all: a proven minimum
         if dive is not None and expanded % DIVE_EVERY == 0:
-            dived = _dive(team, dive, state, g, limit)
+            dived = play_from(team, dive, state, g, limit)
             if dived is not None and (best is None or dived[0] < best[0]):
                 best = dived[0], path(state) + dived[1]
         expanded += 1
