@@ -43,7 +43,10 @@ MAX_ROLLOUTS = 4096
 """The most rollouts one search plays (they are one batch: memory grows with it)."""
 TEMPERATURE_S = 0.5
 """The sampled rollouts' temperature [s of makespan]: an action whose Q is this much worse than
-the best is e times less likely."""
+the best is e times less likely. Measured on panda2 3x3 (``bench/team_neural.py``'s 100 tables,
+a learner of 1 000 000 decisions, 256 rollouts; the search's makespan over exact's, mean /
+worst): 0.1 s 1.0110 / 1.0868, 0.25 s 1.0044 / 1.0509, 0.5 s 1.0037 / 1.0405, 1 s 1.0065 /
+1.0563, 2 s 1.0120 / 1.0721."""
 
 
 def check_rollouts(rollouts: int) -> None:
