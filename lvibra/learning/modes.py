@@ -59,6 +59,9 @@ class Architecture(StrEnum):
     """Parameters shared across cells (neural_net.CellQNet): any grid size."""
     MLP = "mlp"
     """The paper's MLP over the whole state (neural_net.FlatMLP): the grid size it learned."""
+    ATTENTION = "attention"
+    """Self-attention over the cells as tokens, the arm a token too (neural_net.AttentionQNet):
+    any grid size, and nothing it reads grows with the grid."""
 
 
 class ShapingName(StrEnum):

@@ -4,7 +4,8 @@ campaigns, in pieces on Ray, a local process pool or this process, with the same
 from lvibra.scale.campaign import Campaign, run_campaign
 from lvibra.scale.evaluate import Evaluation, evaluate_policy
 from lvibra.scale.runner import Backend, Runner, WorkerLost
-from lvibra.scale.sweep import SweepSpec, load_sweep, run_sweep
+from lvibra.scale.sweep import SweepSpec, run_sweep
+from lvibra.scale.sweep_file import load_sweep
 from lvibra.scale.tables import evaluation_tables
 
 __all__ = [

@@ -2,7 +2,7 @@
 against the closed-form optimum, on Ray Tune, a process pool or this process.
 
 The grid is cells x sizes x episodes x alpha x gamma x envs x seeds (:class:`SweepSpec`, read
-from the ``[sweep]`` table of a TOML file by :func:`load_sweep`). Each run has an id made of its
+from the ``[sweep]`` table of a TOML file by :func:`lvibra.scale.sweep_file.load_sweep`). Each run has an id made of its
 settings (``panda-2x2-e20000-a1-g1-n64-s0``) and writes, in the sweep's folder ``DIR``:
 
 - ``DIR/policies/<id>.npz``: its policy (:func:`lvibra.learning.tabular.train.train_policy`, which
@@ -19,13 +19,11 @@ drawn once (:func:`lvibra.scale.tables.evaluation_tables`) and the evaluation is
 from __future__ import annotations
 
 import csv
-import hashlib
 import io
 import itertools
 import json
 import re
 import time
-import tomllib
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -36,7 +34,19 @@ import numpy as np
 from lvibra.errors import LvibraError, OutputError, ParameterError, PolicyFileError
 from lvibra.io import atomic_write_text, rounded, write_json
 from lvibra.learning.tabular.config import QConfig, default_envs, default_episodes
+from lvibra.learning.team_learner import DEFAULT_EPISODES as TEAM_EPISODES
 from lvibra.scale.runner import Backend, Runner
+from lvibra.scale.sweep_learners import (
+    LEARNERS,
+    NEURAL,
+    ONE_ARM,
+    SEVERAL_ARMS,
+    TABULAR,
+    check_learner,
+    figures_of,
+    run_learner,
+    sha256_of,
+)
 from lvibra.scale.tables import parse_tables
 
 TABLES = 200
@@ -48,11 +58,12 @@ MAX_RUNS = 10_000
 COLUMNS = (
     "run", "cell", "rows", "cols", "seed", "episodes", "alpha", "gamma", "envs", "policy", "policy_sha256",
     "tables", "table_seed", "finished", "learned_mean_s", "optimum_mean_s", "ratio_mean", "ratio_worst",
-    "optimal_share", "q_updates", "wall_s",
+    "optimal_share", "q_updates", "wall_s", "learner", "steps",
 )
 """The fields of a result row, in the order of ``results.csv``."""
-KEYS = ("cells", "sizes", "seeds", "episodes", "alpha", "gamma", "envs", "tables", "table_seed")
+KEYS = ("cells", "sizes", "learners", "seeds", "episodes", "steps", "alpha", "gamma", "envs", "tables", "table_seed")
 """The keys of a sweep file's ``[sweep]`` table."""
+
 
 
 @dataclass(frozen=True)
@@ -68,12 +79,21 @@ class Run:
     alpha: float
     gamma: float
     envs: int
+    learner: str = TABULAR
+    """Who learns (:data:`LEARNERS`); the tabular learner's settings are the fields above, the
+    others' their length (``episodes``, or ``steps`` for the neural learner) and seed."""
+    steps: int = 0
+    """The neural learner's training steps (one arm) or decisions (several arms)."""
 
     @property
     def id(self) -> str:
-        """The run's name, from its settings (file-name safe): ``panda-2x2-e20000-a1-g1-n64-s0``."""
-        return (f"{cell_label(self.cell)}-{self.rows}x{self.cols}-e{self.episodes}-a{_number(self.alpha)}"
-                f"-g{_number(self.gamma)}-n{self.envs}-s{self.seed}")
+        """The run's name, from its settings (file-name safe): ``panda-2x2-e20000-a1-g1-n64-s0``
+        (the one-arm tabular learner), ``panda2-2x2-central-e50000-s0``, ``panda-3x3-neural-t400000-s0``."""
+        head = f"{cell_label(self.cell)}-{self.rows}x{self.cols}"
+        if self.learner == TABULAR:
+            return f"{head}-e{self.episodes}-a{_number(self.alpha)}-g{_number(self.gamma)}-n{self.envs}-s{self.seed}"
+        length = f"t{self.steps}" if self.learner == NEURAL else f"e{self.episodes}"
+        return f"{head}-{self.learner}-{length}-s{self.seed}"
 
     def config(self, **overrides: Any) -> QConfig:
         """The Q-learning options of this run: the time reward's, with its settings."""
@@ -103,9 +123,14 @@ class SweepSpec:
     """Shipped cell names or cell file paths."""
     sizes: tuple[tuple[int, int], ...] = ((2, 2),)
     """Grid sizes (rows, cols)."""
+    learners: tuple[str, ...] = (TABULAR,)
+    """Who learns (:data:`LEARNERS`): each cell's runs are of those of its kind (one arm or several)."""
     seeds: tuple[int, ...] = (0,)
     episodes: tuple[int, ...] = ()
-    """Training episodes; empty: the recommended count of each size (20 per state, at least 50 000)."""
+    """Training episodes; empty: the recommended count of each size (20 per state, at least 50 000)
+    for the one-arm Q-table, 50 000 for the tabular learners of several arms."""
+    steps: tuple[int, ...] = ()
+    """The neural learner's training length; empty: its default (1 000 000 steps or decisions)."""
     alpha: tuple[float, ...] = (1.0,)
     """Learning rates (0: the paper's 1/(1 + visits))."""
     gamma: tuple[float, ...] = (1.0,)
@@ -118,19 +143,25 @@ class SweepSpec:
     """Seed of the evaluation tables' draw."""
 
     def __post_init__(self) -> None:
-        for name in ("cells", "sizes", "seeds", "episodes", "alpha", "gamma", "envs"):
+        for name in ("cells", "sizes", "learners", "seeds", "episodes", "steps", "alpha", "gamma", "envs"):
             values = getattr(self, name)
             if not isinstance(values, tuple):
                 raise ParameterError(name, f"must be a tuple of values, not {type(values).__name__}")
-            if name not in ("episodes", "envs") and not values:
+            if name not in ("episodes", "steps", "envs") and not values:
                 raise ParameterError(name, "is empty; give at least one value")
             if len(set(values)) != len(values):
                 raise ParameterError(name, f"= {_text(values)} names a value twice")
         for cell in self.cells:
             if not isinstance(cell, str) or not cell.strip():
                 raise ParameterError("cells", f"must be cell names or cell files, not {cell!r}")
+        for learner in self.learners:
+            if learner not in LEARNERS:
+                raise ParameterError("learners", f"= {learner!r} is not a learner; the sweep trains {', '.join(LEARNERS)}")
         for rows, cols in self.sizes:
-            _check_size(rows, cols)
+            _check_size(rows, cols, TABULAR in self.learners)
+        for value in self.steps:
+            if isinstance(value, bool) or not isinstance(value, int) or not 1 <= value <= 10**9:
+                raise ParameterError("steps", f"must be whole numbers in [1, 10^9], not {value!r}")
         for name, kind in (("seeds", "seed"), ("episodes", "episodes"), ("envs", "envs")):
             for value in getattr(self, name):
                 if isinstance(value, bool) or not isinstance(value, int):
@@ -146,8 +177,8 @@ class SweepSpec:
         object.__setattr__(self, "tables", parse_tables(self.tables))
         if isinstance(self.table_seed, bool) or not isinstance(self.table_seed, int) or self.table_seed < 0:
             raise ParameterError("table_seed", f"must be a whole number >= 0, not {self.table_seed!r}")
-        count = len(self.cells) * len(self.sizes) * len(self.seeds) * len(self.alpha) * len(self.gamma) \
-            * max(1, len(self.episodes)) * max(1, len(self.envs))
+        count = len(self.cells) * len(self.sizes) * len(self.seeds) * len(self.learners) * len(self.alpha) \
+            * len(self.gamma) * max(1, len(self.episodes)) * max(1, len(self.steps)) * max(1, len(self.envs))
         if count > MAX_RUNS:
             raise ParameterError("seeds", f"and the other lists make {count:,} runs; a sweep has at most {MAX_RUNS:,}")
         # A cell file is read where each run runs (a Ray Tune trial runs in a folder of its own).
@@ -161,14 +192,24 @@ class SweepSpec:
                                  "files different names")
 
     def runs(self) -> tuple[Run, ...]:
-        """Every run of the grid, in a fixed order: cell, size, episodes, alpha, gamma, envs, seed."""
+        """Every run of the grid, in a fixed order: cell, size, learner, then the tabular
+        learner's episodes, alpha, gamma, envs, or another learner's length, then the seed. A
+        cell's runs are of the learners of its kind (one arm or several) among ``learners``."""
         out = []
         for cell, (rows, cols) in itertools.product(self.cells, self.sizes):
-            states = (rows * cols + 2) * 4 ** (rows * cols)
-            episodes = self.episodes or (default_episodes(states),)
-            envs = self.envs or (default_envs(states),)
-            for e, a, g, n, s in itertools.product(episodes, self.alpha, self.gamma, envs, self.seeds):
-                out.append(Run(cell, rows, cols, s, e, a, g, n))
+            several = _several_arms(cell)
+            for learner in (x for x in self.learners if x in (SEVERAL_ARMS if several else ONE_ARM)):
+                if learner == TABULAR:
+                    states = (rows * cols + 2) * 4 ** (rows * cols)
+                    for e, a, g, n, s in itertools.product(self.episodes or (default_episodes(states),), self.alpha,
+                                                           self.gamma, self.envs or (default_envs(states),), self.seeds):
+                        out.append(Run(cell, rows, cols, s, e, a, g, n))
+                elif learner == NEURAL:
+                    for t, s in itertools.product(self.steps or (_neural_steps(),), self.seeds):
+                        out.append(Run(cell, rows, cols, s, 0, 1.0, 1.0, 0, learner, t))
+                else:
+                    for e, s in itertools.product(self.episodes or (TEAM_EPISODES,), self.seeds):
+                        out.append(Run(cell, rows, cols, s, e, 1.0, 1.0, 0, learner))
         return tuple(out)
 
     def override(self, **values: Any) -> SweepSpec:
@@ -176,9 +217,25 @@ class SweepSpec:
         return replace(self, **{k: v for k, v in values.items() if v is not None})
 
 
-def _check_size(rows: Any, cols: Any) -> None:
+def _neural_steps() -> int:
+    """The neural learner's default length (NeuralConfig's; read only when a sweep has one)."""
+    from lvibra.learning.neural.dqn import NeuralConfig
+
+    return NeuralConfig().steps
+
+
+def _several_arms(cell: str) -> bool:
+    """Whether ``cell`` (a shipped name or a file) has several arms (LvibraError when it does not load)."""
+    from lvibra.cell.shared import SharedCellSpec, load_any_cell
+
+    return isinstance(load_any_cell(cell), SharedCellSpec)
+
+
+def _check_size(rows: Any, cols: Any, tabular: bool) -> None:
     if any(isinstance(v, bool) or not isinstance(v, int) or not 1 <= v <= MAX_SIDE for v in (rows, cols)):
         raise ParameterError("sizes", f"= {rows}x{cols}: each size is ROWSxCOLS with 1 to {MAX_SIDE} of each, e.g. 2x2")
+    if not tabular:
+        return
     from lvibra.cell.layout import Layout
     from lvibra.learning.tables import check_size
 
@@ -201,96 +258,18 @@ def _text(values: Iterable[Any]) -> str:
     return ",".join(f"{v[0]}x{v[1]}" if isinstance(v, tuple) else str(v) for v in values)
 
 
-def parse_sizes(text: str) -> tuple[tuple[int, int], ...]:
-    """``"2x2,3x3"`` -> ((2, 2), (3, 3)); ParameterError naming ``sizes`` otherwise."""
-    out = []
-    for part in str(text).split(","):
-        rows, sep, cols = part.strip().lower().partition("x")
-        if not sep or not rows.isdigit() or not cols.isdigit():
-            raise ParameterError("sizes", f"= {text!r}: each size is ROWSxCOLS, e.g. 2x2,3x3")
-        out.append((int(rows), int(cols)))
-    return tuple(out)
-
-
-def parse_ints(text: str, name: str) -> tuple[int, ...]:
-    """``"0,1,2"`` or ``"0-4"`` (or both: ``"0-2,7"``) -> the whole numbers; ParameterError
-    naming ``name`` otherwise."""
-    out: list[int] = []
-    for part in str(text).split(","):
-        first, dash, last = part.strip().partition("-")
-        if not first.isdigit() or (dash and not last.isdigit()) or (dash and int(last) < int(first)):
-            raise ParameterError(name, f"= {text!r}: give whole numbers >= 0 separated by commas, or a range "
-                                 "FIRST-LAST, e.g. 0,1,2 or 0-4")
-        if int(last if dash else first) - int(first) + 1 + len(out) > MAX_RUNS:
-            raise ParameterError(name, f"= {text!r} gives more than {MAX_RUNS:,} values; a sweep has at most "
-                                 f"{MAX_RUNS:,} runs")
-        out.extend(range(int(first), int(last if dash else first) + 1))
-    return tuple(out)
-
-
-def parse_floats(text: str, name: str) -> tuple[float, ...]:
-    """``"0.5,1"`` -> (0.5, 1.0); ParameterError naming ``name`` otherwise."""
-    try:
-        return tuple(float(part) for part in str(text).split(","))
-    except ValueError:
-        raise ParameterError(name, f"= {text!r}: give numbers separated by commas, e.g. 0.5,1") from None
-
-
-def parse_cells(text: str) -> tuple[str, ...]:
-    """``"panda,ur5"`` -> ("panda", "ur5")."""
-    return tuple(part.strip() for part in str(text).split(","))
-
-
-def spec_of(table: Mapping[str, Any], source: str = "the sweep") -> SweepSpec:
-    """The spec of a sweep file's ``[sweep]`` table; LvibraError naming ``source`` and the key
-    when a key is unknown or a value is wrong."""
-    unknown = sorted(set(table) - set(KEYS))
-    if unknown:
-        raise LvibraError(f"{source}: [sweep] has no key {unknown[0]!r}; the keys are {', '.join(KEYS)}")
-    values: dict[str, Any] = {}
-    try:
-        for key, value in table.items():
-            if key in ("tables", "table_seed"):
-                values[key] = value
-                continue
-            items = tuple(value) if isinstance(value, list) else (value,)
-            if key == "sizes":
-                items = tuple(s for item in items for s in parse_sizes(item)) if all(
-                    isinstance(i, str) for i in items) else items
-                if not all(isinstance(i, tuple) for i in items):
-                    raise ParameterError("sizes", f"= {value!r}: give sizes as strings, e.g. [\"2x2\", \"3x3\"]")
-            values[key] = items
-        return SweepSpec(**values)
-    except ParameterError as exc:
-        raise LvibraError(f"{source}: [sweep] {exc.parameter} {exc.detail.removeprefix('= ')}") from None
-
-
-def load_sweep(path: Path | str) -> SweepSpec:
-    """The spec of a sweep file (TOML with a ``[sweep]`` table of :data:`KEYS`)."""
-    path = Path(path)
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise LvibraError(f"sweep file {path} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise LvibraError(f"cannot read sweep file {path}: {getattr(exc, 'strerror', None) or exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise LvibraError(f"sweep file {path} is not valid TOML: {exc}") from None
-    extra = sorted(set(data) - {"sweep"})
-    if extra or not isinstance(data.get("sweep"), dict):
-        what = f"has a table {extra[0]!r}" if extra else "has no [sweep] table"
-        raise LvibraError(f"sweep file {path} {what}; put the sweep's keys ({', '.join(KEYS)}) under [sweep]")
-    return spec_of(data["sweep"], str(path))
-
-
 def check_cells(spec: SweepSpec) -> None:
-    """LvibraError unless every cell of ``spec`` loads and is a one-arm cell the tabular
-    learner trains at every size (what a front end checks before any work)."""
-    from lvibra.cell.spec import load_cell
-    from lvibra.learning.tabular.train import check_trainable
-
+    """LvibraError unless every cell of ``spec`` loads, has runs (a learner of its kind) and
+    fits every size for each of its learners (what a front end checks before any work)."""
     for cell, (rows, cols) in itertools.product(spec.cells, spec.sizes):
-        check_trainable(load_cell(cell, rows, cols), "time")
+        several = _several_arms(cell)
+        learners = [x for x in spec.learners if x in (SEVERAL_ARMS if several else ONE_ARM)]
+        if not learners:
+            kind = "several arms" if several else "one arm"
+            raise LvibraError(f"--cells {cell}: it has {kind}, and none of --learners {','.join(spec.learners)} learns "
+                              f"such a cell; its learners are {', '.join(SEVERAL_ARMS if several else ONE_ARM)}")
+        for learner in learners:
+            check_learner(cell, rows, cols, learner)
 
 
 @dataclass(frozen=True)
@@ -313,15 +292,13 @@ class SweepJob:
         return self.directory / "runs" / f"{run.id}.json"
 
     def settings(self, run: Run) -> dict[str, Any]:
-        """The fields a row of ``run`` holds before it is run: its settings and the evaluation's."""
-        return {"run": run.id, "cell": run.cell, "rows": run.rows, "cols": run.cols, "seed": run.seed,
+        """The fields a row of ``run`` holds before it is run: its settings and the evaluation's
+        (``learner`` and ``steps`` for a learner but the one-arm Q-table, whose rows are as
+        they were before the sweep trained others)."""
+        own = {} if run.learner == TABULAR else {"learner": run.learner, "steps": run.steps}
+        return {"run": run.id, **own, "cell": run.cell, "rows": run.rows, "cols": run.cols, "seed": run.seed,
                 "episodes": run.episodes, "alpha": run.alpha, "gamma": run.gamma, "envs": run.envs,
                 "policy": f"policies/{run.id}.npz", "tables": self.tables, "table_seed": self.table_seed}
-
-
-def sha256_of(path: Path) -> str:
-    """The sha256 of a file's bytes, in hex."""
-    return hashlib.sha256(path.read_bytes()).hexdigest()
 
 
 def done_row(job: SweepJob, run: Run) -> dict[str, Any] | None:
@@ -343,6 +320,8 @@ def run_one(job: SweepJob, run: Run) -> dict[str, Any]:
     row = done_row(job, run)
     if row is not None:
         return row
+    if run.learner != TABULAR:
+        return run_learner(job, run)
     from lvibra.cell.spec import load_cell
     from lvibra.learning.tabular.checkpoint import checkpoint_path
     from lvibra.learning.tabular.train import target_for, train_policy
@@ -378,15 +357,9 @@ def evaluate(model: Any, mdp: Any, greedy: np.ndarray, tables: int | str, table_
     cells = evaluation_tables(layout.rows, layout.cols, tables, table_seed)
     configs = (cells.astype(np.int64) * 4 ** np.arange(layout.n_cells, dtype=np.int64)).sum(axis=1)
     learned, finished = rollout(mdp, greedy, layout.state(layout.start_location, configs))
-    figures = Evaluation("", layout.rows, layout.cols, "", str(tables), table_seed, cells,
-                         np.where(finished, learned, np.nan), one_arm_optimum(model, cells),
-                         np.zeros(len(cells), dtype=np.int32)).summary()
-    n, done = figures["tables"], figures["finished"]
-    return {"finished": done / n,
-            "learned_mean_s": figures["learned_total_s"] / done if done else None,
-            "optimum_mean_s": figures["optimum_total_s"] / done if done else None,
-            "ratio_mean": figures["mean_ratio"], "ratio_worst": figures["worst_ratio"],
-            "optimal_share": figures["optimal"] / n}
+    return figures_of(Evaluation("", layout.rows, layout.cols, "", str(tables), table_seed, cells,
+                                 np.where(finished, learned, np.nan), one_arm_optimum(model, cells),
+                                 np.zeros(len(cells), dtype=np.int32)))
 
 
 Progress = Callable[[int, int], None]
@@ -444,6 +417,7 @@ def write_results(path: Path, rows: Sequence[Mapping[str, Any]]) -> None:
     out = io.StringIO()
     writer = csv.DictWriter(out, COLUMNS, extrasaction="ignore", lineterminator="\n")
     writer.writeheader()
-    writer.writerows({k: ("" if row.get(k) is None else row.get(k)) for k in COLUMNS} for row in rows)
+    writer.writerows({k: ("" if v is None else v) for k in COLUMNS for v in [{"learner": TABULAR, **row}.get(k)]}
+                     for row in rows)
     atomic_write_text(path, out.getvalue())
 

@@ -135,3 +135,31 @@ def test_the_controller_never_takes_the_arm_back_to_a_state_it_was_in(trained):
     plan = run_controller(model, TableState.parse("T,P;*,*", 2, 2), flat.controller(model), Solver.POLICY)
     assert plan.done and [(s.action.value, s.cell) for s in plan.steps] == \
         [("move", "c0"), ("move", "c1"), ("assemble", "c1")]
+
+
+def test_the_attention_network_is_equivariant_to_the_cells_order_and_blind_to_padding():
+    """Permuting the cells permutes the moves' Q-values and leaves assemble's and clean's as
+    they are; padding the grid with dead cells changes none of them (random parameters, float32
+    tolerance)."""
+    from lvibra.learning.neural.neural_net import AttentionQNet
+
+    rng = np.random.default_rng(0)
+    n, net = 9, AttentionQNet(32)
+    cell_x = rng.normal(size=(n, 10)).astype(np.float32)
+    glob = rng.normal(size=7).astype(np.float32)
+    live, here = np.ones(n, np.float32), np.eye(n, dtype=np.float32)[4]
+    params = net.init(jax.random.PRNGKey(0), cell_x, glob, live, here)
+    q = np.asarray(net.apply(params, cell_x, glob, live, here))
+    order = rng.permutation(n)
+    permuted = np.asarray(net.apply(params, cell_x[order], glob, live, here[order]))
+    np.testing.assert_allclose(permuted[:n], q[:n][order], rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(permuted[n:], q[n:], rtol=1e-5, atol=1e-5)
+    pad = 7
+    padded = np.asarray(net.apply(params, np.concatenate([cell_x, rng.normal(size=(pad, 10)).astype(np.float32)]),
+                                  glob, np.concatenate([live, np.zeros(pad, np.float32)]),
+                                  np.concatenate([here, np.zeros(pad, np.float32)])))
+    np.testing.assert_allclose(padded[:n], q[:n], rtol=1e-5, atol=1e-5)
+    np.testing.assert_allclose(padded[n + pad:], q[n:], rtol=1e-5, atol=1e-5)
+    changed = glob.copy()
+    changed[6] += 1.0  # the count of cells: the network does not read it
+    np.testing.assert_array_equal(np.asarray(net.apply(params, cell_x, changed, live, here)), q)

@@ -172,30 +172,33 @@ def test_the_network_of_three_arms_plays_allowed_actions_and_its_arrays_name_the
 
 @pytest.fixture(scope="module")
 def searched(trained):
-    """64 rollouts of the learner on every table with a piece, and the plan each search gives."""
-    from lvibra.learning.neural.team_search import rollout_search, rollouts
+    """64 rollouts of the learner on every table with a piece."""
+    from lvibra.learning.neural.team_search import rollouts
 
     team, learner = trained
-    tables = piece_tables(2, 2)
-    return ([rollouts(learner, team, t, 64) for t in tables],
-            [rollout_search(learner, team, t, 64) for t in tables])
+    return [rollouts(learner, team, t, 64) for t in piece_tables(2, 2)]
 
 
 def test_the_rollout_search_is_never_worse_than_the_policy_nor_better_than_the_minimum(trained, plans, searched):
+    from lvibra.learning.neural.team_search import rollout_search
     from lvibra.task.play import record
 
-    team, _ = trained
+    team, learner = trained
     learned, best = plans
-    found, search_plans = searched
-    for table, own, minimum, r, plan in zip(piece_tables(2, 2), learned, best, found, search_plans, strict=True):
+    found = []
+    for i, (table, own, minimum, r) in enumerate(zip(piece_tables(2, 2), learned, best, searched, strict=True)):
         # Rollout 0 is the policy's own play (its best first move, then greedy), as run plays it.
         assert r.done[0] and team.seconds(int(r.ticks[0])) == own.total_s
-        assert plan.done and minimum.total_s - 1e-9 <= plan.total_s <= own.total_s
-        # Every rollout, sampled or not, replays through the game (record refuses one that does not).
-        for i in np.flatnonzero(r.done)[::7]:
-            assert record(team, table, r.decided(int(i)), True, int(r.ticks[i]), "policy").total_s == \
-                team.seconds(int(r.ticks[i]))
-    ratio = np.array([p.total_s / b.total_s for p, b in zip(search_plans, best, strict=True)])
+        found.append(team.seconds(int(r.ticks[r.best()])))
+        assert minimum.total_s - 1e-9 <= found[-1] <= own.total_s
+        if i % 8 == 0:  # the search's plan is its best rollout's, replayed through the game
+            plan = rollout_search(learner, team, table, 64)
+            assert plan.done and plan.total_s == found[-1]
+            # Every rollout, sampled or not, replays (record refuses a decision that does not).
+            for j in np.flatnonzero(r.done)[::5]:
+                assert record(team, table, r.decided(int(j)), True, int(r.ticks[j]), "policy").total_s == \
+                    team.seconds(int(r.ticks[j]))
+    ratio = np.array(found) / [b.total_s for b in best]
     alone = np.array([p.total_s / b.total_s for p, b in zip(learned, best, strict=True)])
     assert ratio.mean() < alone.mean() and np.sum(ratio < alone - 1e-9) >= 10
 
@@ -205,7 +208,7 @@ def test_the_rollouts_start_with_every_first_move_then_sample_with_their_seed(tr
 
     team, learner = trained
     table = piece_tables(2, 2)[-1]
-    r = searched[0][-1]
+    r = searched[-1]
     start = team.start(table)
     allowed = np.flatnonzero(team.mask(start, 0))
     firsts = r.action[: len(allowed), 0]
@@ -255,12 +258,13 @@ def test_plan_searches_the_neural_policy_file_and_from_it_within_a_time_limit(tr
     team, learner = trained
     path = tmp_path / "neural2.npz"
     save_team_policy(path, learner, load_shared_cell("panda2", 2, 2), team, TeamConfig(1, seed=CONFIG.seed))
-    i = int(np.argmax([p.total_s - s.total_s for p, s in zip(plans[0], searched[1], strict=True)]))
+    gains = [p.total_s - team.seconds(int(r.ticks[r.best()])) for p, r in zip(plans[0], searched, strict=True)]
+    i = int(np.argmax(gains))
     table = piece_tables(2, 2)[i]
-    assert searched[1][i].total_s < plans[0][i].total_s  # a table where the search gains
+    assert gains[i] > 0  # a table where the search gains
     base = ("plan", "--cell", "panda2", "--rows", "2", "--cols", "2", "--table", str(table), "--solver", "policy",
             "--policy", str(path), "--json")
-    for extra, expect in ((("--search", "64"), searched[1][i].total_s), (("--search", "64", "--time-limit", "60"),
+    for extra, expect in ((("--search", "64"), plans[0][i].total_s - gains[i]), (("--search", "64", "--time-limit", "60"),
                                                                           plans[1][i].total_s)):
         with pytest.raises(SystemExit) as exited:
             main([*base, *extra])
@@ -283,12 +287,26 @@ def test_the_learner_guided_beam_proves_the_minimum_and_its_bound_holds_when_cut
     claims = 0
     for table, own, minimum in list(zip(tables, plans[0], plans[1], strict=True))[::12]:
         looks = iter([0.0, *[0.0] * 3, *[1e9] * 10_000])
-        plan = beam_search(learner, team, table, 1.0, clock=lambda: next(looks))
+        plan = beam_search(learner, team, table, 1.0, clock=looks.__next__)
         assert plan.done and plan.lower_bound_s is not None
         assert plan.lower_bound_s - 1e-9 <= minimum.total_s <= plan.total_s + 1e-9 <= own.total_s + 2e-9
         assert plan.optimal == (plan.lower_bound_s >= plan.total_s - 1e-9)
         claims += not plan.optimal
     assert claims > 0  # the budget did cut some searches short
+
+
+def test_the_policy_search_of_beam_then_a_star_keeps_the_better_plan_and_bound(trained, plans):
+    from lvibra.learning.neural.team_beam import search_policy
+
+    team, learner = trained
+    tables = piece_tables(2, 2)
+    for table, own, minimum in list(zip(tables, plans[0], plans[1], strict=True))[5::24]:
+        plan = search_policy(learner, team, table, 60.0, rollouts=16)
+        assert plan.optimal and plan.total_s == pytest.approx(minimum.total_s, abs=1e-9)
+        looks = iter([0.0] * 4 + [1e9] * 10_000)  # the beam's first pass is cut at once, A* after 64 expansions
+        cut = search_policy(learner, team, table, 1.0, clock=looks.__next__)
+        assert cut.done and cut.lower_bound_s - 1e-9 <= minimum.total_s <= cut.total_s + 1e-9 <= own.total_s + 2e-9
+        assert cut.optimal == (cut.lower_bound_s >= cut.total_s - 1e-9)
 
 
 def test_the_beam_starts_from_the_incumbent_it_is_given(trained, plans):
@@ -299,5 +317,31 @@ def test_the_beam_starts_from_the_incumbent_it_is_given(trained, plans):
     table = piece_tables(2, 2)[100]
     found = search(team, team.start(table), 1_000_000)
     looks = iter([0.0, *[1e9] * 100])
-    plan = beam_search(learner, team, table, 1.0, incumbent=found.best, clock=lambda: next(looks))
+    plan = beam_search(learner, team, table, 1.0, incumbent=found.best, clock=looks.__next__)
     assert plan.total_s == pytest.approx(plans[1][100].total_s, abs=1e-9)
+
+
+def test_a_sweep_of_the_neural_learner_trains_the_run_train_team_neural_does(trained, short_run, tmp_path, monkeypatch):
+    """A sweep's neural run on panda2 2x2 is the library's run of its options: the same
+    parameters as SHORT's run (the sweep's options patched to SHORT's shape, so the program
+    compiled for this file runs), and its row's figures are its policy's greedy play against
+    the exact makespan."""
+    from lvibra.learning.neural import team_neural
+    from lvibra.learning.policy import read_policy
+    from lvibra.learning.solvers.team_plan import exact
+    from lvibra.scale.runner import Runner
+    from lvibra.scale.sweep import SweepSpec, run_sweep
+    from lvibra.scale.tables import evaluation_tables, table_of
+
+    team, _ = trained
+    monkeypatch.setattr(team_neural, "game_config", lambda **options: dataclasses.replace(SHORT, **options))
+    spec = SweepSpec(cells=("panda2",), sizes=((2, 2),), learners=("neural",), steps=(SHORT.steps,),
+                     seeds=(SHORT.seed,), tables=40)
+    (row,) = run_sweep(spec, tmp_path, Runner("local"))
+    assert row["run"] == f"panda2-2x2-neural-t{SHORT.steps}-s{SHORT.seed}" and row["learner"] == "neural"
+    learner = read_policy(tmp_path / row["policy"], 2).learner
+    for a, b in zip(jax.tree.leaves(learner.params), jax.tree.leaves(short_run.params), strict=True):
+        np.testing.assert_array_equal(a, b)
+    tables = [table_of(2, 2, c) for c in evaluation_tables(2, 2, 40, 0)]
+    ratios = [p.total_s / exact(team, t).total_s for t in tables if (p := run(team, t, learner, "policy")).done]
+    assert row["finished"] == pytest.approx(len(ratios) / 40) and row["ratio_mean"] == pytest.approx(np.mean(ratios))

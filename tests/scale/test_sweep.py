@@ -19,7 +19,8 @@ import pytest
 from lvibra.errors import LvibraError, ParameterError
 from lvibra.learning.run_control import stop_signals
 from lvibra.scale.runner import Runner
-from lvibra.scale.sweep import Run, SweepJob, SweepSpec, load_sweep, run_one, run_sweep
+from lvibra.scale.sweep import Run, SweepJob, SweepSpec, check_cells, run_one, run_sweep
+from lvibra.scale.sweep_file import load_sweep
 
 pytestmark = pytest.mark.slow  # Ray Tune and the pool
 
@@ -217,7 +218,7 @@ def test_a_sweep_file_and_flags(tmp_path):
     assert len(spec.runs()) == 8 and spec.runs()[0].id == "panda-2x2-e5000-a0-g1-n256-s0"
     assert spec.override(seeds=(4,), alpha=None).runs()[0].id == "panda-2x2-e5000-a0-g1-n256-s4"
     path.write_text("[sweep]\nseed = [1]\n")
-    with pytest.raises(LvibraError, match=r"has no key 'seed'; the keys are cells, sizes, seeds"):
+    with pytest.raises(LvibraError, match=r"has no key 'seed'; the keys are cells, sizes, learners, seeds"):
         load_sweep(path)
     with pytest.raises(ParameterError, match=r"sizes = 4x4 is too large for the tabular learner"):
         SweepSpec(sizes=((4, 4),))
@@ -255,3 +256,49 @@ def test_the_command_prints_the_table_and_writes_the_results(local, tmp_path):
     assert "sweeping 2 runs (0 already done) on this process" in result.stderr
     assert f"wrote {tmp_path / 'results.csv'}" in result.stderr
     assert _policies(tmp_path) == _policies(directory)
+
+
+def test_a_sweep_trains_each_cell_with_the_learners_of_its_kind(tmp_path):
+    """One arm: the Q-table and the neural learner; two arms: the neural, central and
+    independent learners. A row's figures are its policy's greedy play on the sweep's tables
+    against the exact makespan, recomputed here from the policy file; a second call redoes
+    nothing. (The neural learner's runs: tests/learning/test_team_neural.py, where its program
+    is compiled already.)"""
+    from lvibra.cell.shared import load_shared_cell
+    from lvibra.learning.policy import load_team_policy
+    from lvibra.learning.solvers.team_plan import exact
+    from lvibra.scale.tables import evaluation_tables, table_of
+    from lvibra.task.play import run
+    from tests.conftest import team_for
+
+    every = SweepSpec(cells=("panda", "panda2"), sizes=((2, 2),), learners=("tabular", "neural", "central", "independent"),
+                      episodes=(2000,), steps=(25_600,), envs=(64,), tables=30)
+    assert [r.id for r in every.runs()] == ["panda-2x2-e2000-a1-g1-n64-s0", "panda-2x2-neural-t25600-s0",
+                                            "panda2-2x2-neural-t25600-s0", "panda2-2x2-central-e2000-s0",
+                                            "panda2-2x2-independent-e2000-s0"]
+    spec = SweepSpec(cells=("panda", "panda2"), sizes=((2, 2),), learners=("tabular", "central", "independent"),
+                     episodes=(2000,), envs=(64,), tables=30)
+    rows = run_sweep(spec, tmp_path, Runner("local"))
+    by_id = {row["run"]: row for row in rows}
+    assert list(by_id) == ["panda-2x2-e2000-a1-g1-n64-s0", "panda2-2x2-central-e2000-s0", "panda2-2x2-independent-e2000-s0"]
+    team, cells = team_for(2, 2), evaluation_tables(2, 2, 30, 0)
+    tables = [table_of(2, 2, c) for c in cells]
+    best = [exact(team, t).total_s for t in tables]
+    for name in ("panda2-2x2-central-e2000-s0", "panda2-2x2-independent-e2000-s0"):
+        row = by_id[name]
+        assert row["learner"] == name.split("-")[2] and row["q_updates"] is None and row["tables"] == 30
+        learner = load_team_policy(tmp_path / row["policy"], load_shared_cell("panda2", 2, 2), team)
+        learned = [run(team, t, learner, "policy") for t in tables]
+        ratios = [p.total_s / b for p, b in zip(learned, best, strict=True) if p.done]
+        assert row["finished"] == pytest.approx(sum(p.done for p in learned) / 30)
+        assert row["ratio_mean"] == pytest.approx(np.mean(ratios)) and row["ratio_worst"] == pytest.approx(max(ratios))
+    assert "learner" not in by_id["panda-2x2-e2000-a1-g1-n64-s0"]  # a Q-table's row is as it was
+    csv = (tmp_path / "results.csv").read_text().splitlines()
+    assert csv[0].split(",")[-2:] == ["learner", "steps"] and csv[1].endswith(",tabular,")
+    counting = Counting()
+    run_sweep(spec, tmp_path, Runner("local"), task=counting)
+    assert counting.calls == []  # every run was done
+    with pytest.raises(LvibraError, match="--cells panda2: it has several arms, and none of --learners tabular"):
+        check_cells(SweepSpec(cells=("panda2",)))
+    with pytest.raises(LvibraError, match="--sizes 4x4: a sweep of several arms is evaluated against the exact"):
+        check_cells(SweepSpec(cells=("panda2",), sizes=((4, 4),), learners=("neural",)))

@@ -103,10 +103,48 @@ class FlatMLP(nn.Module):
         return mlp((self.hidden, self.hidden, self.n_max + 2), x, "mlp")
 
 
+class AttentionQNet(nn.Module):
+    """Q over the padded actions from :func:`features` by self-attention over the cells as
+    tokens, with the arm as one more token (the attention model's encoder, Kool et al. 2019;
+    POMO's, Kwon et al. 2020), pre-norm, over the live cells only. It reads what the arm
+    stands on and the shares of P, PT and T, never the count of cells: every pooling is an
+    attention-weighted mean, so a larger grid brings no input outside the range it learned on.
+    The heads are :class:`CellQNet`'s: the value a sum of per-cell terms, a move's advantage
+    read from its cell's token and the arm's (with the linear path), assemble and clean from
+    the token of the cell the arm is over and the arm's."""
+
+    hidden: int = 64
+    heads: int = 4
+    layers: int = 2
+
+    @nn.compact
+    def __call__(self, cell_x: jax.Array, glob: jax.Array, live: jax.Array, here: jax.Array) -> jax.Array:
+        h = self.hidden
+        cells = mlp((h, h), cell_x, "encode")  # (..., n, h)
+        arm = mlp((h, h), glob[..., :6], "arm")[..., None, :]  # (..., 1, h): where it is, the shares
+        x = jnp.concatenate([cells, arm], -2)
+        seen = jnp.concatenate([live, jnp.ones_like(live[..., :1])], -1) > 0  # the arm's token is always live
+        mask = nn.make_attention_mask(seen, seen)
+        for i in range(self.layers):
+            y = nn.LayerNorm(name=f"norm_a{i}")(x)
+            x = x + nn.MultiHeadDotProductAttention(self.heads, name=f"attend{i}")(y, y, mask=mask)
+            x = x + mlp((2 * h, h), nn.LayerNorm(name=f"norm_m{i}")(x), f"feed{i}")
+        emb, context = x[..., :-1, :], x[..., -1, :]
+        joined = jnp.concatenate([emb, jnp.broadcast_to(context[..., None, :], emb.shape)], -1)
+        value = (mlp((h, 1), emb, "value")[..., 0] * live).sum(-1) + mlp((h, 1), context, "spare")[..., 0]
+        move = mlp((h, 1), joined, "move")[..., 0] + nn.Dense(1, name="move_linear")(cell_x)[..., 0]
+        over = (emb * here[..., None]).sum(-2)
+        work = mlp((h, 2), jnp.concatenate([over, context], -1), "work")
+        return value[..., None] + jnp.concatenate([move, work], -1)
+
+
 def network(architecture: Architecture | str, n_max: int, hidden: int) -> nn.Module:
     """The flax module of an architecture over ``n_max`` padded cells."""
-    if Architecture(architecture) is Architecture.CELLS:
+    architecture = Architecture(architecture)
+    if architecture is Architecture.CELLS:
         return CellQNet(hidden)
+    if architecture is Architecture.ATTENTION:
+        return AttentionQNet(hidden)
     return FlatMLP(n_max, hidden)
 
 

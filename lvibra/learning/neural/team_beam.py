@@ -155,6 +155,24 @@ class _Beam:
         return dropped if self.best is None else min(dropped, self.best[0])
 
 
+def _passes(learner: NeuralTeamLearner, team: Team, start: GameState, deadline: float, clock: Callable[[], float],
+            incumbent: tuple[int, Decisions] | None) -> tuple[tuple[int, Decisions] | None, float]:
+    """The passes of widening width from ``start`` (not finished) until a proof or ``deadline``:
+    the best play found (the learner's own play, or ``incumbent`` if sooner, at least) and the
+    lower bound proven [ticks] (inf: nothing was dropped and nothing finishes)."""
+    own = play_from(team, learner, start, 0, team.decision_limit())
+    if incumbent is None or (own is not None and own[0] < incumbent[0]):
+        incumbent = own
+    search = _Beam(learner, team, deadline, clock, incumbent)
+    lower, width = float(search.bound(start)), FIRST_WIDTH
+    while not search.stopped and width <= MAX_WIDTH:
+        lower = max(lower, search.run(start, width))
+        if search.best is not None and lower >= search.best[0]:
+            break
+        width *= 2
+    return search.best, lower
+
+
 def beam_search(learner: NeuralTeamLearner, team: Team, table: TableState, time_limit_s: float,
                 incumbent: tuple[int, Decisions] | None = None, clock: Callable[[], float] = time.monotonic,
                 solver: str = "policy") -> Plan:
@@ -175,21 +193,44 @@ def beam_search(learner: NeuralTeamLearner, team: Team, table: TableState, time_
     start = team.start(table)
     if team.done(start):
         return dataclasses.replace(Plan(table, (), True, 0.0, solver), lower_bound_s=0.0, optimal=True)
-    own = play_from(team, learner, start, 0, team.decision_limit())
-    if incumbent is None or (own is not None and own[0] < incumbent[0]):
-        incumbent = own
-    search = _Beam(learner, team, clock() + time_limit_s, clock, incumbent)
-    lower, width = float(search.bound(start)), FIRST_WIDTH
-    while not search.stopped and width <= MAX_WIDTH:
-        lower = max(lower, search.run(start, width))
-        if search.best is not None and lower >= search.best[0]:
-            break
-        width *= 2
-    if search.best is None:
+    best, lower = _passes(learner, team, start, clock() + time_limit_s, clock, incumbent)
+    if best is None:
         if math.isinf(lower):  # nothing was dropped and nothing finished: the game has no plan
             return dataclasses.replace(record(team, table, [], False, 0, solver, NO_PLAN), optimal=False)
         plan = record(team, table, [], False, 0, solver, f"no finished plan found within {time_limit_s:g} s of search")
         return dataclasses.replace(plan, lower_bound_s=team.seconds(int(lower)), optimal=False)
-    ticks, decisions = search.best
+    ticks, decisions = best
     plan = record(team, table, decisions, True, ticks, solver)
     return dataclasses.replace(plan, lower_bound_s=team.seconds(int(min(lower, ticks))), optimal=lower >= ticks)
+
+
+def search_policy(learner: NeuralTeamLearner, team: Team, table: TableState, time_limit_s: float,
+                  rollouts: int | None = None, clock: Callable[[], float] = time.monotonic,
+                  solver: str = "policy") -> Plan:
+    """The plan-time search of a neural policy of several arms within ``time_limit_s`` [s]
+    (``plan --solver policy --policy P --time-limit S [--search K]``): the best of ``rollouts``
+    rollouts (:func:`~lvibra.learning.neural.team_search.best_rollout`) and the policy's own
+    play, then the beam's passes from it for half the time left, then the A* search within a
+    time limit (:func:`~lvibra.learning.solvers.team_anytime.anytime`) from the beam's best for
+    the rest. The beam finds the better plans, A* the better bounds (``bench/team_neural.py``):
+    the plan is the best either found, with the larger of their bounds."""
+    from lvibra.learning.neural.team_search import best_rollout
+    from lvibra.learning.solvers.team_anytime import anytime
+
+    check_time_limit(time_limit_s)
+    start = team.start(table)
+    if team.done(start):
+        return dataclasses.replace(Plan(table, (), True, 0.0, solver), lower_bound_s=0.0, optimal=True)
+    deadline = clock() + time_limit_s
+    first = None if rollouts is None else best_rollout(learner, team, table, rollouts)
+    best, lower = _passes(learner, team, start, clock() + (deadline - clock()) / 2, clock, first)
+    if best is not None and lower >= best[0]:  # the beam proved it
+        plan = record(team, table, best[1], True, best[0], solver)
+        return dataclasses.replace(plan, lower_bound_s=plan.total_s, optimal=True)
+    plan = anytime(team, table, max(deadline - clock(), 1e-6), clock=clock, chooser=learner, solver=solver,
+                   incumbent=best)
+    bound = max(lower, (plan.lower_bound_s or 0.0) / team.period) if plan.done else lower
+    if not plan.done or math.isinf(bound):
+        return plan
+    bound_s = min(team.seconds(round(bound)), plan.total_s)
+    return dataclasses.replace(plan, lower_bound_s=bound_s, optimal=plan.optimal or bound_s >= plan.total_s)
