@@ -1,4 +1,4 @@
-"""``lvibra sweep``: the one-arm Q-learner over a grid of settings, on Ray Tune, a pool or here."""
+"""``lvibra sweep``: the learners over a grid of settings, on Ray Tune, a pool or here."""
 
 from __future__ import annotations
 

@@ -1,7 +1,10 @@
-"""A sweep: the one-arm tabular Q-learner trained over a grid of settings, each run evaluated
-against the closed-form optimum, on Ray Tune, a process pool or this process.
+"""A sweep: learners trained over a grid of settings, each run evaluated against the optimum
+(one arm: the closed form; several arms: the exact makespan), on Ray Tune, a process pool or
+this process.
 
-The grid is cells x sizes x episodes x alpha x gamma x envs x seeds (:class:`SweepSpec`, read
+The one-arm Q-table's grid is cells x sizes x episodes x alpha x gamma x envs x seeds; the
+other learners' (:mod:`lvibra.scale.sweep_learners`) cells x sizes x their length x seeds
+(:class:`SweepSpec`, read
 from the ``[sweep]`` table of a TOML file by :func:`lvibra.scale.sweep_file.load_sweep`). Each run has an id made of its
 settings (``panda-2x2-e20000-a1-g1-n64-s0``) and writes, in the sweep's folder ``DIR``:
 
