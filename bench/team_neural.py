@@ -16,7 +16,9 @@ tables with a piece, each cell uniform over *, P, T, PT; seed 1) with:
 * ``learned``: greedy play of the learner (``task.play.run``);
 * ``+K rollouts``: the best of K rollouts of the learner (``team_search.rollout_search``);
 * ``+ A* S s``: the exact search within S seconds a table, from the best rollout and with the
-  learner's plays as its incumbents (``team_anytime.anytime``);
+  learner's plays as its incumbents (``team_anytime.anytime``; ``plan --search K --time-limit S``);
+* ``+ beam S s``: the beam search guided by the learner's value within S seconds, from the same
+  rollout (``team_beam.beam_search``), with its own proven bound;
 * ``greedy``, the rule, and ``one arm``, the faster arm alone (its single-arm optimum, the other
   at home: what a second arm has to beat).
 
@@ -39,6 +41,7 @@ import numpy as np
 
 from lvibra.cell.shared import load_shared_cell
 from lvibra.cell.table import IS_PIECE, Content, TableState
+from lvibra.learning.neural.team_beam import beam_search
 from lvibra.learning.neural.team_neural import NeuralTeamLearner, game_config, train_team_neural
 from lvibra.learning.neural.team_search import best_rollout, rollout_search
 from lvibra.learning.solvers.team_anytime import anytime
@@ -152,11 +155,14 @@ def report_plans(team: Team, learner: NeuralTeamLearner, tables: list[TableState
     chooser = TimedChooser(learner)
     learner.act(team, team.start(tables[0]), 0, team.mask(team.start(tables[0]), 0))  # compiles the decision
     rollout_search(learner, team, tables[0], args.search)  # compiles the K rollouts
+    beam_search(learner, team, tables[0], 1.0)  # compiles the beam's values
     methods = {
         "learned": lambda t: run(team, t, chooser, "policy"),
         f"+{args.search} rollouts": lambda t: rollout_search(learner, team, t, args.search),
         f"+ A* {args.time_limit:g} s": lambda t: anytime(team, t, args.time_limit, chooser=learner, solver="policy",
                                                           incumbent=best_rollout(learner, team, t, args.search)),
+        f"+ beam {args.time_limit:g} s": lambda t: beam_search(learner, team, t, args.time_limit,
+                                                               incumbent=best_rollout(learner, team, t, args.search)),
         "greedy": lambda t: run(team, t, RULES["greedy"], "greedy"),
         "one arm": lambda t: one_arm(team, t),
     }
@@ -176,8 +182,9 @@ def report_plans(team: Team, learner: NeuralTeamLearner, tables: list[TableState
         known, known_s = _timed(lambda t: anytime(team, t, args.best_time_limit), tables)
         yardstick = [min([k.total_s] + [p[i].total_s for p, _ in timed.values() if p[i].done])
                      for i, k in enumerate(known)]
-        proven = [max(b, k.lower_bound_s or 0.0, s.lower_bound_s or 0.0) for b, k, s in zip(bound, known, searched,
-                                                                                          strict=True)]
+        beamed = timed[f"+ beam {args.time_limit:g} s"][0]
+        proven = [max(b, k.lower_bound_s or 0.0, s.lower_bound_s or 0.0, m.lower_bound_s or 0.0)
+                  for b, k, s, m in zip(bound, known, searched, beamed, strict=True)]
         peer = "best known"
         print(f"{n} tables; peer: the best known plan (of the exact search within {args.best_time_limit:g} s, "
               f"{known_s.mean():.1f} s a table, and every plan below); proven optimal on "
@@ -185,6 +192,10 @@ def report_plans(team: Team, learner: NeuralTeamLearner, tables: list[TableState
               f"mean {np.mean(np.array(yardstick) / proven):.4f} worst {np.max(np.array(yardstick) / proven):.4f}")
         print(_line("A* alone", known, yardstick, peer) + f"; {known_s.mean():.2f} s a plan")
         print(_line("+ A* / bound", searched, proven, "bound"))
+        beamed = timed[f"+ beam {args.time_limit:g} s"][0]
+        print(f"proven bounds / the proven bound: A* from the rollouts mean "
+              f"{np.mean([s.lower_bound_s / p for s, p in zip(searched, proven, strict=True)]):.4f}, the beam "
+              f"{np.mean([b.lower_bound_s / p for b, p in zip(beamed, proven, strict=True)]):.4f}")
     for name, (plans, seconds) in timed.items():
         print(_line(name, plans, yardstick, peer) + f"; {seconds.mean():.3f} s a plan (worst {seconds.max():.3f})")
     learned, greedy = timed["learned"][0], timed["greedy"][0]

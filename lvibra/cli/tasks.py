@@ -47,7 +47,7 @@ def plan_command(
     tool_path: ToolPathOption = False,
     html: HtmlOption = None,
     json_output: JsonOption = False,
-    time_limit: Annotated[float | None, typer.Option("--time-limit", help="Several arms, --solver exact or policy: search this many seconds at most; give the best plan found and a proven lower bound (lower_bound_s, optimal in --json). With policy it starts from the policy's plan (a neural policy: a beam guided by its value for half the time, then A*).")] = None,
+    time_limit: Annotated[float | None, typer.Option("--time-limit", help="Several arms, --solver exact or policy: search this many seconds at most; give the best plan found and a proven lower bound (lower_bound_s, optimal in --json). With policy it starts from the policy's plan (and --search's best) and completes plays with the policy.")] = None,
     search: Annotated[int | None, typer.Option("--search", help="Several arms, --solver policy with a neural policy: play this many rollouts of the policy at once (one per first move of the first arm, the rest sampled, seed 0) and keep the best plan, never worse than the policy's own; with --time-limit the search starts from it.")] = None,
     cache: CacheOption = True,
 ) -> None:

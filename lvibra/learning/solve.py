@@ -117,9 +117,8 @@ def plan_cell(spec: CellSpec | SharedCellSpec, table: TableState, solver: Solver
     (:func:`~lvibra.learning.solvers.team_plan.plan_team`, or the policy file's learner, checked
     against the cell before the game is built). ``time_limit_s`` [s] bounds the exact search of
     several arms (:func:`~lvibra.learning.solvers.team_anytime.anytime`: the best plan found
-    and a proven lower bound), whose plays are the policy file's with ``solver`` policy (a
-    neural one's: :func:`~lvibra.learning.neural.team_beam.search_policy`, its beam and then
-    A*). ``search`` rollouts of a neural policy of several arms are played at once and the best
+    and a proven lower bound), whose plays are the policy file's with ``solver`` policy.
+    ``search`` rollouts of a neural policy of several arms are played at once and the best
     plan kept (:func:`~lvibra.learning.neural.team_search.rollout_search`; with a time limit,
     the search starts from it)."""
     from lvibra.task.build import build_team
@@ -150,12 +149,13 @@ def plan_cell(spec: CellSpec | SharedCellSpec, table: TableState, solver: Solver
 
         if learned is None:
             plan = anytime(team, table, time_limit_s)
-        elif learned.meta.learner == LearnerKind.NEURAL:
-            from lvibra.learning.neural.team_beam import search_policy
-
-            plan = search_policy(learned.learner, team, table, time_limit_s, search, solver=solver.value)
         else:
-            plan = anytime(team, table, time_limit_s, chooser=learned.learner, solver=solver.value)
+            first = None
+            if search is not None:
+                from lvibra.learning.neural.team_search import best_rollout
+
+                first = best_rollout(learned.learner, team, table, search)
+            plan = anytime(team, table, time_limit_s, chooser=learned.learner, solver=solver.value, incumbent=first)
     elif search is not None:
         from lvibra.learning.neural.team_search import rollout_search
 

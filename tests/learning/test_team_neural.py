@@ -187,9 +187,10 @@ def test_the_rollout_search_is_never_worse_than_the_policy_nor_better_than_the_m
     learned, best = plans
     found = []
     for i, (table, own, minimum, r) in enumerate(zip(piece_tables(2, 2), learned, best, searched, strict=True)):
-        # Rollout 0 is the policy's own play (its best first move, then greedy), as run plays it.
-        assert r.done[0] and team.seconds(int(r.ticks[0])) == own.total_s
+        # Rollout 0 is the policy's own play (its best first move, then greedy), as run plays it,
+        # unless it was stopped later than the best finished one.
         found.append(team.seconds(int(r.ticks[r.best()])))
+        assert team.seconds(int(r.ticks[0])) == own.total_s if r.done[0] else own.total_s > found[-1]
         assert minimum.total_s - 1e-9 <= found[-1] <= own.total_s
         if i % 8 == 0:  # the search's plan is its best rollout's, replayed through the game
             plan = rollout_search(learner, team, table, 64)
@@ -214,9 +215,10 @@ def test_the_rollouts_start_with_every_first_move_then_sample_with_their_seed(tr
     firsts = r.action[: len(allowed), 0]
     assert sorted(firsts.tolist()) == allowed.tolist() and np.all(r.arm[:, 0] == 0) and np.all(r.tick[:, 0] == 0)
     # The first-move rollouts are greedy after their first move: each is the policy's own play from there.
+    best = team.seconds(int(r.ticks[r.best()]))
     for i, a in enumerate(firsts):
         again = run(team, table, _forcing(learner, int(a)), "policy")
-        assert team.seconds(int(r.ticks[i])) == again.total_s
+        assert team.seconds(int(r.ticks[i])) == again.total_s if r.done[i] else again.total_s > best
     again, other = rollouts(learner, team, table, 64), rollouts(learner, team, table, 64, seed=1)
     np.testing.assert_array_equal(again.action, r.action)
     assert not np.array_equal(other.action[len(allowed):], r.action[len(allowed):])
@@ -293,20 +295,6 @@ def test_the_learner_guided_beam_proves_the_minimum_and_its_bound_holds_when_cut
         assert plan.optimal == (plan.lower_bound_s >= plan.total_s - 1e-9)
         claims += not plan.optimal
     assert claims > 0  # the budget did cut some searches short
-
-
-def test_the_policy_search_of_beam_then_a_star_keeps_the_better_plan_and_bound(trained, plans):
-    from lvibra.learning.neural.team_beam import search_policy
-
-    team, learner = trained
-    tables = piece_tables(2, 2)
-    for table, own, minimum in list(zip(tables, plans[0], plans[1], strict=True))[5::24]:
-        plan = search_policy(learner, team, table, 60.0, rollouts=16)
-        assert plan.optimal and plan.total_s == pytest.approx(minimum.total_s, abs=1e-9)
-        looks = iter([0.0] * 4 + [1e9] * 10_000)  # the beam's first pass is cut at once, A* after 64 expansions
-        cut = search_policy(learner, team, table, 1.0, clock=looks.__next__)
-        assert cut.done and cut.lower_bound_s - 1e-9 <= minimum.total_s <= cut.total_s + 1e-9 <= own.total_s + 2e-9
-        assert cut.optimal == (cut.lower_bound_s >= cut.total_s - 1e-9)
 
 
 def test_the_beam_starts_from_the_incumbent_it_is_given(trained, plans):

@@ -1,6 +1,9 @@
 """Beam search of the arms' game with the learned value as its guide and the admissible bound
-as its proof: the plan-time search on top of a neural policy of several arms, within a time
-limit (``lvibra plan --solver policy --policy P --time-limit S``, P neural).
+as its proof: a plan-time search on top of a neural policy of several arms, within a time
+limit. ``bench/team_neural.py`` measures it against the A* search within a time limit from the
+same start (``plan --solver policy --time-limit S``, :mod:`~lvibra.learning.solvers.team_anytime`):
+on panda2_dense 4x4 their plans came out alike and A*'s bounds far tighter, so the command runs
+A*, and this search is the library's (:func:`beam_search`).
 
 One pass of width W goes down the game a decision at a time. From every state of its layer it
 takes every allowed action (:meth:`~lvibra.task.game.Team.options`, then
@@ -202,35 +205,3 @@ def beam_search(learner: NeuralTeamLearner, team: Team, table: TableState, time_
     ticks, decisions = best
     plan = record(team, table, decisions, True, ticks, solver)
     return dataclasses.replace(plan, lower_bound_s=team.seconds(int(min(lower, ticks))), optimal=lower >= ticks)
-
-
-def search_policy(learner: NeuralTeamLearner, team: Team, table: TableState, time_limit_s: float,
-                  rollouts: int | None = None, clock: Callable[[], float] = time.monotonic,
-                  solver: str = "policy") -> Plan:
-    """The plan-time search of a neural policy of several arms within ``time_limit_s`` [s]
-    (``plan --solver policy --policy P --time-limit S [--search K]``): the best of ``rollouts``
-    rollouts (:func:`~lvibra.learning.neural.team_search.best_rollout`) and the policy's own
-    play, then the beam's passes from it for half the time left, then the A* search within a
-    time limit (:func:`~lvibra.learning.solvers.team_anytime.anytime`) from the beam's best for
-    the rest. The beam finds the better plans, A* the better bounds (``bench/team_neural.py``):
-    the plan is the best either found, with the larger of their bounds."""
-    from lvibra.learning.neural.team_search import best_rollout
-    from lvibra.learning.solvers.team_anytime import anytime
-
-    check_time_limit(time_limit_s)
-    start = team.start(table)
-    if team.done(start):
-        return dataclasses.replace(Plan(table, (), True, 0.0, solver), lower_bound_s=0.0, optimal=True)
-    deadline = clock() + time_limit_s
-    first = None if rollouts is None else best_rollout(learner, team, table, rollouts)
-    best, lower = _passes(learner, team, start, clock() + (deadline - clock()) / 2, clock, first)
-    if best is not None and lower >= best[0]:  # the beam proved it
-        plan = record(team, table, best[1], True, best[0], solver)
-        return dataclasses.replace(plan, lower_bound_s=plan.total_s, optimal=True)
-    plan = anytime(team, table, max(deadline - clock(), 1e-6), clock=clock, chooser=learner, solver=solver,
-                   incumbent=best)
-    bound = max(lower, (plan.lower_bound_s or 0.0) / team.period) if plan.done else lower
-    if not plan.done or math.isinf(bound):
-        return plan
-    bound_s = min(team.seconds(round(bound)), plan.total_s)
-    return dataclasses.replace(plan, lower_bound_s=bound_s, optimal=plan.optimal or bound_s >= plan.total_s)

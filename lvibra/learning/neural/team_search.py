@@ -2,7 +2,8 @@
 best one kept (``lvibra plan --solver policy --policy P --search K``).
 
 The rollouts are played by the jitted game of :mod:`lvibra.learning.neural.team_jax`, all K
-in one vmapped ``while_loop``, each to its end or to the decision limit. They are made diverse
+as one batch in one ``while_loop``, each to its end, to the decision limit, or until it is
+later than the best one finished so far (it can no longer win; it stops unfinished). They are made diverse
 the two ways the learned-heuristic schedulers do it (POMO, Kwon et al. 2020: one rollout per
 first move; the attention model with sampling, Kool et al. 2019):
 
@@ -62,7 +63,8 @@ class Rollouts(NamedTuple):
     ticks: np.ndarray
     """(K,) the makespan of each [ticks] (where it stopped, if unfinished)."""
     done: np.ndarray
-    """(K,) bool: it finished the task."""
+    """(K,) bool: it finished the task (a rollout later than the best finished one is stopped
+    there, unfinished: it could not have won)."""
     decisions: np.ndarray
     """(K,) the decisions it took."""
     tick: np.ndarray
@@ -104,29 +106,14 @@ def _program(hidden: int) -> Any:
         k = jnp.maximum(tj.turn(s), 0)
         return k, tj.mask(jt, s, k)
 
-    def play(params: Any, jt: Any, ta: Any, start: Any, first: Any, scale: Any, key: Any, limit: int) -> tuple[Any, ...]:
-        """One rollout: ``first`` (-1: none) as its first action, then greedy (``scale`` 0) or
-        sampled at ``scale`` = 1 / temperature in Q units."""
-
-        def body(carry: tuple[Any, ...]) -> tuple[Any, ...]:
-            s, k, mask, ticks, n, key, at, arms, actions = carry
-            key, noise = jax.random.split(key)
-            q = q_values(net, params, *features(jt, ta, s, k, mask))
-            gumbel = jax.random.gumbel(noise, q.shape)
-            choice = masked_argmax(jnp.where(scale > 0, q * scale + gumbel, q), mask)
-            action = jnp.where((n == 0) & (first >= 0), first, choice).astype(jnp.int32)
-            at, arms, actions = at.at[n].set(ticks), arms.at[n].set(k), actions.at[n].set(action)
-            s, dt, _ = tj.step(jt, s, action)
-            return (s, *allowed(jt, s), ticks + dt, n + 1, key, at, arms, actions)
-
-        def going(carry: tuple[Any, ...]) -> Any:
-            s, _, mask, _, n = carry[:5]
-            return ~tj.done(s) & (n < limit) & mask.any()
-
-        blank = jnp.zeros(limit, jnp.int32)
-        carry = (start, *allowed(jt, start), jnp.int32(0), jnp.int32(0), key, blank, blank, blank)
-        s, _, _, ticks, n, _, at, arms, actions = jax.lax.while_loop(going, body, carry)
-        return ticks, tj.done(s), n, at, arms, actions
+    def decide(params: Any, jt: Any, ta: Any, s: Any, k: Any, mask: Any, first: Any, scale: Any, key: Any,
+               n: Any) -> tuple[Any, Any]:
+        """One rollout's action: ``first`` (-1: none) as its first, then greedy (``scale`` 0)
+        or sampled at ``scale`` = 1 / temperature in Q units; and its next key."""
+        key, noise = jax.random.split(key)
+        q = q_values(net, params, *features(jt, ta, s, k, mask))
+        choice = masked_argmax(jnp.where(scale > 0, q * scale + jax.random.gumbel(noise, q.shape), q), mask)
+        return jnp.where((n == 0) & (first >= 0), first, choice).astype(jnp.int32), key
 
     def search(params: Any, jt: Any, ta: Any, start: Any, keys: Any, temperature_s: Any, limit: int) -> tuple[Any, ...]:
         count = keys.shape[0]
@@ -138,8 +125,36 @@ def _program(hidden: int) -> Any:
         n_first = jnp.sum(mask)
         first = jnp.where(index < n_first, order[jnp.minimum(index, order.shape[0] - 1)], -1)
         scale = jnp.where(index < n_first, 0.0, REWARD_SCALE / temperature_s)
-        return jax.vmap(play, in_axes=(None, None, None, None, 0, 0, 0, None))(
-            params, jt, ta, start, first, scale, keys, limit)
+        games = jax.tree.map(lambda x: jnp.broadcast_to(x, (count, *x.shape)), start)
+        every = functools.partial(jax.vmap(allowed, in_axes=(None, 0)), jt)
+        ended = jax.vmap(tj.done)
+        never = jnp.iinfo(jnp.int32).max
+
+        def going(carry: tuple[Any, ...]) -> Any:
+            # A rollout goes on until it ends, or once it is later than the best one finished
+            # (it can no longer win), or at the decision limit.
+            s, _, mask, ticks, n, _, _, _, _, best = carry
+            return ~ended(s) & (n < limit) & mask.any(-1) & (ticks <= best)
+
+        def body(carry: tuple[Any, ...]) -> tuple[Any, ...]:
+            s, k, mask, ticks, n, keys, at, arms, actions, best = carry
+            go = going(carry)
+            action, keys = jax.vmap(decide, in_axes=(None, None, None, 0, 0, 0, 0, 0, 0, 0))(
+                params, jt, ta, s, k, mask, first, scale, keys, n)
+            slot = (index, jnp.minimum(n, limit - 1))
+            at, arms = at.at[slot].set(jnp.where(go, ticks, at[slot])), arms.at[slot].set(jnp.where(go, k, arms[slot]))
+            actions = actions.at[slot].set(jnp.where(go, action, actions[slot]))
+            after, dt, _ = jax.vmap(tj.step, in_axes=(None, 0, 0))(jt, s, action)
+            s = jax.tree.map(lambda new, old: jnp.where(go.reshape(-1, *[1] * (old.ndim - 1)), new, old), after, s)
+            ticks, n = ticks + jnp.where(go, dt, 0), n + go
+            best = jnp.minimum(best, jnp.min(jnp.where(ended(s), ticks, never)))
+            return (s, *every(s), ticks, n, keys, at, arms, actions, best)
+
+        blank = jnp.zeros((count, limit), jnp.int32)
+        zero = jnp.zeros(count, jnp.int32)
+        carry = (games, *every(games), zero, zero, keys, blank, blank, blank, jnp.int32(never))
+        s, _, _, ticks, n, _, at, arms, actions, _ = jax.lax.while_loop(lambda c: going(c).any(), body, carry)
+        return ticks, ended(s), n, at, arms, actions
 
     return jax.jit(search, static_argnames="limit")
 
