@@ -148,18 +148,19 @@ def test_the_attention_network_is_equivariant_to_the_cells_order_and_blind_to_pa
     cell_x = rng.normal(size=(n, 10)).astype(np.float32)
     glob = rng.normal(size=7).astype(np.float32)
     live, here = np.ones(n, np.float32), np.eye(n, dtype=np.float32)[4]
-    params = net.init(jax.random.PRNGKey(0), cell_x, glob, live, here)
-    q = np.asarray(net.apply(params, cell_x, glob, live, here))
+    params = jax.jit(net.init)(jax.random.PRNGKey(0), cell_x, glob, live, here)
+    apply = jax.jit(net.apply)  # one compilation per shape, not op by op
+    q = np.asarray(apply(params, cell_x, glob, live, here))
     order = rng.permutation(n)
-    permuted = np.asarray(net.apply(params, cell_x[order], glob, live, here[order]))
+    permuted = np.asarray(apply(params, cell_x[order], glob, live, here[order]))
     np.testing.assert_allclose(permuted[:n], q[:n][order], rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(permuted[n:], q[n:], rtol=1e-5, atol=1e-5)
     pad = 7
-    padded = np.asarray(net.apply(params, np.concatenate([cell_x, rng.normal(size=(pad, 10)).astype(np.float32)]),
+    padded = np.asarray(apply(params, np.concatenate([cell_x, rng.normal(size=(pad, 10)).astype(np.float32)]),
                                   glob, np.concatenate([live, np.zeros(pad, np.float32)]),
                                   np.concatenate([here, np.zeros(pad, np.float32)])))
     np.testing.assert_allclose(padded[:n], q[:n], rtol=1e-5, atol=1e-5)
     np.testing.assert_allclose(padded[n + pad:], q[n:], rtol=1e-5, atol=1e-5)
     changed = glob.copy()
     changed[6] += 1.0  # the count of cells: the network does not read it
-    np.testing.assert_array_equal(np.asarray(net.apply(params, cell_x, changed, live, here)), q)
+    np.testing.assert_array_equal(np.asarray(apply(params, cell_x, changed, live, here)), q)
