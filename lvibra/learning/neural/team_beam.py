@@ -30,7 +30,6 @@ incumbent so far (the policy's own play, or a given one such as the best rollout
 
 from __future__ import annotations
 
-import dataclasses
 import functools
 import math
 import time
@@ -40,11 +39,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from lvibra.cell.table import TableState
-from lvibra.learning.solvers.team_anytime import check_time_limit
+from lvibra.learning.solvers.team_anytime import check_time_limit, searched_plan
 from lvibra.learning.solvers.team_bound import bound_for
 from lvibra.learning.solvers.team_plan import NO_PLAN, Decisions, play_from
 from lvibra.task.game import GameState, Team
-from lvibra.task.play import Plan, record
+from lvibra.task.play import Plan
 
 if TYPE_CHECKING:
     from lvibra.learning.neural.team_neural import NeuralTeamLearner
@@ -158,24 +157,6 @@ class _Beam:
         return dropped if self.best is None else min(dropped, self.best[0])
 
 
-def _passes(learner: NeuralTeamLearner, team: Team, start: GameState, deadline: float, clock: Callable[[], float],
-            incumbent: tuple[int, Decisions] | None) -> tuple[tuple[int, Decisions] | None, float]:
-    """The passes of widening width from ``start`` (not finished) until a proof or ``deadline``:
-    the best play found (the learner's own play, or ``incumbent`` if sooner, at least) and the
-    lower bound proven [ticks] (inf: nothing was dropped and nothing finishes)."""
-    own = play_from(team, learner, start, 0, team.decision_limit())
-    if incumbent is None or (own is not None and own[0] < incumbent[0]):
-        incumbent = own
-    search = _Beam(learner, team, deadline, clock, incumbent)
-    lower, width = float(search.bound(start)), FIRST_WIDTH
-    while not search.stopped and width <= MAX_WIDTH:
-        lower = max(lower, search.run(start, width))
-        if search.best is not None and lower >= search.best[0]:
-            break
-        width *= 2
-    return search.best, lower
-
-
 def beam_search(learner: NeuralTeamLearner, team: Team, table: TableState, time_limit_s: float,
                 incumbent: tuple[int, Decisions] | None = None, clock: Callable[[], float] = time.monotonic,
                 solver: str = "policy") -> Plan:
@@ -195,13 +176,20 @@ def beam_search(learner: NeuralTeamLearner, team: Team, table: TableState, time_
     check_time_limit(time_limit_s)
     start = team.start(table)
     if team.done(start):
-        return dataclasses.replace(Plan(table, (), True, 0.0, solver), lower_bound_s=0.0, optimal=True)
-    best, lower = _passes(learner, team, start, clock() + time_limit_s, clock, incumbent)
-    if best is None:
-        if math.isinf(lower):  # nothing was dropped and nothing finished: the game has no plan
-            return dataclasses.replace(record(team, table, [], False, 0, solver, NO_PLAN), optimal=False)
-        plan = record(team, table, [], False, 0, solver, f"no finished plan found within {time_limit_s:g} s of search")
-        return dataclasses.replace(plan, lower_bound_s=team.seconds(int(lower)), optimal=False)
-    ticks, decisions = best
-    plan = record(team, table, decisions, True, ticks, solver)
-    return dataclasses.replace(plan, lower_bound_s=team.seconds(int(min(lower, ticks))), optimal=lower >= ticks)
+        return searched_plan(team, table, (0, []), 0, solver)  # nothing to do: proven at once
+    deadline = clock() + time_limit_s
+    own = play_from(team, learner, start, 0, team.decision_limit())
+    if incumbent is None or (own is not None and own[0] < incumbent[0]):
+        incumbent = own
+    search = _Beam(learner, team, deadline, clock, incumbent)
+    lower, width = float(search.bound(start)), FIRST_WIDTH
+    while not search.stopped and width <= MAX_WIDTH:
+        lower = max(lower, search.run(start, width))
+        if search.best is not None and lower >= search.best[0]:
+            break
+        width *= 2
+    if search.best is None and math.isinf(lower):  # nothing was dropped and nothing finished: the game has no plan
+        return searched_plan(team, table, None, None, solver, NO_PLAN)
+    proven = int(lower if search.best is None else min(lower, search.best[0]))
+    return searched_plan(team, table, search.best, proven, solver,
+                         f"no finished plan found within {time_limit_s:g} s of search")

@@ -67,13 +67,22 @@ def anytime(team: Team, table: TableState, time_limit_s: float, max_states: int 
     deadline = clock() + time_limit_s
     start = team.start(table)
     if team.done(start):
-        return dataclasses.replace(Plan(table, (), True, 0.0, solver), lower_bound_s=0.0, optimal=True)
+        return searched_plan(team, table, (0, []), 0, solver)  # nothing to do: proven at once
     found = search(team, start, max_states, chooser, deadline, clock, incumbent)
-    lower = None if found.lower is None else team.seconds(found.lower)
-    if found.best is None:
-        reason = (f"no finished plan found within {time_limit_s:g} s and {max_states:,} states of search" if found.stopped
-                  else NO_PLAN)
-        return dataclasses.replace(record(team, table, [], False, 0, solver, reason), lower_bound_s=lower, optimal=False)
-    ticks, decisions = found.best
-    plan = record(team, table, decisions, True, ticks, solver)
-    return dataclasses.replace(plan, lower_bound_s=lower, optimal=found.lower is not None and found.lower >= ticks)
+    reason = (f"no finished plan found within {time_limit_s:g} s and {max_states:,} states of search" if found.stopped
+              else NO_PLAN)
+    return searched_plan(team, table, found.best, found.lower, solver, reason)
+
+
+def searched_plan(team: Team, table: TableState, best: tuple[int, Decisions] | None, lower: int | None, solver: str,
+                  reason: str = "") -> Plan:
+    """The plan a search within a budget ends with: its ``best`` play (makespan [ticks] and
+    decisions; None: none found, for ``reason``) replayed through the game, with
+    ``lower_bound_s`` from the bound it proved, ``lower`` [ticks] (None: none), and ``optimal``
+    when that bound meets the plan's makespan."""
+    bound = None if lower is None else team.seconds(lower)
+    if best is None:
+        return dataclasses.replace(record(team, table, [], False, 0, solver, reason), lower_bound_s=bound, optimal=False)
+    ticks, decisions = best
+    return dataclasses.replace(record(team, table, decisions, True, ticks, solver), lower_bound_s=bound,
+                               optimal=lower is not None and lower >= ticks)
