@@ -200,8 +200,7 @@ class SweepSpec:
         cell's runs are of the learners of its kind (one arm or several) among ``learners``."""
         out = []
         for cell, (rows, cols) in itertools.product(self.cells, self.sizes):
-            several = _several_arms(cell)
-            for learner in (x for x in self.learners if x in (SEVERAL_ARMS if several else ONE_ARM)):
+            for learner in self.learners_of(cell):
                 if learner == TABULAR:
                     states = (rows * cols + 2) * 4 ** (rows * cols)
                     for e, a, g, n, s in itertools.product(self.episodes or (default_episodes(states),), self.alpha,
@@ -214,6 +213,12 @@ class SweepSpec:
                     for e, s in itertools.product(self.episodes or (TEAM_EPISODES,), self.seeds):
                         out.append(Run(cell, rows, cols, s, e, 1.0, 1.0, 0, learner))
         return tuple(out)
+
+    def learners_of(self, cell: str) -> tuple[str, ...]:
+        """The learners among :attr:`learners` that train ``cell``: those of its kind, one arm
+        (:data:`ONE_ARM`) or several (:data:`SEVERAL_ARMS`)."""
+        kind = SEVERAL_ARMS if _several_arms(cell) else ONE_ARM
+        return tuple(x for x in self.learners if x in kind)
 
     def override(self, **values: Any) -> SweepSpec:
         """This spec with ``values`` in place of its own (None values ignored): flags over a file."""
@@ -265,12 +270,12 @@ def check_cells(spec: SweepSpec) -> None:
     """LvibraError unless every cell of ``spec`` loads, has runs (a learner of its kind) and
     fits every size for each of its learners (what a front end checks before any work)."""
     for cell, (rows, cols) in itertools.product(spec.cells, spec.sizes):
-        several = _several_arms(cell)
-        learners = [x for x in spec.learners if x in (SEVERAL_ARMS if several else ONE_ARM)]
+        learners = spec.learners_of(cell)
         if not learners:
-            kind = "several arms" if several else "one arm"
-            raise LvibraError(f"--cells {cell}: it has {kind}, and none of --learners {','.join(spec.learners)} learns "
-                              f"such a cell; its learners are {', '.join(SEVERAL_ARMS if several else ONE_ARM)}")
+            several = _several_arms(cell)
+            raise LvibraError(f"--cells {cell}: it has {'several arms' if several else 'one arm'}, and none of "
+                              f"--learners {','.join(spec.learners)} learns such a cell; its learners are "
+                              f"{', '.join(SEVERAL_ARMS if several else ONE_ARM)}")
         for learner in learners:
             check_learner(cell, rows, cols, learner)
 
